@@ -1,0 +1,117 @@
+//! One error type for the whole library. The service maps each variant to an HTTP
+//! status and a JSON body `{"error": {"field", "message"}}`; the CLI maps it to an
+//! exit code (2 for an invalid job, 1 otherwise).
+
+use std::fmt;
+
+/// Everything that can go wrong with a job.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Error {
+    /// The job is well-formed JSON but asks for something invalid or impossible.
+    /// `field` is the dotted path of the offending field (`network.spacing`).
+    Invalid { field: String, message: String },
+    /// The job is valid but larger than the configured limits. `estimate` is the
+    /// figure that made it too big, `limit` the configured bound.
+    TooBig {
+        field: String,
+        message: String,
+        estimate: f64,
+        limit: f64,
+    },
+    /// The input was not JSON, or not of the job's shape.
+    Malformed { field: String, message: String },
+    /// The job was canceled through its cancel flag.
+    Canceled,
+    /// The computation itself failed (singular system, no convergence...).
+    Failed { stage: String, message: String },
+}
+
+impl Error {
+    pub fn invalid(field: impl Into<String>, message: impl Into<String>) -> Self {
+        Error::Invalid {
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+
+    pub fn failed(stage: impl Into<String>, message: impl Into<String>) -> Self {
+        Error::Failed {
+            stage: stage.into(),
+            message: message.into(),
+        }
+    }
+
+    /// The field an error refers to, if any.
+    pub fn field(&self) -> Option<&str> {
+        match self {
+            Error::Invalid { field, .. }
+            | Error::TooBig { field, .. }
+            | Error::Malformed { field, .. } => Some(field),
+            _ => None,
+        }
+    }
+
+    /// Stable machine-readable code of the error kind.
+    pub fn code(&self) -> &'static str {
+        match self {
+            Error::Invalid { .. } => "invalid_job",
+            Error::TooBig { .. } => "job_too_big",
+            Error::Malformed { .. } => "malformed_job",
+            Error::Canceled => "canceled",
+            Error::Failed { .. } => "failed",
+        }
+    }
+
+    /// True when the job itself is at fault (the caller should fix the input).
+    pub fn is_input_error(&self) -> bool {
+        matches!(
+            self,
+            Error::Invalid { .. } | Error::TooBig { .. } | Error::Malformed { .. }
+        )
+    }
+
+    /// JSON body of the error, `{"error": {"code", "field", "message", ...}}`.
+    pub fn to_json(&self) -> serde_json::Value {
+        let mut e = serde_json::json!({"code": self.code(), "message": self.message()});
+        if let Some(f) = self.field() {
+            e["field"] = f.into();
+        }
+        match self {
+            Error::TooBig {
+                estimate, limit, ..
+            } => {
+                e["estimate"] = (*estimate).into();
+                e["limit"] = (*limit).into();
+            }
+            Error::Failed { stage, .. } => e["stage"] = stage.as_str().into(),
+            _ => {}
+        }
+        serde_json::json!({ "error": e })
+    }
+
+    pub fn message(&self) -> String {
+        match self {
+            Error::Invalid { message, .. }
+            | Error::TooBig { message, .. }
+            | Error::Malformed { message, .. }
+            | Error::Failed { message, .. } => message.clone(),
+            Error::Canceled => "the job was canceled".into(),
+        }
+    }
+}
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.field() {
+            Some(field) => write!(f, "{}: {}", field, self.message()),
+            None => match self {
+                Error::Failed { stage, message } => write!(f, "{stage} failed: {message}"),
+                _ => write!(f, "{}", self.message()),
+            },
+        }
+    }
+}
+
+impl std::error::Error for Error {}
+
+pub type Result<T> = std::result::Result<T, Error>;

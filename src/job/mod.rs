@@ -1,0 +1,12 @@
+//! The job: its JSON format (`spec.rs`), validation before any work
+//! (`validate.rs`), size estimates against the configured limits (`limits.rs`),
+//! and the pipeline that runs it in-process (`run.rs`). Knows nothing of HTTP.
+
+pub mod limits;
+pub mod run;
+pub mod spec;
+pub mod validate;
+
+pub use limits::Limits;
+pub use run::{parse, run, JobResult, Timings};
+pub use spec::Job;

@@ -1,0 +1,160 @@
+//! The job format, exactly as clients write it (`api/examples/`, `api/openapi.yaml`).
+//! Every struct denies unknown fields so a typo is an error, not a silent default.
+//! Units: lengths a0, spring constants k0, moduli k0/a0 (3D) or k0 (2D).
+
+use serde::{Deserialize, Serialize};
+
+/// One job: a network filling a shape, a material to match, scenes to run.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Job {
+    /// Free-form label, echoed in results.
+    #[serde(default)]
+    pub name: Option<String>,
+    /// The spring network and how it is generated.
+    pub network: NetworkSpec,
+    /// The object the network fills.
+    pub shape: ShapeSpec,
+    /// The material the springs are calibrated to.
+    pub material: MaterialSpec,
+    /// Scenes to run, in order; results come back in the same order.
+    pub scenes: Vec<SceneSpec>,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum NetworkSpec {
+    /// Cubic lattice (physics.md 3.1-3.3).
+    Cubic(CubicSpec),
+    /// Random network by random sequential addition (physics.md 3.4).
+    Random(RandomSpec),
+    /// 2D triangular lattice, optionally with Kirkwood angular springs (3.5).
+    Triangular(TriangularSpec),
+}
+
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Connectivity {
+    /// Nearest neighbours and face diagonals, one k (18 springs per bulk node).
+    #[default]
+    S18,
+    /// Nearest neighbours (kappa) and body diagonals (3/8 kappa), 14 per bulk node.
+    S14,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Placement {
+    /// Nodes at cell centres, 0.5 a inside the surface.
+    #[default]
+    NodeCentered,
+    /// Nodes at cell corners, element superposition (weaker surface springs).
+    Corner,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct CubicSpec {
+    /// `s18` (default) or `s14`.
+    #[serde(default)]
+    pub connectivity: Connectivity,
+    /// Lattice spacing a (a0), > 0.
+    pub spacing: f64,
+    /// `node_centered` (default) or `corner`.
+    #[serde(default)]
+    pub placement: Placement,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RandomSpec {
+    /// Hard minimum distance between nodes, minL (a0).
+    pub min_distance: f64,
+    /// Springs join every pair closer than maxL (a0), > min_distance.
+    pub max_distance: f64,
+    /// Nodes per unit volume n; give this or `nodes`.
+    #[serde(default)]
+    pub density: Option<f64>,
+    /// Exact number of nodes N inside the object; give this or `density`.
+    #[serde(default)]
+    pub nodes: Option<u64>,
+    /// Seed of the random generator (default 0); same seed, same network.
+    #[serde(default)]
+    pub seed: u64,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TriangularSpec {
+    /// Triangle side a (a0), > 0.
+    pub spacing: f64,
+    /// Kirkwood angular springs: beta in the paper's convention (k0 a0^2 per
+    /// rad^2; nu2 = (1 - x)/(3 + x) with x = 3 beta / (2 k a^2)), or `"auto"` to
+    /// choose beta from `material.poisson_ratio`. Absent or 0: none.
+    #[serde(default)]
+    pub angular: Option<Angular>,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(untagged)]
+pub enum Angular {
+    Beta(f64),
+    Mode(AngularMode),
+}
+
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum AngularMode {
+    Auto,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ShapeSpec {
+    /// Box [0, size] (a0).
+    Box { size: [f64; 3] },
+    /// Sphere of `radius` centred at the origin.
+    Sphere { radius: f64 },
+    /// Cylinder of `radius` with axis z from 0 to `height`.
+    Cylinder { radius: f64, height: f64 },
+    /// 2D rectangle [0, size].
+    Rectangle { size: [f64; 2] },
+    /// 2D disk of `radius` centred at the origin.
+    Disk { radius: f64 },
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialSpec {
+    /// Target Young's modulus E (k0/a0; k0 in 2D): k is set by Eq. 20 on the network.
+    #[serde(default)]
+    pub youngs_modulus: Option<f64>,
+    /// Spring constant k (k0), taken as given (nearest-neighbour k, kappa for s14).
+    #[serde(default)]
+    pub spring_constant: Option<f64>,
+    /// Target Poisson ratio: must be 1/4 (3D) or 1/3 (2D) for central springs.
+    #[serde(default)]
+    pub poisson_ratio: Option<f64>,
+    /// Mass density (m0/a0^3, m0/a0^2 in 2D), default 1.
+    #[serde(default)]
+    pub density: Option<f64>,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum SceneSpec {
+    /// Theoretical moduli: Eq. 19/20, the Born tensor, closed forms.
+    Moduli(ModuliSpec),
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct ModuliSpec {}
+
+impl SceneSpec {
+    pub fn kind(&self) -> &'static str {
+        match self {
+            SceneSpec::Moduli(_) => "moduli",
+        }
+    }
+}

@@ -1,0 +1,226 @@
+//! Validation of a parsed job before any work: every number finite and in range,
+//! the network and the shape of the same dimension, the material reachable (the
+//! Cauchy relation), and for random networks a density below RSA's jamming limit.
+//! Each error names the offending field by its dotted path.
+
+use crate::error::{Error, Result};
+use crate::job::run::{cubic_params, random_params, shape_of};
+use crate::job::spec::*;
+use crate::network::cubic;
+use crate::theory::calibrate::cauchy_error;
+use crate::theory::isotropic::Isotropic;
+
+fn positive(field: &str, v: f64) -> Result<()> {
+    if !v.is_finite() {
+        return Err(Error::invalid(
+            field,
+            format!("must be a finite number, got {v}"),
+        ));
+    }
+    if v <= 0.0 {
+        return Err(Error::invalid(field, format!("must be positive, got {v}")));
+    }
+    Ok(())
+}
+
+pub fn validate(job: &Job) -> Result<()> {
+    if let Some(name) = &job.name {
+        if name.len() > 200 {
+            return Err(Error::invalid("name", "at most 200 characters"));
+        }
+    }
+    validate_shape(&job.shape)?;
+    let shape = shape_of(&job.shape);
+    let net_dim = match &job.network {
+        NetworkSpec::Triangular(_) => 2,
+        _ => 3,
+    };
+    if shape.dim() != net_dim {
+        return Err(Error::invalid(
+            "shape.kind",
+            format!(
+                "a {} network fills {}D shapes ({}), not a {}",
+                network_kind(&job.network),
+                net_dim,
+                if net_dim == 3 {
+                    "box, sphere, cylinder"
+                } else {
+                    "rectangle, disk"
+                },
+                shape_kind(&job.shape)
+            ),
+        ));
+    }
+    let mut has_angular = false;
+    let mut auto_angular = false;
+    match &job.network {
+        NetworkSpec::Cubic(c) => {
+            positive("network.spacing", c.spacing)?;
+            cubic::check_fits(&shape, c.spacing)?;
+            let (n, _) = cubic::estimate(&shape, &cubic_params(c, 1.0));
+            if n < 1.0 {
+                return Err(Error::invalid(
+                    "network.spacing",
+                    format!("spacing {} is larger than the object", c.spacing),
+                ));
+            }
+        }
+        NetworkSpec::Random(r) => {
+            positive("network.min_distance", r.min_distance)?;
+            positive("network.max_distance", r.max_distance)?;
+            if r.min_distance >= r.max_distance {
+                return Err(Error::invalid(
+                    "network.max_distance",
+                    format!(
+                        "must exceed min_distance ({} >= {}): springs join pairs closer than max_distance and no pair is closer than min_distance",
+                        r.min_distance, r.max_distance
+                    ),
+                ));
+            }
+            match (r.density, r.nodes) {
+                (Some(n), None) => positive("network.density", n)?,
+                (None, Some(n)) => {
+                    if n == 0 || n > u32::MAX as u64 / 2 {
+                        return Err(Error::invalid(
+                            "network.nodes",
+                            format!("must be between 1 and {}, got {n}", u32::MAX / 2),
+                        ));
+                    }
+                }
+                _ => {
+                    return Err(Error::invalid(
+                        "network.density",
+                        "give exactly one of network.density (nodes per unit volume) and network.nodes (node count)",
+                    ))
+                }
+            }
+            random_params(r, 1.0).check_reachable(&shape)?;
+        }
+        NetworkSpec::Triangular(t) => {
+            positive("network.spacing", t.spacing)?;
+            match t.angular {
+                Some(Angular::Beta(b)) => {
+                    if !b.is_finite() || b < 0.0 {
+                        return Err(Error::invalid(
+                            "network.angular",
+                            format!("must be a finite non-negative number or \"auto\", got {b}"),
+                        ));
+                    }
+                    has_angular = b > 0.0;
+                }
+                Some(Angular::Mode(AngularMode::Auto)) => {
+                    has_angular = true;
+                    auto_angular = true;
+                }
+                None => {}
+            }
+            let (lo, hi) = shape.bounds();
+            if t.spacing > (hi[0] - lo[0]).max(hi[1] - lo[1]) {
+                return Err(Error::invalid(
+                    "network.spacing",
+                    format!("spacing {} is larger than the object", t.spacing),
+                ));
+            }
+        }
+    }
+    validate_material(&job.material, net_dim, has_angular, auto_angular)
+}
+
+fn validate_shape(s: &ShapeSpec) -> Result<()> {
+    match s {
+        ShapeSpec::Box { size } => {
+            for (i, v) in size.iter().enumerate() {
+                positive(&format!("shape.size[{i}]"), *v)?;
+            }
+        }
+        ShapeSpec::Rectangle { size } => {
+            for (i, v) in size.iter().enumerate() {
+                positive(&format!("shape.size[{i}]"), *v)?;
+            }
+        }
+        ShapeSpec::Sphere { radius } | ShapeSpec::Disk { radius } => {
+            positive("shape.radius", *radius)?
+        }
+        ShapeSpec::Cylinder { radius, height } => {
+            positive("shape.radius", *radius)?;
+            positive("shape.height", *height)?;
+        }
+    }
+    Ok(())
+}
+
+fn validate_material(m: &MaterialSpec, dim: usize, has_angular: bool, auto: bool) -> Result<()> {
+    match (m.youngs_modulus, m.spring_constant) {
+        (Some(e), None) => positive("material.youngs_modulus", e)?,
+        (None, Some(k)) => positive("material.spring_constant", k)?,
+        (Some(_), Some(_)) => {
+            return Err(Error::invalid(
+                "material.spring_constant",
+                "give either material.youngs_modulus (k is calibrated by Eq. 20) or material.spring_constant, not both",
+            ))
+        }
+        (None, None) => {
+            return Err(Error::invalid(
+                "material.youngs_modulus",
+                "missing: give material.youngs_modulus (k is calibrated by Eq. 20) or material.spring_constant",
+            ))
+        }
+    }
+    if let Some(d) = m.density {
+        positive("material.density", d)?;
+    }
+    let cauchy = Isotropic::cauchy_poisson_ratio(dim);
+    match m.poisson_ratio {
+        Some(nu) => {
+            let upper = if dim == 3 { 0.5 } else { 1.0 };
+            if !nu.is_finite() || nu <= -1.0 || nu >= upper {
+                return Err(Error::invalid(
+                    "material.poisson_ratio",
+                    format!("must lie in (-1, {upper}) for a stable isotropic solid, got {nu}"),
+                ));
+            }
+            if auto {
+                if nu > cauchy + 1e-12 {
+                    return Err(Error::invalid(
+                        "material.poisson_ratio",
+                        format!("angular springs stiffen shear and so lower the Poisson ratio from 1/3: {nu} > 1/3 cannot be reached"),
+                    ));
+                }
+            } else if has_angular {
+                return Err(Error::invalid(
+                    "material.poisson_ratio",
+                    "with a numeric network.angular the Poisson ratio follows from it; set network.angular to \"auto\" to choose the angular constant from material.poisson_ratio instead",
+                ));
+            } else if (nu - cauchy).abs() > 1e-9 {
+                return Err(cauchy_error(dim, nu));
+            }
+        }
+        None => {
+            if auto {
+                return Err(Error::invalid(
+                    "material.poisson_ratio",
+                    "missing: network.angular = \"auto\" chooses the angular constant from it",
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+pub fn network_kind(n: &NetworkSpec) -> &'static str {
+    match n {
+        NetworkSpec::Cubic(_) => "cubic",
+        NetworkSpec::Random(_) => "random",
+        NetworkSpec::Triangular(_) => "triangular",
+    }
+}
+
+fn shape_kind(s: &ShapeSpec) -> &'static str {
+    match s {
+        ShapeSpec::Box { .. } => "box",
+        ShapeSpec::Sphere { .. } => "sphere",
+        ShapeSpec::Cylinder { .. } => "cylinder",
+        ShapeSpec::Rectangle { .. } => "rectangle",
+        ShapeSpec::Disk { .. } => "disk",
+    }
+}

@@ -1,0 +1,17 @@
+//! `msm`: physically calibrated mass-spring models of elastic solids.
+//!
+//! The physics core (networks, theory, scenes) is a plain library: no async, no
+//! HTTP, no global state. Long computations take a [`control::Control`] carrying a
+//! progress callback and a cancel flag. See `ARCHITECTURE.md` for the map and
+//! `../shared/docs/physics.md` for the physics each module cites.
+
+pub mod control;
+pub mod error;
+pub mod geometry;
+pub mod job;
+pub mod network;
+pub mod scenes;
+pub mod theory;
+
+pub use control::{Control, Progress};
+pub use error::{Error, Result};

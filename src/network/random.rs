@@ -1,0 +1,458 @@
+//! Random (disordered) networks, physics.md 3.4: nodes by random sequential
+//! addition (RSA) with a hard minimum distance, then a spring between every pair
+//! closer than the maximum distance.
+//!
+//! RSA runs in the object's bounding box grown by a margin of 2 minL and keeps the
+//! nodes inside the object, so the object's faces see bulk statistics (no wall
+//! layering), which is what the paper's moving sampling window achieves. Proposals
+//! are drawn in a grid of cells of side minL/sqrt3 (at most one node each): a point
+//! is uniform in a uniformly chosen *candidate* cell, and cells proven fully covered
+//! by the exclusion spheres of their neighbours leave the candidate list. Rejected
+//! proposals never bias RSA, so restricting proposals to a superset of the free
+//! space leaves the statistics exact while keeping the cost linear in N up to close
+//! to jamming. Hand-written because no crate does RSA with cell lists.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::control::Control;
+use crate::error::{Error, Result};
+use crate::geometry::{Shape, Vec3};
+use crate::network::cells::CellList;
+use crate::network::{Angles, Lattice, Network, Springs};
+
+/// RSA of hard spheres of diameter d jams at packing fraction 0.3841, i.e. at
+/// n d^3 = 0.3841 * 6 / pi.
+pub const JAMMING_N_D3: f64 = 0.3841 * 6.0 / std::f64::consts::PI;
+
+/// How many nodes to place.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Count {
+    /// Exactly this many nodes inside the object.
+    Nodes(usize),
+    /// This many nodes per unit volume (N = round(n V)).
+    Density(f64),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RandomParams {
+    pub min_distance: f64,
+    pub max_distance: f64,
+    pub count: Count,
+    pub seed: u64,
+    /// Mass density (m0/a0^3).
+    pub mass_density: f64,
+}
+
+impl RandomParams {
+    /// Target number of nodes inside the object.
+    pub fn target(&self, shape: &Shape) -> usize {
+        match self.count {
+            Count::Nodes(n) => n,
+            Count::Density(n) => (n * shape.measure()).round() as usize,
+        }
+    }
+
+    fn count_field(&self) -> &'static str {
+        match self.count {
+            Count::Nodes(_) => "network.nodes",
+            Count::Density(_) => "network.density",
+        }
+    }
+
+    /// Refuse, before any work, a request beyond RSA's jamming limit.
+    pub fn check_reachable(&self, shape: &Shape) -> Result<()> {
+        let v = shape.measure();
+        let target = self.target(shape);
+        let nd3 = target as f64 / v * self.min_distance.powi(3);
+        if target == 0 {
+            return Err(Error::invalid(
+                self.count_field(),
+                format!("asks for no node at all in an object of volume {v}"),
+            ));
+        }
+        if nd3 > JAMMING_N_D3 {
+            let reachable = (JAMMING_N_D3 * v / self.min_distance.powi(3)).floor();
+            return Err(Error::invalid(
+                self.count_field(),
+                format!(
+                    "{target} nodes with min_distance {} in volume {v} means n*min_distance^3 = {nd3:.3}, beyond the jamming limit {JAMMING_N_D3:.3} of random sequential addition: at most about {reachable} nodes can be placed",
+                    self.min_distance
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Estimated (nodes, springs), for the job limits.
+    pub fn estimate(&self, shape: &Shape) -> (f64, f64) {
+        let n = self.target(shape) as f64;
+        let dens = n / shape.measure();
+        let shell = 4.0 / 3.0
+            * std::f64::consts::PI
+            * (self.max_distance.powi(3) - self.min_distance.powi(3)).max(0.0);
+        (n, n * dens * shell / 2.0)
+    }
+}
+
+/// Place nodes by RSA and connect them.
+pub fn build(shape: &Shape, p: &RandomParams, ctl: &Control) -> Result<Network> {
+    if shape.dim() != 3 {
+        return Err(Error::invalid(
+            "shape.kind",
+            "random networks fill 3D shapes (box, sphere, cylinder)",
+        ));
+    }
+    p.check_reachable(shape)?;
+    let target = p.target(shape);
+    let t = std::time::Instant::now();
+    let placed = rsa(shape, p, target, ctl)?;
+    if std::env::var("MSM_RSA_DEBUG").is_ok() {
+        eprintln!("rsa {:.3}s", t.elapsed().as_secs_f64());
+    }
+    connect(shape, p, placed, ctl)
+}
+
+fn rsa(shape: &Shape, p: &RandomParams, target: usize, ctl: &Control) -> Result<Vec<Vec3>> {
+    let min_d = p.min_distance;
+    let min2 = min_d * min_d;
+    let margin = 2.0 * min_d;
+    let (blo, bhi) = shape.bounds();
+    // side a hair below minL/sqrt3: two points of one cell are always closer than minL
+    let side = min_d / 3f64.sqrt() * (1.0 - 1e-9);
+    // two padding cells on each side so the 5^3 stencil needs no bounds checks
+    const PAD: usize = 2;
+    let inner = [0, 1, 2].map(|d| ((bhi[d] - blo[d] + 2.0 * margin) / side).ceil() as usize);
+    let dims = inner.map(|n| n + 2 * PAD);
+    let lo = [0, 1, 2].map(|d| blo[d] - margin - PAD as f64 * side);
+    let ncell = dims[0] * dims[1] * dims[2];
+    let cell_lo = |c: usize| -> Vec3 {
+        let x = c % dims[0];
+        let y = (c / dims[0]) % dims[1];
+        let z = c / (dims[0] * dims[1]);
+        [
+            lo[0] + x as f64 * side,
+            lo[1] + y as f64 * side,
+            lo[2] + z as f64 * side,
+        ]
+    };
+    // candidate cells: those whose centre lies within the margin of the object
+    let half_diag = 0.5 * side * 3f64.sqrt();
+    let mut cand: Vec<u32> = Vec::new();
+    for z in PAD..dims[2] - PAD {
+        for y in PAD..dims[1] - PAD {
+            for x in PAD..dims[0] - PAD {
+                let c = (z * dims[1] + y) * dims[0] + x;
+                let l = cell_lo(c);
+                let centre = [l[0] + 0.5 * side, l[1] + 0.5 * side, l[2] + 0.5 * side];
+                if shape.signed_distance(&centre) <= margin - half_diag {
+                    cand.push(c as u32);
+                }
+            }
+        }
+    }
+    // the 124 neighbour cells, nearest first so conflicts are found early
+    let mut stencil: Vec<(i64, isize)> = Vec::with_capacity(124);
+    for dz in -2i64..=2 {
+        for dy in -2i64..=2 {
+            for dx in -2i64..=2 {
+                if (dx, dy, dz) != (0, 0, 0) {
+                    let off = dx + dims[0] as i64 * (dy + dims[1] as i64 * dz);
+                    stencil.push((dx * dx + dy * dy + dz * dz, off as isize));
+                }
+            }
+        }
+    }
+    stencil.sort();
+    let stencil: Vec<isize> = stencil.into_iter().map(|(_, o)| o).collect();
+
+    let mut occupant = vec![u32::MAX; ncell];
+    // candidates at two levels: whole cells (level 0, the list `cand`) and the
+    // 4^3 subcells of cells that failed once (level 1). An entry packs the cell
+    // index and the subcell; sampling is uniform by volume.
+    let mut levels: [Vec<u64>; 2] = [cand.into_iter().map(u64::from).collect(), Vec::new()];
+    const WEIGHT: [usize; 2] = [64, 1];
+    const BITS: [u32; 2] = [0, 6];
+    let sides = [side, side / 4.0];
+    let entry_box = |level: usize, e: u64| -> (usize, Vec3) {
+        let e = e & !TESTED;
+        let c = (e >> BITS[level]) as usize;
+        let mut l = cell_lo(c);
+        if level == 1 {
+            let b = (e & 63) as usize;
+            let q = sides[1];
+            l = [
+                l[0] + (b % 4) as f64 * q,
+                l[1] + ((b / 4) % 4) as f64 * q,
+                l[2] + (b / 16) as f64 * q,
+            ];
+        }
+        (c, l)
+    };
+    let mut pts: Vec<Vec3> = Vec::with_capacity(target + target / 2);
+    let mut inside = 0usize;
+    let mut rng = ChaCha8Rng::seed_from_u64(p.seed);
+    let mut neigh: Vec<Vec3> = Vec::with_capacity(64);
+    let mut failures_in_a_row = 0usize;
+    let mut proposals = 0u64;
+    while inside < target {
+        proposals += 1;
+        if proposals.is_multiple_of(65536) {
+            ctl.check()?;
+            ctl.stage("build", 0.5 * inside as f64 / target as f64);
+        }
+        let total: usize = (0..2).map(|l| WEIGHT[l] * levels[l].len()).sum();
+        let entries: usize = levels.iter().map(|l| l.len()).sum();
+        if total == 0 || failures_in_a_row > 1_000_000 + 20 * entries {
+            return Err(Error::invalid(
+                p.count_field(),
+                format!(
+                    "random sequential addition jammed: only {inside} of the {target} requested nodes fit in the object with min_distance {min_d}; ask for at most {inside}"
+                ),
+            ));
+        }
+        let mut r = rng.random_range(0..total);
+        let mut level = 0;
+        while r >= WEIGHT[level] * levels[level].len() {
+            r -= WEIGHT[level] * levels[level].len();
+            level += 1;
+        }
+        let slot = r / WEIGHT[level];
+        let entry = levels[level][slot];
+        let (c, blo) = entry_box(level, entry);
+        if occupant[c] != u32::MAX {
+            // part of a cell filled since it was refined
+            levels[level].swap_remove(slot);
+            failures_in_a_row += 1;
+            continue;
+        }
+        let w = sides[level];
+        let x = [
+            blo[0] + rng.random::<f64>() * w,
+            blo[1] + rng.random::<f64>() * w,
+            blo[2] + rng.random::<f64>() * w,
+        ];
+        // nearest-first scan; remember who is in the way
+        let mut blocker = u32::MAX;
+        for &o in &stencil {
+            let q = occupant[(c as isize + o) as usize];
+            if q != u32::MAX {
+                let y = &pts[q as usize];
+                if (x[0] - y[0]).powi(2) + (x[1] - y[1]).powi(2) + (x[2] - y[2]).powi(2) < min2 {
+                    blocker = q;
+                    break;
+                }
+            }
+        }
+        if blocker == u32::MAX {
+            occupant[c] = pts.len() as u32;
+            pts.push(x);
+            if shape.contains(&x) {
+                inside += 1;
+            }
+            levels[level].swap_remove(slot);
+            failures_in_a_row = 0;
+            continue;
+        }
+        failures_in_a_row += 1;
+        if level > 0
+            && covered(
+                &blo,
+                w,
+                0,
+                std::slice::from_ref(&pts[blocker as usize]),
+                min2,
+            )
+        {
+            levels[level].swap_remove(slot);
+            continue;
+        }
+        if level == 1 && entry & TESTED != 0 {
+            continue;
+        }
+        neigh.clear();
+        for &o in &stencil {
+            let q = occupant[(c as isize + o) as usize];
+            if q != u32::MAX {
+                neigh.push(pts[q as usize]);
+            }
+        }
+        if level == 0 {
+            // refine into the subcells not proven covered
+            levels[0].swap_remove(slot);
+            for k in 0..64u64 {
+                let child = (entry << 6) | k;
+                let (_, klo) = entry_box(1, child);
+                if !covered(&klo, sides[1], 0, &neigh, min2) {
+                    levels[1].push(child);
+                }
+            }
+        } else if covered(&blo, w, 2, &neigh, min2) {
+            levels[1].swap_remove(slot);
+        } else {
+            levels[1][slot] |= TESTED;
+        }
+    }
+    if std::env::var("MSM_RSA_DEBUG").is_ok() {
+        eprintln!(
+            "rsa: {} placed, {proposals} proposals, {:?} candidates left of {ncell}",
+            pts.len(),
+            levels.iter().map(|l| l.len()).collect::<Vec<_>>()
+        );
+    }
+    Ok(pts)
+}
+
+/// Flag of a refined subcell whose union-coverage test already failed.
+const TESTED: u64 = 1 << 63;
+
+/// Is the box [lo, lo + side]^3 inside the union of the exclusion spheres? Proven
+/// by one sphere holding the whole box, or recursively all eight halves.
+fn covered(lo: &Vec3, side: f64, depth: u32, centres: &[Vec3], r2: f64) -> bool {
+    let one = centres.iter().any(|q| {
+        let mut d2 = 0.0;
+        for d in 0..3 {
+            let far = (q[d] - lo[d]).abs().max((q[d] - lo[d] - side).abs());
+            d2 += far * far;
+        }
+        d2 < r2
+    });
+    if one {
+        return true;
+    }
+    if depth == 0 {
+        return false;
+    }
+    let h = 0.5 * side;
+    (0..8).all(|k| {
+        let sub = [
+            lo[0] + h * (k & 1) as f64,
+            lo[1] + h * ((k >> 1) & 1) as f64,
+            lo[2] + h * ((k >> 2) & 1) as f64,
+        ];
+        covered(&sub, h, depth - 1, centres, r2)
+    })
+}
+
+fn connect(shape: &Shape, p: &RandomParams, placed: Vec<Vec3>, ctl: &Control) -> Result<Network> {
+    let kept: Vec<Vec3> = placed.into_iter().filter(|x| shape.contains(x)).collect();
+    // renumber in cell order so neighbours are close in memory
+    let cells = CellList::new(&kept, p.max_distance);
+    let pos: Vec<Vec3> = cells
+        .spatial_order()
+        .iter()
+        .map(|&v| kept[v as usize])
+        .collect();
+    drop(kept);
+    let cells = CellList::new(&pos, p.max_distance);
+    let pairs = cells.pairs_within(&pos, p.max_distance, ctl)?;
+    let mut springs = Springs {
+        i: Vec::with_capacity(pairs.len()),
+        j: Vec::with_capacity(pairs.len()),
+        k: Vec::with_capacity(pairs.len()),
+        rest: Vec::with_capacity(pairs.len()),
+    };
+    for (i, j) in pairs {
+        let (a, b) = (&pos[i as usize], &pos[j as usize]);
+        let l = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+        springs.push(i, j, 1.0, l);
+    }
+    let n = pos.len();
+    let surface = pos
+        .iter()
+        .map(|x| shape.signed_distance(x) > -p.min_distance)
+        .collect();
+    let volume = shape.measure();
+    Ok(Network {
+        dim: 3,
+        mass: vec![p.mass_density * volume / n as f64; n],
+        pos,
+        surface,
+        springs,
+        angles: Angles::default(),
+        volume,
+        spring_constant: 1.0,
+        angular_constant: 0.0,
+        lattice: Lattice::Random {
+            min_distance: p.min_distance,
+            max_distance: p.max_distance,
+        },
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn params(seed: u64, count: Count) -> RandomParams {
+        RandomParams {
+            min_distance: 0.8,
+            max_distance: 1.5,
+            count,
+            seed,
+            mass_density: 1.0,
+        }
+    }
+
+    fn cube(side: f64) -> Shape {
+        Shape::Box {
+            size: [side, side, side],
+        }
+    }
+
+    #[test]
+    fn reproducible_from_the_seed_and_respects_min_distance() {
+        let shape = cube(8.0);
+        let a = build(&shape, &params(7, Count::Density(1.29)), &Control::silent()).unwrap();
+        let b = build(&shape, &params(7, Count::Density(1.29)), &Control::silent()).unwrap();
+        let c = build(&shape, &params(8, Count::Density(1.29)), &Control::silent()).unwrap();
+        assert_eq!(a, b);
+        assert_ne!(a.pos, c.pos);
+        assert_eq!(a.nodes(), (1.29f64 * 512.0).round() as usize);
+        // brute force: no pair closer than min_distance, springs exactly the pairs < max
+        let mut pairs = 0;
+        for i in 0..a.nodes() {
+            for j in i + 1..a.nodes() {
+                let d = crate::geometry::norm(&crate::geometry::sub(&a.pos[i], &a.pos[j]));
+                assert!(d >= 0.8, "pair {i} {j} at {d}");
+                pairs += (d < 1.5) as usize;
+            }
+        }
+        assert_eq!(pairs, a.springs.len());
+        assert!(a.pos.iter().all(|x| shape.contains(x)));
+    }
+
+    #[test]
+    fn exact_node_count_and_uniform_density() {
+        let shape = cube(12.0);
+        let n = build(&shape, &params(3, Count::Nodes(2000)), &Control::silent()).unwrap();
+        assert_eq!(n.nodes(), 2000);
+        // no wall layering: the outer shell of depth 1 holds its share of nodes
+        let shell = n
+            .pos
+            .iter()
+            .filter(|x| shape.signed_distance(x) > -1.0)
+            .count() as f64;
+        let share = 1.0 - (10.0f64 / 12.0).powi(3);
+        assert!((shell / 2000.0 - share).abs() < 0.05, "{shell}");
+    }
+
+    #[test]
+    fn unreachable_counts_are_refused_with_the_reachable_count() {
+        let shape = cube(5.0);
+        let Err(e) = build(&shape, &params(1, Count::Density(1.6)), &Control::silent()) else {
+            panic!("beyond the jamming limit")
+        };
+        assert_eq!(e.field(), Some("network.density"));
+        assert!(e.message().contains("at most about"), "{e}");
+        // just under the jamming limit: RSA cannot reach it in practice either
+        let Err(e) = build(
+            &shape,
+            &params(1, Count::Density(1.432)),
+            &Control::silent(),
+        ) else {
+            panic!("n minL^3 = 0.733 is beyond what RSA reaches in practice")
+        };
+        assert!(e.message().contains("jammed"), "{e}");
+    }
+}

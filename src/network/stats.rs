@@ -1,0 +1,231 @@
+//! Network statistics of physics.md 3.4 (N, springs, S, l, <L>, dL) and the
+//! checks that keep a singular system away from the solvers: floppy nodes (fewer
+//! than 3 non-coplanar springs in 3D, 2 non-collinear in 2D), connected components,
+//! and Maxwell counting (S > 2d).
+
+use serde::Serialize;
+
+use crate::geometry::sub;
+use crate::network::Network;
+
+/// How many floppy node ids a report lists.
+const LISTED: usize = 20;
+
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct NetworkStats {
+    /// Dimension, 2 or 3.
+    pub dimension: usize,
+    /// Number of nodes N.
+    pub nodes: usize,
+    /// Number of central springs.
+    pub springs: usize,
+    /// Number of angular springs (2D Kirkwood model).
+    pub angular_springs: usize,
+    /// S = 2 springs / N.
+    pub mean_springs_per_node: f64,
+    /// l = (V/N)^(1/3) in 3D, (A/N)^(1/2) in 2D (a0).
+    pub characteristic_length: f64,
+    /// Mean rest length <L> (a0).
+    pub mean_length: f64,
+    /// Standard deviation of the rest lengths dL (a0).
+    pub length_std: f64,
+    /// Shortest and longest rest length (a0).
+    pub min_length: f64,
+    pub max_length: f64,
+    /// Volume (3D) or area (2D) of the object (a0^3 or a0^2).
+    pub volume: f64,
+    /// Node density N/V.
+    pub node_density: f64,
+    /// Reference spring constant k (k0): nearest-neighbour k of lattices (kappa for
+    /// s14), the uniform k of random networks.
+    pub spring_constant: f64,
+    /// Angular constant in the paper's convention (k0 a0^2/rad^2), 0 if none.
+    pub angular_constant: f64,
+    /// Nodes on the object's surface.
+    pub surface_nodes: usize,
+    /// Nodes with fewer than `dimension` independent spring directions.
+    pub floppy_nodes: usize,
+    /// The first floppy node ids (at most 20).
+    pub floppy_node_ids: Vec<u32>,
+    /// Connected components of the spring graph (1 for a connected network).
+    pub components: usize,
+    /// Necessary conditions for rigidity hold: connected, no floppy node, and
+    /// S > 2 * dimension (Maxwell). The solvers detect any remaining zero mode.
+    pub rigid: bool,
+}
+
+pub fn compute(net: &Network) -> NetworkStats {
+    let n = net.nodes();
+    let m = net.springs.len();
+    let d = net.dim;
+    let (mut sum, mut sum2) = (0.0, 0.0);
+    let (mut lmin, mut lmax) = (f64::INFINITY, 0.0f64);
+    for &l in &net.springs.rest {
+        sum += l;
+        sum2 += l * l;
+        lmin = lmin.min(l);
+        lmax = lmax.max(l);
+    }
+    let mean = if m > 0 { sum / m as f64 } else { 0.0 };
+    let var = if m > 0 {
+        (sum2 / m as f64 - mean * mean).max(0.0)
+    } else {
+        0.0
+    };
+    let floppy = floppy_nodes(net);
+    let components = components(net);
+    let s = if n > 0 {
+        2.0 * m as f64 / n as f64
+    } else {
+        0.0
+    };
+    NetworkStats {
+        dimension: d,
+        nodes: n,
+        springs: m,
+        angular_springs: net.angles.len(),
+        mean_springs_per_node: s,
+        characteristic_length: (net.volume / n.max(1) as f64).powf(1.0 / d as f64),
+        mean_length: mean,
+        length_std: var.sqrt(),
+        min_length: if m > 0 { lmin } else { 0.0 },
+        max_length: lmax,
+        volume: net.volume,
+        node_density: n as f64 / net.volume,
+        spring_constant: net.spring_constant,
+        angular_constant: net.angular_constant,
+        surface_nodes: net.surface.iter().filter(|&&s| s).count(),
+        floppy_nodes: floppy.len(),
+        floppy_node_ids: floppy.iter().take(LISTED).cloned().collect(),
+        components,
+        rigid: n > 0 && components == 1 && floppy.is_empty() && s > 2.0 * d as f64,
+    }
+}
+
+/// Nodes whose springs do not span the space: their directions' scatter matrix
+/// sum n n^T has a (numerically) zero determinant relative to its trace.
+pub fn floppy_nodes(net: &Network) -> Vec<u32> {
+    let d = net.dim;
+    let mut scatter = vec![[0.0f64; 6]; net.nodes()]; // xx yy zz xy xz yz
+    for s in 0..net.springs.len() {
+        let (i, j) = (net.springs.i[s] as usize, net.springs.j[s] as usize);
+        let r = sub(&net.pos[j], &net.pos[i]);
+        let l2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+        if l2 == 0.0 {
+            continue;
+        }
+        let t = [
+            r[0] * r[0] / l2,
+            r[1] * r[1] / l2,
+            r[2] * r[2] / l2,
+            r[0] * r[1] / l2,
+            r[0] * r[2] / l2,
+            r[1] * r[2] / l2,
+        ];
+        for v in [i, j] {
+            for c in 0..6 {
+                scatter[v][c] += t[c];
+            }
+        }
+    }
+    let mut out = Vec::new();
+    for (v, m) in scatter.iter().enumerate() {
+        let [xx, yy, zz, xy, xz, yz] = *m;
+        let floppy = if d == 3 {
+            let tr = (xx + yy + zz) / 3.0;
+            let det =
+                xx * (yy * zz - yz * yz) - xy * (xy * zz - yz * xz) + xz * (xy * yz - yy * xz);
+            tr == 0.0 || det / tr.powi(3) < 1e-8
+        } else {
+            let tr = (xx + yy) / 2.0;
+            tr == 0.0 || (xx * yy - xy * xy) / (tr * tr) < 1e-8
+        };
+        if floppy {
+            out.push(v as u32);
+        }
+    }
+    out
+}
+
+/// Number of connected components (union-find over springs).
+pub fn components(net: &Network) -> usize {
+    let n = net.nodes();
+    let mut parent: Vec<u32> = (0..n as u32).collect();
+    fn find(p: &mut [u32], mut x: u32) -> u32 {
+        while p[x as usize] != x {
+            p[x as usize] = p[p[x as usize] as usize];
+            x = p[x as usize];
+        }
+        x
+    }
+    let mut count = n;
+    for s in 0..net.springs.len() {
+        let a = find(&mut parent, net.springs.i[s]);
+        let b = find(&mut parent, net.springs.j[s]);
+        if a != b {
+            parent[a.max(b) as usize] = a.min(b);
+            count -= 1;
+        }
+    }
+    count
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::Control;
+    use crate::geometry::Shape;
+    use crate::network::cubic::{build, CubicParams};
+
+    #[test]
+    fn lattice_statistics() {
+        let net = build(
+            &Shape::Box {
+                size: [4.0, 1.0, 1.0],
+            },
+            &CubicParams {
+                spacing: 0.25,
+                s14: false,
+                corner: false,
+                density: 1.0,
+            },
+            &Control::silent(),
+        )
+        .unwrap();
+        let s = compute(&net);
+        assert_eq!(s.nodes, 256);
+        assert_eq!(s.springs, 1632);
+        assert!((s.mean_springs_per_node - 2.0 * 1632.0 / 256.0).abs() < 1e-12);
+        assert!((s.characteristic_length - 0.25).abs() < 1e-12);
+        assert_eq!(s.floppy_nodes, 0);
+        assert_eq!(s.components, 1);
+        assert!(s.rigid);
+        assert!((s.min_length - 0.25).abs() < 1e-15);
+        assert!((s.max_length - 0.25 * 2f64.sqrt()).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_node_on_a_line_is_floppy() {
+        let mut net = build(
+            &Shape::Box {
+                size: [1.0, 1.0, 1.0],
+            },
+            &CubicParams {
+                spacing: 0.5,
+                s14: false,
+                corner: false,
+                density: 1.0,
+            },
+            &Control::silent(),
+        )
+        .unwrap();
+        // a dangling node with one spring
+        net.pos.push([2.0, 0.25, 0.25]);
+        net.mass.push(1.0);
+        net.surface.push(true);
+        net.springs.push(1, 8, 1.0, 1.0);
+        let s = compute(&net);
+        assert_eq!(s.floppy_node_ids, vec![8]);
+        assert!(!s.rigid);
+    }
+}

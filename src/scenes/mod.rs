@@ -1,0 +1,14 @@
+//! Scenes: the measurements a job asks for, one file each. A scene takes the built,
+//! calibrated network and returns a serialisable result that carries its own error
+//! against theory.
+
+pub mod moduli;
+
+use serde::Serialize;
+
+/// The result of one scene; serialised with its `kind`.
+#[derive(Debug, Clone, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum SceneResult {
+    Moduli(moduli::ModuliResult),
+}
