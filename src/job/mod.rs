@@ -5,6 +5,7 @@
 pub mod limits;
 pub mod run;
 pub mod spec;
+pub mod tagged;
 pub mod validate;
 
 pub use limits::Limits;

@@ -11,6 +11,7 @@ use crate::error::{Error, Result};
 use crate::geometry::Shape;
 use crate::job::limits::{Estimate, Limits};
 use crate::job::spec::*;
+use crate::job::tagged;
 use crate::job::validate::validate;
 use crate::network::random::{Count, RandomParams};
 use crate::network::stats::{self, NetworkStats};
@@ -61,33 +62,33 @@ pub struct Timings {
     pub total: f64,
 }
 
-/// Parse a job from JSON text and validate it. Syntax errors are `Malformed`;
-/// JSON of the wrong shape (unknown field, wrong type) and invalid values are
-/// `Invalid`, each naming the field by its path.
+/// Parse a job from JSON text and validate it. Text that is not JSON is
+/// `Malformed`; JSON of the wrong shape (unknown field, wrong type, number out of
+/// range) and invalid values are `Invalid`; each error names the field by its path.
 pub fn parse(text: &str) -> Result<Job> {
     let de = &mut serde_json::Deserializer::from_str(text);
-    let job: Job = serde_path_to_error::deserialize(de).map_err(|e| {
+    let value: serde_json::Value = serde_path_to_error::deserialize(de).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner();
-        let field = if path == "." { String::new() } else { path };
-        match inner.classify() {
-            serde_json::error::Category::Data => Error::invalid(
-                if field.is_empty() {
-                    "job".to_string()
-                } else {
-                    field
-                },
-                inner.to_string(),
-            ),
-            _ => Error::Malformed {
-                field: if field.is_empty() {
-                    "body".into()
-                } else {
-                    field
-                },
+        let field = if path == "." || path.is_empty() || path == "?" {
+            "body".to_string()
+        } else {
+            path
+        };
+        if inner.to_string().starts_with("number out of range") {
+            Error::invalid(field, format!("{inner}: numbers must be finite f64"))
+        } else {
+            Error::Malformed {
+                field,
                 message: format!("not valid JSON: {inner}"),
-            },
+            }
         }
+    })?;
+    if !value.is_object() {
+        return Err(Error::invalid("job", "a job is a JSON object"));
+    }
+    let job: Job = tagged::from_value(value).map_err(|(path, msg)| {
+        Error::invalid(if path.is_empty() { "job".into() } else { path }, msg)
     })?;
     validate(&job)?;
     Ok(job)
@@ -101,12 +102,15 @@ pub fn admit(job: &Job, limits: &Limits) -> Result<Estimate> {
 }
 
 pub fn shape_of(s: &ShapeSpec) -> Shape {
-    match *s {
-        ShapeSpec::Box { size } => Shape::Box { size },
-        ShapeSpec::Sphere { radius } => Shape::Sphere { radius },
-        ShapeSpec::Cylinder { radius, height } => Shape::Cylinder { radius, height },
-        ShapeSpec::Rectangle { size } => Shape::Rectangle { size },
-        ShapeSpec::Disk { radius } => Shape::Disk { radius },
+    match s {
+        ShapeSpec::Box(b) => Shape::Box { size: b.size },
+        ShapeSpec::Sphere(b) => Shape::Sphere { radius: b.radius },
+        ShapeSpec::Cylinder(c) => Shape::Cylinder {
+            radius: c.radius,
+            height: c.height,
+        },
+        ShapeSpec::Rectangle(r) => Shape::Rectangle { size: r.size },
+        ShapeSpec::Disk(d) => Shape::Disk { radius: d.radius },
     }
 }
 

@@ -4,6 +4,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::job::tagged::tagged_enum;
+
 /// One job: a network filling a shape, a material to match, scenes to run.
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -21,7 +23,7 @@ pub struct Job {
     pub scenes: Vec<SceneSpec>,
 }
 
-#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, PartialEq)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum NetworkSpec {
     /// Cubic lattice (physics.md 3.1-3.3).
@@ -95,32 +97,77 @@ pub struct TriangularSpec {
     pub angular: Option<Angular>,
 }
 
-#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, PartialEq)]
 #[serde(untagged)]
 pub enum Angular {
     Beta(f64),
     Mode(AngularMode),
 }
 
-#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum AngularMode {
     Auto,
 }
 
-#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+impl<'de> Deserialize<'de> for Angular {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        match serde_json::Value::deserialize(d)? {
+            serde_json::Value::Number(n) => Ok(Angular::Beta(n.as_f64().unwrap_or(f64::NAN))),
+            serde_json::Value::String(s) if s == "auto" => Ok(Angular::Mode(AngularMode::Auto)),
+            other => Err(serde::de::Error::custom(format!(
+                "must be a number (beta in the paper's convention, k0 a0^2 per rad^2) or \"auto\", got {other}"
+            ))),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Serialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case")]
 pub enum ShapeSpec {
     /// Box [0, size] (a0).
-    Box { size: [f64; 3] },
+    Box(BoxSpec),
     /// Sphere of `radius` centred at the origin.
-    Sphere { radius: f64 },
+    Sphere(SphereSpec),
     /// Cylinder of `radius` with axis z from 0 to `height`.
-    Cylinder { radius: f64, height: f64 },
+    Cylinder(CylinderSpec),
     /// 2D rectangle [0, size].
-    Rectangle { size: [f64; 2] },
+    Rectangle(RectangleSpec),
     /// 2D disk of `radius` centred at the origin.
-    Disk { radius: f64 },
+    Disk(DiskSpec),
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BoxSpec {
+    /// Edge lengths [Lx, Ly, Lz] (a0).
+    pub size: [f64; 3],
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SphereSpec {
+    pub radius: f64,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct CylinderSpec {
+    pub radius: f64,
+    pub height: f64,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RectangleSpec {
+    /// Edge lengths [Lx, Ly] (a0).
+    pub size: [f64; 2],
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DiskSpec {
+    pub radius: f64,
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
@@ -140,7 +187,7 @@ pub struct MaterialSpec {
     pub density: Option<f64>,
 }
 
-#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, PartialEq)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum SceneSpec {
     /// Theoretical moduli: Eq. 19/20, the Born tensor, closed forms.
@@ -150,6 +197,24 @@ pub enum SceneSpec {
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
 #[serde(deny_unknown_fields)]
 pub struct ModuliSpec {}
+
+tagged_enum!(NetworkSpec {
+    "cubic" => Cubic(CubicSpec),
+    "random" => Random(RandomSpec),
+    "triangular" => Triangular(TriangularSpec),
+});
+
+tagged_enum!(ShapeSpec {
+    "box" => Box(BoxSpec),
+    "sphere" => Sphere(SphereSpec),
+    "cylinder" => Cylinder(CylinderSpec),
+    "rectangle" => Rectangle(RectangleSpec),
+    "disk" => Disk(DiskSpec),
+});
+
+tagged_enum!(SceneSpec {
+    "moduli" => Moduli(ModuliSpec),
+});
 
 impl SceneSpec {
     pub fn kind(&self) -> &'static str {

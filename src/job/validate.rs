@@ -128,20 +128,20 @@ pub fn validate(job: &Job) -> Result<()> {
 
 fn validate_shape(s: &ShapeSpec) -> Result<()> {
     match s {
-        ShapeSpec::Box { size } => {
+        ShapeSpec::Box(BoxSpec { size }) => {
             for (i, v) in size.iter().enumerate() {
                 positive(&format!("shape.size[{i}]"), *v)?;
             }
         }
-        ShapeSpec::Rectangle { size } => {
+        ShapeSpec::Rectangle(RectangleSpec { size }) => {
             for (i, v) in size.iter().enumerate() {
                 positive(&format!("shape.size[{i}]"), *v)?;
             }
         }
-        ShapeSpec::Sphere { radius } | ShapeSpec::Disk { radius } => {
+        ShapeSpec::Sphere(SphereSpec { radius }) | ShapeSpec::Disk(DiskSpec { radius }) => {
             positive("shape.radius", *radius)?
         }
-        ShapeSpec::Cylinder { radius, height } => {
+        ShapeSpec::Cylinder(CylinderSpec { radius, height }) => {
             positive("shape.radius", *radius)?;
             positive("shape.height", *height)?;
         }
@@ -217,10 +217,10 @@ pub fn network_kind(n: &NetworkSpec) -> &'static str {
 
 fn shape_kind(s: &ShapeSpec) -> &'static str {
     match s {
-        ShapeSpec::Box { .. } => "box",
-        ShapeSpec::Sphere { .. } => "sphere",
-        ShapeSpec::Cylinder { .. } => "cylinder",
-        ShapeSpec::Rectangle { .. } => "rectangle",
-        ShapeSpec::Disk { .. } => "disk",
+        ShapeSpec::Box(_) => "box",
+        ShapeSpec::Sphere(_) => "sphere",
+        ShapeSpec::Cylinder(_) => "cylinder",
+        ShapeSpec::Rectangle(_) => "rectangle",
+        ShapeSpec::Disk(_) => "disk",
     }
 }

@@ -7,7 +7,9 @@
 //! layering), which is what the paper's moving sampling window achieves. Proposals
 //! are drawn in a grid of cells of side minL/sqrt3 (at most one node each): a point
 //! is uniform in a uniformly chosen *candidate* cell, and cells proven fully covered
-//! by the exclusion spheres of their neighbours leave the candidate list. Rejected
+//! by the exclusion spheres of their neighbours leave the candidate list; a cell
+//! that rejected a proposal is split into eight subcells, of which those proven
+//! covered are dropped. Rejected
 //! proposals never bias RSA, so restricting proposals to a superset of the free
 //! space leaves the statistics exact while keeping the cost linear in N up to close
 //! to jamming. Hand-written because no crate does RSA with cell lists.
@@ -71,7 +73,9 @@ impl RandomParams {
                 format!("asks for no node at all in an object of volume {v}"),
             ));
         }
-        if nd3 > JAMMING_N_D3 {
+        // small objects fluctuate: allow three standard deviations of the count
+        let jam_count = JAMMING_N_D3 * v / self.min_distance.powi(3);
+        if nd3 > JAMMING_N_D3 * (1.0 + 3.0 / jam_count.max(1.0).sqrt()) {
             let reachable = (JAMMING_N_D3 * v / self.min_distance.powi(3)).floor();
             return Err(Error::invalid(
                 self.count_field(),
@@ -168,23 +172,24 @@ fn rsa(shape: &Shape, p: &RandomParams, target: usize, ctl: &Control) -> Result<
 
     let mut occupant = vec![u32::MAX; ncell];
     // candidates at two levels: whole cells (level 0, the list `cand`) and the
-    // 4^3 subcells of cells that failed once (level 1). An entry packs the cell
+    // 2^3 subcells of cells that failed once (level 1; 4^3 measured slower: the
+    // refinement tests cost more than the finer subcells save). An entry packs the cell
     // index and the subcell; sampling is uniform by volume.
     let mut levels: [Vec<u64>; 2] = [cand.into_iter().map(u64::from).collect(), Vec::new()];
-    const WEIGHT: [usize; 2] = [64, 1];
-    const BITS: [u32; 2] = [0, 6];
-    let sides = [side, side / 4.0];
+    const WEIGHT: [usize; 2] = [8, 1];
+    const BITS: [u32; 2] = [0, 3];
+    let sides = [side, side / 2.0];
     let entry_box = |level: usize, e: u64| -> (usize, Vec3) {
         let e = e & !TESTED;
         let c = (e >> BITS[level]) as usize;
         let mut l = cell_lo(c);
         if level == 1 {
-            let b = (e & 63) as usize;
+            let b = (e & 7) as usize;
             let q = sides[1];
             l = [
-                l[0] + (b % 4) as f64 * q,
-                l[1] + ((b / 4) % 4) as f64 * q,
-                l[2] + (b / 16) as f64 * q,
+                l[0] + (b & 1) as f64 * q,
+                l[1] + ((b >> 1) & 1) as f64 * q,
+                l[2] + (b >> 2) as f64 * q,
             ];
         }
         (c, l)
@@ -280,8 +285,8 @@ fn rsa(shape: &Shape, p: &RandomParams, target: usize, ctl: &Control) -> Result<
         if level == 0 {
             // refine into the subcells not proven covered
             levels[0].swap_remove(slot);
-            for k in 0..64u64 {
-                let child = (entry << 6) | k;
+            for k in 0..8u64 {
+                let child = (entry << 3) | k;
                 let (_, klo) = entry_box(1, child);
                 if !covered(&klo, sides[1], 0, &neigh, min2) {
                     levels[1].push(child);
@@ -439,7 +444,7 @@ mod tests {
 
     #[test]
     fn unreachable_counts_are_refused_with_the_reachable_count() {
-        let shape = cube(5.0);
+        let shape = cube(8.0);
         let Err(e) = build(&shape, &params(1, Count::Density(1.6)), &Control::silent()) else {
             panic!("beyond the jamming limit")
         };
@@ -448,10 +453,10 @@ mod tests {
         // just under the jamming limit: RSA cannot reach it in practice either
         let Err(e) = build(
             &shape,
-            &params(1, Count::Density(1.432)),
+            &params(1, Count::Density(1.425)),
             &Control::silent(),
         ) else {
-            panic!("n minL^3 = 0.733 is beyond what RSA reaches in practice")
+            panic!("n minL^3 = 0.7296 is beyond what RSA reaches in practice")
         };
         assert!(e.message().contains("jammed"), "{e}");
     }
