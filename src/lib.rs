@@ -5,12 +5,16 @@
 //! progress callback and a cancel flag. See `ARCHITECTURE.md` for the map and
 //! `../shared/docs/physics.md` for the physics each module cites.
 
+// Index loops mirror the formulas of physics.md; iterator chains would hide them.
+#![allow(clippy::needless_range_loop)]
+
 pub mod control;
 pub mod error;
 pub mod geometry;
 pub mod job;
 pub mod network;
 pub mod scenes;
+pub mod solve;
 pub mod theory;
 
 pub use control::{Control, Progress};

@@ -105,8 +105,21 @@ pub fn compute(net: &Network) -> NetworkStats {
 /// Nodes whose springs do not span the space: their directions' scatter matrix
 /// sum n n^T has a (numerically) zero determinant relative to its trace.
 pub fn floppy_nodes(net: &Network) -> Vec<u32> {
+    floppy_nodes_given(net, &|_, _| false)
+}
+
+/// Floppy nodes when the dofs for which `fixed(node, component)` holds are
+/// constrained: a constrained direction counts as a spring along it.
+pub fn floppy_nodes_given(net: &Network, fixed: &dyn Fn(usize, usize) -> bool) -> Vec<u32> {
     let d = net.dim;
     let mut scatter = vec![[0.0f64; 6]; net.nodes()]; // xx yy zz xy xz yz
+    for (v, m) in scatter.iter_mut().enumerate() {
+        for c in 0..d {
+            if fixed(v, c) {
+                m[c] += 1.0;
+            }
+        }
+    }
     for s in 0..net.springs.len() {
         let (i, j) = (net.springs.i[s] as usize, net.springs.j[s] as usize);
         let r = sub(&net.pos[j], &net.pos[i]);

@@ -1,0 +1,414 @@
+//! Smoothed-aggregation algebraic multigrid (Vanek, Mandel, Brezina), used as the
+//! preconditioner of conjugate gradients. The near-null space is the rigid-body
+//! modes (6 in 3D, 3 in 2D) restricted to the free dofs, so random networks
+//! coarsen as well as lattices. Per level: greedy aggregation of the block (node)
+//! graph, a tentative prolongator from a per-aggregate orthonormalisation of the
+//! near-null space, one damped-Jacobi smoothing step P = (I - w D^-1 A) P_tent,
+//! the Galerkin product A_c = P^T A P, and a Chebyshev smoother. The coarsest level
+//! is solved by dense Cholesky. Hand-written: no maintained Rust crate offers SA-AMG
+//! for systems with a near-null space.
+
+use rayon::prelude::*;
+
+use crate::control::Control;
+use crate::error::{Error, Result};
+use crate::network::Network;
+use crate::solve::assemble::DofMap;
+use crate::solve::cg::Preconditioner;
+use crate::solve::csr::Csr;
+
+const COARSEST: usize = 800;
+const MAX_LEVELS: usize = 12;
+const CHEBYSHEV_DEGREE: usize = 3;
+const NONE: u32 = u32::MAX;
+
+struct Level {
+    a: Csr,
+    /// Prolongator to this level from the next coarser one (fine x coarse).
+    p: Csr,
+    r: Csr,
+    inv_diag: Vec<f64>,
+    /// Upper bound of the spectrum of D^-1 A.
+    lmax: f64,
+}
+
+pub struct Amg {
+    levels: Vec<Level>,
+    coarsest: Csr,
+    coarse_factor: nalgebra::Cholesky<f64, nalgebra::Dyn>,
+}
+
+impl Amg {
+    pub fn levels(&self) -> usize {
+        self.levels.len() + 1
+    }
+
+    /// Unknowns per level, finest first.
+    pub fn sizes(&self) -> Vec<usize> {
+        let mut v: Vec<usize> = self.levels.iter().map(|l| l.a.nrows).collect();
+        v.push(self.coarsest.nrows);
+        v
+    }
+
+    pub fn new(net: &Network, dofs: &DofMap, a: &Csr, ctl: &Control) -> Result<Self> {
+        let d = net.dim;
+        let m = if d == 3 { 6 } else { 3 };
+        // near-null space: rigid-body modes on the free dofs
+        let mut centroid = [0.0; 3];
+        for p in &net.pos {
+            for k in 0..3 {
+                centroid[k] += p[k] / net.nodes() as f64;
+            }
+        }
+        let mut b = vec![0.0; a.nrows * m];
+        let mut node: Vec<u32> = Vec::with_capacity(a.nrows);
+        for (i, &dof) in dofs.dof.iter().enumerate() {
+            let v = dof as usize / d;
+            let c = dof as usize % d;
+            node.push(v as u32);
+            let x = [
+                net.pos[v][0] - centroid[0],
+                net.pos[v][1] - centroid[1],
+                net.pos[v][2] - centroid[2],
+            ];
+            let row = &mut b[i * m..(i + 1) * m];
+            row[c] = 1.0;
+            if d == 3 {
+                // columns 3..6: rotations about x, y, z (omega x r)
+                match c {
+                    0 => {
+                        row[4] = x[2];
+                        row[5] = -x[1];
+                    }
+                    1 => {
+                        row[3] = -x[2];
+                        row[5] = x[0];
+                    }
+                    _ => {
+                        row[3] = x[1];
+                        row[4] = -x[0];
+                    }
+                }
+            } else if c == 0 {
+                row[2] = -x[1];
+            } else {
+                row[2] = x[0];
+            }
+        }
+        let mut levels = Vec::new();
+        let mut a = a.clone();
+        while a.nrows > COARSEST && levels.len() < MAX_LEVELS {
+            ctl.check()?;
+            ctl.stage("setup", levels.len() as f64 / 8.0);
+            let inv_diag: Vec<f64> = a
+                .diagonal()
+                .iter()
+                .map(|&x| if x > 0.0 { 1.0 / x } else { 0.0 })
+                .collect();
+            if a.diagonal().iter().any(|&x| x.is_nan() || x <= 0.0) {
+                return Err(Error::failed(
+                    "setup",
+                    "a free degree of freedom has no stiffness: the network is floppy there",
+                ));
+            }
+            let lmax = spectral_radius(&a, &inv_diag) * 1.05;
+            let agg = aggregate(&a, &node);
+            let naggs = agg.iter().map(|&x| x as usize + 1).max().unwrap_or(0);
+            let (p_tent, b_coarse, coarse_node) = tentative(&agg, naggs, &b, m);
+            if p_tent.ncols >= a.nrows {
+                break; // no coarsening possible
+            }
+            let p = smooth_prolongator(&a, &inv_diag, lmax, &p_tent);
+            let r = p.transpose();
+            let ac = r.mul(&a.mul(&p));
+            let next = ac;
+            levels.push(Level {
+                a: std::mem::take(&mut a),
+                p,
+                r,
+                inv_diag,
+                lmax,
+            });
+            a = next;
+            b = b_coarse;
+            node = coarse_node;
+        }
+        let n = a.nrows;
+        let mut dense = nalgebra::DMatrix::<f64>::zeros(n, n);
+        for i in 0..n {
+            let (c, v) = a.row(i);
+            for (&j, &x) in c.iter().zip(v) {
+                dense[(i, j as usize)] = x;
+            }
+        }
+        let coarse_factor = nalgebra::Cholesky::new(dense).ok_or_else(|| {
+            Error::failed(
+                "setup",
+                "the coarsest multigrid operator is not positive definite: the network has a floppy mode or an unconstrained rigid-body motion",
+            )
+        })?;
+        Ok(Amg {
+            levels,
+            coarsest: a,
+            coarse_factor,
+        })
+    }
+
+    fn cycle(&self, l: usize, b: &[f64], x: &mut [f64]) {
+        if l == self.levels.len() {
+            let v = self
+                .coarse_factor
+                .solve(&nalgebra::DVector::from_column_slice(b));
+            x.copy_from_slice(v.as_slice());
+            return;
+        }
+        let lev = &self.levels[l];
+        x.iter_mut().for_each(|v| *v = 0.0);
+        chebyshev(lev, b, x);
+        let mut ax = vec![0.0; b.len()];
+        lev.a.mul_vec(x, &mut ax);
+        let r: Vec<f64> = b.iter().zip(&ax).map(|(p, q)| p - q).collect();
+        let mut bc = vec![0.0; lev.r.nrows];
+        lev.r.mul_vec(&r, &mut bc);
+        let mut xc = vec![0.0; bc.len()];
+        self.cycle(l + 1, &bc, &mut xc);
+        let mut corr = vec![0.0; b.len()];
+        lev.p.mul_vec(&xc, &mut corr);
+        x.iter_mut().zip(&corr).for_each(|(a, c)| *a += c);
+        chebyshev(lev, b, x);
+    }
+
+    /// Memory of the hierarchy (bytes).
+    pub fn memory_bytes(&self) -> usize {
+        self.levels
+            .iter()
+            .map(|l| l.a.memory_bytes() + l.p.memory_bytes() + l.r.memory_bytes())
+            .sum::<usize>()
+            + self.coarsest.nrows * self.coarsest.nrows * 8
+    }
+}
+
+impl Preconditioner for Amg {
+    fn apply(&self, r: &[f64], z: &mut [f64]) {
+        self.cycle(0, r, z);
+    }
+}
+
+/// Chebyshev smoothing of A x = b on [lmax/30, lmax] of D^-1 A, from the current x.
+fn chebyshev(lev: &Level, b: &[f64], x: &mut [f64]) {
+    let n = b.len();
+    let (lmax, lmin) = (lev.lmax, lev.lmax / 30.0);
+    let theta = 0.5 * (lmax + lmin);
+    let delta = 0.5 * (lmax - lmin);
+    let sigma = theta / delta;
+    let mut rho = 1.0 / sigma;
+    let mut ax = vec![0.0; n];
+    lev.a.mul_vec(x, &mut ax);
+    let mut r: Vec<f64> = b.iter().zip(&ax).map(|(p, q)| p - q).collect();
+    let mut dvec: Vec<f64> = r
+        .iter()
+        .zip(&lev.inv_diag)
+        .map(|(ri, di)| ri * di / theta)
+        .collect();
+    for k in 0..CHEBYSHEV_DEGREE {
+        x.iter_mut().zip(&dvec).for_each(|(xi, di)| *xi += di);
+        if k + 1 == CHEBYSHEV_DEGREE {
+            break;
+        }
+        lev.a.mul_vec(&dvec, &mut ax);
+        r.iter_mut().zip(&ax).for_each(|(ri, a)| *ri -= a);
+        let rho_new = 1.0 / (2.0 * sigma - rho);
+        let c1 = rho_new * rho;
+        let c2 = 2.0 * rho_new / delta;
+        dvec.par_iter_mut()
+            .zip(r.par_iter())
+            .zip(lev.inv_diag.par_iter())
+            .for_each(|((di, ri), inv)| *di = c1 * *di + c2 * ri * inv);
+        rho = rho_new;
+    }
+}
+
+/// Largest eigenvalue of D^-1 A by power iteration (15 steps, deterministic start).
+fn spectral_radius(a: &Csr, inv_diag: &[f64]) -> f64 {
+    let n = a.nrows;
+    let mut v: Vec<f64> = (0..n)
+        .map(|i| 1.0 + ((i * 7919) % 101) as f64 / 101.0)
+        .collect();
+    let mut w = vec![0.0; n];
+    let mut lambda = 1.0;
+    for _ in 0..15 {
+        let nv = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        v.iter_mut().for_each(|x| *x /= nv);
+        a.mul_vec(&v, &mut w);
+        w.iter_mut().zip(inv_diag).for_each(|(x, d)| *x *= d);
+        lambda = w.iter().map(|x| x * x).sum::<f64>().sqrt();
+        std::mem::swap(&mut v, &mut w);
+    }
+    lambda
+}
+
+/// Greedy aggregation of the block graph (rows grouped by `node`): a root and all
+/// its free neighbours, then stragglers join a neighbouring aggregate, then the
+/// rest form their own. Returns the aggregate of every row.
+fn aggregate(a: &Csr, node: &[u32]) -> Vec<u32> {
+    let nn = node.iter().map(|&x| x as usize + 1).max().unwrap_or(0);
+    // block graph: rows of each node, then neighbour nodes
+    let mut first = vec![NONE; nn];
+    for (r, &v) in node.iter().enumerate() {
+        if first[v as usize] == NONE {
+            first[v as usize] = r as u32;
+        }
+    }
+    let mut mark = vec![NONE; nn];
+    let mut adj_ptr = vec![0usize; nn + 1];
+    let mut adj: Vec<u32> = Vec::new();
+    for v in 0..nn {
+        let r = first[v];
+        if r != NONE {
+            // all rows of a node share one block pattern: its first row suffices
+            let (cols, _) = a.row(r as usize);
+            for &c in cols {
+                let w = node[c as usize];
+                if w as usize != v && mark[w as usize] != v as u32 {
+                    mark[w as usize] = v as u32;
+                    adj.push(w);
+                }
+            }
+        }
+        adj_ptr[v + 1] = adj.len();
+    }
+    let nbrs = |v: usize| &adj[adj_ptr[v]..adj_ptr[v + 1]];
+    let mut agg = vec![NONE; nn];
+    let mut count = 0u32;
+    for v in 0..nn {
+        if first[v] == NONE || agg[v] != NONE {
+            continue;
+        }
+        if nbrs(v).iter().all(|&w| agg[w as usize] == NONE) {
+            agg[v] = count;
+            for &w in nbrs(v) {
+                agg[w as usize] = count;
+            }
+            count += 1;
+        }
+    }
+    let phase1 = agg.clone();
+    for v in 0..nn {
+        if first[v] == NONE || agg[v] != NONE {
+            continue;
+        }
+        if let Some(&w) = nbrs(v).iter().find(|&&w| phase1[w as usize] != NONE) {
+            agg[v] = phase1[w as usize];
+        }
+    }
+    for v in 0..nn {
+        if first[v] == NONE || agg[v] != NONE {
+            continue;
+        }
+        agg[v] = count;
+        for &w in nbrs(v) {
+            if agg[w as usize] == NONE {
+                agg[w as usize] = count;
+            }
+        }
+        count += 1;
+    }
+    node.iter().map(|&v| agg[v as usize]).collect()
+}
+
+/// Tentative prolongator: per aggregate, an orthonormal basis (modified
+/// Gram-Schmidt with rank detection) of the near-null space restricted to its rows.
+/// Returns (P_tent, coarse near-null space, coarse node of each coarse dof).
+fn tentative(agg: &[u32], naggs: usize, b: &[f64], m: usize) -> (Csr, Vec<f64>, Vec<u32>) {
+    let n = agg.len();
+    let mut rows_of: Vec<Vec<u32>> = vec![Vec::new(); naggs];
+    for (r, &g) in agg.iter().enumerate() {
+        rows_of[g as usize].push(r as u32);
+    }
+    // per fine row: (coarse col, value) entries
+    let mut entries: Vec<Vec<(u32, f64)>> = vec![Vec::new(); n];
+    let mut bc: Vec<f64> = Vec::new();
+    let mut coarse_node = Vec::new();
+    let mut ncoarse = 0u32;
+    for (g, rows) in rows_of.iter().enumerate() {
+        let k = rows.len();
+        let mut q: Vec<Vec<f64>> = Vec::new();
+        let mut rmat: Vec<Vec<f64>> = Vec::new(); // rows of R for accepted columns
+        for col in 0..m {
+            let mut v: Vec<f64> = rows.iter().map(|&r| b[r as usize * m + col]).collect();
+            let orig = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let mut coeffs = Vec::with_capacity(q.len());
+            for qi in &q {
+                let c: f64 = qi.iter().zip(&v).map(|(a, b)| a * b).sum();
+                v.iter_mut().zip(qi).for_each(|(x, y)| *x -= c * y);
+                coeffs.push(c);
+            }
+            // record the projections on the accepted basis for the coarse B
+            for (ri, c) in rmat.iter_mut().zip(&coeffs) {
+                ri[col] = *c;
+            }
+            let nv = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if nv > 1e-10 * orig.max(1e-300) && q.len() < k {
+                v.iter_mut().for_each(|x| *x /= nv);
+                q.push(v);
+                let mut row = vec![0.0; m];
+                row[col] = nv;
+                rmat.push(row);
+            }
+        }
+        for (j, qj) in q.iter().enumerate() {
+            for (t, &r) in rows.iter().enumerate() {
+                entries[r as usize].push((ncoarse + j as u32, qj[t]));
+            }
+        }
+        for row in &rmat {
+            bc.extend_from_slice(row);
+            coarse_node.push(g as u32);
+        }
+        ncoarse += q.len() as u32;
+    }
+    let mut row_ptr = vec![0usize];
+    let mut col = Vec::new();
+    let mut val = Vec::new();
+    for e in entries {
+        for (c, v) in e {
+            col.push(c);
+            val.push(v);
+        }
+        row_ptr.push(col.len());
+    }
+    (
+        Csr {
+            nrows: n,
+            ncols: ncoarse as usize,
+            row_ptr,
+            col,
+            val,
+        },
+        bc,
+        coarse_node,
+    )
+}
+
+/// P = P_tent - w D^-1 A P_tent with w = 4 / (3 lmax).
+fn smooth_prolongator(a: &Csr, inv_diag: &[f64], lmax: f64, p_tent: &Csr) -> Csr {
+    let w = 4.0 / (3.0 * lmax);
+    let mut ap = a.mul(p_tent);
+    for r in 0..ap.nrows {
+        let (s, e) = (ap.row_ptr[r], ap.row_ptr[r + 1]);
+        let scale = -w * inv_diag[r];
+        for p in s..e {
+            ap.val[p] *= scale;
+        }
+        // add P_tent's row (its columns are a subset of AP's row)
+        let (tc, tv) = p_tent.row(r);
+        let mut p = s;
+        for (&c, &v) in tc.iter().zip(tv) {
+            while ap.col[p] != c {
+                p += 1;
+            }
+            ap.val[p] += v;
+        }
+    }
+    ap
+}

@@ -1,0 +1,276 @@
+//! Stiffness of the free degrees of freedom, assembled straight into CSR: the
+//! pattern is built once from the node adjacency (no triplet list), each spring
+//! remembers where its off-diagonal blocks sit, and values are refilled in place
+//! when k or the state changes. Also the spring forces of a displacement field.
+
+use crate::geometry::sub;
+use crate::network::Network;
+use crate::solve::bc::BoundaryConditions;
+use crate::solve::csr::Csr;
+
+pub const NONE: u32 = u32::MAX;
+
+/// Numbering of the free dofs (dof = dim * node + component).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DofMap {
+    pub dim: usize,
+    /// Per dof: its free index, or NONE when prescribed.
+    pub free: Vec<u32>,
+    /// Per free index: its dof.
+    pub dof: Vec<u32>,
+}
+
+impl DofMap {
+    pub fn new(bc: &BoundaryConditions) -> Self {
+        let mut free = vec![NONE; bc.fixed.len()];
+        let mut dof = Vec::new();
+        for (d, &fixed) in bc.fixed.iter().enumerate() {
+            if !fixed {
+                free[d] = dof.len() as u32;
+                dof.push(d as u32);
+            }
+        }
+        DofMap {
+            dim: bc.dim,
+            free,
+            dof,
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.dof.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.dof.is_empty()
+    }
+
+    pub fn node_of(&self, free_index: usize) -> u32 {
+        self.dof[free_index] / self.dim as u32
+    }
+
+    fn nfree(&self, node: usize) -> u32 {
+        (0..self.dim)
+            .filter(|&c| self.free[self.dim * node + c] != NONE)
+            .count() as u32
+    }
+
+    /// Gather the free entries of a full dof vector.
+    pub fn gather(&self, full: &[f64]) -> Vec<f64> {
+        self.dof.iter().map(|&d| full[d as usize]).collect()
+    }
+}
+
+/// The stiffness matrix of the free dofs and where each spring writes into it.
+#[derive(Debug, Clone)]
+pub struct Stiffness {
+    pub matrix: Csr,
+    /// Per spring: offset of node j's column block in node i's rows, and of i's in j's.
+    spring_pos: Vec<[u32; 2]>,
+    /// Per node: offset of its own column block in its rows.
+    diag_pos: Vec<u32>,
+    /// Per node: its first free row (NONE if it has none).
+    first_row: Vec<u32>,
+}
+
+impl Stiffness {
+    /// Build the pattern for the free dofs of `dofs` (values zero).
+    pub fn pattern(net: &Network, dofs: &DofMap) -> Self {
+        let d = net.dim;
+        let n = net.nodes();
+        let (off, adj) = net.adjacency();
+        let mut spring_pos = vec![[NONE; 2]; net.springs.len()];
+        let mut diag_pos = vec![NONE; n];
+        let mut first_row = vec![NONE; n];
+        let mut row_ptr = Vec::with_capacity(dofs.len() + 1);
+        row_ptr.push(0usize);
+        let mut col: Vec<u32> = Vec::new();
+        let mut entries: Vec<(u32, u32)> = Vec::new();
+        let mut cols_of_node: Vec<u32> = Vec::new();
+        for i in 0..n {
+            let nf = dofs.nfree(i);
+            if nf == 0 {
+                continue;
+            }
+            entries.clear();
+            entries.extend_from_slice(&adj[off[i] as usize..off[i + 1] as usize]);
+            entries.push((i as u32, NONE));
+            entries.sort_unstable();
+            cols_of_node.clear();
+            let mut last = NONE;
+            let mut last_pos = 0u32;
+            for &(m, s) in &entries {
+                let pos = if m == last {
+                    last_pos
+                } else {
+                    let p = cols_of_node.len() as u32;
+                    for c in 0..d {
+                        let f = dofs.free[d * m as usize + c];
+                        if f != NONE {
+                            cols_of_node.push(f);
+                        }
+                    }
+                    last = m;
+                    last_pos = p;
+                    p
+                };
+                if s == NONE {
+                    diag_pos[i] = pos;
+                } else {
+                    let side = if net.springs.i[s as usize] as usize == i {
+                        0
+                    } else {
+                        1
+                    };
+                    spring_pos[s as usize][side] = pos;
+                }
+            }
+            first_row[i] = (row_ptr.len() - 1) as u32;
+            for _ in 0..nf {
+                col.extend_from_slice(&cols_of_node);
+                row_ptr.push(col.len());
+            }
+        }
+        let nnz = col.len();
+        Stiffness {
+            matrix: Csr {
+                nrows: dofs.len(),
+                ncols: dofs.len(),
+                row_ptr,
+                col,
+                val: vec![0.0; nnz],
+            },
+            spring_pos,
+            diag_pos,
+            first_row,
+        }
+    }
+
+    /// Refill the values. `u` = None: the linear stiffness of the unstressed
+    /// network, sum k n n^T. `u` = Some(full dof vector): the tangent at x = X + u,
+    /// k n n^T + (f/L)(I - n n^T) with the geometric part dropped for compressed
+    /// springs (f < 0) so the tangent stays positive semi-definite.
+    pub fn fill(&mut self, net: &Network, dofs: &DofMap, u: Option<&[f64]>) {
+        let d = net.dim;
+        self.matrix.val.iter_mut().for_each(|v| *v = 0.0);
+        for s in 0..net.springs.len() {
+            let block = spring_block(net, s, u);
+            let (i, j) = (net.springs.i[s] as usize, net.springs.j[s] as usize);
+            self.add_block(dofs, d, i, i, self.diag_pos[i], &block, 1.0);
+            self.add_block(dofs, d, j, j, self.diag_pos[j], &block, 1.0);
+            self.add_block(dofs, d, i, j, self.spring_pos[s][0], &block, -1.0);
+            self.add_block(dofs, d, j, i, self.spring_pos[s][1], &block, -1.0);
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn add_block(
+        &mut self,
+        dofs: &DofMap,
+        d: usize,
+        row_node: usize,
+        col_node: usize,
+        pos: u32,
+        block: &[[f64; 3]; 3],
+        sign: f64,
+    ) {
+        if self.first_row[row_node] == NONE || pos == NONE {
+            return;
+        }
+        let mut row = self.first_row[row_node] as usize;
+        for c in 0..d {
+            if dofs.free[d * row_node + c] == NONE {
+                continue;
+            }
+            let start = self.matrix.row_ptr[row] + pos as usize;
+            let mut k = 0;
+            for e in 0..d {
+                if dofs.free[d * col_node + e] != NONE {
+                    self.matrix.val[start + k] += sign * block[c][e];
+                    k += 1;
+                }
+            }
+            row += 1;
+        }
+    }
+
+    pub fn memory_bytes(&self) -> usize {
+        self.matrix.memory_bytes() + self.spring_pos.len() * 8 + self.diag_pos.len() * 8
+    }
+}
+
+/// Spring direction, current length and tension at displacement u (or rest).
+fn spring_state(net: &Network, s: usize, u: Option<&[f64]>) -> ([f64; 3], f64, f64) {
+    let d = net.dim;
+    let (i, j) = (net.springs.i[s] as usize, net.springs.j[s] as usize);
+    let mut r = sub(&net.pos[j], &net.pos[i]);
+    if let Some(u) = u {
+        for c in 0..d {
+            r[c] += u[d * j + c] - u[d * i + c];
+        }
+    }
+    let len = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
+    let n = [r[0] / len, r[1] / len, r[2] / len];
+    let tension = net.springs.k[s] * (len - net.springs.rest[s]);
+    (n, len, tension)
+}
+
+fn spring_block(net: &Network, s: usize, u: Option<&[f64]>) -> [[f64; 3]; 3] {
+    let k = net.springs.k[s];
+    let (n, len, f) = spring_state(net, s, u);
+    let geo = if u.is_some() && f > 0.0 { f / len } else { 0.0 };
+    let mut b = [[0.0; 3]; 3];
+    for a in 0..3 {
+        for c in 0..3 {
+            let nn = n[a] * n[c];
+            b[a][c] = k * nn + geo * (if a == c { 1.0 } else { 0.0 } - nn);
+        }
+    }
+    b
+}
+
+/// Linearised spring forces of a displacement field: out = K u (full dofs), with
+/// K the stiffness of the unstressed network.
+pub fn linear_forces(net: &Network, u: &[f64], out: &mut [f64]) {
+    let d = net.dim;
+    out.iter_mut().for_each(|v| *v = 0.0);
+    for s in 0..net.springs.len() {
+        let (i, j) = (net.springs.i[s] as usize, net.springs.j[s] as usize);
+        let r = sub(&net.pos[j], &net.pos[i]);
+        let len = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
+        let mut stretch = 0.0;
+        for c in 0..d {
+            stretch += r[c] / len * (u[d * j + c] - u[d * i + c]);
+        }
+        let f = net.springs.k[s] * stretch;
+        for c in 0..d {
+            out[d * j + c] += f * r[c] / len;
+            out[d * i + c] -= f * r[c] / len;
+        }
+    }
+}
+
+/// Exact spring energy and its gradient (internal forces) at displacement u.
+pub fn energy_and_gradient(net: &Network, u: &[f64], grad: &mut [f64]) -> f64 {
+    let d = net.dim;
+    grad.iter_mut().for_each(|v| *v = 0.0);
+    let mut e = 0.0;
+    for s in 0..net.springs.len() {
+        let (i, j) = (net.springs.i[s] as usize, net.springs.j[s] as usize);
+        let (n, len, f) = spring_state(net, s, Some(u));
+        let stretch = len - net.springs.rest[s];
+        e += 0.5 * net.springs.k[s] * stretch * stretch;
+        for c in 0..d {
+            grad[d * j + c] += f * n[c];
+            grad[d * i + c] -= f * n[c];
+        }
+    }
+    e
+}
+
+/// Spring tensions at displacement u (exact, geometrically nonlinear).
+pub fn tensions(net: &Network, u: &[f64]) -> Vec<f64> {
+    (0..net.springs.len())
+        .map(|s| spring_state(net, s, Some(u)).2)
+        .collect()
+}

@@ -1,0 +1,197 @@
+//! Compressed sparse row matrices with u32 column indices (every system here has
+//! fewer than 2^32 unknowns), the products the solvers need, and a transpose.
+//! Hand-written because the solvers need exactly this layout for a parallel SpMV,
+//! Gustavson products for the multigrid triple product, and in-place value refill.
+
+use rayon::prelude::*;
+
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Csr {
+    pub nrows: usize,
+    pub ncols: usize,
+    /// Row r holds `col[row_ptr[r]..row_ptr[r + 1]]`, sorted.
+    pub row_ptr: Vec<usize>,
+    pub col: Vec<u32>,
+    pub val: Vec<f64>,
+}
+
+impl Csr {
+    pub fn nnz(&self) -> usize {
+        self.col.len()
+    }
+
+    pub fn row(&self, r: usize) -> (&[u32], &[f64]) {
+        let (a, b) = (self.row_ptr[r], self.row_ptr[r + 1]);
+        (&self.col[a..b], &self.val[a..b])
+    }
+
+    /// y = A x, rows in parallel.
+    pub fn mul_vec(&self, x: &[f64], y: &mut [f64]) {
+        y.par_chunks_mut(4096).enumerate().for_each(|(chunk, ys)| {
+            let r0 = chunk * 4096;
+            for (k, yr) in ys.iter_mut().enumerate() {
+                let r = r0 + k;
+                let (a, b) = (self.row_ptr[r], self.row_ptr[r + 1]);
+                let mut s = 0.0;
+                for p in a..b {
+                    s += self.val[p] * x[self.col[p] as usize];
+                }
+                *yr = s;
+            }
+        });
+    }
+
+    pub fn diagonal(&self) -> Vec<f64> {
+        (0..self.nrows)
+            .map(|r| {
+                let (c, v) = self.row(r);
+                c.iter()
+                    .position(|&j| j as usize == r)
+                    .map(|p| v[p])
+                    .unwrap_or(0.0)
+            })
+            .collect()
+    }
+
+    pub fn transpose(&self) -> Csr {
+        let mut count = vec![0usize; self.ncols + 1];
+        for &c in &self.col {
+            count[c as usize + 1] += 1;
+        }
+        for i in 0..self.ncols {
+            count[i + 1] += count[i];
+        }
+        let mut fill = count.clone();
+        let mut col = vec![0u32; self.nnz()];
+        let mut val = vec![0.0; self.nnz()];
+        for r in 0..self.nrows {
+            let (cs, vs) = self.row(r);
+            for (&c, &v) in cs.iter().zip(vs) {
+                let p = fill[c as usize];
+                col[p] = r as u32;
+                val[p] = v;
+                fill[c as usize] += 1;
+            }
+        }
+        Csr {
+            nrows: self.ncols,
+            ncols: self.nrows,
+            row_ptr: count,
+            col,
+            val,
+        }
+    }
+
+    /// C = A B (Gustavson, rows of C in parallel, sorted columns).
+    pub fn mul(&self, b: &Csr) -> Csr {
+        assert_eq!(self.ncols, b.nrows);
+        let chunk = 2048;
+        let parts: Vec<(Vec<usize>, Vec<u32>, Vec<f64>)> = (0..self.nrows.div_ceil(chunk))
+            .into_par_iter()
+            .map(|k| {
+                let r0 = k * chunk;
+                let r1 = (r0 + chunk).min(self.nrows);
+                let mut acc = vec![0.0f64; b.ncols];
+                let mut mark = vec![u32::MAX; b.ncols];
+                let mut lens = Vec::with_capacity(r1 - r0);
+                let mut cols = Vec::new();
+                let mut vals = Vec::new();
+                let mut touched: Vec<u32> = Vec::new();
+                for r in r0..r1 {
+                    touched.clear();
+                    let (ac, av) = self.row(r);
+                    for (&k, &a) in ac.iter().zip(av) {
+                        let (bc, bv) = b.row(k as usize);
+                        for (&c, &bval) in bc.iter().zip(bv) {
+                            if mark[c as usize] != r as u32 {
+                                mark[c as usize] = r as u32;
+                                acc[c as usize] = 0.0;
+                                touched.push(c);
+                            }
+                            acc[c as usize] += a * bval;
+                        }
+                    }
+                    touched.sort_unstable();
+                    for &c in &touched {
+                        cols.push(c);
+                        vals.push(acc[c as usize]);
+                    }
+                    lens.push(touched.len());
+                }
+                (lens, cols, vals)
+            })
+            .collect();
+        let mut row_ptr = Vec::with_capacity(self.nrows + 1);
+        row_ptr.push(0);
+        let total: usize = parts.iter().map(|p| p.1.len()).sum();
+        let mut col = Vec::with_capacity(total);
+        let mut val = Vec::with_capacity(total);
+        for (lens, c, v) in parts {
+            for l in lens {
+                row_ptr.push(row_ptr.last().unwrap() + l);
+            }
+            col.extend(c);
+            val.extend(v);
+        }
+        Csr {
+            nrows: self.nrows,
+            ncols: b.ncols,
+            row_ptr,
+            col,
+            val,
+        }
+    }
+
+    /// Bytes held.
+    pub fn memory_bytes(&self) -> usize {
+        self.row_ptr.len() * 8 + self.col.len() * 4 + self.val.len() * 8
+    }
+}
+
+pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.par_chunks(8192)
+        .zip(b.par_chunks(8192))
+        .map(|(x, y)| x.iter().zip(y).map(|(p, q)| p * q).sum::<f64>())
+        .sum()
+}
+
+pub fn norm(a: &[f64]) -> f64 {
+    dot(a, a).sqrt()
+}
+
+/// y += alpha x
+pub fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
+    y.par_chunks_mut(8192)
+        .zip(x.par_chunks(8192))
+        .for_each(|(ys, xs)| ys.iter_mut().zip(xs).for_each(|(y, x)| *y += alpha * x));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn small() -> Csr {
+        // [[2, 1, 0], [0, 3, 4]]
+        Csr {
+            nrows: 2,
+            ncols: 3,
+            row_ptr: vec![0, 2, 4],
+            col: vec![0, 1, 1, 2],
+            val: vec![2.0, 1.0, 3.0, 4.0],
+        }
+    }
+
+    #[test]
+    fn products_and_transpose() {
+        let a = small();
+        let mut y = vec![0.0; 2];
+        a.mul_vec(&[1.0, 1.0, 1.0], &mut y);
+        assert_eq!(y, vec![3.0, 7.0]);
+        let at = a.transpose();
+        assert_eq!(at.nrows, 3);
+        let ata = at.mul(&a);
+        // A^T A = [[4, 2, 0], [2, 10, 12], [0, 12, 16]]
+        assert_eq!(ata.row_ptr, vec![0, 2, 5, 7]);
+        assert_eq!(ata.val, vec![4.0, 2.0, 2.0, 10.0, 12.0, 12.0, 16.0]);
+    }
+}

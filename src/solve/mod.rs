@@ -1,0 +1,303 @@
+//! Static equilibrium of a spring network under boundary conditions.
+//!
+//! `bc.rs` boundary conditions and node sets; `assemble.rs` the stiffness of the
+//! free dofs straight into CSR (`csr.rs`); the linear solvers `direct.rs` (faer
+//! Cholesky, `ordering.rs` nested dissection), `cg.rs` (block-Jacobi PCG) and
+//! `amg.rs` (smoothed-aggregation multigrid PCG); `nonlinear.rs` Newton with line
+//! search and load stepping; `checks.rs` refuses singular systems up front.
+
+pub mod amg;
+pub mod assemble;
+pub mod bc;
+pub mod cg;
+pub mod checks;
+pub mod csr;
+pub mod direct;
+pub mod nonlinear;
+pub mod ordering;
+
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use crate::control::Control;
+use crate::error::{Error, Result};
+use crate::network::Network;
+use assemble::{linear_forces, DofMap, Stiffness};
+use bc::BoundaryConditions;
+use csr::{norm, Csr};
+
+/// Which linear solver to run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// Direct up to `DIRECT_LIMIT` unknowns, multigrid above.
+    #[default]
+    Auto,
+    Direct,
+    Cg,
+    Multigrid,
+}
+
+/// Unknowns up to which `auto` picks the direct solver (3D fill grows as n^(4/3)).
+pub const DIRECT_LIMIT: usize = 150_000;
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SolverOptions {
+    /// `auto` | `direct` | `cg` | `multigrid`.
+    pub method: Method,
+    /// Relative residual ||b - A x|| / ||b|| to reach (iterative solvers).
+    pub tolerance: f64,
+    /// Iteration cap of the iterative solvers.
+    pub max_iterations: usize,
+}
+
+impl Default for SolverOptions {
+    fn default() -> Self {
+        SolverOptions {
+            method: Method::Auto,
+            tolerance: 1e-10,
+            max_iterations: 20_000,
+        }
+    }
+}
+
+/// What a solve did.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SolveReport {
+    /// The method that ran (`direct`, `cg`, `multigrid`).
+    pub method: &'static str,
+    /// Free unknowns.
+    pub unknowns: usize,
+    /// Nonzeros of the stiffness matrix.
+    pub nonzeros: usize,
+    /// Iterations (0 for direct).
+    pub iterations: usize,
+    /// Final ||b - A x|| / ||b||, computed afresh.
+    pub relative_residual: f64,
+    /// Assembly seconds.
+    pub assemble_seconds: f64,
+    /// Factorisation or hierarchy set-up seconds.
+    pub setup_seconds: f64,
+    /// Solve seconds.
+    pub solve_seconds: f64,
+    /// Multigrid levels or Cholesky factor entries, when relevant.
+    pub levels: Option<usize>,
+    pub factor_nonzeros: Option<usize>,
+}
+
+/// A prepared linear solver for one matrix; solves any number of load cases.
+pub enum Prepared {
+    Direct(Box<direct::Direct>),
+    Cg(cg::BlockJacobi),
+    Multigrid(Box<amg::Amg>),
+}
+
+impl Prepared {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Prepared::Direct(_) => "direct",
+            Prepared::Cg(_) => "cg",
+            Prepared::Multigrid(_) => "multigrid",
+        }
+    }
+}
+
+/// The linear system of a network under boundary conditions, with its solver.
+pub struct LinearSystem {
+    pub dofs: DofMap,
+    pub stiffness: Stiffness,
+    pub prepared: Prepared,
+    pub options: SolverOptions,
+    pub assemble_seconds: f64,
+    pub setup_seconds: f64,
+}
+
+impl LinearSystem {
+    /// Check, assemble and prepare the solver (factorise / build the hierarchy).
+    pub fn new(
+        net: &Network,
+        bc: &BoundaryConditions,
+        options: &SolverOptions,
+        ctl: &Control,
+    ) -> Result<Self> {
+        checks::check_solvable(net, bc)?;
+        let t = Instant::now();
+        let dofs = DofMap::new(bc);
+        if dofs.is_empty() {
+            return Err(Error::failed(
+                "solve",
+                "every degree of freedom is prescribed",
+            ));
+        }
+        let mut stiffness = Stiffness::pattern(net, &dofs);
+        stiffness.fill(net, &dofs, None);
+        let assemble_seconds = t.elapsed().as_secs_f64();
+        ctl.stage("assemble", 1.0);
+        ctl.check()?;
+        let t = Instant::now();
+        let prepared = prepare(net, &dofs, &stiffness.matrix, options, ctl)?;
+        Ok(LinearSystem {
+            dofs,
+            stiffness,
+            prepared,
+            options: *options,
+            assemble_seconds,
+            setup_seconds: t.elapsed().as_secs_f64(),
+        })
+    }
+
+    /// Right-hand side of the free dofs: f - K u_prescribed.
+    pub fn rhs(&self, net: &Network, bc: &BoundaryConditions) -> Vec<f64> {
+        let mut up = vec![0.0; bc.fixed.len()];
+        for (d, &f) in bc.fixed.iter().enumerate() {
+            if f {
+                up[d] = bc.value[d];
+            }
+        }
+        let mut ku = vec![0.0; up.len()];
+        linear_forces(net, &up, &mut ku);
+        self.dofs
+            .dof
+            .iter()
+            .map(|&d| bc.force[d as usize] - ku[d as usize])
+            .collect()
+    }
+
+    /// Solve one load case; returns the full displacement vector (prescribed
+    /// values included) and the report.
+    pub fn solve(
+        &self,
+        net: &Network,
+        bc: &BoundaryConditions,
+        ctl: &Control,
+    ) -> Result<(Vec<f64>, SolveReport)> {
+        let b = self.rhs(net, bc);
+        let t = Instant::now();
+        let (x, iterations) = solve_prepared(
+            &self.prepared,
+            &self.stiffness.matrix,
+            &b,
+            &self.options,
+            ctl,
+        )?;
+        let solve_seconds = t.elapsed().as_secs_f64();
+        let relative_residual = relative_residual(&self.stiffness.matrix, &x, &b);
+        if !relative_residual.is_finite() || x.iter().any(|v| !v.is_finite()) {
+            return Err(Error::failed("solve", "the solution is not finite"));
+        }
+        let mut u = vec![0.0; bc.fixed.len()];
+        for (d, &f) in bc.fixed.iter().enumerate() {
+            if f {
+                u[d] = bc.value[d];
+            }
+        }
+        for (i, &d) in self.dofs.dof.iter().enumerate() {
+            u[d as usize] = x[i];
+        }
+        let report = SolveReport {
+            method: self.prepared.name(),
+            unknowns: self.dofs.len(),
+            nonzeros: self.stiffness.matrix.nnz(),
+            iterations,
+            relative_residual,
+            assemble_seconds: self.assemble_seconds,
+            setup_seconds: self.setup_seconds,
+            solve_seconds,
+            levels: match &self.prepared {
+                Prepared::Multigrid(m) => Some(m.levels()),
+                _ => None,
+            },
+            factor_nonzeros: match &self.prepared {
+                Prepared::Direct(d) => Some(d.factor_nnz()),
+                _ => None,
+            },
+        };
+        Ok((u, report))
+    }
+}
+
+pub fn relative_residual(a: &Csr, x: &[f64], b: &[f64]) -> f64 {
+    let mut ax = vec![0.0; b.len()];
+    a.mul_vec(x, &mut ax);
+    let r: Vec<f64> = b.iter().zip(&ax).map(|(p, q)| p - q).collect();
+    let bn = norm(b);
+    if bn == 0.0 {
+        norm(&r)
+    } else {
+        norm(&r) / bn
+    }
+}
+
+/// Set up the chosen solver for matrix `a`.
+pub fn prepare(
+    net: &Network,
+    dofs: &DofMap,
+    a: &Csr,
+    options: &SolverOptions,
+    ctl: &Control,
+) -> Result<Prepared> {
+    let method = match options.method {
+        Method::Auto if a.nrows <= DIRECT_LIMIT => Method::Direct,
+        Method::Auto => Method::Multigrid,
+        m => m,
+    };
+    ctl.stage("setup", 0.0);
+    let p = match method {
+        Method::Direct => {
+            let mut d = direct::Direct::analyse(net, dofs, a)?;
+            ctl.check()?;
+            d.factor(a, dofs)?;
+            Prepared::Direct(Box::new(d))
+        }
+        Method::Cg => Prepared::Cg(cg::BlockJacobi::new(a, dofs)?),
+        Method::Multigrid => Prepared::Multigrid(Box::new(amg::Amg::new(net, dofs, a, ctl)?)),
+        Method::Auto => unreachable!(),
+    };
+    ctl.stage("setup", 1.0);
+    Ok(p)
+}
+
+/// Solve with a prepared solver: (x, iterations).
+pub fn solve_prepared(
+    p: &Prepared,
+    a: &Csr,
+    b: &[f64],
+    options: &SolverOptions,
+    ctl: &Control,
+) -> Result<(Vec<f64>, usize)> {
+    match p {
+        Prepared::Direct(d) => {
+            let mut x = b.to_vec();
+            d.solve_in_place(&mut x);
+            Ok((x, 0))
+        }
+        Prepared::Cg(m) => {
+            let (x, o) = cg::pcg(
+                a,
+                b,
+                m,
+                options.tolerance,
+                options.max_iterations,
+                ctl,
+                "solve",
+            )?;
+            Ok((x, o.iterations))
+        }
+        Prepared::Multigrid(m) => {
+            let (x, o) = cg::pcg(
+                a,
+                b,
+                m.as_ref(),
+                options.tolerance,
+                options.max_iterations,
+                ctl,
+                "solve",
+            )?;
+            Ok((x, o.iterations))
+        }
+    }
+}
+#[cfg(test)]
+mod tests;
