@@ -21,6 +21,8 @@ const COARSEST: usize = 800;
 const MAX_LEVELS: usize = 12;
 const CHEBYSHEV_DEGREE: usize = 3;
 const NONE: u32 = u32::MAX;
+/// Strength-of-connection threshold on coarse levels.
+const STRENGTH: f64 = 0.25;
 
 struct Level {
     a: Csr,
@@ -111,8 +113,11 @@ impl Amg {
                     "a free degree of freedom has no stiffness: the network is floppy there",
                 ));
             }
-            let lmax = spectral_radius(&a, &inv_diag) * 1.05;
-            let agg = aggregate(&a, &node);
+            let lmax = spectral_radius(&a, &inv_diag) * 1.2;
+            // every spring is a strong connection on the finest level; coarse operators
+            // are denser and keep only their strong couplings
+            let theta = if levels.is_empty() { 0.0 } else { STRENGTH };
+            let agg = aggregate(&a, &node, theta);
             let naggs = agg.iter().map(|&x| x as usize + 1).max().unwrap_or(0);
             let (p_tent, b_coarse, coarse_node) = tentative(&agg, naggs, &b, m);
             if p_tent.ncols >= a.nrows {
@@ -120,7 +125,14 @@ impl Amg {
             }
             let p = smooth_prolongator(&a, &inv_diag, lmax, &p_tent);
             let r = p.transpose();
+            let t = std::time::Instant::now();
             let ac = r.mul(&a.mul(&p));
+            if std::env::var("MSM_AMG_DEBUG").is_ok() {
+                eprintln!(
+                    "amg level {}: n {} nnz {} aggregates {} coarse n {} nnz {} P nnz {} ({:.2}s)",
+                    levels.len(), a.nrows, a.nnz(), naggs, ac.nrows, ac.nnz(), p.nnz(), t.elapsed().as_secs_f64()
+                );
+            }
             let next = ac;
             levels.push(Level {
                 a: std::mem::take(&mut a),
@@ -250,7 +262,7 @@ fn spectral_radius(a: &Csr, inv_diag: &[f64]) -> f64 {
 /// Greedy aggregation of the block graph (rows grouped by `node`): a root and all
 /// its free neighbours, then stragglers join a neighbouring aggregate, then the
 /// rest form their own. Returns the aggregate of every row.
-fn aggregate(a: &Csr, node: &[u32]) -> Vec<u32> {
+fn aggregate(a: &Csr, node: &[u32], theta: f64) -> Vec<u32> {
     let nn = node.iter().map(|&x| x as usize + 1).max().unwrap_or(0);
     // block graph: rows of each node, then neighbour nodes
     let mut first = vec![NONE; nn];
@@ -259,24 +271,47 @@ fn aggregate(a: &Csr, node: &[u32]) -> Vec<u32> {
             first[v as usize] = r as u32;
         }
     }
+    // block norms ||A_vw||_F of every block pair, then the strong neighbours:
+    // ||A_vw|| >= theta max_u ||A_vu|| (relative to the row's strongest coupling)
+    let mut rows_of: Vec<Vec<u32>> = vec![Vec::new(); nn];
+    for (r, &v) in node.iter().enumerate() {
+        rows_of[v as usize].push(r as u32);
+    }
     let mut mark = vec![NONE; nn];
+    let mut acc = vec![0.0f64; nn];
+    let mut pairs: Vec<Vec<(u32, f64)>> = vec![Vec::new(); nn];
+    for v in 0..nn {
+        let mut touched: Vec<u32> = Vec::new();
+        for &r in &rows_of[v] {
+            let (cols, vals) = a.row(r as usize);
+            for (&c, &x) in cols.iter().zip(vals) {
+                let w = node[c as usize];
+                if mark[w as usize] != v as u32 {
+                    mark[w as usize] = v as u32;
+                    acc[w as usize] = 0.0;
+                    touched.push(w);
+                }
+                acc[w as usize] += x * x;
+            }
+        }
+        for &w in &touched {
+            if w as usize != v {
+                pairs[v].push((w, acc[w as usize].sqrt()));
+            }
+        }
+    }
     let mut adj_ptr = vec![0usize; nn + 1];
     let mut adj: Vec<u32> = Vec::new();
     for v in 0..nn {
-        let r = first[v];
-        if r != NONE {
-            // all rows of a node share one block pattern: its first row suffices
-            let (cols, _) = a.row(r as usize);
-            for &c in cols {
-                let w = node[c as usize];
-                if w as usize != v && mark[w as usize] != v as u32 {
-                    mark[w as usize] = v as u32;
-                    adj.push(w);
-                }
+        let strongest = pairs[v].iter().map(|p| p.1).fold(0.0, f64::max);
+        for &(w, norm) in &pairs[v] {
+            if norm >= theta * strongest {
+                adj.push(w);
             }
         }
         adj_ptr[v + 1] = adj.len();
     }
+    drop(pairs);
     let nbrs = |v: usize| &adj[adj_ptr[v]..adj_ptr[v + 1]];
     let mut agg = vec![NONE; nn];
     let mut count = 0u32;

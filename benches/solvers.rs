@@ -1,0 +1,218 @@
+//! Linear solver benchmark: cubic s18 and random (set A) networks under uniaxial
+//! and cantilever loads, 10^3 to 10^6 nodes, for each method: time per stage,
+//! iterations, final relative residual, error against a tight reference solve and
+//! peak memory. Each row runs in its own process so its peak RSS is its own.
+//! `cargo bench --bench solvers` (`-- --quick` stops at 10^5 nodes).
+
+use std::process::Command;
+use std::time::Instant;
+
+use msm::geometry::Shape;
+use msm::network::cubic::{self, CubicParams};
+use msm::network::random::{self, Count, RandomParams};
+use msm::network::Network;
+use msm::solve::bc::{BoundaryConditions, Region};
+use msm::solve::{LinearSystem, Method, SolverOptions};
+use msm::Control;
+
+fn peak_rss_mib() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok())
+        })
+        .map(|kb| kb / 1024.0)
+        .unwrap_or(f64::NAN)
+}
+
+fn network(kind: &str, nodes: usize, aspect: f64) -> Network {
+    let ctl = Control::silent();
+    if kind == "cubic" {
+        let side = (nodes as f64 / aspect).cbrt().round().max(2.0);
+        cubic::build(
+            &Shape::Box {
+                size: [aspect * side, side, side],
+            },
+            &CubicParams {
+                spacing: 1.0,
+                s14: false,
+                corner: false,
+                density: 1.0,
+            },
+            &ctl,
+        )
+        .unwrap()
+    } else {
+        let side = (nodes as f64 / 1.29 / aspect).cbrt();
+        random::build(
+            &Shape::Box {
+                size: [aspect * side, side, side],
+            },
+            &RandomParams {
+                min_distance: 0.8,
+                max_distance: 1.5,
+                count: Count::Nodes(nodes),
+                seed: 1,
+                mass_density: 1.0,
+            },
+            &ctl,
+        )
+        .unwrap()
+    }
+}
+
+fn extent(net: &Network) -> (f64, f64) {
+    net.pos
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p[0]), b.max(p[0])))
+}
+
+fn load(net: &Network, scene: &str, range: f64) -> BoundaryConditions {
+    let mut bc = BoundaryConditions::new(net);
+    let (lo, hi) = extent(net);
+    if scene == "uniaxial" {
+        let grip = 1.5 * range;
+        for v in 0..net.nodes() as u32 {
+            let x = net.pos[v as usize][0];
+            if x < lo + grip || x > hi - grip {
+                bc.prescribe(v, 0, -0.001 * (x - lo));
+            }
+        }
+        bc.remove_rigid_modes(net);
+    } else {
+        for v in (Region::Slab {
+            axis: 0,
+            min: lo - 1.0,
+            max: lo + 0.5 * range,
+        })
+        .select(net)
+        {
+            bc.fix(v);
+        }
+        let end = Region::Slab {
+            axis: 0,
+            min: hi - 0.5 * range,
+            max: hi + 1.0,
+        }
+        .select(net);
+        for &v in &end {
+            bc.add_force(v, &[0.0, -0.1 / end.len() as f64, 0.0]);
+        }
+    }
+    bc
+}
+
+fn one(kind: &str, scene: &str, nodes: usize, method: Method) {
+    let aspect = if scene == "uniaxial" { 2.0 } else { 4.0 };
+    let net = network(kind, nodes, aspect);
+    let range = if kind == "cubic" { 2f64.sqrt() } else { 1.5 };
+    let bc = load(&net, scene, range);
+    let ctl = Control::silent();
+    let opts = SolverOptions {
+        method,
+        tolerance: 1e-8,
+        max_iterations: 100_000,
+    };
+    let sys = match LinearSystem::new(&net, &bc, &opts, &ctl) {
+        Ok(s) => s,
+        Err(e) => {
+            println!("| {kind} {scene} | {} | - | {method:?} | failed: {e} |", net.nodes());
+            return;
+        }
+    };
+    let (u, rep) = sys.solve(&net, &bc, &ctl).unwrap();
+    // a second load case on the same prepared solver
+    let mut bc2 = bc.clone();
+    bc2.force.iter_mut().for_each(|f| *f *= -2.0);
+    bc2.value.iter_mut().for_each(|v| *v *= 0.5);
+    let t = Instant::now();
+    let _ = sys.solve(&net, &bc2, &ctl).unwrap();
+    let second = t.elapsed().as_secs_f64();
+    let rss = peak_rss_mib();
+    drop(sys);
+    // reference: tight solve (direct while it fits, else multigrid to 1e-13)
+    let ref_opts = SolverOptions {
+        method: if rep.unknowns <= 200_000 {
+            Method::Direct
+        } else {
+            Method::Multigrid
+        },
+        tolerance: 1e-13,
+        max_iterations: 100_000,
+    };
+    let err = if ref_opts.method == method && method == Method::Direct {
+        0.0
+    } else {
+        let r = LinearSystem::new(&net, &bc, &ref_opts, &ctl).unwrap();
+        let (ur, _) = r.solve(&net, &bc, &ctl).unwrap();
+        let d: f64 = u.iter().zip(&ur).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+        d / ur.iter().map(|b| b * b).sum::<f64>().sqrt()
+    };
+    println!(
+        "| {kind} {scene} | {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.3} | {} | {:.1e} | {:.1e} | {:.0} |",
+        net.nodes(),
+        rep.unknowns,
+        rep.method,
+        rep.assemble_seconds,
+        rep.setup_seconds,
+        rep.solve_seconds,
+        second,
+        rep.iterations,
+        rep.relative_residual,
+        err,
+        rss
+    );
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    if let Some(i) = args.iter().position(|a| a == "--case") {
+        let parts: Vec<&str> = args[i + 1].split(':').collect();
+        let method = match parts[3] {
+            "direct" => Method::Direct,
+            "cg" => Method::Cg,
+            _ => Method::Multigrid,
+        };
+        one(parts[0], parts[1], parts[2].parse().unwrap(), method);
+        return;
+    }
+    let quick = args.iter().any(|a| a == "--quick");
+    println!("| case | nodes | unknowns | method | assemble s | setup s | solve s | 2nd load s | iterations | rel. residual | error vs reference | peak RSS MiB |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let mut cases: Vec<String> = Vec::new();
+    for kind in ["cubic", "random"] {
+        for scene in ["uniaxial", "cantilever"] {
+            for &n in &[1_000usize, 10_000, 100_000, 1_000_000] {
+                if quick && n > 100_000 {
+                    continue;
+                }
+                if kind == "random" && n > 100_000 {
+                    continue; // generating it alone takes most of a minute
+                }
+                let mut methods = vec!["multigrid"];
+                if n <= 30_000 {
+                    methods.push("direct");
+                }
+                if n <= 100_000 {
+                    methods.push("cg");
+                }
+                if n > 30_000 && n <= 100_000 && scene == "uniaxial" && kind == "cubic" {
+                    methods.push("direct");
+                }
+                for m in methods {
+                    cases.push(format!("{kind}:{scene}:{n}:{m}"));
+                }
+            }
+        }
+    }
+    let exe = std::env::current_exe().unwrap();
+    for c in cases {
+        let out = Command::new(&exe).args(["--case", &c]).output().unwrap();
+        print!("{}", String::from_utf8_lossy(&out.stdout));
+        if !out.status.success() {
+            println!("| {c} | crashed: {} |", String::from_utf8_lossy(&out.stderr).lines().last().unwrap_or(""));
+        }
+    }
+}
