@@ -118,7 +118,10 @@ fn one(kind: &str, scene: &str, nodes: usize, method: Method) {
     let sys = match LinearSystem::new(&net, &bc, &opts, &ctl) {
         Ok(s) => s,
         Err(e) => {
-            println!("| {kind} {scene} | {} | - | {method:?} | failed: {e} |", net.nodes());
+            println!(
+                "| {kind} {scene} | {} | - | {method:?} | failed: {e} |",
+                net.nodes()
+            );
             return;
         }
     };
@@ -147,7 +150,12 @@ fn one(kind: &str, scene: &str, nodes: usize, method: Method) {
     } else {
         let r = LinearSystem::new(&net, &bc, &ref_opts, &ctl).unwrap();
         let (ur, _) = r.solve(&net, &bc, &ctl).unwrap();
-        let d: f64 = u.iter().zip(&ur).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+        let d: f64 = u
+            .iter()
+            .zip(&ur)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            .sqrt();
         d / ur.iter().map(|b| b * b).sum::<f64>().sqrt()
     };
     println!(
@@ -212,7 +220,13 @@ fn main() {
         let out = Command::new(&exe).args(["--case", &c]).output().unwrap();
         print!("{}", String::from_utf8_lossy(&out.stdout));
         if !out.status.success() {
-            println!("| {c} | crashed: {} |", String::from_utf8_lossy(&out.stderr).lines().last().unwrap_or(""));
+            println!(
+                "| {c} | crashed: {} |",
+                String::from_utf8_lossy(&out.stderr)
+                    .lines()
+                    .last()
+                    .unwrap_or("")
+            );
         }
     }
 }

@@ -109,11 +109,7 @@ pub fn build(shape: &Shape, p: &RandomParams, ctl: &Control) -> Result<Network> 
     }
     p.check_reachable(shape)?;
     let target = p.target(shape);
-    let t = std::time::Instant::now();
     let placed = rsa(shape, p, target, ctl)?;
-    if std::env::var("MSM_RSA_DEBUG").is_ok() {
-        eprintln!("rsa {:.3}s", t.elapsed().as_secs_f64());
-    }
     connect(shape, p, placed, ctl)
 }
 
@@ -297,13 +293,6 @@ fn rsa(shape: &Shape, p: &RandomParams, target: usize, ctl: &Control) -> Result<
         } else {
             levels[1][slot] |= TESTED;
         }
-    }
-    if std::env::var("MSM_RSA_DEBUG").is_ok() {
-        eprintln!(
-            "rsa: {} placed, {proposals} proposals, {:?} candidates left of {ncell}",
-            pts.len(),
-            levels.iter().map(|l| l.len()).collect::<Vec<_>>()
-        );
     }
     Ok(pts)
 }

@@ -125,14 +125,7 @@ impl Amg {
             }
             let p = smooth_prolongator(&a, &inv_diag, lmax, &p_tent);
             let r = p.transpose();
-            let t = std::time::Instant::now();
             let ac = r.mul(&a.mul(&p));
-            if std::env::var("MSM_AMG_DEBUG").is_ok() {
-                eprintln!(
-                    "amg level {}: n {} nnz {} aggregates {} coarse n {} nnz {} P nnz {} ({:.2}s)",
-                    levels.len(), a.nrows, a.nnz(), naggs, ac.nrows, ac.nnz(), p.nnz(), t.elapsed().as_secs_f64()
-                );
-            }
             let next = ac;
             levels.push(Level {
                 a: std::mem::take(&mut a),

@@ -148,13 +148,14 @@ impl Stiffness {
 
     /// Refill the values. `u` = None: the linear stiffness of the unstressed
     /// network, sum k n n^T. `u` = Some(full dof vector): the tangent at x = X + u,
-    /// k n n^T + (f/L)(I - n n^T) with the geometric part dropped for compressed
-    /// springs (f < 0) so the tangent stays positive semi-definite.
-    pub fn fill(&mut self, net: &Network, dofs: &DofMap, u: Option<&[f64]>) {
+    /// k n n^T + (f/L)(I - n n^T); with `drop_compressed` the geometric part of
+    /// compressed springs (f < 0) is left out, which keeps the tangent positive
+    /// semi-definite when the exact one is not.
+    pub fn fill(&mut self, net: &Network, dofs: &DofMap, u: Option<&[f64]>, drop_compressed: bool) {
         let d = net.dim;
         self.matrix.val.iter_mut().for_each(|v| *v = 0.0);
         for s in 0..net.springs.len() {
-            let block = spring_block(net, s, u);
+            let block = spring_block(net, s, u, drop_compressed);
             let (i, j) = (net.springs.i[s] as usize, net.springs.j[s] as usize);
             self.add_block(dofs, d, i, i, self.diag_pos[i], &block, 1.0);
             self.add_block(dofs, d, j, j, self.diag_pos[j], &block, 1.0);
@@ -215,10 +216,19 @@ fn spring_state(net: &Network, s: usize, u: Option<&[f64]>) -> ([f64; 3], f64, f
     (n, len, tension)
 }
 
-fn spring_block(net: &Network, s: usize, u: Option<&[f64]>) -> [[f64; 3]; 3] {
+fn spring_block(
+    net: &Network,
+    s: usize,
+    u: Option<&[f64]>,
+    drop_compressed: bool,
+) -> [[f64; 3]; 3] {
     let k = net.springs.k[s];
     let (n, len, f) = spring_state(net, s, u);
-    let geo = if u.is_some() && f > 0.0 { f / len } else { 0.0 };
+    let geo = if u.is_none() || (drop_compressed && f < 0.0) {
+        0.0
+    } else {
+        f / len
+    };
     let mut b = [[0.0; 3]; 3];
     for a in 0..3 {
         for c in 0..3 {
@@ -251,9 +261,19 @@ pub fn linear_forces(net: &Network, u: &[f64], out: &mut [f64]) {
 }
 
 /// Exact spring energy and its gradient (internal forces) at displacement u.
-pub fn energy_and_gradient(net: &Network, u: &[f64], grad: &mut [f64]) -> f64 {
+/// `flow`, if given, receives per dof the sum of |spring force component| meeting
+/// there: the force level that sets the round-off floor of the gradient.
+pub fn energy_and_gradient(
+    net: &Network,
+    u: &[f64],
+    grad: &mut [f64],
+    mut flow: Option<&mut [f64]>,
+) -> f64 {
     let d = net.dim;
     grad.iter_mut().for_each(|v| *v = 0.0);
+    if let Some(f) = flow.as_deref_mut() {
+        f.iter_mut().for_each(|v| *v = 0.0);
+    }
     let mut e = 0.0;
     for s in 0..net.springs.len() {
         let (i, j) = (net.springs.i[s] as usize, net.springs.j[s] as usize);
@@ -263,6 +283,12 @@ pub fn energy_and_gradient(net: &Network, u: &[f64], grad: &mut [f64]) -> f64 {
         for c in 0..d {
             grad[d * j + c] += f * n[c];
             grad[d * i + c] -= f * n[c];
+        }
+        if let Some(fl) = flow.as_deref_mut() {
+            for c in 0..d {
+                fl[d * j + c] += (f * n[c]).abs();
+                fl[d * i + c] += (f * n[c]).abs();
+            }
         }
     }
     e

@@ -132,7 +132,7 @@ impl LinearSystem {
             ));
         }
         let mut stiffness = Stiffness::pattern(net, &dofs);
-        stiffness.fill(net, &dofs, None);
+        stiffness.fill(net, &dofs, None, false);
         let assemble_seconds = t.elapsed().as_secs_f64();
         ctl.stage("assemble", 1.0);
         ctl.check()?;
