@@ -98,8 +98,15 @@ impl Amg {
             }
         }
         let mut levels = Vec::new();
-        let mut a = a.clone();
-        while a.nrows > COARSEST && levels.len() < MAX_LEVELS {
+        // the finest matrix is borrowed, not copied: the caller keeps it and
+        // passes it back to `on` (level 0 stores an empty matrix)
+        let fine = a;
+        let mut owned: Option<Csr> = None;
+        loop {
+            let a: &Csr = owned.as_ref().unwrap_or(fine);
+            if a.nrows <= COARSEST || levels.len() >= MAX_LEVELS {
+                break;
+            }
             ctl.check()?;
             ctl.stage("setup", levels.len() as f64 / 8.0);
             let inv_diag: Vec<f64> = a
@@ -126,18 +133,18 @@ impl Amg {
             let p = smooth_prolongator(&a, &inv_diag, lmax, &p_tent);
             let r = p.transpose();
             let ac = r.mul(&a.mul(&p));
-            let next = ac;
             levels.push(Level {
-                a: std::mem::take(&mut a),
+                a: owned.take().unwrap_or_default(),
                 p,
                 r,
                 inv_diag,
                 lmax,
             });
-            a = next;
+            owned = Some(ac);
             b = b_coarse;
             node = coarse_node;
         }
+        let a = owned.unwrap_or_else(|| fine.clone());
         let n = a.nrows;
         let mut dense = nalgebra::DMatrix::<f64>::zeros(n, n);
         for i in 0..n {
@@ -159,7 +166,13 @@ impl Amg {
         })
     }
 
-    fn cycle(&self, l: usize, b: &[f64], x: &mut [f64]) {
+    /// The preconditioner for the finest matrix `a` (the one the hierarchy was
+    /// built from, or one close to it such as a tangent stiffness).
+    pub fn on<'a>(&'a self, a: &'a Csr) -> AmgOn<'a> {
+        AmgOn { amg: self, fine: a }
+    }
+
+    fn cycle(&self, fine: &Csr, l: usize, b: &[f64], x: &mut [f64]) {
         if l == self.levels.len() {
             let v = self
                 .coarse_factor
@@ -168,19 +181,20 @@ impl Amg {
             return;
         }
         let lev = &self.levels[l];
+        let a = if l == 0 { fine } else { &lev.a };
         x.iter_mut().for_each(|v| *v = 0.0);
-        chebyshev(lev, b, x);
+        chebyshev(a, lev, b, x);
         let mut ax = vec![0.0; b.len()];
-        lev.a.mul_vec(x, &mut ax);
+        a.mul_vec(x, &mut ax);
         let r: Vec<f64> = b.iter().zip(&ax).map(|(p, q)| p - q).collect();
         let mut bc = vec![0.0; lev.r.nrows];
         lev.r.mul_vec(&r, &mut bc);
         let mut xc = vec![0.0; bc.len()];
-        self.cycle(l + 1, &bc, &mut xc);
+        self.cycle(fine, l + 1, &bc, &mut xc);
         let mut corr = vec![0.0; b.len()];
         lev.p.mul_vec(&xc, &mut corr);
-        x.iter_mut().zip(&corr).for_each(|(a, c)| *a += c);
-        chebyshev(lev, b, x);
+        x.iter_mut().zip(&corr).for_each(|(v, c)| *v += c);
+        chebyshev(a, lev, b, x);
     }
 
     /// Memory of the hierarchy (bytes).
@@ -193,14 +207,20 @@ impl Amg {
     }
 }
 
-impl Preconditioner for Amg {
+/// A multigrid hierarchy applied to a given finest matrix.
+pub struct AmgOn<'a> {
+    amg: &'a Amg,
+    fine: &'a Csr,
+}
+
+impl Preconditioner for AmgOn<'_> {
     fn apply(&self, r: &[f64], z: &mut [f64]) {
-        self.cycle(0, r, z);
+        self.amg.cycle(self.fine, 0, r, z);
     }
 }
 
 /// Chebyshev smoothing of A x = b on [lmax/30, lmax] of D^-1 A, from the current x.
-fn chebyshev(lev: &Level, b: &[f64], x: &mut [f64]) {
+fn chebyshev(a: &Csr, lev: &Level, b: &[f64], x: &mut [f64]) {
     let n = b.len();
     let (lmax, lmin) = (lev.lmax, lev.lmax / 30.0);
     let theta = 0.5 * (lmax + lmin);
@@ -208,7 +228,7 @@ fn chebyshev(lev: &Level, b: &[f64], x: &mut [f64]) {
     let sigma = theta / delta;
     let mut rho = 1.0 / sigma;
     let mut ax = vec![0.0; n];
-    lev.a.mul_vec(x, &mut ax);
+    a.mul_vec(x, &mut ax);
     let mut r: Vec<f64> = b.iter().zip(&ax).map(|(p, q)| p - q).collect();
     let mut dvec: Vec<f64> = r
         .iter()
@@ -220,7 +240,7 @@ fn chebyshev(lev: &Level, b: &[f64], x: &mut [f64]) {
         if k + 1 == CHEBYSHEV_DEGREE {
             break;
         }
-        lev.a.mul_vec(&dvec, &mut ax);
+        a.mul_vec(&dvec, &mut ax);
         r.iter_mut().zip(&ax).for_each(|(ri, a)| *ri -= a);
         let rho_new = 1.0 / (2.0 * sigma - rho);
         let c1 = rho_new * rho;
@@ -272,13 +292,18 @@ fn aggregate(a: &Csr, node: &[u32], theta: f64) -> Vec<u32> {
     }
     let mut mark = vec![NONE; nn];
     let mut acc = vec![0.0f64; nn];
-    let mut pairs: Vec<Vec<(u32, f64)>> = vec![Vec::new(); nn];
+    let mut adj_ptr = vec![0usize; nn + 1];
+    let mut adj: Vec<u32> = Vec::new();
+    let mut touched: Vec<u32> = Vec::new();
     for v in 0..nn {
-        let mut touched: Vec<u32> = Vec::new();
+        touched.clear();
         for &r in &rows_of[v] {
             let (cols, vals) = a.row(r as usize);
             for (&c, &x) in cols.iter().zip(vals) {
                 let w = node[c as usize];
+                if w as usize == v {
+                    continue;
+                }
                 if mark[w as usize] != v as u32 {
                     mark[w as usize] = v as u32;
                     acc[w as usize] = 0.0;
@@ -287,24 +312,15 @@ fn aggregate(a: &Csr, node: &[u32], theta: f64) -> Vec<u32> {
                 acc[w as usize] += x * x;
             }
         }
+        let strongest = touched.iter().map(|&w| acc[w as usize]).fold(0.0, f64::max);
         for &w in &touched {
-            if w as usize != v {
-                pairs[v].push((w, acc[w as usize].sqrt()));
-            }
-        }
-    }
-    let mut adj_ptr = vec![0usize; nn + 1];
-    let mut adj: Vec<u32> = Vec::new();
-    for v in 0..nn {
-        let strongest = pairs[v].iter().map(|p| p.1).fold(0.0, f64::max);
-        for &(w, norm) in &pairs[v] {
-            if norm >= theta * strongest {
+            if acc[w as usize] >= theta * theta * strongest {
                 adj.push(w);
             }
         }
         adj_ptr[v + 1] = adj.len();
     }
-    drop(pairs);
+    drop(rows_of);
     let nbrs = |v: usize| &adj[adj_ptr[v]..adj_ptr[v + 1]];
     let mut agg = vec![NONE; nn];
     let mut count = 0u32;
@@ -353,8 +369,11 @@ fn tentative(agg: &[u32], naggs: usize, b: &[f64], m: usize) -> (Csr, Vec<f64>, 
     for (r, &g) in agg.iter().enumerate() {
         rows_of[g as usize].push(r as u32);
     }
-    // per fine row: (coarse col, value) entries
-    let mut entries: Vec<Vec<(u32, f64)>> = vec![Vec::new(); n];
+    // each fine row belongs to one aggregate: its entries are that aggregate's
+    // coarse columns, at most m of them
+    let mut first_col = vec![0u32; n];
+    let mut count = vec![0u8; n];
+    let mut vals = vec![0.0f64; n * m];
     let mut bc: Vec<f64> = Vec::new();
     let mut coarse_node = Vec::new();
     let mut ncoarse = 0u32;
@@ -384,9 +403,12 @@ fn tentative(agg: &[u32], naggs: usize, b: &[f64], m: usize) -> (Csr, Vec<f64>, 
                 rmat.push(row);
             }
         }
-        for (j, qj) in q.iter().enumerate() {
-            for (t, &r) in rows.iter().enumerate() {
-                entries[r as usize].push((ncoarse + j as u32, qj[t]));
+        for (t, &r) in rows.iter().enumerate() {
+            let r = r as usize;
+            first_col[r] = ncoarse;
+            count[r] = q.len() as u8;
+            for (j, qj) in q.iter().enumerate() {
+                vals[r * m + j] = qj[t];
             }
         }
         for row in &rmat {
@@ -395,13 +417,15 @@ fn tentative(agg: &[u32], naggs: usize, b: &[f64], m: usize) -> (Csr, Vec<f64>, 
         }
         ncoarse += q.len() as u32;
     }
-    let mut row_ptr = vec![0usize];
-    let mut col = Vec::new();
-    let mut val = Vec::new();
-    for e in entries {
-        for (c, v) in e {
-            col.push(c);
-            val.push(v);
+    let mut row_ptr = Vec::with_capacity(n + 1);
+    row_ptr.push(0usize);
+    let total: usize = count.iter().map(|&c| c as usize).sum();
+    let mut col = Vec::with_capacity(total);
+    let mut val = Vec::with_capacity(total);
+    for r in 0..n {
+        for j in 0..count[r] as usize {
+            col.push(first_col[r] + j as u32);
+            val.push(vals[r * m + j]);
         }
         row_ptr.push(col.len());
     }

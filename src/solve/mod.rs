@@ -289,7 +289,7 @@ pub fn solve_prepared(
             let (x, o) = cg::pcg(
                 a,
                 b,
-                m.as_ref(),
+                &m.on(a),
                 options.tolerance,
                 options.max_iterations,
                 ctl,

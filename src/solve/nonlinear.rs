@@ -177,7 +177,7 @@ pub fn solve(
                     (None, Prepared::Multigrid(m)) => pcg(
                         &tangent.matrix,
                         &r,
-                        m.as_ref(),
+                        &m.on(&tangent.matrix),
                         linear.tolerance.max(1e-12),
                         linear.max_iterations,
                         ctl,
