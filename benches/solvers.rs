@@ -192,22 +192,22 @@ fn main() {
     let mut cases: Vec<String> = Vec::new();
     for kind in ["cubic", "random"] {
         for scene in ["uniaxial", "cantilever"] {
-            for &n in &[1_000usize, 10_000, 100_000, 1_000_000] {
+            for &n in &[1_000usize, 10_000, 30_000, 100_000, 300_000, 1_000_000] {
                 if quick && n > 100_000 {
                     continue;
                 }
-                if kind == "random" && n > 100_000 {
+                if kind == "random" && n > 300_000 {
                     continue; // generating it alone takes most of a minute
+                }
+                if scene == "cantilever" && n > 300_000 {
+                    continue;
                 }
                 let mut methods = vec!["multigrid"];
                 if n <= 30_000 {
-                    methods.push("direct");
+                    methods.push("direct"); // ~9e4 unknowns at 3e4 nodes
                 }
                 if n <= 100_000 {
                     methods.push("cg");
-                }
-                if n > 30_000 && n <= 100_000 && scene == "uniaxial" && kind == "cubic" {
-                    methods.push("direct");
                 }
                 for m in methods {
                     cases.push(format!("{kind}:{scene}:{n}:{m}"));

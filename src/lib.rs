@@ -11,7 +11,9 @@
 pub mod control;
 pub mod error;
 pub mod geometry;
+pub mod http;
 pub mod job;
+pub mod jobs;
 pub mod network;
 pub mod scenes;
 pub mod solve;

@@ -26,6 +26,35 @@ struct Cli {
 enum Command {
     /// Run a job in-process and print its result JSON.
     Run(RunArgs),
+    /// Serve the HTTP job API on an embedded store.
+    Serve(ServeArgs),
+}
+
+#[derive(Args)]
+struct ServeArgs {
+    /// Address to listen on.
+    #[arg(long, default_value = "127.0.0.1")]
+    host: String,
+    /// Port to listen on (0: any free port; the chosen one is printed).
+    #[arg(long, default_value_t = 8080)]
+    port: u16,
+    /// Data directory: the SQLite store `msm.db` and the job artifacts.
+    #[arg(long, default_value = "./msm-data")]
+    data: std::path::PathBuf,
+    /// Jobs run at once (default: number of cores).
+    #[arg(long)]
+    workers: Option<usize>,
+    /// Jobs that may wait in the queue; more are refused with 503.
+    #[arg(long, default_value_t = 64)]
+    queue: usize,
+    /// Largest request body, in KiB.
+    #[arg(long, default_value_t = 256)]
+    max_body_kib: usize,
+    /// Seconds running jobs get to finish on SIGTERM before they are requeued.
+    #[arg(long, default_value_t = 30)]
+    grace_seconds: u64,
+    #[command(flatten)]
+    limits: LimitArgs,
 }
 
 #[derive(Args, Clone, Copy)]
@@ -69,7 +98,80 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Command::Run(args) => run(args),
+        Command::Serve(args) => serve(args),
     }
+}
+
+fn serve(args: ServeArgs) -> ExitCode {
+    use std::io::Write;
+    use std::sync::Arc;
+
+    use msm::http::{self, AppState};
+    use msm::jobs::scheduler::{Config, Scheduler};
+    use msm::jobs::store::SqliteStore;
+
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    let store = match SqliteStore::open(&args.data.join("msm.db")) {
+        Ok(s) => Arc::new(s),
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    let workers = args.workers.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(2)
+    });
+    let config = Config {
+        workers,
+        queue: args.queue,
+        limits: args.limits.limits(),
+    };
+    let runtime = tokio::runtime::Runtime::new().expect("tokio runtime");
+    runtime.block_on(async move {
+        let scheduler = match Scheduler::new(store, config) {
+            Ok(s) => s,
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::from(1);
+            }
+        };
+        let listener = match tokio::net::TcpListener::bind((args.host.as_str(), args.port)).await {
+            Ok(l) => l,
+            Err(e) => {
+                eprintln!("error: cannot listen on {}:{}: {e}", args.host, args.port);
+                return ExitCode::from(1);
+            }
+        };
+        let addr = listener.local_addr().expect("bound address");
+        println!("msm listening on http://{addr}");
+        let _ = std::io::stdout().flush();
+        let state = AppState {
+            scheduler,
+            data_dir: args.data.clone(),
+            max_body: args.max_body_kib * 1024,
+        };
+        match http::serve(
+            listener,
+            state,
+            std::time::Duration::from_secs(args.grace_seconds),
+        )
+        .await
+        {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(1)
+            }
+        }
+    })
 }
 
 fn read_job(path: &str) -> std::io::Result<String> {

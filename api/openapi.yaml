@@ -1,0 +1,235 @@
+openapi: 3.0.3
+info:
+  title: msm job service
+  version: 0.1.0
+  description: |
+    Physically calibrated mass-spring models as a job service. Post a job (the
+    format of `api/job-format.md`), follow its events over server-sent events,
+    read its result. Units: lengths a0, spring constants k0, moduli k0/a0.
+    Every error is `{"error": {"code", "message", "field"?, ...}}`.
+paths:
+  /jobs:
+    post:
+      summary: Submit a job
+      description: |
+        Validated and checked against the size limits before it is accepted; an
+        accepted job is on disk before the response is sent.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/Job'}
+            examples:
+              bar: {externalValue: examples/bar-s18.json}
+      responses:
+        '202':
+          description: Accepted and queued.
+          headers:
+            Location: {schema: {type: string}, description: /jobs/{id}}
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Accepted'}
+        '400': {description: Not JSON or not UTF-8 (code malformed_job or bad_request), content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
+        '413': {description: Body over the size limit (code body_too_large), content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
+        '422': {description: 'Well-formed but invalid (code invalid_job, `field` names the dotted path) or over a size limit (code job_too_big, with `estimate` and `limit`)', content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
+        '503':
+          description: Queue full (code queue_full) or shutting down (code shutting_down).
+          headers:
+            Retry-After: {schema: {type: integer}, description: seconds}
+          content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}
+    get:
+      summary: List jobs, newest first
+      parameters:
+        - {name: status, in: query, schema: {type: string, enum: [queued, running, succeeded, failed, canceled]}}
+        - {name: limit, in: query, schema: {type: integer, minimum: 1, maximum: 500, default: 50}}
+        - {name: after, in: query, description: id of the last job of the previous page, schema: {type: string}}
+      responses:
+        '200':
+          description: A page of jobs (without results); `next` is the cursor of the next page or null.
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  jobs: {type: array, items: {$ref: '#/components/schemas/JobView'}}
+                  next: {type: string, nullable: true}
+        '400': {description: Bad query, content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
+  /jobs/{id}:
+    get:
+      summary: A job, with its result once it succeeded
+      parameters: [{$ref: '#/components/parameters/Id'}]
+      responses:
+        '200': {description: The job, content: {application/json: {schema: {$ref: '#/components/schemas/JobView'}}}}
+        '404': {description: Unknown id, content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
+  /jobs/{id}/events:
+    get:
+      summary: The job's events as server-sent events
+      description: |
+        Events `status` ({status}), `progress` ({stage, fraction, iteration?,
+        residual?}, a few per second at most), `scene` ({index, result}), then
+        `result` (the whole result) or `error` ({error}); a canceled job ends with
+        `status` {status: canceled}. Every event has an increasing `id`; with a
+        `Last-Event-ID` header exactly the events after it are sent. A finished
+        job's whole log is replayed. Idle streams get keep-alive comments.
+      parameters:
+        - {$ref: '#/components/parameters/Id'}
+        - {name: Last-Event-ID, in: header, schema: {type: integer}}
+      responses:
+        '200': {description: Event stream, content: {text/event-stream: {schema: {type: string}}}}
+        '404': {description: Unknown id, content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
+  /jobs/{id}/cancel:
+    post:
+      summary: Cancel a job
+      description: A queued job ends at once; a running one stops within about a second.
+      parameters: [{$ref: '#/components/parameters/Id'}]
+      responses:
+        '202': {description: Canceled or cancel requested, content: {application/json: {schema: {type: object}}}}
+        '409': {description: The job already succeeded or failed, content: {application/json: {schema: {type: object}}}}
+        '404': {description: Unknown id, content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
+  /jobs/{id}/artifacts/{name}:
+    get:
+      summary: A file a scene wrote (VTK, LAMMPS data, JSON, CSV, SVG)
+      parameters:
+        - {$ref: '#/components/parameters/Id'}
+        - {name: name, in: path, required: true, schema: {type: string}}
+      responses:
+        '200':
+          description: The file with its content type
+          content:
+            text/plain: {schema: {type: string}}
+            application/json: {schema: {type: object}}
+            text/csv: {schema: {type: string}}
+            image/svg+xml: {schema: {type: string}}
+        '404': {description: No such job or artifact, content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
+  /health:
+    get:
+      summary: Liveness, queue depth and busy workers
+      responses:
+        '200':
+          description: OK
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  status: {type: string, enum: [ok, shutting_down]}
+                  queue_depth: {type: integer}
+                  queue_capacity: {type: integer}
+                  workers: {type: integer}
+                  workers_busy: {type: integer}
+  /metrics:
+    get:
+      summary: Prometheus metrics (msm_jobs by status, msm_queue_depth, msm_workers_busy, msm_job_seconds)
+      responses:
+        '200': {description: Text exposition format, content: {text/plain: {schema: {type: string}}}}
+  /openapi.yaml:
+    get:
+      summary: This document
+      responses:
+        '200': {description: OpenAPI 3 YAML, content: {application/yaml: {schema: {type: string}}}}
+components:
+  parameters:
+    Id: {name: id, in: path, required: true, schema: {type: string}}
+  schemas:
+    Accepted:
+      type: object
+      required: [id, status, links]
+      properties:
+        id: {type: string}
+        status: {type: string, enum: [queued]}
+        links:
+          type: object
+          properties:
+            self: {type: string}
+            events: {type: string}
+            cancel: {type: string}
+    JobView:
+      type: object
+      required: [id, status, created_at, progress, links]
+      properties:
+        id: {type: string}
+        name: {type: string, nullable: true}
+        status: {type: string, enum: [queued, running, succeeded, failed, canceled]}
+        created_at: {type: string, format: date-time}
+        started_at: {type: string, format: date-time, nullable: true}
+        finished_at: {type: string, format: date-time, nullable: true}
+        attempts: {type: integer, description: times started (2 after a restart interrupted a run)}
+        progress:
+          type: object
+          properties:
+            stage: {type: string, nullable: true}
+            fraction: {type: number}
+        result: {type: object, description: 'the job result (see api/job-format.md), once succeeded'}
+        error: {$ref: '#/components/schemas/ErrorBody'}
+        links: {type: object}
+    Error:
+      type: object
+      required: [error]
+      properties:
+        error: {$ref: '#/components/schemas/ErrorBody'}
+    ErrorBody:
+      type: object
+      required: [code, message]
+      properties:
+        code: {type: string, enum: [malformed_job, invalid_job, job_too_big, failed, canceled, not_found, bad_request, body_too_large, queue_full, shutting_down, internal]}
+        field: {type: string, description: dotted path of the offending field, e.g. network.spacing}
+        message: {type: string}
+        estimate: {type: number}
+        limit: {type: number}
+    Job:
+      type: object
+      description: See api/job-format.md for every field.
+      required: [network, shape, material, scenes]
+      additionalProperties: false
+      properties:
+        name: {type: string, maxLength: 200}
+        network:
+          oneOf:
+            - type: object
+              additionalProperties: false
+              required: [kind, spacing]
+              properties:
+                kind: {type: string, enum: [cubic]}
+                connectivity: {type: string, enum: [s18, s14], default: s18}
+                spacing: {type: number, exclusiveMinimum: true, minimum: 0}
+                placement: {type: string, enum: [node_centered, corner], default: node_centered}
+            - type: object
+              additionalProperties: false
+              required: [kind, min_distance, max_distance]
+              properties:
+                kind: {type: string, enum: [random]}
+                min_distance: {type: number}
+                max_distance: {type: number}
+                density: {type: number}
+                nodes: {type: integer, minimum: 1}
+                seed: {type: integer, minimum: 0, default: 0}
+            - type: object
+              additionalProperties: false
+              required: [kind, spacing]
+              properties:
+                kind: {type: string, enum: [triangular]}
+                spacing: {type: number}
+                angular:
+                  oneOf:
+                    - {type: number, minimum: 0}
+                    - {type: string, enum: [auto]}
+        shape:
+          oneOf:
+            - {type: object, additionalProperties: false, required: [kind, size], properties: {kind: {type: string, enum: [box]}, size: {type: array, items: {type: number}, minItems: 3, maxItems: 3}}}
+            - {type: object, additionalProperties: false, required: [kind, radius], properties: {kind: {type: string, enum: [sphere]}, radius: {type: number}}}
+            - {type: object, additionalProperties: false, required: [kind, radius, height], properties: {kind: {type: string, enum: [cylinder]}, radius: {type: number}, height: {type: number}}}
+            - {type: object, additionalProperties: false, required: [kind, size], properties: {kind: {type: string, enum: [rectangle]}, size: {type: array, items: {type: number}, minItems: 2, maxItems: 2}}}
+            - {type: object, additionalProperties: false, required: [kind, radius], properties: {kind: {type: string, enum: [disk]}, radius: {type: number}}}
+        material:
+          type: object
+          additionalProperties: false
+          properties:
+            youngs_modulus: {type: number}
+            spring_constant: {type: number}
+            poisson_ratio: {type: number}
+            density: {type: number}
+        scenes:
+          type: array
+          items:
+            oneOf:
+              - {type: object, additionalProperties: false, required: [kind], properties: {kind: {type: string, enum: [moduli]}}}

@@ -1,0 +1,23 @@
+//! The job service's core, independent of HTTP: the durable store (`store.rs`),
+//! live event fan-out to subscribers (`hub.rs`), and the scheduler with its worker
+//! pool (`scheduler.rs`) that runs jobs through the physics library on blocking
+//! threads (`worker.rs`).
+
+pub mod hub;
+pub mod scheduler;
+pub mod store;
+pub mod worker;
+
+/// Unix milliseconds now.
+pub fn now_ms() -> i64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_millis() as i64)
+        .unwrap_or(0)
+}
+
+/// RFC 3339 text of a Unix-millisecond time.
+pub fn rfc3339(ms: i64) -> String {
+    let t = std::time::UNIX_EPOCH + std::time::Duration::from_millis(ms.max(0) as u64);
+    humantime::format_rfc3339_millis(t).to_string()
+}
