@@ -181,7 +181,7 @@ async fn post_follow_events_and_compare_with_the_job() {
     let id = body["id"].as_str().unwrap().to_string();
     let events = follow(
         &c,
-        &s.url(&body["links"]["events"].as_str().unwrap()),
+        &s.url(body["links"]["events"].as_str().unwrap()),
         None,
         usize::MAX,
     )

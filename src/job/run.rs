@@ -142,7 +142,13 @@ pub fn build_network(job: &Job, ctl: &Control) -> Result<Network> {
     let density = job.material.density.unwrap_or(1.0);
     match &job.network {
         NetworkSpec::Cubic(c) => cubic::build(&shape, &cubic_params(c, density), ctl),
-        NetworkSpec::Random(r) => random::build(&shape, &random_params(r, density), ctl),
+        NetworkSpec::Random(r) => {
+            let mut net = random::build(&shape, &random_params(r, density), ctl)?;
+            if r.prune_floppy {
+                stats::prune_floppy(&mut net);
+            }
+            Ok(net)
+        }
         NetworkSpec::Triangular(t) => {
             let angular = match t.angular {
                 Some(Angular::Beta(b)) => b,

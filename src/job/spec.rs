@@ -83,6 +83,11 @@ pub struct RandomSpec {
     /// Seed of the random generator (default 0); same seed, same network.
     #[serde(default)]
     pub seed: u64,
+    /// Remove floppy nodes (fewer than 3 non-coplanar springs, the "floppy tails"
+    /// of low-S networks) before calibration; default false (they are reported
+    /// and a solve refuses them).
+    #[serde(default)]
+    pub prune_floppy: bool,
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]

@@ -140,6 +140,55 @@ impl Network {
         self.angular_constant *= factor;
     }
 
+    /// Keep only the nodes for which `keep` is true (and the springs and angles
+    /// between kept nodes), renumbering in order. Returns how many were removed.
+    pub fn retain_nodes(&mut self, keep: &[bool]) -> usize {
+        let mut new_id = vec![u32::MAX; self.nodes()];
+        let mut next = 0u32;
+        for v in 0..self.nodes() {
+            if keep[v] {
+                new_id[v] = next;
+                next += 1;
+            }
+        }
+        let removed = self.nodes() - next as usize;
+        if removed == 0 {
+            return 0;
+        }
+        let mut w = 0;
+        for v in 0..self.nodes() {
+            if keep[v] {
+                self.pos[w] = self.pos[v];
+                self.mass[w] = self.mass[v];
+                self.surface[w] = self.surface[v];
+                w += 1;
+            }
+        }
+        self.pos.truncate(w);
+        self.mass.truncate(w);
+        self.surface.truncate(w);
+        let keep_spring: Vec<bool> = (0..self.springs.len())
+            .map(|s| keep[self.springs.i[s] as usize] && keep[self.springs.j[s] as usize])
+            .collect();
+        self.springs.retain(&keep_spring);
+        for s in 0..self.springs.len() {
+            self.springs.i[s] = new_id[self.springs.i[s] as usize];
+            self.springs.j[s] = new_id[self.springs.j[s] as usize];
+        }
+        let a = std::mem::take(&mut self.angles);
+        for t in 0..a.len() {
+            let (c, x, y) = (a.center[t] as usize, a.a[t] as usize, a.b[t] as usize);
+            if keep[c] && keep[x] && keep[y] {
+                self.angles.center.push(new_id[c]);
+                self.angles.a.push(new_id[x]);
+                self.angles.b.push(new_id[y]);
+                self.angles.beta.push(a.beta[t]);
+                self.angles.rest.push(a.rest[t]);
+            }
+        }
+        removed
+    }
+
     /// Bytes held by the network's arrays (for the memory figures and limits).
     pub fn memory_bytes(&self) -> usize {
         self.nodes() * (24 + 8 + 1) + self.springs.len() * 24 + self.angles.len() * 28

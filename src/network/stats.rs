@@ -160,6 +160,23 @@ pub fn floppy_nodes_given(net: &Network, fixed: &dyn Fn(usize, usize) -> bool) -
     out
 }
 
+/// Remove floppy nodes until none is left (removing one can make a neighbour
+/// floppy: the "floppy tails" of low-S random networks). Returns the count removed.
+pub fn prune_floppy(net: &mut Network) -> usize {
+    let mut removed = 0;
+    loop {
+        let floppy = floppy_nodes(net);
+        if floppy.is_empty() || floppy.len() == net.nodes() {
+            return removed;
+        }
+        let mut keep = vec![true; net.nodes()];
+        for v in floppy {
+            keep[v as usize] = false;
+        }
+        removed += net.retain_nodes(&keep);
+    }
+}
+
 /// Number of connected components (union-find over springs).
 pub fn components(net: &Network) -> usize {
     let n = net.nodes();
@@ -215,6 +232,35 @@ mod tests {
         assert!(s.rigid);
         assert!((s.min_length - 0.25).abs() < 1e-15);
         assert!((s.max_length - 0.25 * 2f64.sqrt()).abs() < 1e-15);
+    }
+
+    #[test]
+    fn pruning_removes_floppy_tails() {
+        let mut net = build(
+            &Shape::Box {
+                size: [1.0, 1.0, 1.0],
+            },
+            &CubicParams {
+                spacing: 0.5,
+                s14: false,
+                corner: false,
+                density: 1.0,
+            },
+            &Control::silent(),
+        )
+        .unwrap();
+        // a tail of two nodes: pruning the end makes the next one floppy too
+        for (k, x) in [2.0, 3.0].iter().enumerate() {
+            net.pos.push([*x, 0.25, 0.25]);
+            net.mass.push(1.0);
+            net.surface.push(true);
+            net.springs
+                .push(if k == 0 { 1 } else { 8 }, 8 + k as u32, 1.0, 1.0);
+        }
+        assert_eq!(prune_floppy(&mut net), 2);
+        assert_eq!(net.nodes(), 8);
+        assert_eq!(compute(&net).floppy_nodes, 0);
+        assert_eq!(net.springs.len(), 24);
     }
 
     #[test]

@@ -120,17 +120,17 @@ impl Amg {
                     "a free degree of freedom has no stiffness: the network is floppy there",
                 ));
             }
-            let lmax = spectral_radius(&a, &inv_diag) * 1.2;
+            let lmax = spectral_radius(a, &inv_diag) * 1.2;
             // every spring is a strong connection on the finest level; coarse operators
             // are denser and keep only their strong couplings
             let theta = if levels.is_empty() { 0.0 } else { STRENGTH };
-            let agg = aggregate(&a, &node, theta);
+            let agg = aggregate(a, &node, theta);
             let naggs = agg.iter().map(|&x| x as usize + 1).max().unwrap_or(0);
             let (p_tent, b_coarse, coarse_node) = tentative(&agg, naggs, &b, m);
             if p_tent.ncols >= a.nrows {
                 break; // no coarsening possible
             }
-            let p = smooth_prolongator(&a, &inv_diag, lmax, &p_tent);
+            let p = smooth_prolongator(a, &inv_diag, lmax, &p_tent);
             let r = p.transpose();
             let ac = r.mul(&a.mul(&p));
             levels.push(Level {

@@ -23,7 +23,7 @@ pub fn check_solvable(net: &Network, bc: &BoundaryConditions) -> Result<()> {
         return Err(Error::failed(
             "solve",
             format!(
-                "{} floppy node(s) (fewer than {d} independent spring directions) would make the system singular: nodes {}{} (the first at [{:.3}, {:.3}, {:.3}]); prune them or use more springs per node",
+                "{} floppy node(s) (fewer than {d} independent spring directions) would make the system singular: nodes {}{} (the first at [{:.3}, {:.3}, {:.3}]); prune them (random networks: \"prune_floppy\": true) or use more springs per node",
                 floppy.len(),
                 ids.join(", "),
                 if floppy.len() > 20 { ", ..." } else { "" },
