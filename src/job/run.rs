@@ -16,7 +16,8 @@ use crate::job::validate::validate;
 use crate::network::random::{Count, RandomParams};
 use crate::network::stats::{self, NetworkStats};
 use crate::network::{cubic, random, triangular, Network};
-use crate::scenes::{moduli, SceneResult};
+use crate::scenes::common::SystemCache;
+use crate::scenes::{cantilever, moduli, uniaxial, SceneResult};
 use crate::theory::calibrate::{calibrate, Target};
 
 /// The whole result of a job.
@@ -211,6 +212,8 @@ pub fn run(
     timings.stats = t.elapsed().as_secs_f64();
     ctl.stage("stats", 1.0);
 
+    let shape = shape_of(&job.shape);
+    let mut cache = SystemCache::default();
     let mut scenes = Vec::with_capacity(job.scenes.len());
     for (i, spec) in job.scenes.iter().enumerate() {
         ctl.check()?;
@@ -225,6 +228,22 @@ pub fn run(
                     poisson_ratio: job.material.poisson_ratio,
                 },
             )),
+            SceneSpec::Uniaxial(u) => SceneResult::Uniaxial(uniaxial::run(
+                &net,
+                &shape,
+                u,
+                &job.solver,
+                &mut cache,
+                ctl,
+            )?),
+            SceneSpec::Cantilever(c) => SceneResult::Cantilever(cantilever::run(
+                &net,
+                &shape,
+                c,
+                &job.solver,
+                &mut cache,
+                ctl,
+            )?),
         };
         timings.scenes.push(t.elapsed().as_secs_f64());
         ctl.stage(&stage, 1.0);

@@ -21,6 +21,11 @@ pub struct Job {
     pub material: MaterialSpec,
     /// Scenes to run, in order; results come back in the same order.
     pub scenes: Vec<SceneSpec>,
+    /// Linear solver for the scenes that solve: `method` (`auto` | `direct` |
+    /// `cg` | `multigrid`), `tolerance` (relative residual, default 1e-10),
+    /// `max_iterations`.
+    #[serde(default)]
+    pub solver: crate::solve::SolverOptions,
 }
 
 #[derive(Debug, Clone, Serialize, PartialEq)]
@@ -197,6 +202,10 @@ pub struct MaterialSpec {
 pub enum SceneSpec {
     /// Theoretical moduli: Eq. 19/20, the Born tensor, closed forms.
     Moduli(ModuliSpec),
+    /// Uniaxial compression: measured E and nu (physics.md 4.1).
+    Uniaxial(crate::scenes::uniaxial::UniaxialSpec),
+    /// Cantilever deflection against beam theory (physics.md 4.3).
+    Cantilever(crate::scenes::cantilever::CantileverSpec),
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
@@ -219,12 +228,21 @@ tagged_enum!(ShapeSpec {
 
 tagged_enum!(SceneSpec {
     "moduli" => Moduli(ModuliSpec),
+    "uniaxial" => Uniaxial(crate::scenes::uniaxial::UniaxialSpec),
+    "cantilever" => Cantilever(crate::scenes::cantilever::CantileverSpec),
 });
 
 impl SceneSpec {
     pub fn kind(&self) -> &'static str {
         match self {
             SceneSpec::Moduli(_) => "moduli",
+            SceneSpec::Uniaxial(_) => "uniaxial",
+            SceneSpec::Cantilever(_) => "cantilever",
         }
+    }
+
+    /// Does the scene solve an equilibrium (and so need the stiffness matrix)?
+    pub fn solves(&self) -> bool {
+        !matches!(self, SceneSpec::Moduli(_))
     }
 }

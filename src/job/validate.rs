@@ -123,7 +123,49 @@ pub fn validate(job: &Job) -> Result<()> {
             }
         }
     }
-    validate_material(&job.material, net_dim, has_angular, auto_angular)
+    validate_material(&job.material, net_dim, has_angular, auto_angular)?;
+    validate_solver(&job.solver)?;
+    for (i, scene) in job.scenes.iter().enumerate() {
+        let at = format!("scenes[{i}]");
+        if scene.solves() && has_angular {
+            return Err(Error::invalid(
+                format!("{at}.kind"),
+                "the solvers handle central springs only; this scene cannot run on a network with angular springs",
+            ));
+        }
+        match scene {
+            SceneSpec::Moduli(_) => {}
+            SceneSpec::Uniaxial(u) => {
+                u.validate(&at)?;
+                if net_dim != 3 {
+                    return Err(Error::invalid(format!("{at}.kind"), "uniaxial runs on 3D networks"));
+                }
+            }
+            SceneSpec::Cantilever(c) => {
+                c.validate(&at)?;
+                if !matches!(job.shape, ShapeSpec::Box(_)) {
+                    return Err(Error::invalid(
+                        format!("{at}.kind"),
+                        "a cantilever is a bar: the shape must be a box along x",
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+fn validate_solver(s: &crate::solve::SolverOptions) -> Result<()> {
+    if !(s.tolerance.is_finite() && s.tolerance > 0.0 && s.tolerance < 1.0) {
+        return Err(Error::invalid(
+            "solver.tolerance",
+            format!("must be a relative residual in (0, 1), got {}", s.tolerance),
+        ));
+    }
+    if s.max_iterations == 0 {
+        return Err(Error::invalid("solver.max_iterations", "must be at least 1"));
+    }
+    Ok(())
 }
 
 fn validate_shape(s: &ShapeSpec) -> Result<()> {

@@ -2,7 +2,10 @@
 //! calibrated network and returns a serialisable result that carries its own error
 //! against theory.
 
+pub mod cantilever;
+pub mod common;
 pub mod moduli;
+pub mod uniaxial;
 
 use serde::Serialize;
 
@@ -11,4 +14,6 @@ use serde::Serialize;
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum SceneResult {
     Moduli(moduli::ModuliResult),
+    Uniaxial(uniaxial::UniaxialResult),
+    Cantilever(cantilever::CantileverResult),
 }

@@ -85,6 +85,9 @@ pub struct SolveReport {
     /// Multigrid levels or Cholesky factor entries, when relevant.
     pub levels: Option<usize>,
     pub factor_nonzeros: Option<usize>,
+    /// The factorisation or hierarchy was prepared for an earlier load case and
+    /// reused (its set-up time is not spent again).
+    pub reused: bool,
 }
 
 /// A prepared linear solver for one matrix; solves any number of load cases.
@@ -112,9 +115,15 @@ pub struct LinearSystem {
     pub options: SolverOptions,
     pub assemble_seconds: f64,
     pub setup_seconds: f64,
+    solves: std::sync::atomic::AtomicUsize,
 }
 
 impl LinearSystem {
+    /// Load cases solved so far.
+    pub fn solves(&self) -> usize {
+        self.solves.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
     /// Check, assemble and prepare the solver (factorise / build the hierarchy).
     pub fn new(
         net: &Network,
@@ -145,6 +154,7 @@ impl LinearSystem {
             options: *options,
             assemble_seconds,
             setup_seconds: t.elapsed().as_secs_f64(),
+            solves: std::sync::atomic::AtomicUsize::new(0),
         })
     }
 
@@ -174,6 +184,7 @@ impl LinearSystem {
         ctl: &Control,
     ) -> Result<(Vec<f64>, SolveReport)> {
         let b = self.rhs(net, bc);
+        let reused = self.solves.fetch_add(1, std::sync::atomic::Ordering::Relaxed) > 0;
         let t = Instant::now();
         let (x, iterations) = solve_prepared(
             &self.prepared,
@@ -213,6 +224,7 @@ impl LinearSystem {
                 Prepared::Direct(d) => Some(d.factor_nnz()),
                 _ => None,
             },
+            reused,
         };
         Ok((u, report))
     }

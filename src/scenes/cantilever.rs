@@ -1,0 +1,219 @@
+//! Scene `cantilever` (physics.md 4.3): a bar with one end frozen (lattices: the
+//! first layer of nodes; random networks: nodes within 1.1 minL of the end) and a
+//! force perpendicular to it on the free end, shared equally by the end nodes.
+//! The centre-line deflection is compared with Euler-Bernoulli,
+//! y = F x^2 (3L - x) / (6 E I), and Timoshenko, which adds F x / (kappa G A)
+//! with kappa = 5/6, x measured from the middle of the frozen region. With
+//! `nonlinear` the geometrically exact equilibrium is solved (large loads), where
+//! the linear theories are shown for reference only.
+
+use serde::{Deserialize, Serialize};
+
+use crate::control::Control;
+use crate::error::{Error, Result};
+use crate::geometry::Shape;
+use crate::network::{Lattice, Network};
+use crate::scenes::common::{extent, rel, section, SystemCache};
+use crate::solve::bc::BoundaryConditions;
+use crate::solve::nonlinear::{self, NonlinearReport};
+use crate::solve::{SolveReport, SolverOptions};
+use crate::theory::born::{born_parts, isotropic_projection};
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct CantileverSpec {
+    /// Total end force (k0 a0), default 0.1.
+    #[serde(default = "default_force")]
+    pub force: f64,
+    /// Force direction: `-y` (default), `+y`, `-z`, `+z`.
+    #[serde(default = "default_direction")]
+    pub direction: String,
+    /// Geometrically exact (large-load) solve, default false.
+    #[serde(default)]
+    pub nonlinear: bool,
+    /// Points of the deflection profile (default: one per lattice layer, 16 for
+    /// random networks).
+    #[serde(default)]
+    pub samples: Option<usize>,
+}
+
+fn default_force() -> f64 {
+    0.1
+}
+
+fn default_direction() -> String {
+    "-y".into()
+}
+
+impl CantileverSpec {
+    pub fn validate(&self, at: &str) -> Result<()> {
+        if !self.force.is_finite() || self.force == 0.0 {
+            return Err(Error::invalid(format!("{at}.force"), "must be a non-zero finite force"));
+        }
+        if !["-y", "+y", "y", "-z", "+z", "z"].contains(&self.direction.as_str()) {
+            return Err(Error::invalid(
+                format!("{at}.direction"),
+                "must be -y, +y, -z or +z (perpendicular to the bar, which lies along x)",
+            ));
+        }
+        if let Some(s) = self.samples {
+            if !(2..=10_000).contains(&s) {
+                return Err(Error::invalid(format!("{at}.samples"), "must be between 2 and 10000"));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct ProfilePoint {
+    /// Distance from the middle of the frozen region (a0).
+    pub x: f64,
+    /// Mean deflection of the nodes at x, along the force (a0, signed).
+    pub deflection: f64,
+    pub euler_bernoulli: f64,
+    pub timoshenko: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct CantileverErrors {
+    /// (tip - theory) / theory at the loaded end.
+    pub tip_vs_euler_bernoulli: f64,
+    pub tip_vs_timoshenko: f64,
+    /// Largest |deflection - timoshenko| over the profile, relative to the
+    /// Timoshenko tip deflection.
+    pub profile_max_vs_timoshenko: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct CantileverResult {
+    pub profile: Vec<ProfilePoint>,
+    /// Mean deflection of the loaded nodes along the force (a0).
+    pub tip_deflection: f64,
+    /// Effective length: loaded end minus the middle of the frozen region (a0).
+    pub length: f64,
+    pub force: f64,
+    /// E and nu used by the beam theories (the network's Eq. 20 moduli).
+    pub youngs_modulus: f64,
+    pub poisson_ratio: f64,
+    pub second_moment: f64,
+    pub area: f64,
+    pub frozen_nodes: usize,
+    pub loaded_nodes: usize,
+    pub nonlinear: bool,
+    pub error: CantileverErrors,
+    pub solver: SolveReport,
+    pub nonlinear_solver: Option<NonlinearReport>,
+}
+
+pub fn run(
+    net: &Network,
+    shape: &Shape,
+    spec: &CantileverSpec,
+    opts: &SolverOptions,
+    cache: &mut SystemCache,
+    ctl: &Control,
+) -> Result<CantileverResult> {
+    let (bend, sign) = match spec.direction.as_str() {
+        "-y" => (1, -1.0),
+        "+y" | "y" => (1, 1.0),
+        "-z" => (2, -1.0),
+        _ => (2, 1.0),
+    };
+    let (area, inertia) = section(shape, 0, bend)?;
+    let (lo, hi) = extent(net, 0);
+    let (depth, layers) = match net.lattice {
+        Lattice::Random { min_distance, .. } => (1.1 * min_distance, None),
+        Lattice::Cubic { a, .. } | Lattice::Triangular { a } => (0.5 * a, Some(((hi - lo) / a).round() as usize + 1)),
+    };
+    let (blo, bhi) = shape.bounds();
+    // lattices: first and last node layer; random: within 1.1 minL of the ends
+    let (frozen_to, loaded_from) = match net.lattice {
+        Lattice::Random { .. } => (blo[0] + depth, bhi[0] - depth),
+        _ => (lo + depth, hi - depth),
+    };
+    let frozen: Vec<usize> = (0..net.nodes()).filter(|&v| net.pos[v][0] <= frozen_to).collect();
+    let loaded: Vec<usize> = (0..net.nodes()).filter(|&v| net.pos[v][0] >= loaded_from).collect();
+    if frozen.is_empty() || loaded.is_empty() {
+        return Err(Error::failed("cantilever", "no node at one end of the bar"));
+    }
+    let mut bc = BoundaryConditions::new(net);
+    for &v in &frozen {
+        bc.fix(v as u32);
+    }
+    let mut f = [0.0; 3];
+    f[bend] = sign * spec.force / loaded.len() as f64;
+    for &v in &loaded {
+        bc.add_force(v as u32, &f);
+    }
+    let (fx0, fx1) = frozen
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(net.pos[v][0]), b.max(net.pos[v][0])));
+    let x0 = 0.5 * (fx0 + fx1);
+    let x_load = loaded.iter().map(|&v| net.pos[v][0]).sum::<f64>() / loaded.len() as f64;
+    let length = x_load - x0;
+    let (u_lin, report, sys) = cache.solve(net, &bc, opts, ctl)?;
+    let (u, nl_report) = if spec.nonlinear {
+        let (u, r) = nonlinear::solve(net, &bc, sys, opts, &Default::default(), ctl)?;
+        (u, Some(r))
+    } else {
+        (u_lin, None)
+    };
+    let iso = isotropic_projection(net.dim, &born_parts(net).total());
+    let (e, nu) = (iso.youngs_modulus, iso.poisson_ratio);
+    let g = e / (2.0 * (1.0 + nu));
+    let fsigned = sign * spec.force;
+    let eb = |x: f64| fsigned * x * x * (3.0 * length - x) / (6.0 * e * inertia);
+    let timo = |x: f64| eb(x) + fsigned * x / (5.0 / 6.0 * g * area);
+    // profile: bins along the free part
+    let nbins = spec.samples.or(layers).unwrap_or(16).max(2);
+    let width = (hi - lo) / nbins as f64;
+    let mut sum = vec![0.0; nbins];
+    let mut sx = vec![0.0; nbins];
+    let mut cnt = vec![0usize; nbins];
+    for v in 0..net.nodes() {
+        let b = (((net.pos[v][0] - lo) / width) as usize).min(nbins - 1);
+        sum[b] += u[3 * v + bend];
+        sx[b] += net.pos[v][0];
+        cnt[b] += 1;
+    }
+    let profile: Vec<ProfilePoint> = (0..nbins)
+        .filter(|&b| cnt[b] > 0)
+        .map(|b| {
+            let x = sx[b] / cnt[b] as f64 - x0;
+            ProfilePoint {
+                x,
+                deflection: sum[b] / cnt[b] as f64,
+                euler_bernoulli: if x > 0.0 { eb(x) } else { 0.0 },
+                timoshenko: if x > 0.0 { timo(x) } else { 0.0 },
+            }
+        })
+        .collect();
+    let tip = loaded.iter().map(|&v| u[3 * v + bend]).sum::<f64>() / loaded.len() as f64;
+    let tip_t = timo(length);
+    let profile_max = profile
+        .iter()
+        .map(|p| (p.deflection - p.timoshenko).abs())
+        .fold(0.0, f64::max)
+        / tip_t.abs();
+    Ok(CantileverResult {
+        tip_deflection: tip,
+        length,
+        force: fsigned,
+        youngs_modulus: e,
+        poisson_ratio: nu,
+        second_moment: inertia,
+        area,
+        frozen_nodes: frozen.len(),
+        loaded_nodes: loaded.len(),
+        nonlinear: spec.nonlinear,
+        error: CantileverErrors {
+            tip_vs_euler_bernoulli: rel(tip, eb(length)),
+            tip_vs_timoshenko: rel(tip, tip_t),
+            profile_max_vs_timoshenko: profile_max,
+        },
+        profile,
+        solver: report,
+        nonlinear_solver: nl_report,
+    })
+}

@@ -1,0 +1,105 @@
+//! Helpers the solved scenes share: the network's connection range, node sets at
+//! the ends of a bar, least-squares slopes, cross-section properties, and the
+//! linear-system cache that lets scenes with the same constraints share one
+//! factorisation or hierarchy.
+
+use std::collections::HashMap;
+
+use crate::control::Control;
+use crate::error::{Error, Result};
+use crate::geometry::Shape;
+use crate::network::{Lattice, Network};
+use crate::solve::bc::BoundaryConditions;
+use crate::solve::{LinearSystem, SolveReport, SolverOptions};
+
+/// Longest spring rest length: the connection range (lattices: a sqrt2 for s18,
+/// a sqrt3 for s14; random networks: about max_distance).
+pub fn connection_range(net: &Network) -> f64 {
+    match net.lattice {
+        Lattice::Random { max_distance, .. } => max_distance,
+        _ => net.springs.rest.iter().cloned().fold(0.0, f64::max),
+    }
+}
+
+/// Node extent along an axis.
+pub fn extent(net: &Network, axis: usize) -> (f64, f64) {
+    net.pos.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+        (lo.min(p[axis]), hi.max(p[axis]))
+    })
+}
+
+/// Least-squares slope and intercept of y against x.
+pub fn fit_line(xs: &[f64], ys: &[f64]) -> Option<(f64, f64)> {
+    let n = xs.len() as f64;
+    if xs.len() < 2 {
+        return None;
+    }
+    let mx = xs.iter().sum::<f64>() / n;
+    let my = ys.iter().sum::<f64>() / n;
+    let sxx: f64 = xs.iter().map(|x| (x - mx) * (x - mx)).sum();
+    if sxx <= 0.0 {
+        return None;
+    }
+    let sxy: f64 = xs.iter().zip(ys).map(|(x, y)| (x - mx) * (y - my)).sum();
+    let slope = sxy / sxx;
+    Some((slope, my - slope * mx))
+}
+
+/// Area of the section perpendicular to `axis` and its second moment for bending
+/// along `bend` (the deflection direction), from the object's shape.
+pub fn section(shape: &Shape, axis: usize, bend: usize) -> Result<(f64, f64)> {
+    match *shape {
+        Shape::Box { size } => {
+            let other = 3 - axis - bend;
+            let (h, b) = (size[bend], size[other]);
+            Ok((h * b, b * h.powi(3) / 12.0))
+        }
+        Shape::Cylinder { radius, .. } if axis == 2 => {
+            let a = std::f64::consts::PI * radius * radius;
+            Ok((a, std::f64::consts::PI * radius.powi(4) / 4.0))
+        }
+        _ => Err(Error::invalid(
+            "shape.kind",
+            "this scene needs a bar: a box (or a cylinder along z)",
+        )),
+    }
+}
+
+pub fn axis_index(axis: &str) -> usize {
+    match axis {
+        "y" => 1,
+        "z" => 2,
+        _ => 0,
+    }
+}
+
+/// Prepared linear systems by constraint pattern: scenes whose boundary
+/// conditions fix the same dofs share one factorisation or hierarchy.
+#[derive(Default)]
+pub struct SystemCache {
+    systems: HashMap<Vec<bool>, LinearSystem>,
+}
+
+impl SystemCache {
+    pub fn solve(
+        &mut self,
+        net: &Network,
+        bc: &BoundaryConditions,
+        opts: &SolverOptions,
+        ctl: &Control,
+    ) -> Result<(Vec<f64>, SolveReport, &LinearSystem)> {
+        if !self.systems.contains_key(&bc.fixed) {
+            let sys = LinearSystem::new(net, bc, opts, ctl)?;
+            self.systems.insert(bc.fixed.clone(), sys);
+        }
+        let sys = &self.systems[&bc.fixed];
+        let (u, mut report) = sys.solve(net, bc, ctl)?;
+        report.reused = report.reused || sys.solves() > 1;
+        Ok((u, report, sys))
+    }
+}
+
+/// Relative error (a - b) / b.
+pub fn rel(a: f64, b: f64) -> f64 {
+    (a - b) / b
+}

@@ -1,0 +1,233 @@
+//! Scene `uniaxial` (physics.md 4.1): a block compressed along an axis by a static
+//! displacement imposed on the nodes within `grip_depth` of each end, lateral
+//! motion of those nodes free (rigid modes removed by the minimal constraints) or
+//! clamped. Measured: the reaction force as the momentum flow through the mid
+//! plane, the axial strain from a fit of u(x) over the central half, the
+//! transverse strains from fits over the central 80% of the width, E = sigma /
+//! eps, nu = -eps_t / eps; compared with the Eq. 20 estimate of the network and,
+//! for lattices, the closed form.
+
+use serde::{Deserialize, Serialize};
+
+use crate::control::Control;
+use crate::error::{Error, Result};
+use crate::geometry::Shape;
+use crate::network::Network;
+use crate::scenes::common::{axis_index, connection_range, fit_line, rel, section, SystemCache};
+use crate::solve::bc::BoundaryConditions;
+use crate::solve::{SolveReport, SolverOptions};
+use crate::theory::born::{born_parts, isotropic_projection};
+use crate::theory::closed_form;
+
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Ends {
+    /// Grip nodes move freely in the transverse directions.
+    #[default]
+    Free,
+    /// Grip nodes are held in the transverse directions.
+    Clamped,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct UniaxialSpec {
+    /// Loading axis: `x` (default), `y` or `z`.
+    #[serde(default = "default_axis")]
+    pub axis: String,
+    /// Imposed engineering strain, default -0.001 (compression).
+    #[serde(default = "default_strain")]
+    pub strain: f64,
+    /// `free` (default) or `clamped` lateral motion of the grips.
+    #[serde(default)]
+    pub ends: Ends,
+    /// Depth of each grip from the object's end (a0); default 1.5 x the
+    /// connection range.
+    #[serde(default)]
+    pub grip_depth: Option<f64>,
+}
+
+fn default_axis() -> String {
+    "x".into()
+}
+
+fn default_strain() -> f64 {
+    -0.001
+}
+
+impl UniaxialSpec {
+    pub fn validate(&self, at: &str) -> Result<()> {
+        if !["x", "y", "z"].contains(&self.axis.as_str()) {
+            return Err(Error::invalid(format!("{at}.axis"), "must be x, y or z"));
+        }
+        if !self.strain.is_finite() || self.strain == 0.0 || self.strain.abs() > 0.1 {
+            return Err(Error::invalid(
+                format!("{at}.strain"),
+                "must be a non-zero strain of magnitude at most 0.1 (the scene is linear)",
+            ));
+        }
+        if let Some(g) = self.grip_depth {
+            if !g.is_finite() || g <= 0.0 {
+                return Err(Error::invalid(format!("{at}.grip_depth"), "must be positive"));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Moduli2 {
+    pub youngs_modulus: f64,
+    pub poisson_ratio: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct UniaxialErrors {
+    /// (measured - Eq. 20 estimate) / estimate.
+    pub youngs_modulus_vs_estimate: f64,
+    pub poisson_ratio_vs_estimate: f64,
+    /// (measured - closed form) / closed form, lattices only.
+    pub youngs_modulus_vs_closed_form: Option<f64>,
+    pub poisson_ratio_vs_closed_form: Option<f64>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct UniaxialResult {
+    /// E = stress / axial_strain (k0/a0).
+    pub youngs_modulus: f64,
+    /// Mean of the two transverse Poisson ratios.
+    pub poisson_ratio: f64,
+    /// -eps_t / eps for each transverse axis, in axis order.
+    pub poisson_ratios: [f64; 2],
+    /// Reaction force / cross-section area (k0/a0^2 ... k0/a0 per unit strain).
+    pub stress: f64,
+    /// Axial strain fitted over the central half.
+    pub axial_strain: f64,
+    /// Strain imposed through the grips.
+    pub imposed_strain: f64,
+    /// Momentum flow through the mid plane: sum of the axial spring force
+    /// components over the springs crossing it (k0 a0; negative in compression).
+    pub reaction_force: f64,
+    pub area: f64,
+    /// The network's Eq. 20 (Born isotropic) moduli.
+    pub estimate: Moduli2,
+    pub closed_form: Option<Moduli2>,
+    pub error: UniaxialErrors,
+    pub grip_nodes: usize,
+    pub measured_nodes: usize,
+    pub solver: SolveReport,
+}
+
+pub fn run(
+    net: &Network,
+    shape: &Shape,
+    spec: &UniaxialSpec,
+    opts: &SolverOptions,
+    cache: &mut SystemCache,
+    ctl: &Control,
+) -> Result<UniaxialResult> {
+    let a = axis_index(&spec.axis);
+    let trans = [(a + 1) % 3, (a + 2) % 3];
+    let (blo, bhi) = shape.bounds();
+    let (lo, hi) = (blo[a], bhi[a]);
+    let len = hi - lo;
+    let mid = 0.5 * (lo + hi);
+    let grip = spec.grip_depth.unwrap_or(1.5 * connection_range(net));
+    if 2.0 * grip >= 0.8 * len {
+        return Err(Error::invalid(
+            "scenes.grip_depth",
+            format!("grips of depth {grip:.3} leave no free central region in a length of {len:.3}; use a longer block"),
+        ));
+    }
+    let (area, _) = section(shape, a, trans[0])?;
+    let mut bc = BoundaryConditions::new(net);
+    let mut grips = 0;
+    for v in 0..net.nodes() {
+        let x = net.pos[v][a];
+        if x <= lo + grip || x >= hi - grip {
+            bc.prescribe(v as u32, a, spec.strain * (x - mid));
+            if spec.ends == Ends::Clamped {
+                for &t in &trans {
+                    bc.prescribe(v as u32, t, 0.0);
+                }
+            }
+            grips += 1;
+        }
+    }
+    bc.remove_rigid_modes(net);
+    let (u, report, _) = cache.solve(net, &bc, opts, ctl)?;
+    // momentum flow through the mid plane (linear spring forces)
+    let mut force = 0.0;
+    for s in 0..net.springs.len() {
+        let (i, j) = (net.springs.i[s] as usize, net.springs.j[s] as usize);
+        let (xi, xj) = (net.pos[i][a], net.pos[j][a]);
+        let (l, r) = if xi < mid && xj >= mid {
+            (i, j)
+        } else if xj < mid && xi >= mid {
+            (j, i)
+        } else {
+            continue;
+        };
+        let d: Vec<f64> = (0..3).map(|c| net.pos[r][c] - net.pos[l][c]).collect();
+        let dl = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        let stretch: f64 = (0..3).map(|c| d[c] / dl * (u[3 * r + c] - u[3 * l + c])).sum();
+        force += net.springs.k[s] * stretch * d[a] / dl;
+    }
+    let stress = force / area;
+    // fits over the central half, transverse within 80% of the width
+    let (c0, c1) = (mid - 0.25 * len, mid + 0.25 * len);
+    let central: Vec<usize> = (0..net.nodes())
+        .filter(|&v| {
+            let x = net.pos[v][a];
+            x >= c0.max(lo + grip) && x <= c1.min(hi - grip)
+        })
+        .collect();
+    let xs: Vec<f64> = central.iter().map(|&v| net.pos[v][a]).collect();
+    let us: Vec<f64> = central.iter().map(|&v| u[3 * v + a]).collect();
+    let (eps, _) = fit_line(&xs, &us).ok_or_else(|| Error::failed("measure", "too few nodes in the central region"))?;
+    let mut nus = [0.0; 2];
+    for (k, &t) in trans.iter().enumerate() {
+        let (tlo, thi) = (blo[t], bhi[t]);
+        let (w0, w1) = (tlo + 0.1 * (thi - tlo), thi - 0.1 * (thi - tlo));
+        let sel: Vec<usize> = central
+            .iter()
+            .copied()
+            .filter(|&v| net.pos[v][t] >= w0 && net.pos[v][t] <= w1)
+            .collect();
+        let ys: Vec<f64> = sel.iter().map(|&v| net.pos[v][t]).collect();
+        let vs: Vec<f64> = sel.iter().map(|&v| u[3 * v + t]).collect();
+        let (et, _) = fit_line(&ys, &vs).ok_or_else(|| Error::failed("measure", "too few nodes across the central region"))?;
+        nus[k] = -et / eps;
+    }
+    let youngs = stress / eps;
+    let nu = 0.5 * (nus[0] + nus[1]);
+    let iso = isotropic_projection(net.dim, &born_parts(net).total());
+    let cf = closed_form::isotropic(net);
+    Ok(UniaxialResult {
+        youngs_modulus: youngs,
+        poisson_ratio: nu,
+        poisson_ratios: nus,
+        stress,
+        axial_strain: eps,
+        imposed_strain: spec.strain,
+        reaction_force: force,
+        area,
+        estimate: Moduli2 {
+            youngs_modulus: iso.youngs_modulus,
+            poisson_ratio: iso.poisson_ratio,
+        },
+        closed_form: cf.map(|m| Moduli2 {
+            youngs_modulus: m.youngs_modulus,
+            poisson_ratio: m.poisson_ratio,
+        }),
+        error: UniaxialErrors {
+            youngs_modulus_vs_estimate: rel(youngs, iso.youngs_modulus),
+            poisson_ratio_vs_estimate: rel(nu, iso.poisson_ratio),
+            youngs_modulus_vs_closed_form: cf.map(|m| rel(youngs, m.youngs_modulus)),
+            poisson_ratio_vs_closed_form: cf.map(|m| rel(nu, m.poisson_ratio)),
+        },
+        grip_nodes: grips,
+        measured_nodes: central.len(),
+        solver: report,
+    })
+}
