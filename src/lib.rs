@@ -8,6 +8,7 @@
 // Index loops mirror the formulas of physics.md; iterator chains would hide them.
 #![allow(clippy::needless_range_loop)]
 
+pub mod artifacts;
 pub mod control;
 pub mod error;
 pub mod geometry;

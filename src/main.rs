@@ -90,6 +90,9 @@ struct RunArgs {
     /// Print no progress on standard error.
     #[arg(long, short)]
     quiet: bool,
+    /// Write the solved scenes' VTK, LAMMPS, JSON and CSV files into this directory.
+    #[arg(long)]
+    out: Option<std::path::PathBuf>,
     #[command(flatten)]
     limits: LimitArgs,
 }
@@ -130,6 +133,7 @@ fn serve(args: ServeArgs) -> ExitCode {
             .unwrap_or(2)
     });
     let config = Config {
+        artifacts: args.data.join("artifacts"),
         workers,
         queue: args.queue,
         limits: args.limits.limits(),
@@ -222,7 +226,13 @@ fn run(args: RunArgs) -> ExitCode {
     };
     let cancel = AtomicBool::new(false);
     let ctl = Control::new(&report, &cancel);
-    match job::run(&job, &args.limits.limits(), &ctl, &mut |_, _| {}) {
+    match job::run(
+        &job,
+        &args.limits.limits(),
+        &ctl,
+        &mut |_, _| {},
+        args.out.as_deref(),
+    ) {
         Ok(result) => {
             let out = if args.compact {
                 serde_json::to_string(&result)

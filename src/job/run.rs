@@ -32,6 +32,15 @@ pub struct JobResult {
     pub scenes: Vec<SceneResult>,
     /// Seconds per stage.
     pub timings: Timings,
+    /// Files written for the solved scenes (when an artifact directory was given).
+    pub artifacts: Vec<Artifact>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Artifact {
+    /// Index of the scene in `scenes`.
+    pub scene: usize,
+    pub name: String,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -191,6 +200,7 @@ pub fn run(
     limits: &Limits,
     ctl: &Control,
     on_scene: &mut dyn FnMut(usize, &SceneResult),
+    artifacts: Option<&std::path::Path>,
 ) -> Result<JobResult> {
     let t0 = Instant::now();
     admit(job, limits)?;
@@ -215,11 +225,13 @@ pub fn run(
     let shape = shape_of(&job.shape);
     let mut cache = SystemCache::default();
     let mut scenes = Vec::with_capacity(job.scenes.len());
+    let mut written = Vec::new();
     for (i, spec) in job.scenes.iter().enumerate() {
         ctl.check()?;
         let stage = format!("scene:{}", spec.kind());
         ctl.stage(&stage, 0.0);
         let t = Instant::now();
+        let mut fields = None;
         let result = match spec {
             SceneSpec::Moduli(_) => SceneResult::Moduli(moduli::run(
                 &net,
@@ -228,23 +240,22 @@ pub fn run(
                     poisson_ratio: job.material.poisson_ratio,
                 },
             )),
-            SceneSpec::Uniaxial(u) => SceneResult::Uniaxial(uniaxial::run(
-                &net,
-                &shape,
-                u,
-                &job.solver,
-                &mut cache,
-                ctl,
-            )?),
-            SceneSpec::Cantilever(c) => SceneResult::Cantilever(cantilever::run(
-                &net,
-                &shape,
-                c,
-                &job.solver,
-                &mut cache,
-                ctl,
-            )?),
+            SceneSpec::Uniaxial(u) => {
+                let (r, f) = uniaxial::run(&net, &shape, u, &job.solver, &mut cache, ctl)?;
+                fields = Some(f);
+                SceneResult::Uniaxial(r)
+            }
+            SceneSpec::Cantilever(c) => {
+                let (r, f) = cantilever::run(&net, &shape, c, &job.solver, &mut cache, ctl)?;
+                fields = Some(f);
+                SceneResult::Cantilever(r)
+            }
         };
+        if let (Some(dir), Some(f)) = (artifacts, fields.take()) {
+            for name in crate::artifacts::write_scene(dir, i, &net, &f)? {
+                written.push(Artifact { scene: i, name });
+            }
+        }
         timings.scenes.push(t.elapsed().as_secs_f64());
         ctl.stage(&stage, 1.0);
         on_scene(i, &result);
@@ -263,5 +274,6 @@ pub fn run(
         },
         scenes,
         timings,
+        artifacts: written,
     })
 }

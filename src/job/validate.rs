@@ -138,7 +138,10 @@ pub fn validate(job: &Job) -> Result<()> {
             SceneSpec::Uniaxial(u) => {
                 u.validate(&at)?;
                 if net_dim != 3 {
-                    return Err(Error::invalid(format!("{at}.kind"), "uniaxial runs on 3D networks"));
+                    return Err(Error::invalid(
+                        format!("{at}.kind"),
+                        "uniaxial runs on 3D networks",
+                    ));
                 }
             }
             SceneSpec::Cantilever(c) => {
@@ -163,7 +166,10 @@ fn validate_solver(s: &crate::solve::SolverOptions) -> Result<()> {
         ));
     }
     if s.max_iterations == 0 {
-        return Err(Error::invalid("solver.max_iterations", "must be at least 1"));
+        return Err(Error::invalid(
+            "solver.max_iterations",
+            "must be at least 1",
+        ));
     }
     Ok(())
 }

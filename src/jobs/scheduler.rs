@@ -19,8 +19,10 @@ use crate::jobs::now_ms;
 use crate::jobs::store::{JobRecord, JobStore, Status};
 use crate::jobs::worker::{self, Emitter, Outcome};
 
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct Config {
+    /// Where job artifacts go: `<artifacts>/<job id>/<name>`.
+    pub artifacts: std::path::PathBuf,
     pub workers: usize,
     pub queue: usize,
     pub limits: Limits,
@@ -202,6 +204,7 @@ impl Scheduler {
                     me.store.as_ref(),
                     &me.hub,
                     &id,
+                    &me.config.artifacts,
                     &me.config.limits,
                     &flag,
                     &me.shutdown,

@@ -46,10 +46,12 @@ impl Emitter<'_> {
 
 /// Run a stored job to its end. `cancel` is the job's flag; `shutdown` tells a
 /// cancellation caused by server shutdown from one asked by a client.
+#[allow(clippy::too_many_arguments)]
 pub fn run(
     store: &dyn JobStore,
     hub: &Hub,
     id: &str,
+    artifacts: &std::path::Path,
     limits: &Limits,
     cancel: &AtomicBool,
     shutdown: &AtomicBool,
@@ -80,9 +82,16 @@ pub fn run(
     };
     let ctl = Control::new(&on_progress, cancel);
     let result = job::parse(&rec.spec).and_then(|j| {
-        job::run(&j, limits, &ctl, &mut |i, scene| {
-            em.emit("scene", json!({"index": i, "result": scene}));
-        })
+        let dir = artifacts.join(id);
+        job::run(
+            &j,
+            limits,
+            &ctl,
+            &mut |i, scene| {
+                em.emit("scene", json!({"index": i, "result": scene}));
+            },
+            Some(&dir),
+        )
     });
     let now = now_ms();
     let outcome = match result {

@@ -9,6 +9,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::artifacts::Fields;
 use crate::control::Control;
 use crate::error::{Error, Result};
 use crate::geometry::Shape;
@@ -48,7 +49,10 @@ fn default_direction() -> String {
 impl CantileverSpec {
     pub fn validate(&self, at: &str) -> Result<()> {
         if !self.force.is_finite() || self.force == 0.0 {
-            return Err(Error::invalid(format!("{at}.force"), "must be a non-zero finite force"));
+            return Err(Error::invalid(
+                format!("{at}.force"),
+                "must be a non-zero finite force",
+            ));
         }
         if !["-y", "+y", "y", "-z", "+z", "z"].contains(&self.direction.as_str()) {
             return Err(Error::invalid(
@@ -58,7 +62,10 @@ impl CantileverSpec {
         }
         if let Some(s) = self.samples {
             if !(2..=10_000).contains(&s) {
-                return Err(Error::invalid(format!("{at}.samples"), "must be between 2 and 10000"));
+                return Err(Error::invalid(
+                    format!("{at}.samples"),
+                    "must be between 2 and 10000",
+                ));
             }
         }
         Ok(())
@@ -113,7 +120,7 @@ pub fn run(
     opts: &SolverOptions,
     cache: &mut SystemCache,
     ctl: &Control,
-) -> Result<CantileverResult> {
+) -> Result<(CantileverResult, Fields)> {
     let (bend, sign) = match spec.direction.as_str() {
         "-y" => (1, -1.0),
         "+y" | "y" => (1, 1.0),
@@ -124,7 +131,9 @@ pub fn run(
     let (lo, hi) = extent(net, 0);
     let (depth, layers) = match net.lattice {
         Lattice::Random { min_distance, .. } => (1.1 * min_distance, None),
-        Lattice::Cubic { a, .. } | Lattice::Triangular { a } => (0.5 * a, Some(((hi - lo) / a).round() as usize + 1)),
+        Lattice::Cubic { a, .. } | Lattice::Triangular { a } => {
+            (0.5 * a, Some(((hi - lo) / a).round() as usize + 1))
+        }
     };
     let (blo, bhi) = shape.bounds();
     // lattices: first and last node layer; random: within 1.1 minL of the ends
@@ -132,8 +141,12 @@ pub fn run(
         Lattice::Random { .. } => (blo[0] + depth, bhi[0] - depth),
         _ => (lo + depth, hi - depth),
     };
-    let frozen: Vec<usize> = (0..net.nodes()).filter(|&v| net.pos[v][0] <= frozen_to).collect();
-    let loaded: Vec<usize> = (0..net.nodes()).filter(|&v| net.pos[v][0] >= loaded_from).collect();
+    let frozen: Vec<usize> = (0..net.nodes())
+        .filter(|&v| net.pos[v][0] <= frozen_to)
+        .collect();
+    let loaded: Vec<usize> = (0..net.nodes())
+        .filter(|&v| net.pos[v][0] >= loaded_from)
+        .collect();
     if frozen.is_empty() || loaded.is_empty() {
         return Err(Error::failed("cantilever", "no node at one end of the bar"));
     }
@@ -148,7 +161,9 @@ pub fn run(
     }
     let (fx0, fx1) = frozen
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(net.pos[v][0]), b.max(net.pos[v][0])));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(net.pos[v][0]), b.max(net.pos[v][0]))
+        });
     let x0 = 0.5 * (fx0 + fx1);
     let x_load = loaded.iter().map(|&v| net.pos[v][0]).sum::<f64>() / loaded.len() as f64;
     let length = x_load - x0;
@@ -196,24 +211,38 @@ pub fn run(
         .map(|p| (p.deflection - p.timoshenko).abs())
         .fold(0.0, f64::max)
         / tip_t.abs();
-    Ok(CantileverResult {
-        tip_deflection: tip,
-        length,
-        force: fsigned,
-        youngs_modulus: e,
-        poisson_ratio: nu,
-        second_moment: inertia,
-        area,
-        frozen_nodes: frozen.len(),
-        loaded_nodes: loaded.len(),
-        nonlinear: spec.nonlinear,
-        error: CantileverErrors {
-            tip_vs_euler_bernoulli: rel(tip, eb(length)),
-            tip_vs_timoshenko: rel(tip, tip_t),
-            profile_max_vs_timoshenko: profile_max,
+    let fields = Fields {
+        profile: Some((
+            vec!["x", "deflection", "euler_bernoulli", "timoshenko"],
+            profile
+                .iter()
+                .map(|p| vec![p.x, p.deflection, p.euler_bernoulli, p.timoshenko])
+                .collect(),
+        )),
+        displacement: u,
+        fixed: bc.fixed,
+    };
+    Ok((
+        CantileverResult {
+            tip_deflection: tip,
+            length,
+            force: fsigned,
+            youngs_modulus: e,
+            poisson_ratio: nu,
+            second_moment: inertia,
+            area,
+            frozen_nodes: frozen.len(),
+            loaded_nodes: loaded.len(),
+            nonlinear: spec.nonlinear,
+            error: CantileverErrors {
+                tip_vs_euler_bernoulli: rel(tip, eb(length)),
+                tip_vs_timoshenko: rel(tip, tip_t),
+                profile_max_vs_timoshenko: profile_max,
+            },
+            profile,
+            solver: report,
+            nonlinear_solver: nl_report,
         },
-        profile,
-        solver: report,
-        nonlinear_solver: nl_report,
-    })
+        fields,
+    ))
 }

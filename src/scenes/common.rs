@@ -23,9 +23,11 @@ pub fn connection_range(net: &Network) -> f64 {
 
 /// Node extent along an axis.
 pub fn extent(net: &Network, axis: usize) -> (f64, f64) {
-    net.pos.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-        (lo.min(p[axis]), hi.max(p[axis]))
-    })
+    net.pos
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p[axis]), hi.max(p[axis]))
+        })
 }
 
 /// Least-squares slope and intercept of y against x.

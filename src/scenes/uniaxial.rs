@@ -9,6 +9,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::artifacts::Fields;
 use crate::control::Control;
 use crate::error::{Error, Result};
 use crate::geometry::Shape;
@@ -68,7 +69,10 @@ impl UniaxialSpec {
         }
         if let Some(g) = self.grip_depth {
             if !g.is_finite() || g <= 0.0 {
-                return Err(Error::invalid(format!("{at}.grip_depth"), "must be positive"));
+                return Err(Error::invalid(
+                    format!("{at}.grip_depth"),
+                    "must be positive",
+                ));
             }
         }
         Ok(())
@@ -125,7 +129,7 @@ pub fn run(
     opts: &SolverOptions,
     cache: &mut SystemCache,
     ctl: &Control,
-) -> Result<UniaxialResult> {
+) -> Result<(UniaxialResult, Fields)> {
     let a = axis_index(&spec.axis);
     let trans = [(a + 1) % 3, (a + 2) % 3];
     let (blo, bhi) = shape.bounds();
@@ -170,7 +174,9 @@ pub fn run(
         };
         let d: Vec<f64> = (0..3).map(|c| net.pos[r][c] - net.pos[l][c]).collect();
         let dl = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-        let stretch: f64 = (0..3).map(|c| d[c] / dl * (u[3 * r + c] - u[3 * l + c])).sum();
+        let stretch: f64 = (0..3)
+            .map(|c| d[c] / dl * (u[3 * r + c] - u[3 * l + c]))
+            .sum();
         force += net.springs.k[s] * stretch * d[a] / dl;
     }
     let stress = force / area;
@@ -184,7 +190,8 @@ pub fn run(
         .collect();
     let xs: Vec<f64> = central.iter().map(|&v| net.pos[v][a]).collect();
     let us: Vec<f64> = central.iter().map(|&v| u[3 * v + a]).collect();
-    let (eps, _) = fit_line(&xs, &us).ok_or_else(|| Error::failed("measure", "too few nodes in the central region"))?;
+    let (eps, _) = fit_line(&xs, &us)
+        .ok_or_else(|| Error::failed("measure", "too few nodes in the central region"))?;
     let mut nus = [0.0; 2];
     for (k, &t) in trans.iter().enumerate() {
         let (tlo, thi) = (blo[t], bhi[t]);
@@ -196,38 +203,47 @@ pub fn run(
             .collect();
         let ys: Vec<f64> = sel.iter().map(|&v| net.pos[v][t]).collect();
         let vs: Vec<f64> = sel.iter().map(|&v| u[3 * v + t]).collect();
-        let (et, _) = fit_line(&ys, &vs).ok_or_else(|| Error::failed("measure", "too few nodes across the central region"))?;
+        let (et, _) = fit_line(&ys, &vs)
+            .ok_or_else(|| Error::failed("measure", "too few nodes across the central region"))?;
         nus[k] = -et / eps;
     }
     let youngs = stress / eps;
     let nu = 0.5 * (nus[0] + nus[1]);
     let iso = isotropic_projection(net.dim, &born_parts(net).total());
     let cf = closed_form::isotropic(net);
-    Ok(UniaxialResult {
-        youngs_modulus: youngs,
-        poisson_ratio: nu,
-        poisson_ratios: nus,
-        stress,
-        axial_strain: eps,
-        imposed_strain: spec.strain,
-        reaction_force: force,
-        area,
-        estimate: Moduli2 {
-            youngs_modulus: iso.youngs_modulus,
-            poisson_ratio: iso.poisson_ratio,
+    let fields = Fields {
+        displacement: u,
+        fixed: bc.fixed,
+        profile: None,
+    };
+    Ok((
+        UniaxialResult {
+            youngs_modulus: youngs,
+            poisson_ratio: nu,
+            poisson_ratios: nus,
+            stress,
+            axial_strain: eps,
+            imposed_strain: spec.strain,
+            reaction_force: force,
+            area,
+            estimate: Moduli2 {
+                youngs_modulus: iso.youngs_modulus,
+                poisson_ratio: iso.poisson_ratio,
+            },
+            closed_form: cf.map(|m| Moduli2 {
+                youngs_modulus: m.youngs_modulus,
+                poisson_ratio: m.poisson_ratio,
+            }),
+            error: UniaxialErrors {
+                youngs_modulus_vs_estimate: rel(youngs, iso.youngs_modulus),
+                poisson_ratio_vs_estimate: rel(nu, iso.poisson_ratio),
+                youngs_modulus_vs_closed_form: cf.map(|m| rel(youngs, m.youngs_modulus)),
+                poisson_ratio_vs_closed_form: cf.map(|m| rel(nu, m.poisson_ratio)),
+            },
+            grip_nodes: grips,
+            measured_nodes: central.len(),
+            solver: report,
         },
-        closed_form: cf.map(|m| Moduli2 {
-            youngs_modulus: m.youngs_modulus,
-            poisson_ratio: m.poisson_ratio,
-        }),
-        error: UniaxialErrors {
-            youngs_modulus_vs_estimate: rel(youngs, iso.youngs_modulus),
-            poisson_ratio_vs_estimate: rel(nu, iso.poisson_ratio),
-            youngs_modulus_vs_closed_form: cf.map(|m| rel(youngs, m.youngs_modulus)),
-            poisson_ratio_vs_closed_form: cf.map(|m| rel(nu, m.poisson_ratio)),
-        },
-        grip_nodes: grips,
-        measured_nodes: central.len(),
-        solver: report,
-    })
+        fields,
+    ))
 }

@@ -88,6 +88,9 @@ pub struct SolveReport {
     /// The factorisation or hierarchy was prepared for an earlier load case and
     /// reused (its set-up time is not spent again).
     pub reused: bool,
+    /// Set when `auto` had to change method, with the reason (a singular
+    /// stiffness: mechanisms the load does not excite).
+    pub note: Option<String>,
 }
 
 /// A prepared linear solver for one matrix; solves any number of load cases.
@@ -115,6 +118,8 @@ pub struct LinearSystem {
     pub options: SolverOptions,
     pub assemble_seconds: f64,
     pub setup_seconds: f64,
+    /// Why `auto` fell back to another method, if it did.
+    pub note: Option<String>,
     solves: std::sync::atomic::AtomicUsize,
 }
 
@@ -146,7 +151,23 @@ impl LinearSystem {
         ctl.stage("assemble", 1.0);
         ctl.check()?;
         let t = Instant::now();
-        let prepared = prepare(net, &dofs, &stiffness.matrix, options, ctl)?;
+        let mut note = None;
+        let prepared = match prepare(net, &dofs, &stiffness.matrix, options, ctl) {
+            Ok(p) => p,
+            // A zero pivot or a singular coarse operator: the network has
+            // mechanisms (s14 lattices have three). CG still converges to the
+            // minimum-norm equilibrium when the load does not excite them, and
+            // fails with its own breakdown error when it does.
+            Err(Error::Failed { stage, message })
+                if options.method == Method::Auto && (stage == "factor" || stage == "setup") =>
+            {
+                note = Some(format!(
+                    "{message}; switched to block-Jacobi CG, which converges to the minimum-norm equilibrium when the load does not excite the mechanism"
+                ));
+                Prepared::Cg(cg::BlockJacobi::new(&stiffness.matrix, &dofs)?)
+            }
+            Err(e) => return Err(e),
+        };
         Ok(LinearSystem {
             dofs,
             stiffness,
@@ -154,6 +175,7 @@ impl LinearSystem {
             options: *options,
             assemble_seconds,
             setup_seconds: t.elapsed().as_secs_f64(),
+            note,
             solves: std::sync::atomic::AtomicUsize::new(0),
         })
     }
@@ -184,7 +206,10 @@ impl LinearSystem {
         ctl: &Control,
     ) -> Result<(Vec<f64>, SolveReport)> {
         let b = self.rhs(net, bc);
-        let reused = self.solves.fetch_add(1, std::sync::atomic::Ordering::Relaxed) > 0;
+        let reused = self
+            .solves
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+            > 0;
         let t = Instant::now();
         let (x, iterations) = solve_prepared(
             &self.prepared,
@@ -225,6 +250,7 @@ impl LinearSystem {
                 _ => None,
             },
             reused,
+            note: self.note.clone(),
         };
         Ok((u, report))
     }

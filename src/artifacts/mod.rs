@@ -1,0 +1,103 @@
+//! Files for the tools people already use, written per solved scene: the deformed
+//! network as legacy VTK (`vtk.rs`), the undeformed network as a LAMMPS data file
+//! (`lammps.rs`), everything as JSON, and profiles as CSV. Formats: `api/artifacts.md`.
+
+pub mod lammps;
+pub mod vtk;
+
+use std::io::Write;
+use std::path::Path;
+
+use serde_json::json;
+
+use crate::error::{Error, Result};
+use crate::network::Network;
+
+/// The fields of a solved scene that its artifacts show.
+#[derive(Debug, Clone, Default)]
+pub struct Fields {
+    /// Displacement per dof.
+    pub displacement: Vec<f64>,
+    /// Which dofs were prescribed.
+    pub fixed: Vec<bool>,
+    /// Profile rows for CSV (header, rows), if the scene has one.
+    pub profile: Option<(Vec<&'static str>, Vec<Vec<f64>>)>,
+}
+
+fn io(path: &Path, e: std::io::Error) -> Error {
+    Error::failed("artifacts", format!("cannot write {}: {e}", path.display()))
+}
+
+pub fn create(path: &Path) -> Result<std::io::BufWriter<std::fs::File>> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+    }
+    std::fs::File::create(path)
+        .map(std::io::BufWriter::new)
+        .map_err(|e| io(path, e))
+}
+
+/// Write the artifacts of scene `index` into `dir`; returns the file names.
+pub fn write_scene(dir: &Path, index: usize, net: &Network, f: &Fields) -> Result<Vec<String>> {
+    let mut names = Vec::new();
+    let base = format!("scene-{index}");
+    let path = dir.join(format!("{base}.vtk"));
+    vtk::write(&path, net, &f.displacement).map_err(|e| io(&path, e))?;
+    names.push(format!("{base}.vtk"));
+    let path = dir.join(format!("{base}.lammps"));
+    lammps::write(&path, net).map_err(|e| io(&path, e))?;
+    names.push(format!("{base}.lammps"));
+    let path = dir.join(format!("{base}.json"));
+    write_json(&path, net, f).map_err(|e| io(&path, e))?;
+    names.push(format!("{base}.json"));
+    if let Some((header, rows)) = &f.profile {
+        let path = dir.join(format!("{base}-profile.csv"));
+        let mut w = create(&path)?;
+        (|| -> std::io::Result<()> {
+            writeln!(w, "{}", header.join(","))?;
+            for r in rows {
+                let cells: Vec<String> = r.iter().map(|v| format!("{v:e}")).collect();
+                writeln!(w, "{}", cells.join(","))?;
+            }
+            w.flush()
+        })()
+        .map_err(|e| io(&path, e))?;
+        names.push(format!("{base}-profile.csv"));
+    }
+    Ok(names)
+}
+
+fn write_json(path: &Path, net: &Network, f: &Fields) -> std::io::Result<()> {
+    let d = net.dim;
+    let springs: Vec<_> = (0..net.springs.len())
+        .map(|s| {
+            json!([
+                net.springs.i[s],
+                net.springs.j[s],
+                net.springs.k[s],
+                net.springs.rest[s]
+            ])
+        })
+        .collect();
+    let constrained: Vec<_> = f
+        .fixed
+        .iter()
+        .enumerate()
+        .filter(|(_, &x)| x)
+        .map(|(dof, _)| json!([dof / d, dof % d]))
+        .collect();
+    let disp: Vec<Vec<f64>> = (0..net.nodes())
+        .map(|v| f.displacement[d * v..d * v + d].to_vec())
+        .collect();
+    let doc = json!({
+        "dimension": d,
+        "units": {"length": "a0", "spring_constant": "k0", "force": "k0 a0"},
+        "positions": net.pos.iter().map(|p| p[..d].to_vec()).collect::<Vec<_>>(),
+        "springs": {"columns": ["i", "j", "k", "rest_length"], "rows": springs},
+        "displacements": disp,
+        "constrained": {"columns": ["node", "component"], "rows": constrained},
+    });
+    let mut w = create(path).map_err(|e| std::io::Error::other(e.to_string()))?;
+    serde_json::to_writer(&mut w, &doc)?;
+    w.flush()
+}

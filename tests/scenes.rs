@@ -1,0 +1,178 @@
+//! The paper's experiments through `msm run`, with tolerances from the physics.
+
+use std::process::Command;
+
+use serde_json::{json, Value};
+
+fn run(job: &Value, out: Option<&std::path::Path>) -> Value {
+    let path = std::env::temp_dir().join(format!(
+        "msm-scene-{}-{}.json",
+        std::process::id(),
+        rand_suffix(job)
+    ));
+    std::fs::write(&path, job.to_string()).unwrap();
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_msm"));
+    cmd.args(["run", "-q", "--compact"]).arg(&path);
+    if let Some(o) = out {
+        cmd.arg("--out").arg(o);
+    }
+    let res = cmd.output().unwrap();
+    assert!(
+        res.status.success(),
+        "{}",
+        String::from_utf8_lossy(&res.stdout)
+    );
+    serde_json::from_slice(&res.stdout).unwrap()
+}
+
+fn rand_suffix(v: &Value) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    v.to_string().hash(&mut h);
+    h.finish()
+}
+
+fn uniaxial(connectivity: &str, placement: &str, a: f64) -> Value {
+    let job = json!({
+        "network": {"kind": "cubic", "connectivity": connectivity, "spacing": a, "placement": placement},
+        "shape": {"kind": "box", "size": [8, 2, 2]},
+        "material": {"spring_constant": 1.0},
+        "scenes": [{"kind": "uniaxial"}]
+    });
+    run(&job, None)["scenes"][0].clone()
+}
+
+#[test]
+fn cubic_lattices_give_their_closed_form_moduli_at_every_resolution() {
+    // Element superposition represents the homogeneous uniaxial state exactly, so
+    // E and nu match the closed forms to round-off; 0.5% is the bound.
+    for a in [0.5, 0.25] {
+        let s = uniaxial("s18", "corner", a);
+        let e = s["youngs_modulus"].as_f64().unwrap();
+        assert!((e / (2.5 / a) - 1.0).abs() < 5e-3, "s18 a={a}: E = {e}");
+        let nu = s["poisson_ratio"].as_f64().unwrap();
+        assert!((nu / 0.25 - 1.0).abs() < 5e-3, "s18 a={a}: nu = {nu}");
+        // s14 blocks carry three mechanisms (zero modes besides the rigid ones):
+        // the direct factorisation meets a zero pivot and `auto` says so and
+        // falls back to CG, whose minimum-norm equilibrium is the affine state
+        let s = uniaxial("s14", "corner", a);
+        assert_eq!(s["solver"]["method"], "cg");
+        assert!(s["solver"]["note"].as_str().unwrap().contains("zero pivot"));
+        let e = s["youngs_modulus"].as_f64().unwrap();
+        assert!((e / (1.25 / a) - 1.0).abs() < 5e-3, "s14 a={a}: E = {e}");
+        let nu = s["poisson_ratio"].as_f64().unwrap();
+        assert!((nu / 0.25 - 1.0).abs() < 5e-3, "s14 a={a}: nu = {nu}");
+        // the result states its own error against the closed form
+        assert!(
+            s["error"]["youngs_modulus_vs_closed_form"]
+                .as_f64()
+                .unwrap()
+                .abs()
+                < 5e-3
+        );
+    }
+}
+
+#[test]
+fn node_centred_lattices_converge_to_the_closed_form_as_the_surface_layer_thins() {
+    // Node-centred surface nodes miss springs: the surface layer is softer, so the
+    // bar's E lies below 2.5 k/a by about the surface fraction (first order in a).
+    let e1 = uniaxial("s18", "node_centered", 0.5)["error"]["youngs_modulus_vs_closed_form"]
+        .as_f64()
+        .unwrap();
+    let e2 = uniaxial("s18", "node_centered", 0.25)["error"]["youngs_modulus_vs_closed_form"]
+        .as_f64()
+        .unwrap();
+    assert!(e1 < 0.0 && e2 < 0.0, "{e1} {e2}");
+    assert!(
+        e2.abs() < 0.6 * e1.abs(),
+        "error should roughly halve: {e1} -> {e2}"
+    );
+}
+
+fn cantilever(a: f64) -> Value {
+    let job = json!({
+        "network": {"kind": "cubic", "spacing": a},
+        "shape": {"kind": "box", "size": [4, 1, 1]},
+        "material": {"youngs_modulus": 250},
+        "scenes": [{"kind": "cantilever", "force": 0.1}]
+    });
+    run(&job, None)["scenes"][0].clone()
+}
+
+#[test]
+fn small_load_cantilever_converges_toward_timoshenko() {
+    let errs: Vec<f64> = [0.5, 0.25, 0.125]
+        .iter()
+        .map(|&a| {
+            cantilever(a)["error"]["tip_vs_timoshenko"]
+                .as_f64()
+                .unwrap()
+        })
+        .collect();
+    // at a = 0.5 (2 nodes across) the bar is 7.5% too soft; by a = 0.25 within 1%
+    assert!(errs[0].abs() > 0.05, "{errs:?}");
+    assert!(errs[1].abs() < 0.01 && errs[2].abs() < 0.01, "{errs:?}");
+    // Euler-Bernoulli misses the shear deflection (about 5% at L/h = 4)
+    let s = cantilever(0.25);
+    let eb = s["error"]["tip_vs_euler_bernoulli"].as_f64().unwrap();
+    assert!(eb > 0.04, "{eb}");
+    // the profile starts at the frozen layer and ends at the loaded one
+    let p = s["profile"].as_array().unwrap();
+    assert_eq!(p.len(), 16);
+    assert_eq!(p[0]["deflection"], 0.0);
+    assert!((p.last().unwrap()["x"].as_f64().unwrap() - 3.75).abs() < 1e-12);
+}
+
+#[test]
+fn large_load_cantilever_agrees_across_resolutions_and_writes_artifacts() {
+    let dir = std::env::temp_dir().join(format!("msm-artifacts-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let tips: Vec<f64> = [0.25, 0.125]
+        .iter()
+        .map(|&a| {
+            let job = json!({
+                "network": {"kind": "cubic", "spacing": a},
+                "shape": {"kind": "box", "size": [4, 1, 1]},
+                "material": {"youngs_modulus": 250},
+                "scenes": [{"kind": "cantilever", "force": 4.1, "nonlinear": true}]
+            });
+            let r = run(&job, Some(&dir));
+            let s = &r["scenes"][0];
+            assert!(s["nonlinear_solver"]["newton_iterations"].as_u64().unwrap() < 80);
+            s["tip_deflection"].as_f64().unwrap()
+        })
+        .collect();
+    // geometric stiffening: well short of the linear 3.6, and resolutions agree
+    assert!(tips.iter().all(|t| *t < -2.0 && *t > -2.7), "{tips:?}");
+    assert!((tips[0] / tips[1] - 1.0).abs() < 0.08, "{tips:?}");
+    // artifacts of the last run
+    let vtk = std::fs::read_to_string(dir.join("scene-0.vtk")).unwrap();
+    assert!(vtk.starts_with("# vtk DataFile Version 3.0"));
+    assert!(vtk.contains("POINTS 2048 double") && vtk.contains("VECTORS displacement double"));
+    let lmp = std::fs::read_to_string(dir.join("scene-0.lammps")).unwrap();
+    assert!(lmp.contains("2048 atoms") && lmp.contains("Bond Coeffs"));
+    let j: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("scene-0.json")).unwrap()).unwrap();
+    assert_eq!(j["positions"].as_array().unwrap().len(), 2048);
+    assert_eq!(j["springs"]["rows"][0].as_array().unwrap().len(), 4);
+    let csv = std::fs::read_to_string(dir.join("scene-0-profile.csv")).unwrap();
+    assert!(csv.starts_with("x,deflection,euler_bernoulli,timoshenko"));
+}
+
+#[test]
+fn scenes_sharing_constraints_share_a_factorisation() {
+    let job = json!({
+        "network": {"kind": "cubic", "spacing": 0.25},
+        "shape": {"kind": "box", "size": [4, 1, 1]},
+        "material": {"youngs_modulus": 250},
+        "scenes": [{"kind": "cantilever", "force": 0.1}, {"kind": "cantilever", "force": 0.2}],
+        "solver": {"method": "direct"}
+    });
+    let r = run(&job, None);
+    assert_eq!(r["scenes"][0]["solver"]["reused"], false);
+    assert_eq!(r["scenes"][1]["solver"]["reused"], true);
+    let t0 = r["scenes"][0]["tip_deflection"].as_f64().unwrap();
+    let t1 = r["scenes"][1]["tip_deflection"].as_f64().unwrap();
+    assert!((t1 / t0 - 2.0).abs() < 1e-9);
+}
