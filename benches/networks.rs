@@ -3,6 +3,9 @@
 //! Run with `cargo bench --bench networks` (add `-- --quick` to stop at 10^5, or
 //! `-- --density X --nodes N` for one random network).
 
+mod common;
+use common::peak_rss_mib;
+
 use std::time::Instant;
 
 use msm::geometry::Shape;
@@ -10,18 +13,6 @@ use msm::network::cubic::{self, CubicParams};
 use msm::network::random::{self, Count, RandomParams};
 use msm::network::stats;
 use msm::Control;
-
-fn peak_rss_mib() -> f64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
-                .and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok())
-        })
-        .map(|kb| kb / 1024.0)
-        .unwrap_or(f64::NAN)
-}
 
 fn row(kind: &str, target: usize, f: impl FnOnce() -> msm::network::Network) {
     let t = Instant::now();

@@ -4,6 +4,9 @@
 //! peak memory. Each row runs in its own process so its peak RSS is its own.
 //! `cargo bench --bench solvers` (`-- --quick` stops at 10^5 nodes).
 
+mod common;
+use common::peak_rss_mib;
+
 use std::process::Command;
 use std::time::Instant;
 
@@ -14,18 +17,6 @@ use msm::network::Network;
 use msm::solve::bc::{BoundaryConditions, Region};
 use msm::solve::{LinearSystem, Method, SolverOptions};
 use msm::Control;
-
-fn peak_rss_mib() -> f64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
-                .and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok())
-        })
-        .map(|kb| kb / 1024.0)
-        .unwrap_or(f64::NAN)
-}
 
 fn network(kind: &str, nodes: usize, aspect: f64) -> Network {
     let ctl = Control::silent();

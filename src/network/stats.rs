@@ -177,8 +177,9 @@ pub fn prune_floppy(net: &mut Network) -> usize {
     }
 }
 
-/// Number of connected components (union-find over springs).
-pub fn components(net: &Network) -> usize {
+/// The connected pieces of the spring graph (union-find over springs): the node
+/// ids of each piece, pieces ordered by their smallest node.
+pub fn pieces(net: &Network) -> Vec<Vec<u32>> {
     let n = net.nodes();
     let mut parent: Vec<u32> = (0..n as u32).collect();
     fn find(p: &mut [u32], mut x: u32) -> u32 {
@@ -188,16 +189,30 @@ pub fn components(net: &Network) -> usize {
         }
         x
     }
-    let mut count = n;
     for s in 0..net.springs.len() {
         let a = find(&mut parent, net.springs.i[s]);
         let b = find(&mut parent, net.springs.j[s]);
         if a != b {
             parent[a.max(b) as usize] = a.min(b);
-            count -= 1;
         }
     }
-    count
+    // roots are the smallest node of their piece, so a map by root keeps order
+    let mut index = vec![u32::MAX; n];
+    let mut out: Vec<Vec<u32>> = Vec::new();
+    for v in 0..n as u32 {
+        let r = find(&mut parent, v) as usize;
+        if index[r] == u32::MAX {
+            index[r] = out.len() as u32;
+            out.push(Vec::new());
+        }
+        out[index[r] as usize].push(v);
+    }
+    out
+}
+
+/// Number of connected components.
+pub fn components(net: &Network) -> usize {
+    pieces(net).len()
 }
 
 #[cfg(test)]

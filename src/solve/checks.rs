@@ -3,7 +3,7 @@
 //! a rigid-body motion. Errors say how many and where.
 
 use crate::error::{Error, Result};
-use crate::network::stats::floppy_nodes_given;
+use crate::network::stats::{floppy_nodes_given, pieces};
 use crate::network::Network;
 use crate::solve::bc::{rigid_modes, BoundaryConditions};
 
@@ -32,29 +32,9 @@ pub fn check_solvable(net: &Network, bc: &BoundaryConditions) -> Result<()> {
         ));
     }
     // components and their rigid modes on the constrained dofs
-    let n = net.nodes();
-    let mut parent: Vec<u32> = (0..n as u32).collect();
-    fn find(p: &mut [u32], mut x: u32) -> u32 {
-        while p[x as usize] != x {
-            p[x as usize] = p[p[x as usize] as usize];
-            x = p[x as usize];
-        }
-        x
-    }
-    for s in 0..net.springs.len() {
-        let a = find(&mut parent, net.springs.i[s]);
-        let b = find(&mut parent, net.springs.j[s]);
-        if a != b {
-            parent[a.max(b) as usize] = a.min(b);
-        }
-    }
-    let mut members: std::collections::BTreeMap<u32, Vec<u32>> = Default::default();
-    for v in 0..n as u32 {
-        let r = find(&mut parent, v);
-        members.entry(r).or_default().push(v);
-    }
+    let members = pieces(net);
     let nmodes = if d == 3 { 6 } else { 3 };
-    for nodes in members.values() {
+    for nodes in &members {
         if nodes.iter().all(|&v| fully_fixed(v as usize)) {
             continue;
         }
