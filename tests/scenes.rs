@@ -176,3 +176,65 @@ fn scenes_sharing_constraints_share_a_factorisation() {
     let t1 = r["scenes"][1]["tip_deflection"].as_f64().unwrap();
     assert!((t1 / t0 - 2.0).abs() < 1e-9);
 }
+
+fn homogenize(net: Value) -> Value {
+    let job = json!({
+        "network": net,
+        "shape": {"kind": "box", "size": [6, 6, 6]},
+        "material": {"spring_constant": 2.0},
+        "scenes": [{"kind": "homogenize"}]
+    });
+    run(&job, None)["scenes"][0].clone()
+}
+
+#[test]
+fn homogenize_returns_the_exact_lattice_tensor() {
+    // a Bravais lattice does not relax: the exact tensor is the closed form
+    let a = 0.5;
+    let s = homogenize(json!({"kind": "cubic", "spacing": a}));
+    let c = &s["elastic_tensor"];
+    let k = 2.0;
+    for i in 0..3 {
+        for j in 0..6 {
+            let want = if i == j {
+                3.0 * k / a
+            } else if j < 3 {
+                k / a
+            } else {
+                0.0
+            };
+            let got = c[i][j].as_f64().unwrap();
+            assert!(
+                (got - want).abs() < 1e-8 * (3.0 * k / a),
+                "C{i}{j} = {got}, want {want}"
+            );
+        }
+        let shear = c[i + 3][i + 3].as_f64().unwrap();
+        assert!((shear - k / a).abs() < 1e-8 * (k / a));
+    }
+    assert!((s["youngs_modulus"].as_f64().unwrap() - 2.5 * k / a).abs() < 1e-8);
+    // s14 (three mechanisms the strains do not excite): E = 1.25 kappa/a
+    let s = homogenize(json!({"kind": "cubic", "connectivity": "s14", "spacing": a}));
+    assert!((s["youngs_modulus"].as_f64().unwrap() - 1.25 * k / a).abs() < 1e-8);
+}
+
+#[test]
+fn homogenize_shows_eq20_overestimating_random_networks() {
+    // non-affine relaxation softens disordered networks, more at low S
+    let dense = homogenize(
+        json!({"kind": "random", "min_distance": 0.8, "max_distance": 1.5, "density": 1.29, "seed": 2}),
+    );
+    let sparse = homogenize(
+        json!({"kind": "random", "min_distance": 0.8, "max_distance": 1.2, "density": 1.29, "seed": 2}),
+    );
+    let (ed, es) = (
+        dense["error"]["youngs_modulus"].as_f64().unwrap(),
+        sparse["error"]["youngs_modulus"].as_f64().unwrap(),
+    );
+    assert!(ed > 0.0 && es > ed, "{ed} {es}");
+    // nu stays near the Cauchy 1/4 for the dense network and rises as S drops
+    let nud = dense["poisson_ratio"].as_f64().unwrap();
+    assert!((nud - 0.25).abs() < 0.01, "{nud}");
+    assert!(sparse["poisson_ratio"].as_f64().unwrap() > nud);
+    assert!(dense["isotropy_deviation"].as_f64().unwrap() < 0.02);
+}

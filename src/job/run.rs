@@ -17,7 +17,7 @@ use crate::network::random::{Count, RandomParams};
 use crate::network::stats::{self, NetworkStats};
 use crate::network::{cubic, random, triangular, Network};
 use crate::scenes::common::SystemCache;
-use crate::scenes::{cantilever, moduli, uniaxial, SceneResult};
+use crate::scenes::{cantilever, homogenize, moduli, uniaxial, SceneResult};
 use crate::theory::calibrate::{calibrate, Target};
 
 /// The whole result of a job.
@@ -250,6 +250,13 @@ pub fn run(
                 fields = Some(f);
                 SceneResult::Cantilever(r)
             }
+            SceneSpec::Homogenize(h) => SceneResult::Homogenize(homogenize::run(
+                &job.network,
+                &net,
+                h,
+                job.solver.tolerance.min(1e-10),
+                ctl,
+            )?),
         };
         if let (Some(dir), Some(f)) = (artifacts, fields.take()) {
             for name in crate::artifacts::write_scene(dir, i, &net, &f)? {

@@ -206,6 +206,8 @@ pub enum SceneSpec {
     Uniaxial(crate::scenes::uniaxial::UniaxialSpec),
     /// Cantilever deflection against beam theory (physics.md 4.3).
     Cantilever(crate::scenes::cantilever::CantileverSpec),
+    /// Exact elastic tensor of a periodic cell against Eq. 20 (physics.md 4.5).
+    Homogenize(crate::scenes::homogenize::HomogenizeSpec),
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
@@ -230,6 +232,7 @@ tagged_enum!(SceneSpec {
     "moduli" => Moduli(ModuliSpec),
     "uniaxial" => Uniaxial(crate::scenes::uniaxial::UniaxialSpec),
     "cantilever" => Cantilever(crate::scenes::cantilever::CantileverSpec),
+    "homogenize" => Homogenize(crate::scenes::homogenize::HomogenizeSpec),
 });
 
 impl SceneSpec {
@@ -238,6 +241,7 @@ impl SceneSpec {
             SceneSpec::Moduli(_) => "moduli",
             SceneSpec::Uniaxial(_) => "uniaxial",
             SceneSpec::Cantilever(_) => "cantilever",
+            SceneSpec::Homogenize(_) => "homogenize",
         }
     }
 

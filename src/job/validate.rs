@@ -144,6 +144,15 @@ pub fn validate(job: &Job) -> Result<()> {
                     ));
                 }
             }
+            SceneSpec::Homogenize(h) => {
+                h.validate(&at)?;
+                if net_dim != 3 {
+                    return Err(Error::invalid(
+                        format!("{at}.kind"),
+                        "homogenize runs on 3D networks",
+                    ));
+                }
+            }
             SceneSpec::Cantilever(c) => {
                 c.validate(&at)?;
                 if !matches!(job.shape, ShapeSpec::Box(_)) {

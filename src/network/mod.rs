@@ -8,6 +8,7 @@
 
 pub mod cells;
 pub mod cubic;
+pub mod periodic;
 pub mod random;
 pub mod stats;
 pub mod triangular;

@@ -4,6 +4,7 @@
 
 pub mod cantilever;
 pub mod common;
+pub mod homogenize;
 pub mod moduli;
 pub mod uniaxial;
 
@@ -16,4 +17,5 @@ pub enum SceneResult {
     Moduli(moduli::ModuliResult),
     Uniaxial(uniaxial::UniaxialResult),
     Cantilever(cantilever::CantileverResult),
+    Homogenize(homogenize::HomogenizeResult),
 }
