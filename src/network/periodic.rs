@@ -162,7 +162,7 @@ pub fn random(
                 format!("random sequential addition jammed in the periodic cell after placing {} of {n} nodes", pos.len()),
             ));
         }
-        if attempts % 65536 == 0 {
+        if attempts.is_multiple_of(65536) {
             ctl.check()?;
         }
         let p = [

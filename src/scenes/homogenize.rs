@@ -180,8 +180,10 @@ pub fn run(
             })
             .collect();
         let mut g = vec![0.0; 3 * n];
+        let mut flow = 0.0f64;
         for s in 0..m {
             let t = k0 * cellnet.k[s] * affine[s];
+            flow += t * t;
             let (i, j) = (cellnet.i[s] as usize, cellnet.j[s] as usize);
             for x in 0..3 {
                 g[3 * j + x] += t * dirs[s][x];
@@ -189,7 +191,10 @@ pub fn run(
             }
         }
         let rhs: Vec<f64> = dofs.dof.iter().map(|&d| -g[d as usize]).collect();
-        let (w, out) = if rhs.iter().all(|&x| x.abs() < 1e-300) {
+        // centrosymmetric lattices do not relax: the affine forces cancel to
+        // round-off, which must not be fed to CG on a singular s14 matrix
+        let rnorm = rhs.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let (w, out) = if rnorm <= 1e-12 * flow.sqrt() {
             (
                 vec![0.0; rhs.len()],
                 crate::solve::cg::CgOutcome {
