@@ -77,6 +77,10 @@ fn every_example_runs() {
         let (code, r, err) = msm(&["run", "-q", path.to_str().unwrap()], None);
         assert_eq!(code, 0, "{}: {err}", path.display());
         assert!(r["network"]["nodes"].as_u64().unwrap() > 0);
+        assert_eq!(
+            r["scenes"].as_array().unwrap().len(),
+            r["timings"]["scenes"].as_array().unwrap().len()
+        );
         n += 1;
     }
     assert!(n >= 5);

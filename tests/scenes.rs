@@ -238,3 +238,26 @@ fn homogenize_shows_eq20_overestimating_random_networks() {
     assert!(sparse["poisson_ratio"].as_f64().unwrap() > nud);
     assert!(dense["isotropy_deviation"].as_f64().unwrap() < 0.02);
 }
+
+#[test]
+fn kelvin_outer_condition_brings_the_point_force_field_closer_to_kelvin() {
+    let dev = |outer: &str| {
+        let job = json!({
+            "network": {"kind": "cubic", "spacing": 0.25},
+            "shape": {"kind": "sphere", "radius": 3},
+            "material": {"youngs_modulus": 100},
+            "scenes": [{"kind": "point_force", "outer": outer}]
+        });
+        let s = run(&job, None)["scenes"][0].clone();
+        assert_eq!(s["samples"].as_array().unwrap().len(), 100);
+        (
+            s["deviation"]["strain_relative"].as_f64().unwrap(),
+            s["deviation"]["stress_relative"].as_f64().unwrap(),
+        )
+    };
+    let (fe, fs) = dev("fixed");
+    let (ke, ks) = dev("kelvin");
+    assert!(ke < fe && ks < fs, "fixed {fe} {fs}, kelvin {ke} {ks}");
+    // the fields follow Kelvin's 1/r^2 within tens of percent on this coarse sphere
+    assert!(fe < 0.6 && fs < 0.6, "{fe} {fs}");
+}

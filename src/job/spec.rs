@@ -208,6 +208,8 @@ pub enum SceneSpec {
     Cantilever(crate::scenes::cantilever::CantileverSpec),
     /// Exact elastic tensor of a periodic cell against Eq. 20 (physics.md 4.5).
     Homogenize(crate::scenes::homogenize::HomogenizeSpec),
+    /// Point force in a sphere against Kelvin's solution (physics.md 4.2).
+    PointForce(crate::scenes::point_force::PointForceSpec),
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
@@ -233,6 +235,7 @@ tagged_enum!(SceneSpec {
     "uniaxial" => Uniaxial(crate::scenes::uniaxial::UniaxialSpec),
     "cantilever" => Cantilever(crate::scenes::cantilever::CantileverSpec),
     "homogenize" => Homogenize(crate::scenes::homogenize::HomogenizeSpec),
+    "point_force" => PointForce(crate::scenes::point_force::PointForceSpec),
 });
 
 impl SceneSpec {
@@ -242,11 +245,12 @@ impl SceneSpec {
             SceneSpec::Uniaxial(_) => "uniaxial",
             SceneSpec::Cantilever(_) => "cantilever",
             SceneSpec::Homogenize(_) => "homogenize",
+            SceneSpec::PointForce(_) => "point_force",
         }
     }
 
     /// Does the scene solve an equilibrium (and so need the stiffness matrix)?
     pub fn solves(&self) -> bool {
-        !matches!(self, SceneSpec::Moduli(_))
+        !matches!(self, SceneSpec::Moduli(_) | SceneSpec::Homogenize(_))
     }
 }

@@ -144,6 +144,15 @@ pub fn validate(job: &Job) -> Result<()> {
                     ));
                 }
             }
+            SceneSpec::PointForce(pf) => {
+                pf.validate(&at)?;
+                if !matches!(job.shape, ShapeSpec::Sphere(_)) {
+                    return Err(Error::invalid(
+                        format!("{at}.kind"),
+                        "point_force needs a sphere",
+                    ));
+                }
+            }
             SceneSpec::Homogenize(h) => {
                 h.validate(&at)?;
                 if net_dim != 3 {

@@ -108,6 +108,29 @@ impl CellList {
         Ok(out)
     }
 
+    /// Nodes within distance r of point p (requires `side >= r`).
+    pub fn within(&self, pos: &[Vec3], p: &Vec3, r: f64) -> Vec<u32> {
+        let c = Self::coords(&self.lo, self.side, &self.dims, p);
+        let mut out = Vec::new();
+        for z in c[2].saturating_sub(1)..=(c[2] + 1).min(self.dims[2] - 1) {
+            for y in c[1].saturating_sub(1)..=(c[1] + 1).min(self.dims[1] - 1) {
+                for x in c[0].saturating_sub(1)..=(c[0] + 1).min(self.dims[0] - 1) {
+                    let cell = (z * self.dims[1] + y) * self.dims[0] + x;
+                    for &j in &self.order[self.start[cell] as usize..self.start[cell + 1] as usize]
+                    {
+                        let q = &pos[j as usize];
+                        let d2 =
+                            (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2);
+                        if d2 <= r * r {
+                            out.push(j);
+                        }
+                    }
+                }
+            }
+        }
+        out
+    }
+
     /// Node ids in cell order: renumbering nodes in this order keeps neighbours close
     /// in memory (and the stiffness matrix banded).
     pub fn spatial_order(&self) -> &[u32] {

@@ -6,6 +6,7 @@ pub mod cantilever;
 pub mod common;
 pub mod homogenize;
 pub mod moduli;
+pub mod point_force;
 pub mod uniaxial;
 
 use serde::Serialize;
@@ -18,4 +19,5 @@ pub enum SceneResult {
     Uniaxial(uniaxial::UniaxialResult),
     Cantilever(cantilever::CantileverResult),
     Homogenize(homogenize::HomogenizeResult),
+    PointForce(point_force::PointForceResult),
 }

@@ -1,0 +1,372 @@
+//! Scene `point_force` (physics.md 4.2): Kelvin's problem. A force on the node
+//! nearest the centre of a sphere, the outer shell (nodes within one connection
+//! range of the surface) fixed or given the Kelvin displacement. Strain and
+//! stress are sampled at evenly spaced points on the [1,1,1] ray: strain from a
+//! least-squares fit of the displacement gradient to the nodes within radius h,
+//! stress by Hardy's method (the spring tensions times the fraction of each spring
+//! inside the averaging sphere, over its volume). Both are compared with Kelvin's
+//! exact field; the result gives the mean absolute deviation per component over a
+//! window of sample indices.
+
+use serde::{Deserialize, Serialize};
+
+use crate::artifacts::Fields;
+use crate::control::Control;
+use crate::error::{Error, Result};
+use crate::geometry::{norm, Shape, Vec3};
+use crate::network::cells::CellList;
+use crate::network::Network;
+use crate::scenes::common::{connection_range, SystemCache};
+use crate::solve::bc::{BoundaryConditions, Region};
+use crate::solve::{SolveReport, SolverOptions};
+use crate::theory::born::{born_parts, isotropic_projection, VOIGT_3D};
+
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Outer {
+    #[default]
+    Fixed,
+    Kelvin,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PointForceSpec {
+    /// Force on the central node (k0 a0), default [0, 10, 0].
+    #[serde(default = "default_force")]
+    pub force: [f64; 3],
+    /// Outer shell: `fixed` (default, the paper) or `kelvin` (exact displacement).
+    #[serde(default)]
+    pub outer: Outer,
+    /// Sample points on the ray, default 100.
+    #[serde(default = "default_samples")]
+    pub samples: usize,
+    /// Sample indices [first, last] compared with Kelvin, default [15, 80].
+    #[serde(default = "default_window")]
+    pub window: [usize; 2],
+    /// Averaging radius h (a0); default 2 x the characteristic length.
+    #[serde(default)]
+    pub radius: Option<f64>,
+}
+
+fn default_force() -> [f64; 3] {
+    [0.0, 10.0, 0.0]
+}
+
+fn default_samples() -> usize {
+    100
+}
+
+fn default_window() -> [usize; 2] {
+    [15, 80]
+}
+
+impl PointForceSpec {
+    pub fn validate(&self, at: &str) -> Result<()> {
+        if self.force.iter().any(|f| !f.is_finite()) || norm(&self.force) == 0.0 {
+            return Err(Error::invalid(
+                format!("{at}.force"),
+                "must be a non-zero finite vector",
+            ));
+        }
+        if !(2..=10_000).contains(&self.samples) {
+            return Err(Error::invalid(
+                format!("{at}.samples"),
+                "must be between 2 and 10000",
+            ));
+        }
+        if self.window[0] > self.window[1] || self.window[1] >= self.samples {
+            return Err(Error::invalid(
+                format!("{at}.window"),
+                format!(
+                    "must be [first, last] with first <= last < samples ({})",
+                    self.samples
+                ),
+            ));
+        }
+        if let Some(h) = self.radius {
+            if !h.is_finite() || h <= 0.0 {
+                return Err(Error::invalid(format!("{at}.radius"), "must be positive"));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Sample {
+    /// Distance from the centre (a0).
+    pub r: f64,
+    /// Voigt xx yy zz yz xz xy (tensor components, no factor 2).
+    pub strain: [f64; 6],
+    pub stress: [f64; 6],
+    pub kelvin_strain: [f64; 6],
+    pub kelvin_stress: [f64; 6],
+    /// Nodes in the averaging sphere.
+    pub nodes: usize,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Deviation {
+    /// Mean |measured - Kelvin| per Voigt component over the window.
+    pub strain: [f64; 6],
+    pub stress: [f64; 6],
+    /// The same, summed over components and divided by the summed mean |Kelvin|.
+    pub strain_relative: f64,
+    pub stress_relative: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct PointForceResult {
+    pub samples: Vec<Sample>,
+    pub window: [usize; 2],
+    pub deviation: Deviation,
+    pub outer: Outer,
+    pub radius: f64,
+    pub loaded_node: u32,
+    pub shell_nodes: usize,
+    pub youngs_modulus: f64,
+    pub poisson_ratio: f64,
+    pub solver: SolveReport,
+}
+
+/// Kelvin displacement at x for force f.
+pub fn kelvin_u(x: &Vec3, f: &Vec3, e: f64, nu: f64) -> Vec3 {
+    let r = norm(x);
+    let n = [x[0] / r, x[1] / r, x[2] / r];
+    let fn_: f64 = (0..3).map(|k| f[k] * n[k]).sum();
+    let c = (1.0 + nu) / (8.0 * std::f64::consts::PI * e * (1.0 - nu) * r);
+    [0, 1, 2].map(|i| c * ((3.0 - 4.0 * nu) * f[i] + fn_ * n[i]))
+}
+
+/// Kelvin strain and stress tensors at x.
+pub fn kelvin_fields(x: &Vec3, f: &Vec3, e: f64, nu: f64) -> ([[f64; 3]; 3], [[f64; 3]; 3]) {
+    let r = norm(x);
+    let n = [x[0] / r, x[1] / r, x[2] / r];
+    let fn_: f64 = (0..3).map(|k| f[k] * n[k]).sum();
+    let pi = std::f64::consts::PI;
+    let ce = -(1.0 + nu) / (8.0 * pi * e * (1.0 - nu) * r * r);
+    let cs = -1.0 / (8.0 * pi * (1.0 - nu) * r * r);
+    let mut eps = [[0.0; 3]; 3];
+    let mut sig = [[0.0; 3]; 3];
+    for i in 0..3 {
+        for j in 0..3 {
+            let d = if i == j { 1.0 } else { 0.0 };
+            let sym = f[i] * n[j] + f[j] * n[i];
+            eps[i][j] = ce * ((1.0 - 2.0 * nu) * sym - fn_ * d + 3.0 * fn_ * n[i] * n[j]);
+            sig[i][j] = cs * ((1.0 - 2.0 * nu) * (sym - fn_ * d) + 3.0 * fn_ * n[i] * n[j]);
+        }
+    }
+    (eps, sig)
+}
+
+fn voigt(t: &[[f64; 3]; 3]) -> [f64; 6] {
+    let mut v = [0.0; 6];
+    for (k, &(i, j)) in VOIGT_3D.iter().enumerate() {
+        v[k] = t[i][j];
+    }
+    v
+}
+
+/// Length fraction of the segment a-b inside the sphere (c, h).
+fn fraction_inside(a: &Vec3, b: &Vec3, c: &Vec3, h: f64) -> f64 {
+    let d = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+    let m = [a[0] - c[0], a[1] - c[1], a[2] - c[2]];
+    let qa: f64 = d.iter().map(|x| x * x).sum();
+    let qb: f64 = 2.0 * (0..3).map(|k| d[k] * m[k]).sum::<f64>();
+    let qc: f64 = m.iter().map(|x| x * x).sum::<f64>() - h * h;
+    let disc = qb * qb - 4.0 * qa * qc;
+    if disc <= 0.0 {
+        return 0.0;
+    }
+    let s = disc.sqrt();
+    let (t0, t1) = ((-qb - s) / (2.0 * qa), (-qb + s) / (2.0 * qa));
+    (t1.min(1.0) - t0.max(0.0)).max(0.0)
+}
+
+pub fn run(
+    net: &Network,
+    shape: &Shape,
+    spec: &PointForceSpec,
+    opts: &SolverOptions,
+    cache: &mut SystemCache,
+    ctl: &Control,
+) -> Result<(PointForceResult, Fields)> {
+    let Shape::Sphere { radius: big_r } = *shape else {
+        return Err(Error::invalid("shape.kind", "point_force needs a sphere"));
+    };
+    let iso = isotropic_projection(3, &born_parts(net).total());
+    let (e, nu) = (iso.youngs_modulus, iso.poisson_ratio);
+    let range = connection_range(net);
+    let l = (net.volume / net.nodes() as f64).cbrt();
+    let h = spec.radius.unwrap_or(2.0 * l);
+    let centre = Region::Nearest([0.0; 3]).select(net)[0];
+    let c0 = net.pos[centre as usize];
+    let mut bc = BoundaryConditions::new(net);
+    let shell = Region::Shell {
+        center: [0.0; 3],
+        inner: big_r - range,
+    }
+    .select(net);
+    for &v in &shell {
+        let x = net.pos[v as usize];
+        let rel = [x[0] - c0[0], x[1] - c0[1], x[2] - c0[2]];
+        let u = match spec.outer {
+            Outer::Fixed => [0.0; 3],
+            Outer::Kelvin => kelvin_u(&rel, &spec.force, e, nu),
+        };
+        for c in 0..3 {
+            bc.prescribe(v, c, u[c]);
+        }
+    }
+    bc.add_force(centre, &spec.force);
+    let (u, report, _) = cache.solve(net, &bc, opts, ctl)?;
+    // spring tensions (linear)
+    let tension: Vec<f64> = (0..net.springs.len())
+        .map(|s| {
+            let (i, j) = (net.springs.i[s] as usize, net.springs.j[s] as usize);
+            let r: Vec<f64> = (0..3).map(|c| net.pos[j][c] - net.pos[i][c]).collect();
+            let len = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
+            net.springs.k[s]
+                * (0..3)
+                    .map(|c| r[c] / len * (u[3 * j + c] - u[3 * i + c]))
+                    .sum::<f64>()
+        })
+        .collect();
+    let (off, adj) = net.adjacency();
+    let cells = CellList::new(&net.pos, h.max(range));
+    let dir = 1.0 / 3f64.sqrt();
+    let vol_h = 4.0 / 3.0 * std::f64::consts::PI * h * h * h;
+    let mut samples = Vec::with_capacity(spec.samples);
+    for k in 0..spec.samples {
+        let r = big_r * (k as f64 + 0.5) / spec.samples as f64;
+        let p = [c0[0] + r * dir, c0[1] + r * dir, c0[2] + r * dir];
+        let near = cells.within(&net.pos, &p, h);
+        // least-squares displacement gradient: u = u0 + G (x - p)
+        let mut ata = nalgebra::Matrix4::<f64>::zeros();
+        let mut atb = nalgebra::Matrix4x3::<f64>::zeros();
+        for &v in &near {
+            let x = net.pos[v as usize];
+            let row = nalgebra::Vector4::new(1.0, x[0] - p[0], x[1] - p[1], x[2] - p[2]);
+            ata += row * row.transpose();
+            for c in 0..3 {
+                for q in 0..4 {
+                    atb[(q, c)] += row[q] * u[3 * v as usize + c];
+                }
+            }
+        }
+        let mut strain = [[0.0; 3]; 3];
+        if near.len() >= 4 {
+            if let Some(inv) = ata.try_inverse() {
+                let sol = inv * atb; // rows 1..4: d u_c / d x_q
+                for i in 0..3 {
+                    for j in 0..3 {
+                        strain[i][j] = 0.5 * (sol[(j + 1, i)] + sol[(i + 1, j)]);
+                    }
+                }
+            }
+        }
+        // Hardy stress from the springs touching the averaging sphere
+        let mut stress = [[0.0; 3]; 3];
+        let mut seen = std::collections::HashSet::new();
+        for &v in &near {
+            for &(_, s) in &adj[off[v as usize] as usize..off[v as usize + 1] as usize] {
+                if !seen.insert(s) {
+                    continue;
+                }
+                let (i, j) = (
+                    net.springs.i[s as usize] as usize,
+                    net.springs.j[s as usize] as usize,
+                );
+                let frac = fraction_inside(&net.pos[i], &net.pos[j], &p, h);
+                if frac == 0.0 {
+                    continue;
+                }
+                let rv: Vec<f64> = (0..3).map(|c| net.pos[j][c] - net.pos[i][c]).collect();
+                let len = (rv[0] * rv[0] + rv[1] * rv[1] + rv[2] * rv[2]).sqrt();
+                for a in 0..3 {
+                    for b in 0..3 {
+                        stress[a][b] += tension[s as usize] * rv[a] * rv[b] / len * frac / vol_h;
+                    }
+                }
+            }
+        }
+        let rel = [p[0] - c0[0], p[1] - c0[1], p[2] - c0[2]];
+        let (ke, ks) = kelvin_fields(&rel, &spec.force, e, nu);
+        samples.push(Sample {
+            r,
+            strain: voigt(&strain),
+            stress: voigt(&stress),
+            kelvin_strain: voigt(&ke),
+            kelvin_stress: voigt(&ks),
+            nodes: near.len(),
+        });
+    }
+    let win = &samples[spec.window[0]..=spec.window[1]];
+    let nw = win.len() as f64;
+    let mut dev = Deviation {
+        strain: [0.0; 6],
+        stress: [0.0; 6],
+        strain_relative: 0.0,
+        stress_relative: 0.0,
+    };
+    let (mut se, mut ss, mut ke, mut ks) = (0.0, 0.0, 0.0, 0.0);
+    for c in 0..6 {
+        dev.strain[c] = win
+            .iter()
+            .map(|s| (s.strain[c] - s.kelvin_strain[c]).abs())
+            .sum::<f64>()
+            / nw;
+        dev.stress[c] = win
+            .iter()
+            .map(|s| (s.stress[c] - s.kelvin_stress[c]).abs())
+            .sum::<f64>()
+            / nw;
+        se += dev.strain[c];
+        ss += dev.stress[c];
+        ke += win.iter().map(|s| s.kelvin_strain[c].abs()).sum::<f64>() / nw;
+        ks += win.iter().map(|s| s.kelvin_stress[c].abs()).sum::<f64>() / nw;
+    }
+    dev.strain_relative = se / ke;
+    dev.stress_relative = ss / ks;
+    let fields = Fields {
+        displacement: u,
+        fixed: bc.fixed,
+        profile: Some((
+            vec![
+                "r",
+                "strain_xy",
+                "kelvin_strain_xy",
+                "stress_xy",
+                "kelvin_stress_xy",
+            ],
+            samples
+                .iter()
+                .map(|s| {
+                    vec![
+                        s.r,
+                        s.strain[5],
+                        s.kelvin_strain[5],
+                        s.stress[5],
+                        s.kelvin_stress[5],
+                    ]
+                })
+                .collect(),
+        )),
+    };
+    Ok((
+        PointForceResult {
+            window: spec.window,
+            deviation: dev,
+            outer: spec.outer,
+            radius: h,
+            loaded_node: centre,
+            shell_nodes: shell.len(),
+            youngs_modulus: e,
+            poisson_ratio: nu,
+            samples,
+            solver: report,
+        },
+        fields,
+    ))
+}
