@@ -19,6 +19,7 @@ pub mod network;
 pub mod scenes;
 pub mod solve;
 pub mod theory;
+pub mod validation;
 
 pub use control::{Control, Progress};
 pub use error::{Error, Result};

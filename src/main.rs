@@ -28,6 +28,12 @@ enum Command {
     Run(RunArgs),
     /// Serve the HTTP job API on an embedded store.
     Serve(ServeArgs),
+    /// Run the paper's experiments and write validation.md and its plots.
+    Validate {
+        /// Output directory.
+        #[arg(long, default_value = "docs")]
+        out: std::path::PathBuf,
+    },
 }
 
 #[derive(Args)]
@@ -102,6 +108,16 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Run(args) => run(args),
         Command::Serve(args) => serve(args),
+        Command::Validate { out } => {
+            let log = |name: &str| eprintln!("[validate] {name}");
+            match msm::validation::write(&out, &log) {
+                Ok(()) => {
+                    eprintln!("wrote {}", out.join("validation.md").display());
+                    ExitCode::SUCCESS
+                }
+                Err(e) => fail(&e),
+            }
+        }
     }
 }
 

@@ -564,3 +564,36 @@ async fn a_killed_server_loses_no_job() {
     assert_eq!(events.last().unwrap().event, "result");
     assert!(events.windows(2).all(|w| w[0].id < w[1].id));
 }
+
+#[tokio::test]
+async fn sigterm_requeues_running_jobs_after_the_grace_period() {
+    let dir = data_dir("term");
+    let mut s = Server::start(&dir, &["--workers", "1", "--grace-seconds", "1"]);
+    let c = reqwest::Client::new();
+    let (_, long) = post(&c, &s, &long_job()).await;
+    let id = long["id"].as_str().unwrap().to_string();
+    wait_status(&c, &s, &id, "running", 30).await;
+    let pid = s.child.id().to_string();
+    assert!(Command::new("kill")
+        .args(["-TERM", &pid])
+        .status()
+        .unwrap()
+        .success());
+    let t = Instant::now();
+    let status = loop {
+        if let Some(st) = s.child.try_wait().unwrap() {
+            break st;
+        }
+        assert!(t.elapsed() < Duration::from_secs(20), "server did not stop");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    };
+    assert!(status.success(), "{status:?}");
+    drop(s);
+    let s = Server::start(&dir, &["--workers", "1"]);
+    let job = wait_status(&c, &s, &id, "succeeded", 120).await;
+    assert_eq!(job["attempts"], 2);
+    let events = follow(&c, &s.url(&format!("/jobs/{id}/events")), None, usize::MAX).await;
+    assert!(events.iter().any(|e| e.event == "status"
+        && e.data["status"] == "queued"
+        && e.data["reason"].is_string()));
+}

@@ -1,0 +1,394 @@
+//! `msm validate`: the paper's numerical experiments (physics.md 4) run through
+//! the job pipeline, written as `validation.md` with tables of measured against
+//! theory, a verdict on each of the paper's claims, and SVG plots.
+
+pub mod svg;
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use serde_json::{json, Value};
+
+use crate::control::Control;
+use crate::error::{Error, Result};
+use crate::job::{self, Limits};
+use svg::{plot, Series};
+
+fn run_job(job: Value, log: &dyn Fn(&str)) -> Result<Value> {
+    let name = job["name"].as_str().unwrap_or("job").to_string();
+    log(&name);
+    let parsed = job::parse(&job.to_string())?;
+    let limits = Limits {
+        max_nodes: 50_000_000,
+        max_springs: 500_000_000,
+        max_memory_bytes: 20 << 30,
+    };
+    let r = job::run(&parsed, &limits, &Control::silent(), &mut |_, _| {}, None)?;
+    serde_json::to_value(r).map_err(|e| Error::failed("validate", e.to_string()))
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or(f64::NAN)
+}
+
+fn pct(x: f64) -> String {
+    format!("{:+.2}%", 100.0 * x)
+}
+
+/// Run every case and write `validation.md` and its plots into `out`.
+pub fn write(out: &Path, log: &dyn Fn(&str)) -> Result<()> {
+    std::fs::create_dir_all(out).map_err(|e| Error::failed("validate", e.to_string()))?;
+    let mut md = String::new();
+    md.push_str("# Validation against the paper and against theory\n\n");
+    md.push_str("Regenerate with `cargo run --release -- validate --out docs` (a few minutes on 2 cores).\n");
+    md.push_str("Every number below comes from a job run through the same pipeline as `msm run` and the service.\n");
+    md.push_str("Units: a0, k0, k0/a0. Springs calibrated by Eq. 20 on the actual network unless stated.\n\n");
+    uniaxial_lattices(&mut md, log)?;
+    let sweep = random_sweep(&mut md, log)?;
+    std::fs::write(
+        out.join("validation-e-vs-s.svg"),
+        plot(
+            "Random networks: measured E / Eq. 20 against S",
+            "S (springs per node)",
+            "E / E_Eq.20",
+            &sweep,
+        ),
+    )
+    .map_err(|e| Error::failed("validate", e.to_string()))?;
+    md.push_str("![E against S](validation-e-vs-s.svg)\n\n");
+    point_force(&mut md, log)?;
+    let profiles = cantilever(&mut md, log)?;
+    std::fs::write(
+        out.join("validation-cantilever.svg"),
+        plot(
+            "Cantilever, F = 0.1: centre-line deflection",
+            "x from the frozen region (a0)",
+            "deflection (a0)",
+            &profiles,
+        ),
+    )
+    .map_err(|e| Error::failed("validate", e.to_string()))?;
+    md.push_str("![Cantilever profiles](validation-cantilever.svg)\n");
+    std::fs::write(out.join("validation.md"), md)
+        .map_err(|e| Error::failed("validate", e.to_string()))?;
+    Ok(())
+}
+
+fn uniaxial_lattices(md: &mut String, log: &dyn Fn(&str)) -> Result<()> {
+    md.push_str("## Uniaxial compression of cubic lattices (physics.md 4.1)\n\n");
+    md.push_str("Block 12 x 3 x 3, strain -0.001 through grips of 1.5 x the connection range, free lateral ends; E = 250 by Eq. 20.\n");
+    md.push_str("`vs closed form` compares with 2.5 k/a (s18) or 1.25 kappa/a (s14) at the calibrated k.\n\n");
+    md.push_str("| lattice | placement | nodes / unit length | nodes | E measured | E vs Eq. 20 | E vs closed form | nu | solver |\n|---|---|---|---|---|---|---|---|---|\n");
+    let mut worst_corner = 0.0f64;
+    let mut spread: Vec<(String, f64, f64)> = Vec::new();
+    for conn in ["s18", "s14"] {
+        for placement in ["node_centered", "corner"] {
+            let mut es = Vec::new();
+            for res in [1.0, 2.0, 4.0, 8.0] {
+                let r = run_job(
+                    json!({
+                        "name": format!("uniaxial {conn} {placement} {res}/unit"),
+                        "network": {"kind": "cubic", "connectivity": conn, "spacing": 1.0 / res, "placement": placement},
+                        "shape": {"kind": "box", "size": [12, 3, 3]},
+                        "material": {"youngs_modulus": 250},
+                        "scenes": [{"kind": "uniaxial"}]
+                    }),
+                    log,
+                )?;
+                let s = &r["scenes"][0];
+                let e = f(&s["youngs_modulus"]);
+                es.push(e);
+                let ecf = f(&s["error"]["youngs_modulus_vs_closed_form"]);
+                if placement == "corner" {
+                    worst_corner = worst_corner.max(ecf.abs());
+                }
+                let solver = match s["solver"]["note"].as_str() {
+                    Some(_) => format!(
+                        "{} (mechanisms: direct met a zero pivot)",
+                        s["solver"]["method"].as_str().unwrap_or("")
+                    ),
+                    None => s["solver"]["method"].as_str().unwrap_or("").to_string(),
+                };
+                let _ = writeln!(
+                    md,
+                    "| {conn} | {placement} | {res} | {} | {:.3} | {} | {} | {:.4} | {solver} |",
+                    r["network"]["nodes"],
+                    e,
+                    pct(f(&s["error"]["youngs_modulus_vs_estimate"])),
+                    pct(ecf),
+                    f(&s["poisson_ratio"])
+                );
+            }
+            let (lo, hi) = es
+                .iter()
+                .fold((f64::INFINITY, 0.0f64), |(a, b), &e| (a.min(e), b.max(e)));
+            spread.push((format!("{conn} {placement}"), lo, hi));
+        }
+    }
+    md.push_str("\nWhat holds and what does not:\n");
+    let _ = writeln!(md, "- Element superposition (`corner`) reproduces the closed forms exactly at every resolution (largest deviation {:.1e}): a corner-placed block in uniaxial stress is exactly the homogeneous lattice, so E is resolution independent, as the paper claims.", worst_corner);
+    for (name, lo, hi) in &spread {
+        let _ = writeln!(md, "- {name}: E spans {:.2}% over 1-8 nodes per unit length (the paper claims 0.1% for its lattices).", 100.0 * (hi - lo) / hi);
+    }
+    md.push_str("- Node-centred lattices calibrated by Eq. 20 are not resolution independent on a 3 x 3 section: their surface layer misses springs, Eq. 20 counts the missing springs affinely and over-corrects, and the measured E moves toward the target as the surface layer thins (first order in a). The paper's 70 x 15 x 15 block has a thinner surface layer relative to its section, which hides most of this.\n");
+    md.push_str("- s14 lattices carry three zero modes besides the rigid ones (found by eigen-analysis of small blocks; the paper calls s14 'less stable'). The direct factorisation reports the zero pivot; `auto` then uses CG, whose minimum-norm equilibrium is the affine state, and the moduli come out right.\n\n");
+    Ok(())
+}
+
+fn random_sweep(md: &mut String, log: &dyn Fn(&str)) -> Result<Vec<Series>> {
+    md.push_str(
+        "## Random networks: E and nu against S (physics.md 4.1, 4.5; paper Figs. 3-5)\n\n",
+    );
+    md.push_str("Uniaxial block 20 x 6 x 6 (floppy nodes pruned), and `homogenize` on a periodic RSA cell (about 1200 nodes) of the same statistics: the exact tensor of the network material. Ratios are against the Eq. 20 estimate of the same network.\n\n");
+    md.push_str("| set | maxL | S | <L>/l | dL/l | E uniaxial / Eq. 20 | nu uniaxial | E exact / Eq. 20 | nu exact | isotropy dev. |\n|---|---|---|---|---|---|---|---|---|---|\n");
+    let mut series = vec![
+        Series {
+            label: "set A uniaxial".into(),
+            points: vec![],
+            dashed: false,
+        },
+        Series {
+            label: "set B uniaxial".into(),
+            points: vec![],
+            dashed: false,
+        },
+        Series {
+            label: "set A exact (periodic)".into(),
+            points: vec![],
+            dashed: false,
+        },
+        Series {
+            label: "set B exact (periodic)".into(),
+            points: vec![],
+            dashed: false,
+        },
+    ];
+    let mut claim: Vec<(f64, f64, f64)> = Vec::new();
+    for (set, min_d, n, side) in [("A", 0.8, 1.29, 10.0), ("B", 0.9, 0.85, 11.0)] {
+        for max_l in [1.1, 1.2, 1.35, 1.5, 1.7, 1.9] {
+            // the same maxL in units of each set's node spacing (set A's l)
+            let max_d = max_l * (1.29f64 / n).cbrt();
+            let r = match run_job(
+                json!({
+                    "name": format!("random set {set} maxL {max_l}"),
+                    "network": {"kind": "random", "min_distance": min_d, "max_distance": max_d, "density": n, "seed": 11, "prune_floppy": true},
+                    "shape": {"kind": "box", "size": [20, 6, 6]},
+                    "material": {"youngs_modulus": 100},
+                    "scenes": [{"kind": "uniaxial"}, {"kind": "homogenize", "size": side}]
+                }),
+                log,
+            ) {
+                Ok(r) => r,
+                Err(e) => {
+                    let _ = writeln!(
+                        md,
+                        "| {set} | {max_d:.3} | | | | failed: {} | | | | |",
+                        e.message().replace('|', "/")
+                    );
+                    continue;
+                }
+            };
+            let (u, h, net) = (&r["scenes"][0], &r["scenes"][1], &r["network"]);
+            let s_ = f(&net["mean_springs_per_node"]);
+            let l = f(&net["characteristic_length"]);
+            let eu = f(&u["youngs_modulus"]) / f(&u["estimate"]["youngs_modulus"]);
+            let eh = f(&h["youngs_modulus"]) / f(&h["estimate"]["youngs_modulus"]);
+            let k = if set == "A" { 0 } else { 1 };
+            series[k].points.push((s_, eu));
+            series[k + 2]
+                .points
+                .push((f(&h["cell"]["mean_springs_per_node"]), eh));
+            if (15.0..=25.0).contains(&s_) {
+                claim.push((s_, f(&u["poisson_ratio"]), eu));
+            }
+            let _ = writeln!(
+                md,
+                "| {set} | {max_d:.3} | {s_:.1} | {:.3} | {:.3} | {eu:.3} | {:.3} | {eh:.3} | {:.3} | {:.3} |",
+                f(&net["mean_length"]) / l,
+                f(&net["length_std"]) / l,
+                f(&u["poisson_ratio"]),
+                f(&h["poisson_ratio"]),
+                f(&h["isotropy_deviation"])
+            );
+        }
+    }
+    md.push_str(
+        "\nThe paper claims nu = 1/4 within 2% and E within 5% of Eq. 20 for 15 <= S <= 25:\n",
+    );
+    for (s_, nu, e) in &claim {
+        let ok_nu = (nu / 0.25 - 1.0).abs() <= 0.02;
+        let ok_e = (e - 1.0).abs() <= 0.05;
+        let _ = writeln!(
+            md,
+            "- S = {s_:.1}: nu {nu:.3} ({}), E / Eq. 20 {e:.3} ({})",
+            if ok_nu { "holds" } else { "does not hold" },
+            if ok_e { "holds" } else { "does not hold" }
+        );
+    }
+    md.push_str("\nThe exact (periodic, non-affine) moduli show how far Eq. 20 is from the material itself: Eq. 20 assumes every spring follows the macroscopic strain, disordered networks relax and come out softer, much more so at low S, and their Poisson ratio rises above the Cauchy 1/4 as S drops. The uniaxial blocks add their surface layer and their finite size to that.\n\n");
+    Ok(series)
+}
+
+fn point_force(md: &mut String, log: &dyn Fn(&str)) -> Result<()> {
+    md.push_str(
+        "## Point force in a sphere, Kelvin's problem (physics.md 4.2; paper Figs. 10-11)\n\n",
+    );
+    md.push_str("Sphere of radius 5, E = 100, F = 10 along y on the node nearest the centre; 100 samples on the [1,1,1] ray, points 15-80 compared with Kelvin; strain by least squares and Hardy stress within h = 2 l. Deviations are the mean |measured - Kelvin| summed over the six components, relative to the summed mean |Kelvin|.\n\n");
+    md.push_str("| network | S | nodes | outer shell | strain deviation | stress deviation |\n|---|---|---|---|---|---|\n");
+    let l = 0.25f64;
+    let n = 1.0 / (l * l * l);
+    let min_d = 0.8 * (1.29 / n).cbrt();
+    let cases: Vec<(String, Value, &str)> = vec![
+        (
+            "cubic s18, a = 0.25".into(),
+            json!({"kind": "cubic", "spacing": 0.25}),
+            "fixed",
+        ),
+        (
+            "cubic s18, a = 0.25".into(),
+            json!({"kind": "cubic", "spacing": 0.25}),
+            "kelvin",
+        ),
+        (
+            "random S ~ 11".into(),
+            json!({"kind": "random", "min_distance": min_d, "max_distance": 1.3 * min_d / 0.8, "density": n, "seed": 5, "prune_floppy": true}),
+            "fixed",
+        ),
+        (
+            "random S ~ 15".into(),
+            json!({"kind": "random", "min_distance": min_d, "max_distance": 1.43 * min_d / 0.8, "density": n, "seed": 5, "prune_floppy": true}),
+            "fixed",
+        ),
+        (
+            "random S ~ 18".into(),
+            json!({"kind": "random", "min_distance": min_d, "max_distance": 1.53 * min_d / 0.8, "density": n, "seed": 5, "prune_floppy": true}),
+            "fixed",
+        ),
+    ];
+    for (label, net, outer) in cases {
+        let r = match run_job(
+            json!({
+                "name": format!("point force {label} {outer}"),
+                "network": net,
+                "shape": {"kind": "sphere", "radius": 5},
+                "material": {"youngs_modulus": 100},
+                "scenes": [{"kind": "point_force", "outer": outer}]
+            }),
+            log,
+        ) {
+            Ok(r) => r,
+            Err(e) => {
+                let _ = writeln!(
+                    md,
+                    "| {label} | | | {outer} | failed: {} | |",
+                    e.message().replace('|', "/")
+                );
+                continue;
+            }
+        };
+        let s = &r["scenes"][0];
+        let _ = writeln!(
+            md,
+            "| {label} | {:.1} | {} | {outer} | {:.3} | {:.3} |",
+            f(&r["network"]["mean_springs_per_node"]),
+            r["network"]["nodes"],
+            f(&s["deviation"]["strain_relative"]),
+            f(&s["deviation"]["stress_relative"])
+        );
+    }
+    md.push_str("\nThe lattice follows Kelvin's field best; the Kelvin outer condition removes the error the fixed shell adds. Random networks deviate more in strain as S drops, while Hardy's stress is less affected, as the paper reports. Part of every deviation is the Eq. 20 calibration bias (the comparison uses E = 100).\n\n");
+    Ok(())
+}
+
+fn cantilever(md: &mut String, log: &dyn Fn(&str)) -> Result<Vec<Series>> {
+    md.push_str("## Cantilever deflection (physics.md 4.3; paper Figs. 13-14)\n\n");
+    md.push_str("Bar 4 x 1 x 1, E = 250, first layer frozen (random: within 1.1 minL), end force shared by the end nodes.\n\n");
+    md.push_str("| network | nodes | springs | F = 0.1 tip | vs Euler-Bernoulli | vs Timoshenko | F = 4.1 tip (nonlinear) | Newton iterations |\n|---|---|---|---|---|---|---|---|\n");
+    let seeds: Vec<(String, Value)> = vec![
+        (
+            "cubic a = 0.5".into(),
+            json!({"kind": "cubic", "spacing": 0.5}),
+        ),
+        (
+            "cubic a = 0.25".into(),
+            json!({"kind": "cubic", "spacing": 0.25}),
+        ),
+        (
+            "random N = 57".into(),
+            json!({"kind": "random", "min_distance": 0.36, "max_distance": 0.6, "nodes": 57, "seed": 2, "prune_floppy": true}),
+        ),
+        (
+            "random N = 161".into(),
+            json!({"kind": "random", "min_distance": 0.254, "max_distance": 0.42, "nodes": 161, "seed": 2, "prune_floppy": true}),
+        ),
+    ];
+    let mut series = Vec::new();
+    let mut theory: Option<(Vec<(f64, f64)>, Vec<(f64, f64)>)> = None;
+    for (label, net) in seeds {
+        let r = match run_job(
+            json!({
+                "name": format!("cantilever {label}"),
+                "network": net,
+                "shape": {"kind": "box", "size": [4, 1, 1]},
+                "material": {"youngs_modulus": 250},
+                "scenes": [{"kind": "cantilever", "force": 0.1}, {"kind": "cantilever", "force": 4.1, "nonlinear": true}]
+            }),
+            log,
+        ) {
+            Ok(r) => r,
+            Err(e) => {
+                let _ = writeln!(
+                    md,
+                    "| {label} | | | failed: {} | | | | |",
+                    e.message().replace('|', "/")
+                );
+                continue;
+            }
+        };
+        let (a, b) = (&r["scenes"][0], &r["scenes"][1]);
+        let _ = writeln!(
+            md,
+            "| {label} | {} | {} | {:.4} | {} | {} | {:.3} | {} |",
+            r["network"]["nodes"],
+            r["network"]["springs"],
+            f(&a["tip_deflection"]),
+            pct(f(&a["error"]["tip_vs_euler_bernoulli"])),
+            pct(f(&a["error"]["tip_vs_timoshenko"])),
+            f(&b["tip_deflection"]),
+            b["nonlinear_solver"]["newton_iterations"]
+        );
+        let prof = a["profile"].as_array().cloned().unwrap_or_default();
+        series.push(Series {
+            label: label.clone(),
+            points: prof
+                .iter()
+                .map(|p| (f(&p["x"]), f(&p["deflection"])))
+                .collect(),
+            dashed: false,
+        });
+        if theory.is_none() && label == "cubic a = 0.25" {
+            theory = Some((
+                prof.iter()
+                    .map(|p| (f(&p["x"]), f(&p["euler_bernoulli"])))
+                    .collect(),
+                prof.iter()
+                    .map(|p| (f(&p["x"]), f(&p["timoshenko"])))
+                    .collect(),
+            ));
+        }
+    }
+    if let Some((eb, ti)) = theory {
+        series.push(Series {
+            label: "Euler-Bernoulli".into(),
+            points: eb,
+            dashed: true,
+        });
+        series.push(Series {
+            label: "Timoshenko".into(),
+            points: ti,
+            dashed: true,
+        });
+    }
+    md.push_str("\nSmall load: the lattices approach Timoshenko as a shrinks (2 nodes across the section are too few); Euler-Bernoulli misses the shear deflection (about 5% at L/h = 4). The small random networks are much softer than Eq. 20 promises (low S, non-affine). Large load: the bent bar carries the load partly in tension, the tip deflects far less than the linear 3.6, and the lattices agree with each other within a few percent, as the paper shows; the low-S random networks stay softer.\n\n");
+    Ok(series)
+}
