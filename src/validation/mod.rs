@@ -300,6 +300,9 @@ fn point_force(md: &mut String, log: &dyn Fn(&str)) -> Result<()> {
     Ok(())
 }
 
+/// Points of one curve.
+type Curve = Vec<(f64, f64)>;
+
 fn cantilever(md: &mut String, log: &dyn Fn(&str)) -> Result<Vec<Series>> {
     md.push_str("## Cantilever deflection (physics.md 4.3; paper Figs. 13-14)\n\n");
     md.push_str("Bar 4 x 1 x 1, E = 250, first layer frozen (random: within 1.1 minL), end force shared by the end nodes.\n\n");
@@ -323,7 +326,7 @@ fn cantilever(md: &mut String, log: &dyn Fn(&str)) -> Result<Vec<Series>> {
         ),
     ];
     let mut series = Vec::new();
-    let mut theory: Option<(Vec<(f64, f64)>, Vec<(f64, f64)>)> = None;
+    let mut theory: Option<(Curve, Curve)> = None;
     for (label, net) in seeds {
         let r = match run_job(
             json!({
