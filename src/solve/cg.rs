@@ -124,16 +124,23 @@ impl BlockJacobi {
                     }
                 }
             }
-            let inv = m
-                .clone()
-                .try_inverse()
-                .filter(|inv| inv.iter().all(|x| x.is_finite()));
-            let inv = inv.ok_or_else(|| {
-                Error::failed(
-                    "solve",
-                    format!("node {node} has a singular stiffness block: it is floppy (its springs do not span the space)"),
-                )
-            })?;
+            // a block can be singular while its node is not floppy (its springs
+            // span the space only with the help of a prescribed component): then
+            // the diagonal alone preconditions it
+            let scale = m.diagonal().max().max(f64::MIN_POSITIVE);
+            let regular = m.determinant().abs() > 1e-12 * scale.powi(size as i32);
+            let inv = match m.clone().try_inverse() {
+                Some(inv) if regular && inv.iter().all(|x| x.is_finite()) => inv,
+                _ if m.diagonal().iter().all(|&d| d > 0.0) => {
+                    nalgebra::DMatrix::from_diagonal(&m.diagonal().map(|d| 1.0 / d))
+                }
+                _ => {
+                    return Err(Error::failed(
+                        "solve",
+                        format!("node {node} has a free direction without stiffness: it is floppy (its springs do not span the space)"),
+                    ))
+                }
+            };
             let mut flat = [0.0; 9];
             for i in 0..size {
                 for j in 0..size {

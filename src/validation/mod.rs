@@ -139,7 +139,7 @@ fn random_sweep(md: &mut String, log: &dyn Fn(&str)) -> Result<Vec<Series>> {
     md.push_str(
         "## Random networks: E and nu against S (physics.md 4.1, 4.5; paper Figs. 3-5)\n\n",
     );
-    md.push_str("Uniaxial block 20 x 6 x 6 (floppy nodes pruned), and `homogenize` on a periodic RSA cell (about 1200 nodes) of the same statistics: the exact tensor of the network material. Ratios are against the Eq. 20 estimate of the same network.\n\n");
+    md.push_str("Uniaxial block 36 x 9 x 9 (floppy nodes pruned), and `homogenize` on a periodic RSA cell (about 1200 nodes) of the same statistics: the exact tensor of the network material. Ratios are against the Eq. 20 estimate of the same network.\n\n");
     md.push_str("| set | maxL | S | <L>/l | dL/l | E uniaxial / Eq. 20 | nu uniaxial | E exact / Eq. 20 | nu exact | isotropy dev. |\n|---|---|---|---|---|---|---|---|---|---|\n");
     let mut series = vec![
         Series {
@@ -172,7 +172,7 @@ fn random_sweep(md: &mut String, log: &dyn Fn(&str)) -> Result<Vec<Series>> {
                 json!({
                     "name": format!("random set {set} maxL {max_l}"),
                     "network": {"kind": "random", "min_distance": min_d, "max_distance": max_d, "density": n, "seed": 11, "prune_floppy": true},
-                    "shape": {"kind": "box", "size": [20, 6, 6]},
+                    "shape": {"kind": "box", "size": [36, 9, 9]},
                     "material": {"youngs_modulus": 100},
                     "scenes": [{"kind": "uniaxial"}, {"kind": "homogenize", "size": side}]
                 }),
@@ -318,26 +318,26 @@ fn cantilever(md: &mut String, log: &dyn Fn(&str)) -> Result<Vec<Series>> {
         ),
         (
             "random N = 57".into(),
-            json!({"kind": "random", "min_distance": 0.36, "max_distance": 0.6, "nodes": 57, "seed": 2, "prune_floppy": true}),
+            json!({"kind": "random", "min_distance": 0.36, "max_distance": 0.75, "nodes": 57, "seed": 2, "prune_floppy": true}),
         ),
         (
             "random N = 161".into(),
-            json!({"kind": "random", "min_distance": 0.254, "max_distance": 0.42, "nodes": 161, "seed": 2, "prune_floppy": true}),
+            json!({"kind": "random", "min_distance": 0.254, "max_distance": 0.5, "nodes": 161, "seed": 2, "prune_floppy": true}),
         ),
     ];
     let mut series = Vec::new();
     let mut theory: Option<(Curve, Curve)> = None;
     for (label, net) in seeds {
-        let r = match run_job(
+        let job = |scene: Value| {
             json!({
                 "name": format!("cantilever {label}"),
-                "network": net,
+                "network": net.clone(),
                 "shape": {"kind": "box", "size": [4, 1, 1]},
                 "material": {"youngs_modulus": 250},
-                "scenes": [{"kind": "cantilever", "force": 0.1}, {"kind": "cantilever", "force": 4.1, "nonlinear": true}]
-            }),
-            log,
-        ) {
+                "scenes": [scene]
+            })
+        };
+        let r = match run_job(job(json!({"kind": "cantilever", "force": 0.1})), log) {
             Ok(r) => r,
             Err(e) => {
                 let _ = writeln!(
@@ -348,17 +348,28 @@ fn cantilever(md: &mut String, log: &dyn Fn(&str)) -> Result<Vec<Series>> {
                 continue;
             }
         };
-        let (a, b) = (&r["scenes"][0], &r["scenes"][1]);
+        let a = &r["scenes"][0];
+        let (big, newton) = match run_job(
+            job(json!({"kind": "cantilever", "force": 4.1, "nonlinear": true})),
+            log,
+        ) {
+            Ok(b) => (
+                format!("{:.3}", f(&b["scenes"][0]["tip_deflection"])),
+                b["scenes"][0]["nonlinear_solver"]["newton_iterations"].to_string(),
+            ),
+            Err(e) => (
+                format!("failed: {}", e.message().replace('|', "/")),
+                String::new(),
+            ),
+        };
         let _ = writeln!(
             md,
-            "| {label} | {} | {} | {:.4} | {} | {} | {:.3} | {} |",
+            "| {label} | {} | {} | {:.4} | {} | {} | {big} | {newton} |",
             r["network"]["nodes"],
             r["network"]["springs"],
             f(&a["tip_deflection"]),
             pct(f(&a["error"]["tip_vs_euler_bernoulli"])),
             pct(f(&a["error"]["tip_vs_timoshenko"])),
-            f(&b["tip_deflection"]),
-            b["nonlinear_solver"]["newton_iterations"]
         );
         let prof = a["profile"].as_array().cloned().unwrap_or_default();
         series.push(Series {
