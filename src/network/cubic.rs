@@ -111,8 +111,9 @@ pub fn check_fits(shape: &Shape, spacing: f64) -> Result<()> {
     Sites::for_shape(shape, spacing).map(|_| ())
 }
 
-/// Offsets and their constants relative to k (kappa for s14).
-fn offsets(s14: bool) -> Vec<([i64; 3], f64)> {
+/// Neighbour offsets (one of each +/- pair) and their constants relative to k
+/// (kappa for s14).
+pub fn offsets(s14: bool) -> Vec<([i64; 3], f64)> {
     let mut v: Vec<([i64; 3], f64)> = NEAREST.iter().map(|o| (*o, 1.0)).collect();
     if s14 {
         v.extend(BODY.iter().map(|o| (*o, S14_DIAGONAL_RATIO)));

@@ -8,7 +8,6 @@ use rand_chacha::ChaCha8Rng;
 use crate::control::Control;
 use crate::error::{Error, Result};
 use crate::geometry::Vec3;
-use crate::network::cubic::S14_DIAGONAL_RATIO;
 use crate::network::random::JAMMING_N_D3;
 
 /// A periodic network in the cube [0, side)^3.
@@ -68,23 +67,7 @@ pub fn cubic(a: f64, cells: usize, s14: bool) -> Result<PeriodicNetwork> {
             }
         }
     }
-    let mut offs: Vec<([i64; 3], f64)> = vec![([1, 0, 0], 1.0), ([0, 1, 0], 1.0), ([0, 0, 1], 1.0)];
-    if s14 {
-        for o in [[1, 1, 1], [1, 1, -1], [1, -1, 1], [1, -1, -1]] {
-            offs.push((o, S14_DIAGONAL_RATIO));
-        }
-    } else {
-        for o in [
-            [1, 1, 0],
-            [1, -1, 0],
-            [1, 0, 1],
-            [1, 0, -1],
-            [0, 1, 1],
-            [0, 1, -1],
-        ] {
-            offs.push((o, 1.0));
-        }
-    }
+    let offs = crate::network::cubic::offsets(s14);
     for z in 0..m {
         for y in 0..m {
             for x in 0..m {

@@ -154,6 +154,12 @@ impl BlockJacobi {
     }
 }
 
+impl<P: Preconditioner> Preconditioner for &P {
+    fn apply(&self, r: &[f64], z: &mut [f64]) {
+        (**self).apply(r, z)
+    }
+}
+
 impl Preconditioner for BlockJacobi {
     fn apply(&self, r: &[f64], z: &mut [f64]) {
         for (start, size, inv) in &self.blocks {

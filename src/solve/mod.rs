@@ -101,6 +101,16 @@ pub enum Prepared {
 }
 
 impl Prepared {
+    /// The preconditioner of an iterative solver for matrix `a` (the matrix it
+    /// was prepared for or one close to it, such as a tangent); None for direct.
+    pub fn preconditioner<'a>(&'a self, a: &'a Csr) -> Option<Box<dyn cg::Preconditioner + 'a>> {
+        match self {
+            Prepared::Direct(_) => None,
+            Prepared::Cg(m) => Some(Box::new(m)),
+            Prepared::Multigrid(m) => Some(Box::new(m.on(a))),
+        }
+    }
+
     pub fn name(&self) -> &'static str {
         match self {
             Prepared::Direct(_) => "direct",
@@ -311,23 +321,14 @@ pub fn solve_prepared(
             d.solve_in_place(&mut x);
             Ok((x, 0))
         }
-        Prepared::Cg(m) => {
+        iterative => {
+            let pre = iterative
+                .preconditioner(a)
+                .expect("iterative solvers precondition");
             let (x, o) = cg::pcg(
                 a,
                 b,
-                m,
-                options.tolerance,
-                options.max_iterations,
-                ctl,
-                "solve",
-            )?;
-            Ok((x, o.iterations))
-        }
-        Prepared::Multigrid(m) => {
-            let (x, o) = cg::pcg(
-                a,
-                b,
-                &m.on(a),
+                pre.as_ref(),
                 options.tolerance,
                 options.max_iterations,
                 ctl,
@@ -337,5 +338,6 @@ pub fn solve_prepared(
         }
     }
 }
+
 #[cfg(test)]
 mod tests;

@@ -164,27 +164,21 @@ pub fn solve(
                         dsolver.solve_in_place(&mut x);
                         (x, 0)
                     }),
-                    (None, Prepared::Cg(m)) => pcg(
-                        &tangent.matrix,
-                        &r,
-                        m,
-                        linear.tolerance.max(1e-12),
-                        linear.max_iterations,
-                        ctl,
-                        "solve",
-                    )
-                    .map(|(x, o)| (x, o.iterations)),
-                    (None, Prepared::Multigrid(m)) => pcg(
-                        &tangent.matrix,
-                        &r,
-                        &m.on(&tangent.matrix),
-                        linear.tolerance.max(1e-12),
-                        linear.max_iterations,
-                        ctl,
-                        "solve",
-                    )
-                    .map(|(x, o)| (x, o.iterations)),
-                    (None, Prepared::Direct(_)) => unreachable!("direct keeps its own factor"),
+                    (None, prepared) => {
+                        let pre = prepared
+                            .preconditioner(&tangent.matrix)
+                            .expect("without a direct factor the solver is iterative");
+                        pcg(
+                            &tangent.matrix,
+                            &r,
+                            pre.as_ref(),
+                            linear.tolerance.max(1e-12),
+                            linear.max_iterations,
+                            ctl,
+                            "solve",
+                        )
+                        .map(|(x, o)| (x, o.iterations))
+                    }
                 };
                 match attempt {
                     Ok((x, its)) => {
