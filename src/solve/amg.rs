@@ -131,6 +131,7 @@ impl Amg {
                 break; // no coarsening possible
             }
             let p = smooth_prolongator(a, &inv_diag, lmax, &p_tent);
+            drop(p_tent);
             let r = p.transpose();
             let ac = r.mul(&a.mul(&p));
             levels.push(Level {

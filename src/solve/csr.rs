@@ -82,57 +82,83 @@ impl Csr {
         }
     }
 
-    /// C = A B (Gustavson, rows of C in parallel, sorted columns).
+    /// C = A B (Gustavson, rows of C in parallel, sorted columns). Two passes:
+    /// the row lengths first, then the values straight into the final arrays,
+    /// so no intermediate copy of C is ever held.
     pub fn mul(&self, b: &Csr) -> Csr {
         assert_eq!(self.ncols, b.nrows);
-        let chunk = 2048;
-        let parts: Vec<(Vec<usize>, Vec<u32>, Vec<f64>)> = (0..self.nrows.div_ceil(chunk))
+        const CHUNK: usize = 2048;
+        let nchunks = self.nrows.div_ceil(CHUNK);
+        // pass 1: row lengths
+        let lens: Vec<Vec<usize>> = (0..nchunks)
             .into_par_iter()
             .map(|k| {
-                let r0 = k * chunk;
-                let r1 = (r0 + chunk).min(self.nrows);
-                let mut acc = vec![0.0f64; b.ncols];
+                let (r0, r1) = (k * CHUNK, ((k + 1) * CHUNK).min(self.nrows));
                 let mut mark = vec![u32::MAX; b.ncols];
-                let mut lens = Vec::with_capacity(r1 - r0);
-                let mut cols = Vec::new();
-                let mut vals = Vec::new();
-                let mut touched: Vec<u32> = Vec::new();
-                for r in r0..r1 {
-                    touched.clear();
-                    let (ac, av) = self.row(r);
-                    for (&k, &a) in ac.iter().zip(av) {
-                        let (bc, bv) = b.row(k as usize);
-                        for (&c, &bval) in bc.iter().zip(bv) {
-                            if mark[c as usize] != r as u32 {
-                                mark[c as usize] = r as u32;
-                                acc[c as usize] = 0.0;
-                                touched.push(c);
+                (r0..r1)
+                    .map(|r| {
+                        let mut n = 0;
+                        for &kk in self.row(r).0 {
+                            for &c in b.row(kk as usize).0 {
+                                if mark[c as usize] != r as u32 {
+                                    mark[c as usize] = r as u32;
+                                    n += 1;
+                                }
                             }
-                            acc[c as usize] += a * bval;
                         }
-                    }
-                    touched.sort_unstable();
-                    for &c in &touched {
-                        cols.push(c);
-                        vals.push(acc[c as usize]);
-                    }
-                    lens.push(touched.len());
-                }
-                (lens, cols, vals)
+                        n
+                    })
+                    .collect()
             })
             .collect();
         let mut row_ptr = Vec::with_capacity(self.nrows + 1);
-        row_ptr.push(0);
-        let total: usize = parts.iter().map(|p| p.1.len()).sum();
-        let mut col = Vec::with_capacity(total);
-        let mut val = Vec::with_capacity(total);
-        for (lens, c, v) in parts {
-            for l in lens {
-                row_ptr.push(row_ptr.last().unwrap() + l);
-            }
-            col.extend(c);
-            val.extend(v);
+        row_ptr.push(0usize);
+        for l in lens.iter().flatten() {
+            row_ptr.push(row_ptr.last().unwrap() + l);
         }
+        let nnz = *row_ptr.last().unwrap();
+        let mut col = vec![0u32; nnz];
+        let mut val = vec![0.0f64; nnz];
+        // pass 2: each chunk fills its own slice of the output
+        let mut parts: Vec<(usize, &mut [u32], &mut [f64])> = Vec::with_capacity(nchunks);
+        let (mut crest, mut vrest) = (&mut col[..], &mut val[..]);
+        for k in 0..nchunks {
+            let (r0, r1) = (k * CHUNK, ((k + 1) * CHUNK).min(self.nrows));
+            let n = row_ptr[r1] - row_ptr[r0];
+            let (c, cr) = crest.split_at_mut(n);
+            let (v, vr) = vrest.split_at_mut(n);
+            parts.push((k, c, v));
+            crest = cr;
+            vrest = vr;
+        }
+        parts.into_par_iter().for_each(|(k, cs, vs)| {
+            let (r0, r1) = (k * CHUNK, ((k + 1) * CHUNK).min(self.nrows));
+            let mut acc = vec![0.0f64; b.ncols];
+            let mut mark = vec![u32::MAX; b.ncols];
+            let mut touched: Vec<u32> = Vec::new();
+            let base = row_ptr[r0];
+            for r in r0..r1 {
+                touched.clear();
+                let (ac, av) = self.row(r);
+                for (&kk, &x) in ac.iter().zip(av) {
+                    let (bc, bv) = b.row(kk as usize);
+                    for (&c, &y) in bc.iter().zip(bv) {
+                        if mark[c as usize] != r as u32 {
+                            mark[c as usize] = r as u32;
+                            acc[c as usize] = 0.0;
+                            touched.push(c);
+                        }
+                        acc[c as usize] += x * y;
+                    }
+                }
+                touched.sort_unstable();
+                let off = row_ptr[r] - base;
+                for (t, &c) in touched.iter().enumerate() {
+                    cs[off + t] = c;
+                    vs[off + t] = acc[c as usize];
+                }
+            }
+        });
         Csr {
             nrows: self.nrows,
             ncols: b.ncols,
