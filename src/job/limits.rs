@@ -70,11 +70,11 @@ pub fn estimate(job: &Job) -> Estimate {
     // while generating and measuring (8 + 16 B/spring), per-node scratch (64 B)
     let mut memory = nodes * (33.0 + 64.0) + springs * (24.0 + 24.0) + extra;
     if job.scenes.iter().any(|s| s.solves()) {
-        // stiffness of 3 dofs per node: 9 (N + 2 springs) entries of 12 bytes, and
-        // about 3.5 times that for the multigrid hierarchy (or the Cholesky fill
-        // below the direct limit) and the solver's vectors (measured, see
-        // docs/benchmarks.md)
-        memory += 9.0 * (nodes + 2.0 * springs) * 12.0 * 4.5;
+        // stiffness of 3 dofs per node: 9 (N + 2 springs) entries of 12 bytes; the
+        // whole solve (matrix, multigrid hierarchy or Cholesky fill below the
+        // direct limit, vectors) peaked at 3.9 times that for 10^5 and 10^6
+        // nodes (docs/benchmarks.md)
+        memory += 9.0 * (nodes + 2.0 * springs) * 12.0 * 4.0;
     }
     Estimate {
         nodes,
