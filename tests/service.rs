@@ -131,6 +131,10 @@ async fn follow(client: &reqwest::Client, url: &str, last: Option<u64>, max: usi
     out
 }
 
+async fn status(client: &reqwest::Client, url: &str) -> u16 {
+    client.get(url).send().await.unwrap().status().as_u16()
+}
+
 async fn post(client: &reqwest::Client, s: &Server, body: &str) -> (u16, Value) {
     let r = client
         .post(s.url("/jobs"))
@@ -382,31 +386,10 @@ async fn every_error_status_with_its_body() {
     assert_eq!(r.status(), 404);
     let b: Value = r.json().await.unwrap();
     assert_eq!(b["error"]["code"], "not_found");
-    assert_eq!(
-        c.get(s.url("/jobs/x/events"))
-            .send()
-            .await
-            .unwrap()
-            .status(),
-        404
-    );
-    assert_eq!(
-        c.get(s.url("/jobs/x/artifacts/a.vtk"))
-            .send()
-            .await
-            .unwrap()
-            .status(),
-        404
-    );
+    assert_eq!(status(&c, &s.url("/jobs/x/events")).await, 404);
+    assert_eq!(status(&c, &s.url("/jobs/x/artifacts/a.vtk")).await, 404);
     // 400: bad query
-    assert_eq!(
-        c.get(s.url("/jobs?status=sleeping"))
-            .send()
-            .await
-            .unwrap()
-            .status(),
-        400
-    );
+    assert_eq!(status(&c, &s.url("/jobs?status=sleeping")).await, 400);
     // 503: on a server with one worker and a queue of one, a long job running and
     // one waiting fill it, the third is refused
     let q = Server::start(&data_dir("queue"), &["--workers", "1", "--queue", "1"]);

@@ -17,6 +17,7 @@ use crate::geometry::{norm, Shape, Vec3};
 use crate::network::cells::CellList;
 use crate::network::Network;
 use crate::scenes::common::{connection_range, SystemCache};
+use crate::solve::assemble::linear_tension;
 use crate::solve::bc::{BoundaryConditions, Region};
 use crate::solve::{SolveReport, SolverOptions};
 use crate::theory::born::{born_parts, isotropic_projection, VOIGT_3D};
@@ -223,15 +224,7 @@ pub fn run(
     let (u, report, _) = cache.solve(net, &bc, opts, ctl)?;
     // spring tensions (linear)
     let tension: Vec<f64> = (0..net.springs.len())
-        .map(|s| {
-            let (i, j) = (net.springs.i[s] as usize, net.springs.j[s] as usize);
-            let r: Vec<f64> = (0..3).map(|c| net.pos[j][c] - net.pos[i][c]).collect();
-            let len = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
-            net.springs.k[s]
-                * (0..3)
-                    .map(|c| r[c] / len * (u[3 * j + c] - u[3 * i + c]))
-                    .sum::<f64>()
-        })
+        .map(|s| linear_tension(net, &u, s).0)
         .collect();
     let (off, adj) = net.adjacency();
     let cells = CellList::new(&net.pos, h.max(range));

@@ -15,6 +15,7 @@ use crate::error::{Error, Result};
 use crate::geometry::Shape;
 use crate::network::Network;
 use crate::scenes::common::{axis_index, connection_range, fit_line, rel, section, SystemCache};
+use crate::solve::assemble::linear_tension;
 use crate::solve::bc::BoundaryConditions;
 use crate::solve::{SolveReport, SolverOptions};
 use crate::theory::born::{born_parts, isotropic_projection};
@@ -165,19 +166,13 @@ pub fn run(
     for s in 0..net.springs.len() {
         let (i, j) = (net.springs.i[s] as usize, net.springs.j[s] as usize);
         let (xi, xj) = (net.pos[i][a], net.pos[j][a]);
-        let (l, r) = if xi < mid && xj >= mid {
-            (i, j)
-        } else if xj < mid && xi >= mid {
-            (j, i)
-        } else {
+        if (xi < mid) == (xj < mid) {
             continue;
-        };
-        let d: Vec<f64> = (0..3).map(|c| net.pos[r][c] - net.pos[l][c]).collect();
-        let dl = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-        let stretch: f64 = (0..3)
-            .map(|c| d[c] / dl * (u[3 * r + c] - u[3 * l + c]))
-            .sum();
-        force += net.springs.k[s] * stretch * d[a] / dl;
+        }
+        // the axial pull of the right part on the left one along this spring
+        let (t, n) = linear_tension(net, &u, s);
+        let toward_right = if xj >= mid { 1.0 } else { -1.0 };
+        force += t * toward_right * n[a];
     }
     let stress = force / area;
     // fits over the central half, transverse within 80% of the width

@@ -36,20 +36,12 @@ struct Level {
 
 pub struct Amg {
     levels: Vec<Level>,
-    coarsest: Csr,
     coarse_factor: nalgebra::Cholesky<f64, nalgebra::Dyn>,
 }
 
 impl Amg {
     pub fn levels(&self) -> usize {
         self.levels.len() + 1
-    }
-
-    /// Unknowns per level, finest first.
-    pub fn sizes(&self) -> Vec<usize> {
-        let mut v: Vec<usize> = self.levels.iter().map(|l| l.a.nrows).collect();
-        v.push(self.coarsest.nrows);
-        v
     }
 
     pub fn new(net: &Network, dofs: &DofMap, a: &Csr, ctl: &Control) -> Result<Self> {
@@ -162,7 +154,6 @@ impl Amg {
         })?;
         Ok(Amg {
             levels,
-            coarsest: a,
             coarse_factor,
         })
     }
@@ -196,15 +187,6 @@ impl Amg {
         lev.p.mul_vec(&xc, &mut corr);
         x.iter_mut().zip(&corr).for_each(|(v, c)| *v += c);
         chebyshev(a, lev, b, x);
-    }
-
-    /// Memory of the hierarchy (bytes).
-    pub fn memory_bytes(&self) -> usize {
-        self.levels
-            .iter()
-            .map(|l| l.a.memory_bytes() + l.p.memory_bytes() + l.r.memory_bytes())
-            .sum::<usize>()
-            + self.coarsest.nrows * self.coarsest.nrows * 8
     }
 }
 

@@ -194,10 +194,6 @@ impl Stiffness {
             row += 1;
         }
     }
-
-    pub fn memory_bytes(&self) -> usize {
-        self.matrix.memory_bytes() + self.spring_pos.len() * 8 + self.diag_pos.len() * 8
-    }
 }
 
 /// Spring direction, current length and tension at displacement u (or rest).
@@ -239,6 +235,18 @@ fn spring_block(
     b
 }
 
+/// Linearised tension of spring s under displacement u (tension positive) and
+/// its unit direction from node i to node j of the unstressed network.
+pub fn linear_tension(net: &Network, u: &[f64], s: usize) -> (f64, [f64; 3]) {
+    let d = net.dim;
+    let (i, j) = (net.springs.i[s] as usize, net.springs.j[s] as usize);
+    let r = sub(&net.pos[j], &net.pos[i]);
+    let len = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
+    let n = [r[0] / len, r[1] / len, r[2] / len];
+    let stretch: f64 = (0..d).map(|c| n[c] * (u[d * j + c] - u[d * i + c])).sum();
+    (net.springs.k[s] * stretch, n)
+}
+
 /// Linearised spring forces of a displacement field: out = K u (full dofs), with
 /// K the stiffness of the unstressed network.
 pub fn linear_forces(net: &Network, u: &[f64], out: &mut [f64]) {
@@ -246,16 +254,10 @@ pub fn linear_forces(net: &Network, u: &[f64], out: &mut [f64]) {
     out.iter_mut().for_each(|v| *v = 0.0);
     for s in 0..net.springs.len() {
         let (i, j) = (net.springs.i[s] as usize, net.springs.j[s] as usize);
-        let r = sub(&net.pos[j], &net.pos[i]);
-        let len = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
-        let mut stretch = 0.0;
+        let (f, n) = linear_tension(net, u, s);
         for c in 0..d {
-            stretch += r[c] / len * (u[d * j + c] - u[d * i + c]);
-        }
-        let f = net.springs.k[s] * stretch;
-        for c in 0..d {
-            out[d * j + c] += f * r[c] / len;
-            out[d * i + c] -= f * r[c] / len;
+            out[d * j + c] += f * n[c];
+            out[d * i + c] -= f * n[c];
         }
     }
 }
@@ -292,11 +294,4 @@ pub fn energy_and_gradient(
         }
     }
     e
-}
-
-/// Spring tensions at displacement u (exact, geometrically nonlinear).
-pub fn tensions(net: &Network, u: &[f64]) -> Vec<f64> {
-    (0..net.springs.len())
-        .map(|s| spring_state(net, s, Some(u)).2)
-        .collect()
 }

@@ -79,10 +79,6 @@ impl BoundaryConditions {
         }
     }
 
-    pub fn fixed_count(&self) -> usize {
-        self.fixed.iter().filter(|&&f| f).count()
-    }
-
     /// Add the fewest single-dof constraints (value 0) that remove the rigid-body
     /// modes the current constraints leave (3-2-1 in 3D, 2-1 in 2D, on three nodes
     /// far apart). Returns the dofs added.
