@@ -20,6 +20,9 @@ pub struct Progress<'a> {
     pub iteration: Option<usize>,
     /// Solver relative residual, when a solver is running.
     pub residual: Option<f64>,
+    /// Named figures of the stage (for example a drying step: `step`,
+    /// `broken`, `relaxations`, `solver_seconds`); empty for most reports.
+    pub detail: &'a [(&'a str, f64)],
 }
 
 /// Progress callback and cancel flag of one job.
@@ -60,6 +63,12 @@ impl<'a> Control<'a> {
         }
     }
 
+    /// Report a milestone (one per drying step, say): never throttled.
+    pub fn milestone(&self, p: Progress) {
+        self.last.set(Some(Instant::now()));
+        (self.on_progress)(&p);
+    }
+
     /// Shorthand for a stage fraction without solver figures.
     pub fn stage(&self, stage: &str, fraction: f64) {
         self.progress(Progress {
@@ -67,6 +76,7 @@ impl<'a> Control<'a> {
             fraction,
             iteration: None,
             residual: None,
+            detail: &[],
         });
     }
 

@@ -231,6 +231,16 @@ fn run(args: RunArgs) -> ExitCode {
         if quiet {
             return;
         }
+        if !p.detail.is_empty() {
+            let figures: Vec<String> = p.detail.iter().map(|(k, v)| format!("{k} {v}")).collect();
+            eprintln!(
+                "[{}] {:5.1}%  {}",
+                p.stage,
+                100.0 * p.fraction,
+                figures.join("  ")
+            );
+            return;
+        }
         match (p.iteration, p.residual) {
             (Some(it), Some(r)) => eprintln!(
                 "[{}] {:5.1}%  iteration {it}  residual {r:.3e}",

@@ -78,6 +78,9 @@ pub fn run(
         if let Some(r) = p.residual {
             d["residual"] = r.into();
         }
+        for (k, v) in p.detail {
+            d[*k] = (*v).into();
+        }
         em.emit("progress", d);
     };
     let ctl = Control::new(&on_progress, cancel);

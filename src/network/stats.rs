@@ -180,6 +180,12 @@ pub fn prune_floppy(net: &mut Network) -> usize {
 /// The connected pieces of the spring graph (union-find over springs): the node
 /// ids of each piece, pieces ordered by their smallest node.
 pub fn pieces(net: &Network) -> Vec<Vec<u32>> {
+    pieces_of(net, &|_| true)
+}
+
+/// The connected pieces of the graph of the springs `keep` accepts (a cracked
+/// network's intact springs, say), in the same form as [`pieces`].
+pub fn pieces_of(net: &Network, keep: &dyn Fn(usize) -> bool) -> Vec<Vec<u32>> {
     let n = net.nodes();
     let mut parent: Vec<u32> = (0..n as u32).collect();
     fn find(p: &mut [u32], mut x: u32) -> u32 {
@@ -189,7 +195,7 @@ pub fn pieces(net: &Network) -> Vec<Vec<u32>> {
         }
         x
     }
-    for s in 0..net.springs.len() {
+    for s in (0..net.springs.len()).filter(|&s| keep(s)) {
         let a = find(&mut parent, net.springs.i[s]);
         let b = find(&mut parent, net.springs.j[s]);
         if a != b {

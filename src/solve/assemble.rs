@@ -156,12 +156,45 @@ impl Stiffness {
         self.matrix.val.iter_mut().for_each(|v| *v = 0.0);
         for s in 0..net.springs.len() {
             let block = spring_block(net, s, u, drop_compressed);
-            let (i, j) = (net.springs.i[s] as usize, net.springs.j[s] as usize);
-            self.add_block(dofs, d, i, i, self.diag_pos[i], &block, 1.0);
-            self.add_block(dofs, d, j, j, self.diag_pos[j], &block, 1.0);
-            self.add_block(dofs, d, i, j, self.spring_pos[s][0], &block, -1.0);
-            self.add_block(dofs, d, j, i, self.spring_pos[s][1], &block, -1.0);
+            self.scatter(net, dofs, d, s, &block, 1.0);
         }
+    }
+
+    /// Add `factor` times spring s's linear stiffness (the unstressed block
+    /// k n n^T) into the matrix: -1.0 removes a broken spring in O(1), keeping
+    /// the pattern (and so any symbolic factorisation) unchanged.
+    pub fn add_spring(&mut self, net: &Network, dofs: &DofMap, s: usize, factor: f64) {
+        let block = spring_block(net, s, None, false);
+        self.scatter(net, dofs, net.dim, s, &block, factor);
+    }
+
+    /// Add `factor` times spring s's block into its four places.
+    fn scatter(
+        &mut self,
+        net: &Network,
+        dofs: &DofMap,
+        d: usize,
+        s: usize,
+        block: &[[f64; 3]; 3],
+        factor: f64,
+    ) {
+        let (i, j) = (net.springs.i[s] as usize, net.springs.j[s] as usize);
+        self.add_block(dofs, d, i, i, self.diag_pos[i], block, factor);
+        self.add_block(dofs, d, j, j, self.diag_pos[j], block, factor);
+        self.add_block(dofs, d, i, j, self.spring_pos[s][0], block, -factor);
+        self.add_block(dofs, d, j, i, self.spring_pos[s][1], block, -factor);
+    }
+
+    /// Index in the value array of each free row's diagonal entry.
+    pub fn diagonal_positions(&self) -> Vec<usize> {
+        (0..self.matrix.nrows)
+            .map(|r| {
+                let (start, end) = (self.matrix.row_ptr[r], self.matrix.row_ptr[r + 1]);
+                (start..end)
+                    .find(|&p| self.matrix.col[p] as usize == r)
+                    .expect("every free row has its diagonal in the pattern")
+            })
+            .collect()
     }
 
     #[allow(clippy::too_many_arguments)]

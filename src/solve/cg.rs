@@ -29,10 +29,28 @@ pub fn pcg(
     ctl: &Control,
     stage: &str,
 ) -> Result<(Vec<f64>, CgOutcome)> {
+    pcg_from(a, b, vec![0.0; b.len()], m, tol, max_iterations, ctl, stage)
+}
+
+/// Solve A x = b from the guess `x` (a warm start: the previous solution of a
+/// nearby system) to ||b - A x|| <= tol ||b||. A singular A is fine when b lies
+/// in its range (a consistent system, such as the self-equilibrated loads of
+/// free mechanisms): CG then converges in the range.
+#[allow(clippy::too_many_arguments)]
+pub fn pcg_from(
+    a: &Csr,
+    b: &[f64],
+    mut x: Vec<f64>,
+    m: &dyn Preconditioner,
+    tol: f64,
+    max_iterations: usize,
+    ctl: &Control,
+    stage: &str,
+) -> Result<(Vec<f64>, CgOutcome)> {
     let n = b.len();
-    let mut x = vec![0.0; n];
     let bnorm = norm(b);
     if bnorm == 0.0 {
+        x.iter_mut().for_each(|v| *v = 0.0);
         return Ok((
             x,
             CgOutcome {
@@ -42,6 +60,21 @@ pub fn pcg(
         ));
     }
     let mut r = b.to_vec();
+    {
+        let mut ax = vec![0.0; n];
+        a.mul_vec(&x, &mut ax);
+        axpy(-1.0, &ax, &mut r);
+    }
+    if norm(&r) <= tol * bnorm {
+        let relative_residual = norm(&r) / bnorm;
+        return Ok((
+            x,
+            CgOutcome {
+                iterations: 0,
+                relative_residual,
+            },
+        ));
+    }
     let mut z = vec![0.0; n];
     m.apply(&r, &mut z);
     let mut p = z.clone();
@@ -68,6 +101,7 @@ pub fn pcg(
             fraction: (res.ln() / tol.ln()).clamp(0.0, 1.0),
             iteration: Some(it),
             residual: Some(res),
+            detail: &[],
         });
         ctl.check()?;
         if !res.is_finite() {

@@ -139,3 +139,13 @@ impl Direct {
         llt.solve_in_place_with_conj(Conj::No, rhs, self.par, stack);
     }
 }
+
+/// A factorisation of a nearby matrix preconditions CG on the exact one: after a
+/// few springs break, K = K_factored - (low rank), and PCG converges in about as
+/// many iterations as the rank of the change.
+impl crate::solve::cg::Preconditioner for Direct {
+    fn apply(&self, r: &[f64], z: &mut [f64]) {
+        z.copy_from_slice(r);
+        self.solve_in_place(z);
+    }
+}

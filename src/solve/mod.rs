@@ -13,6 +13,8 @@ pub mod cg;
 pub mod checks;
 pub mod csr;
 pub mod direct;
+pub mod fracture;
+pub mod islands;
 pub mod nonlinear;
 pub mod ordering;
 

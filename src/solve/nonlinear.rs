@@ -151,6 +151,7 @@ pub fn solve(
                 fraction: lambda,
                 iteration: Some(report.newton_iterations),
                 residual: Some(rel),
+                detail: &[],
             });
             ctl.check()?;
             // the exact tangent while it is positive definite, else drop the

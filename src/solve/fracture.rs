@@ -1,0 +1,772 @@
+//! Quasi-static breaking of springs (the drying scene, a bar pulled apart).
+//!
+//! The network is linear elastic between breaks, and each step's load (rest
+//! length shortenings, prescribed displacements, forces) grows linearly in a
+//! load fraction lambda in [0, 1]. So every spring's strain is linear in lambda
+//! for a fixed set of intact springs, and the next spring to fail, and the exact
+//! load at which it reaches its threshold, follow from two solves: the state
+//! now and the response to the rest of the step ("sequentially linear"
+//! analysis). That spring breaks at exactly its threshold; the network is
+//! relaxed at that load; springs then over their threshold break, the most
+//! overstrained first (`batch` at a time), until none is; then the load
+//! grows to the next event or the end of the step.
+//!
+//! Strain is the small-strain measure of the linear solve: (n . (u_j - u_i) +
+//! shortening) / L0, with n and L0 the spring's direction and length in the
+//! unstressed network. Only tension breaks springs.
+//!
+//! Re-solving after a break: removing a spring keeps the matrix pattern (its
+//! values are subtracted in place). The solves are CG on the exact current
+//! stiffness, warm-started from the previous solution and preconditioned by a
+//! factorisation (or multigrid hierarchy) of an earlier stiffness plus a
+//! 1e-8 diagonal shift: K_now = K_factored - (low rank), so PCG converges in a
+//! few iterations per break. The preconditioner is rebuilt when the extra
+//! iterations it costs have added up to the time of rebuilding it (the
+//! ski-rental rule: never more than twice the best possible cost). The shift
+//! also keeps the factorisation positive definite when breaks leave floppy
+//! nodes; their loads are self-equilibrated (in the range of K), which CG
+//! solves exactly. Loose nodes (at most `dim` springs left, in independent
+//! directions: no load in the linear theory) are dropped as breaks make them, and pieces
+//! cut loose from every anchor are found after each break (`islands.rs`):
+//! their springs are detached (not counted as broken) and their nodes pinned
+//! where they are, so no solve ever sees a free rigid piece.
+
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::control::{Control, Progress};
+use crate::error::{Error, Result};
+use crate::geometry::sub;
+use crate::network::stats::pieces_of;
+use crate::network::Network;
+use crate::solve::assemble::{DofMap, Stiffness, NONE};
+use crate::solve::bc::BoundaryConditions;
+use crate::solve::cg::{pcg_from, Preconditioner};
+use crate::solve::csr::Csr;
+use crate::solve::islands::IslandFinder;
+use crate::solve::{prepare, Prepared, SolverOptions};
+
+/// Relative diagonal shift of the matrix the preconditioner is built from.
+const SHIFT: f64 = 1e-8;
+
+/// A load: what grows with lambda within a step, or the state reached.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Load {
+    /// Per spring: rest-length shortening (a0), the eigenstrain times L0.
+    pub shortening: Vec<f64>,
+    /// Per dof: prescribed displacement (read where the dof is fixed).
+    pub value: Vec<f64>,
+    /// Per dof: external force.
+    pub force: Vec<f64>,
+}
+
+impl Load {
+    pub fn zero(net: &Network) -> Self {
+        let n = net.dim * net.nodes();
+        Load {
+            shortening: vec![0.0; net.springs.len()],
+            value: vec![0.0; n],
+            force: vec![0.0; n],
+        }
+    }
+
+    fn add_scaled(&mut self, f: f64, other: &Load) {
+        for (a, b) in [
+            (&mut self.shortening, &other.shortening),
+            (&mut self.value, &other.value),
+            (&mut self.force, &other.force),
+        ] {
+            a.iter_mut().zip(b).for_each(|(x, y)| *x += f * y);
+        }
+    }
+}
+
+/// Breaking strains: `threshold` times 1 + `spread` u with u uniform in
+/// [-1, 1], one draw per spring in spring order from a ChaCha8 stream seeded
+/// by `seed` (the same network and seed give the same thresholds).
+pub fn thresholds(springs: usize, threshold: f64, spread: f64, seed: u64) -> Vec<f64> {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    (0..springs)
+        .map(|_| threshold * (1.0 + spread * (2.0 * rng.random::<f64>() - 1.0)))
+        .collect()
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FractureOptions {
+    /// Springs broken at once when several are over their threshold.
+    pub batch: usize,
+    /// Stop after this many breaks (a bound on run time).
+    pub max_breaks: usize,
+}
+
+/// One broken spring.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Break {
+    pub spring: u32,
+    pub i: u32,
+    pub j: u32,
+    /// Step (1-based) in which it broke.
+    pub step: usize,
+    /// Load at the break in steps: step - 1 + lambda.
+    pub load: f64,
+    /// Its strain when it broke (= threshold at an event, above it in an
+    /// avalanche).
+    pub strain: f64,
+    pub threshold: f64,
+    /// Broke in an avalanche (over its threshold after another break, at the
+    /// same load) rather than at a load event.
+    pub avalanche: bool,
+}
+
+/// What the breaking solver did.
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct FractureReport {
+    /// The preconditioner's method (`direct`, `cg`, `multigrid`); every solve
+    /// is CG on the exact stiffness.
+    pub method: &'static str,
+    pub unknowns: usize,
+    pub nonzeros: usize,
+    pub factor_nonzeros: Option<usize>,
+    pub levels: Option<usize>,
+    /// Equilibria computed (a load event or an avalanche round each).
+    pub relaxations: usize,
+    /// CG solves (two per relaxation: the state and the rest of the step).
+    pub solves: usize,
+    pub iterations: usize,
+    pub max_iterations_per_solve: usize,
+    /// Preconditioner builds (the first included).
+    pub refreshes: usize,
+    pub assemble_seconds: f64,
+    pub setup_seconds: f64,
+    pub solve_seconds: f64,
+    /// Largest final ||b - K x|| / ||b|| over the solves.
+    pub max_relative_residual: f64,
+    /// Pieces cut loose from every anchor, their nodes pinned where they were
+    /// and their springs detached (not counted as broken).
+    pub islands: usize,
+    pub dropped_nodes: usize,
+    /// Of the dropped nodes, those that could carry no load (at most `dim`
+    /// intact springs in independent directions), their springs detached.
+    pub loose_nodes: usize,
+    pub detached_springs: usize,
+}
+
+/// Per step: what the step did.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StepReport {
+    pub step: usize,
+    /// Springs broken so far.
+    pub broken: usize,
+    pub relaxations: usize,
+    pub iterations: usize,
+    pub solver_seconds: f64,
+}
+
+/// A network under load, breaking.
+pub struct Fracture<'a> {
+    net: &'a Network,
+    fixed: Vec<bool>,
+    dofs: DofMap,
+    stiffness: Stiffness,
+    diag_pos: Vec<usize>,
+    diag0: Vec<f64>,
+    prepared: Option<Prepared>,
+    /// The shifted matrix the multigrid hierarchy was built from (its finest
+    /// level); empty for the other methods.
+    reg: Csr,
+    options: SolverOptions,
+    fopts: FractureOptions,
+    /// Per spring: unit direction and length in the unstressed network.
+    dir: Vec<[f64; 3]>,
+    len0: Vec<f64>,
+    pub thresholds: Vec<f64>,
+    /// Per spring: still holds (neither broken nor detached).
+    pub intact: Vec<bool>,
+    pub detached: Vec<bool>,
+    /// Per node: pinned because its piece was cut loose.
+    pub dropped: Vec<bool>,
+    /// Per free index: pinned.
+    pinned: Vec<bool>,
+    anchored: Vec<bool>,
+    /// Per node: intact springs.
+    degree: Vec<u32>,
+    /// Per node: an external force acts on it (it is never dropped as loose).
+    loaded: Vec<bool>,
+    islands: IslandFinder,
+    current: Load,
+    x_now: Vec<f64>,
+    pub breaks: Vec<Break>,
+    pub report: FractureReport,
+    fresh_iterations: Option<usize>,
+    excess_seconds: f64,
+    last_setup_seconds: f64,
+    /// Why breaking stopped early (`max_breaks`), if it did.
+    pub stopped: Option<String>,
+}
+
+/// The preconditioner with pinned dofs held (their corrections zeroed): the
+/// projection of an SPD operator, SPD on the free subspace.
+struct Masked<'a> {
+    inner: &'a dyn Preconditioner,
+    pinned: &'a [bool],
+    any: bool,
+}
+
+impl Preconditioner for Masked<'_> {
+    fn apply(&self, r: &[f64], z: &mut [f64]) {
+        self.inner.apply(r, z);
+        if self.any {
+            z.iter_mut()
+                .zip(self.pinned)
+                .filter(|(_, &p)| p)
+                .for_each(|(v, _)| *v = 0.0);
+        }
+    }
+}
+
+impl<'a> Fracture<'a> {
+    /// Set up on the intact network: `bc` fixes the anchored dofs (its values
+    /// and forces are the initial load), `thresholds` the breaking strain of
+    /// each spring.
+    pub fn new(
+        net: &'a Network,
+        bc: &BoundaryConditions,
+        thresholds: Vec<f64>,
+        options: &SolverOptions,
+        fopts: FractureOptions,
+        ctl: &Control,
+    ) -> Result<Self> {
+        let d = net.dim;
+        let t = Instant::now();
+        let dofs = DofMap::new(bc);
+        if dofs.is_empty() {
+            return Err(Error::failed(
+                "solve",
+                "every degree of freedom is prescribed",
+            ));
+        }
+        let mut stiffness = Stiffness::pattern(net, &dofs);
+        stiffness.fill(net, &dofs, None, false);
+        let diag_pos = stiffness.diagonal_positions();
+        let diag0: Vec<f64> = diag_pos
+            .iter()
+            .map(|&p| stiffness.matrix.val[p].max(f64::MIN_POSITIVE))
+            .collect();
+        let (dir, len0): (Vec<[f64; 3]>, Vec<f64>) = (0..net.springs.len())
+            .map(|s| {
+                let r = sub(
+                    &net.pos[net.springs.j[s] as usize],
+                    &net.pos[net.springs.i[s] as usize],
+                );
+                let l = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
+                ([r[0] / l, r[1] / l, r[2] / l], l)
+            })
+            .unzip();
+        let anchored: Vec<bool> = (0..net.nodes())
+            .map(|v| (0..d).any(|c| bc.fixed[d * v + c]))
+            .collect();
+        let (off, adj) = net.adjacency();
+        let degree: Vec<u32> = off.windows(2).map(|w| w[1] - w[0]).collect();
+        let assemble_seconds = t.elapsed().as_secs_f64();
+        let mut current = Load::zero(net);
+        current.value.clone_from(&bc.value);
+        current.force.clone_from(&bc.force);
+        let nfree = dofs.len();
+        let mut f = Fracture {
+            net,
+            fixed: bc.fixed.clone(),
+            report: FractureReport {
+                unknowns: nfree,
+                nonzeros: stiffness.matrix.nnz(),
+                assemble_seconds,
+                ..Default::default()
+            },
+            dofs,
+            stiffness,
+            diag_pos,
+            diag0,
+            prepared: None,
+            reg: Csr::default(),
+            options: *options,
+            fopts,
+            dir,
+            len0,
+            thresholds,
+            intact: vec![true; net.springs.len()],
+            detached: vec![false; net.springs.len()],
+            dropped: vec![false; net.nodes()],
+            pinned: vec![false; nfree],
+            anchored,
+            degree,
+            loaded: (0..net.nodes())
+                .map(|v| (0..d).any(|c| bc.force[d * v + c] != 0.0))
+                .collect(),
+            islands: IslandFinder::new(off, adj),
+            current,
+            x_now: vec![0.0; nfree],
+            breaks: Vec::new(),
+            fresh_iterations: None,
+            excess_seconds: 0.0,
+            last_setup_seconds: 0.0,
+            stopped: None,
+        };
+        // pieces that no boundary condition holds are islands from the start
+        let anchored = &f.anchored;
+        let loose: Vec<Vec<u32>> = pieces_of(net, &|_| true)
+            .into_iter()
+            .filter(|p| !p.iter().any(|&v| anchored[v as usize]))
+            .collect();
+        for piece in loose {
+            f.drop_piece(&piece);
+        }
+        f.settle((0..net.nodes() as u32).collect(), Vec::new());
+        f.refresh(ctl)?;
+        let b = f.rhs(&f.current);
+        f.x_now = f.solve(&b, vec![0.0; nfree], ctl)?;
+        f.report.relaxations += 1;
+        Ok(f)
+    }
+
+    /// The current full displacement (prescribed values included).
+    pub fn displacement(&self) -> Vec<f64> {
+        self.full(&self.x_now, &self.current.value)
+    }
+
+    /// Strain of every spring now (NaN for springs that no longer hold).
+    pub fn strains(&self) -> Vec<f64> {
+        let u = self.displacement();
+        self.strain_of(&u, &self.current.shortening)
+    }
+
+    /// Total force the springs exert on a set of nodes (for a grip: minus the
+    /// reaction the grip must supply).
+    pub fn spring_force_on(&self, nodes: &[u32]) -> [f64; 3] {
+        let d = self.net.dim;
+        let sp = &self.net.springs;
+        let e = self.strains();
+        let mut mark = vec![false; self.net.nodes()];
+        for &v in nodes {
+            mark[v as usize] = true;
+        }
+        let mut f = [0.0; 3];
+        for s in (0..sp.len()).filter(|&s| self.intact[s]) {
+            let t = sp.k[s] * e[s] * self.len0[s];
+            for (node, sign) in [(sp.i[s] as usize, 1.0), (sp.j[s] as usize, -1.0)] {
+                if mark[node] {
+                    for c in 0..d {
+                        f[c] += sign * t * self.dir[s][c];
+                    }
+                }
+            }
+        }
+        f
+    }
+
+    /// The load reached.
+    pub fn load(&self) -> &Load {
+        &self.current
+    }
+
+    /// Apply `increment` over one step, breaking springs as they reach their
+    /// thresholds. `step` is the 1-based step number recorded with each break.
+    pub fn step(&mut self, step: usize, increment: &Load, ctl: &Control) -> Result<StepReport> {
+        let (relax0, it0, t0) = (
+            self.report.relaxations,
+            self.report.iterations,
+            self.report.solve_seconds,
+        );
+        let stage = "scene:drying";
+        let d = self.net.dim;
+        for v in 0..self.net.nodes() {
+            if (0..d).any(|c| increment.force[d * v + c] != 0.0) {
+                if self.dropped[v] {
+                    return Err(Error::failed(
+                        "solve",
+                        format!("a force acts on node {v}, which a crack has cut loose"),
+                    ));
+                }
+                self.loaded[v] = true;
+            }
+        }
+        let mut lambda = 0.0;
+        let b = self.rhs(increment);
+        let mut x_inc = self.solve(&b, vec![0.0; self.dofs.len()], ctl)?;
+        while self.stopped.is_none() {
+            ctl.check()?;
+            let u_now = self.displacement();
+            let e_now = self.strain_of(&u_now, &self.current.shortening);
+            // avalanche: springs over their threshold at this load
+            let mut over: Vec<(f64, usize)> = (0..e_now.len())
+                .filter(|&s| self.intact[s] && e_now[s] > self.thresholds[s])
+                .map(|s| (e_now[s] / self.thresholds[s], s))
+                .collect();
+            if !over.is_empty() {
+                over.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+                over.truncate(self.fopts.batch.max(1));
+                for &(_, s) in &over {
+                    self.break_spring(s, step, step as f64 - 1.0 + lambda, e_now[s], true);
+                }
+                x_inc = self.relax(increment, x_inc, ctl)?;
+                continue;
+            }
+            // the next event: the first spring to reach its threshold
+            let u_inc = self.full(&x_inc, &increment.value);
+            let e_inc = self.strain_of(&u_inc, &increment.shortening);
+            let mut next: Option<(f64, usize)> = None;
+            for s in 0..e_inc.len() {
+                if !self.intact[s] || e_inc[s] <= 0.0 {
+                    continue;
+                }
+                let dl = (self.thresholds[s] - e_now[s]) / e_inc[s];
+                if next.is_none_or(|(best, bs)| dl < best || (dl == best && s < bs)) {
+                    next = Some((dl, s));
+                }
+            }
+            match next {
+                Some((dl, s)) if lambda + dl <= 1.0 => {
+                    let dl = dl.max(0.0);
+                    lambda += dl;
+                    self.advance(dl, increment, &x_inc);
+                    let strain = e_now[s] + dl * e_inc[s];
+                    self.break_spring(s, step, step as f64 - 1.0 + lambda, strain, false);
+                    x_inc = self.relax(increment, x_inc, ctl)?;
+                    ctl.progress(Progress {
+                        stage,
+                        fraction: lambda,
+                        iteration: None,
+                        residual: None,
+                        detail: &[("step", step as f64), ("broken", self.breaks.len() as f64)],
+                    });
+                }
+                _ => {
+                    self.advance(1.0 - lambda, increment, &x_inc);
+                    break;
+                }
+            }
+        }
+        Ok(StepReport {
+            step,
+            broken: self.breaks.len(),
+            relaxations: self.report.relaxations - relax0,
+            iterations: self.report.iterations - it0,
+            solver_seconds: self.report.solve_seconds - t0,
+        })
+    }
+
+    /// Move the load and the state along the increment (exact between breaks).
+    fn advance(&mut self, dl: f64, increment: &Load, x_inc: &[f64]) {
+        self.current.add_scaled(dl, increment);
+        for (x, y) in self.x_now.iter_mut().zip(x_inc) {
+            *x += dl * y;
+        }
+    }
+
+    /// Re-solve the state and the step's response after breaks.
+    fn relax(&mut self, increment: &Load, x_inc: Vec<f64>, ctl: &Control) -> Result<Vec<f64>> {
+        let b = self.rhs(&self.current);
+        let x0 = std::mem::take(&mut self.x_now);
+        self.x_now = self.solve(&b, x0, ctl)?;
+        let b = self.rhs(increment);
+        let mut x_inc = x_inc;
+        for (x, &p) in x_inc.iter_mut().zip(&self.pinned) {
+            if p {
+                *x = 0.0;
+            }
+        }
+        let x_inc = self.solve(&b, x_inc, ctl)?;
+        self.report.relaxations += 1;
+        Ok(x_inc)
+    }
+
+    fn break_spring(&mut self, s: usize, step: usize, load: f64, strain: f64, avalanche: bool) {
+        let net = self.net;
+        let (i, j) = (net.springs.i[s], net.springs.j[s]);
+        self.remove(s);
+        self.breaks.push(Break {
+            spring: s as u32,
+            i,
+            j,
+            step,
+            load,
+            strain,
+            threshold: self.thresholds[s],
+            avalanche,
+        });
+        if self.breaks.len() >= self.fopts.max_breaks {
+            self.stopped = Some(format!(
+                "max_breaks: stopped after {} broken springs",
+                self.breaks.len()
+            ));
+        }
+        self.settle(vec![i, j], vec![(i, j)]);
+    }
+
+    /// Take a spring out of the stiffness.
+    fn remove(&mut self, s: usize) {
+        self.intact[s] = false;
+        self.degree[self.net.springs.i[s] as usize] -= 1;
+        self.degree[self.net.springs.j[s] as usize] -= 1;
+        self.stiffness.add_spring(self.net, &self.dofs, s, -1.0);
+    }
+
+    /// Does node v carry no load whatever its neighbours do? True when it has
+    /// no anchor, no force and its intact springs' directions are linearly
+    /// independent (at most `dim` of them, not collinear or coplanar): it then
+    /// moves to leave every one of them unstrained, so it joins nothing. A
+    /// straight lattice chain (collinear springs) does carry load and stays.
+    fn carries_no_load(&self, v: usize) -> bool {
+        let d = self.net.dim;
+        if self.dropped[v] || self.anchored[v] || self.loaded[v] || self.degree[v] as usize > d {
+            return false;
+        }
+        let dirs: Vec<[f64; 3]> = self
+            .islands
+            .springs_of(v)
+            .into_iter()
+            .filter(|&(_, s)| self.intact[s as usize])
+            .map(|(_, s)| self.dir[s as usize])
+            .collect();
+        let m = dirs.len();
+        let g = nalgebra::DMatrix::from_fn(m, m, |a, b| {
+            (0..3).map(|c| dirs[a][c] * dirs[b][c]).sum::<f64>()
+        });
+        m == 0 || g.determinant() > 1e-8
+    }
+
+    /// After springs were removed: drop the nodes among `check` that carry no
+    /// load (`carries_no_load`), detaching their springs and cascading to
+    /// their neighbours; then drop the pieces that the removals between the
+    /// node pairs `cuts` left without an anchor.
+    fn settle(&mut self, mut check: Vec<u32>, mut cuts: Vec<(u32, u32)>) {
+        while let Some(v) = check.pop() {
+            let vi = v as usize;
+            if !self.carries_no_load(vi) {
+                continue;
+            }
+            let mut former = Vec::new();
+            for (w, s) in self.islands.springs_of(vi) {
+                if self.intact[s as usize] {
+                    self.remove(s as usize);
+                    self.detached[s as usize] = true;
+                    self.report.detached_springs += 1;
+                    former.push(w);
+                    check.push(w);
+                }
+            }
+            for pair in former.windows(2) {
+                cuts.push((pair[0], pair[1]));
+            }
+            self.pin(vi);
+            self.report.loose_nodes += 1;
+        }
+        for (a, b) in cuts {
+            if self.dropped[a as usize] || self.dropped[b as usize] {
+                continue;
+            }
+            let intact = &self.intact;
+            let anchored = &self.anchored;
+            if let Some(piece) = self.islands.cut_off(a, b, &|s| intact[s], &|v| anchored[v]) {
+                self.drop_piece(&piece);
+            }
+        }
+    }
+
+    fn pin(&mut self, v: usize) {
+        let d = self.net.dim;
+        self.dropped[v] = true;
+        self.report.dropped_nodes += 1;
+        for c in 0..d {
+            let f = self.dofs.free[d * v + c];
+            if f != NONE {
+                self.pinned[f as usize] = true;
+            }
+        }
+    }
+
+    /// Detach the springs of a piece that lost its anchors and pin its nodes.
+    fn drop_piece(&mut self, piece: &[u32]) {
+        self.report.islands += 1;
+        for &v in piece {
+            let v = v as usize;
+            self.pin(v);
+            for (_, s) in self.islands.springs_of(v) {
+                let s = s as usize;
+                if self.intact[s] {
+                    self.remove(s);
+                    self.detached[s] = true;
+                    self.report.detached_springs += 1;
+                }
+            }
+        }
+    }
+
+    /// Rebuild the preconditioner from the current stiffness (plus the shift).
+    fn refresh(&mut self, ctl: &Control) -> Result<()> {
+        let t = Instant::now();
+        let mut reg = self.stiffness.matrix.clone();
+        for (r, &p) in self.diag_pos.iter().enumerate() {
+            reg.val[p] += SHIFT * self.diag0[r];
+        }
+        match &mut self.prepared {
+            Some(Prepared::Direct(d)) => d.factor(&reg, &self.dofs)?,
+            _ => {
+                self.prepared = Some(prepare(self.net, &self.dofs, &reg, &self.options, ctl)?);
+            }
+        }
+        let prepared = self.prepared.as_ref().expect("just prepared");
+        self.reg = match prepared {
+            Prepared::Multigrid(_) => reg,
+            _ => Csr::default(),
+        };
+        let secs = t.elapsed().as_secs_f64();
+        self.last_setup_seconds = secs;
+        self.report.setup_seconds += secs;
+        self.report.refreshes += 1;
+        self.report.method = prepared.name();
+        match prepared {
+            Prepared::Direct(d) => self.report.factor_nonzeros = Some(d.factor_nnz()),
+            Prepared::Multigrid(m) => self.report.levels = Some(m.levels()),
+            Prepared::Cg(_) => {}
+        }
+        self.fresh_iterations = None;
+        self.excess_seconds = 0.0;
+        Ok(())
+    }
+
+    /// CG on the current stiffness from `x0`, refreshing the preconditioner
+    /// by the ski-rental rule or when a solve fails to converge.
+    fn solve(&mut self, b: &[f64], x0: Vec<f64>, ctl: &Control) -> Result<Vec<f64>> {
+        // a stale preconditioner gets a bounded try before it is rebuilt
+        let cap = self.options.max_iterations.min(500);
+        for attempt in 0..2 {
+            let t = Instant::now();
+            let result = {
+                let cg;
+                let amg;
+                let prepared = self.prepared.as_ref().expect("prepared in new");
+                let inner: &dyn Preconditioner = match prepared {
+                    Prepared::Direct(d) => d.as_ref(),
+                    Prepared::Cg(m) => {
+                        cg = m;
+                        &cg
+                    }
+                    Prepared::Multigrid(m) => {
+                        amg = m.on(&self.reg);
+                        &amg
+                    }
+                };
+                let pre = Masked {
+                    inner,
+                    pinned: &self.pinned,
+                    any: self.report.dropped_nodes > 0,
+                };
+                let max = if attempt == 0 {
+                    cap
+                } else {
+                    self.options.max_iterations
+                };
+                pcg_from(
+                    &self.stiffness.matrix,
+                    b,
+                    x0.clone(),
+                    &pre,
+                    self.options.tolerance,
+                    max,
+                    ctl,
+                    "solve",
+                )
+            };
+            let secs = t.elapsed().as_secs_f64();
+            self.report.solve_seconds += secs;
+            match result {
+                Ok((x, o)) => {
+                    let r = &mut self.report;
+                    r.solves += 1;
+                    r.iterations += o.iterations;
+                    r.max_iterations_per_solve = r.max_iterations_per_solve.max(o.iterations);
+                    r.max_relative_residual = r.max_relative_residual.max(o.relative_residual);
+                    match self.fresh_iterations {
+                        None => self.fresh_iterations = Some(o.iterations.max(1)),
+                        Some(fresh) if o.iterations > fresh => {
+                            self.excess_seconds +=
+                                secs * (o.iterations - fresh) as f64 / o.iterations as f64;
+                        }
+                        Some(_) => {}
+                    }
+                    if self.excess_seconds > self.last_setup_seconds {
+                        self.refresh(ctl)?;
+                    }
+                    return Ok(x);
+                }
+                Err(Error::Canceled) => return Err(Error::Canceled),
+                Err(e) if attempt == 1 => return Err(e),
+                Err(_) => self.refresh(ctl)?,
+            }
+        }
+        unreachable!("the second attempt returns")
+    }
+
+    /// Full displacement from free values and prescribed ones.
+    fn full(&self, x: &[f64], values: &[f64]) -> Vec<f64> {
+        let mut u = vec![0.0; self.fixed.len()];
+        for (d, &f) in self.fixed.iter().enumerate() {
+            if f {
+                u[d] = values[d];
+            }
+        }
+        for (i, &d) in self.dofs.dof.iter().enumerate() {
+            u[d as usize] = x[i];
+        }
+        u
+    }
+
+    fn strain_of(&self, u: &[f64], shortening: &[f64]) -> Vec<f64> {
+        let d = self.net.dim;
+        let sp = &self.net.springs;
+        (0..sp.len())
+            .map(|s| {
+                if !self.intact[s] {
+                    return f64::NAN;
+                }
+                let (i, j) = (sp.i[s] as usize, sp.j[s] as usize);
+                let n = &self.dir[s];
+                let stretch: f64 = (0..d).map(|c| n[c] * (u[d * j + c] - u[d * i + c])).sum();
+                (stretch + shortening[s]) / self.len0[s]
+            })
+            .collect()
+    }
+
+    /// Free right-hand side of a load: f - sum over intact springs of
+    /// k (n . du_prescribed + shortening) B^T n.
+    fn rhs(&self, load: &Load) -> Vec<f64> {
+        let d = self.net.dim;
+        let sp = &self.net.springs;
+        let mut up = vec![0.0; self.fixed.len()];
+        for (k, &f) in self.fixed.iter().enumerate() {
+            if f {
+                up[k] = load.value[k];
+            }
+        }
+        let mut g = vec![0.0; self.fixed.len()];
+        for s in (0..sp.len()).filter(|&s| self.intact[s]) {
+            let (i, j) = (sp.i[s] as usize, sp.j[s] as usize);
+            let n = &self.dir[s];
+            let stretch: f64 = (0..d).map(|c| n[c] * (up[d * j + c] - up[d * i + c])).sum();
+            let t = sp.k[s] * (stretch + load.shortening[s]);
+            for c in 0..d {
+                g[d * j + c] += t * n[c];
+                g[d * i + c] -= t * n[c];
+            }
+        }
+        self.dofs
+            .dof
+            .iter()
+            .map(|&k| load.force[k as usize] - g[k as usize])
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests;
