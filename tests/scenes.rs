@@ -261,3 +261,73 @@ fn kelvin_outer_condition_brings_the_point_force_field_closer_to_kelvin() {
     // the fields follow Kelvin's 1/r^2 within tens of percent on this coarse sphere
     assert!(fe < 0.6 && fs < 0.6, "{fe} {fs}");
 }
+
+fn drying(network: Value) -> Value {
+    json!({
+        "network": network,
+        "shape": {"kind": "cylinder", "radius": 6, "height": 3},
+        "material": {"spring_constant": 1.0},
+        "scenes": [{"kind": "drying", "shrinkage": 0.05, "depth": 1.0, "steps": 4,
+                    "threshold": 0.01, "threshold_spread": 0.2, "seed": 3}]
+    })
+}
+
+#[test]
+fn drying_cracks_follow_the_cubic_lattice_and_not_a_random_network() {
+    let dir = std::env::temp_dir().join(format!("msm-drying-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let cubic = drying(json!({"kind": "cubic", "spacing": 1.0}));
+    let random = drying(
+        json!({"kind": "random", "min_distance": 0.8, "max_distance": 1.5,
+                               "density": 1.29, "seed": 7}),
+    );
+    let c = run(&cubic, Some(&dir))["scenes"][0].clone();
+    // deterministic for a seed: the same job gives the same breaks in the same order
+    let again = run(&cubic, None)["scenes"][0].clone();
+    assert!(c["broken"] == again["broken"], "the same breaks");
+    assert!(c["top"] == again["top"], "the same crack measures");
+    let r = run(&random, None)["scenes"][0].clone();
+    for s in [&c, &r] {
+        let broken = s["broken_springs"].as_u64().unwrap();
+        assert!(broken > 20, "cracks formed: {broken}");
+        assert_eq!(s["broken"].as_array().unwrap().len() as u64, broken);
+        assert!(s["top"]["broken"].as_u64().unwrap() > 10);
+        assert!(s["top"]["crack_length_per_area"].as_f64().unwrap() > 0.0);
+        // every spring broke at its threshold at a load event, above it in an avalanche
+        for b in s["broken"].as_array().unwrap() {
+            let (e, t) = (
+                b["strain"].as_f64().unwrap(),
+                b["threshold"].as_f64().unwrap(),
+            );
+            if b["avalanche"].as_bool().unwrap() {
+                assert!(e > t);
+            } else {
+                assert!((e - t).abs() < 1e-9 * t, "{e} {t}");
+            }
+        }
+        // no crack before the film theory's onset time, within the rim's effect
+        let onset = s["onset"]["measured_time"].as_f64().unwrap();
+        let film = s["onset"]["film_time"].as_f64().unwrap();
+        assert!(onset > 0.5 * film && onset < 1.5 * film, "{onset} {film}");
+        assert!(s["solver"]["max_relative_residual"].as_f64().unwrap() <= 1e-9);
+        assert_eq!(s["log"].as_array().unwrap().len(), 4);
+    }
+    let (ac, ar) = (
+        c["top"]["anisotropy_index"].as_f64().unwrap(),
+        r["top"]["anisotropy_index"].as_f64().unwrap(),
+    );
+    assert!(
+        ac > 0.8 && ar < 0.25 && ac > 4.0 * ar,
+        "cubic {ac}, random {ar}"
+    );
+    // artifacts: the top view, the broken springs, the cracked network
+    let svg = std::fs::read_to_string(dir.join("scene-0-top.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("<line"));
+    let csv = std::fs::read_to_string(dir.join("scene-0-broken.csv")).unwrap();
+    assert_eq!(
+        csv.lines().count() as u64,
+        1 + c["broken_springs"].as_u64().unwrap()
+    );
+    let vtk = std::fs::read_to_string(dir.join("scene-0.vtk")).unwrap();
+    assert!(vtk.contains("LINES"));
+}

@@ -2,6 +2,7 @@
 //! network as legacy VTK (`vtk.rs`), the undeformed network as a LAMMPS data file
 //! (`lammps.rs`), everything as JSON, and profiles as CSV. Formats: `api/artifacts.md`.
 
+pub mod cracks;
 pub mod lammps;
 pub mod vtk;
 
@@ -22,6 +23,11 @@ pub struct Fields {
     pub fixed: Vec<bool>,
     /// Profile rows for CSV (header, rows), if the scene has one.
     pub profile: Option<(Vec<&'static str>, Vec<Vec<f64>>)>,
+    /// Per spring: removed (broken) in the deformed state; empty for none.
+    /// The VTK file leaves removed springs out; the JSON lists them.
+    pub removed: Vec<bool>,
+    /// Further files (name suffix, contents): a crack image, a table.
+    pub files: Vec<(String, String)>,
 }
 
 fn io(path: &Path, e: std::io::Error) -> Error {
@@ -42,7 +48,7 @@ pub fn write_scene(dir: &Path, index: usize, net: &Network, f: &Fields) -> Resul
     let mut names = Vec::new();
     let base = format!("scene-{index}");
     let path = dir.join(format!("{base}.vtk"));
-    vtk::write(&path, net, &f.displacement).map_err(|e| io(&path, e))?;
+    vtk::write(&path, net, &f.displacement, &f.removed).map_err(|e| io(&path, e))?;
     names.push(format!("{base}.vtk"));
     let path = dir.join(format!("{base}.lammps"));
     lammps::write(&path, net).map_err(|e| io(&path, e))?;
@@ -63,6 +69,15 @@ pub fn write_scene(dir: &Path, index: usize, net: &Network, f: &Fields) -> Resul
         })()
         .map_err(|e| io(&path, e))?;
         names.push(format!("{base}-profile.csv"));
+    }
+    for (suffix, contents) in &f.files {
+        let name = format!("{base}-{suffix}");
+        let path = dir.join(&name);
+        let mut w = create(&path)?;
+        w.write_all(contents.as_bytes())
+            .and_then(|_| w.flush())
+            .map_err(|e| io(&path, e))?;
+        names.push(name);
     }
     Ok(names)
 }
@@ -96,6 +111,7 @@ fn write_json(path: &Path, net: &Network, f: &Fields) -> std::io::Result<()> {
         "springs": {"columns": ["i", "j", "k", "rest_length"], "rows": springs},
         "displacements": disp,
         "constrained": {"columns": ["node", "component"], "rows": constrained},
+        "removed_springs": (0..f.removed.len()).filter(|&s| f.removed[s]).collect::<Vec<_>>(),
     });
     let mut w = create(path).map_err(|e| std::io::Error::other(e.to_string()))?;
     serde_json::to_writer(&mut w, &doc)?;

@@ -1,16 +1,20 @@
 //! Legacy VTK (ASCII, POLYDATA): deformed node positions, springs as LINES,
 //! point data `displacement` (vectors), cell data `spring_force` (tension
-//! positive) and `strain`. Opens in ParaView and OVITO.
+//! positive) and `strain`. Removed (broken) springs are left out. Opens in
+//! ParaView and OVITO.
 
 use std::io::Write;
 use std::path::Path;
 
 use crate::network::Network;
 
-pub fn write(path: &Path, net: &Network, u: &[f64]) -> std::io::Result<()> {
+pub fn write(path: &Path, net: &Network, u: &[f64], removed: &[bool]) -> std::io::Result<()> {
     let d = net.dim;
     let n = net.nodes();
-    let m = net.springs.len();
+    let kept: Vec<usize> = (0..net.springs.len())
+        .filter(|&s| !removed.get(s).copied().unwrap_or(false))
+        .collect();
+    let m = kept.len();
     let mut w = super::create(path).map_err(|e| std::io::Error::other(e.to_string()))?;
     writeln!(w, "# vtk DataFile Version 3.0")?;
     writeln!(w, "msm network, deformed (units a0, k0)")?;
@@ -24,7 +28,7 @@ pub fn write(path: &Path, net: &Network, u: &[f64]) -> std::io::Result<()> {
         writeln!(w, "{:e} {:e} {:e}", p[0], p[1], p[2])?;
     }
     writeln!(w, "LINES {m} {}", 3 * m)?;
-    for s in 0..m {
+    for &s in &kept {
         writeln!(w, "2 {} {}", net.springs.i[s], net.springs.j[s])?;
     }
     writeln!(w, "POINT_DATA {n}\nVECTORS displacement double")?;
@@ -38,7 +42,7 @@ pub fn write(path: &Path, net: &Network, u: &[f64]) -> std::io::Result<()> {
         "CELL_DATA {m}\nSCALARS spring_force double 1\nLOOKUP_TABLE default"
     )?;
     let mut strains = Vec::with_capacity(m);
-    for s in 0..m {
+    for &s in &kept {
         let (i, j) = (net.springs.i[s] as usize, net.springs.j[s] as usize);
         let mut r = [0.0; 3];
         for c in 0..3 {

@@ -17,7 +17,7 @@ use crate::network::random::{Count, RandomParams};
 use crate::network::stats::{self, NetworkStats};
 use crate::network::{cubic, random, triangular, Network};
 use crate::scenes::common::SystemCache;
-use crate::scenes::{cantilever, homogenize, moduli, point_force, uniaxial, SceneResult};
+use crate::scenes::{cantilever, drying, homogenize, moduli, point_force, uniaxial, SceneResult};
 use crate::theory::calibrate::{calibrate, Target};
 
 /// The whole result of a job.
@@ -254,6 +254,11 @@ pub fn run(
                 let (r, f) = point_force::run(&net, &shape, pf, &job.solver, &mut cache, ctl)?;
                 fields = Some(f);
                 SceneResult::PointForce(r)
+            }
+            SceneSpec::Drying(d) => {
+                let (r, f) = drying::run(&net, &shape, d, &job.solver, ctl)?;
+                fields = Some(f);
+                SceneResult::Drying(Box::new(r))
             }
             SceneSpec::Homogenize(h) => SceneResult::Homogenize(homogenize::run(
                 &job.network,

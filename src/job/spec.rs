@@ -210,6 +210,8 @@ pub enum SceneSpec {
     Homogenize(crate::scenes::homogenize::HomogenizeSpec),
     /// Point force in a sphere against Kelvin's solution (physics.md 4.2).
     PointForce(crate::scenes::point_force::PointForceSpec),
+    /// Drying cracks on the top face of a bonded block (physics.md 4.4).
+    Drying(crate::scenes::drying::DryingSpec),
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
@@ -236,6 +238,7 @@ tagged_enum!(SceneSpec {
     "cantilever" => Cantilever(crate::scenes::cantilever::CantileverSpec),
     "homogenize" => Homogenize(crate::scenes::homogenize::HomogenizeSpec),
     "point_force" => PointForce(crate::scenes::point_force::PointForceSpec),
+    "drying" => Drying(crate::scenes::drying::DryingSpec),
 });
 
 impl SceneSpec {
@@ -246,6 +249,7 @@ impl SceneSpec {
             SceneSpec::Cantilever(_) => "cantilever",
             SceneSpec::Homogenize(_) => "homogenize",
             SceneSpec::PointForce(_) => "point_force",
+            SceneSpec::Drying(_) => "drying",
         }
     }
 

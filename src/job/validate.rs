@@ -162,6 +162,21 @@ pub fn validate(job: &Job) -> Result<()> {
                     ));
                 }
             }
+            SceneSpec::Drying(d) => {
+                d.validate(&at)?;
+                if net_dim != 3 {
+                    return Err(Error::invalid(
+                        format!("{at}.kind"),
+                        "drying runs on 3D networks",
+                    ));
+                }
+                if !matches!(job.shape, ShapeSpec::Box(_) | ShapeSpec::Cylinder(_)) {
+                    return Err(Error::invalid(
+                        format!("{at}.kind"),
+                        "drying needs a flat top face: the shape must be a cylinder or a box",
+                    ));
+                }
+            }
             SceneSpec::Cantilever(c) => {
                 c.validate(&at)?;
                 if !matches!(job.shape, ShapeSpec::Box(_)) {

@@ -14,7 +14,7 @@ use crate::control::Control;
 use crate::error::{Error, Result};
 use crate::geometry::Shape;
 use crate::network::{Lattice, Network};
-use crate::scenes::common::{extent, rel, section, SystemCache};
+use crate::scenes::common::{end_layer, extent, rel, section, SystemCache};
 use crate::solve::bc::BoundaryConditions;
 use crate::solve::nonlinear::{self, NonlinearReport};
 use crate::solve::{SolveReport, SolverOptions};
@@ -129,10 +129,11 @@ pub fn run(
     };
     let (area, inertia) = section(shape, 0, bend)?;
     let (lo, hi) = extent(net, 0);
-    let (depth, layers) = match net.lattice {
-        Lattice::Random { min_distance, .. } => (1.1 * min_distance, None),
+    let depth = end_layer(net);
+    let layers = match net.lattice {
+        Lattice::Random { .. } => None,
         Lattice::Cubic { a, .. } | Lattice::Triangular { a } => {
-            (0.5 * a, Some(((hi - lo) / a).round() as usize + 1))
+            Some(((hi - lo) / a).round() as usize + 1)
         }
     };
     let (blo, bhi) = shape.bounds();
@@ -221,6 +222,7 @@ pub fn run(
         )),
         displacement: u,
         fixed: bc.fixed,
+        ..Default::default()
     };
     Ok((
         CantileverResult {

@@ -21,6 +21,15 @@ pub fn connection_range(net: &Network) -> f64 {
     }
 }
 
+/// Depth of the first layer of nodes at a face: half a lattice spacing for
+/// lattices (exactly one node layer), 1.1 minL for random networks.
+pub fn end_layer(net: &Network) -> f64 {
+    match net.lattice {
+        Lattice::Random { min_distance, .. } => 1.1 * min_distance,
+        Lattice::Cubic { a, .. } | Lattice::Triangular { a } => 0.5 * a,
+    }
+}
+
 /// Node extent along an axis.
 pub fn extent(net: &Network, axis: usize) -> (f64, f64) {
     net.pos

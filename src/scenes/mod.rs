@@ -4,6 +4,7 @@
 
 pub mod cantilever;
 pub mod common;
+pub mod drying;
 pub mod homogenize;
 pub mod moduli;
 pub mod point_force;
@@ -20,4 +21,5 @@ pub enum SceneResult {
     Cantilever(cantilever::CantileverResult),
     Homogenize(homogenize::HomogenizeResult),
     PointForce(point_force::PointForceResult),
+    Drying(Box<drying::DryingResult>),
 }

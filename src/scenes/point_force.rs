@@ -346,6 +346,7 @@ pub fn run(
                 })
                 .collect(),
         )),
+        ..Default::default()
     };
     Ok((
         PointForceResult {

@@ -209,7 +209,7 @@ pub fn run(
     let fields = Fields {
         displacement: u,
         fixed: bc.fixed,
-        profile: None,
+        ..Default::default()
     };
     Ok((
         UniaxialResult {

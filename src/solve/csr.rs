@@ -174,11 +174,16 @@ impl Csr {
     }
 }
 
+/// Chunked in parallel, the chunk sums added in order: the same bits whatever
+/// the thread count or scheduling (a rayon `sum` reduces in a tree whose shape
+/// depends on work stealing).
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.par_chunks(8192)
+    let parts: Vec<f64> = a
+        .par_chunks(8192)
         .zip(b.par_chunks(8192))
         .map(|(x, y)| x.iter().zip(y).map(|(p, q)| p * q).sum::<f64>())
-        .sum()
+        .collect();
+    parts.iter().sum()
 }
 
 pub fn norm(a: &[f64]) -> f64 {

@@ -21,8 +21,11 @@
 //! factorisation (or multigrid hierarchy) of an earlier stiffness plus a
 //! 1e-8 diagonal shift: K_now = K_factored - (low rank), so PCG converges in a
 //! few iterations per break. The preconditioner is rebuilt when the extra
-//! iterations it costs have added up to the time of rebuilding it (the
-//! ski-rental rule: never more than twice the best possible cost). The shift
+//! iterations it costs have added up to the cost of rebuilding it (the
+//! ski-rental rule: never more than twice the best possible cost). Both costs
+//! are counted in operations, not seconds, so that the results do not depend
+//! on the machine's load: a Cholesky factor with F entries of n columns costs
+//! about F^2 / n, a PCG iteration with it about 4 F. The shift
 //! also keeps the factorisation positive definite when breaks leave floppy
 //! nodes; their loads are self-equilibrated (in the range of K), which CG
 //! solves exactly. Loose nodes (at most `dim` springs left, in independent
@@ -132,7 +135,8 @@ pub struct FractureReport {
     pub levels: Option<usize>,
     /// Equilibria computed (a load event or an avalanche round each).
     pub relaxations: usize,
-    /// CG solves (two per relaxation: the state and the rest of the step).
+    /// CG solves (the state after each round of breaks, and the step's
+    /// response before each event search).
     pub solves: usize,
     pub iterations: usize,
     pub max_iterations_per_solve: usize,
@@ -200,8 +204,10 @@ pub struct Fracture<'a> {
     pub breaks: Vec<Break>,
     pub report: FractureReport,
     fresh_iterations: Option<usize>,
-    excess_seconds: f64,
-    last_setup_seconds: f64,
+    /// Iterations beyond the fresh count since the last rebuild, and what a
+    /// rebuild costs in iterations.
+    excess_iterations: usize,
+    refresh_cost: usize,
     /// Why breaking stopped early (`max_breaks`), if it did.
     pub stopped: Option<String>,
 }
@@ -308,8 +314,8 @@ impl<'a> Fracture<'a> {
             x_now: vec![0.0; nfree],
             breaks: Vec::new(),
             fresh_iterations: None,
-            excess_seconds: 0.0,
-            last_setup_seconds: 0.0,
+            excess_iterations: 0,
+            refresh_cost: 1,
             stopped: None,
         };
         // pieces that no boundary condition holds are islands from the start
@@ -364,6 +370,15 @@ impl<'a> Fracture<'a> {
         f
     }
 
+    /// Strains of the response to `increment` alone with the springs intact
+    /// now (a linear check before loading; the state is not changed).
+    pub fn response_strains(&mut self, increment: &Load, ctl: &Control) -> Result<Vec<f64>> {
+        let b = self.rhs(increment);
+        let x = self.solve(&b, vec![0.0; self.dofs.len()], ctl)?;
+        let u = self.full(&x, &increment.value);
+        Ok(self.strain_of(&u, &increment.shortening))
+    }
+
     /// The load reached.
     pub fn load(&self) -> &Load {
         &self.current
@@ -393,6 +408,9 @@ impl<'a> Fracture<'a> {
         let mut lambda = 0.0;
         let b = self.rhs(increment);
         let mut x_inc = self.solve(&b, vec![0.0; self.dofs.len()], ctl)?;
+        // the step response is re-solved only when an event search needs it
+        // (not between the breaks of an avalanche)
+        let mut inc_stale = false;
         while self.stopped.is_none() {
             ctl.check()?;
             let u_now = self.displacement();
@@ -408,10 +426,15 @@ impl<'a> Fracture<'a> {
                 for &(_, s) in &over {
                     self.break_spring(s, step, step as f64 - 1.0 + lambda, e_now[s], true);
                 }
-                x_inc = self.relax(increment, x_inc, ctl)?;
+                self.relax_state(ctl)?;
+                inc_stale = true;
                 continue;
             }
             // the next event: the first spring to reach its threshold
+            if inc_stale {
+                // every path below re-marks it stale or leaves the loop
+                x_inc = self.relax_increment(increment, x_inc, ctl)?;
+            }
             let u_inc = self.full(&x_inc, &increment.value);
             let e_inc = self.strain_of(&u_inc, &increment.shortening);
             let mut next: Option<(f64, usize)> = None;
@@ -431,7 +454,8 @@ impl<'a> Fracture<'a> {
                     self.advance(dl, increment, &x_inc);
                     let strain = e_now[s] + dl * e_inc[s];
                     self.break_spring(s, step, step as f64 - 1.0 + lambda, strain, false);
-                    x_inc = self.relax(increment, x_inc, ctl)?;
+                    self.relax_state(ctl)?;
+                    inc_stale = true;
                     ctl.progress(Progress {
                         stage,
                         fraction: lambda,
@@ -463,21 +487,29 @@ impl<'a> Fracture<'a> {
         }
     }
 
-    /// Re-solve the state and the step's response after breaks.
-    fn relax(&mut self, increment: &Load, x_inc: Vec<f64>, ctl: &Control) -> Result<Vec<f64>> {
+    /// Re-solve the state after breaks.
+    fn relax_state(&mut self, ctl: &Control) -> Result<()> {
         let b = self.rhs(&self.current);
         let x0 = std::mem::take(&mut self.x_now);
         self.x_now = self.solve(&b, x0, ctl)?;
-        let b = self.rhs(increment);
-        let mut x_inc = x_inc;
+        self.report.relaxations += 1;
+        Ok(())
+    }
+
+    /// Re-solve the step's response after breaks (pinned dofs do not move).
+    fn relax_increment(
+        &mut self,
+        increment: &Load,
+        mut x_inc: Vec<f64>,
+        ctl: &Control,
+    ) -> Result<Vec<f64>> {
         for (x, &p) in x_inc.iter_mut().zip(&self.pinned) {
             if p {
                 *x = 0.0;
             }
         }
-        let x_inc = self.solve(&b, x_inc, ctl)?;
-        self.report.relaxations += 1;
-        Ok(x_inc)
+        let b = self.rhs(increment);
+        self.solve(&b, x_inc, ctl)
     }
 
     fn break_spring(&mut self, s: usize, step: usize, load: f64, strain: f64, avalanche: bool) {
@@ -620,18 +652,24 @@ impl<'a> Fracture<'a> {
             Prepared::Multigrid(_) => reg,
             _ => Csr::default(),
         };
-        let secs = t.elapsed().as_secs_f64();
-        self.last_setup_seconds = secs;
-        self.report.setup_seconds += secs;
+        self.report.setup_seconds += t.elapsed().as_secs_f64();
         self.report.refreshes += 1;
         self.report.method = prepared.name();
-        match prepared {
-            Prepared::Direct(d) => self.report.factor_nonzeros = Some(d.factor_nnz()),
-            Prepared::Multigrid(m) => self.report.levels = Some(m.levels()),
-            Prepared::Cg(_) => {}
-        }
+        let n = self.dofs.len().max(1) as f64;
+        self.refresh_cost = match prepared {
+            Prepared::Direct(d) => {
+                self.report.factor_nonzeros = Some(d.factor_nnz());
+                (d.factor_nnz() as f64 / (4.0 * n)).max(4.0) as usize
+            }
+            Prepared::Multigrid(m) => {
+                self.report.levels = Some(m.levels());
+                // a hierarchy costs a few tens of V-cycles (two SpGEMMs per level)
+                30
+            }
+            Prepared::Cg(_) => 2,
+        };
         self.fresh_iterations = None;
-        self.excess_seconds = 0.0;
+        self.excess_iterations = 0;
         Ok(())
     }
 
@@ -689,13 +727,11 @@ impl<'a> Fracture<'a> {
                     r.max_relative_residual = r.max_relative_residual.max(o.relative_residual);
                     match self.fresh_iterations {
                         None => self.fresh_iterations = Some(o.iterations.max(1)),
-                        Some(fresh) if o.iterations > fresh => {
-                            self.excess_seconds +=
-                                secs * (o.iterations - fresh) as f64 / o.iterations as f64;
+                        Some(fresh) => {
+                            self.excess_iterations += o.iterations.saturating_sub(fresh);
                         }
-                        Some(_) => {}
                     }
-                    if self.excess_seconds > self.last_setup_seconds {
+                    if self.excess_iterations > self.refresh_cost {
                         self.refresh(ctl)?;
                     }
                     return Ok(x);

@@ -1,0 +1,485 @@
+//! Scene `drying` (physics.md 4.4): a block bonded to a rigid base at its bottom
+//! face dries from its top face and cracks.
+//!
+//! Drying is an eigenstrain: a spring whose midpoint lies a depth d below the
+//! top face has its rest length shortened by eps*(d, t) L0 with
+//! eps*(d, t) = shrinkage t exp(-d / depth), t = step / steps the drying time.
+//! The eigenstrain grows linearly within each step, and springs break when
+//! their strain passes their threshold (`threshold` (1 + spread u), u uniform
+//! in [-1, 1], seeded), quasi-statically and at exactly their threshold
+//! (`solve/fracture.rs`). The bottom layer of nodes (`base_depth`) is fixed.
+//!
+//! Theory, for the error every result carries: far from the rim of a wide
+//! block the layer is laterally constrained (a film on a substrate), so a
+//! horizontal spring at depth d is strained by exactly eps*(d, t) and the
+//! first crack is due when the weakest central top spring reaches its
+//! threshold. `film` compares the intact network's central top springs with
+//! this, and `onset` the first break.
+//!
+//! `measures.rs` turns the broken springs of the top layer into crack length
+//! per area, fragments and orientation statistics; the artifacts are the top
+//! view as SVG (`artifacts/cracks.rs`), the broken springs as CSV, the per-step
+//! log as the profile CSV and the cracked network as VTK.
+
+pub mod measures;
+
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use crate::artifacts::cracks::{self, Outline, TopView};
+use crate::artifacts::Fields;
+use crate::control::{Control, Progress};
+use crate::error::{Error, Result};
+use crate::geometry::Shape;
+use crate::network::Network;
+use crate::scenes::common::{connection_range, end_layer, extent, rel};
+use crate::solve::bc::BoundaryConditions;
+use crate::solve::fracture::{
+    self, Break, Fracture, FractureOptions, FractureReport, Load, StepReport,
+};
+use crate::solve::SolverOptions;
+use measures::TopLayer;
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DryingSpec {
+    /// Final eigenstrain (rest-length shrink) at the top face, default 0.05.
+    #[serde(default = "default_shrinkage")]
+    pub shrinkage: f64,
+    /// Decay length of the shrinkage below the top face (a0); default a
+    /// quarter of the block's height.
+    #[serde(default)]
+    pub depth: Option<f64>,
+    /// Drying steps (progress events and the `step` of each break), default 10.
+    #[serde(default = "default_steps")]
+    pub steps: usize,
+    /// Breaking strain, default 0.01.
+    #[serde(default = "default_threshold")]
+    pub threshold: f64,
+    /// Relative spread of the thresholds, in [0, 1), default 0.
+    #[serde(default)]
+    pub threshold_spread: f64,
+    /// Seed of the thresholds' spread, default 1.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Springs broken at once in an avalanche, default 1.
+    #[serde(default = "default_batch")]
+    pub batch: usize,
+    /// Stop after this many breaks, default 100000.
+    #[serde(default = "default_max_breaks")]
+    pub max_breaks: usize,
+    /// Thickness of the bonded base layer (a0); default one node layer
+    /// (half a spacing; 1.1 minL for random networks).
+    #[serde(default)]
+    pub base_depth: Option<f64>,
+}
+
+fn default_shrinkage() -> f64 {
+    0.05
+}
+fn default_steps() -> usize {
+    10
+}
+fn default_threshold() -> f64 {
+    0.01
+}
+fn default_seed() -> u64 {
+    1
+}
+fn default_batch() -> usize {
+    1
+}
+fn default_max_breaks() -> usize {
+    100_000
+}
+
+impl Default for DryingSpec {
+    fn default() -> Self {
+        DryingSpec {
+            shrinkage: default_shrinkage(),
+            depth: None,
+            steps: default_steps(),
+            threshold: default_threshold(),
+            threshold_spread: 0.0,
+            seed: default_seed(),
+            batch: default_batch(),
+            max_breaks: default_max_breaks(),
+            base_depth: None,
+        }
+    }
+}
+
+impl DryingSpec {
+    pub fn validate(&self, at: &str) -> Result<()> {
+        let bad = |f: &str, why: String| Err(Error::invalid(format!("{at}.{f}"), why));
+        if !(self.shrinkage > 0.0 && self.shrinkage <= 0.5) {
+            return bad(
+                "shrinkage",
+                format!("must be in (0, 0.5] (a strain), got {}", self.shrinkage),
+            );
+        }
+        if let Some(d) = self.depth {
+            if !(d.is_finite() && d > 0.0) {
+                return bad("depth", format!("must be a positive length, got {d}"));
+            }
+        }
+        if !(1..=10_000).contains(&self.steps) {
+            return bad(
+                "steps",
+                format!("must be between 1 and 10000, got {}", self.steps),
+            );
+        }
+        if !(self.threshold > 0.0 && self.threshold < 1.0) {
+            return bad(
+                "threshold",
+                format!("must be a strain in (0, 1), got {}", self.threshold),
+            );
+        }
+        if !(0.0..1.0).contains(&self.threshold_spread) {
+            return bad(
+                "threshold_spread",
+                format!("must be in [0, 1), got {}", self.threshold_spread),
+            );
+        }
+        if !(1..=100_000).contains(&self.batch) {
+            return bad(
+                "batch",
+                format!("must be between 1 and 100000, got {}", self.batch),
+            );
+        }
+        if self.max_breaks == 0 {
+            return bad("max_breaks", "must be at least 1".into());
+        }
+        if let Some(d) = self.base_depth {
+            if !(d.is_finite() && d > 0.0) {
+                return bad("base_depth", format!("must be a positive length, got {d}"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The laterally constrained film check on the intact network at t = 1.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct FilmCheck {
+    /// Horizontal top-layer springs in the central region compared.
+    pub springs: usize,
+    /// Their mean strain under the full drying eigenstrain, intact network.
+    pub measured_strain: f64,
+    /// The film theory's mean eps*(d, 1) over the same springs.
+    pub theory_strain: f64,
+}
+
+/// When the first spring broke, against the film theory.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Onset {
+    /// Drying time t in [0, 1] of the first break (None: nothing broke).
+    pub measured_time: Option<f64>,
+    /// The time the weakest central top spring reaches its threshold in the
+    /// film theory (may exceed 1: no crack expected).
+    pub film_time: f64,
+}
+
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct DryingErrors {
+    /// measured / theory - 1 of the film check.
+    pub central_strain_vs_film: f64,
+    /// (measured - film) / film onset time, None when nothing broke.
+    pub onset_vs_film: Option<f64>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct DryingResult {
+    pub shrinkage: f64,
+    pub depth: f64,
+    pub steps: usize,
+    pub threshold: f64,
+    pub threshold_spread: f64,
+    pub seed: u64,
+    pub batch: usize,
+    pub base_depth: f64,
+    pub base_nodes: usize,
+    /// Springs broken (cracks, not the springs detached with loose pieces).
+    pub broken_springs: usize,
+    /// Of those, broken in avalanches (over threshold after another break).
+    pub avalanche_breaks: usize,
+    /// Crack measures on the top layer.
+    pub top: TopLayer,
+    pub film: FilmCheck,
+    pub onset: Onset,
+    pub error: DryingErrors,
+    /// One entry per drying step.
+    pub log: Vec<StepReport>,
+    /// Every broken spring, in breaking order; `load` is in steps
+    /// (time t = load / steps).
+    pub broken: Vec<Break>,
+    pub solver: FractureReport,
+    /// Scene seconds per broken spring.
+    pub seconds_per_break: Option<f64>,
+    /// Set when breaking stopped early (the `max_breaks` bound).
+    pub stopped: Option<String>,
+}
+
+/// Top area and outline of the shapes a block can dry in.
+fn top_face(shape: &Shape) -> Result<(f64, Outline)> {
+    match *shape {
+        Shape::Cylinder { radius, .. } => Ok((
+            std::f64::consts::PI * radius * radius,
+            Outline::Circle { radius },
+        )),
+        Shape::Box { size } => Ok((
+            size[0] * size[1],
+            Outline::Rect {
+                min: [0.0, 0.0],
+                max: [size[0], size[1]],
+            },
+        )),
+        _ => Err(Error::invalid(
+            "shape.kind",
+            "drying needs a flat top face: a cylinder or a box",
+        )),
+    }
+}
+
+/// Is a point in the central region (the middle third across the top face)?
+fn central(shape: &Shape, p: &[f64; 3]) -> bool {
+    match *shape {
+        Shape::Cylinder { radius, .. } => p[0].hypot(p[1]) <= radius / 3.0,
+        Shape::Box { size } => (0..2).all(|c| (p[c] - 0.5 * size[c]).abs() <= size[c] / 6.0),
+        _ => false,
+    }
+}
+
+pub fn run(
+    net: &Network,
+    shape: &Shape,
+    spec: &DryingSpec,
+    opts: &SolverOptions,
+    ctl: &Control,
+) -> Result<(DryingResult, Fields)> {
+    let t_scene = Instant::now();
+    let (area, outline) = top_face(shape)?;
+    let (zlo, ztop) = extent(net, 2);
+    let depth = spec.depth.unwrap_or(0.25 * (ztop - zlo));
+    let base_depth = spec.base_depth.unwrap_or_else(|| end_layer(net));
+    let mut bc = BoundaryConditions::new(net);
+    let mut base_nodes = 0;
+    for v in 0..net.nodes() {
+        if net.pos[v][2] <= zlo + base_depth {
+            bc.fix(v as u32);
+            base_nodes += 1;
+        }
+    }
+    if base_nodes == 0 || base_nodes == net.nodes() {
+        return Err(Error::invalid(
+            "base_depth",
+            format!("the base layer {base_depth} must hold some but not all nodes"),
+        ));
+    }
+    // the eigenstrain of the whole drying (t = 1) and one step of it
+    let sp = &net.springs;
+    let mut full = Load::zero(net);
+    let mut film_eps = vec![0.0; sp.len()];
+    for s in 0..sp.len() {
+        let (a, b) = (net.pos[sp.i[s] as usize], net.pos[sp.j[s] as usize]);
+        let zmid = 0.5 * (a[2] + b[2]);
+        let len = crate::geometry::norm(&crate::geometry::sub(&b, &a));
+        film_eps[s] = spec.shrinkage * (-(ztop - zmid).max(0.0) / depth).exp();
+        full.shortening[s] = film_eps[s] * len;
+    }
+    let mut step_load = full.clone();
+    step_load
+        .shortening
+        .iter_mut()
+        .for_each(|x| *x /= spec.steps as f64);
+    let thresholds =
+        fracture::thresholds(sp.len(), spec.threshold, spec.threshold_spread, spec.seed);
+    let mut f = Fracture::new(
+        net,
+        &bc,
+        thresholds.clone(),
+        opts,
+        FractureOptions {
+            batch: spec.batch,
+            max_breaks: spec.max_breaks,
+        },
+        ctl,
+    )?;
+    // the film check on the intact network
+    let layer_thickness = match net.lattice {
+        crate::network::Lattice::Random { .. } => connection_range(net),
+        _ => end_layer(net),
+    };
+    let e_full = f.response_strains(&full, ctl)?;
+    let central_springs: Vec<usize> = (0..sp.len())
+        .filter(|&s| {
+            let (a, b) = (net.pos[sp.i[s] as usize], net.pos[sp.j[s] as usize]);
+            let mid = [
+                0.5 * (a[0] + b[0]),
+                0.5 * (a[1] + b[1]),
+                0.5 * (a[2] + b[2]),
+            ];
+            let len = crate::geometry::norm(&crate::geometry::sub(&b, &a));
+            a[2].min(b[2]) >= ztop - layer_thickness
+                && ((b[2] - a[2]) / len).abs() < 0.2
+                && central(shape, &mid)
+                && f.intact[s]
+        })
+        .collect();
+    let mean = |v: &dyn Fn(usize) -> f64| {
+        central_springs.iter().map(|&s| v(s)).sum::<f64>() / central_springs.len().max(1) as f64
+    };
+    let film = FilmCheck {
+        springs: central_springs.len(),
+        measured_strain: mean(&|s| e_full[s]),
+        theory_strain: mean(&|s| film_eps[s]),
+    };
+    let film_time = central_springs
+        .iter()
+        .map(|&s| thresholds[s] / film_eps[s])
+        .fold(f64::INFINITY, f64::min);
+
+    let stage = "scene:drying";
+    let mut log = Vec::with_capacity(spec.steps);
+    for step in 1..=spec.steps {
+        ctl.check()?;
+        let r = f.step(step, &step_load, ctl)?;
+        ctl.milestone(Progress {
+            stage,
+            fraction: step as f64 / spec.steps as f64,
+            iteration: None,
+            residual: None,
+            detail: &[
+                ("step", step as f64),
+                ("broken", r.broken as f64),
+                ("relaxations", r.relaxations as f64),
+                ("solver_seconds", r.solver_seconds),
+            ],
+        });
+        log.push(r);
+        if f.stopped.is_some() {
+            break;
+        }
+    }
+
+    let broken_mask: Vec<bool> = (0..sp.len())
+        .map(|s| !f.intact[s] && !f.detached[s])
+        .collect();
+    let (top, layer) = measures::top_layer(
+        net,
+        layer_thickness,
+        area,
+        &broken_mask,
+        &f.intact,
+        connection_range(net),
+    );
+    let u = f.displacement();
+    let onset_time = f.breaks.first().map(|b| b.load / spec.steps as f64);
+    let title = format!(
+        "{} broken, {} fragments, crack length/area {:.3}, anisotropy {:.2}",
+        top.broken, top.fragments, top.crack_length_per_area, top.anisotropy_index
+    );
+    let view = TopView {
+        title,
+        outline,
+        nodes: (0..net.nodes())
+            .filter(|&v| layer.in_layer[v] && !f.dropped[v])
+            .map(|v| {
+                (
+                    [net.pos[v][0] + u[3 * v], net.pos[v][1] + u[3 * v + 1]],
+                    layer.fragment[v],
+                )
+            })
+            .collect(),
+        cracks: (0..sp.len())
+            .filter(|&s| {
+                broken_mask[s]
+                    && layer.in_layer[sp.i[s] as usize]
+                    && layer.in_layer[sp.j[s] as usize]
+            })
+            .map(|s| {
+                let (a, b) = (net.pos[sp.i[s] as usize], net.pos[sp.j[s] as usize]);
+                ([a[0], a[1]], [b[0], b[1]])
+            })
+            .collect(),
+        dot: 0.18 * connection_range(net),
+    };
+    let mut csv = String::from("spring,i,j,step,load,time,strain,threshold,avalanche\n");
+    for b in &f.breaks {
+        csv.push_str(&format!(
+            "{},{},{},{},{:e},{:e},{:e},{:e},{}\n",
+            b.spring,
+            b.i,
+            b.j,
+            b.step,
+            b.load,
+            b.load / spec.steps as f64,
+            b.strain,
+            b.threshold,
+            b.avalanche as u8
+        ));
+    }
+    let fields = Fields {
+        displacement: u,
+        fixed: bc.fixed.clone(),
+        profile: Some((
+            vec![
+                "step",
+                "broken",
+                "relaxations",
+                "iterations",
+                "solver_seconds",
+            ],
+            log.iter()
+                .map(|r| {
+                    vec![
+                        r.step as f64,
+                        r.broken as f64,
+                        r.relaxations as f64,
+                        r.iterations as f64,
+                        r.solver_seconds,
+                    ]
+                })
+                .collect(),
+        )),
+        removed: (0..sp.len()).map(|s| !f.intact[s]).collect(),
+        files: vec![
+            ("top.svg".into(), cracks::svg(&view)),
+            ("broken.csv".into(), csv),
+        ],
+    };
+    let broken_springs = f.breaks.len();
+    let seconds = t_scene.elapsed().as_secs_f64();
+    Ok((
+        DryingResult {
+            shrinkage: spec.shrinkage,
+            depth,
+            steps: spec.steps,
+            threshold: spec.threshold,
+            threshold_spread: spec.threshold_spread,
+            seed: spec.seed,
+            batch: spec.batch,
+            base_depth,
+            base_nodes,
+            broken_springs,
+            avalanche_breaks: f.breaks.iter().filter(|b| b.avalanche).count(),
+            error: DryingErrors {
+                central_strain_vs_film: rel(film.measured_strain, film.theory_strain),
+                onset_vs_film: onset_time.map(|t| rel(t, film_time)),
+            },
+            top,
+            film,
+            onset: Onset {
+                measured_time: onset_time,
+                film_time,
+            },
+            log,
+            solver: f.report.clone(),
+            seconds_per_break: (broken_springs > 0).then(|| seconds / broken_springs as f64),
+            stopped: f.stopped.clone(),
+            broken: std::mem::take(&mut f.breaks),
+        },
+        fields,
+    ))
+}
