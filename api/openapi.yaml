@@ -233,3 +233,61 @@ components:
           items:
             oneOf:
               - {type: object, additionalProperties: false, required: [kind], properties: {kind: {type: string, enum: [moduli]}}}
+              - type: object
+                additionalProperties: false
+                required: [kind]
+                properties:
+                  kind: {type: string, enum: [uniaxial]}
+                  axis: {type: string, enum: [x, y, z], default: x}
+                  strain: {type: number, default: -0.001}
+                  ends: {type: string, enum: [free, clamped], default: free}
+                  grip_depth: {type: number}
+              - type: object
+                additionalProperties: false
+                required: [kind]
+                properties:
+                  kind: {type: string, enum: [cantilever]}
+                  force: {type: number, default: 0.1}
+                  direction: {type: string, enum: [-y, +y, y, -z, +z, z], default: -y}
+                  nonlinear: {type: boolean, default: false}
+                  samples: {type: integer, minimum: 2, maximum: 10000}
+              - type: object
+                additionalProperties: false
+                required: [kind]
+                properties:
+                  kind: {type: string, enum: [homogenize]}
+                  cells: {type: integer, minimum: 1}
+                  size: {type: number}
+              - type: object
+                additionalProperties: false
+                required: [kind]
+                properties:
+                  kind: {type: string, enum: [point_force]}
+                  force: {type: array, items: {type: number}, minItems: 3, maxItems: 3}
+                  outer: {type: string, enum: [fixed, kelvin]}
+                  samples: {type: integer}
+                  window: {type: array, items: {type: integer}, minItems: 2, maxItems: 2}
+                  radius: {type: number}
+              - type: object
+                additionalProperties: false
+                required: [kind]
+                description: Drying cracks on the top face of a block bonded at its base (physics.md 4.4; api/job-format.md).
+                properties:
+                  kind: {type: string, enum: [drying]}
+                  shrinkage: {type: number, exclusiveMinimum: 0, maximum: 0.5, default: 0.05}
+                  depth: {type: number, exclusiveMinimum: 0, description: "decay length of the shrinkage below the top face; default a quarter of the height"}
+                  steps: {type: integer, minimum: 1, maximum: 10000, default: 10}
+                  threshold: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.01}
+                  threshold_spread: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0}
+                  seed: {type: integer, minimum: 0, default: 1}
+                  batch: {type: integer, minimum: 1, maximum: 100000, default: 1}
+                  max_breaks: {type: integer, minimum: 1, default: 100000}
+                  base_depth: {type: number, exclusiveMinimum: 0}
+                  refactor: {type: string, enum: [update, rebuild], default: update}
+        solver:
+          type: object
+          additionalProperties: false
+          properties:
+            method: {type: string, enum: [auto, direct, cg, multigrid], default: auto}
+            tolerance: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 1e-10}
+            max_iterations: {type: integer, minimum: 1, default: 20000}

@@ -580,3 +580,66 @@ async fn sigterm_requeues_running_jobs_after_the_grace_period() {
         && e.data["status"] == "queued"
         && e.data["reason"].is_string()));
 }
+
+#[tokio::test]
+async fn a_drying_job_streams_one_progress_event_per_step_and_serves_its_image() {
+    let s = Server::start(&data_dir("drying"), &[]);
+    let c = reqwest::Client::new();
+    let job = json!({
+        "network": {"kind": "cubic", "spacing": 1.0},
+        "shape": {"kind": "cylinder", "radius": 5, "height": 3},
+        "material": {"spring_constant": 1.0},
+        "scenes": [{"kind": "drying", "steps": 5, "depth": 1.0, "threshold_spread": 0.2}]
+    });
+    let (code, body) = post(&c, &s, &job.to_string()).await;
+    assert_eq!(code, 202, "{body}");
+    let id = body["id"].as_str().unwrap().to_string();
+    let events = follow(&c, &s.url(&format!("/jobs/{id}/events")), None, usize::MAX).await;
+    assert_eq!(events.last().unwrap().event, "result");
+    let steps: Vec<&Value> = events
+        .iter()
+        .filter(|e| e.event == "progress" && e.data.get("step").is_some())
+        .map(|e| &e.data)
+        .collect();
+    assert_eq!(steps.len(), 5, "one event per drying step");
+    for (k, p) in steps.iter().enumerate() {
+        assert_eq!(p["stage"], "scene:drying");
+        assert_eq!(p["step"].as_f64().unwrap() as usize, k + 1);
+        for key in ["broken", "relaxations", "solver_seconds"] {
+            assert!(p[key].is_number(), "{key} in {p}");
+        }
+    }
+    let result = &events.last().unwrap().data;
+    let broken = result["scenes"][0]["broken_springs"].as_f64().unwrap();
+    assert_eq!(steps[4]["broken"].as_f64().unwrap(), broken);
+    let r = c
+        .get(s.url(&format!("/jobs/{id}/artifacts/scene-0-top.svg")))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 200);
+    assert!(r.headers()["content-type"]
+        .to_str()
+        .unwrap()
+        .starts_with("image/svg+xml"));
+    assert!(r.text().await.unwrap().starts_with("<svg"));
+    // a drying job on a sphere is refused with the field that says why
+    let bad = json!({
+        "network": {"kind": "cubic", "spacing": 1.0},
+        "shape": {"kind": "sphere", "radius": 3},
+        "material": {"spring_constant": 1.0},
+        "scenes": [{"kind": "drying"}]
+    });
+    let (code, body) = post(&c, &s, &bad.to_string()).await;
+    assert_eq!(code, 422, "{body}");
+    assert_eq!(body["error"]["field"], "scenes[0].kind");
+    let bad = json!({
+        "network": {"kind": "cubic", "spacing": 1.0},
+        "shape": {"kind": "cylinder", "radius": 3, "height": 2},
+        "material": {"spring_constant": 1.0},
+        "scenes": [{"kind": "drying", "threshold_spread": 1.5}]
+    });
+    let (code, body) = post(&c, &s, &bad.to_string()).await;
+    assert_eq!(code, 422, "{body}");
+    assert_eq!(body["error"]["field"], "scenes[0].threshold_spread");
+}

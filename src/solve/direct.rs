@@ -128,15 +128,17 @@ impl Direct {
         }
     }
 
-    /// Solve A x = b in place.
+    /// Solve A x = b in place. Sequential: one right-hand side is a chain of
+    /// small triangular blocks that threads only slow down.
     pub fn solve_in_place(&self, b: &mut [f64]) {
         let n = b.len();
-        let req = StackReq::any_of(&[self.symbolic.solve_in_place_scratch::<f64>(1, self.par)]);
+        let par = Par::Seq;
+        let req = StackReq::any_of(&[self.symbolic.solve_in_place_scratch::<f64>(1, par)]);
         let mut mem = MemBuffer::new(req);
         let stack = MemStack::new(&mut mem);
         let llt = LltRef::<'_, u32, f64>::new(&self.symbolic, &self.l_values);
         let rhs = MatMut::from_column_major_slice_mut(b, n, 1);
-        llt.solve_in_place_with_conj(Conj::No, rhs, self.par, stack);
+        llt.solve_in_place_with_conj(Conj::No, rhs, par, stack);
     }
 }
 

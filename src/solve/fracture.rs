@@ -102,6 +102,10 @@ pub struct FractureOptions {
     pub batch: usize,
     /// Stop after this many breaks (a bound on run time).
     pub max_breaks: usize,
+    /// Rebuild the preconditioner after every break, so that each solve
+    /// starts from a fresh factorisation (the baseline the update strategy
+    /// is measured against).
+    pub rebuild_always: bool,
 }
 
 /// One broken spring.
@@ -208,6 +212,8 @@ pub struct Fracture<'a> {
     /// rebuild costs in iterations.
     excess_iterations: usize,
     refresh_cost: usize,
+    /// Breaks when the preconditioner was last rebuilt (`rebuild_always`).
+    rebuilt_for: usize,
     /// Why breaking stopped early (`max_breaks`), if it did.
     pub stopped: Option<String>,
 }
@@ -316,6 +322,7 @@ impl<'a> Fracture<'a> {
             fresh_iterations: None,
             excess_iterations: 0,
             refresh_cost: 1,
+            rebuilt_for: 0,
             stopped: None,
         };
         // pieces that no boundary condition holds are islands from the start
@@ -731,7 +738,10 @@ impl<'a> Fracture<'a> {
                             self.excess_iterations += o.iterations.saturating_sub(fresh);
                         }
                     }
-                    if self.excess_iterations > self.refresh_cost {
+                    if self.excess_iterations > self.refresh_cost
+                        || (self.fopts.rebuild_always && self.rebuilt_for != self.breaks.len())
+                    {
+                        self.rebuilt_for = self.breaks.len();
                         self.refresh(ctl)?;
                     }
                     return Ok(x);

@@ -15,6 +15,11 @@ use crate::job::{self, Limits};
 use svg::{plot, Series};
 
 fn run_job(job: Value, log: &dyn Fn(&str)) -> Result<Value> {
+    run_job_into(job, log, None)
+}
+
+/// Run a job, writing its artifacts into `artifacts` when given.
+fn run_job_into(job: Value, log: &dyn Fn(&str), artifacts: Option<&Path>) -> Result<Value> {
     let name = job["name"].as_str().unwrap_or("job").to_string();
     log(&name);
     let parsed = job::parse(&job.to_string())?;
@@ -23,7 +28,13 @@ fn run_job(job: Value, log: &dyn Fn(&str)) -> Result<Value> {
         max_springs: 500_000_000,
         max_memory_bytes: 20 << 30,
     };
-    let r = job::run(&parsed, &limits, &Control::silent(), &mut |_, _| {}, None)?;
+    let r = job::run(
+        &parsed,
+        &limits,
+        &Control::silent(),
+        &mut |_, _| {},
+        artifacts,
+    )?;
     serde_json::to_value(r).map_err(|e| Error::failed("validate", e.to_string()))
 }
 
@@ -68,7 +79,8 @@ pub fn write(out: &Path, log: &dyn Fn(&str)) -> Result<()> {
         ),
     )
     .map_err(|e| Error::failed("validate", e.to_string()))?;
-    md.push_str("![Cantilever profiles](validation-cantilever.svg)\n");
+    md.push_str("![Cantilever profiles](validation-cantilever.svg)\n\n");
+    drying(&mut md, out, log)?;
     std::fs::write(out.join("validation.md"), md)
         .map_err(|e| Error::failed("validate", e.to_string()))?;
     Ok(())
@@ -405,4 +417,107 @@ fn cantilever(md: &mut String, log: &dyn Fn(&str)) -> Result<Vec<Series>> {
     }
     md.push_str("\nSmall load: the lattices approach Timoshenko as a shrinks (2 nodes across the section are too few); Euler-Bernoulli misses the shear deflection (about 5% at L/h = 4). The small random networks are much softer than Eq. 20 promises (low S, non-affine). Large load: the bent bar carries the load partly in tension, the tip deflects far less than the linear 3.6, and the lattices agree with each other within a few percent, as the paper shows; the low-S random networks stay softer.\n\n");
     Ok(series)
+}
+
+/// The paper's Fig. 15: the same drying cylinder as a cubic lattice and as a
+/// random network, images and numbers; and the film theory against the
+/// block's width.
+fn drying(md: &mut String, out: &Path, log: &dyn Fn(&str)) -> Result<()> {
+    let io = |e: std::io::Error| Error::failed("validate", e.to_string());
+    let cubic = json!({"kind": "cubic", "spacing": 1.0});
+    let random = |seed: u64| {
+        json!({"kind": "random", "min_distance": 0.8, "max_distance": 1.5,
+               "density": 1.29, "seed": seed})
+    };
+    let job = |name: &str,
+               network: &Value,
+               radius: f64,
+               height: f64,
+               shrinkage: f64,
+               threshold: f64,
+               seed: u64| {
+        json!({
+            "name": name,
+            "network": network,
+            "shape": {"kind": "cylinder", "radius": radius, "height": height},
+            "material": {"spring_constant": 1.0},
+            "scenes": [{"kind": "drying", "shrinkage": shrinkage, "depth": 1.5, "steps": 10,
+                        "threshold": threshold, "threshold_spread": 0.2, "seed": seed}]
+        })
+    };
+    md.push_str("## Drying cracks (physics.md 4.4, the paper's Fig. 15)\n\n");
+    md.push_str("A cylinder of radius 12 and height 4 (a0), bonded at its base, dries from its top: rest lengths shrink by 0.15 exp(-d / 1.5) at the end, d the depth below the top face, over 10 steps (a strong drying: at 0.05 the cracks stay an open star from the centre and the top layer does not fall into fragments). Springs break at strain 0.01 +- 20% (uniform, seeded), quasi-statically: each at exactly its threshold, then avalanches. Same shape, same drying, same thresholds' law: a node-centred s18 cubic lattice (a = 1) against a random network (minL 0.8, maxL 1.5, 1.29 nodes per unit volume). The anisotropy index is the larger of the 4- and 8-fold harmonics of the broken top springs' orientation (projected on the top plane, weighted by projected length); the path columns are the same harmonics of the local crack tangents. Film: the central top springs' strain under the full drying of the intact block against the laterally constrained film's exact eps*; onset: first break against the film theory's time for the weakest central top spring.\n\n");
+    md.push_str("| network | seed | nodes | broken | avalanches | top broken | crack length / area (1/a0) | fragments | anisotropy index | 4-fold | 8-fold | path 4-fold | path 8-fold | film error | onset (film) | ms per break |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    let cases = [
+        ("cubic", cubic.clone(), 1u64),
+        ("cubic", cubic.clone(), 2),
+        ("random", random(7), 1),
+        ("random", random(8), 2),
+    ];
+    for (k, (name, net, seed)) in cases.iter().enumerate() {
+        let dir =
+            std::env::temp_dir().join(format!("msm-validate-drying-{}-{k}", std::process::id()));
+        let r = run_job_into(
+            job(
+                &format!("drying-{name}-{seed}"),
+                net,
+                12.0,
+                4.0,
+                0.15,
+                0.01,
+                *seed,
+            ),
+            log,
+            Some(&dir),
+        )?;
+        let d = &r["scenes"][0];
+        let t = &d["top"];
+        let _ = writeln!(
+            md,
+            "| {name} | {seed} | {} | {} | {} | {} | {:.3} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {:.3} ({:.3}) | {:.1} |",
+            r["network"]["nodes"],
+            d["broken_springs"],
+            d["avalanche_breaks"],
+            t["broken"],
+            f(&t["crack_length_per_area"]),
+            t["fragments"],
+            f(&t["anisotropy_index"]),
+            f(&t["springs_orientation"]["fourfold"]),
+            f(&t["springs_orientation"]["eightfold"]),
+            f(&t["path_orientation"]["fourfold"]),
+            f(&t["path_orientation"]["eightfold"]),
+            pct(f(&d["error"]["central_strain_vs_film"])),
+            f(&d["onset"]["measured_time"]),
+            f(&d["onset"]["film_time"]),
+            1e3 * f(&d["seconds_per_break"]),
+        );
+        if *seed == 1 {
+            std::fs::copy(
+                dir.join("scene-0-top.svg"),
+                out.join(format!("validation-drying-{name}.svg")),
+            )
+            .map_err(io)?;
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    md.push_str("\n| cubic lattice | random network |\n|---|---|\n| ![cubic](validation-drying-cubic.svg) | ![random](validation-drying-random.svg) |\n\n");
+    md.push_str("Top views (seed 1): nodes of the top layer coloured by fragment (grey: chips; nodes dropped as loose are not drawn), each broken spring drawn as the segment it cuts across. In the lattice the cracks run along the axes and the diagonals, and every broken spring lies along an axis or a diagonal, so the orientation harmonics are those of the lattice (8-fold 1); in the random network they are near zero. The crack paths of these small blocks branch, and their local tangents are noisy in both (path columns), so the index is taken on the springs, as physics.md asks. The random network's top layer is one connection range thick (about two node layers), and its cracks must cut through all of it to make fragments. Fragments are counted topologically: a crack left bridged by springs its opening does not stretch (in the linear theory: one lattice diagonal family along a crack) carries no load across but still joins the two sides, which is why the cracked lattice top still counts one piece here; a stronger drying (0.2 on a radius-8 block) splits it into six.\n\n");
+    md.push_str("The film theory is exact for a laterally infinite layer; a finite block relaxes at its rim, over a distance of the order of its height. Intact cubic cylinders (no breaking), central top springs under a full drying of 0.05:\n\n| radius / height | radius | height | measured strain | film eps* | error |\n|---|---|---|---|---|---|\n");
+    for (radius, height) in [(10.0, 5.0), (20.0, 8.0), (20.0, 4.0), (30.0, 4.0)] {
+        let r = run_job(
+            job("drying-film", &cubic, radius, height, 0.05, 0.9, 1),
+            log,
+        )?;
+        let d = &r["scenes"][0];
+        let _ = writeln!(
+            md,
+            "| {:.1} | {radius} | {height} | {:.5} | {:.5} | {} |",
+            radius / height,
+            f(&d["film"]["measured_strain"]),
+            f(&d["film"]["theory_strain"]),
+            pct(f(&d["error"]["central_strain_vs_film"])),
+        );
+    }
+    md.push('\n');
+    Ok(())
 }

@@ -10,7 +10,11 @@
 //!   projected on the top plane and A the top area; so the broken springs
 //!   measure L / A = (pi / 2) N_broken / sum|p_s|, whatever the network.
 //! - Fragments: connected pieces of the top layer's intact springs with at
-//!   least `MIN_FRAGMENT` nodes (smaller ones are chips, counted apart).
+//!   least `MIN_FRAGMENT` nodes (smaller ones are chips, counted apart). The
+//!   count is topological: in the linear theory a crack plane left with
+//!   springs that the opening does not stretch (one lattice diagonal family
+//!   along a crack, say) carries no load but still joins its two sides, so
+//!   pieces separated mechanically can count as one.
 //! - Spring orientation: the angles theta of the broken springs projected on
 //!   the top plane, modulo 180 degrees, weighted by |p_s|, in 10-degree bins.
 //!   Its harmonics |<e^{4 i theta}>| and |<e^{8 i theta}>| are the 4- and

@@ -73,6 +73,19 @@ pub struct DryingSpec {
     /// (half a spacing; 1.1 minL for random networks).
     #[serde(default)]
     pub base_depth: Option<f64>,
+    /// `update` (default): keep the factorisation or hierarchy across breaks
+    /// and rebuild it when that pays; `rebuild`: rebuild it after every break
+    /// (for measurement: the same physics to the solver tolerance, slower).
+    #[serde(default)]
+    pub refactor: Refactor,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Refactor {
+    #[default]
+    Update,
+    Rebuild,
 }
 
 fn default_shrinkage() -> f64 {
@@ -106,6 +119,7 @@ impl Default for DryingSpec {
             batch: default_batch(),
             max_breaks: default_max_breaks(),
             base_depth: None,
+            refactor: Refactor::Update,
         }
     }
 }
@@ -303,6 +317,7 @@ pub fn run(
         FractureOptions {
             batch: spec.batch,
             max_breaks: spec.max_breaks,
+            rebuild_always: spec.refactor == Refactor::Rebuild,
         },
         ctl,
     )?;

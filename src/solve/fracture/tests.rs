@@ -30,6 +30,7 @@ fn options() -> FractureOptions {
     FractureOptions {
         batch: 1,
         max_breaks: 1000,
+        rebuild_always: false,
     }
 }
 
