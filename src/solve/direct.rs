@@ -128,11 +128,17 @@ impl Direct {
         }
     }
 
-    /// Solve A x = b in place. Sequential: one right-hand side is a chain of
-    /// small triangular blocks that threads only slow down.
+    /// Solve A x = b in place. Sequential below 2 x 10^7 factor entries: one
+    /// right-hand side is a chain of small triangular blocks that threads slow
+    /// down (measured: 25% faster drying solves at 2.5 x 10^6 entries, 10%
+    /// slower single solves at 9 x 10^4 unknowns, 6 x 10^7 entries).
     pub fn solve_in_place(&self, b: &mut [f64]) {
         let n = b.len();
-        let par = Par::Seq;
+        let par = if self.l_values.len() < 20_000_000 {
+            Par::Seq
+        } else {
+            self.par
+        };
         let req = StackReq::any_of(&[self.symbolic.solve_in_place_scratch::<f64>(1, par)]);
         let mut mem = MemBuffer::new(req);
         let stack = MemStack::new(&mut mem);
