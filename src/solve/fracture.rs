@@ -48,6 +48,7 @@ use crate::solve::bc::BoundaryConditions;
 use crate::solve::cg::{pcg_from, Preconditioner};
 use crate::solve::csr::Csr;
 use crate::solve::islands::IslandFinder;
+use crate::solve::lowrank::{Corrected, LowRank};
 use crate::solve::{prepare, Prepared, SolverOptions};
 
 /// Relative diagonal shift of the matrix the preconditioner is built from.
@@ -214,6 +215,15 @@ pub struct Fracture<'a> {
     refresh_cost: usize,
     /// Breaks when the preconditioner was last rebuilt (`rebuild_always`).
     rebuilt_for: usize,
+    /// With the direct method: the factorisation's correction for the springs
+    /// removed since it was built, the operations that correction has cost
+    /// (its columns and its share of every application) and what a new
+    /// factorisation costs, F^2 / n.
+    lowrank: LowRank,
+    lowrank_flops: f64,
+    factor_flops: f64,
+    /// The correction failed (round-off) or grew too large: rebuild first.
+    stale: bool,
     /// Why breaking stopped early (`max_breaks`), if it did.
     pub stopped: Option<String>,
 }
@@ -323,6 +333,10 @@ impl<'a> Fracture<'a> {
             excess_iterations: 0,
             refresh_cost: 1,
             rebuilt_for: 0,
+            lowrank: LowRank::default(),
+            lowrank_flops: 0.0,
+            factor_flops: 0.0,
+            stale: false,
             stopped: None,
         };
         // pieces that no boundary condition holds are islands from the start
@@ -544,10 +558,37 @@ impl<'a> Fracture<'a> {
 
     /// Take a spring out of the stiffness.
     fn remove(&mut self, s: usize) {
+        let net = self.net;
         self.intact[s] = false;
-        self.degree[self.net.springs.i[s] as usize] -= 1;
-        self.degree[self.net.springs.j[s] as usize] -= 1;
-        self.stiffness.add_spring(self.net, &self.dofs, s, -1.0);
+        self.degree[net.springs.i[s] as usize] -= 1;
+        self.degree[net.springs.j[s] as usize] -= 1;
+        self.stiffness.add_spring(net, &self.dofs, s, -1.0);
+        if let (Some(Prepared::Direct(d)), false) = (&self.prepared, self.stale) {
+            let dim = net.dim;
+            let mut b = Vec::with_capacity(2 * dim);
+            for (node, sign) in [
+                (net.springs.i[s] as usize, -1.0),
+                (net.springs.j[s] as usize, 1.0),
+            ] {
+                for c in 0..dim {
+                    let f = self.dofs.free[dim * node + c];
+                    if f != NONE {
+                        b.push((f, sign * self.dir[s][c]));
+                    }
+                }
+            }
+            if b.is_empty() {
+                return;
+            }
+            let n = self.dofs.len();
+            let m = self.lowrank.len() as f64;
+            self.lowrank_flops += 4.0 * d.factor_nnz() as f64 + m * m + 12.0 * m;
+            // keep W within 256 MB and below a few hundred columns
+            let too_big = self.lowrank.len() >= 400 || (self.lowrank.len() + 1) * n * 8 > 256 << 20;
+            if too_big || !self.lowrank.add(d, n, b, net.springs.k[s]) {
+                self.stale = true;
+            }
+        }
     }
 
     /// Does node v carry no load whatever its neighbours do? True when it has
@@ -677,6 +718,13 @@ impl<'a> Fracture<'a> {
         };
         self.fresh_iterations = None;
         self.excess_iterations = 0;
+        self.lowrank.clear();
+        self.lowrank_flops = 0.0;
+        self.stale = false;
+        self.factor_flops = self
+            .report
+            .factor_nonzeros
+            .map_or(0.0, |f| (f as f64) * (f as f64) / n);
         Ok(())
     }
 
@@ -685,14 +733,24 @@ impl<'a> Fracture<'a> {
     fn solve(&mut self, b: &[f64], x0: Vec<f64>, ctl: &Control) -> Result<Vec<f64>> {
         // a stale preconditioner gets a bounded try before it is rebuilt
         let cap = self.options.max_iterations.min(500);
+        if self.stale {
+            self.refresh(ctl)?;
+        }
         for attempt in 0..2 {
             let t = Instant::now();
             let result = {
                 let cg;
                 let amg;
                 let prepared = self.prepared.as_ref().expect("prepared in new");
+                let corrected;
                 let inner: &dyn Preconditioner = match prepared {
-                    Prepared::Direct(d) => d.as_ref(),
+                    Prepared::Direct(d) => {
+                        corrected = Corrected {
+                            factor: d,
+                            lowrank: &self.lowrank,
+                        };
+                        &corrected
+                    }
                     Prepared::Cg(m) => {
                         cg = m;
                         &cg
@@ -738,7 +796,12 @@ impl<'a> Fracture<'a> {
                             self.excess_iterations += o.iterations.saturating_sub(fresh);
                         }
                     }
+                    // the correction's share of every application
+                    let m = self.lowrank.len() as f64;
+                    self.lowrank_flops +=
+                        (o.iterations as f64) * (2.0 * m * self.dofs.len() as f64 + 2.0 * m * m);
                     if self.excess_iterations > self.refresh_cost
+                        || (self.factor_flops > 0.0 && self.lowrank_flops > self.factor_flops)
                         || (self.fopts.rebuild_always && self.rebuilt_for != self.breaks.len())
                     {
                         self.rebuilt_for = self.breaks.len();

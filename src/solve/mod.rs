@@ -15,6 +15,7 @@ pub mod csr;
 pub mod direct;
 pub mod fracture;
 pub mod islands;
+pub mod lowrank;
 pub mod nonlinear;
 pub mod ordering;
 
