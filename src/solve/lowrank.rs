@@ -120,3 +120,90 @@ impl Preconditioner for Corrected<'_> {
         self.lowrank.apply(self.factor, r, z);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::Control;
+    use crate::geometry::Shape;
+    use crate::network::cubic::{build, CubicParams};
+    use crate::solve::assemble::{DofMap, Stiffness, NONE};
+    use crate::solve::bc::BoundaryConditions;
+
+    #[test]
+    fn the_correction_matches_a_fresh_factorisation() {
+        let net = build(
+            &Shape::Box {
+                size: [4.0, 2.0, 2.0],
+            },
+            &CubicParams {
+                spacing: 1.0,
+                s14: false,
+                corner: true,
+                density: 1.0,
+            },
+            &Control::silent(),
+        )
+        .unwrap();
+        let mut bc = BoundaryConditions::new(&net);
+        for v in 0..net.nodes() {
+            if net.pos[v][0] < 0.5 {
+                bc.fix(v as u32);
+            }
+        }
+        let dofs = DofMap::new(&bc);
+        let mut k = Stiffness::pattern(&net, &dofs);
+        k.fill(&net, &dofs, None, false);
+        let shifted = |k: &Stiffness| {
+            let mut a = k.matrix.clone();
+            for p in k.diagonal_positions() {
+                a.val[p] *= 1.0 + 1e-8;
+            }
+            a
+        };
+        let factor = |a: &crate::solve::csr::Csr| {
+            let mut d = Direct::analyse(&net, &dofs, a).unwrap();
+            d.factor(a, &dofs).unwrap();
+            d
+        };
+        let a0 = shifted(&k);
+        let d0 = factor(&a0);
+        // remove three springs through the correction
+        let mut lr = LowRank::default();
+        let n = dofs.len();
+        for s in [5usize, 17, 40] {
+            let (i, j) = (net.springs.i[s] as usize, net.springs.j[s] as usize);
+            let r = crate::geometry::sub(&net.pos[j], &net.pos[i]);
+            let l = crate::geometry::norm(&r);
+            let mut b = Vec::new();
+            for (node, sign) in [(i, -1.0), (j, 1.0)] {
+                for c in 0..3 {
+                    let f = dofs.free[3 * node + c];
+                    if f != NONE {
+                        b.push((f, sign * r[c] / l));
+                    }
+                }
+            }
+            assert!(lr.add(&d0, n, b, net.springs.k[s]));
+            k.add_spring(&net, &dofs, s, -1.0);
+        }
+        // the same shift of K0's diagonal on the cracked stiffness
+        let mut a1 = k.matrix.clone();
+        for p in k.diagonal_positions() {
+            a1.val[p] += a0.val[p] - a0.val[p] / (1.0 + 1e-8);
+        }
+        let d1 = factor(&a1);
+        let r: Vec<f64> = (0..n).map(|i| ((i * 7919) % 13) as f64 - 6.0).collect();
+        let mut z_lr = vec![0.0; n];
+        lr.apply(&d0, &r, &mut z_lr);
+        let mut z = r.clone();
+        d1.solve_in_place(&mut z);
+        let diff = z
+            .iter()
+            .zip(&z_lr)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        let scale = z.iter().map(|a| a.abs()).fold(0.0, f64::max);
+        assert!(diff < 1e-9 * scale, "{diff} against {scale}");
+    }
+}
