@@ -17,22 +17,26 @@
 //!
 //! Re-solving after a break: removing a spring keeps the matrix pattern (its
 //! values are subtracted in place). The solves are CG on the exact current
-//! stiffness, warm-started from the previous solution and preconditioned by a
-//! factorisation (or multigrid hierarchy) of an earlier stiffness plus a
-//! 1e-8 diagonal shift: K_now = K_factored - (low rank), so PCG converges in a
-//! few iterations per break. The preconditioner is rebuilt when the extra
-//! iterations it costs have added up to the cost of rebuilding it (the
-//! ski-rental rule: never more than twice the best possible cost). Both costs
-//! are counted in operations, not seconds, so that the results do not depend
-//! on the machine's load: a Cholesky factor with F entries of n columns costs
-//! about F^2 / n, a PCG iteration with it about 4 F. The shift
-//! also keeps the factorisation positive definite when breaks leave floppy
-//! nodes; their loads are self-equilibrated (in the range of K), which CG
-//! solves exactly. Loose nodes (at most `dim` springs left, in independent
-//! directions: no load in the linear theory) are dropped as breaks make them, and pieces
-//! cut loose from every anchor are found after each break (`islands.rs`):
-//! their springs are detached (not counted as broken) and their nodes pinned
-//! where they are, so no solve ever sees a free rigid piece.
+//! stiffness, warm-started from the previous solution. With the direct method
+//! the preconditioner is a Cholesky factorisation of an earlier stiffness plus
+//! a 1e-8 diagonal shift, corrected by the Woodbury identity for the springs
+//! removed since (`lowrank.rs`: one solve with the factor per removal), so it
+//! is the exact inverse of the shifted current stiffness and CG takes one or
+//! two iterations. With multigrid or block Jacobi the hierarchy of an earlier
+//! stiffness preconditions as it is (K_now = K_built - low rank: a few more
+//! iterations per break). Either is rebuilt by the ski-rental rule (never more
+//! than twice the best possible cost): when the correction's operations, or
+//! the extra iterations of a stale preconditioner, add up to the cost of a
+//! rebuild. Costs are counted in operations, not seconds, so that results do
+//! not depend on the machine's load: a Cholesky factor with F entries of n
+//! columns costs about F^2 / n, a solve with it 4 F. The shift also keeps the
+//! factorisation positive definite when breaks leave floppy nodes; their loads
+//! are self-equilibrated (in the range of K), which CG solves exactly. Loose
+//! nodes (at most `dim` springs left, in independent directions: no load in
+//! the linear theory) are dropped as breaks make them, and pieces cut loose
+//! from every anchor are found after each break (`islands.rs`): their springs
+//! are detached (not counted as broken) and their nodes pinned where they are,
+//! so no solve ever sees a free rigid piece.
 
 use std::time::Instant;
 
@@ -563,7 +567,10 @@ impl<'a> Fracture<'a> {
         self.degree[net.springs.i[s] as usize] -= 1;
         self.degree[net.springs.j[s] as usize] -= 1;
         self.stiffness.add_spring(net, &self.dofs, s, -1.0);
-        if let (Some(Prepared::Direct(d)), false) = (&self.prepared, self.stale) {
+        // (the rebuild-always baseline refactorises instead)
+        if let (Some(Prepared::Direct(d)), false, false) =
+            (&self.prepared, self.stale, self.fopts.rebuild_always)
+        {
             let dim = net.dim;
             let mut b = Vec::with_capacity(2 * dim);
             for (node, sign) in [
