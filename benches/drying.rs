@@ -8,7 +8,6 @@
 
 mod common;
 
-use std::process::Command;
 use std::time::Instant;
 
 use msm::job;
@@ -81,7 +80,6 @@ fn main() {
         .unwrap_or(32.0);
     println!("| network | radius | refactor | nodes | unknowns | preconditioner | broken | total s | ms per break | setup s | solve s | refreshes | iterations per solve | anisotropy | peak RSS MiB |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
-    let exe = std::env::current_exe().unwrap();
     let mut cases: Vec<String> = Vec::new();
     // the baseline: a fresh factorisation for every break, on the small sizes
     for radius in [6.0, 8.0, 12.0] {
@@ -96,26 +94,14 @@ fn main() {
     }
     let mut slow: Vec<String> = Vec::new();
     for c in cases {
-        {
-            let kind = c.split(':').next().unwrap().to_string();
-            if slow.contains(&kind) {
-                continue;
-            }
-            let t = Instant::now();
-            let out = Command::new(&exe).args(["--case", &c]).output().unwrap();
-            print!("{}", String::from_utf8_lossy(&out.stdout));
-            if !out.status.success() {
-                println!(
-                    "| {c} | crashed: {} |",
-                    String::from_utf8_lossy(&out.stderr)
-                        .lines()
-                        .last()
-                        .unwrap_or("")
-                );
-            }
-            if t.elapsed().as_secs() > 300 && c.ends_with("update") {
-                slow.push(kind);
-            }
+        let kind = c.split(':').next().unwrap().to_string();
+        if slow.contains(&kind) {
+            continue;
+        }
+        let t = Instant::now();
+        common::run_case(&c);
+        if t.elapsed().as_secs() > 300 && c.ends_with("update") {
+            slow.push(kind);
         }
     }
 }

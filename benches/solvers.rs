@@ -7,7 +7,6 @@
 mod common;
 use common::peak_rss_mib;
 
-use std::process::Command;
 use std::time::Instant;
 
 use msm::geometry::Shape;
@@ -206,18 +205,7 @@ fn main() {
             }
         }
     }
-    let exe = std::env::current_exe().unwrap();
     for c in cases {
-        let out = Command::new(&exe).args(["--case", &c]).output().unwrap();
-        print!("{}", String::from_utf8_lossy(&out.stdout));
-        if !out.status.success() {
-            println!(
-                "| {c} | crashed: {} |",
-                String::from_utf8_lossy(&out.stderr)
-                    .lines()
-                    .last()
-                    .unwrap_or("")
-            );
-        }
+        common::run_case(&c);
     }
 }

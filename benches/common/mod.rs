@@ -12,3 +12,24 @@ pub fn peak_rss_mib() -> f64 {
         .map(|kb| kb / 1024.0)
         .unwrap_or(f64::NAN)
 }
+
+/// Run one row of a table in a fresh process (`EXE --case CASE`), so each
+/// row's peak memory is its own; print its output, or a row saying it crashed.
+#[allow(dead_code)] // the networks bench runs its rows in-process
+pub fn run_case(case: &str) {
+    let exe = std::env::current_exe().unwrap();
+    let out = std::process::Command::new(&exe)
+        .args(["--case", case])
+        .output()
+        .unwrap();
+    print!("{}", String::from_utf8_lossy(&out.stdout));
+    if !out.status.success() {
+        println!(
+            "| {case} | crashed: {} |",
+            String::from_utf8_lossy(&out.stderr)
+                .lines()
+                .last()
+                .unwrap_or("")
+        );
+    }
+}

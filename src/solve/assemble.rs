@@ -55,6 +55,22 @@ impl DofMap {
             .count() as u32
     }
 
+    /// The full dof vector of free values `x` and, where a dof is prescribed,
+    /// its value in `prescribed` (a full dof vector).
+    pub fn full(&self, x: &[f64], prescribed: &[f64]) -> Vec<f64> {
+        self.free
+            .iter()
+            .enumerate()
+            .map(|(d, &f)| {
+                if f == NONE {
+                    prescribed[d]
+                } else {
+                    x[f as usize]
+                }
+            })
+            .collect()
+    }
+
     /// Gather the free entries of a full dof vector.
     pub fn gather(&self, full: &[f64]) -> Vec<f64> {
         self.dof.iter().map(|&d| full[d as usize]).collect()

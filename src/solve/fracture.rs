@@ -53,7 +53,7 @@ use crate::solve::cg::{pcg_from, Preconditioner};
 use crate::solve::csr::Csr;
 use crate::solve::islands::IslandFinder;
 use crate::solve::lowrank::{Corrected, LowRank};
-use crate::solve::{prepare, Prepared, SolverOptions};
+use crate::solve::{assemble_linear, prepare, Prepared, SolverOptions};
 
 /// Relative diagonal shift of the matrix the preconditioner is built from.
 const SHIFT: f64 = 1e-8;
@@ -180,7 +180,6 @@ pub struct StepReport {
 /// A network under load, breaking.
 pub struct Fracture<'a> {
     net: &'a Network,
-    fixed: Vec<bool>,
     dofs: DofMap,
     stiffness: Stiffness,
     diag_pos: Vec<usize>,
@@ -266,15 +265,7 @@ impl<'a> Fracture<'a> {
     ) -> Result<Self> {
         let d = net.dim;
         let t = Instant::now();
-        let dofs = DofMap::new(bc);
-        if dofs.is_empty() {
-            return Err(Error::failed(
-                "solve",
-                "every degree of freedom is prescribed",
-            ));
-        }
-        let mut stiffness = Stiffness::pattern(net, &dofs);
-        stiffness.fill(net, &dofs, None, false);
+        let (dofs, stiffness) = assemble_linear(net, bc)?;
         let diag_pos = stiffness.diagonal_positions();
         let diag0: Vec<f64> = diag_pos
             .iter()
@@ -302,7 +293,6 @@ impl<'a> Fracture<'a> {
         let nfree = dofs.len();
         let mut f = Fracture {
             net,
-            fixed: bc.fixed.clone(),
             report: FractureReport {
                 unknowns: nfree,
                 nonzeros: stiffness.matrix.nnz(),
@@ -362,7 +352,7 @@ impl<'a> Fracture<'a> {
 
     /// The current full displacement (prescribed values included).
     pub fn displacement(&self) -> Vec<f64> {
-        self.full(&self.x_now, &self.current.value)
+        self.dofs.full(&self.x_now, &self.current.value)
     }
 
     /// Strain of every spring now (NaN for springs that no longer hold).
@@ -400,13 +390,8 @@ impl<'a> Fracture<'a> {
     pub fn response_strains(&mut self, increment: &Load, ctl: &Control) -> Result<Vec<f64>> {
         let b = self.rhs(increment);
         let x = self.solve(&b, vec![0.0; self.dofs.len()], ctl)?;
-        let u = self.full(&x, &increment.value);
+        let u = self.dofs.full(&x, &increment.value);
         Ok(self.strain_of(&u, &increment.shortening))
-    }
-
-    /// The load reached.
-    pub fn load(&self) -> &Load {
-        &self.current
     }
 
     /// Apply `increment` over one step, breaking springs as they reach their
@@ -460,7 +445,7 @@ impl<'a> Fracture<'a> {
                 // every path below re-marks it stale or leaves the loop
                 x_inc = self.relax_increment(increment, x_inc, ctl)?;
             }
-            let u_inc = self.full(&x_inc, &increment.value);
+            let u_inc = self.dofs.full(&x_inc, &increment.value);
             let e_inc = self.strain_of(&u_inc, &increment.shortening);
             let mut next: Option<(f64, usize)> = None;
             for s in 0..e_inc.len() {
@@ -611,9 +596,9 @@ impl<'a> Fracture<'a> {
         let dirs: Vec<[f64; 3]> = self
             .islands
             .springs_of(v)
-            .into_iter()
-            .filter(|&(_, s)| self.intact[s as usize])
-            .map(|(_, s)| self.dir[s as usize])
+            .iter()
+            .filter(|&&(_, s)| self.intact[s as usize])
+            .map(|&(_, s)| self.dir[s as usize])
             .collect();
         let m = dirs.len();
         let g = nalgebra::DMatrix::from_fn(m, m, |a, b| {
@@ -633,7 +618,7 @@ impl<'a> Fracture<'a> {
                 continue;
             }
             let mut former = Vec::new();
-            for (w, s) in self.islands.springs_of(vi) {
+            for (w, s) in self.islands.springs_of(vi).to_vec() {
                 if self.intact[s as usize] {
                     self.remove(s as usize);
                     self.detached[s as usize] = true;
@@ -678,7 +663,7 @@ impl<'a> Fracture<'a> {
         for &v in piece {
             let v = v as usize;
             self.pin(v);
-            for (_, s) in self.islands.springs_of(v) {
+            for (_, s) in self.islands.springs_of(v).to_vec() {
                 let s = s as usize;
                 if self.intact[s] {
                     self.remove(s);
@@ -824,20 +809,6 @@ impl<'a> Fracture<'a> {
         unreachable!("the second attempt returns")
     }
 
-    /// Full displacement from free values and prescribed ones.
-    fn full(&self, x: &[f64], values: &[f64]) -> Vec<f64> {
-        let mut u = vec![0.0; self.fixed.len()];
-        for (d, &f) in self.fixed.iter().enumerate() {
-            if f {
-                u[d] = values[d];
-            }
-        }
-        for (i, &d) in self.dofs.dof.iter().enumerate() {
-            u[d as usize] = x[i];
-        }
-        u
-    }
-
     fn strain_of(&self, u: &[f64], shortening: &[f64]) -> Vec<f64> {
         let d = self.net.dim;
         let sp = &self.net.springs;
@@ -859,13 +830,8 @@ impl<'a> Fracture<'a> {
     fn rhs(&self, load: &Load) -> Vec<f64> {
         let d = self.net.dim;
         let sp = &self.net.springs;
-        let mut up = vec![0.0; self.fixed.len()];
-        for (k, &f) in self.fixed.iter().enumerate() {
-            if f {
-                up[k] = load.value[k];
-            }
-        }
-        let mut g = vec![0.0; self.fixed.len()];
+        let up = self.dofs.full(&vec![0.0; self.dofs.len()], &load.value);
+        let mut g = vec![0.0; up.len()];
         for s in (0..sp.len()).filter(|&s| self.intact[s]) {
             let (i, j) = (sp.i[s] as usize, sp.j[s] as usize);
             let n = &self.dir[s];

@@ -48,8 +48,8 @@ impl IslandFinder {
     }
 
     /// The (neighbour, spring) pairs of node v, intact or not.
-    pub fn springs_of(&self, v: usize) -> Vec<(u32, u32)> {
-        self.adj[self.off[v] as usize..self.off[v + 1] as usize].to_vec()
+    pub fn springs_of(&self, v: usize) -> &[(u32, u32)] {
+        &self.adj[self.off[v] as usize..self.off[v + 1] as usize]
     }
 
     /// After the spring between `a` and `b` was removed: the nodes of the piece

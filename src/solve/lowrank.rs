@@ -40,11 +40,6 @@ impl LowRank {
         self.l.clear();
     }
 
-    /// Bytes held by the n x m block W.
-    pub fn memory_bytes(&self) -> usize {
-        self.w.iter().map(|w| w.len() * 8).sum()
-    }
-
     /// Record the removal of k b b^T. False when S would lose positive
     /// definiteness to round-off (the caller rebuilds the factorisation).
     pub fn add(&mut self, factor: &Direct, n: usize, b: Vec<(u32, f64)>, k: f64) -> bool {

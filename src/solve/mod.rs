@@ -151,15 +151,7 @@ impl LinearSystem {
     ) -> Result<Self> {
         checks::check_solvable(net, bc)?;
         let t = Instant::now();
-        let dofs = DofMap::new(bc);
-        if dofs.is_empty() {
-            return Err(Error::failed(
-                "solve",
-                "every degree of freedom is prescribed",
-            ));
-        }
-        let mut stiffness = Stiffness::pattern(net, &dofs);
-        stiffness.fill(net, &dofs, None, false);
+        let (dofs, stiffness) = assemble_linear(net, bc)?;
         let assemble_seconds = t.elapsed().as_secs_f64();
         ctl.stage("assemble", 1.0);
         ctl.check()?;
@@ -195,12 +187,7 @@ impl LinearSystem {
 
     /// Right-hand side of the free dofs: f - K u_prescribed.
     pub fn rhs(&self, net: &Network, bc: &BoundaryConditions) -> Vec<f64> {
-        let mut up = vec![0.0; bc.fixed.len()];
-        for (d, &f) in bc.fixed.iter().enumerate() {
-            if f {
-                up[d] = bc.value[d];
-            }
-        }
+        let up = self.dofs.full(&vec![0.0; self.dofs.len()], &bc.value);
         let mut ku = vec![0.0; up.len()];
         linear_forces(net, &up, &mut ku);
         self.dofs
@@ -236,15 +223,7 @@ impl LinearSystem {
         if !relative_residual.is_finite() || x.iter().any(|v| !v.is_finite()) {
             return Err(Error::failed("solve", "the solution is not finite"));
         }
-        let mut u = vec![0.0; bc.fixed.len()];
-        for (d, &f) in bc.fixed.iter().enumerate() {
-            if f {
-                u[d] = bc.value[d];
-            }
-        }
-        for (i, &d) in self.dofs.dof.iter().enumerate() {
-            u[d as usize] = x[i];
-        }
+        let u = self.dofs.full(&x, &bc.value);
         let report = SolveReport {
             method: self.prepared.name(),
             unknowns: self.dofs.len(),
@@ -267,6 +246,21 @@ impl LinearSystem {
         };
         Ok((u, report))
     }
+}
+
+/// The free dofs of `bc` and the linear stiffness of the unstressed network
+/// on them (an error when nothing is free).
+pub fn assemble_linear(net: &Network, bc: &BoundaryConditions) -> Result<(DofMap, Stiffness)> {
+    let dofs = DofMap::new(bc);
+    if dofs.is_empty() {
+        return Err(Error::failed(
+            "solve",
+            "every degree of freedom is prescribed",
+        ));
+    }
+    let mut stiffness = Stiffness::pattern(net, &dofs);
+    stiffness.fill(net, &dofs, None, false);
+    Ok((dofs, stiffness))
 }
 
 pub fn relative_residual(a: &Csr, x: &[f64], b: &[f64]) -> f64 {

@@ -107,23 +107,6 @@ fn default_max_breaks() -> usize {
     100_000
 }
 
-impl Default for DryingSpec {
-    fn default() -> Self {
-        DryingSpec {
-            shrinkage: default_shrinkage(),
-            depth: None,
-            steps: default_steps(),
-            threshold: default_threshold(),
-            threshold_spread: 0.0,
-            seed: default_seed(),
-            batch: default_batch(),
-            max_breaks: default_max_breaks(),
-            base_depth: None,
-            refactor: Refactor::Update,
-        }
-    }
-}
-
 impl DryingSpec {
     pub fn validate(&self, at: &str) -> Result<()> {
         let bad = |f: &str, why: String| Err(Error::invalid(format!("{at}.{f}"), why));

@@ -26,12 +26,21 @@ fn chain() -> Network {
     }
 }
 
-fn options() -> FractureOptions {
-    FractureOptions {
+fn fracture<'a>(net: &'a Network, bc: &BoundaryConditions, thresholds: Vec<f64>) -> Fracture<'a> {
+    let options = FractureOptions {
         batch: 1,
         max_breaks: 1000,
         rebuild_always: false,
-    }
+    };
+    Fracture::new(
+        net,
+        bc,
+        thresholds,
+        &SolverOptions::default(),
+        options,
+        &Control::silent(),
+    )
+    .unwrap()
 }
 
 #[test]
@@ -45,15 +54,7 @@ fn a_spring_breaks_at_exactly_its_threshold() {
     bc.fix(2);
     let ctl = Control::silent();
     let thresholds = vec![0.01, 0.02];
-    let mut f = Fracture::new(
-        &net,
-        &bc,
-        thresholds,
-        &SolverOptions::default(),
-        options(),
-        &ctl,
-    )
-    .unwrap();
+    let mut f = fracture(&net, &bc, thresholds);
     let mut inc = Load::zero(&net);
     inc.value[6] = 0.1; // node 2, x: both springs reach strain 0.05 at the end
     let r = f.step(1, &inc, &ctl).unwrap();
@@ -71,15 +72,7 @@ fn a_spring_breaks_at_exactly_its_threshold() {
     assert!(f.intact[1]);
     // just below its threshold a spring holds
     let net = chain();
-    let mut f = Fracture::new(
-        &net,
-        &bc,
-        vec![0.05 * (1.0 + 1e-9), 0.06],
-        &SolverOptions::default(),
-        options(),
-        &ctl,
-    )
-    .unwrap();
+    let mut f = fracture(&net, &bc, vec![0.05 * (1.0 + 1e-9), 0.06]);
     assert_eq!(f.step(1, &inc, &ctl).unwrap().broken, 0);
 }
 
@@ -105,15 +98,7 @@ fn pull_apart(net: &Network, grip: f64) -> (Fracture<'_>, Vec<u32>, Vec<u32>, us
         }
     }
     let thresholds = thresholds(net.springs.len(), 0.01, 0.2, 7);
-    let mut f = Fracture::new(
-        net,
-        &bc,
-        thresholds,
-        &SolverOptions::default(),
-        options(),
-        &ctl,
-    )
-    .unwrap();
+    let mut f = fracture(net, &bc, thresholds);
     let step = 1;
     f.step(step, &inc, &ctl).unwrap();
     let force = f.spring_force_on(&right)[0];
