@@ -30,16 +30,9 @@ fn one(kind: &str, radius: f64, refactor: &str) {
                     "threshold": 0.01, "threshold_spread": 0.2, "seed": 1,
                     "refactor": refactor}]
     });
-    let job = job::parse(&spec.to_string()).unwrap();
+    let plan = job::admit(&spec.to_string(), &Limits::default()).unwrap();
     let t = Instant::now();
-    let r = job::run(
-        &job,
-        &Limits::default(),
-        &Control::silent(),
-        &mut |_, _| {},
-        None,
-    )
-    .unwrap();
+    let r = job::run(&plan, &Control::silent(), &mut |_, _| {}, None).unwrap();
     let total = t.elapsed().as_secs_f64();
     let SceneResult::Drying(d) = &r.scenes[0] else {
         unreachable!()

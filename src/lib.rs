@@ -12,11 +12,13 @@ pub mod artifacts;
 pub mod control;
 pub mod error;
 pub mod geometry;
+#[cfg(feature = "service")]
 pub mod http;
 pub mod job;
-pub mod jobs;
 pub mod network;
 pub mod scenes;
+#[cfg(feature = "service")]
+pub mod service;
 pub mod solve;
 pub mod theory;
 pub mod validation;

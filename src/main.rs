@@ -27,6 +27,7 @@ enum Command {
     /// Run a job in-process and print its result JSON.
     Run(RunArgs),
     /// Serve the HTTP job API on an embedded store.
+    #[cfg(feature = "service")]
     Serve(ServeArgs),
     /// Run the paper's experiments and write validation.md and its plots.
     Validate {
@@ -36,6 +37,7 @@ enum Command {
     },
 }
 
+#[cfg(feature = "service")]
 #[derive(Args)]
 struct ServeArgs {
     /// Address to listen on.
@@ -107,6 +109,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Command::Run(args) => run(args),
+        #[cfg(feature = "service")]
         Command::Serve(args) => serve(args),
         Command::Validate { out } => {
             let log = |name: &str| eprintln!("[validate] {name}");
@@ -121,13 +124,14 @@ fn main() -> ExitCode {
     }
 }
 
+#[cfg(feature = "service")]
 fn serve(args: ServeArgs) -> ExitCode {
     use std::io::Write;
     use std::sync::Arc;
 
     use msm::http::{self, AppState};
-    use msm::jobs::scheduler::{Config, Scheduler};
-    use msm::jobs::store::SqliteStore;
+    use msm::service::scheduler::{Config, Scheduler};
+    use msm::service::store::SqliteStore;
 
     tracing_subscriber::fmt()
         .with_env_filter(
@@ -222,8 +226,8 @@ fn run(args: RunArgs) -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let job = match job::parse(&text) {
-        Ok(j) => j,
+    let plan = match job::admit(&text, &args.limits.limits()) {
+        Ok(p) => p,
         Err(e) => return fail(&e),
     };
     let quiet = args.quiet;
@@ -252,13 +256,7 @@ fn run(args: RunArgs) -> ExitCode {
     };
     let cancel = AtomicBool::new(false);
     let ctl = Control::new(&report, &cancel);
-    match job::run(
-        &job,
-        &args.limits.limits(),
-        &ctl,
-        &mut |_, _| {},
-        args.out.as_deref(),
-    ) {
+    match job::run(&plan, &ctl, &mut |_, _| {}, args.out.as_deref()) {
         Ok(result) => {
             let out = if args.compact {
                 serde_json::to_string(&result)

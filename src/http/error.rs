@@ -6,7 +6,7 @@ use axum::response::{IntoResponse, Response};
 use serde_json::json;
 
 use crate::error::Error;
-use crate::jobs::scheduler::Refusal;
+use crate::service::scheduler::Refusal;
 
 #[derive(Debug)]
 pub enum ApiError {

@@ -12,8 +12,8 @@ use serde_json::{json, Value};
 
 use crate::http::error::ApiError;
 use crate::http::AppState;
-use crate::jobs::rfc3339;
-use crate::jobs::store::{JobRecord, Status};
+use crate::service::rfc3339;
+use crate::service::store::{JobRecord, Status};
 
 fn links(id: &str) -> Value {
     json!({"self": format!("/jobs/{id}"), "events": format!("/jobs/{id}/events"),

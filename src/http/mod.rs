@@ -22,7 +22,7 @@ use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetReques
 use tower_http::timeout::TimeoutLayer;
 use tower_http::trace::TraceLayer;
 
-use crate::jobs::scheduler::Scheduler;
+use crate::service::scheduler::Scheduler;
 
 pub const OPENAPI: &str = include_str!("../../api/openapi.yaml");
 

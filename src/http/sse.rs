@@ -14,7 +14,7 @@ use tokio_stream::wrappers::BroadcastStream;
 
 use crate::http::error::ApiError;
 use crate::http::AppState;
-use crate::jobs::store::EventRecord;
+use crate::service::store::EventRecord;
 
 fn is_terminal(e: &EventRecord) -> bool {
     e.kind == "result"

@@ -9,7 +9,7 @@ use serde::Serialize;
 use crate::control::Control;
 use crate::error::{Error, Result};
 use crate::geometry::Shape;
-use crate::job::limits::{Estimate, Limits};
+use crate::job::plan::Plan;
 use crate::job::spec::*;
 use crate::job::tagged;
 use crate::job::validate::validate;
@@ -104,13 +104,6 @@ pub fn parse(text: &str) -> Result<Job> {
     Ok(job)
 }
 
-/// Validate and check the limits without running (what the service does before
-/// accepting a job).
-pub fn admit(job: &Job, limits: &Limits) -> Result<Estimate> {
-    validate(job)?;
-    limits.check(job)
-}
-
 pub fn shape_of(s: &ShapeSpec) -> Shape {
     match s {
         ShapeSpec::Box(b) => Shape::Box { size: b.size },
@@ -194,16 +187,15 @@ fn target_of(job: &Job) -> Target {
     }
 }
 
-/// Run a validated job. `on_scene` sees each scene's result as soon as it is done.
+/// Run an admitted job. `on_scene` sees each scene's result as soon as it is done.
 pub fn run(
-    job: &Job,
-    limits: &Limits,
+    plan: &Plan,
     ctl: &Control,
     on_scene: &mut dyn FnMut(usize, &SceneResult),
     artifacts: Option<&std::path::Path>,
 ) -> Result<JobResult> {
     let t0 = Instant::now();
-    admit(job, limits)?;
+    let job = &plan.job;
     let mut timings = Timings::default();
 
     ctl.stage("build", 0.0);

@@ -22,19 +22,13 @@ fn run_job(job: Value, log: &dyn Fn(&str)) -> Result<Value> {
 fn run_job_into(job: Value, log: &dyn Fn(&str), artifacts: Option<&Path>) -> Result<Value> {
     let name = job["name"].as_str().unwrap_or("job").to_string();
     log(&name);
-    let parsed = job::parse(&job.to_string())?;
     let limits = Limits {
         max_nodes: 50_000_000,
         max_springs: 500_000_000,
         max_memory_bytes: 20 << 30,
     };
-    let r = job::run(
-        &parsed,
-        &limits,
-        &Control::silent(),
-        &mut |_, _| {},
-        artifacts,
-    )?;
+    let plan = job::admit(&job.to_string(), &limits)?;
+    let r = job::run(&plan, &Control::silent(), &mut |_, _| {}, artifacts)?;
     serde_json::to_value(r).map_err(|e| Error::failed("validate", e.to_string()))
 }
 

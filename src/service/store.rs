@@ -122,7 +122,7 @@ fn db(e: rusqlite::Error) -> Error {
 
 const SCHEMA: &str = "
 PRAGMA journal_mode = WAL;
-PRAGMA synchronous = NORMAL;
+PRAGMA synchronous = FULL;
 PRAGMA busy_timeout = 5000;
 CREATE TABLE IF NOT EXISTS jobs (
     id TEXT PRIMARY KEY,

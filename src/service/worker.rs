@@ -9,9 +9,9 @@ use serde_json::json;
 use crate::control::{Control, Progress};
 use crate::error::Error;
 use crate::job::{self, Limits};
-use crate::jobs::hub::Hub;
-use crate::jobs::now_ms;
-use crate::jobs::store::{EventRecord, JobStore, Status};
+use crate::service::hub::Hub;
+use crate::service::now_ms;
+use crate::service::store::{EventRecord, JobStore, Status};
 
 /// How a run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -84,11 +84,10 @@ pub fn run(
         em.emit("progress", d);
     };
     let ctl = Control::new(&on_progress, cancel);
-    let result = job::parse(&rec.spec).and_then(|j| {
+    let result = job::admit(&rec.spec, limits).and_then(|plan| {
         let dir = artifacts.join(id);
         job::run(
-            &j,
-            limits,
+            &plan,
             &ctl,
             &mut |i, scene| {
                 em.emit("scene", json!({"index": i, "result": scene}));

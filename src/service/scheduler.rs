@@ -14,10 +14,10 @@ use tokio::sync::{mpsc, Semaphore};
 
 use crate::error::{Error, Result};
 use crate::job::{self, Limits};
-use crate::jobs::hub::Hub;
-use crate::jobs::now_ms;
-use crate::jobs::store::{JobRecord, JobStore, Status};
-use crate::jobs::worker::{self, Emitter, Outcome};
+use crate::service::hub::Hub;
+use crate::service::now_ms;
+use crate::service::store::{JobRecord, JobStore, Status};
+use crate::service::worker::{self, Emitter, Outcome};
 
 #[derive(Debug, Clone)]
 pub struct Config {
@@ -108,8 +108,8 @@ impl Scheduler {
         if self.is_shutting_down() {
             return Err(Refusal::ShuttingDown);
         }
-        let job = job::parse(body).map_err(Refusal::Job)?;
-        job::run::admit(&job, &self.config.limits).map_err(Refusal::Job)?;
+        let plan = job::admit(body, &self.config.limits).map_err(Refusal::Job)?;
+        let job = &plan.job;
         // reserve a queue slot
         let prev = self.queued.fetch_add(1, Ordering::SeqCst);
         if prev >= self.config.queue {

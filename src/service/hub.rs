@@ -8,7 +8,7 @@ use std::sync::Mutex;
 
 use tokio::sync::broadcast;
 
-use crate::jobs::store::EventRecord;
+use crate::service::store::EventRecord;
 
 const CAPACITY: usize = 1024;
 

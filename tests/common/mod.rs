@@ -1,0 +1,183 @@
+//! What the service tests share: the real `msm serve` binary on a free 127.0.0.1
+//! port with its own data directory, driven over HTTP with reqwest.
+#![allow(dead_code)]
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use futures_util::StreamExt;
+use serde_json::{json, Value};
+
+pub struct Server {
+    pub child: Child,
+    pub base: String,
+}
+
+impl Server {
+    pub fn start(data: &Path, extra: &[&str]) -> Server {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_msm"))
+            .args(["serve", "--port", "0", "--data"])
+            .arg(data)
+            .args(extra)
+            .env("RUST_LOG", "warn")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("msm serve starts");
+        let mut line = String::new();
+        BufReader::new(child.stdout.take().unwrap())
+            .read_line(&mut line)
+            .unwrap();
+        let base = line
+            .trim()
+            .strip_prefix("msm listening on ")
+            .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
+            .to_string();
+        Server { child, base }
+    }
+
+    pub fn url(&self, path: &str) -> String {
+        format!("{}{}", self.base, path)
+    }
+
+    /// A real kill (SIGKILL), not a graceful stop.
+    pub fn kill(mut self) {
+        self.child.kill().unwrap();
+        self.child.wait().unwrap();
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+pub fn data_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("msm-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+pub fn example(name: &str) -> String {
+    std::fs::read_to_string(format!(
+        "{}/api/examples/{name}",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap()
+}
+
+/// A job that runs for seconds (a 150 000-node random network).
+pub fn long_job() -> String {
+    json!({"name": "long", "network": {"kind": "random", "min_distance": 0.8, "max_distance": 1.5,
+        "nodes": 150000, "seed": 1}, "shape": {"kind": "box", "size": [60, 45, 45]},
+        "material": {"youngs_modulus": 100}, "scenes": [{"kind": "moduli"}]})
+    .to_string()
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sse {
+    pub id: u64,
+    pub event: String,
+    pub data: Value,
+}
+
+/// Read an event stream to its end (or `max` events), with an overall timeout.
+pub async fn follow(
+    client: &reqwest::Client,
+    url: &str,
+    last: Option<u64>,
+    max: usize,
+) -> Vec<Sse> {
+    let mut req = client.get(url);
+    if let Some(l) = last {
+        req = req.header("Last-Event-ID", l.to_string());
+    }
+    let resp = req.send().await.unwrap();
+    assert_eq!(resp.status(), 200);
+    assert!(resp.headers()["content-type"]
+        .to_str()
+        .unwrap()
+        .starts_with("text/event-stream"));
+    let mut stream = resp.bytes_stream();
+    let mut buf = String::new();
+    let mut out = Vec::new();
+    let deadline = Instant::now() + Duration::from_secs(120);
+    let (mut id, mut event, mut data) = (0u64, String::new(), String::new());
+    while let Ok(Some(chunk)) = tokio::time::timeout_at(deadline.into(), stream.next()).await {
+        buf.push_str(&String::from_utf8_lossy(&chunk.unwrap()));
+        while let Some(pos) = buf.find('\n') {
+            let line: String = buf.drain(..=pos).collect();
+            let line = line.trim_end_matches(['\n', '\r']);
+            if line.is_empty() {
+                if !event.is_empty() {
+                    out.push(Sse {
+                        id,
+                        event: std::mem::take(&mut event),
+                        data: serde_json::from_str(&data).unwrap(),
+                    });
+                    data.clear();
+                    if out.len() >= max {
+                        return out;
+                    }
+                }
+            } else if let Some(v) = line.strip_prefix("id: ") {
+                id = v.parse().unwrap();
+            } else if let Some(v) = line.strip_prefix("event: ") {
+                event = v.to_string();
+            } else if let Some(v) = line.strip_prefix("data: ") {
+                data.push_str(v);
+            }
+        }
+    }
+    assert!(Instant::now() < deadline, "event stream did not end");
+    out
+}
+
+pub async fn status(client: &reqwest::Client, url: &str) -> u16 {
+    client.get(url).send().await.unwrap().status().as_u16()
+}
+
+pub async fn post(client: &reqwest::Client, s: &Server, body: &str) -> (u16, Value) {
+    let r = client
+        .post(s.url("/jobs"))
+        .header("content-type", "application/json")
+        .body(body.to_string())
+        .send()
+        .await
+        .unwrap();
+    let code = r.status().as_u16();
+    (code, r.json().await.unwrap_or(Value::Null))
+}
+
+pub async fn wait_status(
+    client: &reqwest::Client,
+    s: &Server,
+    id: &str,
+    want: &str,
+    secs: u64,
+) -> Value {
+    let deadline = Instant::now() + Duration::from_secs(secs);
+    loop {
+        let j: Value = client
+            .get(s.url(&format!("/jobs/{id}")))
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        if j["status"] == want {
+            return j;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "job {id} still {} (wanted {want})",
+            j["status"]
+        );
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+}
