@@ -61,6 +61,21 @@ struct ServeArgs {
     /// Seconds running jobs get to finish on SIGTERM before they are requeued.
     #[arg(long, default_value_t = 30)]
     grace_seconds: u64,
+    /// Starts charged to a job before it is given up: a job during which the
+    /// server died this many times ends `failed` (`attempts_exhausted`).
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..))]
+    max_attempts: u32,
+    /// Wall-clock limit of one job run, in seconds; past it the job is stopped
+    /// and ends `failed` with code `timeout`.
+    #[arg(long, default_value_t = 3600, value_parser = clap::value_parser!(u64).range(1..))]
+    max_job_seconds: u64,
+    /// Prune finished jobs (with their events and artifacts) older than this
+    /// age, e.g. `7d`, `12h` (default: keep).
+    #[arg(long, value_parser = humantime::parse_duration)]
+    keep_finished: Option<std::time::Duration>,
+    /// Keep at most this many finished jobs; the oldest are pruned (default: all).
+    #[arg(long)]
+    keep_max: Option<usize>,
     #[command(flatten)]
     limits: LimitArgs,
 }
@@ -124,6 +139,30 @@ fn main() -> ExitCode {
     }
 }
 
+/// Lock `<data>/msm.lock` (advisory, exclusive, released when the process
+/// ends, also on kill -9), or say which lock is taken.
+#[cfg(feature = "service")]
+fn lock_data_dir(data: &std::path::Path) -> Result<std::fs::File, String> {
+    std::fs::create_dir_all(data)
+        .map_err(|e| format!("cannot create the data directory {}: {e}", data.display()))?;
+    let path = data.join("msm.lock");
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(|e| format!("cannot open the lock file {}: {e}", path.display()))?;
+    match file.try_lock() {
+        Ok(()) => Ok(file),
+        Err(std::fs::TryLockError::WouldBlock) => Err(format!(
+            "another msm serve is using the data directory {}: its lock file {} is held",
+            data.display(),
+            path.display()
+        )),
+        Err(std::fs::TryLockError::Error(e)) => Err(format!("cannot lock {}: {e}", path.display())),
+    }
+}
+
 #[cfg(feature = "service")]
 fn serve(args: ServeArgs) -> ExitCode {
     use std::io::Write;
@@ -140,6 +179,15 @@ fn serve(args: ServeArgs) -> ExitCode {
         )
         .with_writer(std::io::stderr)
         .init();
+    // one server per data directory: an advisory lock held for the process's
+    // life, taken before the store is touched
+    let _lock = match lock_data_dir(&args.data) {
+        Ok(f) => f,
+        Err(m) => {
+            eprintln!("error: {m}");
+            return ExitCode::from(1);
+        }
+    };
     let store = match SqliteStore::open(&args.data.join("msm.db")) {
         Ok(s) => Arc::new(s),
         Err(e) => {
@@ -153,10 +201,16 @@ fn serve(args: ServeArgs) -> ExitCode {
             .unwrap_or(2)
     });
     let config = Config {
-        artifacts: args.data.join("artifacts"),
-        workers,
-        queue: args.queue,
-        limits: args.limits.limits(),
+        max_attempts: args.max_attempts,
+        max_job: std::time::Duration::from_secs(args.max_job_seconds),
+        keep_finished: args.keep_finished,
+        keep_max: args.keep_max,
+        ..Config::new(
+            args.data.join("artifacts"),
+            workers,
+            args.queue,
+            args.limits.limits(),
+        )
     };
     let runtime = tokio::runtime::Runtime::new().expect("tokio runtime");
     runtime.block_on(async move {

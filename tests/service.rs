@@ -30,7 +30,7 @@ async fn post_follow_events_and_compare_with_the_job() {
         kinds.contains(&"progress") && kinds.contains(&"scene"),
         "{kinds:?}"
     );
-    assert_eq!(kinds.last(), Some(&"result"));
+    assert_eq!(ending(&events, "succeeded").event, "result");
     assert!(events.windows(2).all(|w| w[0].id < w[1].id));
     let job: Value = c
         .get(s.url(&format!("/jobs/{id}")))
@@ -41,7 +41,7 @@ async fn post_follow_events_and_compare_with_the_job() {
         .await
         .unwrap();
     assert_eq!(job["status"], "succeeded");
-    assert_eq!(job["result"], events.last().unwrap().data);
+    assert_eq!(job["result"], ending(&events, "succeeded").data);
     assert_eq!(job["result"]["network"]["nodes"], 256);
     let e = job["result"]["scenes"][0]["youngs_modulus"]
         .as_f64()
@@ -129,7 +129,7 @@ async fn resume_a_live_stream_with_last_event_id() {
     let mut joined = head.clone();
     joined.extend(tail);
     assert_eq!(joined, whole);
-    assert_eq!(whole.last().unwrap().event, "result");
+    assert_eq!(ending(&whole, "succeeded").event, "result");
     // progress carries stage and fraction
     let p = whole.iter().find(|e| e.event == "progress").unwrap();
     assert!(p.data["stage"].is_string() && p.data["fraction"].is_number());
@@ -318,8 +318,9 @@ async fn twenty_concurrent_jobs_with_several_listeners_each() {
             .unwrap();
         assert!((e / target - 1.0).abs() < 1e-12, "{id}: {e}");
         for s3 in &streams[3 * k..3 * k + 3] {
-            assert_eq!(s3.last().unwrap().event, "result");
-            assert_eq!(s3.last().unwrap().data, job["result"]);
+            let r = ending(s3, "succeeded");
+            assert_eq!(r.event, "result");
+            assert_eq!(r.data, job["result"]);
         }
     }
     // the dashboard view: newest first, paginated
@@ -378,7 +379,7 @@ async fn a_killed_server_loses_no_job() {
         .filter(|e| e.event == "status" && e.data["status"] == "running")
         .count();
     assert_eq!(running, 2);
-    assert_eq!(events.last().unwrap().event, "result");
+    assert_eq!(ending(&events, "succeeded").event, "result");
     assert!(events.windows(2).all(|w| w[0].id < w[1].id));
 }
 
@@ -408,7 +409,9 @@ async fn sigterm_requeues_running_jobs_after_the_grace_period() {
     drop(s);
     let s = Server::start(&dir, &["--workers", "1"]);
     let job = wait_status(&c, &s, &id, "succeeded", 120).await;
-    assert_eq!(job["attempts"], 2);
+    // a graceful requeue refunds its attempt: only starts that did not end
+    // cleanly count towards --max-attempts
+    assert_eq!(job["attempts"], 1);
     let events = follow(&c, &s.url(&format!("/jobs/{id}/events")), None, usize::MAX).await;
     assert!(events.iter().any(|e| e.event == "status"
         && e.data["status"] == "queued"
@@ -429,7 +432,7 @@ async fn a_drying_job_streams_one_progress_event_per_step_and_serves_its_image()
     assert_eq!(code, 202, "{body}");
     let id = body["id"].as_str().unwrap().to_string();
     let events = follow(&c, &s.url(&format!("/jobs/{id}/events")), None, usize::MAX).await;
-    assert_eq!(events.last().unwrap().event, "result");
+    assert_eq!(ending(&events, "succeeded").event, "result");
     let steps: Vec<&Value> = events
         .iter()
         .filter(|e| e.event == "progress" && e.data.get("step").is_some())
@@ -443,7 +446,7 @@ async fn a_drying_job_streams_one_progress_event_per_step_and_serves_its_image()
             assert!(p[key].is_number(), "{key} in {p}");
         }
     }
-    let result = &events.last().unwrap().data;
+    let result = &ending(&events, "succeeded").data;
     let broken = result["scenes"][0]["broken_springs"].as_f64().unwrap();
     assert_eq!(steps[4]["broken"].as_f64().unwrap(), broken);
     let r = c

@@ -44,40 +44,49 @@ pub fn create(path: &Path) -> Result<std::io::BufWriter<std::fs::File>> {
 }
 
 /// Write the artifacts of scene `index` into `dir`; returns the file names.
+/// Each file is written under a hidden temporary name (`.<name>.partial`) and
+/// renamed when complete, so a reader never sees half a file.
 pub fn write_scene(dir: &Path, index: usize, net: &Network, f: &Fields) -> Result<Vec<String>> {
     let mut names = Vec::new();
     let base = format!("scene-{index}");
-    let path = dir.join(format!("{base}.vtk"));
-    vtk::write(&path, net, &f.displacement, &f.removed).map_err(|e| io(&path, e))?;
-    names.push(format!("{base}.vtk"));
-    let path = dir.join(format!("{base}.lammps"));
-    lammps::write(&path, net).map_err(|e| io(&path, e))?;
-    names.push(format!("{base}.lammps"));
-    let path = dir.join(format!("{base}.json"));
-    write_json(&path, net, f).map_err(|e| io(&path, e))?;
-    names.push(format!("{base}.json"));
+    let mut put = |name: String, write: &dyn Fn(&Path) -> Result<()>| -> Result<()> {
+        let tmp = dir.join(format!(".{name}.partial"));
+        write(&tmp)?;
+        let path = dir.join(&name);
+        std::fs::rename(&tmp, &path).map_err(|e| io(&path, e))?;
+        names.push(name);
+        Ok(())
+    };
+    put(format!("{base}.vtk"), &|p| {
+        vtk::write(p, net, &f.displacement, &f.removed).map_err(|e| io(p, e))
+    })?;
+    put(format!("{base}.lammps"), &|p| {
+        lammps::write(p, net).map_err(|e| io(p, e))
+    })?;
+    put(format!("{base}.json"), &|p| {
+        write_json(p, net, f).map_err(|e| io(p, e))
+    })?;
     if let Some((header, rows)) = &f.profile {
-        let path = dir.join(format!("{base}-profile.csv"));
-        let mut w = create(&path)?;
-        (|| -> std::io::Result<()> {
-            writeln!(w, "{}", header.join(","))?;
-            for r in rows {
-                let cells: Vec<String> = r.iter().map(|v| format!("{v:e}")).collect();
-                writeln!(w, "{}", cells.join(","))?;
-            }
-            w.flush()
-        })()
-        .map_err(|e| io(&path, e))?;
-        names.push(format!("{base}-profile.csv"));
+        put(format!("{base}-profile.csv"), &|p| {
+            let mut w = create(p)?;
+            (|| -> std::io::Result<()> {
+                writeln!(w, "{}", header.join(","))?;
+                for r in rows {
+                    let cells: Vec<String> = r.iter().map(|v| format!("{v:e}")).collect();
+                    writeln!(w, "{}", cells.join(","))?;
+                }
+                w.flush()
+            })()
+            .map_err(|e| io(p, e))
+        })?;
     }
     for (suffix, contents) in &f.files {
-        let name = format!("{base}-{suffix}");
-        let path = dir.join(&name);
-        let mut w = create(&path)?;
-        w.write_all(contents.as_bytes())
-            .and_then(|_| w.flush())
-            .map_err(|e| io(&path, e))?;
-        names.push(name);
+        put(format!("{base}-{suffix}"), &|p| {
+            let mut w = create(p)?;
+            w.write_all(contents.as_bytes())
+                .and_then(|_| w.flush())
+                .map_err(|e| io(p, e))
+        })?;
     }
     Ok(names)
 }

@@ -26,6 +26,10 @@ impl From<Refusal> for ApiError {
             Refusal::QueueFull => ApiError::QueueFull,
             Refusal::ShuttingDown => ApiError::ShuttingDown,
             Refusal::Store(e) => ApiError::Internal(e.to_string()),
+            // answered by http::jobs::create itself (422 idempotency_key_reused)
+            Refusal::KeyReused(first) => ApiError::BadRequest(format!(
+                "this Idempotency-Key was used for job {first} with a different body"
+            )),
         }
     }
 }

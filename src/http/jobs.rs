@@ -1,5 +1,6 @@
-//! Job endpoints: submit, read, list, cancel, artifacts. Thin: parse the request,
-//! call the scheduler or the store, shape the JSON.
+//! Job endpoints: submit, read, list, cancel, delete, artifacts. Thin: parse the
+//! request, call the scheduler or the store (always on a blocking thread: the
+//! store is synchronous SQLite), shape the JSON.
 
 use axum::body::Bytes;
 use axum::extract::rejection::BytesRejection;
@@ -12,12 +13,43 @@ use serde_json::{json, Value};
 
 use crate::http::error::ApiError;
 use crate::http::AppState;
-use crate::service::rfc3339;
-use crate::service::store::{JobRecord, Status};
+use crate::service::scheduler::{Refusal, Scheduler};
+use crate::service::store::{Deleted, JobRecord, ListFilter, Status};
+use crate::service::worker::eta_seconds;
+use crate::service::{now_ms, rfc3339};
+
+/// Run a blocking call on the scheduler (the store) off the async runtime.
+pub async fn blocking<T, F>(st: &AppState, f: F) -> Result<T, ApiError>
+where
+    T: Send + 'static,
+    F: FnOnce(&Scheduler) -> Result<T, ApiError> + Send + 'static,
+{
+    let s = st.scheduler.clone();
+    tokio::task::spawn_blocking(move || f(&s))
+        .await
+        .map_err(|e| ApiError::Internal(format!("a request task failed: {e}")))?
+}
+
+/// A refusal with its own status and code.
+fn refuse(status: StatusCode, code: &str, message: String) -> Response {
+    (
+        status,
+        Json(json!({"error": {"code": code, "message": message}})),
+    )
+        .into_response()
+}
 
 fn links(id: &str) -> Value {
     json!({"self": format!("/jobs/{id}"), "events": format!("/jobs/{id}/events"),
            "cancel": format!("/jobs/{id}/cancel")})
+}
+
+/// Seconds left for a running job at its pace so far.
+fn eta(j: &JobRecord) -> Option<f64> {
+    match (j.status, j.started_at) {
+        (Status::Running, Some(t)) => eta_seconds((now_ms() - t) as f64 / 1e3, j.fraction),
+        _ => None,
+    }
 }
 
 /// The JSON view of a job; the result only when `full`.
@@ -30,7 +62,8 @@ pub fn view(j: &JobRecord, full: bool) -> Value {
         "started_at": j.started_at.map(rfc3339),
         "finished_at": j.finished_at.map(rfc3339),
         "attempts": j.attempts,
-        "progress": {"stage": j.stage, "fraction": j.fraction},
+        "progress": {"stage": j.stage, "stage_fraction": j.stage_fraction,
+            "fraction": j.fraction, "eta_seconds": eta(j)},
         "links": links(&j.id),
     });
     if full {
@@ -49,6 +82,7 @@ pub fn view(j: &JobRecord, full: bool) -> Value {
 
 pub async fn create(
     State(st): State<AppState>,
+    req_headers: HeaderMap,
     body: std::result::Result<Bytes, BytesRejection>,
 ) -> Result<Response, ApiError> {
     let bytes = body.map_err(|e| {
@@ -60,18 +94,46 @@ pub async fn create(
     })?;
     let text = String::from_utf8(bytes.to_vec())
         .map_err(|_| ApiError::BadRequest("the body is not UTF-8 text".into()))?;
-    let sched = st.scheduler.clone();
-    let rec = tokio::task::spawn_blocking(move || sched.submit(&text))
-        .await
-        .map_err(|e| ApiError::Internal(e.to_string()))??;
+    let key = match req_headers.get("idempotency-key") {
+        None => None,
+        Some(v) => Some(
+            v.to_str()
+                .ok()
+                .filter(|k| !k.is_empty() && k.len() <= 255)
+                .ok_or_else(|| {
+                    ApiError::BadRequest(
+                        "Idempotency-Key must be 1 to 255 visible ASCII characters".into(),
+                    )
+                })?
+                .to_string(),
+        ),
+    };
+    let submitted = blocking(&st, move |s| match s.submit(&text, key.as_deref()) {
+        Ok(x) => Ok(Ok(x)),
+        Err(Refusal::KeyReused(first)) => Ok(Err(refuse(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "idempotency_key_reused",
+            format!("this Idempotency-Key was used for job {first} with a different body"),
+        ))),
+        Err(r) => Err(r.into()),
+    })
+    .await?;
+    let sub = match submitted {
+        Ok(sub) => sub,
+        Err(resp) => return Ok(resp),
+    };
+    let id = &sub.job.id;
     let mut headers = HeaderMap::new();
-    if let Ok(v) = HeaderValue::from_str(&format!("/jobs/{}", rec.id)) {
+    if let Ok(v) = HeaderValue::from_str(&format!("/jobs/{id}")) {
         headers.insert(header::LOCATION, v);
+    }
+    if sub.replayed {
+        headers.insert("idempotent-replayed", HeaderValue::from_static("true"));
     }
     Ok((
         StatusCode::ACCEPTED,
         headers,
-        Json(json!({"id": rec.id, "status": "queued", "links": links(&rec.id)})),
+        Json(json!({"id": id, "status": "queued", "links": links(id)})),
     )
         .into_response())
 }
@@ -80,20 +142,39 @@ pub async fn get(
     State(st): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Json<Value>, ApiError> {
-    let rec = st
-        .scheduler
-        .store
-        .get(&id)?
-        .ok_or_else(|| ApiError::NotFound(format!("no job with id {id}")))?;
+    let rec = blocking(&st, {
+        let id = id.clone();
+        move |s| Ok(s.store.get(&id)?)
+    })
+    .await?
+    .ok_or_else(|| ApiError::NotFound(format!("no job with id {id}")))?;
     Ok(Json(view(&rec, true)))
 }
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ListQuery {
+    /// One status or several, comma-separated.
     status: Option<String>,
+    name_prefix: Option<String>,
+    created_after: Option<String>,
+    created_before: Option<String>,
     limit: Option<usize>,
     after: Option<String>,
+}
+
+fn time_param(name: &str, v: Option<&str>) -> Result<Option<i64>, ApiError> {
+    let Some(v) = v else { return Ok(None) };
+    let t = humantime::parse_rfc3339_weak(v).map_err(|e| {
+        ApiError::BadRequest(format!(
+            "{name} must be an RFC 3339 UTC time such as 2026-01-31T12:00:00Z ({e}); got {v}"
+        ))
+    })?;
+    let ms = t
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_millis() as i64)
+        .unwrap_or(0);
+    Ok(Some(ms))
 }
 
 pub async fn list(
@@ -101,28 +182,38 @@ pub async fn list(
     q: std::result::Result<Query<ListQuery>, axum::extract::rejection::QueryRejection>,
 ) -> Result<Json<Value>, ApiError> {
     let Query(q) = q.map_err(|e| ApiError::BadRequest(e.body_text()))?;
-    let status = match q.status.as_deref() {
-        None => None,
-        Some(s) => Some(Status::parse(s).ok_or_else(|| {
+    let mut statuses = Vec::new();
+    for s in q.status.iter().flat_map(|s| s.split(',')) {
+        let s = s.trim();
+        statuses.push(Status::parse(s).ok_or_else(|| {
             ApiError::BadRequest(format!(
-                "status must be one of queued, running, succeeded, failed, canceled; got {s}"
+                "status must be one or more (comma-separated) of queued, running, succeeded, failed, canceled; got {s:?}"
             ))
-        })?),
-    };
+        })?);
+    }
     let limit = q.limit.unwrap_or(50);
     if limit == 0 || limit > 500 {
         return Err(ApiError::BadRequest(
             "limit must be between 1 and 500".into(),
         ));
     }
-    let jobs = st.scheduler.store.list(status, limit, q.after.as_deref())?;
-    let next = if jobs.len() == limit {
-        jobs.last().map(|j| j.id.clone())
+    let filter = ListFilter {
+        statuses,
+        name_prefix: q.name_prefix,
+        created_after: time_param("created_after", q.created_after.as_deref())?,
+        created_before: time_param("created_before", q.created_before.as_deref())?,
+        limit,
+        after: q.after,
+    };
+    let page = blocking(&st, move |s| Ok(s.store.list(&filter)?)).await?;
+    let next = if page.jobs.len() == limit {
+        page.jobs.last().map(|j| j.id.clone())
     } else {
         None
     };
     Ok(Json(json!({
-        "jobs": jobs.iter().map(|j| view(j, false)).collect::<Vec<_>>(),
+        "jobs": page.jobs.iter().map(|j| view(j, false)).collect::<Vec<_>>(),
+        "total": page.total,
         "next": next,
     })))
 }
@@ -131,17 +222,21 @@ pub async fn cancel(
     State(st): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
-    let status = st
-        .scheduler
-        .cancel(&id)?
-        .ok_or_else(|| ApiError::NotFound(format!("no job with id {id}")))?;
+    let status = blocking(&st, {
+        let id = id.clone();
+        move |s| Ok(s.cancel(&id)?)
+    })
+    .await?
+    .ok_or_else(|| ApiError::NotFound(format!("no job with id {id}")))?;
     let code = if status.is_terminal() && status != Status::Canceled {
         StatusCode::CONFLICT
     } else {
         StatusCode::ACCEPTED
     };
     let message = match status {
-        Status::Running => "cancel requested; the job stops within about a second",
+        Status::Running => {
+            "cancel requested; the job stops within about a second and ends canceled"
+        }
         Status::Canceled => "canceled",
         _ => "the job has already ended",
     };
@@ -150,6 +245,31 @@ pub async fn cancel(
         Json(json!({"id": id, "status": status, "message": message})),
     )
         .into_response())
+}
+
+/// `DELETE /jobs/{id}`: a finished job goes with its events and artifacts (204);
+/// a queued or running one is refused (409) until canceled.
+pub async fn delete(
+    State(st): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    let d = blocking(&st, {
+        let id = id.clone();
+        move |s| Ok(s.delete(&id)?)
+    })
+    .await?;
+    Ok(match d {
+        Deleted::Gone => StatusCode::NO_CONTENT.into_response(),
+        Deleted::NotFound => return Err(ApiError::NotFound(format!("no job with id {id}"))),
+        Deleted::NotFinished(status) => refuse(
+            StatusCode::CONFLICT,
+            "job_not_finished",
+            format!(
+                "job {id} is {}; cancel it (POST /jobs/{id}/cancel) and delete it once it has ended",
+                status.as_str()
+            ),
+        ),
+    })
 }
 
 pub async fn artifact(
@@ -165,7 +285,12 @@ pub async fn artifact(
     if !safe(&id) || !safe(&name) {
         return Err(ApiError::NotFound(format!("no artifact {name}")));
     }
-    if st.scheduler.store.get(&id)?.is_none() {
+    let known = blocking(&st, {
+        let id = id.clone();
+        move |s| Ok(s.store.get(&id)?.is_some())
+    })
+    .await?;
+    if !known {
         return Err(ApiError::NotFound(format!("no job with id {id}")));
     }
     let path = st.data_dir.join("artifacts").join(&id).join(&name);

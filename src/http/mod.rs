@@ -37,7 +37,7 @@ pub fn router(state: AppState) -> Router {
     let max_body = state.max_body;
     Router::new()
         .route("/jobs", post(jobs::create).get(jobs::list))
-        .route("/jobs/{id}", get(jobs::get))
+        .route("/jobs/{id}", get(jobs::get).delete(jobs::delete))
         .route("/jobs/{id}/events", get(sse::events))
         .route("/jobs/{id}/cancel", post(jobs::cancel))
         .route("/jobs/{id}/artifacts/{name}", get(jobs::artifact))
@@ -58,15 +58,30 @@ pub fn router(state: AppState) -> Router {
         .with_state(state)
 }
 
-async fn health(State(st): State<AppState>) -> Json<serde_json::Value> {
+async fn health(State(st): State<AppState>) -> impl IntoResponse {
     let s = &st.scheduler;
-    Json(json!({
-        "status": if s.is_shutting_down() { "shutting_down" } else { "ok" },
-        "queue_depth": s.queue_depth(),
-        "queue_capacity": s.config.queue,
-        "workers": s.config.workers,
-        "workers_busy": s.busy_workers(),
-    }))
+    let health = s.health();
+    let code = if health.is_ok() {
+        axum::http::StatusCode::OK
+    } else {
+        axum::http::StatusCode::SERVICE_UNAVAILABLE
+    };
+    let status = match &health {
+        Err(_) => "unhealthy",
+        Ok(()) if s.is_shutting_down() => "shutting_down",
+        Ok(()) => "ok",
+    };
+    (
+        code,
+        Json(json!({
+            "status": status,
+            "problem": health.err(),
+            "queue_depth": s.queue_depth(),
+            "queue_capacity": s.config.queue,
+            "workers": s.config.workers,
+            "workers_busy": s.busy_workers(),
+        })),
+    )
 }
 
 async fn metrics(State(st): State<AppState>) -> impl IntoResponse {

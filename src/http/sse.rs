@@ -1,7 +1,8 @@
 //! `GET /jobs/{id}/events`: the job's event log as server-sent events. The log
-//! after `Last-Event-ID` is replayed from the store, then live events follow from
-//! the hub; the stream ends after the job's terminal event. Subscribing before
-//! reading the log means no event falls between the two.
+//! after `Last-Event-ID` is replayed from the store in pages (each read on a
+//! blocking thread), then live events follow from the hub; the stream ends
+//! after the job's terminal status event, its last. Subscribing before reading
+//! the log means no event falls between the two.
 
 use std::convert::Infallible;
 use std::time::Duration;
@@ -13,20 +14,79 @@ use futures_util::stream::{self, Stream, StreamExt};
 use tokio_stream::wrappers::BroadcastStream;
 
 use crate::http::error::ApiError;
+use crate::http::jobs::blocking;
 use crate::http::AppState;
-use crate::service::store::EventRecord;
+use crate::service::event::EventRecord;
+use crate::service::failure;
 
-fn is_terminal(e: &EventRecord) -> bool {
-    e.kind == "result"
-        || e.kind == "error"
-        || (e.kind == "status" && e.data.contains("\"canceled\""))
-}
+/// Events read from the store per page of a replay.
+const PAGE: usize = 256;
 
 fn to_event(e: EventRecord) -> Result<Event, Infallible> {
     Ok(Event::default()
         .id(e.seq.to_string())
-        .event(e.kind)
+        .event(e.kind.as_str())
         .data(e.data))
+}
+
+/// Replay state: the last seq sent, and whether the log has ended.
+struct Replay {
+    st: AppState,
+    id: String,
+    after: u64,
+    done: bool,
+}
+
+/// The stored log after `after`, page by page; the stream yields pages and
+/// ends after the page holding the terminal event or a short page. A store
+/// error ends it with a (not stored) `error` event.
+fn replay(st: AppState, id: String, after: u64) -> impl Stream<Item = Vec<EventRecord>> {
+    stream::unfold(
+        Replay {
+            st,
+            id,
+            after,
+            done: false,
+        },
+        |mut r| async move {
+            if r.done {
+                return None;
+            }
+            let (id, after) = (r.id.clone(), r.after);
+            match blocking(&r.st, move |s| {
+                Ok(s.store.events_after(&id, after, PAGE)?)
+            })
+            .await
+            {
+                Ok(page) => {
+                    if page.len() < PAGE || page.iter().any(EventRecord::is_terminal) {
+                        r.done = true;
+                    }
+                    if let Some(last) = page.last() {
+                        r.after = last.seq;
+                    }
+                    if page.is_empty() {
+                        return None;
+                    }
+                    Some((page, r))
+                }
+                Err(_) => {
+                    r.done = true;
+                    let ev = EventRecord {
+                        seq: r.after,
+                        kind: crate::service::event::EventKind::Error,
+                        data: failure(
+                            "store",
+                            "store",
+                            "the event log cannot be read; reconnect later",
+                        )
+                        .to_string(),
+                    };
+                    Some((vec![ev], r))
+                }
+            }
+        },
+    )
 }
 
 pub async fn events(
@@ -44,31 +104,54 @@ pub async fn events(
                 ApiError::BadRequest("Last-Event-ID must be an event id (integer)".into())
             })?,
     };
-    let store = st.scheduler.store.clone();
-    if store.get(&id)?.is_none() {
+    let known = blocking(&st, {
+        let id = id.clone();
+        move |s| Ok(s.store.get(&id)?.is_some())
+    })
+    .await?;
+    if !known {
         return Err(ApiError::NotFound(format!("no job with id {id}")));
     }
     let live = st.scheduler.hub.subscribe(&id);
-    let replay = store.events_after(&id, last)?;
-    let ended = replay.iter().any(is_terminal);
-    let seen = replay.last().map(|e| e.seq).unwrap_or(last);
-    let live_stream = match (ended, live) {
-        (false, Some(rx)) => BroadcastStream::new(rx)
-            // a lagging client is cut off; it reconnects with Last-Event-ID
-            .take_while(|r| std::future::ready(r.is_ok()))
-            .filter_map(|r| std::future::ready(r.ok()))
-            .filter(move |e| std::future::ready(e.seq > seen))
-            .scan(false, |done, e| {
-                if *done {
-                    return std::future::ready(None);
-                }
-                *done = is_terminal(&e);
-                std::future::ready(Some(e))
-            })
-            .boxed(),
-        _ => stream::empty().boxed(),
-    };
-    let s = stream::iter(replay).chain(live_stream).map(to_event);
+    // replay, remembering the last seq and whether the log ended
+    let seen = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(last));
+    let ended = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let (seen2, ended2) = (seen.clone(), ended.clone());
+    let replayed = replay(st.clone(), id, last).flat_map(move |page| {
+        use std::sync::atomic::Ordering;
+        if let Some(l) = page.last() {
+            seen2.store(l.seq, Ordering::SeqCst);
+        }
+        if page
+            .iter()
+            .any(|e| e.is_terminal() || e.seq >= u64::MAX - 1)
+        {
+            ended2.store(true, Ordering::SeqCst);
+        }
+        stream::iter(page)
+    });
+    let live_stream = stream::once(async move {
+        use std::sync::atomic::Ordering;
+        let (ended, seen) = (ended.load(Ordering::SeqCst), seen.load(Ordering::SeqCst));
+        match (ended, live) {
+            (false, Some(rx)) => BroadcastStream::new(rx)
+                // a lagging client is cut off; it reconnects with Last-Event-ID
+                .take_while(|r| std::future::ready(r.is_ok()))
+                .filter_map(|r| std::future::ready(r.ok()))
+                .filter(move |e| std::future::ready(e.seq > seen))
+                .scan(false, |done, e| {
+                    if *done {
+                        return std::future::ready(None);
+                    }
+                    *done = e.is_terminal();
+                    std::future::ready(Some(e))
+                })
+                .boxed(),
+            _ => stream::empty().boxed(),
+        }
+    })
+    .flatten();
+    let s = replayed.chain(live_stream).map(to_event);
     Ok(Sse::new(s).keep_alive(
         KeepAlive::new()
             .interval(Duration::from_secs(10))

@@ -8,7 +8,7 @@ use std::sync::Mutex;
 
 use tokio::sync::broadcast;
 
-use crate::service::store::EventRecord;
+use crate::service::event::EventRecord;
 
 const CAPACITY: usize = 1024;
 

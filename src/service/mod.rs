@@ -3,10 +3,23 @@
 //! pool (`scheduler.rs`) that runs jobs through the physics library on blocking
 //! threads (`worker.rs`).
 
+pub mod event;
 pub mod hub;
 pub mod scheduler;
+pub mod stop;
 pub mod store;
 pub mod worker;
+
+/// The error body of a job the service failed (not the library):
+/// `{"error": {"code", "stage"?, "message"}}`. Codes: `internal` (a panic),
+/// `timeout`, `attempts_exhausted`, `store`.
+pub fn failure(code: &str, stage: &str, message: &str) -> serde_json::Value {
+    let mut e = serde_json::json!({"code": code, "message": message});
+    if !stage.is_empty() {
+        e["stage"] = stage.into();
+    }
+    serde_json::json!({ "error": e })
+}
 
 /// Unix milliseconds now.
 pub fn now_ms() -> i64 {

@@ -1,23 +1,28 @@
-//! The scheduler: admits jobs (validation, limits, queue bound), persists them
-//! before acknowledging, and runs them on a pool of `workers` blocking threads in
-//! submission order. Cancellation is cooperative through each job's flag;
-//! shutdown stops admission and lets running jobs finish within a grace period,
-//! after which they are interrupted and put back in the queue.
+//! The scheduler: admits jobs once (`job::admit`), persists them before
+//! acknowledging, and runs their plans on a pool of `workers` blocking threads
+//! in submission order. Every status change goes through the store's
+//! conditional updates under one lock (`running`), so a cancel cannot race a
+//! dispatch or a job's end. Each start charges an attempt before the job runs; a
+//! job that keeps taking the process down ends `attempts_exhausted` at
+//! recovery. A job past `max_job` is stopped and fails with `timeout`. Shutdown
+//! stops admission and lets running jobs finish within a grace period, after
+//! which they are interrupted and put back in the queue.
 
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Duration;
 
 use serde_json::json;
 use tokio::sync::{mpsc, Semaphore};
 
 use crate::error::{Error, Result};
-use crate::job::{self, Limits};
+use crate::job::{self, Limits, Plan};
 use crate::service::hub::Hub;
-use crate::service::now_ms;
-use crate::service::store::{JobRecord, JobStore, Status};
-use crate::service::worker::{self, Emitter, Outcome};
+use crate::service::stop::Stop;
+use crate::service::store::{Deleted, Inserted, JobRecord, JobStore, Status};
+use crate::service::worker::{self, Emitter, Outcome, Runner};
+use crate::service::{failure, now_ms};
 
 #[derive(Debug, Clone)]
 pub struct Config {
@@ -26,6 +31,38 @@ pub struct Config {
     pub workers: usize,
     pub queue: usize,
     pub limits: Limits,
+    /// Starts a job may be charged; at recovery a job that used them all (the
+    /// process died under it each time) fails with `attempts_exhausted`.
+    pub max_attempts: u32,
+    /// Wall-clock limit of one run; past it the job fails with `timeout`.
+    pub max_job: Duration,
+    /// Finished jobs older than this are pruned.
+    pub keep_finished: Option<Duration>,
+    /// At most this many finished jobs are kept (the oldest go first).
+    pub keep_max: Option<usize>,
+    /// How often retention runs (it also runs after each job).
+    pub prune_every: Duration,
+}
+
+impl Config {
+    pub fn new(
+        artifacts: std::path::PathBuf,
+        workers: usize,
+        queue: usize,
+        limits: Limits,
+    ) -> Self {
+        Config {
+            artifacts,
+            workers,
+            queue,
+            limits,
+            max_attempts: 3,
+            max_job: Duration::from_secs(3600),
+            keep_finished: None,
+            keep_max: None,
+            prune_every: Duration::from_secs(60),
+        }
+    }
 }
 
 /// Why a submission was refused.
@@ -37,50 +74,156 @@ pub enum Refusal {
     QueueFull,
     /// The server is shutting down (503).
     ShuttingDown,
+    /// The idempotency key was used before with another body (422).
+    KeyReused(String),
     /// The store failed (500).
     Store(Error),
 }
+
+/// An accepted submission.
+#[derive(Debug)]
+pub struct Submitted {
+    pub job: JobRecord,
+    /// The idempotency key was seen before: this is the first job with it.
+    pub replayed: bool,
+}
+
+type Queued = (String, Arc<Plan>);
 
 pub struct Scheduler {
     pub store: Arc<dyn JobStore>,
     pub hub: Arc<Hub>,
     pub config: Config,
-    tx: mpsc::UnboundedSender<String>,
-    rx: Mutex<Option<mpsc::UnboundedReceiver<String>>>,
+    runner: Arc<Runner>,
+    tx: mpsc::UnboundedSender<Queued>,
+    rx: Mutex<Option<mpsc::UnboundedReceiver<Queued>>>,
     queued: AtomicUsize,
     busy: AtomicUsize,
-    running: Mutex<HashMap<String, Arc<AtomicBool>>>,
+    /// Running jobs' stop flags. Held while a job is claimed, canceled or ended.
+    running: Mutex<HashMap<String, Arc<Stop>>>,
     shutdown: Arc<AtomicBool>,
+    /// The last store failure that could not be reported through a job.
+    unhealthy: Mutex<Option<String>>,
     /// Total seconds and count of finished runs, for /metrics.
     run_micros: AtomicU64,
     runs: AtomicU64,
 }
 
+/// Counts a busy worker until dropped (also when a run unwinds).
+struct Busy<'a>(&'a AtomicUsize);
+
+impl Drop for Busy<'_> {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::SeqCst);
+    }
+}
+
 impl Scheduler {
-    /// A scheduler over a store; jobs left queued or running by a previous
-    /// process are queued again, oldest first.
+    /// A scheduler running jobs through the library.
     pub fn new(store: Arc<dyn JobStore>, config: Config) -> Result<Arc<Self>> {
+        Self::with_runner(store, config, worker::library())
+    }
+
+    /// A scheduler over a store with its own runner (tests). Recovery: jobs a
+    /// previous process left running are failed with `attempts_exhausted` if
+    /// they used their attempts, else queued again (partial events dropped);
+    /// every queued job is admitted again under the current limits (one that no
+    /// longer passes ends `failed` with that error) and queued, oldest first.
+    pub fn with_runner(
+        store: Arc<dyn JobStore>,
+        config: Config,
+        runner: Arc<Runner>,
+    ) -> Result<Arc<Self>> {
         let (tx, rx) = mpsc::unbounded_channel();
-        let pending = store.recover()?;
         let s = Arc::new(Scheduler {
             store,
             hub: Arc::new(Hub::default()),
             config,
+            runner,
             tx,
             rx: Mutex::new(Some(rx)),
             queued: AtomicUsize::new(0),
             busy: AtomicUsize::new(0),
             running: Mutex::new(HashMap::new()),
             shutdown: Arc::new(AtomicBool::new(false)),
+            unhealthy: Mutex::new(None),
             run_micros: AtomicU64::new(0),
             runs: AtomicU64::new(0),
         });
-        for id in pending {
-            s.hub.open(&id);
-            s.queued.fetch_add(1, Ordering::SeqCst);
-            let _ = s.tx.send(id);
-        }
+        s.recover()?;
         Ok(s)
+    }
+
+    fn recover(&self) -> Result<()> {
+        for job in self.store.interrupted()? {
+            let em = self.emitter(&job.id);
+            if job.attempts >= self.config.max_attempts as i64 {
+                let body = failure(
+                    "attempts_exhausted",
+                    "",
+                    &format!(
+                        "the server stopped during each of the job's {} attempts (crash, out of memory or kill); it is not run again",
+                        job.attempts
+                    ),
+                );
+                tracing::warn!(job = %job.id, attempts = job.attempts, "attempts exhausted");
+                if let Outcome::StoreFailed(m) = worker::record_end(
+                    &em,
+                    Status::Running,
+                    Status::Failed,
+                    None,
+                    Some(&body.to_string()),
+                ) {
+                    return Err(Error::failed("store", m));
+                }
+            } else {
+                let ev = json!({"status": "queued", "reason": "the server stopped during the job; it runs again",
+                    "attempts": job.attempts});
+                self.requeue_interrupted(&job.id, &ev.to_string())?;
+            }
+        }
+        for (id, spec) in self.store.queued()? {
+            match job::admit(&spec, &self.config.limits) {
+                Ok(plan) => {
+                    self.hub.open(&id);
+                    self.queued.fetch_add(1, Ordering::SeqCst);
+                    let _ = self.tx.send((id, Arc::new(plan)));
+                }
+                Err(e) => {
+                    tracing::warn!(job = %id, "no longer admitted: {e}");
+                    let body = e.to_json().to_string();
+                    if let Outcome::StoreFailed(m) = worker::record_end(
+                        &self.emitter(&id),
+                        Status::Queued,
+                        Status::Failed,
+                        None,
+                        Some(&body),
+                    ) {
+                        return Err(Error::failed("store", m));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Back to queued after an interrupted run. Unlike a graceful requeue, the
+    /// attempt stays charged.
+    fn requeue_interrupted(&self, id: &str, event: &str) -> Result<()> {
+        self.store.requeue(id, event, false)?;
+        Ok(())
+    }
+
+    fn emitter<'a>(&'a self, id: &'a str) -> Emitter<'a> {
+        Emitter {
+            store: self.store.as_ref(),
+            hub: &self.hub,
+            id,
+        }
+    }
+
+    fn running(&self) -> MutexGuard<'_, HashMap<String, Arc<Stop>>> {
+        self.running.lock().unwrap_or_else(|p| p.into_inner())
     }
 
     pub fn queue_depth(&self) -> usize {
@@ -102,123 +245,245 @@ impl Scheduler {
         self.shutdown.load(Ordering::SeqCst)
     }
 
-    /// Validate, check limits and queue room, persist, enqueue. Blocking (the
-    /// store write): call from a blocking thread.
-    pub fn submit(&self, body: &str) -> std::result::Result<JobRecord, Refusal> {
+    /// Ok, or why the service is unhealthy (a store failure no job could report).
+    pub fn health(&self) -> std::result::Result<(), String> {
+        match &*self.unhealthy.lock().unwrap_or_else(|p| p.into_inner()) {
+            None => Ok(()),
+            Some(m) => Err(m.clone()),
+        }
+    }
+
+    fn store_failed(&self, what: &str, e: &str) {
+        tracing::error!("store failure ({what}): {e}");
+        *self.unhealthy.lock().unwrap_or_else(|p| p.into_inner()) =
+            Some(format!("the job store failed ({what})"));
+    }
+
+    /// Admit, check queue room, persist, enqueue. With an idempotency key, a
+    /// repeated key returns the job first stored with it (the same body is
+    /// required). Blocking (the store write): call from a blocking thread.
+    pub fn submit(&self, body: &str, key: Option<&str>) -> std::result::Result<Submitted, Refusal> {
         if self.is_shutting_down() {
             return Err(Refusal::ShuttingDown);
         }
         let plan = job::admit(body, &self.config.limits).map_err(Refusal::Job)?;
-        let job = &plan.job;
         // reserve a queue slot
         let prev = self.queued.fetch_add(1, Ordering::SeqCst);
         if prev >= self.config.queue {
             self.queued.fetch_sub(1, Ordering::SeqCst);
             return Err(Refusal::QueueFull);
         }
-        let rec = JobRecord {
-            id: uuid::Uuid::now_v7().to_string(),
-            name: job.name.clone(),
-            status: Status::Queued,
-            created_at: now_ms(),
-            started_at: None,
-            finished_at: None,
-            spec: body.to_string(),
-            stage: None,
-            fraction: 0.0,
-            result: None,
-            error: None,
-            attempts: 0,
-        };
-        if let Err(e) = self.store.insert(&rec) {
-            self.queued.fetch_sub(1, Ordering::SeqCst);
-            return Err(Refusal::Store(e));
+        let rec = JobRecord::queued(
+            uuid::Uuid::now_v7().to_string(),
+            plan.job.name.clone(),
+            body.to_string(),
+            key.map(str::to_string),
+        );
+        match self.store.insert(&rec) {
+            Err(e) => {
+                self.queued.fetch_sub(1, Ordering::SeqCst);
+                Err(Refusal::Store(e))
+            }
+            Ok(Inserted::Existing(first)) => {
+                self.queued.fetch_sub(1, Ordering::SeqCst);
+                if first.spec == body {
+                    Ok(Submitted {
+                        job: first,
+                        replayed: true,
+                    })
+                } else {
+                    Err(Refusal::KeyReused(first.id))
+                }
+            }
+            Ok(Inserted::New(ev)) => {
+                self.hub.open(&rec.id);
+                self.hub.publish(&rec.id, ev);
+                let _ = self.tx.send((rec.id.clone(), Arc::new(plan)));
+                Ok(Submitted {
+                    job: rec,
+                    replayed: false,
+                })
+            }
         }
-        self.hub.open(&rec.id);
-        Emitter {
-            store: self.store.as_ref(),
-            hub: &self.hub,
-            id: &rec.id,
-        }
-        .emit("status", json!({"status": "queued"}));
-        let _ = self.tx.send(rec.id.clone());
-        Ok(rec)
     }
 
     /// Cancel a job: a queued one ends at once, a running one within about a
-    /// second. Returns the status after the request; None for an unknown id.
+    /// second (and then surely `canceled`). Returns the status after the
+    /// request; None for an unknown id. Blocking.
     pub fn cancel(&self, id: &str) -> Result<Option<Status>> {
-        if let Some(flag) = self.running.lock().unwrap().get(id) {
-            flag.store(true, Ordering::SeqCst);
+        let running = self.running();
+        if let Some(stop) = running.get(id) {
+            stop.cancel();
             return Ok(Some(Status::Running));
         }
-        let Some(rec) = self.store.get(id)? else {
-            return Ok(None);
-        };
-        if rec.status == Status::Queued {
-            self.store
-                .finish(id, Status::Canceled, None, None, now_ms())?;
-            Emitter {
-                store: self.store.as_ref(),
-                hub: &self.hub,
-                id,
-            }
-            .emit("status", json!({"status": "canceled"}));
-            self.hub.close(id);
-            return Ok(Some(Status::Canceled));
+        let em = self.emitter(id);
+        match worker::record_end(&em, Status::Queued, Status::Canceled, None, None) {
+            Outcome::StoreFailed(m) => return Err(Error::failed("store", m)),
+            Outcome::Finished(_) | Outcome::Requeued => {}
         }
-        Ok(Some(rec.status))
+        drop(running);
+        let status = self.store.get(id)?.map(|r| r.status);
+        if status == Some(Status::Canceled) {
+            self.hub.close(id);
+        }
+        Ok(status)
+    }
+
+    /// Delete a finished job with its events and artifacts. Blocking.
+    pub fn delete(&self, id: &str) -> Result<Deleted> {
+        let d = self.store.delete(id)?;
+        if d == Deleted::Gone {
+            self.hub.close(id);
+            self.remove_artifacts(id);
+        }
+        Ok(d)
+    }
+
+    fn remove_artifacts(&self, id: &str) {
+        let dir = self.config.artifacts.join(id);
+        if let Err(e) = std::fs::remove_dir_all(&dir) {
+            if e.kind() != std::io::ErrorKind::NotFound {
+                tracing::warn!(job = id, "cannot remove artifacts: {e}");
+            }
+        }
+    }
+
+    /// Retention: prune finished jobs past `keep_finished` or beyond
+    /// `keep_max`, oldest first. Blocking. Returns how many went.
+    pub fn prune(&self) -> Result<usize> {
+        if self.config.keep_finished.is_none() && self.config.keep_max.is_none() {
+            return Ok(0);
+        }
+        let before = self
+            .config
+            .keep_finished
+            .map(|d| now_ms() - d.as_millis() as i64);
+        let ids = self.store.prune(before, self.config.keep_max)?;
+        for id in &ids {
+            self.hub.close(id);
+            self.remove_artifacts(id);
+        }
+        if !ids.is_empty() {
+            tracing::info!(jobs = ids.len(), "retention pruned finished jobs");
+        }
+        Ok(ids.len())
+    }
+
+    /// Claim a job and run it on this (blocking) thread.
+    fn execute(&self, id: &str, plan: &Plan) -> Option<(Outcome, f64)> {
+        let stop = Arc::new(Stop::default());
+        let attempt = {
+            let mut running = self.running();
+            match self.store.claim(id, now_ms()) {
+                Ok(Some(a)) => {
+                    running.insert(id.to_string(), stop.clone());
+                    a
+                }
+                // canceled while queued
+                Ok(None) => return None,
+                Err(e) => {
+                    self.store_failed("claim", &e.message());
+                    return None;
+                }
+            }
+        };
+        let t0 = std::time::Instant::now();
+        let j = worker::Job {
+            store: self.store.as_ref(),
+            hub: &self.hub,
+            runner: self.runner.as_ref(),
+            id,
+            plan,
+            attempt,
+            artifacts: &self.config.artifacts,
+            stop: &stop,
+        };
+        let end = worker::run(&j);
+        let outcome = {
+            let mut running = self.running();
+            let o = worker::finish(&j, end);
+            running.remove(id);
+            o
+        };
+        Some((outcome, t0.elapsed().as_secs_f64()))
     }
 
     /// The dispatch loop: runs until shutdown, at most `workers` jobs at a time.
     pub async fn run(self: Arc<Self>) {
-        let mut rx = self.rx.lock().unwrap().take().expect("run is called once");
+        let mut rx = self
+            .rx
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .take()
+            .expect("run is called once");
         let permits = Arc::new(Semaphore::new(self.config.workers.max(1)));
+        let pruner = tokio::spawn(self.clone().retention());
         loop {
             let permit = tokio::select! {
                 p = permits.clone().acquire_owned() => p.expect("semaphore open"),
                 _ = wait_for(&self.shutdown) => break,
             };
-            let id = tokio::select! {
-                id = rx.recv() => match id { Some(id) => id, None => break },
+            let (id, plan) = tokio::select! {
+                q = rx.recv() => match q { Some(q) => q, None => break },
                 _ = wait_for(&self.shutdown) => break,
             };
             self.queued.fetch_sub(1, Ordering::SeqCst);
-            // canceled while queued?
-            match self.store.get(&id) {
-                Ok(Some(rec)) if rec.status == Status::Queued => {}
-                _ => continue,
-            }
-            let flag = Arc::new(AtomicBool::new(false));
-            self.running
-                .lock()
-                .unwrap()
-                .insert(id.clone(), flag.clone());
             self.busy.fetch_add(1, Ordering::SeqCst);
             let me = self.clone();
-            tokio::task::spawn_blocking(move || {
+            let job_id = id.clone();
+            let mut handle = tokio::task::spawn_blocking(move || {
+                let _busy = Busy(&me.busy);
+                let _permit = permit;
                 let span = tracing::info_span!("job", id = %id);
                 let _g = span.enter();
-                tracing::info!("started");
-                let (outcome, secs) = worker::run(
-                    me.store.as_ref(),
-                    &me.hub,
-                    &id,
-                    &me.config.artifacts,
-                    &me.config.limits,
-                    &flag,
-                    &me.shutdown,
-                );
-                tracing::info!(?outcome, seconds = secs, "ended");
-                if let Outcome::Finished(_) = outcome {
-                    me.run_micros
-                        .fetch_add((secs * 1e6) as u64, Ordering::Relaxed);
-                    me.runs.fetch_add(1, Ordering::Relaxed);
+                match me.execute(&id, &plan) {
+                    None => tracing::info!("not started (no longer queued)"),
+                    Some((outcome, secs)) => {
+                        tracing::info!(?outcome, seconds = secs, "ended");
+                        if let Outcome::StoreFailed(m) = &outcome {
+                            me.store_failed("end of a job", m);
+                        }
+                        if let Outcome::Finished(_) = outcome {
+                            me.run_micros
+                                .fetch_add((secs * 1e6) as u64, Ordering::Relaxed);
+                            me.runs.fetch_add(1, Ordering::Relaxed);
+                        }
+                        if let Err(e) = me.prune() {
+                            me.store_failed("retention", &e.message());
+                        }
+                    }
                 }
-                me.running.lock().unwrap().remove(&id);
-                me.busy.fetch_sub(1, Ordering::SeqCst);
-                drop(permit);
             });
+            // the wall-clock limit
+            let me = self.clone();
+            let max = self.config.max_job;
+            tokio::spawn(async move {
+                if tokio::time::timeout(max, &mut handle).await.is_err() {
+                    if let Some(stop) = me.running().get(&job_id) {
+                        tracing::warn!(job = %job_id, "past --max-job-seconds: stopping");
+                        stop.timeout();
+                    }
+                    let _ = handle.await;
+                }
+            });
+        }
+        pruner.abort();
+    }
+
+    /// Retention on a timer.
+    async fn retention(self: Arc<Self>) {
+        if self.config.keep_finished.is_none() && self.config.keep_max.is_none() {
+            return;
+        }
+        let mut tick = tokio::time::interval(self.config.prune_every);
+        loop {
+            tick.tick().await;
+            let me = self.clone();
+            match tokio::task::spawn_blocking(move || me.prune()).await {
+                Ok(Ok(_)) => {}
+                Ok(Err(e)) => self.store_failed("retention", &e.message()),
+                Err(e) => self.store_failed("retention", &e.to_string()),
+            }
         }
     }
 
@@ -230,8 +495,8 @@ impl Scheduler {
         while self.busy_workers() > 0 && tokio::time::Instant::now() < deadline {
             tokio::time::sleep(Duration::from_millis(50)).await;
         }
-        for flag in self.running.lock().unwrap().values() {
-            flag.store(true, Ordering::SeqCst);
+        for stop in self.running().values() {
+            stop.shutdown();
         }
         let hard = tokio::time::Instant::now() + Duration::from_secs(10);
         while self.busy_workers() > 0 && tokio::time::Instant::now() < hard {

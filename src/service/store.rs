@@ -1,15 +1,19 @@
 //! The job store: jobs, their event logs and results, behind a small trait so a
 //! server-grade database can replace the embedded SQLite later. Knows nothing of
-//! physics or HTTP. All methods are short and synchronous; the SQLite store
-//! serialises them on one connection in WAL mode.
+//! physics or HTTP. All methods are short and synchronous (blocking): callers on
+//! the async runtime run them on blocking threads. Every state change is
+//! conditional on the state it leaves, so two racing changes cannot both apply.
 
 use std::path::Path;
-use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Mutex, MutexGuard};
 
+use rusqlite::types::Value;
 use rusqlite::{params, Connection, OptionalExtension};
 use serde::Serialize;
 
 use crate::error::{Error, Result};
+pub use crate::service::event::{EventKind, EventRecord};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Hash)]
 #[serde(rename_all = "snake_case")]
@@ -61,60 +65,145 @@ pub struct JobRecord {
     /// The job as submitted (JSON).
     pub spec: String,
     pub stage: Option<String>,
+    /// Fraction of the current stage done.
+    pub stage_fraction: f64,
+    /// Fraction of the whole job done, across stages.
     pub fraction: f64,
-    /// Result JSON when succeeded.
+    /// Result JSON when succeeded (not loaded by `list`).
     pub result: Option<String>,
     /// Error JSON when failed.
     pub error: Option<String>,
-    /// Times the job was started (more than 1 after a restart).
+    /// Attempts charged: each start counts before the job runs.
+    pub attempts: i64,
+    /// The client's `Idempotency-Key`, if it sent one.
+    pub idempotency_key: Option<String>,
+}
+
+impl JobRecord {
+    /// A new queued job.
+    pub fn queued(id: String, name: Option<String>, spec: String, key: Option<String>) -> Self {
+        JobRecord {
+            id,
+            name,
+            status: Status::Queued,
+            created_at: crate::service::now_ms(),
+            started_at: None,
+            finished_at: None,
+            spec,
+            stage: None,
+            stage_fraction: 0.0,
+            fraction: 0.0,
+            result: None,
+            error: None,
+            attempts: 0,
+            idempotency_key: key,
+        }
+    }
+}
+
+/// Which jobs `list` returns; every filter is optional.
+#[derive(Debug, Clone, Default)]
+pub struct ListFilter {
+    /// Any of these statuses (empty: all).
+    pub statuses: Vec<Status>,
+    pub name_prefix: Option<String>,
+    /// Created at or after (Unix ms).
+    pub created_after: Option<i64>,
+    /// Created before (Unix ms).
+    pub created_before: Option<i64>,
+    pub limit: usize,
+    /// The id of the last job of the previous page.
+    pub after: Option<String>,
+}
+
+/// A page of jobs, newest first, and the size of the whole filtered set.
+#[derive(Debug, Clone)]
+pub struct JobPage {
+    pub jobs: Vec<JobRecord>,
+    pub total: u64,
+}
+
+/// What `insert` did.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Inserted {
+    /// Stored, with its first event (`queued`).
+    New(EventRecord),
+    /// A job with the same idempotency key was already stored: that one.
+    Existing(JobRecord),
+}
+
+/// What `delete` did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Deleted {
+    Gone,
+    NotFound,
+    /// Not finished: refused.
+    NotFinished(Status),
+}
+
+/// A job left `running` by a process that stopped without finishing it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Interrupted {
+    pub id: String,
     pub attempts: i64,
 }
 
-/// One event of a job's log; `seq` increases per job.
-#[derive(Debug, Clone, PartialEq)]
-pub struct EventRecord {
-    pub seq: u64,
-    pub kind: String,
-    pub data: String,
-}
-
 pub trait JobStore: Send + Sync {
-    /// Insert a new queued job; durable when this returns.
-    fn insert(&self, job: &JobRecord) -> Result<()>;
+    /// Insert a new queued job with its `queued` status event; durable when this
+    /// returns. A job whose idempotency key is taken is not inserted.
+    fn insert(&self, job: &JobRecord) -> Result<Inserted>;
     fn get(&self, id: &str) -> Result<Option<JobRecord>>;
-    /// Newest first; `after` is the id of the last job of the previous page.
-    fn list(
-        &self,
-        status: Option<Status>,
-        limit: usize,
-        after: Option<&str>,
-    ) -> Result<Vec<JobRecord>>;
-    /// Mark running (sets started_at, counts the attempt).
-    fn start(&self, id: &str, now: i64) -> Result<()>;
-    fn progress(&self, id: &str, stage: &str, fraction: f64) -> Result<()>;
-    /// Final status with result or error.
+    /// Newest first, without results.
+    fn list(&self, filter: &ListFilter) -> Result<JobPage>;
+    /// `queued -> running` if still queued: charges the attempt (durably) and
+    /// returns its number; None if the job is no longer queued.
+    fn claim(&self, id: &str, now: i64) -> Result<Option<i64>>;
+    fn progress(&self, id: &str, stage: &str, stage_fraction: f64, fraction: f64) -> Result<()>;
+    /// `from -> to` (a terminal status) if the job is still `from`, with its
+    /// result or error, appending `events` (ending with the terminal status
+    /// event) in the same transaction. Returns the stored events, or None if the
+    /// job was not `from` (nothing changed).
+    #[allow(clippy::too_many_arguments)]
     fn finish(
         &self,
         id: &str,
-        status: Status,
+        from: Status,
+        to: Status,
         result: Option<&str>,
         error: Option<&str>,
         now: i64,
-    ) -> Result<()>;
-    /// Back to queued (graceful shutdown of a running job).
-    fn requeue(&self, id: &str) -> Result<()>;
+        events: &[(EventKind, String)],
+    ) -> Result<Option<Vec<EventRecord>>>;
+    /// `running -> queued`: the attempt's partial events are dropped, and
+    /// `event` (a `queued` status) appended. A graceful shutdown refunds the
+    /// attempt (`refund`); recovery after a crash keeps it charged.
+    fn requeue(&self, id: &str, event: &str, refund: bool) -> Result<Option<EventRecord>>;
     /// Append to the job's event log; returns the event's seq.
-    fn append_event(&self, id: &str, kind: &str, data: &str) -> Result<u64>;
-    fn events_after(&self, id: &str, after: u64) -> Result<Vec<EventRecord>>;
-    /// After a restart: jobs left running go back to queued (their partial events
-    /// dropped); returns every queued id, oldest first.
-    fn recover(&self) -> Result<Vec<String>>;
+    fn append_event(&self, id: &str, kind: EventKind, data: &str) -> Result<u64>;
+    /// At most `limit` events after `after`, in order.
+    fn events_after(&self, id: &str, after: u64, limit: usize) -> Result<Vec<EventRecord>>;
+    /// Jobs left running by a previous process.
+    fn interrupted(&self) -> Result<Vec<Interrupted>>;
+    /// Queued jobs (id, spec), oldest first.
+    fn queued(&self) -> Result<Vec<(String, String)>>;
+    /// Remove a finished job and its events.
+    fn delete(&self, id: &str) -> Result<Deleted>;
+    /// Remove finished jobs that finished before `finished_before` or beyond the
+    /// newest `keep_max`; returns their ids.
+    fn prune(&self, finished_before: Option<i64>, keep_max: Option<usize>) -> Result<Vec<String>>;
     fn count_by_status(&self) -> Result<Vec<(Status, u64)>>;
 }
 
+/// SQLite in WAL mode: one writer connection, and a few reader connections so
+/// reads (SSE replay, lists) run beside writes. Every call is blocking: call it
+/// from a blocking thread, never from the async runtime.
 pub struct SqliteStore {
-    conn: Mutex<Connection>,
+    writer: Mutex<Connection>,
+    readers: Vec<Mutex<Connection>>,
+    next_reader: AtomicUsize,
 }
+
+const READERS: usize = 4;
 
 fn db(e: rusqlite::Error) -> Error {
     Error::failed("store", format!("database error: {e}"))
@@ -150,6 +239,17 @@ CREATE TABLE IF NOT EXISTS events (
 );
 ";
 
+/// Columns added after the first release, for stores made by older versions.
+const ADDED_COLUMNS: [(&str, &str); 2] = [
+    ("stage_fraction", "REAL NOT NULL DEFAULT 0"),
+    ("idempotency_key", "TEXT"),
+];
+
+const INDEXES: &str = "
+CREATE UNIQUE INDEX IF NOT EXISTS jobs_by_key ON jobs (idempotency_key) WHERE idempotency_key IS NOT NULL;
+CREATE INDEX IF NOT EXISTS jobs_by_finish ON jobs (finished_at) WHERE finished_at IS NOT NULL;
+";
+
 impl SqliteStore {
     pub fn open(path: &Path) -> Result<Self> {
         if let Some(dir) = path.parent() {
@@ -159,18 +259,60 @@ impl SqliteStore {
         }
         let conn = Connection::open(path).map_err(db)?;
         conn.execute_batch(SCHEMA).map_err(db)?;
+        for (name, decl) in ADDED_COLUMNS {
+            let has: bool = conn
+                .query_row(
+                    "SELECT COUNT(*) FROM pragma_table_info('jobs') WHERE name = ?1",
+                    [name],
+                    |r| r.get::<_, i64>(0),
+                )
+                .map_err(db)?
+                > 0;
+            if !has {
+                conn.execute_batch(&format!("ALTER TABLE jobs ADD COLUMN {name} {decl}"))
+                    .map_err(db)?;
+            }
+        }
+        conn.execute_batch(INDEXES).map_err(db)?;
+        let mut readers = Vec::with_capacity(READERS);
+        for _ in 0..READERS {
+            let r = Connection::open_with_flags(
+                path,
+                rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY
+                    | rusqlite::OpenFlags::SQLITE_OPEN_NO_MUTEX,
+            )
+            .map_err(db)?;
+            r.execute_batch("PRAGMA busy_timeout = 5000;").map_err(db)?;
+            readers.push(Mutex::new(r));
+        }
         Ok(SqliteStore {
-            conn: Mutex::new(conn),
+            writer: Mutex::new(conn),
+            readers,
+            next_reader: AtomicUsize::new(0),
         })
     }
 
-    fn conn(&self) -> std::sync::MutexGuard<'_, Connection> {
-        self.conn.lock().unwrap_or_else(|p| p.into_inner())
+    fn writer(&self) -> MutexGuard<'_, Connection> {
+        self.writer.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// A free reader connection, or wait for the next one in turn.
+    fn reader(&self) -> MutexGuard<'_, Connection> {
+        for r in &self.readers {
+            if let Ok(g) = r.try_lock() {
+                return g;
+            }
+        }
+        let i = self.next_reader.fetch_add(1, Ordering::Relaxed) % self.readers.len();
+        self.readers[i].lock().unwrap_or_else(|p| p.into_inner())
     }
 }
 
-const COLUMNS: &str =
-    "id, name, status, created_at, started_at, finished_at, spec, stage, fraction, result, error, attempts";
+const COLUMNS: &str = "id, name, status, created_at, started_at, finished_at, spec, stage, fraction, result, error, attempts, stage_fraction, idempotency_key";
+/// The same without the result, for lists.
+const LIST_COLUMNS: &str = "id, name, status, created_at, started_at, finished_at, spec, stage, fraction, NULL, error, attempts, stage_fraction, idempotency_key";
+
+const TERMINAL: &str = "('succeeded', 'failed', 'canceled')";
 
 fn row_to_job(r: &rusqlite::Row) -> rusqlite::Result<JobRecord> {
     let status: String = r.get(2)?;
@@ -187,39 +329,121 @@ fn row_to_job(r: &rusqlite::Row) -> rusqlite::Result<JobRecord> {
         result: r.get(9)?,
         error: r.get(10)?,
         attempts: r.get(11)?,
+        stage_fraction: r.get(12)?,
+        idempotency_key: r.get(13)?,
     })
 }
 
+fn get_in(conn: &Connection, id: &str) -> Result<Option<JobRecord>> {
+    conn.query_row(
+        &format!("SELECT {COLUMNS} FROM jobs WHERE id = ?1"),
+        [id],
+        row_to_job,
+    )
+    .optional()
+    .map_err(db)
+}
+
+fn append_in(tx: &Connection, id: &str, kind: EventKind, data: &str) -> Result<u64> {
+    let seq: i64 = tx
+        .query_row(
+            "UPDATE jobs SET next_seq = next_seq + 1 WHERE id = ?1 RETURNING next_seq - 1",
+            [id],
+            |r| r.get(0),
+        )
+        .map_err(db)?;
+    tx.execute(
+        "INSERT INTO events (job_id, seq, kind, data) VALUES (?1, ?2, ?3, ?4)",
+        params![id, seq, kind.as_str(), data],
+    )
+    .map_err(db)?;
+    Ok(seq as u64)
+}
+
+fn delete_in(tx: &Connection, id: &str) -> Result<()> {
+    tx.execute("DELETE FROM events WHERE job_id = ?1", [id])
+        .map_err(db)?;
+    tx.execute("DELETE FROM jobs WHERE id = ?1", [id])
+        .map_err(db)?;
+    Ok(())
+}
+
+/// The WHERE clause of a filter (without the page cursor) and its arguments.
+fn filter_sql(f: &ListFilter) -> (String, Vec<Value>) {
+    let mut sql = String::from(" WHERE 1 = 1");
+    let mut args: Vec<Value> = Vec::new();
+    if !f.statuses.is_empty() {
+        let marks = vec!["?"; f.statuses.len()].join(", ");
+        sql.push_str(&format!(" AND status IN ({marks})"));
+        args.extend(
+            f.statuses
+                .iter()
+                .map(|s| Value::from(s.as_str().to_string())),
+        );
+    }
+    if let Some(p) = &f.name_prefix {
+        sql.push_str(" AND substr(name, 1, length(?)) = ?");
+        args.push(p.clone().into());
+        args.push(p.clone().into());
+    }
+    if let Some(t) = f.created_after {
+        sql.push_str(" AND created_at >= ?");
+        args.push(t.into());
+    }
+    if let Some(t) = f.created_before {
+        sql.push_str(" AND created_at < ?");
+        args.push(t.into());
+    }
+    (sql, args)
+}
+
 impl JobStore for SqliteStore {
-    fn insert(&self, j: &JobRecord) -> Result<()> {
-        self.conn()
-            .execute(
-                "INSERT INTO jobs (id, name, status, created_at, spec) VALUES (?1, ?2, ?3, ?4, ?5)",
-                params![j.id, j.name, j.status.as_str(), j.created_at, j.spec],
-            )
-            .map_err(db)?;
-        Ok(())
+    fn insert(&self, j: &JobRecord) -> Result<Inserted> {
+        let mut conn = self.writer();
+        let tx = conn.transaction().map_err(db)?;
+        if let Some(key) = &j.idempotency_key {
+            let existing = tx
+                .query_row(
+                    &format!("SELECT {COLUMNS} FROM jobs WHERE idempotency_key = ?1"),
+                    [key],
+                    row_to_job,
+                )
+                .optional()
+                .map_err(db)?;
+            if let Some(e) = existing {
+                return Ok(Inserted::Existing(e));
+            }
+        }
+        tx.execute(
+            "INSERT INTO jobs (id, name, status, created_at, spec, idempotency_key) VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+            params![j.id, j.name, j.status.as_str(), j.created_at, j.spec, j.idempotency_key],
+        )
+        .map_err(db)?;
+        let data = r#"{"status":"queued"}"#;
+        let seq = append_in(&tx, &j.id, EventKind::Status, data)?;
+        tx.commit().map_err(db)?;
+        Ok(Inserted::New(EventRecord {
+            seq,
+            kind: EventKind::Status,
+            data: data.into(),
+        }))
     }
 
     fn get(&self, id: &str) -> Result<Option<JobRecord>> {
-        self.conn()
-            .query_row(
-                &format!("SELECT {COLUMNS} FROM jobs WHERE id = ?1"),
-                [id],
-                row_to_job,
-            )
-            .optional()
-            .map_err(db)
+        get_in(&self.reader(), id)
     }
 
-    fn list(
-        &self,
-        status: Option<Status>,
-        limit: usize,
-        after: Option<&str>,
-    ) -> Result<Vec<JobRecord>> {
-        let conn = self.conn();
-        let cursor: Option<(i64, String)> = match after {
+    fn list(&self, f: &ListFilter) -> Result<JobPage> {
+        let conn = self.reader();
+        let (wh, args) = filter_sql(f);
+        let total: i64 = conn
+            .query_row(
+                &format!("SELECT COUNT(*) FROM jobs{wh}"),
+                rusqlite::params_from_iter(args.iter()),
+                |r| r.get(0),
+            )
+            .map_err(db)?;
+        let cursor: Option<(i64, String)> = match &f.after {
             Some(a) => conn
                 .query_row("SELECT created_at, id FROM jobs WHERE id = ?1", [a], |r| {
                     Ok((r.get(0)?, r.get(1)?))
@@ -228,12 +452,8 @@ impl JobStore for SqliteStore {
                 .map_err(db)?,
             None => None,
         };
-        let mut sql = format!("SELECT {COLUMNS} FROM jobs WHERE 1 = 1");
-        let mut args: Vec<rusqlite::types::Value> = Vec::new();
-        if let Some(s) = status {
-            sql.push_str(" AND status = ?");
-            args.push(s.as_str().to_string().into());
-        }
+        let mut sql = format!("SELECT {LIST_COLUMNS} FROM jobs{wh}");
+        let mut args = args;
         if let Some((t, id)) = cursor {
             sql.push_str(" AND (created_at < ? OR (created_at = ? AND id < ?))");
             args.push(t.into());
@@ -241,31 +461,35 @@ impl JobStore for SqliteStore {
             args.push(id.into());
         }
         sql.push_str(" ORDER BY created_at DESC, id DESC LIMIT ?");
-        args.push((limit as i64).into());
+        args.push((f.limit as i64).into());
         let mut stmt = conn.prepare(&sql).map_err(db)?;
-        let rows = stmt
+        let jobs = stmt
             .query_map(rusqlite::params_from_iter(args), row_to_job)
             .map_err(db)?
             .collect::<rusqlite::Result<Vec<_>>>()
             .map_err(db)?;
-        Ok(rows)
+        Ok(JobPage {
+            jobs,
+            total: total as u64,
+        })
     }
 
-    fn start(&self, id: &str, now: i64) -> Result<()> {
-        self.conn()
-            .execute(
-                "UPDATE jobs SET status = 'running', started_at = ?2, attempts = attempts + 1, stage = NULL, fraction = 0 WHERE id = ?1",
+    fn claim(&self, id: &str, now: i64) -> Result<Option<i64>> {
+        self.writer()
+            .query_row(
+                "UPDATE jobs SET status = 'running', started_at = ?2, attempts = attempts + 1, stage = NULL, stage_fraction = 0, fraction = 0 WHERE id = ?1 AND status = 'queued' RETURNING attempts",
                 params![id, now],
+                |r| r.get(0),
             )
-            .map_err(db)?;
-        Ok(())
+            .optional()
+            .map_err(db)
     }
 
-    fn progress(&self, id: &str, stage: &str, fraction: f64) -> Result<()> {
-        self.conn()
+    fn progress(&self, id: &str, stage: &str, stage_fraction: f64, fraction: f64) -> Result<()> {
+        self.writer()
             .execute(
-                "UPDATE jobs SET stage = ?2, fraction = ?3 WHERE id = ?1",
-                params![id, stage, fraction],
+                "UPDATE jobs SET stage = ?2, stage_fraction = ?3, fraction = ?4 WHERE id = ?1",
+                params![id, stage, stage_fraction, fraction],
             )
             .map_err(db)?;
         Ok(())
@@ -274,62 +498,112 @@ impl JobStore for SqliteStore {
     fn finish(
         &self,
         id: &str,
-        status: Status,
+        from: Status,
+        to: Status,
         result: Option<&str>,
         error: Option<&str>,
         now: i64,
-    ) -> Result<()> {
-        self.conn()
-            .execute(
-                "UPDATE jobs SET status = ?2, result = ?3, error = ?4, finished_at = ?5 WHERE id = ?1",
-                params![id, status.as_str(), result, error, now],
-            )
-            .map_err(db)?;
-        Ok(())
-    }
-
-    fn requeue(&self, id: &str) -> Result<()> {
-        self.conn()
-            .execute(
-                "UPDATE jobs SET status = 'queued', started_at = NULL, stage = NULL, fraction = 0 WHERE id = ?1",
-                [id],
-            )
-            .map_err(db)?;
-        Ok(())
-    }
-
-    fn append_event(&self, id: &str, kind: &str, data: &str) -> Result<u64> {
-        let mut conn = self.conn();
+        events: &[(EventKind, String)],
+    ) -> Result<Option<Vec<EventRecord>>> {
+        debug_assert!(to.is_terminal());
+        let mut conn = self.writer();
         let tx = conn.transaction().map_err(db)?;
-        let seq: i64 = tx
-            .query_row(
-                "UPDATE jobs SET next_seq = next_seq + 1 WHERE id = ?1 RETURNING next_seq - 1",
-                [id],
-                |r| r.get(0),
+        let changed = tx
+            .execute(
+                "UPDATE jobs SET status = ?3, result = ?4, error = ?5, finished_at = ?6 WHERE id = ?1 AND status = ?2",
+                params![id, from.as_str(), to.as_str(), result, error, now],
             )
             .map_err(db)?;
+        if changed == 0 {
+            return Ok(None);
+        }
+        let mut out = Vec::with_capacity(events.len());
+        for (kind, data) in events {
+            let seq = append_in(&tx, id, *kind, data)?;
+            out.push(EventRecord {
+                seq,
+                kind: *kind,
+                data: data.clone(),
+            });
+        }
+        tx.commit().map_err(db)?;
+        Ok(Some(out))
+    }
+
+    fn requeue(&self, id: &str, event: &str, refund: bool) -> Result<Option<EventRecord>> {
+        let mut conn = self.writer();
+        let tx = conn.transaction().map_err(db)?;
+        let changed = tx
+            .execute(
+                "UPDATE jobs SET status = 'queued', started_at = NULL, stage = NULL, stage_fraction = 0, fraction = 0, attempts = max(attempts - ?2, 0) WHERE id = ?1 AND status = 'running'",
+                params![id, refund as i64],
+            )
+            .map_err(db)?;
+        if changed == 0 {
+            return Ok(None);
+        }
         tx.execute(
-            "INSERT INTO events (job_id, seq, kind, data) VALUES (?1, ?2, ?3, ?4)",
-            params![id, seq, kind, data],
+            "DELETE FROM events WHERE job_id = ?1 AND kind != 'status'",
+            [id],
         )
         .map_err(db)?;
+        let seq = append_in(&tx, id, EventKind::Status, event)?;
         tx.commit().map_err(db)?;
-        Ok(seq as u64)
+        Ok(Some(EventRecord {
+            seq,
+            kind: EventKind::Status,
+            data: event.into(),
+        }))
     }
 
-    fn events_after(&self, id: &str, after: u64) -> Result<Vec<EventRecord>> {
-        let conn = self.conn();
+    fn append_event(&self, id: &str, kind: EventKind, data: &str) -> Result<u64> {
+        let mut conn = self.writer();
+        let tx = conn.transaction().map_err(db)?;
+        let seq = append_in(&tx, id, kind, data)?;
+        tx.commit().map_err(db)?;
+        Ok(seq)
+    }
+
+    fn events_after(&self, id: &str, after: u64, limit: usize) -> Result<Vec<EventRecord>> {
+        let conn = self.reader();
         let mut stmt = conn
             .prepare_cached(
-                "SELECT seq, kind, data FROM events WHERE job_id = ?1 AND seq > ?2 ORDER BY seq",
+                "SELECT seq, kind, data FROM events WHERE job_id = ?1 AND seq > ?2 ORDER BY seq LIMIT ?3",
             )
             .map_err(db)?;
         let rows = stmt
-            .query_map(params![id, after as i64], |r| {
+            .query_map(params![id, after as i64, limit as i64], |r| {
+                Ok((r.get::<_, i64>(0)?, r.get::<_, String>(1)?, r.get(2)?))
+            })
+            .map_err(db)?
+            .collect::<rusqlite::Result<Vec<_>>>()
+            .map_err(db)?;
+        rows.into_iter()
+            .map(|(seq, kind, data)| {
+                let kind = EventKind::parse(&kind).ok_or_else(|| {
+                    Error::failed("store", format!("unknown event kind {kind:?}"))
+                })?;
                 Ok(EventRecord {
-                    seq: r.get::<_, i64>(0)? as u64,
-                    kind: r.get(1)?,
-                    data: r.get(2)?,
+                    seq: seq as u64,
+                    kind,
+                    data,
+                })
+            })
+            .collect()
+    }
+
+    fn interrupted(&self) -> Result<Vec<Interrupted>> {
+        let conn = self.writer();
+        let mut stmt = conn
+            .prepare(
+                "SELECT id, attempts FROM jobs WHERE status = 'running' ORDER BY created_at, id",
+            )
+            .map_err(db)?;
+        let rows = stmt
+            .query_map([], |r| {
+                Ok(Interrupted {
+                    id: r.get(0)?,
+                    attempts: r.get(1)?,
                 })
             })
             .map_err(db)?
@@ -338,38 +612,82 @@ impl JobStore for SqliteStore {
         Ok(rows)
     }
 
-    fn recover(&self) -> Result<Vec<String>> {
-        let mut conn = self.conn();
+    fn queued(&self) -> Result<Vec<(String, String)>> {
+        let conn = self.writer();
+        let mut stmt = conn
+            .prepare("SELECT id, spec FROM jobs WHERE status = 'queued' ORDER BY created_at, id")
+            .map_err(db)?;
+        let rows = stmt
+            .query_map([], |r| Ok((r.get(0)?, r.get(1)?)))
+            .map_err(db)?
+            .collect::<rusqlite::Result<Vec<_>>>()
+            .map_err(db)?;
+        Ok(rows)
+    }
+
+    fn delete(&self, id: &str) -> Result<Deleted> {
+        let mut conn = self.writer();
         let tx = conn.transaction().map_err(db)?;
-        // the interrupted attempt's progress and partial scenes go; its status
-        // events stay, so the log tells what happened
-        tx.execute(
-            "DELETE FROM events WHERE kind != 'status' AND job_id IN (SELECT id FROM jobs WHERE status = 'running')",
-            [],
-        )
-        .map_err(db)?;
-        tx.execute(
-            "UPDATE jobs SET status = 'queued', started_at = NULL, stage = NULL, fraction = 0 WHERE status = 'running'",
-            [],
-        )
-        .map_err(db)?;
-        let ids = {
+        let status: Option<String> = tx
+            .query_row("SELECT status FROM jobs WHERE id = ?1", [id], |r| r.get(0))
+            .optional()
+            .map_err(db)?;
+        let Some(status) = status else {
+            return Ok(Deleted::NotFound);
+        };
+        let status = Status::parse(&status).unwrap_or(Status::Failed);
+        if !status.is_terminal() {
+            return Ok(Deleted::NotFinished(status));
+        }
+        delete_in(&tx, id)?;
+        tx.commit().map_err(db)?;
+        Ok(Deleted::Gone)
+    }
+
+    fn prune(&self, finished_before: Option<i64>, keep_max: Option<usize>) -> Result<Vec<String>> {
+        let mut conn = self.writer();
+        let tx = conn.transaction().map_err(db)?;
+        let mut ids: Vec<String> = Vec::new();
+        if let Some(t) = finished_before {
             let mut stmt = tx
-                .prepare("SELECT id FROM jobs WHERE status = 'queued' ORDER BY created_at, id")
+                .prepare(&format!(
+                    "SELECT id FROM jobs WHERE status IN {TERMINAL} AND finished_at < ?1 ORDER BY finished_at, id"
+                ))
                 .map_err(db)?;
-            let ids = stmt
-                .query_map([], |r| r.get::<_, String>(0))
+            ids.extend(
+                stmt.query_map([t], |r| r.get::<_, String>(0))
+                    .map_err(db)?
+                    .collect::<rusqlite::Result<Vec<_>>>()
+                    .map_err(db)?,
+            );
+        }
+        if let Some(keep) = keep_max {
+            let mut stmt = tx
+                .prepare(&format!(
+                    "SELECT id FROM jobs WHERE status IN {TERMINAL} ORDER BY finished_at DESC, id DESC LIMIT -1 OFFSET ?1"
+                ))
+                .map_err(db)?;
+            let mut older = stmt
+                .query_map([keep as i64], |r| r.get::<_, String>(0))
                 .map_err(db)?
                 .collect::<rusqlite::Result<Vec<_>>>()
                 .map_err(db)?;
-            ids
-        };
+            older.reverse();
+            for id in older {
+                if !ids.contains(&id) {
+                    ids.push(id);
+                }
+            }
+        }
+        for id in &ids {
+            delete_in(&tx, id)?;
+        }
         tx.commit().map_err(db)?;
         Ok(ids)
     }
 
     fn count_by_status(&self) -> Result<Vec<(Status, u64)>> {
-        let conn = self.conn();
+        let conn = self.reader();
         let mut stmt = conn
             .prepare_cached("SELECT status, COUNT(*) FROM jobs GROUP BY status")
             .map_err(db)?;
@@ -397,58 +715,188 @@ impl JobStore for SqliteStore {
 mod tests {
     use super::*;
 
-    fn job(id: &str, t: i64) -> JobRecord {
+    fn job(id: &str, t: i64, name: &str) -> JobRecord {
         JobRecord {
-            id: id.into(),
-            name: Some("x".into()),
-            status: Status::Queued,
             created_at: t,
-            started_at: None,
-            finished_at: None,
-            spec: "{}".into(),
-            stage: None,
-            fraction: 0.0,
-            result: None,
-            error: None,
-            attempts: 0,
+            ..JobRecord::queued(id.into(), Some(name.into()), "{}".into(), None)
         }
     }
 
-    #[test]
-    fn lifecycle_pagination_events_and_recovery() {
-        let dir = std::env::temp_dir().join(format!("msm-store-{}", std::process::id()));
+    fn ids(p: &JobPage) -> Vec<&str> {
+        p.jobs.iter().map(|j| j.id.as_str()).collect()
+    }
+
+    fn open(name: &str) -> (std::path::PathBuf, SqliteStore) {
+        let dir = std::env::temp_dir().join(format!("msm-store-{name}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         let s = SqliteStore::open(&dir.join("msm.db")).unwrap();
+        (dir, s)
+    }
+
+    fn status_event(s: &str) -> Vec<(EventKind, String)> {
+        vec![(EventKind::Status, format!(r#"{{"status":"{s}"}}"#))]
+    }
+
+    #[test]
+    fn conditional_changes_pagination_filters_and_recovery() {
+        let (dir, s) = open("life");
         for (i, id) in ["a", "b", "c"].iter().enumerate() {
-            s.insert(&job(id, i as i64)).unwrap();
+            assert!(matches!(
+                s.insert(&job(id, i as i64, if i == 0 { "x-first" } else { "y" }))
+                    .unwrap(),
+                Inserted::New(EventRecord { seq: 1, .. })
+            ));
         }
-        let page = s.list(None, 2, None).unwrap();
+        let f = |statuses: Vec<Status>, limit, after: Option<&str>| ListFilter {
+            statuses,
+            limit,
+            after: after.map(str::to_string),
+            ..Default::default()
+        };
+        let page = s.list(&f(vec![], 2, None)).unwrap();
+        assert_eq!((ids(&page), page.total), (vec!["c", "b"], 3));
+        let page = s.list(&f(vec![], 2, Some("b"))).unwrap();
+        assert_eq!((ids(&page), page.total), (vec!["a"], 3));
+        // claim only from queued, once
+        assert_eq!(s.claim("b", 10).unwrap(), Some(1));
+        assert_eq!(s.claim("b", 10).unwrap(), None);
+        assert_eq!(s.append_event("b", EventKind::Progress, "{}").unwrap(), 2);
+        assert_eq!(s.events_after("b", 0, 1).unwrap().len(), 1);
+        assert_eq!(s.events_after("b", 1, 10).unwrap().len(), 1);
+        let running = s.list(&f(vec![Status::Running], 10, None)).unwrap();
+        assert_eq!(ids(&running), ["b"]);
+        // finish only from the stated status; its events in the same transaction
         assert_eq!(
-            page.iter().map(|j| j.id.as_str()).collect::<Vec<_>>(),
-            ["c", "b"]
+            s.finish(
+                "c",
+                Status::Running,
+                Status::Canceled,
+                None,
+                None,
+                11,
+                &status_event("canceled")
+            )
+            .unwrap(),
+            None
         );
-        let page = s.list(None, 2, Some("b")).unwrap();
-        assert_eq!(
-            page.iter().map(|j| j.id.as_str()).collect::<Vec<_>>(),
-            ["a"]
-        );
-        s.start("b", 10).unwrap();
-        assert_eq!(s.append_event("b", "status", "{}").unwrap(), 1);
-        assert_eq!(s.append_event("b", "progress", "{}").unwrap(), 2);
-        assert_eq!(s.events_after("b", 1).unwrap().len(), 1);
-        assert_eq!(s.list(Some(Status::Running), 10, None).unwrap()[0].id, "b");
-        s.finish("c", Status::Succeeded, Some("{\"r\":1}"), None, 11)
+        let evs = s
+            .finish(
+                "c",
+                Status::Queued,
+                Status::Succeeded,
+                Some("{\"r\":1}"),
+                None,
+                11,
+                &status_event("succeeded"),
+            )
+            .unwrap()
             .unwrap();
-        // restart: b (running) is queued again, its progress dropped, seq goes on
+        assert!(evs[0].is_terminal() && evs[0].seq == 2);
+        assert_eq!(s.claim("c", 12).unwrap(), None);
+        // filters: several statuses, name prefix, creation time; results not listed
+        let both = s
+            .list(&f(vec![Status::Queued, Status::Succeeded], 10, None))
+            .unwrap();
+        assert_eq!((ids(&both), both.total), (vec!["c", "a"], 2));
+        assert!(both.jobs[0].result.is_none());
+        let named = s
+            .list(&ListFilter {
+                name_prefix: Some("x-".into()),
+                limit: 10,
+                ..Default::default()
+            })
+            .unwrap();
+        assert_eq!(ids(&named), ["a"]);
+        let timed = s
+            .list(&ListFilter {
+                created_after: Some(1),
+                created_before: Some(2),
+                limit: 10,
+                ..Default::default()
+            })
+            .unwrap();
+        assert_eq!((ids(&timed), timed.total), (vec!["b"], 1));
+        // delete: only finished
+        assert_eq!(
+            s.delete("b").unwrap(),
+            Deleted::NotFinished(Status::Running)
+        );
+        assert_eq!(s.delete("zz").unwrap(), Deleted::NotFound);
+        // restart: b was running; requeue keeps the attempt, drops progress
         drop(s);
         let s = SqliteStore::open(&dir.join("msm.db")).unwrap();
-        assert_eq!(s.recover().unwrap(), vec!["a".to_string(), "b".to_string()]);
-        assert_eq!(s.events_after("b", 0).unwrap().len(), 1);
-        assert_eq!(s.append_event("b", "status", "{}").unwrap(), 3);
-        let b = s.get("b").unwrap().unwrap();
-        assert_eq!((b.status, b.attempts), (Status::Queued, 1));
+        assert_eq!(
+            s.interrupted().unwrap(),
+            vec![Interrupted {
+                id: "b".into(),
+                attempts: 1
+            }]
+        );
+        let ev = s
+            .requeue("b", r#"{"status":"queued"}"#, false)
+            .unwrap()
+            .unwrap();
+        assert_eq!(ev.seq, 3);
+        assert_eq!(s.events_after("b", 0, 10).unwrap().len(), 2);
+        assert_eq!(s.get("b").unwrap().unwrap().attempts, 1);
+        assert_eq!(
+            s.queued()
+                .unwrap()
+                .iter()
+                .map(|q| q.0.as_str())
+                .collect::<Vec<_>>(),
+            ["a", "b"]
+        );
+        // a graceful requeue refunds the attempt
+        s.claim("b", 13).unwrap();
+        s.requeue("b", r#"{"status":"queued"}"#, true).unwrap();
+        assert_eq!(s.get("b").unwrap().unwrap().attempts, 1);
+        assert_eq!(s.delete("c").unwrap(), Deleted::Gone);
+        assert_eq!(s.get("c").unwrap(), None);
+        assert!(s.events_after("c", 0, 10).unwrap().is_empty());
         let counts = s.count_by_status().unwrap();
-        assert!(counts.contains(&(Status::Succeeded, 1)) && counts.contains(&(Status::Queued, 2)));
+        assert!(counts.contains(&(Status::Queued, 2)));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn idempotency_keys_and_retention() {
+        let (dir, s) = open("keep");
+        let mut first = job("k1", 1, "n");
+        first.idempotency_key = Some("key".into());
+        assert!(matches!(s.insert(&first).unwrap(), Inserted::New(_)));
+        let mut again = job("k2", 2, "n");
+        again.idempotency_key = Some("key".into());
+        match s.insert(&again).unwrap() {
+            Inserted::Existing(j) => assert_eq!(j.id, "k1"),
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(s.get("k2").unwrap(), None);
+        // five finished at times 10..14, one still queued
+        for i in 0..5 {
+            let id = format!("f{i}");
+            s.insert(&job(&id, 10 + i, "f")).unwrap();
+            s.finish(
+                &id,
+                Status::Queued,
+                Status::Canceled,
+                None,
+                None,
+                10 + i,
+                &status_event("canceled"),
+            )
+            .unwrap();
+        }
+        assert!(s.prune(None, None).unwrap().is_empty());
+        assert_eq!(s.prune(Some(11), None).unwrap(), ["f0"]);
+        assert_eq!(s.prune(None, Some(2)).unwrap(), ["f1", "f2"]);
+        let left = s
+            .list(&ListFilter {
+                limit: 10,
+                ..Default::default()
+            })
+            .unwrap();
+        assert_eq!(ids(&left), ["f4", "f3", "k1"]);
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -1,26 +1,48 @@
-//! Running one job: the bridge from the library's progress callback and scene
-//! results to the store's event log and the hub. Runs on a blocking thread.
+//! Running one admitted job: the bridge from the library's progress callback and
+//! scene results to the store's event log and the hub. Runs on a blocking
+//! thread. The run itself is a [`Runner`] (the library's `job::run` in service,
+//! anything in tests) called inside `catch_unwind`: a panic becomes a `failed`
+//! job with code `internal` and the stage it was in.
 
-use std::sync::atomic::AtomicBool;
-use std::sync::Arc;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::Path;
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
 
-use serde_json::json;
+use serde_json::{json, Value};
 
 use crate::control::{Control, Progress};
-use crate::error::Error;
-use crate::job::{self, Limits};
+use crate::error::{Error, Result};
+use crate::job::{self, JobResult, Plan};
+use crate::scenes::SceneResult;
+use crate::service::event::{EventKind, EventRecord};
 use crate::service::hub::Hub;
-use crate::service::now_ms;
-use crate::service::store::{EventRecord, JobStore, Status};
+use crate::service::stop::{Reason, Stop};
+use crate::service::store::{JobStore, Status};
+use crate::service::{failure, now_ms};
+
+/// What runs a plan: `job::run`'s signature.
+pub type Runner = dyn Fn(&Plan, &Control, &mut dyn FnMut(usize, &SceneResult), Option<&Path>) -> Result<JobResult>
+    + Send
+    + Sync;
+
+/// The library's runner.
+pub fn library() -> Arc<Runner> {
+    Arc::new(|plan, ctl, on_scene, dir| job::run(plan, ctl, on_scene, dir))
+}
 
 /// How a run ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Outcome {
     Finished(Status),
     /// Interrupted by shutdown: back in the queue.
     Requeued,
+    /// The store failed: the job's end could not be recorded.
+    StoreFailed(String),
 }
 
+/// Appends events to the store, then publishes them. A store error is returned,
+/// never dropped.
 pub struct Emitter<'a> {
     pub store: &'a dyn JobStore,
     pub hub: &'a Hub,
@@ -28,50 +50,122 @@ pub struct Emitter<'a> {
 }
 
 impl Emitter<'_> {
-    pub fn emit(&self, kind: &str, data: serde_json::Value) {
+    pub fn emit(&self, kind: EventKind, data: &Value) -> Result<u64> {
         let text = data.to_string();
-        match self.store.append_event(self.id, kind, &text) {
-            Ok(seq) => self.hub.publish(
-                self.id,
-                EventRecord {
-                    seq,
-                    kind: kind.to_string(),
-                    data: text,
-                },
-            ),
-            Err(e) => tracing::error!(job = self.id, "cannot store event: {e}"),
+        let seq = self.store.append_event(self.id, kind, &text)?;
+        self.hub.publish(
+            self.id,
+            EventRecord {
+                seq,
+                kind,
+                data: text,
+            },
+        );
+        Ok(seq)
+    }
+
+    pub fn publish_all(&self, events: Vec<EventRecord>) {
+        for e in events {
+            self.hub.publish(self.id, e);
         }
     }
 }
 
-/// Run a stored job to its end. `cancel` is the job's flag; `shutdown` tells a
-/// cancellation caused by server shutdown from one asked by a client.
-#[allow(clippy::too_many_arguments)]
-pub fn run(
-    store: &dyn JobStore,
-    hub: &Hub,
-    id: &str,
-    artifacts: &std::path::Path,
-    limits: &Limits,
-    cancel: &AtomicBool,
-    shutdown: &AtomicBool,
-) -> (Outcome, f64) {
-    let t0 = std::time::Instant::now();
-    let em = Emitter { store, hub, id };
-    let Some(rec) = store.get(id).ok().flatten() else {
-        return (Outcome::Finished(Status::Failed), 0.0);
-    };
-    if let Err(e) = store.start(id, now_ms()) {
-        tracing::error!(job = id, "cannot mark running: {e}");
+/// The overall fraction of a job across its stages: `build` and `stats` one
+/// unit each, then one per scene; never decreasing.
+struct Overall {
+    units: f64,
+    scenes_done: usize,
+    last: f64,
+    started: Instant,
+}
+
+impl Overall {
+    fn at(&mut self, stage: &str, f: f64) -> f64 {
+        let f = if f.is_finite() {
+            f.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let pos = match stage {
+            "build" => f,
+            "stats" | "calibrate" => 1.0 + f,
+            _ => 2.0 + self.scenes_done as f64 + f,
+        };
+        self.last = self.last.max((pos / self.units).min(1.0));
+        self.last
     }
-    hub.open(id);
+
+    /// Seconds left at the pace so far; None before there is a pace.
+    fn eta(&self) -> Option<f64> {
+        eta_seconds(self.started.elapsed().as_secs_f64(), self.last)
+    }
+}
+
+/// Seconds left after `elapsed` seconds for a fraction `done`.
+pub fn eta_seconds(elapsed: f64, done: f64) -> Option<f64> {
+    ((0.01..1.0).contains(&done) && elapsed > 0.0).then(|| elapsed * (1.0 - done) / done)
+}
+
+/// What one job needs to run.
+pub struct Job<'a> {
+    pub store: &'a dyn JobStore,
+    pub hub: &'a Hub,
+    pub runner: &'a Runner,
+    pub id: &'a str,
+    pub plan: &'a Plan,
+    pub attempt: i64,
+    pub artifacts: &'a Path,
+    pub stop: &'a Stop,
+}
+
+/// How the run itself ended, before the store records it.
+enum Ran {
+    Ok(Box<JobResult>),
+    Err(Error),
+    Panicked { stage: String, message: String },
+}
+
+/// Run a claimed job. Returns the store's events that end it, to be published
+/// by `finish` (which the scheduler calls under its running-set lock).
+pub fn run(j: &Job) -> Result<RunEnd> {
+    let em = Emitter {
+        store: j.store,
+        hub: j.hub,
+        id: j.id,
+    };
+    j.hub.open(j.id);
     em.emit(
-        "status",
-        json!({"status": "running", "attempt": rec.attempts + 1}),
-    );
+        EventKind::Status,
+        &json!({"status": "running", "attempt": j.attempt}),
+    )?;
+    let stage = Mutex::new(String::from("build"));
+    let store_error: Mutex<Option<Error>> = Mutex::new(None);
+    let overall = Mutex::new(Overall {
+        units: 2.0 + j.plan.job.scenes.len() as f64,
+        scenes_done: 0,
+        last: 0.0,
+        started: Instant::now(),
+    });
+    let note = |r: Result<()>| {
+        if let Err(e) = r {
+            let mut slot = store_error.lock().unwrap_or_else(|p| p.into_inner());
+            if slot.is_none() {
+                *slot = Some(e);
+            }
+            // the job cannot be recorded: stop it
+            j.stop.halt();
+        }
+    };
     let on_progress = |p: &Progress| {
-        let _ = store.progress(id, p.stage, p.fraction);
-        let mut d = json!({"stage": p.stage, "fraction": p.fraction});
+        *stage.lock().unwrap_or_else(|e| e.into_inner()) = p.stage.to_string();
+        let (fraction, eta) = {
+            let mut o = overall.lock().unwrap_or_else(|e| e.into_inner());
+            (o.at(p.stage, p.fraction), o.eta())
+        };
+        note(j.store.progress(j.id, p.stage, p.fraction, fraction));
+        let mut d = json!({"stage": p.stage, "stage_fraction": p.fraction,
+            "fraction": fraction, "eta_seconds": eta});
         if let Some(it) = p.iteration {
             d["iteration"] = it.into();
         }
@@ -81,51 +175,180 @@ pub fn run(
         for (k, v) in p.detail {
             d[*k] = (*v).into();
         }
-        em.emit("progress", d);
+        note(em.emit(EventKind::Progress, &d).map(|_| ()));
     };
-    let ctl = Control::new(&on_progress, cancel);
-    let result = job::admit(&rec.spec, limits).and_then(|plan| {
-        let dir = artifacts.join(id);
-        job::run(
-            &plan,
+    let ctl = Control::new(&on_progress, j.stop.flag());
+    let dir = j.artifacts.join(j.id);
+    let ran = catch_unwind(AssertUnwindSafe(|| {
+        (j.runner)(
+            j.plan,
             &ctl,
             &mut |i, scene| {
-                em.emit("scene", json!({"index": i, "result": scene}));
+                overall
+                    .lock()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .scenes_done = i + 1;
+                note(
+                    em.emit(EventKind::Scene, &json!({"index": i, "result": scene}))
+                        .map(|_| ()),
+                );
             },
             Some(&dir),
         )
-    });
-    let now = now_ms();
-    let outcome = match result {
-        Ok(r) => {
-            let value = serde_json::to_value(&r).unwrap_or_default();
-            let text = value.to_string();
-            let _ = store.finish(id, Status::Succeeded, Some(&text), None, now);
-            em.emit("status", json!({"status": "succeeded"}));
-            em.emit("result", value);
-            Outcome::Finished(Status::Succeeded)
-        }
-        Err(Error::Canceled) if shutdown.load(std::sync::atomic::Ordering::Relaxed) => {
-            let _ = store.requeue(id);
-            em.emit("status", json!({"status": "queued", "reason": "server shutting down; the job runs again at the next start"}));
-            Outcome::Requeued
-        }
-        Err(Error::Canceled) => {
-            let _ = store.finish(id, Status::Canceled, None, None, now);
-            em.emit("status", json!({"status": "canceled"}));
-            Outcome::Finished(Status::Canceled)
-        }
-        Err(e) => {
-            let body = e.to_json();
-            let _ = store.finish(id, Status::Failed, None, Some(&body.to_string()), now);
-            em.emit("status", json!({"status": "failed"}));
-            em.emit("error", body);
-            Outcome::Finished(Status::Failed)
-        }
+    }));
+    let ran = match ran {
+        Ok(Ok(r)) => Ran::Ok(Box::new(r)),
+        Ok(Err(e)) => Ran::Err(e),
+        Err(payload) => Ran::Panicked {
+            stage: stage.lock().unwrap_or_else(|e| e.into_inner()).clone(),
+            message: panic_message(payload.as_ref()),
+        },
     };
-    hub.close(id);
-    (outcome, t0.elapsed().as_secs_f64())
+    let store_error = store_error.into_inner().unwrap_or_else(|e| e.into_inner());
+    Ok(RunEnd { ran, store_error })
 }
 
-/// Shared, clonable cancel flag.
-pub type CancelFlag = Arc<AtomicBool>;
+/// A finished run, waiting to be recorded.
+pub struct RunEnd {
+    ran: Ran,
+    store_error: Option<Error>,
+}
+
+fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
+    p.downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| p.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown panic".into())
+}
+
+/// Record how the run ended: one transaction moves the job out of `running`
+/// and appends its last events (the result or error, then the terminal status),
+/// then they are published and the job's stream closed.
+pub fn finish(j: &Job, end: Result<RunEnd>) -> Outcome {
+    let em = Emitter {
+        store: j.store,
+        hub: j.hub,
+        id: j.id,
+    };
+    let end = match end {
+        Ok(end) => end,
+        Err(e) => RunEnd {
+            ran: Ran::Err(e.clone()),
+            store_error: Some(e),
+        },
+    };
+    let reason = j.stop.reason();
+    let (status, result, error): (Status, Option<Value>, Option<Value>) = match (
+        &end.store_error,
+        reason,
+        end.ran,
+    ) {
+        (Some(e), _, _) => (
+            Status::Failed,
+            None,
+            Some(failure(
+                "store",
+                "store",
+                &format!("the job could not be recorded: {}", e.message()),
+            )),
+        ),
+        (None, Some(Reason::Canceled), _) => (Status::Canceled, None, None),
+        (None, _, Ran::Ok(r)) => (
+            Status::Succeeded,
+            Some(serde_json::to_value(&r).unwrap_or_default()),
+            None,
+        ),
+        (None, Some(Reason::TimedOut), Ran::Err(Error::Canceled)) => (
+            Status::Failed,
+            None,
+            Some(failure(
+                "timeout",
+                "",
+                "the job ran longer than the server's limit (--max-job-seconds) and was stopped",
+            )),
+        ),
+        (None, Some(Reason::ShuttingDown), Ran::Err(Error::Canceled)) => {
+            let ev = r#"{"status":"queued","reason":"server shutting down; the job runs again at the next start"}"#;
+            let out = match j.store.requeue(j.id, ev, true) {
+                Ok(Some(e)) => {
+                    em.publish_all(vec![e]);
+                    Outcome::Requeued
+                }
+                Ok(None) => Outcome::Finished(Status::Canceled),
+                Err(e) => Outcome::StoreFailed(e.message()),
+            };
+            j.hub.close(j.id);
+            return out;
+        }
+        (None, _, Ran::Err(Error::Canceled)) => (Status::Canceled, None, None),
+        (None, _, Ran::Err(e)) => (Status::Failed, None, Some(e.to_json())),
+        (None, _, Ran::Panicked { stage, message }) => (
+            Status::Failed,
+            None,
+            Some(failure(
+                "internal",
+                &stage,
+                &format!("the job stopped on an internal error: {message}"),
+            )),
+        ),
+    };
+    let result_text = result.as_ref().map(|v| v.to_string());
+    let error_text = error.as_ref().map(|v| v.to_string());
+    let out = record_end(
+        &em,
+        Status::Running,
+        status,
+        result_text.as_deref(),
+        error_text.as_deref(),
+    );
+    j.hub.close(j.id);
+    out
+}
+
+/// Move a job from `from` to a terminal status with its last events; publish
+/// them. If the store fails, subscribers still get a terminal event (not stored).
+pub fn record_end(
+    em: &Emitter,
+    from: Status,
+    to: Status,
+    result: Option<&str>,
+    error: Option<&str>,
+) -> Outcome {
+    let mut events = Vec::new();
+    if let Some(r) = result {
+        events.push((EventKind::Result, r.to_string()));
+    }
+    if let Some(e) = error {
+        events.push((EventKind::Error, e.to_string()));
+    }
+    events.push((EventKind::Status, json!({"status": to}).to_string()));
+    match em
+        .store
+        .finish(em.id, from, to, result, error, now_ms(), &events)
+    {
+        Ok(Some(stored)) => {
+            em.publish_all(stored);
+            Outcome::Finished(to)
+        }
+        // someone else ended it (cannot happen for a claimed job)
+        Ok(None) => Outcome::Finished(to),
+        Err(e) => {
+            let message = e.message();
+            tracing::error!(job = em.id, "cannot record the end of the job: {message}");
+            let body = failure("store", "store", "the job could not be recorded");
+            em.publish_all(vec![
+                EventRecord {
+                    seq: u64::MAX - 1,
+                    kind: EventKind::Error,
+                    data: body.to_string(),
+                },
+                EventRecord {
+                    seq: u64::MAX,
+                    kind: EventKind::Status,
+                    data: json!({"status": Status::Failed}).to_string(),
+                },
+            ]);
+            Outcome::StoreFailed(message)
+        }
+    }
+}

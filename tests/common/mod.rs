@@ -181,3 +181,29 @@ pub async fn wait_status(
         tokio::time::sleep(Duration::from_millis(100)).await;
     }
 }
+
+/// A finished job's log ends with its result (or error) then its one terminal
+/// status event; returns that second-to-last event and checks there is exactly
+/// one terminal status event.
+pub fn ending<'a>(events: &'a [Sse], status: &str) -> &'a Sse {
+    let last = events.last().expect("events");
+    assert_eq!(
+        (last.event.as_str(), last.data["status"].as_str()),
+        ("status", Some(status)),
+        "{events:?}"
+    );
+    assert_eq!(terminal_count(events), 1, "{events:?}");
+    &events[events.len().saturating_sub(2)]
+}
+
+/// How many terminal status events a log holds.
+pub fn terminal_count(events: &[Sse]) -> usize {
+    events
+        .iter()
+        .filter(|e| {
+            e.event == "status"
+                && ["succeeded", "failed", "canceled"]
+                    .contains(&e.data["status"].as_str().unwrap_or(""))
+        })
+        .count()
+}

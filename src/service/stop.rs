@@ -1,0 +1,89 @@
+//! Why a running job is being stopped. One flag is what the library sees (its
+//! `Control` cancel flag); the reasons say what the stop means when the run
+//! returns. A client's cancel wins over everything, a timeout over shutdown, so
+//! cancel + SIGTERM never becomes a requeue.
+
+use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
+
+const CANCEL: u8 = 1;
+const TIMEOUT: u8 = 2;
+const SHUTDOWN: u8 = 4;
+
+#[derive(Debug, Default)]
+pub struct Stop {
+    flag: AtomicBool,
+    reasons: AtomicU8,
+}
+
+/// What a stop means, by precedence.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reason {
+    Canceled,
+    TimedOut,
+    ShuttingDown,
+}
+
+impl Stop {
+    fn set(&self, bit: u8) {
+        self.reasons.fetch_or(bit, Ordering::SeqCst);
+        self.flag.store(true, Ordering::SeqCst);
+    }
+
+    /// A client asked to cancel.
+    pub fn cancel(&self) {
+        self.set(CANCEL)
+    }
+
+    /// The job ran past `--max-job-seconds`.
+    pub fn timeout(&self) {
+        self.set(TIMEOUT)
+    }
+
+    /// The server is shutting down.
+    pub fn shutdown(&self) {
+        self.set(SHUTDOWN)
+    }
+
+    /// Stop without a reason of its own (the job failed another way, e.g. its
+    /// events cannot be stored).
+    pub fn halt(&self) {
+        self.flag.store(true, Ordering::SeqCst);
+    }
+
+    /// The flag the library polls.
+    pub fn flag(&self) -> &AtomicBool {
+        &self.flag
+    }
+
+    pub fn reason(&self) -> Option<Reason> {
+        let r = self.reasons.load(Ordering::SeqCst);
+        if r & CANCEL != 0 {
+            Some(Reason::Canceled)
+        } else if r & TIMEOUT != 0 {
+            Some(Reason::TimedOut)
+        } else if r & SHUTDOWN != 0 {
+            Some(Reason::ShuttingDown)
+        } else {
+            None
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cancel_wins_over_timeout_and_shutdown() {
+        let s = Stop::default();
+        assert_eq!(s.reason(), None);
+        assert!(!s.flag().load(Ordering::SeqCst));
+        s.shutdown();
+        assert_eq!(s.reason(), Some(Reason::ShuttingDown));
+        s.timeout();
+        assert_eq!(s.reason(), Some(Reason::TimedOut));
+        s.cancel();
+        assert_eq!(s.reason(), Some(Reason::Canceled));
+        assert!(s.flag().load(Ordering::SeqCst));
+    }
+}
