@@ -167,9 +167,13 @@ impl Scheduler {
                     ),
                 );
                 tracing::warn!(job = %job.id, attempts = job.attempts, "attempts exhausted");
+                // drop the last attempt's partial events, as for a requeue
+                let ev = json!({"status": "queued", "reason": "the server stopped during the job",
+                    "attempts": job.attempts});
+                self.requeue_interrupted(&job.id, &ev.to_string())?;
                 if let Outcome::StoreFailed(m) = worker::record_end(
                     &em,
-                    Status::Running,
+                    Status::Queued,
                     Status::Failed,
                     None,
                     Some(&body.to_string()),
@@ -510,5 +514,81 @@ impl Scheduler {
 async fn wait_for(flag: &AtomicBool) {
     while !flag.load(Ordering::SeqCst) {
         tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::service::store::SqliteStore;
+
+    const JOB: &str = r#"{"name": "NAME", "network": {"kind": "cubic", "connectivity": "s18", "spacing": 0.5},
+        "shape": {"kind": "box", "size": [2, 1, 1]}, "material": {"youngs_modulus": 10},
+        "scenes": [{"kind": "moduli"}]}"#;
+
+    async fn wait_end(s: &Scheduler, id: &str) -> JobRecord {
+        for _ in 0..200 {
+            let j = s.store.get(id).unwrap().unwrap();
+            if j.status.is_terminal() {
+                return j;
+            }
+            tokio::time::sleep(Duration::from_millis(25)).await;
+        }
+        panic!("job {id} did not end");
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn a_panicking_run_fails_internal_and_frees_its_worker() {
+        let dir = std::env::temp_dir().join(format!("msm-sched-panic-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let store = Arc::new(SqliteStore::open(&dir.join("msm.db")).unwrap());
+        // panics in the build stage for a job named "boom", runs the rest
+        let runner: Arc<Runner> = Arc::new(|plan, ctl, on_scene, out| {
+            if plan.job.name.as_deref() == Some("boom") {
+                ctl.stage("build", 0.5);
+                panic!("injected failure");
+            }
+            job::run(plan, ctl, on_scene, out)
+        });
+        let config = Config::new(dir.join("artifacts"), 1, 8, Limits::default());
+        let s = Scheduler::with_runner(store, config, runner).unwrap();
+        tokio::spawn(s.clone().run());
+        let submit = |name: &str| {
+            let s = s.clone();
+            let body = JOB.replace("NAME", name);
+            async move {
+                tokio::task::spawn_blocking(move || s.submit(&body, None).unwrap().job.id)
+                    .await
+                    .unwrap()
+            }
+        };
+        let boom = submit("boom").await;
+        let fine = submit("fine").await;
+        let j = wait_end(&s, &boom).await;
+        assert_eq!(j.status, Status::Failed);
+        let e: serde_json::Value = serde_json::from_str(j.error.as_deref().unwrap()).unwrap();
+        assert_eq!(e["error"]["code"], "internal");
+        assert_eq!(e["error"]["stage"], "build");
+        assert!(e["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("injected failure"));
+        // the only worker was freed: the next job runs and succeeds
+        assert_eq!(wait_end(&s, &fine).await.status, Status::Succeeded);
+        assert_eq!(s.busy_workers(), 0);
+        // the failed job's log ends with its error, then one terminal status
+        let log = s.store.events_after(&boom, 0, 100).unwrap();
+        let kinds: Vec<_> = log.iter().map(|e| e.kind).collect();
+        assert_eq!(
+            kinds.first(),
+            Some(&crate::service::event::EventKind::Status)
+        );
+        assert_eq!(
+            kinds[kinds.len() - 2],
+            crate::service::event::EventKind::Error
+        );
+        assert_eq!(log.iter().filter(|e| e.is_terminal()).count(), 1);
+        assert!(log.last().unwrap().is_terminal());
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }
