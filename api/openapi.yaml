@@ -13,7 +13,12 @@ paths:
       summary: Submit a job
       description: |
         Validated and checked against the size limits before it is accepted; an
-        accepted job is on disk before the response is sent.
+        accepted job is on disk before the response is sent. With an
+        `Idempotency-Key` header, a repeated key returns the first job's 202 body
+        (with `Idempotent-Replayed: true`) instead of a new job; the same key with
+        a different body is refused with 422 `idempotency_key_reused`.
+      parameters:
+        - {name: Idempotency-Key, in: header, required: false, description: 1 to 255 visible ASCII characters, schema: {type: string, maxLength: 255}}
       requestBody:
         required: true
         content:
@@ -25,13 +30,14 @@ paths:
         '202':
           description: Accepted and queued.
           headers:
-            Location: {schema: {type: string}, description: /jobs/{id}}
+            Location: {schema: {type: string}, description: '/jobs/{id}'}
+            Idempotent-Replayed: {schema: {type: string, enum: ['true']}, description: present when a repeated Idempotency-Key returned the first job}
           content:
             application/json:
               schema: {$ref: '#/components/schemas/Accepted'}
         '400': {description: Not JSON or not UTF-8 (code malformed_job or bad_request), content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
         '413': {description: Body over the size limit (code body_too_large), content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
-        '422': {description: 'Well-formed but invalid (code invalid_job, `field` names the dotted path) or over a size limit (code job_too_big, with `estimate` and `limit`)', content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
+        '422': {description: 'Well-formed but invalid (code invalid_job, `field` names the dotted path), over a size limit (code job_too_big, with `estimate` and `limit`), or an Idempotency-Key reused with another body (code idempotency_key_reused)', content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
         '503':
           description: Queue full (code queue_full) or shutting down (code shutting_down).
           headers:
@@ -40,18 +46,23 @@ paths:
     get:
       summary: List jobs, newest first
       parameters:
-        - {name: status, in: query, schema: {type: string, enum: [queued, running, succeeded, failed, canceled]}}
+        - {name: status, in: query, description: 'one status or several, comma-separated (queued, running, succeeded, failed, canceled), e.g. `succeeded,failed`', schema: {type: string}}
+        - {name: name_prefix, in: query, description: jobs whose name starts with this, schema: {type: string}}
+        - {name: created_after, in: query, description: 'created at or after this RFC 3339 UTC time, e.g. 2026-01-31T12:00:00Z', schema: {type: string, format: date-time}}
+        - {name: created_before, in: query, description: created before this RFC 3339 UTC time, schema: {type: string, format: date-time}}
         - {name: limit, in: query, schema: {type: integer, minimum: 1, maximum: 500, default: 50}}
         - {name: after, in: query, description: id of the last job of the previous page, schema: {type: string}}
       responses:
         '200':
-          description: A page of jobs (without results); `next` is the cursor of the next page or null.
+          description: A page of jobs (without results); `total` counts the whole filtered set; `next` is the cursor of the next page or null.
           content:
             application/json:
               schema:
                 type: object
+                required: [jobs, total, next]
                 properties:
                   jobs: {type: array, items: {$ref: '#/components/schemas/JobView'}}
+                  total: {type: integer}
                   next: {type: string, nullable: true}
         '400': {description: Bad query, content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
   /jobs/{id}:
@@ -61,16 +72,27 @@ paths:
       responses:
         '200': {description: The job, content: {application/json: {schema: {$ref: '#/components/schemas/JobView'}}}}
         '404': {description: Unknown id, content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
+    delete:
+      summary: Delete a finished job with its events and artifacts
+      parameters: [{$ref: '#/components/parameters/Id'}]
+      responses:
+        '204': {description: Deleted}
+        '404': {description: Unknown id, content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
+        '409': {description: 'The job is queued or running (code job_not_finished); cancel it first', content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
   /jobs/{id}/events:
     get:
       summary: The job's events as server-sent events
       description: |
-        Events `status` ({status}), `progress` ({stage, fraction, iteration?,
-        residual?}, a few per second at most), `scene` ({index, result}), then
-        `result` (the whole result) or `error` ({error}); a canceled job ends with
-        `status` {status: canceled}. Every event has an increasing `id`; with a
-        `Last-Event-ID` header exactly the events after it are sent. A finished
-        job's whole log is replayed. Idle streams get keep-alive comments.
+        Events `status` ({status, attempt?, reason?}), `progress` ({stage,
+        stage_fraction, fraction (overall), eta_seconds (null until there is a
+        pace), iteration?, residual?, ...}, a few per second at most), `scene`
+        ({index, result}), then `result` (the whole result) or `error` ({error}),
+        and last exactly one terminal `status` event (succeeded, failed or
+        canceled); the stream ends after it. Every event has an increasing `id`;
+        with a `Last-Event-ID` header exactly the events after it are sent. A
+        finished job's whole log is replayed. Idle streams get keep-alive
+        comments. A stream of a job requeued by a shutdown ends after its
+        `status` {status: queued} event; reconnect with Last-Event-ID.
       parameters:
         - {$ref: '#/components/parameters/Id'}
         - {name: Last-Event-ID, in: header, schema: {type: integer}}
@@ -80,7 +102,7 @@ paths:
   /jobs/{id}/cancel:
     post:
       summary: Cancel a job
-      description: A queued job ends at once; a running one stops within about a second.
+      description: A queued job ends at once; a running one stops within about a second, and a job whose cancel was accepted (202) always ends `canceled`, even if a shutdown or its timeout comes too.
       parameters: [{$ref: '#/components/parameters/Id'}]
       responses:
         '202': {description: Canceled or cancel requested, content: {application/json: {schema: {type: object}}}}
@@ -105,6 +127,8 @@ paths:
     get:
       summary: Liveness, queue depth and busy workers
       responses:
+        '503':
+          description: Unhealthy (the job store failed where no job could report it); same body with status unhealthy and a `problem`.
         '200':
           description: OK
           content:
@@ -112,7 +136,8 @@ paths:
               schema:
                 type: object
                 properties:
-                  status: {type: string, enum: [ok, shutting_down]}
+                  status: {type: string, enum: [ok, shutting_down, unhealthy]}
+                  problem: {type: string, nullable: true}
                   queue_depth: {type: integer}
                   queue_capacity: {type: integer}
                   workers: {type: integer}
@@ -153,12 +178,14 @@ components:
         created_at: {type: string, format: date-time}
         started_at: {type: string, format: date-time, nullable: true}
         finished_at: {type: string, format: date-time, nullable: true}
-        attempts: {type: integer, description: times started (2 after a restart interrupted a run)}
+        attempts: {type: integer, description: 'starts charged (2 after a crash interrupted a run; a graceful shutdown refunds its attempt); at --max-attempts the job ends failed with attempts_exhausted'}
         progress:
           type: object
           properties:
             stage: {type: string, nullable: true}
-            fraction: {type: number}
+            stage_fraction: {type: number, description: fraction of the current stage}
+            fraction: {type: number, description: fraction of the whole job, across stages}
+            eta_seconds: {type: number, nullable: true, description: seconds left at the pace so far (running jobs only)}
         result: {type: object, description: 'the job result (see api/job-format.md), once succeeded'}
         error: {$ref: '#/components/schemas/ErrorBody'}
         links: {type: object}
@@ -171,7 +198,8 @@ components:
       type: object
       required: [code, message]
       properties:
-        code: {type: string, enum: [malformed_job, invalid_job, job_too_big, failed, canceled, not_found, bad_request, body_too_large, queue_full, shutting_down, internal]}
+        code: {type: string, enum: [malformed_job, invalid_job, job_too_big, failed, canceled, not_found, bad_request, body_too_large, queue_full, shutting_down, internal, timeout, attempts_exhausted, store, job_not_finished, idempotency_key_reused]}
+        stage: {type: string, description: 'for a failed job: the stage it was in (internal, failed)'}
         field: {type: string, description: dotted path of the offending field, e.g. network.spacing}
         message: {type: string}
         estimate: {type: number}
