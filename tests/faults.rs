@@ -175,3 +175,72 @@ async fn health_answers_fast_while_a_hundred_clients_replay() {
     let j = status(&c, &s.url(&format!("/jobs/{long_id}"))).await;
     assert_eq!(j, 200);
 }
+
+#[tokio::test]
+async fn cancel_then_sigterm_ends_canceled_not_requeued() {
+    let dir = data_dir("cancel-term");
+    let c = reqwest::Client::new();
+    let mut s = Server::start(&dir, &["--workers", "1", "--grace-seconds", "0"]);
+    let (_, long) = post(&c, &s, &long_job()).await;
+    let id = long["id"].as_str().unwrap().to_string();
+    wait_status(&c, &s, &id, "running", 60).await;
+    let r = c
+        .post(s.url(&format!("/jobs/{id}/cancel")))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 202);
+    let pid = s.child.id().to_string();
+    assert!(Command::new("kill")
+        .args(["-TERM", &pid])
+        .status()
+        .unwrap()
+        .success());
+    let t = Instant::now();
+    while s.child.try_wait().unwrap().is_none() {
+        assert!(t.elapsed() < Duration::from_secs(20), "server did not stop");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    drop(s);
+    let s = Server::start(&dir, &["--workers", "1"]);
+    let j = wait_status(&c, &s, &id, "canceled", 5).await;
+    assert_eq!(j["attempts"], 1);
+    let events = follow(&c, &s.url(&format!("/jobs/{id}/events")), None, usize::MAX).await;
+    ending(&events, "canceled");
+    assert!(
+        events
+            .iter()
+            .all(|e| e.data["status"] != "queued" || e.id == 1),
+        "{events:?}"
+    );
+}
+
+#[tokio::test]
+async fn a_restart_with_tighter_limits_fails_the_jobs_it_no_longer_admits() {
+    let dir = data_dir("readmit");
+    let c = reqwest::Client::new();
+    let s = Server::start(&dir, &["--workers", "1"]);
+    let (_, long) = post(&c, &s, &long_job()).await;
+    let (_, queued) = post(&c, &s, &example("bar-s18.json")).await;
+    let long_id = long["id"].as_str().unwrap().to_string();
+    let queued_id = queued["id"].as_str().unwrap().to_string();
+    wait_status(&c, &s, &long_id, "running", 60).await;
+    s.kill();
+    let s = Server::start(&dir, &["--workers", "1", "--max-nodes", "100"]);
+    for id in [&long_id, &queued_id] {
+        let j = wait_status(&c, &s, id, "failed", 10).await;
+        assert_eq!(error_code(&j), "job_too_big", "{j}");
+        let events = follow(&c, &s.url(&format!("/jobs/{id}/events")), None, usize::MAX).await;
+        assert_eq!(
+            ending(&events, "failed").data["error"]["code"],
+            "job_too_big"
+        );
+    }
+    let tiny = serde_json::json!({"network": {"kind": "cubic", "connectivity": "s18", "spacing": 0.5},
+        "shape": {"kind": "box", "size": [2, 1, 1]}, "material": {"youngs_modulus": 10},
+        "scenes": [{"kind": "moduli"}]});
+    let (code, b) = post(&c, &s, &tiny.to_string()).await;
+    assert_eq!(code, 202, "{b}");
+    wait_status(&c, &s, b["id"].as_str().unwrap(), "succeeded", 30).await;
+    assert_eq!(status(&c, &s.url("/health")).await, 200);
+}

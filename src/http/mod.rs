@@ -88,7 +88,8 @@ async fn metrics(State(st): State<AppState>) -> impl IntoResponse {
     let s = &st.scheduler;
     let mut out = String::new();
     out.push_str("# HELP msm_jobs Jobs in the store by status.\n# TYPE msm_jobs gauge\n");
-    if let Ok(counts) = s.store.count_by_status() {
+    // the store is read on a blocking thread, never on the runtime
+    if let Ok(counts) = jobs::blocking(&st, |s| Ok(s.store.count_by_status()?)).await {
         for (status, n) in counts {
             out.push_str(&format!("msm_jobs{{status=\"{}\"}} {n}\n", status.as_str()));
         }
