@@ -591,4 +591,136 @@ mod tests {
         assert!(log.last().unwrap().is_terminal());
         let _ = std::fs::remove_dir_all(&dir);
     }
+
+    /// A store that starts failing every write once `broken` is set.
+    struct Breakable {
+        inner: SqliteStore,
+        broken: AtomicBool,
+    }
+
+    impl Breakable {
+        fn check(&self) -> Result<()> {
+            if self.broken.load(Ordering::SeqCst) {
+                Err(Error::failed("store", "disk I/O error (injected)"))
+            } else {
+                Ok(())
+            }
+        }
+    }
+
+    use crate::service::event::{EventKind, EventRecord};
+    use crate::service::store::{Interrupted, JobPage, ListFilter};
+
+    impl JobStore for Breakable {
+        fn insert(&self, job: &JobRecord) -> Result<Inserted> {
+            self.check()?;
+            self.inner.insert(job)
+        }
+        fn get(&self, id: &str) -> Result<Option<JobRecord>> {
+            self.inner.get(id)
+        }
+        fn list(&self, filter: &ListFilter) -> Result<JobPage> {
+            self.inner.list(filter)
+        }
+        fn claim(&self, id: &str, now: i64) -> Result<Option<i64>> {
+            self.check()?;
+            self.inner.claim(id, now)
+        }
+        fn progress(&self, id: &str, stage: &str, sf: f64, f: f64) -> Result<()> {
+            self.check()?;
+            self.inner.progress(id, stage, sf, f)
+        }
+        fn finish(
+            &self,
+            id: &str,
+            from: Status,
+            to: Status,
+            result: Option<&str>,
+            error: Option<&str>,
+            now: i64,
+            events: &[(EventKind, String)],
+        ) -> Result<Option<Vec<EventRecord>>> {
+            self.check()?;
+            self.inner.finish(id, from, to, result, error, now, events)
+        }
+        fn requeue(&self, id: &str, event: &str, refund: bool) -> Result<Option<EventRecord>> {
+            self.check()?;
+            self.inner.requeue(id, event, refund)
+        }
+        fn append_event(&self, id: &str, kind: EventKind, data: &str) -> Result<u64> {
+            self.check()?;
+            self.inner.append_event(id, kind, data)
+        }
+        fn events_after(&self, id: &str, after: u64, limit: usize) -> Result<Vec<EventRecord>> {
+            self.inner.events_after(id, after, limit)
+        }
+        fn interrupted(&self) -> Result<Vec<Interrupted>> {
+            self.inner.interrupted()
+        }
+        fn queued(&self) -> Result<Vec<(String, String)>> {
+            self.inner.queued()
+        }
+        fn delete(&self, id: &str) -> Result<Deleted> {
+            self.check()?;
+            self.inner.delete(id)
+        }
+        fn prune(&self, before: Option<i64>, keep: Option<usize>) -> Result<Vec<String>> {
+            self.check()?;
+            self.inner.prune(before, keep)
+        }
+        fn count_by_status(&self) -> Result<Vec<(Status, u64)>> {
+            self.inner.count_by_status()
+        }
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn a_store_failure_mid_job_reaches_health_and_subscribers() {
+        let dir = std::env::temp_dir().join(format!("msm-sched-store-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let store = Arc::new(Breakable {
+            inner: SqliteStore::open(&dir.join("msm.db")).unwrap(),
+            broken: AtomicBool::new(false),
+        });
+        let gate = Arc::new(AtomicBool::new(false));
+        let (st, g) = (store.clone(), gate.clone());
+        // the run breaks the store, then waits to be stopped
+        let runner: Arc<Runner> = Arc::new(move |_plan, ctl, _on_scene, _out| {
+            st.broken.store(true, Ordering::SeqCst);
+            g.store(true, Ordering::SeqCst);
+            for _ in 0..400 {
+                ctl.stage("build", 0.5);
+                ctl.check()?;
+                std::thread::sleep(Duration::from_millis(5));
+            }
+            Err(Error::failed("build", "was not stopped"))
+        });
+        let config = Config::new(dir.join("artifacts"), 1, 8, Limits::default());
+        let s = Scheduler::with_runner(store.clone(), config, runner).unwrap();
+        let body = JOB.replace("NAME", "x");
+        let id = {
+            let s = s.clone();
+            tokio::task::spawn_blocking(move || s.submit(&body, None).unwrap().job.id)
+                .await
+                .unwrap()
+        };
+        let mut rx = s.hub.subscribe(&id).unwrap();
+        assert!(s.health().is_ok());
+        tokio::spawn(s.clone().run());
+        let mut last = None;
+        while let Ok(Ok(e)) = tokio::time::timeout(Duration::from_secs(10), rx.recv()).await {
+            last = Some(e);
+        }
+        assert!(gate.load(Ordering::SeqCst));
+        let last = last.expect("events");
+        assert_eq!(last.status(), Some(Status::Failed), "{last:?}");
+        for _ in 0..100 {
+            if s.health().is_err() {
+                break;
+            }
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+        assert!(s.health().unwrap_err().contains("store"));
+        assert_eq!(s.busy_workers(), 0);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
