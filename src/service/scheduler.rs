@@ -575,6 +575,12 @@ mod tests {
             .contains("injected failure"));
         // the only worker was freed: the next job runs and succeeds
         assert_eq!(wait_end(&s, &fine).await.status, Status::Succeeded);
+        for _ in 0..100 {
+            if s.busy_workers() == 0 {
+                break;
+            }
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
         assert_eq!(s.busy_workers(), 0);
         // the failed job's log ends with its error, then one terminal status
         let log = s.store.events_after(&boom, 0, 100).unwrap();
@@ -713,8 +719,9 @@ mod tests {
         assert!(gate.load(Ordering::SeqCst));
         let last = last.expect("events");
         assert_eq!(last.status(), Some(Status::Failed), "{last:?}");
+        // the worker is freed just after the end is recorded
         for _ in 0..100 {
-            if s.health().is_err() {
+            if s.health().is_err() && s.busy_workers() == 0 {
                 break;
             }
             tokio::time::sleep(Duration::from_millis(20)).await;

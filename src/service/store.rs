@@ -309,8 +309,8 @@ impl SqliteStore {
 }
 
 const COLUMNS: &str = "id, name, status, created_at, started_at, finished_at, spec, stage, fraction, result, error, attempts, stage_fraction, idempotency_key";
-/// The same without the result, for lists.
-const LIST_COLUMNS: &str = "id, name, status, created_at, started_at, finished_at, spec, stage, fraction, NULL, error, attempts, stage_fraction, idempotency_key";
+/// The same without the result and the spec, for lists (neither is shown).
+const LIST_COLUMNS: &str = "id, name, status, created_at, started_at, finished_at, '', stage, fraction, NULL, error, attempts, stage_fraction, idempotency_key";
 
 const TERMINAL: &str = "('succeeded', 'failed', 'canceled')";
 
