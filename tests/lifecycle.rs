@@ -36,6 +36,9 @@ async fn two_hundred_cancels_right_after_submit_all_end_canceled() {
                 let (code, b) = post(&c, &s, &small(&format!("c{k}-{i}"))).await;
                 assert_eq!(code, 202, "{b}");
                 let id = b["id"].as_str().unwrap().to_string();
+                if i % 2 == 1 {
+                    tokio::time::sleep(Duration::from_millis(2 * k as u64)).await;
+                }
                 let r = c
                     .post(s.url(&format!("/jobs/{id}/cancel")))
                     .send()
@@ -47,7 +50,7 @@ async fn two_hundred_cancels_right_after_submit_all_end_canceled() {
         }));
     }
     let c = reqwest::Client::new();
-    let (mut accepted, mut late) = (0, 0);
+    let (mut accepted, mut late, mut while_running) = (0, 0, 0);
     for t in tasks {
         for (id, code) in t.await.unwrap() {
             let events = follow(&c, &s.url(&format!("/jobs/{id}/events")), None, usize::MAX).await;
@@ -55,6 +58,9 @@ async fn two_hundred_cancels_right_after_submit_all_end_canceled() {
             match code {
                 202 => {
                     accepted += 1;
+                    if events.iter().any(|e| e.data["status"] == "running") {
+                        while_running += 1;
+                    }
                     let j = wait_status(&c, &s, &id, "canceled", 30).await;
                     assert!(j.get("result").is_none());
                     ending(&events, "canceled");
@@ -68,7 +74,7 @@ async fn two_hundred_cancels_right_after_submit_all_end_canceled() {
             }
         }
     }
-    eprintln!("{accepted} cancels accepted, {late} too late");
+    eprintln!("{accepted} cancels accepted ({while_running} of running jobs), {late} too late");
     assert_eq!(accepted + late, 200);
     assert!(accepted > 100, "{accepted}");
 }
