@@ -7,6 +7,10 @@ info:
     format of `api/job-format.md`), follow its events over server-sent events,
     read its result. Units: lengths a0, spring constants k0, moduli k0/a0.
     Every error is `{"error": {"code", "message", "field"?, ...}}`.
+    When the server has a token (`--token` or `MSM_TOKEN`), every endpoint but
+    /health and /metrics needs `Authorization: Bearer <token>` (docs/security.md).
+security:
+  - bearer: []
 paths:
   /jobs:
     post:
@@ -22,15 +26,22 @@ paths:
             examples:
               bar: {externalValue: examples/bar-s18.json}
       responses:
+        '401': {$ref: '#/components/responses/Unauthorized'}
         '202':
           description: Accepted and queued.
           headers:
-            Location: {schema: {type: string}, description: /jobs/{id}}
+            Location: {schema: {type: string}, description: '/jobs/{id}'}
           content:
             application/json:
               schema: {$ref: '#/components/schemas/Accepted'}
         '400': {description: Not JSON or not UTF-8 (code malformed_job or bad_request), content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
+        '408': {description: 'The body did not arrive within the request timeout (code request_timeout); nothing was stored', content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
         '413': {description: Body over the size limit (code body_too_large), content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
+        '415':
+          description: 'The body is not sent as Content-Type: application/json (code unsupported_media_type, field content-type); a charset other than utf-8 counts as not JSON'
+          headers:
+            Accept-Post: {schema: {type: string}, description: application/json}
+          content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}
         '422': {description: 'Well-formed but invalid (code invalid_job, `field` names the dotted path) or over a size limit (code job_too_big, with `estimate` and `limit`)', content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
         '503':
           description: Queue full (code queue_full) or shutting down (code shutting_down).
@@ -44,6 +55,7 @@ paths:
         - {name: limit, in: query, schema: {type: integer, minimum: 1, maximum: 500, default: 50}}
         - {name: after, in: query, description: id of the last job of the previous page, schema: {type: string}}
       responses:
+        '401': {$ref: '#/components/responses/Unauthorized'}
         '200':
           description: A page of jobs (without results); `next` is the cursor of the next page or null.
           content:
@@ -59,6 +71,7 @@ paths:
       summary: A job, with its result once it succeeded
       parameters: [{$ref: '#/components/parameters/Id'}]
       responses:
+        '401': {$ref: '#/components/responses/Unauthorized'}
         '200': {description: The job, content: {application/json: {schema: {$ref: '#/components/schemas/JobView'}}}}
         '404': {description: Unknown id, content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
   /jobs/{id}/events:
@@ -74,7 +87,9 @@ paths:
       parameters:
         - {$ref: '#/components/parameters/Id'}
         - {name: Last-Event-ID, in: header, schema: {type: integer}}
+        - {name: token, in: query, description: 'the bearer token, for EventSource clients that cannot set headers (this endpoint only)', schema: {type: string}}
       responses:
+        '401': {$ref: '#/components/responses/Unauthorized'}
         '200': {description: Event stream, content: {text/event-stream: {schema: {type: string}}}}
         '404': {description: Unknown id, content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
   /jobs/{id}/cancel:
@@ -83,6 +98,7 @@ paths:
       description: A queued job ends at once; a running one stops within about a second.
       parameters: [{$ref: '#/components/parameters/Id'}]
       responses:
+        '401': {$ref: '#/components/responses/Unauthorized'}
         '202': {description: Canceled or cancel requested, content: {application/json: {schema: {type: object}}}}
         '409': {description: The job already succeeded or failed, content: {application/json: {schema: {type: object}}}}
         '404': {description: Unknown id, content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
@@ -93,6 +109,7 @@ paths:
         - {$ref: '#/components/parameters/Id'}
         - {name: name, in: path, required: true, schema: {type: string}}
       responses:
+        '401': {$ref: '#/components/responses/Unauthorized'}
         '200':
           description: The file with its content type
           content:
@@ -104,6 +121,7 @@ paths:
   /health:
     get:
       summary: Liveness, queue depth and busy workers
+      security: []
       responses:
         '200':
           description: OK
@@ -120,14 +138,27 @@ paths:
   /metrics:
     get:
       summary: Prometheus metrics (msm_jobs by status, msm_queue_depth, msm_workers_busy, msm_job_seconds)
+      security: []
       responses:
         '200': {description: Text exposition format, content: {text/plain: {schema: {type: string}}}}
   /openapi.yaml:
     get:
       summary: This document
       responses:
+        '401': {$ref: '#/components/responses/Unauthorized'}
         '200': {description: OpenAPI 3 YAML, content: {application/yaml: {schema: {type: string}}}}
 components:
+  securitySchemes:
+    bearer:
+      type: http
+      scheme: bearer
+      description: The server's token (`--token` or `MSM_TOKEN`); not needed when none is set.
+  responses:
+    Unauthorized:
+      description: 'No valid bearer token (code unauthorized); only when the server has a token'
+      headers:
+        WWW-Authenticate: {schema: {type: string}, description: 'Bearer realm="msm"'}
+      content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}
   parameters:
     Id: {name: id, in: path, required: true, schema: {type: string}}
   schemas:
@@ -171,11 +202,12 @@ components:
       type: object
       required: [code, message]
       properties:
-        code: {type: string, enum: [malformed_job, invalid_job, job_too_big, failed, canceled, not_found, bad_request, body_too_large, queue_full, shutting_down, internal]}
+        code: {type: string, enum: [malformed_job, invalid_job, job_too_big, failed, canceled, not_found, bad_request, body_too_large, queue_full, shutting_down, internal, unauthorized, unsupported_media_type, request_timeout]}
         field: {type: string, description: dotted path of the offending field, e.g. network.spacing}
         message: {type: string}
         estimate: {type: number}
         limit: {type: number}
+        request_id: {type: string, description: 'internal errors only: the X-Request-Id under which the server logged the details'}
     Job:
       type: object
       description: See api/job-format.md for every field.

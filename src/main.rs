@@ -61,6 +61,28 @@ struct ServeArgs {
     /// Seconds running jobs get to finish on SIGTERM before they are requeued.
     #[arg(long, default_value_t = 30)]
     grace_seconds: u64,
+    /// Bearer token every endpoint but /health and /metrics requires (at least 16
+    /// characters). Prefer the environment variable: a command line is visible
+    /// to every user of the machine.
+    /// (Checked in `serve`, not by clap, whose message would repeat the value.)
+    #[arg(long, env = "MSM_TOKEN", hide_env_values = true)]
+    token: Option<String>,
+    /// Web origin (scheme://host[:port]) whose pages may call the API (CORS);
+    /// repeat for several. None by default.
+    #[arg(long = "cors-origin", value_name = "ORIGIN", value_parser = msm::http::parse_origin)]
+    cors_origins: Vec<axum::http::HeaderValue>,
+    /// Seconds a client has to send a request's headers (also how long an idle
+    /// keep-alive connection stays open).
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..))]
+    header_timeout_seconds: u64,
+    /// Seconds a request may take: the whole of a quick one, the body of
+    /// POST /jobs (its admission and commit always run to their answer). Event
+    /// streams are not bounded.
+    #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u64).range(1..))]
+    request_timeout_seconds: u64,
+    /// Connections served at once; more wait until one closes.
+    #[arg(long, default_value_t = 1024, value_parser = clap::value_parser!(u64).range(1..))]
+    max_connections: u64,
     #[command(flatten)]
     limits: LimitArgs,
 }
@@ -128,6 +150,7 @@ fn main() -> ExitCode {
 fn serve(args: ServeArgs) -> ExitCode {
     use std::io::Write;
     use std::sync::Arc;
+    use std::time::Duration;
 
     use msm::http::{self, AppState};
     use msm::service::scheduler::{Config, Scheduler};
@@ -140,6 +163,15 @@ fn serve(args: ServeArgs) -> ExitCode {
         )
         .with_writer(std::io::stderr)
         .init();
+    // an empty MSM_TOKEN (e.g. compose's `${MSM_TOKEN:-}`) means no token
+    let token = args.token.as_deref().filter(|t| !t.is_empty());
+    let token = match token.map(http::auth::Token::new).transpose() {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("error: invalid --token (or MSM_TOKEN): {e}");
+            return ExitCode::from(2);
+        }
+    };
     let store = match SqliteStore::open(&args.data.join("msm.db")) {
         Ok(s) => Arc::new(s),
         Err(e) => {
@@ -181,14 +213,19 @@ fn serve(args: ServeArgs) -> ExitCode {
             scheduler,
             data_dir: args.data.clone(),
             max_body: args.max_body_kib * 1024,
+            request_timeout: Duration::from_secs(args.request_timeout_seconds),
         };
-        match http::serve(
-            listener,
-            state,
-            std::time::Duration::from_secs(args.grace_seconds),
-        )
-        .await
-        {
+        let access = http::Access {
+            token,
+            cors_origins: args.cors_origins.clone(),
+        };
+        let conns = http::server::Connections {
+            header_timeout: Duration::from_secs(args.header_timeout_seconds),
+            max: args.max_connections as usize,
+            drain: Duration::from_secs(5),
+        };
+        let grace = Duration::from_secs(args.grace_seconds);
+        match http::serve(listener, state, &access, conns, grace).await {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => {
                 eprintln!("error: {e}");

@@ -234,6 +234,7 @@ async fn every_error_status_with_its_body() {
     assert_eq!(c2, 202);
     let r = c
         .post(q.url("/jobs"))
+        .header("content-type", "application/json")
         .body(example("bar-s18.json"))
         .send()
         .await

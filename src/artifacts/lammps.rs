@@ -54,7 +54,7 @@ pub fn write(path: &Path, net: &Network) -> std::io::Result<()> {
             hi[c] = hi[c].max(p[c]);
         }
     }
-    let mut w = super::create(path).map_err(|e| std::io::Error::other(e.to_string()))?;
+    let mut w = super::create(path).map_err(|e| std::io::Error::other(e.message()))?;
     writeln!(
         w,
         "LAMMPS data file from msm (units: a0, k0, m0; bond_style harmonic, K = k/2)\n"

@@ -30,13 +30,21 @@ pub struct Fields {
     pub files: Vec<(String, String)>,
 }
 
+/// A write error names the file, not its directory: the message reaches service
+/// clients, who must not learn the server's paths (the CLI user knows `--out`).
 fn io(path: &Path, e: std::io::Error) -> Error {
-    Error::failed("artifacts", format!("cannot write {}: {e}", path.display()))
+    let name = path.file_name().unwrap_or_default().to_string_lossy();
+    Error::failed("artifacts", format!("cannot write {name}: {e}"))
 }
 
 pub fn create(path: &Path) -> Result<std::io::BufWriter<std::fs::File>> {
     if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+        std::fs::create_dir_all(dir).map_err(|e| {
+            Error::failed(
+                "artifacts",
+                format!("cannot create the artifact directory: {e}"),
+            )
+        })?;
     }
     std::fs::File::create(path)
         .map(std::io::BufWriter::new)
@@ -113,7 +121,7 @@ fn write_json(path: &Path, net: &Network, f: &Fields) -> std::io::Result<()> {
         "constrained": {"columns": ["node", "component"], "rows": constrained},
         "removed_springs": (0..f.removed.len()).filter(|&s| f.removed[s]).collect::<Vec<_>>(),
     });
-    let mut w = create(path).map_err(|e| std::io::Error::other(e.to_string()))?;
+    let mut w = create(path).map_err(|e| std::io::Error::other(e.message()))?;
     serde_json::to_writer(&mut w, &doc)?;
     w.flush()
 }

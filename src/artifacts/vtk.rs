@@ -15,7 +15,7 @@ pub fn write(path: &Path, net: &Network, u: &[f64], removed: &[bool]) -> std::io
         .filter(|&s| !removed.get(s).copied().unwrap_or(false))
         .collect();
     let m = kept.len();
-    let mut w = super::create(path).map_err(|e| std::io::Error::other(e.to_string()))?;
+    let mut w = super::create(path).map_err(|e| std::io::Error::other(e.message()))?;
     writeln!(w, "# vtk DataFile Version 3.0")?;
     writeln!(w, "msm network, deformed (units a0, k0)")?;
     writeln!(w, "ASCII\nDATASET POLYDATA")?;

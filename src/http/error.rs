@@ -1,7 +1,13 @@
 //! The one HTTP error type: every failure becomes a status and a JSON body
-//! `{"error": {"code", "message", "field"?...}}`.
+//! `{"error": {"code", "message", "field"?...}}`. Internal errors are logged in
+//! full and answered with a generic message and the request id, so that no file
+//! path, SQL text or other server detail reaches a client.
 
+use std::any::Any;
+
+use axum::extract::Request;
 use axum::http::{header, HeaderValue, StatusCode};
+use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 use serde_json::json;
 
@@ -16,8 +22,23 @@ pub enum ApiError {
     TooLarge(usize),
     QueueFull,
     ShuttingDown,
+    /// No valid bearer token; `presented` tells a wrong token from none.
+    Unauthorized {
+        presented: bool,
+    },
+    /// POST /jobs without `Content-Type: application/json`; holds what came.
+    UnsupportedMediaType(Option<String>),
+    /// The request (or its body) did not arrive in time.
+    Timeout(String),
+    /// A server-side failure: the detail is logged, never sent.
     Internal(String),
 }
+
+/// The detail of an internal error, handed from the response to [`conceal`].
+#[derive(Clone)]
+struct InternalDetail(String);
+
+const INTERNAL_MESSAGE: &str = "internal error; the server log has the details";
 
 impl From<Refusal> for ApiError {
     fn from(r: Refusal) -> Self {
@@ -70,16 +91,99 @@ impl IntoResponse for ApiError {
                 StatusCode::SERVICE_UNAVAILABLE,
                 json!({"error": {"code": "shutting_down", "message": "the server is shutting down"}}),
             ),
-            ApiError::Internal(m) => (
+            ApiError::Unauthorized { presented } => (
+                StatusCode::UNAUTHORIZED,
+                json!({"error": {"code": "unauthorized", "message": if *presented {
+                    "the bearer token is not valid"
+                } else {
+                    "this endpoint needs the header Authorization: Bearer <token>"
+                }}}),
+            ),
+            ApiError::UnsupportedMediaType(got) => (
+                StatusCode::UNSUPPORTED_MEDIA_TYPE,
+                json!({"error": {"code": "unsupported_media_type", "field": "content-type",
+                "message": match got {
+                    Some(t) => format!("a job must be sent as Content-Type: application/json, not {t}"),
+                    None => "a job must be sent with Content-Type: application/json".into(),
+                }}}),
+            ),
+            ApiError::Timeout(m) => (
+                StatusCode::REQUEST_TIMEOUT,
+                json!({"error": {"code": "request_timeout", "message": m}}),
+            ),
+            ApiError::Internal(_) => (
                 StatusCode::INTERNAL_SERVER_ERROR,
-                json!({"error": {"code": "internal", "message": m}}),
+                json!({"error": {"code": "internal", "message": INTERNAL_MESSAGE}}),
             ),
         };
         let mut resp = (status, axum::Json(body)).into_response();
-        if matches!(self, ApiError::QueueFull | ApiError::ShuttingDown) {
-            resp.headers_mut()
-                .insert(header::RETRY_AFTER, HeaderValue::from_static("5"));
+        let headers = resp.headers_mut();
+        match &self {
+            ApiError::QueueFull | ApiError::ShuttingDown => {
+                headers.insert(header::RETRY_AFTER, HeaderValue::from_static("5"));
+            }
+            ApiError::Unauthorized { presented } => {
+                headers.insert(
+                    header::WWW_AUTHENTICATE,
+                    HeaderValue::from_static(if *presented {
+                        "Bearer realm=\"msm\", error=\"invalid_token\""
+                    } else {
+                        "Bearer realm=\"msm\""
+                    }),
+                );
+            }
+            ApiError::UnsupportedMediaType(_) => {
+                headers.insert("accept-post", HeaderValue::from_static("application/json"));
+            }
+            ApiError::Internal(detail) => {
+                resp.extensions_mut().insert(InternalDetail(detail.clone()));
+            }
+            _ => {}
         }
         resp
     }
+}
+
+/// The request id that `SetRequestIdLayer` put on the request.
+fn request_id(req: &Request) -> String {
+    req.headers()
+        .get("x-request-id")
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or("-")
+        .to_string()
+}
+
+fn internal_response(request_id: &str) -> Response {
+    (
+        StatusCode::INTERNAL_SERVER_ERROR,
+        axum::Json(
+            json!({"error": {"code": "internal", "message": INTERNAL_MESSAGE,
+            "request_id": request_id}}),
+        ),
+    )
+        .into_response()
+}
+
+/// Middleware: an internal error is logged with its detail and request id, and
+/// the client gets the generic body with that id (to quote when reporting it).
+pub async fn conceal(req: Request, next: Next) -> Response {
+    let id = request_id(&req);
+    let resp = next.run(req).await;
+    match resp.extensions().get::<InternalDetail>() {
+        Some(InternalDetail(detail)) => {
+            tracing::error!(request_id = %id, "internal error: {detail}");
+            internal_response(&id)
+        }
+        None => resp,
+    }
+}
+
+/// For `CatchPanicLayer`: a panicking handler becomes an internal error.
+pub fn on_panic(payload: Box<dyn Any + Send + 'static>) -> Response {
+    let detail = payload
+        .downcast_ref::<String>()
+        .map(String::as_str)
+        .or_else(|| payload.downcast_ref::<&str>().copied())
+        .unwrap_or("(no message)");
+    ApiError::Internal(format!("handler panicked: {detail}")).into_response()
 }

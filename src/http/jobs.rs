@@ -1,8 +1,7 @@
 //! Job endpoints: submit, read, list, cancel, artifacts. Thin: parse the request,
 //! call the scheduler or the store, shape the JSON.
 
-use axum::body::Bytes;
-use axum::extract::rejection::BytesRejection;
+use axum::body::Body;
 use axum::extract::{Path, Query, State};
 use axum::http::{header, HeaderMap, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
@@ -10,6 +9,7 @@ use axum::Json;
 use serde::Deserialize;
 use serde_json::{json, Value};
 
+use crate::http::body;
 use crate::http::error::ApiError;
 use crate::http::AppState;
 use crate::service::rfc3339;
@@ -49,16 +49,12 @@ pub fn view(j: &JobRecord, full: bool) -> Value {
 
 pub async fn create(
     State(st): State<AppState>,
-    body: std::result::Result<Bytes, BytesRejection>,
+    headers: HeaderMap,
+    body: Body,
 ) -> Result<Response, ApiError> {
-    let bytes = body.map_err(|e| {
-        if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
-            ApiError::TooLarge(st.max_body)
-        } else {
-            ApiError::BadRequest(e.body_text())
-        }
-    })?;
-    let text = String::from_utf8(bytes.to_vec())
+    body::require_json(&headers)?;
+    let bytes = body::read(body, &st).await?;
+    let text = String::from_utf8(bytes)
         .map_err(|_| ApiError::BadRequest("the body is not UTF-8 text".into()))?;
     let sched = st.scheduler.clone();
     let rec = tokio::task::spawn_blocking(move || sched.submit(&text))

@@ -1,25 +1,31 @@
 //! The HTTP service: a thin axum shell around the scheduler. `jobs.rs` the job
-//! endpoints, `sse.rs` the event streams, `error.rs` the error type, and here the
-//! router, health, metrics, the OpenAPI document and the server loop.
+//! endpoints, `sse.rs` the event streams, `auth.rs` the bearer token, `body.rs`
+//! the job body's media type and timed read, `error.rs`
+//! the error type, `server.rs` the accept loop; here the router with its
+//! middleware, health, metrics, the OpenAPI document and the serve entry point.
 
+pub mod auth;
+pub mod body;
 pub mod error;
 pub mod jobs;
+pub mod server;
 pub mod sse;
 
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;
 
-use axum::extract::{DefaultBodyLimit, State};
-use axum::http::header;
-use axum::response::IntoResponse;
+use axum::extract::{DefaultBodyLimit, Request, State};
+use axum::http::{header, HeaderName, HeaderValue, Method};
+use axum::middleware::{self, Next};
+use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use axum::{Json, Router};
 use serde_json::json;
+use tower_http::catch_panic::CatchPanicLayer;
 use tower_http::compression::CompressionLayer;
-use tower_http::cors::CorsLayer;
+use tower_http::cors::{AllowOrigin, CorsLayer};
 use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
-use tower_http::timeout::TimeoutLayer;
 use tower_http::trace::TraceLayer;
 
 use crate::service::scheduler::Scheduler;
@@ -31,28 +37,109 @@ pub struct AppState {
     pub scheduler: Arc<Scheduler>,
     pub data_dir: PathBuf,
     pub max_body: usize,
+    /// Bound on a request: the whole of a quick one, the body of POST /jobs.
+    pub request_timeout: Duration,
 }
 
-pub fn router(state: AppState) -> Router {
+/// Who may call the service, and from which web pages.
+#[derive(Clone, Debug, Default)]
+pub struct Access {
+    /// When set, every endpoint but /health and /metrics needs it.
+    pub token: Option<auth::Token>,
+    /// Origins whose pages may call the API (CORS); none by default.
+    pub cors_origins: Vec<HeaderValue>,
+}
+
+/// A CORS origin as given on the command line: `scheme://host[:port]`, exactly
+/// what a browser sends in its `Origin` header.
+pub fn parse_origin(text: &str) -> Result<HeaderValue, String> {
+    let rest = text
+        .strip_prefix("https://")
+        .or_else(|| text.strip_prefix("http://"))
+        .ok_or_else(|| format!("origin {text:?} must start with http:// or https://"))?;
+    if rest.is_empty() || rest.contains(['/', '?', '#', '*', ' ']) {
+        return Err(format!(
+            "origin {text:?} must be scheme://host[:port], without a path or wildcard"
+        ));
+    }
+    HeaderValue::from_str(text).map_err(|_| format!("origin {text:?} is not a valid header value"))
+}
+
+fn cors(origins: &[HeaderValue]) -> CorsLayer {
+    CorsLayer::new()
+        .allow_origin(AllowOrigin::list(origins.iter().cloned()))
+        .allow_methods([Method::GET, Method::POST, Method::DELETE])
+        .allow_headers([
+            header::AUTHORIZATION,
+            header::CONTENT_TYPE,
+            HeaderName::from_static("last-event-id"),
+            HeaderName::from_static("idempotency-key"),
+        ])
+        .expose_headers([
+            header::LOCATION,
+            header::RETRY_AFTER,
+            HeaderName::from_static("x-request-id"),
+        ])
+        .max_age(Duration::from_secs(600))
+}
+
+/// Answer 408 when a quick request takes longer than the request timeout.
+async fn within(State(limit): State<Duration>, req: Request, next: Next) -> Response {
+    match tokio::time::timeout(limit, next.run(req)).await {
+        Ok(resp) => resp,
+        Err(_) => error::ApiError::Timeout(format!(
+            "the request took longer than {} s",
+            limit.as_secs_f64()
+        ))
+        .into_response(),
+    }
+}
+
+/// A request's log span: method, path (never the query, which may hold a
+/// token) and request id.
+fn span(req: &Request) -> tracing::Span {
+    let id = req
+        .headers()
+        .get("x-request-id")
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or("-");
+    tracing::info_span!("request", method = %req.method(), path = %req.uri().path(), request_id = %id)
+}
+
+pub fn router(state: AppState, access: &Access) -> Router {
     let max_body = state.max_body;
-    Router::new()
-        .route("/jobs", post(jobs::create).get(jobs::list))
+    // Bounded as a whole by the request timeout.
+    let quick = Router::new()
+        .route("/jobs", get(jobs::list))
         .route("/jobs/{id}", get(jobs::get))
-        .route("/jobs/{id}/events", get(sse::events))
         .route("/jobs/{id}/cancel", post(jobs::cancel))
         .route("/jobs/{id}/artifacts/{name}", get(jobs::artifact))
         .route("/health", get(health))
         .route("/metrics", get(metrics))
         .route("/openapi.yaml", get(openapi))
+        .route_layer(middleware::from_fn_with_state(
+            state.request_timeout,
+            within,
+        ));
+    // POST /jobs bounds the reading of its body only, so that admission and the
+    // durable commit always run to their answer; an event stream is unbounded.
+    let own_timing = Router::new()
+        .route("/jobs", post(jobs::create))
+        .route("/jobs/{id}/events", get(sse::events));
+    let mut app = quick
+        .merge(own_timing)
         .fallback(|| async { error::ApiError::NotFound("no such endpoint".into()) })
+        .layer(CatchPanicLayer::custom(error::on_panic))
+        .layer(middleware::from_fn(error::conceal))
         .layer(DefaultBodyLimit::max(max_body))
-        .layer(CompressionLayer::new())
-        .layer(CorsLayer::permissive())
-        .layer(TimeoutLayer::with_status_code(
-            axum::http::StatusCode::REQUEST_TIMEOUT,
-            Duration::from_secs(30),
-        ))
-        .layer(TraceLayer::new_for_http())
+        .layer(CompressionLayer::new());
+    if let Some(token) = &access.token {
+        app = app.layer(middleware::from_fn_with_state(token.clone(), auth::require));
+    }
+    if !access.cors_origins.is_empty() {
+        app = app.layer(cors(&access.cors_origins));
+    }
+    app.layer(TraceLayer::new_for_http().make_span_with(span))
         .layer(PropagateRequestIdLayer::x_request_id())
         .layer(SetRequestIdLayer::x_request_id(MakeRequestUuid))
         .with_state(state)
@@ -101,23 +188,24 @@ async fn openapi() -> impl IntoResponse {
 }
 
 /// Serve until SIGTERM or SIGINT, then shut down gracefully: refuse new jobs, let
-/// running ones finish within `grace`, requeue the rest, close the streams.
+/// running ones finish within `grace`, requeue the rest, close the streams, and
+/// let the open requests finish.
 pub async fn serve(
     listener: tokio::net::TcpListener,
     state: AppState,
+    access: &Access,
+    conns: server::Connections,
     grace: Duration,
 ) -> std::io::Result<()> {
     let scheduler = state.scheduler.clone();
     let dispatcher = tokio::spawn(scheduler.clone().run());
-    let app = router(state);
+    let app = router(state, access);
     let shutdown = async move {
         wait_for_signal().await;
         tracing::info!("shutting down: refusing new jobs, waiting for running ones");
         scheduler.shutdown(grace).await;
     };
-    axum::serve(listener, app)
-        .with_graceful_shutdown(shutdown)
-        .await?;
+    server::run(listener, app, conns, shutdown).await?;
     dispatcher.abort();
     Ok(())
 }
