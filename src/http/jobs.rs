@@ -2,8 +2,7 @@
 //! request, call the scheduler or the store (always on a blocking thread: the
 //! store is synchronous SQLite), shape the JSON.
 
-use axum::body::Bytes;
-use axum::extract::rejection::BytesRejection;
+use axum::body::Body;
 use axum::extract::{Path, Query, State};
 use axum::http::{header, HeaderMap, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
@@ -11,6 +10,7 @@ use axum::Json;
 use serde::Deserialize;
 use serde_json::{json, Value};
 
+use crate::http::body;
 use crate::http::error::ApiError;
 use crate::http::AppState;
 use crate::service::scheduler::{Refusal, Scheduler};
@@ -83,16 +83,11 @@ pub fn view(j: &JobRecord, full: bool) -> Value {
 pub async fn create(
     State(st): State<AppState>,
     req_headers: HeaderMap,
-    body: std::result::Result<Bytes, BytesRejection>,
+    body: Body,
 ) -> Result<Response, ApiError> {
-    let bytes = body.map_err(|e| {
-        if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
-            ApiError::TooLarge(st.max_body)
-        } else {
-            ApiError::BadRequest(e.body_text())
-        }
-    })?;
-    let text = String::from_utf8(bytes.to_vec())
+    body::require_json(&req_headers)?;
+    let bytes = body::read(body, &st).await?;
+    let text = String::from_utf8(bytes)
         .map_err(|_| ApiError::BadRequest("the body is not UTF-8 text".into()))?;
     let key = match req_headers.get("idempotency-key") {
         None => None,
