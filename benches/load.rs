@@ -9,6 +9,9 @@
 //! `--concurrency C`, `--bin PATH` to load another build of `msm`, `--only get`
 //! or `--only post`).
 
+#[allow(dead_code)] // only proc_status_mib: the memory is the server's
+mod common;
+
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
@@ -90,15 +93,7 @@ impl Server {
 
     /// Current resident memory of the server (MiB).
     fn rss_mib(&self) -> f64 {
-        std::fs::read_to_string(format!("/proc/{}/status", self.child.id()))
-            .ok()
-            .and_then(|s| {
-                s.lines()
-                    .find(|l| l.starts_with("VmRSS:"))
-                    .and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok())
-            })
-            .map(|kb| kb / 1024.0)
-            .unwrap_or(f64::NAN)
+        common::proc_status_mib(&self.child.id().to_string(), "VmRSS:")
     }
 }
 

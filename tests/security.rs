@@ -215,14 +215,7 @@ async fn jobs_must_be_sent_as_json_and_cors_is_off_by_default() {
         ids.push(r.json::<Value>().await.unwrap()["id"].clone());
     }
     // the refused ones left nothing behind
-    let list: Value = c
-        .get(s.url("/jobs"))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let list = get_json(&c, &s.url("/jobs")).await;
     assert_eq!(list["jobs"].as_array().unwrap().len(), 3, "{list}");
     // no CORS header for any origin, and no preflight approval
     let r = c
@@ -381,14 +374,7 @@ async fn slow_clients_time_out_but_long_streams_do_not() {
     assert!(answer.starts_with("HTTP/1.1 408"), "{answer}");
     assert!(answer.contains("request_timeout"), "{answer}");
     assert!(t.elapsed() < Duration::from_secs(4));
-    let list: Value = c
-        .get(s.url("/jobs"))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let list = get_json(&c, &s.url("/jobs")).await;
     assert_eq!(list["jobs"].as_array().unwrap().len(), 1, "{list}");
     let (events, took) = stream.await.unwrap();
     assert_eq!(events.last().unwrap().event, "result");

@@ -2,11 +2,17 @@
 
 /// Peak resident memory of this process so far (MiB), from /proc.
 pub fn peak_rss_mib() -> f64 {
-    std::fs::read_to_string("/proc/self/status")
+    proc_status_mib("self", "VmHWM:")
+}
+
+/// A memory figure (`VmRSS:`, `VmHWM:`...) of process `pid` ("self" for this
+/// one), in MiB, from /proc; NaN where there is no /proc.
+pub fn proc_status_mib(pid: &str, field: &str) -> f64 {
+    std::fs::read_to_string(format!("/proc/{pid}/status"))
         .ok()
         .and_then(|s| {
             s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
+                .find(|l| l.starts_with(field))
                 .and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok())
         })
         .map(|kb| kb / 1024.0)

@@ -143,6 +143,11 @@ pub async fn follow(
     out
 }
 
+/// GET a JSON document.
+pub async fn get_json(client: &reqwest::Client, url: &str) -> Value {
+    client.get(url).send().await.unwrap().json().await.unwrap()
+}
+
 pub async fn status(client: &reqwest::Client, url: &str) -> u16 {
     client.get(url).send().await.unwrap().status().as_u16()
 }
@@ -168,14 +173,7 @@ pub async fn wait_status(
 ) -> Value {
     let deadline = Instant::now() + Duration::from_secs(secs);
     loop {
-        let j: Value = client
-            .get(s.url(&format!("/jobs/{id}")))
-            .send()
-            .await
-            .unwrap()
-            .json()
-            .await
-            .unwrap();
+        let j = get_json(client, &s.url(&format!("/jobs/{id}"))).await;
         if j["status"] == want {
             return j;
         }
