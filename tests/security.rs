@@ -136,7 +136,7 @@ async fn the_token_guards_every_endpoint_but_health_and_metrics() {
         usize::MAX,
     )
     .await;
-    assert_eq!(events.last().unwrap().event, "result");
+    assert_eq!(ending(&events, "succeeded").event, "result");
     let (code, _, _) = call(
         &c,
         &s,
@@ -377,7 +377,7 @@ async fn slow_clients_time_out_but_long_streams_do_not() {
     let list = get_json(&c, &s.url("/jobs")).await;
     assert_eq!(list["jobs"].as_array().unwrap().len(), 1, "{list}");
     let (events, took) = stream.await.unwrap();
-    assert_eq!(events.last().unwrap().event, "result");
+    assert_eq!(ending(&events, "succeeded").event, "result");
     assert!(
         took > Duration::from_secs(1),
         "the stream took only {took:?}"
