@@ -18,7 +18,7 @@ fn row(kind: &str, target: usize, f: impl FnOnce() -> msm::network::Network) {
     let t = Instant::now();
     let net = f();
     let secs = t.elapsed().as_secs_f64();
-    let s = stats::compute(&net);
+    let s = stats::compute(&net, &Control::silent()).unwrap();
     println!(
         "| {kind:<22} | {target:>9} | {:>9} | {:>10} | {:>6.2} | {:>6.3} | {:>8.3} | {:>9.1} | {:>9.1} |",
         s.nodes,

@@ -76,14 +76,43 @@ struct LimitArgs {
     /// Most memory a job's estimate may reach, in GiB.
     #[arg(long, default_value_t = (Limits::default().max_memory_bytes >> 30) as f64)]
     max_memory_gib: f64,
+    /// Most bytes of artifact files a job may write, in GiB.
+    #[arg(long, default_value_t = (Limits::default().max_artifact_bytes >> 30) as f64)]
+    max_artifact_gib: f64,
+    /// Most scenes in one job.
+    #[arg(long, default_value_t = Limits::default().max_scenes)]
+    max_scenes: u64,
+    /// Most drying steps of a scene.
+    #[arg(long, default_value_t = Limits::default().max_steps)]
+    max_steps: u64,
+    /// Highest `max_breaks` of a drying scene.
+    #[arg(long, default_value_t = Limits::default().max_breaks)]
+    max_breaks: u64,
+    /// Most sample points of a scene (cantilever, point_force `samples`).
+    #[arg(long, default_value_t = Limits::default().max_samples)]
+    max_samples: u64,
+    /// Most cells per side of a homogenize lattice cell.
+    #[arg(long, default_value_t = Limits::default().max_cells)]
+    max_cells: u64,
+    /// Highest `solver.max_iterations`.
+    #[arg(long, default_value_t = Limits::default().max_iterations)]
+    max_iterations: u64,
 }
 
 impl LimitArgs {
     fn limits(&self) -> Limits {
+        let gib = |v: f64| (v * (1u64 << 30) as f64) as u64;
         Limits {
             max_nodes: self.max_nodes,
             max_springs: self.max_springs,
-            max_memory_bytes: (self.max_memory_gib * (1u64 << 30) as f64) as u64,
+            max_memory_bytes: gib(self.max_memory_gib),
+            max_artifact_bytes: gib(self.max_artifact_gib),
+            max_scenes: self.max_scenes,
+            max_steps: self.max_steps,
+            max_breaks: self.max_breaks,
+            max_samples: self.max_samples,
+            max_cells: self.max_cells,
+            max_iterations: self.max_iterations,
         }
     }
 }

@@ -82,37 +82,63 @@ pub fn write_scene(dir: &Path, index: usize, net: &Network, f: &Fields) -> Resul
     Ok(names)
 }
 
+/// A sequence serialised straight from an iterator (no intermediate values).
+struct Seq<F>(F);
+
+impl<I, F> serde::Serialize for Seq<F>
+where
+    F: Fn() -> I,
+    I: Iterator,
+    I::Item: serde::Serialize,
+{
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        s.collect_seq((self.0)())
+    }
+}
+
+#[derive(serde::Serialize)]
+struct Table<R> {
+    columns: &'static [&'static str],
+    rows: R,
+}
+
+/// The JSON artifact, streamed to the file: its size in memory does not grow
+/// with the network. Keys in alphabetical order, as a JSON map prints them.
+#[derive(serde::Serialize)]
+struct JsonDoc<A, B, C, D, E> {
+    constrained: Table<A>,
+    dimension: usize,
+    displacements: B,
+    positions: C,
+    removed_springs: D,
+    springs: Table<E>,
+    units: serde_json::Value,
+}
+
 fn write_json(path: &Path, net: &Network, f: &Fields) -> std::io::Result<()> {
     let d = net.dim;
-    let springs: Vec<_> = (0..net.springs.len())
-        .map(|s| {
-            json!([
-                net.springs.i[s],
-                net.springs.j[s],
-                net.springs.k[s],
-                net.springs.rest[s]
-            ])
-        })
-        .collect();
-    let constrained: Vec<_> = f
-        .fixed
-        .iter()
-        .enumerate()
-        .filter(|(_, &x)| x)
-        .map(|(dof, _)| json!([dof / d, dof % d]))
-        .collect();
-    let disp: Vec<Vec<f64>> = (0..net.nodes())
-        .map(|v| f.displacement[d * v..d * v + d].to_vec())
-        .collect();
-    let doc = json!({
-        "dimension": d,
-        "units": {"length": "a0", "spring_constant": "k0", "force": "k0 a0"},
-        "positions": net.pos.iter().map(|p| p[..d].to_vec()).collect::<Vec<_>>(),
-        "springs": {"columns": ["i", "j", "k", "rest_length"], "rows": springs},
-        "displacements": disp,
-        "constrained": {"columns": ["node", "component"], "rows": constrained},
-        "removed_springs": (0..f.removed.len()).filter(|&s| f.removed[s]).collect::<Vec<_>>(),
-    });
+    let sp = &net.springs;
+    let doc = JsonDoc {
+        constrained: Table {
+            columns: &["node", "component"],
+            rows: Seq(|| {
+                f.fixed
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, &x)| x)
+                    .map(|(dof, _)| [dof / d, dof % d])
+            }),
+        },
+        dimension: d,
+        displacements: Seq(|| f.displacement.chunks(d)),
+        positions: Seq(|| net.pos.iter().map(|p| &p[..d])),
+        removed_springs: Seq(|| (0..f.removed.len()).filter(|&s| f.removed[s])),
+        springs: Table {
+            columns: &["i", "j", "k", "rest_length"],
+            rows: Seq(|| (0..sp.len()).map(|s| (sp.i[s], sp.j[s], sp.k[s], sp.rest[s]))),
+        },
+        units: json!({"length": "a0", "spring_constant": "k0", "force": "k0 a0"}),
+    };
     let mut w = create(path).map_err(|e| std::io::Error::other(e.to_string()))?;
     serde_json::to_writer(&mut w, &doc)?;
     w.flush()

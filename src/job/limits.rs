@@ -1,19 +1,34 @@
-//! Size limits of a job and the estimates checked against them before any work,
-//! so a job too big is refused up front with the figure that made it too big.
+//! Limits of a job, checked at admission: the work it asks for (scenes, steps,
+//! samples, cells, iterations) and the size its estimate reaches (nodes,
+//! springs, memory, artifact bytes), so a job too big is refused up front with
+//! the figure that made it too big. `api/job-format.md` lists them.
 
 use crate::error::{Error, Result};
-use crate::job::run::{cubic_params, random_params, shape_of};
-use crate::job::spec::{Job, NetworkSpec, TriangularSpec};
-use crate::network::{cubic, triangular};
+use crate::job::estimate::Estimate;
+use crate::job::spec::{Job, SceneSpec};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Limits {
-    /// Most nodes a job may build.
+    /// Most nodes a job may build (its network, or a homogenize cell).
     pub max_nodes: u64,
     /// Most central springs a job may build.
     pub max_springs: u64,
     /// Most memory a job's estimate may reach (bytes).
     pub max_memory_bytes: u64,
+    /// Most bytes of artifact files a job may write.
+    pub max_artifact_bytes: u64,
+    /// Most scenes in one job.
+    pub max_scenes: u64,
+    /// Most drying steps of a scene.
+    pub max_steps: u64,
+    /// Most breaks a drying scene may ask for (`max_breaks`).
+    pub max_breaks: u64,
+    /// Most sample points of a scene (`samples` of cantilever, point_force).
+    pub max_samples: u64,
+    /// Most cells per side of a homogenize lattice cell.
+    pub max_cells: u64,
+    /// Highest `solver.max_iterations`.
+    pub max_iterations: u64,
 }
 
 impl Default for Limits {
@@ -22,99 +37,111 @@ impl Default for Limits {
             max_nodes: 4_000_000,
             max_springs: 40_000_000,
             max_memory_bytes: 8 << 30,
+            max_artifact_bytes: 16 << 30,
+            max_scenes: 16,
+            max_steps: 10_000,
+            max_breaks: 1_000_000,
+            max_samples: 10_000,
+            max_cells: 60,
+            max_iterations: 1_000_000,
         }
     }
 }
 
-/// Estimated size of a job.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Estimate {
-    pub nodes: f64,
-    pub springs: f64,
-    pub memory_bytes: f64,
-}
-
-pub fn estimate(job: &Job) -> Estimate {
-    let shape = shape_of(&job.shape);
-    let (nodes, springs, extra) = match &job.network {
-        NetworkSpec::Cubic(c) => {
-            let (n, s) = cubic::estimate(&shape, &cubic_params(c, 1.0));
-            // the site grid (u32 per site)
-            (n, s, 8.0 * n)
-        }
-        NetworkSpec::Random(r) => {
-            let p = random_params(r, 1.0);
-            let (n, s) = p.estimate(&shape);
-            // RSA grid: occupant and candidate u32 per cell of side minL/sqrt3, over
-            // the object grown by 2 minL, plus the placed points of the margin
-            let (lo, hi) = shape.bounds();
-            let m = 4.0 * r.min_distance;
-            let vol: f64 = (0..3).map(|d| hi[d] - lo[d] + m).product();
-            let cells = vol / (r.min_distance / 3f64.sqrt()).powi(3);
-            (n, s, 8.0 * cells + 24.0 * n)
-        }
-        NetworkSpec::Triangular(TriangularSpec { spacing, .. }) => {
-            let (n, s) = triangular::estimate(
-                &shape,
-                &triangular::TriangularParams {
-                    spacing: *spacing,
-                    angular: 0.0,
-                    density: 1.0,
-                },
-            );
-            // angular springs: 2 per spring
-            (n, s, 2.0 * s * 28.0)
-        }
-    };
-    // network arrays (33 B/node, 24 B/spring), the pair list and adjacency built
-    // while generating and measuring (8 + 16 B/spring), per-node scratch (64 B)
-    let mut memory = nodes * (33.0 + 64.0) + springs * (24.0 + 24.0) + extra;
-    if job.scenes.iter().any(|s| s.solves()) {
-        // stiffness of 3 dofs per node: 9 (N + 2 springs) entries of 12 bytes; the
-        // whole solve (matrix, multigrid hierarchy or Cholesky fill below the
-        // direct limit, vectors) peaked at 3.9 times that for 10^5 and 10^6
-        // nodes (docs/benchmarks.md)
-        memory += 9.0 * (nodes + 2.0 * springs) * 12.0 * 4.0;
-    }
-    Estimate {
-        nodes,
-        springs,
-        memory_bytes: memory,
+fn too_big(field: &str, est: f64, limit: u64, what: &str, hint: &str) -> Error {
+    Error::TooBig {
+        field: field.into(),
+        message: format!("{what} {est:.4e}, over the limit of {limit}; {hint}"),
+        estimate: est,
+        limit: limit as f64,
     }
 }
 
 impl Limits {
-    pub fn check(&self, job: &Job) -> Result<Estimate> {
-        let e = estimate(job);
-        let too_big = |field: &str, what: &str, est: f64, limit: f64| {
-            Error::TooBig {
-            field: field.into(),
-            message: format!(
-                "the job would build about {est:.3e} {what}, over the limit of {limit:.3e}; use a coarser network or a smaller object"
-            ),
-            estimate: est,
-            limit,
-        }
+    /// The work a job asks for, field by field (before any estimate).
+    pub fn check_work(&self, job: &Job) -> Result<()> {
+        let count = |field: &str, v: usize, limit: u64, what: &str| -> Result<()> {
+            if v as u64 > limit {
+                Err(too_big(field, v as f64, limit, what, "ask for less"))
+            } else {
+                Ok(())
+            }
         };
-        if e.nodes > self.max_nodes as f64 {
-            return Err(too_big("network", "nodes", e.nodes, self.max_nodes as f64));
+        count(
+            "scenes",
+            job.scenes.len(),
+            self.max_scenes,
+            "the job has scenes:",
+        )?;
+        count(
+            "solver.max_iterations",
+            job.solver.max_iterations,
+            self.max_iterations,
+            "iteration cap",
+        )?;
+        for (i, s) in job.scenes.iter().enumerate() {
+            let at = |f: &str| format!("scenes[{i}].{f}");
+            match s {
+                SceneSpec::Drying(d) => {
+                    count(&at("steps"), d.steps, self.max_steps, "drying steps")?;
+                    count(&at("max_breaks"), d.max_breaks, self.max_breaks, "breaks")?;
+                }
+                SceneSpec::Cantilever(c) => {
+                    if let Some(n) = c.samples {
+                        count(&at("samples"), n, self.max_samples, "profile points")?;
+                    }
+                }
+                SceneSpec::PointForce(p) => {
+                    count(&at("samples"), p.samples, self.max_samples, "sample points")?;
+                }
+                SceneSpec::Homogenize(h) => {
+                    if let Some(n) = h.cells {
+                        count(&at("cells"), n, self.max_cells, "cells per side")?;
+                    }
+                }
+                SceneSpec::Moduli(_) | SceneSpec::Uniaxial(_) => {}
+            }
         }
-        if e.springs > self.max_springs as f64 {
-            return Err(too_big(
-                "network",
-                "springs",
+        Ok(())
+    }
+
+    /// The estimate against the size limits. A figure that is not a finite
+    /// number (an overflow) is refused like one over the limit.
+    pub fn check(&self, e: &Estimate) -> Result<()> {
+        let hint = "use a coarser network or a smaller object";
+        let over = |v: f64, limit: u64| !(v.is_finite() && v <= limit as f64);
+        let figures = [
+            (
+                &e.nodes_field,
+                e.nodes,
+                self.max_nodes,
+                "the job would build nodes:",
+            ),
+            (
+                &e.springs_field,
                 e.springs,
-                self.max_springs as f64,
-            ));
-        }
-        if e.memory_bytes > self.max_memory_bytes as f64 {
-            return Err(too_big(
-                "network",
-                "bytes of memory",
+                self.max_springs,
+                "the job would build springs:",
+            ),
+            (
+                &e.memory_field,
                 e.memory_bytes,
-                self.max_memory_bytes as f64,
-            ));
+                self.max_memory_bytes,
+                "the job would use bytes of memory:",
+            ),
+            (
+                &e.artifact_field,
+                e.artifact_bytes,
+                self.max_artifact_bytes,
+                "the job's artifact files would take bytes:",
+            ),
+        ];
+        for (field, v, limit, what) in figures {
+            if over(v, limit) {
+                let est = if v.is_nan() { f64::INFINITY } else { v };
+                return Err(too_big(field, est, limit, what, hint));
+            }
         }
-        Ok(e)
+        Ok(())
     }
 }

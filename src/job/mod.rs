@@ -1,14 +1,19 @@
-//! The job: its JSON format (`spec.rs`), validation before any work
-//! (`validate.rs`), size estimates against the configured limits (`limits.rs`),
-//! and the pipeline that runs it in-process (`run.rs`). Knows nothing of HTTP.
+//! The job: its JSON format (`spec.rs`, `tagged.rs`), reading it (`parse.rs`),
+//! validation before any work (`validate.rs`), admission into a resolved plan
+//! (`plan.rs`), size estimates (`estimate.rs`) checked against the configured
+//! limits (`limits.rs`), and the pipeline that runs a plan in-process
+//! (`run.rs`). Knows nothing of HTTP.
 
+pub mod estimate;
 pub mod limits;
+pub mod parse;
 pub mod plan;
 pub mod run;
 pub mod spec;
 pub mod tagged;
 pub mod validate;
 
+pub use estimate::Estimate;
 pub use limits::Limits;
 pub use plan::{admit, Plan};
 pub use run::{run, JobResult, Timings};

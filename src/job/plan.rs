@@ -1,21 +1,90 @@
-//! Admission: the one function that turns a request body into an admitted plan
-//! (parsed, validated, estimated against the limits). The service's POST, its
+//! Admission: the one function that turns a request body into an admitted plan,
+//! parsed, validated, resolved into the library's own types (defaults
+//! applied) and estimated against the limits. The service's POST, its
 //! recovery, and `msm run` all go through [`admit`]; the runner takes the plan
-//! and never validates again.
+//! and never validates or checks a limit again.
 
 use serde::Serialize;
 
-use crate::error::Result;
-use crate::job::limits::{Estimate, Limits};
-use crate::job::spec::Job;
+use crate::error::{Error, Result};
+use crate::geometry::Shape;
+use crate::job::estimate::{self, Estimate};
+use crate::job::limits::Limits;
+use crate::job::spec::*;
+use crate::network::cubic::CubicParams;
+use crate::network::random::{Count, RandomParams};
+use crate::network::triangular::TriangularParams;
+use crate::scenes::cantilever::CantileverSpec;
+use crate::scenes::drying::DryingSpec;
+use crate::scenes::homogenize::Cell;
+use crate::scenes::point_force::PointForceSpec;
+use crate::scenes::uniaxial::UniaxialSpec;
+use crate::solve::SolverOptions;
+use crate::theory::calibrate::Target;
 
-/// A job that passed admission: valid, and within the limits by its estimate.
+/// A job that passed admission: valid, resolved, and within the limits by its
+/// estimate.
 #[derive(Debug, Clone)]
 pub struct Plan {
-    /// The job as parsed, defaults filled in.
+    /// The job as parsed, defaults filled in (echoed back to clients).
     pub job: Job,
+    /// The object the network fills.
+    pub shape: Shape,
+    /// The generator and its parameters.
+    pub network: NetworkPlan,
+    /// What calibration aims at.
+    pub target: Target,
+    /// Mass density of the nodes.
+    pub density: f64,
+    /// The scenes, in order, with what they need resolved.
+    pub scenes: Vec<ScenePlan>,
+    pub solver: SolverOptions,
     /// What admission estimated; the figures the limits were checked against.
     pub estimate: Estimate,
+}
+
+/// Which generator builds the network, with its parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub enum NetworkPlan {
+    Cubic(CubicParams),
+    Random {
+        params: RandomParams,
+        /// Remove floppy nodes before calibration.
+        prune_floppy: bool,
+    },
+    /// `angular` is the paper's beta (a placeholder 1 for `"auto"`, which
+    /// calibration replaces).
+    Triangular(TriangularParams),
+}
+
+/// One scene, resolved.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ScenePlan {
+    Moduli,
+    Uniaxial(UniaxialSpec),
+    Cantilever(CantileverSpec),
+    PointForce(PointForceSpec),
+    Drying(DryingSpec),
+    /// The periodic cell to homogenise.
+    Homogenize(Cell),
+}
+
+impl ScenePlan {
+    pub fn kind(&self) -> &'static str {
+        match self {
+            ScenePlan::Moduli => "moduli",
+            ScenePlan::Uniaxial(_) => "uniaxial",
+            ScenePlan::Cantilever(_) => "cantilever",
+            ScenePlan::PointForce(_) => "point_force",
+            ScenePlan::Drying(_) => "drying",
+            ScenePlan::Homogenize(_) => "homogenize",
+        }
+    }
+
+    /// Does the scene solve an equilibrium of the job's network?
+    pub fn solves(&self) -> bool {
+        !matches!(self, ScenePlan::Moduli | ScenePlan::Homogenize(_))
+    }
 }
 
 /// Admission's figures, as reported to clients.
@@ -24,6 +93,7 @@ pub struct EstimateView {
     pub nodes: f64,
     pub springs: f64,
     pub memory_bytes: f64,
+    pub artifact_bytes: f64,
 }
 
 impl Plan {
@@ -32,13 +102,154 @@ impl Plan {
             nodes: self.estimate.nodes,
             springs: self.estimate.springs,
             memory_bytes: self.estimate.memory_bytes,
+            artifact_bytes: self.estimate.artifact_bytes,
         }
     }
 }
 
-/// Parse, validate and estimate a job. Every refusal names its field.
+/// Parse, validate, resolve and estimate a job. Every refusal names its field.
 pub fn admit(text: &str, limits: &Limits) -> Result<Plan> {
-    let job = crate::job::run::parse(text)?;
-    let estimate = limits.check(&job)?;
-    Ok(Plan { job, estimate })
+    let job = crate::job::parse::parse(text)?;
+    crate::job::validate::validate(&job)?;
+    limits.check_work(&job)?;
+    let mut plan = resolve(job)?;
+    plan.estimate = estimate::estimate(&plan, limits.max_nodes)?;
+    limits.check(&plan.estimate)?;
+    Ok(plan)
+}
+
+/// The library's types for a validated job, defaults applied.
+fn resolve(job: Job) -> Result<Plan> {
+    let shape = shape_of(&job.shape);
+    let density = job.material.density.unwrap_or(1.0);
+    let network = match &job.network {
+        NetworkSpec::Cubic(c) => NetworkPlan::Cubic(CubicParams {
+            spacing: c.spacing,
+            s14: c.connectivity == Connectivity::S14,
+            corner: c.placement == Placement::Corner,
+            density,
+        }),
+        NetworkSpec::Random(r) => NetworkPlan::Random {
+            params: random_params(r, density),
+            prune_floppy: r.prune_floppy,
+        },
+        NetworkSpec::Triangular(t) => NetworkPlan::Triangular(TriangularParams {
+            spacing: t.spacing,
+            angular: match t.angular {
+                Some(Angular::Beta(b)) => b,
+                // a placeholder strength; calibration sets the real one
+                Some(Angular::Mode(AngularMode::Auto)) => 1.0,
+                None => 0.0,
+            },
+            density,
+        }),
+    };
+    let target = Target {
+        youngs_modulus: job.material.youngs_modulus,
+        spring_constant: job.material.spring_constant,
+        poisson_ratio: job.material.poisson_ratio,
+        auto_angular: matches!(
+            &job.network,
+            NetworkSpec::Triangular(TriangularSpec {
+                angular: Some(Angular::Mode(AngularMode::Auto)),
+                ..
+            })
+        ),
+    };
+    let scenes = job
+        .scenes
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            Ok(match s {
+                SceneSpec::Moduli(_) => ScenePlan::Moduli,
+                SceneSpec::Uniaxial(u) => ScenePlan::Uniaxial(u.clone()),
+                SceneSpec::Cantilever(c) => ScenePlan::Cantilever(c.clone()),
+                SceneSpec::PointForce(p) => ScenePlan::PointForce(p.clone()),
+                SceneSpec::Drying(d) => ScenePlan::Drying(d.clone()),
+                SceneSpec::Homogenize(h) => ScenePlan::Homogenize(cell_of(&network, &shape, h, i)?),
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(Plan {
+        solver: job.solver.clone(),
+        shape,
+        network,
+        target,
+        density,
+        scenes,
+        estimate: Estimate::default(),
+        job,
+    })
+}
+
+/// The periodic cell of a homogenize scene: the lattice's own cell repeated
+/// `cells` times (default 4), or a random box of side `size` (default: about
+/// 3000 nodes) at the network's node density.
+fn cell_of(
+    network: &NetworkPlan,
+    shape: &Shape,
+    h: &crate::scenes::homogenize::HomogenizeSpec,
+    index: usize,
+) -> Result<Cell> {
+    Ok(match network {
+        NetworkPlan::Cubic(c) => Cell::Cubic {
+            spacing: c.spacing,
+            cells: h.cells.unwrap_or(4),
+            s14: c.s14,
+        },
+        NetworkPlan::Random { params, .. } => {
+            let density = params.target(shape) as f64 / shape.measure();
+            let side = h.size.unwrap_or_else(|| (3000.0 / density).cbrt());
+            // a NaN side fails this test too
+            if !(side >= 3.0 * params.max_distance) {
+                return Err(Error::invalid(
+                    format!("scenes[{index}].size"),
+                    format!(
+                        "the periodic box ({side:.4e}) must be at least 3 max_distance ({}) wide",
+                        3.0 * params.max_distance
+                    ),
+                ));
+            }
+            Cell::Random {
+                side,
+                nodes: (density * side.powi(3)).round(),
+                min_distance: params.min_distance,
+                max_distance: params.max_distance,
+                seed: params.seed,
+            }
+        }
+        NetworkPlan::Triangular(_) => {
+            return Err(Error::invalid(
+                format!("scenes[{index}].kind"),
+                "homogenize runs on 3D networks",
+            ))
+        }
+    })
+}
+
+pub fn shape_of(s: &ShapeSpec) -> Shape {
+    match s {
+        ShapeSpec::Box(b) => Shape::Box { size: b.size },
+        ShapeSpec::Sphere(b) => Shape::Sphere { radius: b.radius },
+        ShapeSpec::Cylinder(c) => Shape::Cylinder {
+            radius: c.radius,
+            height: c.height,
+        },
+        ShapeSpec::Rectangle(r) => Shape::Rectangle { size: r.size },
+        ShapeSpec::Disk(d) => Shape::Disk { radius: d.radius },
+    }
+}
+
+pub fn random_params(r: &RandomSpec, density: f64) -> RandomParams {
+    RandomParams {
+        min_distance: r.min_distance,
+        max_distance: r.max_distance,
+        count: match (r.nodes, r.density) {
+            (Some(n), _) => Count::Nodes(usize::try_from(n).unwrap_or(usize::MAX)),
+            (None, d) => Count::Density(d.unwrap_or(0.0)),
+        },
+        seed: r.seed,
+        mass_density: density,
+    }
 }

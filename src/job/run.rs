@@ -1,24 +1,19 @@
-//! Running a job in-process: parse and validate, check the limits, build the
-//! network, measure it, calibrate it, run the scenes it asks for (and nothing
-//! else), with a timer per stage.
+//! Running an admitted plan in-process: build the network, calibrate it,
+//! measure it, run the scenes it asks for (and nothing else), with a timer per
+//! stage. Nothing here validates or checks a limit: admission did.
 
 use std::time::Instant;
 
 use serde::Serialize;
 
 use crate::control::Control;
-use crate::error::{Error, Result};
-use crate::geometry::Shape;
-use crate::job::plan::Plan;
-use crate::job::spec::*;
-use crate::job::tagged;
-use crate::job::validate::validate;
-use crate::network::random::{Count, RandomParams};
+use crate::error::Result;
+use crate::job::plan::{NetworkPlan, Plan, ScenePlan};
 use crate::network::stats::{self, NetworkStats};
 use crate::network::{cubic, random, triangular, Network};
 use crate::scenes::common::SystemCache;
 use crate::scenes::{cantilever, drying, homogenize, moduli, point_force, uniaxial, SceneResult};
-use crate::theory::calibrate::{calibrate, Target};
+use crate::theory::calibrate::calibrate;
 
 /// The whole result of a job.
 #[derive(Debug, Clone, Serialize)]
@@ -72,118 +67,22 @@ pub struct Timings {
     pub total: f64,
 }
 
-/// Parse a job from JSON text and validate it. Text that is not JSON is
-/// `Malformed`; JSON of the wrong shape (unknown field, wrong type, number out of
-/// range) and invalid values are `Invalid`; each error names the field by its path.
-pub fn parse(text: &str) -> Result<Job> {
-    let de = &mut serde_json::Deserializer::from_str(text);
-    let value: serde_json::Value = serde_path_to_error::deserialize(de).map_err(|e| {
-        let path = e.path().to_string();
-        let inner = e.into_inner();
-        let field = if path == "." || path.is_empty() || path == "?" {
-            "body".to_string()
-        } else {
-            path
-        };
-        if inner.to_string().starts_with("number out of range") {
-            Error::invalid(field, format!("{inner}: numbers must be finite f64"))
-        } else {
-            Error::Malformed {
-                field,
-                message: format!("not valid JSON: {inner}"),
-            }
-        }
-    })?;
-    if !value.is_object() {
-        return Err(Error::invalid("job", "a job is a JSON object"));
-    }
-    let job: Job = tagged::from_value(value).map_err(|(path, msg)| {
-        Error::invalid(if path.is_empty() { "job".into() } else { path }, msg)
-    })?;
-    validate(&job)?;
-    Ok(job)
-}
-
-pub fn shape_of(s: &ShapeSpec) -> Shape {
-    match s {
-        ShapeSpec::Box(b) => Shape::Box { size: b.size },
-        ShapeSpec::Sphere(b) => Shape::Sphere { radius: b.radius },
-        ShapeSpec::Cylinder(c) => Shape::Cylinder {
-            radius: c.radius,
-            height: c.height,
-        },
-        ShapeSpec::Rectangle(r) => Shape::Rectangle { size: r.size },
-        ShapeSpec::Disk(d) => Shape::Disk { radius: d.radius },
-    }
-}
-
-pub fn cubic_params(c: &CubicSpec, density: f64) -> cubic::CubicParams {
-    cubic::CubicParams {
-        spacing: c.spacing,
-        s14: c.connectivity == Connectivity::S14,
-        corner: c.placement == Placement::Corner,
-        density,
-    }
-}
-
-pub fn random_params(r: &RandomSpec, density: f64) -> RandomParams {
-    RandomParams {
-        min_distance: r.min_distance,
-        max_distance: r.max_distance,
-        count: match (r.nodes, r.density) {
-            (Some(n), _) => Count::Nodes(n as usize),
-            (None, d) => Count::Density(d.unwrap_or(0.0)),
-        },
-        seed: r.seed,
-        mass_density: density,
-    }
-}
-
-/// Build the (uncalibrated, k = 1) network of a job.
-pub fn build_network(job: &Job, ctl: &Control) -> Result<Network> {
-    let shape = shape_of(&job.shape);
-    let density = job.material.density.unwrap_or(1.0);
-    match &job.network {
-        NetworkSpec::Cubic(c) => cubic::build(&shape, &cubic_params(c, density), ctl),
-        NetworkSpec::Random(r) => {
-            let mut net = random::build(&shape, &random_params(r, density), ctl)?;
-            if r.prune_floppy {
-                stats::prune_floppy(&mut net);
+/// Build the (uncalibrated, k = 1) network of a plan.
+pub fn build_network(plan: &Plan, ctl: &Control) -> Result<Network> {
+    let shape = &plan.shape;
+    match &plan.network {
+        NetworkPlan::Cubic(p) => cubic::build(shape, p, ctl),
+        NetworkPlan::Random {
+            params,
+            prune_floppy,
+        } => {
+            let mut net = random::build(shape, params, ctl)?;
+            if *prune_floppy {
+                stats::prune_floppy(&mut net, ctl)?;
             }
             Ok(net)
         }
-        NetworkSpec::Triangular(t) => {
-            let angular = match t.angular {
-                Some(Angular::Beta(b)) => b,
-                // a placeholder strength; calibration sets the real one
-                Some(Angular::Mode(AngularMode::Auto)) => 1.0,
-                None => 0.0,
-            };
-            triangular::build(
-                &shape,
-                &triangular::TriangularParams {
-                    spacing: t.spacing,
-                    angular,
-                    density,
-                },
-                ctl,
-            )
-        }
-    }
-}
-
-fn target_of(job: &Job) -> Target {
-    Target {
-        youngs_modulus: job.material.youngs_modulus,
-        spring_constant: job.material.spring_constant,
-        poisson_ratio: job.material.poisson_ratio,
-        auto_angular: matches!(
-            &job.network,
-            NetworkSpec::Triangular(TriangularSpec {
-                angular: Some(Angular::Mode(AngularMode::Auto)),
-                ..
-            })
-        ),
+        NetworkPlan::Triangular(p) => triangular::build(shape, p, ctl),
     }
 }
 
@@ -200,63 +99,64 @@ pub fn run(
 
     ctl.stage("build", 0.0);
     let t = Instant::now();
-    let mut net = build_network(job, ctl)?;
+    let mut net = build_network(plan, ctl)?;
     timings.build = t.elapsed().as_secs_f64();
     ctl.stage("build", 1.0);
     ctl.check()?;
 
     let t = Instant::now();
-    calibrate(&mut net, &target_of(job))?;
+    calibrate(&mut net, &plan.target)?;
     timings.calibrate = t.elapsed().as_secs_f64();
+    ctl.check()?;
 
     let t = Instant::now();
-    let network = stats::compute(&net);
+    let network = stats::compute(&net, ctl)?;
     timings.stats = t.elapsed().as_secs_f64();
     ctl.stage("stats", 1.0);
 
-    let shape = shape_of(&job.shape);
+    let shape = &plan.shape;
+    let solver = &plan.solver;
     let mut cache = SystemCache::default();
-    let mut scenes = Vec::with_capacity(job.scenes.len());
+    let mut scenes = Vec::with_capacity(plan.scenes.len());
     let mut written = Vec::new();
-    for (i, spec) in job.scenes.iter().enumerate() {
+    for (i, spec) in plan.scenes.iter().enumerate() {
         ctl.check()?;
         let stage = format!("scene:{}", spec.kind());
         ctl.stage(&stage, 0.0);
         let t = Instant::now();
         let mut fields = None;
         let result = match spec {
-            SceneSpec::Moduli(_) => SceneResult::Moduli(moduli::run(
+            ScenePlan::Moduli => SceneResult::Moduli(moduli::run(
                 &net,
                 &moduli::TargetMaterial {
                     youngs_modulus: job.material.youngs_modulus,
                     poisson_ratio: job.material.poisson_ratio,
                 },
             )),
-            SceneSpec::Uniaxial(u) => {
-                let (r, f) = uniaxial::run(&net, &shape, u, &job.solver, &mut cache, ctl)?;
+            ScenePlan::Uniaxial(u) => {
+                let (r, f) = uniaxial::run(&net, shape, u, solver, &mut cache, ctl)?;
                 fields = Some(f);
                 SceneResult::Uniaxial(r)
             }
-            SceneSpec::Cantilever(c) => {
-                let (r, f) = cantilever::run(&net, &shape, c, &job.solver, &mut cache, ctl)?;
+            ScenePlan::Cantilever(c) => {
+                let (r, f) = cantilever::run(&net, shape, c, solver, &mut cache, ctl)?;
                 fields = Some(f);
                 SceneResult::Cantilever(r)
             }
-            SceneSpec::PointForce(pf) => {
-                let (r, f) = point_force::run(&net, &shape, pf, &job.solver, &mut cache, ctl)?;
+            ScenePlan::PointForce(pf) => {
+                let (r, f) = point_force::run(&net, shape, pf, solver, &mut cache, ctl)?;
                 fields = Some(f);
                 SceneResult::PointForce(r)
             }
-            SceneSpec::Drying(d) => {
-                let (r, f) = drying::run(&net, &shape, d, &job.solver, ctl)?;
+            ScenePlan::Drying(d) => {
+                let (r, f) = drying::run(&net, shape, d, solver, ctl)?;
                 fields = Some(f);
                 SceneResult::Drying(Box::new(r))
             }
-            SceneSpec::Homogenize(h) => SceneResult::Homogenize(homogenize::run(
-                &job.network,
+            ScenePlan::Homogenize(cell) => SceneResult::Homogenize(homogenize::run(
+                cell,
                 &net,
-                h,
-                job.solver.tolerance.min(1e-10),
+                solver.tolerance.min(1e-10),
                 ctl,
             )?),
         };
@@ -279,7 +179,7 @@ pub fn run(
             angular_constant: net.angular_constant,
             youngs_modulus: job.material.youngs_modulus,
             poisson_ratio: job.material.poisson_ratio,
-            density: job.material.density.unwrap_or(1.0),
+            density: plan.density,
         },
         scenes,
         timings,

@@ -1,12 +1,12 @@
-//! Validation of a parsed job before any work: every number finite and in range,
+//! Validation of a parsed job before any work (called once, by
+//! [`crate::job::admit`]): every number finite and in range,
 //! the network and the shape of the same dimension, the material reachable (the
 //! Cauchy relation), and for random networks a density below RSA's jamming limit.
 //! Each error names the offending field by its dotted path.
 
 use crate::error::{Error, Result};
-use crate::job::run::{cubic_params, random_params, shape_of};
+use crate::job::plan::{random_params, shape_of};
 use crate::job::spec::*;
-use crate::network::cubic;
 use crate::theory::calibrate::cauchy_error;
 use crate::theory::isotropic::Isotropic;
 
@@ -55,15 +55,8 @@ pub fn validate(job: &Job) -> Result<()> {
     let mut auto_angular = false;
     match &job.network {
         NetworkSpec::Cubic(c) => {
+            // whole cells and the site count: the estimate, which counts them
             positive("network.spacing", c.spacing)?;
-            cubic::check_fits(&shape, c.spacing)?;
-            let (n, _) = cubic::estimate(&shape, &cubic_params(c, 1.0));
-            if n < 1.0 {
-                return Err(Error::invalid(
-                    "network.spacing",
-                    format!("spacing {} is larger than the object", c.spacing),
-                ));
-            }
         }
         NetworkSpec::Random(r) => {
             positive("network.min_distance", r.min_distance)?;
@@ -113,13 +106,6 @@ pub fn validate(job: &Job) -> Result<()> {
                     auto_angular = true;
                 }
                 None => {}
-            }
-            let (lo, hi) = shape.bounds();
-            if t.spacing > (hi[0] - lo[0]).max(hi[1] - lo[1]) {
-                return Err(Error::invalid(
-                    "network.spacing",
-                    format!("spacing {} is larger than the object", t.spacing),
-                ));
             }
         }
     }

@@ -13,7 +13,7 @@
 use crate::control::Control;
 use crate::error::{Error, Result};
 use crate::geometry::Shape;
-use crate::network::{Angles, Lattice, Network, Springs};
+use crate::network::{Angles, Counts, Lattice, Network, Springs};
 
 /// Neighbour offsets, one of each +/- pair.
 const NEAREST: [[i64; 3]; 3] = [[1, 0, 0], [0, 1, 0], [0, 0, 1]];
@@ -71,6 +71,7 @@ impl Sites {
             let len = hi[d] - lo[d];
             if tiled[d] {
                 let cells = len / a;
+                too_many(cells, names[d], len, a)?;
                 let whole = cells.round();
                 if whole < 1.0 || (cells - whole).abs() > 1e-6 * cells.max(1.0) {
                     return Err(Error::invalid(
@@ -85,6 +86,7 @@ impl Sites {
                 origin[d] = lo[d] + 0.5 * a;
             } else {
                 let half = 0.5 * len;
+                too_many(len / a, names[d], len, a)?;
                 let m = (half / a + 1e-9).floor() as usize;
                 n[d] = 2 * m + 1;
                 origin[d] = 0.5 * (lo[d] + hi[d]) - m as f64 * a;
@@ -106,9 +108,20 @@ impl Sites {
     }
 }
 
-/// Check, without building, that the shape holds whole cells of this spacing.
-pub fn check_fits(shape: &Shape, spacing: f64) -> Result<()> {
-    Sites::for_shape(shape, spacing).map(|_| ())
+/// Refuse more than [`MAX_SITES_PER_AXIS`] sites along an axis (or a ratio
+/// that is not a finite number) before any count is cast to an integer.
+fn too_many(cells: f64, axis: &str, len: f64, a: f64) -> Result<()> {
+    if cells.is_finite() && cells <= MAX_SITES_PER_AXIS {
+        return Ok(());
+    }
+    Err(Error::TooBig {
+        field: "network.spacing".into(),
+        message: format!(
+            "the object's {axis} extent {len} is {cells:.3e} spacings of {a}, over the limit of {MAX_SITES_PER_AXIS:.0e} sites per axis; use a coarser network or a smaller object"
+        ),
+        estimate: if cells.is_nan() { f64::INFINITY } else { cells },
+        limit: MAX_SITES_PER_AXIS,
+    })
 }
 
 /// Neighbour offsets (one of each +/- pair) and their constants relative to k
@@ -331,16 +344,268 @@ fn build_corner(shape: &Shape, p: &CubicParams, sites: &Sites, ctl: &Control) ->
     })
 }
 
-/// Estimated (nodes, springs) before building, for the job limits.
-pub fn estimate(shape: &Shape, p: &CubicParams) -> (f64, f64) {
-    let cells = shape.measure() / p.spacing.powi(3);
-    let per_node = if p.s14 { 7.0 } else { 9.0 };
-    (cells, cells * per_node)
+/// Most lattice sites along one axis (the site grid is indexed by `usize`
+/// products and node ids are `u32`).
+pub const MAX_SITES_PER_AXIS: f64 = 1e7;
+
+/// Rows counted one by one at most; a larger grid is bounded by its site count.
+const MAX_ROWS: usize = 1 << 22;
+
+/// Nodes and springs of the lattice `build` makes, counted row by row along x
+/// without building it: exact for every shape (a row of a box, sphere or
+/// cylinder holds an interval of sites, found by bisection with the builder's
+/// own inside test), or an upper bound for a grid of more than 2^22 rows. The
+/// count stops once it passes `cap` nodes (then it is a lower bound, above
+/// the cap). Refuses spacings that give no whole cell or more than
+/// [`MAX_SITES_PER_AXIS`] sites along an axis.
+pub fn count(shape: &Shape, p: &CubicParams, cap: f64) -> Result<Counts> {
+    let sites = Sites::for_shape(shape, p.spacing)?;
+    let [nx, ny, nz] = sites.n;
+    let offs = offsets(p.s14);
+    let corner = p.corner as usize;
+    let grid = ((nx + corner) * (ny + corner) * (nz + corner)) as f64;
+    if matches!(shape, Shape::Box { .. }) {
+        // every site is inside: closed forms
+        let n = [nx as f64, ny as f64, nz as f64];
+        let nodes = (0..3).map(|d| n[d] + corner as f64).product();
+        let springs = offs
+            .iter()
+            .map(|(o, _)| {
+                (0..3)
+                    .map(|d| match (p.corner, o[d]) {
+                        (false, x) => (n[d] - x.unsigned_abs() as f64).max(0.0),
+                        (true, 0) => n[d] + 1.0,
+                        (true, _) => n[d],
+                    })
+                    .product::<f64>()
+            })
+            .sum();
+        return Ok(Counts {
+            nodes,
+            springs,
+            grid,
+            exact: true,
+        });
+    }
+    if ny * nz > MAX_ROWS {
+        let per_node = offs.len() as f64;
+        return Ok(Counts {
+            nodes: grid,
+            springs: grid * per_node,
+            grid,
+            exact: false,
+        });
+    }
+    // x is centred (sphere, cylinder): a row's inside sites are an interval
+    // around the middle site
+    let m = (nx / 2) as i64;
+    let inside = |i: i64, j: usize, k: usize| shape.contains(&sites.pos(i as usize, j, k));
+    let mut rows: Vec<Option<(i64, i64)>> = Vec::with_capacity(ny * nz);
+    let mut upper = 0.0;
+    for k in 0..nz {
+        if upper > cap {
+            // the sites inside so far are past the cap (corner nodes are at
+            // least as many as the cells)
+            let nodes = upper;
+            return Ok(Counts {
+                nodes,
+                springs: nodes,
+                grid,
+                exact: false,
+            });
+        }
+        for j in 0..ny {
+            rows.push(if inside(m, j, k) {
+                let reach = |dir: i64| {
+                    // largest t in [0, m] with m + dir t inside
+                    let (mut good, mut bad) = (0i64, m + 1);
+                    while bad - good > 1 {
+                        let mid = (good + bad) / 2;
+                        if inside(m + dir * mid, j, k) {
+                            good = mid;
+                        } else {
+                            bad = mid;
+                        }
+                    }
+                    good
+                };
+                let (a, b) = (m - reach(-1), m + reach(1));
+                upper += (b - a + 1) as f64;
+                Some((a, b))
+            } else {
+                None
+            });
+        }
+    }
+    let row = |j: i64, k: i64| -> Option<(i64, i64)> {
+        if j < 0 || k < 0 || j >= ny as i64 || k >= nz as i64 {
+            None
+        } else {
+            rows[k as usize * ny + j as usize]
+        }
+    };
+    let len = |lo: i64, hi: i64| (hi - lo + 1).max(0) as f64;
+    let mut nodes = 0.0;
+    let mut springs = 0.0;
+    if !p.corner {
+        for k in 0..nz as i64 {
+            if nodes > cap {
+                return Ok(Counts {
+                    nodes,
+                    springs,
+                    grid,
+                    exact: false,
+                });
+            }
+            for j in 0..ny as i64 {
+                let Some((a, b)) = row(j, k) else { continue };
+                nodes += len(a, b);
+                for (o, _) in &offs {
+                    if let Some((c, d)) = row(j + o[1], k + o[2]) {
+                        springs += len(a.max(c - o[0]), b.min(d - o[0]));
+                    }
+                }
+            }
+        }
+    } else {
+        // corner row (j, k) touches the cell rows j-1..=j, k-1..=k; a cell row
+        // [a, b] touches corners [a, b + 1]
+        let union = |cj: &[i64], ck: &[i64], widen: i64| -> Option<(i64, i64)> {
+            let mut out: Option<(i64, i64)> = None;
+            for &j in cj {
+                for &k in ck {
+                    if let Some((a, b)) = row(j, k) {
+                        let (lo, hi) = out.unwrap_or((a, b + widen));
+                        out = Some((lo.min(a), hi.max(b + widen)));
+                    }
+                }
+            }
+            out
+        };
+        for k in 0..=nz as i64 {
+            if nodes > cap {
+                return Ok(Counts {
+                    nodes,
+                    springs,
+                    grid,
+                    exact: false,
+                });
+            }
+            for j in 0..=ny as i64 {
+                let Some((a, b)) = union(&[j - 1, j], &[k - 1, k], 1) else {
+                    continue;
+                };
+                nodes += len(a, b);
+                for (o, _) in &offs {
+                    // cells that can hold the segment (see build_corner)
+                    let along = |p: i64, od: i64| -> Vec<i64> {
+                        if od != 0 {
+                            vec![p.min(p + od)]
+                        } else {
+                            vec![p - 1, p]
+                        }
+                    };
+                    let widen = if o[0] != 0 { 0 } else { 1 };
+                    if let Some((a, b)) = union(&along(j, o[1]), &along(k, o[2]), widen) {
+                        springs += len(a, b);
+                    }
+                }
+            }
+        }
+    }
+    Ok(Counts {
+        nodes,
+        springs,
+        grid,
+        exact: true,
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn counts_are_the_built_counts() {
+        let shapes = [
+            Shape::Box {
+                size: [4.0, 1.0, 1.5],
+            },
+            Shape::Box {
+                size: [1.0, 1.0, 1.0],
+            },
+            Shape::Sphere { radius: 3.0 },
+            Shape::Sphere { radius: 2.3 },
+            Shape::Sphere { radius: 0.4 },
+            Shape::Cylinder {
+                radius: 2.2,
+                height: 3.0,
+            },
+            Shape::Cylinder {
+                radius: 1.0,
+                height: 1.0,
+            },
+        ];
+        let mut checked = 0;
+        for shape in &shapes {
+            for a in [1.0, 0.5, 0.25] {
+                for s14 in [false, true] {
+                    for corner in [false, true] {
+                        let p = CubicParams {
+                            spacing: a,
+                            s14,
+                            corner,
+                            density: 1.0,
+                        };
+                        let Ok(c) = count(shape, &p, 1e9) else {
+                            assert!(build(shape, &p, &Control::silent()).is_err());
+                            continue;
+                        };
+                        let net = build(shape, &p, &Control::silent()).unwrap();
+                        assert!(c.exact);
+                        assert_eq!(
+                            (c.nodes, c.springs),
+                            (net.nodes() as f64, net.springs.len() as f64),
+                            "{shape:?} {p:?}"
+                        );
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert!(checked > 60, "{checked}");
+    }
+
+    #[test]
+    fn absurd_spacings_are_refused_before_any_cast() {
+        let sphere = Shape::Sphere { radius: 1e300 };
+        let p = CubicParams {
+            spacing: 1e103,
+            s14: false,
+            corner: false,
+            density: 1.0,
+        };
+        let e = count(&sphere, &p, 1e9).unwrap_err();
+        assert_eq!(e.field(), Some("network.spacing"));
+        let b = Shape::Box {
+            size: [1e300, 1e300, 1e300],
+        };
+        let e = count(
+            &b,
+            &CubicParams {
+                spacing: 1e290,
+                ..p
+            },
+            1e9,
+        )
+        .unwrap_err();
+        assert_eq!(e.field(), Some("network.spacing"));
+        let tiny = CubicParams {
+            spacing: 5e-324,
+            ..p
+        };
+        assert!(count(&Shape::Box { size: [1.0; 3] }, &tiny, 1e9).is_err());
+    }
 
     fn bar(a: f64, s14: bool, corner: bool) -> Network {
         let shape = Shape::Box {

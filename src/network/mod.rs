@@ -218,3 +218,15 @@ impl Network {
         (off, adj)
     }
 }
+
+/// Sizes of a network, known before building it (for the job limits).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Counts {
+    pub nodes: f64,
+    pub springs: f64,
+    /// Entries of the site grid the builder indexes (lattices), or cells of the
+    /// RSA grid (random networks).
+    pub grid: f64,
+    /// Whether `nodes` and `springs` are exact (else upper bounds).
+    pub exact: bool,
+}

@@ -41,7 +41,7 @@ impl PeriodicNetwork {
 }
 
 /// `cells`^3 cubic cells of spacing a (s18 or s14), periodic.
-pub fn cubic(a: f64, cells: usize, s14: bool) -> Result<PeriodicNetwork> {
+pub fn cubic(a: f64, cells: usize, s14: bool, ctl: &Control) -> Result<PeriodicNetwork> {
     if cells < 3 {
         return Err(Error::invalid(
             "scenes.cells",
@@ -69,6 +69,7 @@ pub fn cubic(a: f64, cells: usize, s14: bool) -> Result<PeriodicNetwork> {
     }
     let offs = crate::network::cubic::offsets(s14);
     for z in 0..m {
+        ctl.check()?;
         for y in 0..m {
             for x in 0..m {
                 for (o, rel) in &offs {
@@ -175,6 +176,9 @@ pub fn random(
         vec: Vec::new(),
     };
     for a in 0..net.nodes() {
+        if a % 4096 == 0 {
+            ctl.check()?;
+        }
         let pa = net.pos[a];
         for g in neighbours(cell_of(&pa)) {
             for &b in &grid[g] {

@@ -21,7 +21,7 @@ use crate::control::Control;
 use crate::error::{Error, Result};
 use crate::geometry::{Shape, Vec3};
 use crate::network::cells::CellList;
-use crate::network::{Angles, Lattice, Network, Springs};
+use crate::network::{Angles, Counts, Lattice, Network, Springs};
 
 /// RSA of hard spheres of diameter d jams at packing fraction 0.3841, i.e. at
 /// n d^3 = 0.3841 * 6 / pi.
@@ -67,6 +67,15 @@ impl RandomParams {
         let v = shape.measure();
         let target = self.target(shape);
         let nd3 = target as f64 / v * self.min_distance.powi(3);
+        if !(v.is_finite() && v > 0.0 && nd3.is_finite()) {
+            return Err(Error::invalid(
+                self.count_field(),
+                format!(
+                    "{target} nodes in volume {v} at min_distance {} is not a finite packing; use numbers of a sane scale",
+                    self.min_distance
+                ),
+            ));
+        }
         if target == 0 {
             return Err(Error::invalid(
                 self.count_field(),
@@ -75,7 +84,7 @@ impl RandomParams {
         }
         // small objects fluctuate: allow three standard deviations of the count
         let jam_count = JAMMING_N_D3 * v / self.min_distance.powi(3);
-        if nd3 > JAMMING_N_D3 * (1.0 + 3.0 / jam_count.max(1.0).sqrt()) {
+        if !(nd3 <= JAMMING_N_D3 * (1.0 + 3.0 / jam_count.max(1.0).sqrt())) {
             let reachable = (JAMMING_N_D3 * v / self.min_distance.powi(3)).floor();
             return Err(Error::invalid(
                 self.count_field(),
@@ -88,16 +97,46 @@ impl RandomParams {
         Ok(())
     }
 
-    /// Estimated (nodes, springs), for the job limits.
-    pub fn estimate(&self, shape: &Shape) -> (f64, f64) {
+    /// Sizes before building, for the job limits: the node count is exact
+    /// (the target), the springs a bound ([`springs_per_node`]: RSA packs pairs
+    /// near minL more densely than a uniform gas); `grid` is the RSA grid's
+    /// cell count.
+    pub fn count(&self, shape: &Shape) -> Counts {
         let n = self.target(shape) as f64;
-        let dens = n / shape.measure();
-        let shell = 4.0 / 3.0
-            * std::f64::consts::PI
-            * (self.max_distance.powi(3) - self.min_distance.powi(3)).max(0.0);
-        (n, n * dens * shell / 2.0)
+        let lo = self.min_distance;
+        let springs = springs_bound(n, n / shape.measure(), lo, self.max_distance);
+        let (blo, bhi) = shape.bounds();
+        let side = lo / 3f64.sqrt();
+        let grid = (0..3)
+            .map(|d| ((bhi[d] - blo[d] + 4.0 * lo) / side).ceil() + 4.0)
+            .product();
+        Counts {
+            nodes: n,
+            springs,
+            grid,
+            exact: false,
+        }
     }
 }
+
+/// Bound on the springs of an RSA network of `nodes` nodes at `density`
+/// nodes per volume: the mean-field count nodes density V_shell / 2 times
+/// [`PAIR_EXCESS`] plus three standard deviations and a few springs (small
+/// networks fluctuate), capped by the packing bound (balls of diameter minL
+/// around the neighbours fit in the ball of radius maxL + minL/2, less the
+/// node's own).
+pub fn springs_bound(nodes: f64, density: f64, min_d: f64, max_d: f64) -> f64 {
+    let shell = 4.0 / 3.0 * std::f64::consts::PI * (max_d.powi(3) - min_d.powi(3)).max(0.0);
+    let packing = ((2.0 * max_d / min_d + 1.0).powi(3) - 1.0) / 2.0;
+    let mean = nodes * density * shell / 2.0;
+    (mean * PAIR_EXCESS + 3.0 * mean.sqrt() + 8.0).min(nodes * packing)
+}
+
+/// Bound on the ratio of an RSA network's springs to the mean-field count:
+/// RSA packs pairs near minL more densely than a uniform gas, most in thin
+/// shells (maxL close to minL) near jamming; the property test
+/// (tests/admission.rs) builds admitted networks against it.
+pub const PAIR_EXCESS: f64 = 2.5;
 
 /// Place nodes by RSA and connect them.
 pub fn build(shape: &Shape, p: &RandomParams, ctl: &Control) -> Result<Network> {
@@ -107,7 +146,6 @@ pub fn build(shape: &Shape, p: &RandomParams, ctl: &Control) -> Result<Network> 
             "random networks fill 3D shapes (box, sphere, cylinder)",
         ));
     }
-    p.check_reachable(shape)?;
     let target = p.target(shape);
     let placed = rsa(shape, p, target, ctl)?;
     connect(shape, p, placed, ctl)
@@ -434,9 +472,10 @@ mod tests {
     #[test]
     fn unreachable_counts_are_refused_with_the_reachable_count() {
         let shape = cube(8.0);
-        let Err(e) = build(&shape, &params(1, Count::Density(1.6)), &Control::silent()) else {
-            panic!("beyond the jamming limit")
-        };
+        // admission's check (the builder itself finds out by jamming)
+        let e = params(1, Count::Density(1.6))
+            .check_reachable(&shape)
+            .unwrap_err();
         assert_eq!(e.field(), Some("network.density"));
         assert!(e.message().contains("at most about"), "{e}");
         // just under the jamming limit: RSA cannot reach it in practice either

@@ -5,6 +5,8 @@
 
 use serde::Serialize;
 
+use crate::control::Control;
+use crate::error::Result;
 use crate::geometry::sub;
 use crate::network::Network;
 
@@ -54,7 +56,8 @@ pub struct NetworkStats {
     pub rigid: bool,
 }
 
-pub fn compute(net: &Network) -> NetworkStats {
+/// The statistics, checking the cancel flag between the passes over the network.
+pub fn compute(net: &Network, ctl: &Control) -> Result<NetworkStats> {
     let n = net.nodes();
     let m = net.springs.len();
     let d = net.dim;
@@ -72,14 +75,17 @@ pub fn compute(net: &Network) -> NetworkStats {
     } else {
         0.0
     };
+    ctl.check()?;
     let floppy = floppy_nodes(net);
+    ctl.check()?;
     let components = components(net);
+    ctl.check()?;
     let s = if n > 0 {
         2.0 * m as f64 / n as f64
     } else {
         0.0
     };
-    NetworkStats {
+    Ok(NetworkStats {
         dimension: d,
         nodes: n,
         springs: m,
@@ -99,7 +105,7 @@ pub fn compute(net: &Network) -> NetworkStats {
         floppy_node_ids: floppy.iter().take(LISTED).cloned().collect(),
         components,
         rigid: n > 0 && components == 1 && floppy.is_empty() && s > 2.0 * d as f64,
-    }
+    })
 }
 
 /// Nodes whose springs do not span the space: their directions' scatter matrix
@@ -162,12 +168,13 @@ pub fn floppy_nodes_given(net: &Network, fixed: &dyn Fn(usize, usize) -> bool) -
 
 /// Remove floppy nodes until none is left (removing one can make a neighbour
 /// floppy: the "floppy tails" of low-S random networks). Returns the count removed.
-pub fn prune_floppy(net: &mut Network) -> usize {
+pub fn prune_floppy(net: &mut Network, ctl: &Control) -> Result<usize> {
     let mut removed = 0;
     loop {
+        ctl.check()?;
         let floppy = floppy_nodes(net);
         if floppy.is_empty() || floppy.len() == net.nodes() {
-            return removed;
+            return Ok(removed);
         }
         let mut keep = vec![true; net.nodes()];
         for v in floppy {
@@ -243,7 +250,7 @@ mod tests {
             &Control::silent(),
         )
         .unwrap();
-        let s = compute(&net);
+        let s = compute(&net, &Control::silent()).unwrap();
         assert_eq!(s.nodes, 256);
         assert_eq!(s.springs, 1632);
         assert!((s.mean_springs_per_node - 2.0 * 1632.0 / 256.0).abs() < 1e-12);
@@ -278,9 +285,9 @@ mod tests {
             net.springs
                 .push(if k == 0 { 1 } else { 8 }, 8 + k as u32, 1.0, 1.0);
         }
-        assert_eq!(prune_floppy(&mut net), 2);
+        assert_eq!(prune_floppy(&mut net, &Control::silent()).unwrap(), 2);
         assert_eq!(net.nodes(), 8);
-        assert_eq!(compute(&net).floppy_nodes, 0);
+        assert_eq!(compute(&net, &Control::silent()).unwrap().floppy_nodes, 0);
         assert_eq!(net.springs.len(), 24);
     }
 
@@ -304,7 +311,7 @@ mod tests {
         net.mass.push(1.0);
         net.surface.push(true);
         net.springs.push(1, 8, 1.0, 1.0);
-        let s = compute(&net);
+        let s = compute(&net, &Control::silent()).unwrap();
         assert_eq!(s.floppy_node_ids, vec![8]);
         assert!(!s.rigid);
     }

@@ -12,9 +12,9 @@
 
 use crate::control::Control;
 use crate::error::{Error, Result};
-use crate::geometry::Shape;
+use crate::geometry::{Shape, Vec3};
 use crate::network::cells::CellList;
-use crate::network::{Angles, Lattice, Network, Springs};
+use crate::network::{Angles, Counts, Lattice, Network, Springs};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TriangularParams {
@@ -39,21 +39,17 @@ pub fn build(shape: &Shape, p: &TriangularParams, ctl: &Control) -> Result<Netwo
     }
     let a = p.spacing;
     let h = a * 3f64.sqrt() / 2.0;
-    let (lo, hi) = shape.bounds();
-    let c = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
-    let rows = (0.5 * (hi[1] - lo[1]) / h + 1e-9).floor() as i64;
-    let cols = (0.5 * (hi[0] - lo[0]) / a + 1e-9).floor() as i64 + 1;
+    let (rows, cols) = grid(shape, a)?;
     let mut pos = Vec::new();
     for j in -rows..=rows {
+        ctl.check()?;
         for i in -cols..=cols {
-            let shift = if j.rem_euclid(2) == 1 { 0.5 } else { 0.0 };
-            let x = [c[0] + (i as f64 + shift) * a, c[1] + j as f64 * h, 0.0];
+            let x = site(shape, a, i, j);
             if shape.contains(&x) {
                 pos.push(x);
             }
         }
     }
-    ctl.check()?;
     // nearest neighbours are the pairs within a; the next distance is a sqrt3
     let range = 1.01 * a;
     let cells = CellList::new(&pos, range);
@@ -124,15 +120,148 @@ pub fn adjacent_angles(net: &Network, beta: f64) -> Angles {
     angles
 }
 
-/// Estimated (nodes, springs), for the job limits.
-pub fn estimate(shape: &Shape, p: &TriangularParams) -> (f64, f64) {
-    let n = shape.measure() / (p.spacing * p.spacing * 3f64.sqrt() / 2.0);
-    (n, 3.0 * n)
+/// Most sites along one axis of a triangular lattice.
+pub const MAX_SITES_PER_AXIS: f64 = 1e7;
+
+/// Rows and columns of the site grid, centred on the shape: rows `-rows..=rows`
+/// (spacing a sqrt3/2, odd rows shifted by a/2), columns `-cols..=cols`.
+fn grid(shape: &Shape, a: f64) -> Result<(i64, i64)> {
+    let h = a * 3f64.sqrt() / 2.0;
+    let (lo, hi) = shape.bounds();
+    let rows = (0.5 * (hi[1] - lo[1]) / h + 1e-9).floor();
+    let cols = (0.5 * (hi[0] - lo[0]) / a + 1e-9).floor() + 1.0;
+    for (n, axis) in [(cols, "x"), (rows, "y")] {
+        if !(n.is_finite() && 2.0 * n + 1.0 <= MAX_SITES_PER_AXIS) {
+            return Err(Error::TooBig {
+                field: "network.spacing".into(),
+                message: format!(
+                    "{:.3e} sites of spacing {a} along {axis}, over the limit of {MAX_SITES_PER_AXIS:.0e} per axis; use a coarser network or a smaller object",
+                    2.0 * n + 1.0
+                ),
+                estimate: if n.is_nan() { f64::INFINITY } else { 2.0 * n + 1.0 },
+                limit: MAX_SITES_PER_AXIS,
+            });
+        }
+    }
+    Ok((rows as i64, cols as i64))
+}
+
+fn site(shape: &Shape, a: f64, i: i64, j: i64) -> Vec3 {
+    let h = a * 3f64.sqrt() / 2.0;
+    let (lo, hi) = shape.bounds();
+    let c = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
+    let shift = if j.rem_euclid(2) == 1 { 0.5 } else { 0.0 };
+    [c[0] + (i as f64 + shift) * a, c[1] + j as f64 * h, 0.0]
+}
+
+/// Exact nodes and springs of the lattice `build` makes, counted row by row
+/// (each row holds an interval of sites around the middle, found by bisection
+/// with the builder's own inside test) without building it. The count stops
+/// once it passes `cap` nodes (then a lower bound, above the cap).
+pub fn count(shape: &Shape, p: &TriangularParams, cap: f64) -> Result<Counts> {
+    let a = p.spacing;
+    let (rows, cols) = grid(shape, a)?;
+    let inside = |i: i64, j: i64| shape.contains(&site(shape, a, i, j));
+    let interval = |j: i64| -> Option<(i64, i64)> {
+        let start = [0, -1].into_iter().find(|&i| inside(i, j))?;
+        // largest i in [start, cols] and smallest in [-cols, start] inside
+        let (mut good, mut bad) = (start, cols + 1);
+        while bad - good > 1 {
+            let mid = good + (bad - good) / 2;
+            if inside(mid, j) {
+                good = mid
+            } else {
+                bad = mid
+            }
+        }
+        let hi = good;
+        let (mut good, mut bad) = (start, -cols - 1);
+        while good - bad > 1 {
+            let mid = good - (good - bad) / 2;
+            if inside(mid, j) {
+                good = mid
+            } else {
+                bad = mid
+            }
+        }
+        Some((good, hi))
+    };
+    let mut ivs: Vec<Option<(i64, i64)>> = Vec::new();
+    let mut upper = 0.0;
+    for j in -rows..=rows {
+        let iv = interval(j);
+        if let Some((a, b)) = iv {
+            upper += (b - a + 1) as f64;
+        }
+        if upper > cap {
+            return Ok(Counts {
+                nodes: upper,
+                springs: upper,
+                grid: upper,
+                exact: false,
+            });
+        }
+        ivs.push(iv);
+    }
+    let len = |lo: i64, hi: i64| (hi - lo + 1).max(0) as f64;
+    let (mut nodes, mut springs) = (0.0, 0.0);
+    for (r, iv) in ivs.iter().enumerate() {
+        let Some((a0, b0)) = *iv else { continue };
+        nodes += len(a0, b0);
+        springs += (len(a0, b0) - 1.0).max(0.0);
+        let j = r as i64 - rows;
+        if let Some(Some((c, d))) = ivs.get(r + 1) {
+            // neighbours in the next row: i' = i + delta
+            let deltas = if j.rem_euclid(2) == 1 {
+                [0, 1]
+            } else {
+                [-1, 0]
+            };
+            for delta in deltas {
+                springs += len(a0.max(c - delta), b0.min(d - delta));
+            }
+        }
+    }
+    let grid = ((2 * rows + 1) * (2 * cols + 1)) as f64;
+    Ok(Counts {
+        nodes,
+        springs,
+        grid,
+        exact: true,
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn counts_are_the_built_counts() {
+        let shapes = [
+            Shape::Disk { radius: 4.0 },
+            Shape::Disk { radius: 2.7 },
+            Shape::Disk { radius: 0.3 },
+            Shape::Rectangle { size: [5.0, 3.0] },
+            Shape::Rectangle { size: [2.0, 2.0] },
+            Shape::Rectangle { size: [0.5, 7.3] },
+        ];
+        for shape in &shapes {
+            for a in [1.0, 0.5, 0.3, 0.25] {
+                let p = TriangularParams {
+                    spacing: a,
+                    angular: 0.0,
+                    density: 1.0,
+                };
+                let c = count(shape, &p, 1e9).unwrap();
+                let net = build(shape, &p, &Control::silent()).unwrap();
+                assert_eq!(
+                    (c.nodes, c.springs),
+                    (net.nodes() as f64, net.springs.len() as f64),
+                    "{shape:?} {a}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn bulk_nodes_have_six_neighbours_and_six_angles() {

@@ -61,10 +61,11 @@ impl CantileverSpec {
             ));
         }
         if let Some(s) = self.samples {
-            if !(2..=10_000).contains(&s) {
+            // the upper bound is the job limit on samples
+            if s < 2 {
                 return Err(Error::invalid(
                     format!("{at}.samples"),
-                    "must be between 2 and 10000",
+                    "must be at least 2",
                 ));
             }
         }

@@ -11,7 +11,6 @@ use serde::{Deserialize, Serialize};
 
 use crate::control::Control;
 use crate::error::{Error, Result};
-use crate::job::spec::NetworkSpec;
 use crate::network::periodic::{self, PeriodicNetwork};
 use crate::network::Network;
 use crate::scenes::common::rel;
@@ -36,11 +35,9 @@ pub struct HomogenizeSpec {
 impl HomogenizeSpec {
     pub fn validate(&self, at: &str) -> Result<()> {
         if let Some(c) = self.cells {
-            if !(3..=60).contains(&c) {
-                return Err(Error::invalid(
-                    format!("{at}.cells"),
-                    "must be between 3 and 60",
-                ));
+            // the upper bound is the job limit on cells
+            if c < 3 {
+                return Err(Error::invalid(format!("{at}.cells"), "must be at least 3"));
             }
         }
         if let Some(s) = self.size {
@@ -92,40 +89,54 @@ pub struct CellStats {
     pub mean_springs_per_node: f64,
 }
 
-/// Periodic cell for the job's network.
-fn cell(
-    spec: &NetworkSpec,
-    net: &Network,
-    h: &HomogenizeSpec,
-    ctl: &Control,
-) -> Result<PeriodicNetwork> {
-    match spec {
-        NetworkSpec::Cubic(c) => periodic::cubic(
-            c.spacing,
-            h.cells.unwrap_or(4),
-            c.connectivity == crate::job::spec::Connectivity::S14,
-        ),
-        NetworkSpec::Random(r) => {
-            let density = net.nodes() as f64 / net.volume;
-            let side = h.size.unwrap_or_else(|| (3000.0 / density).cbrt());
-            let n = (density * side.powi(3)).round() as usize;
-            periodic::random(side, n.max(1), r.min_distance, r.max_distance, r.seed, ctl)
+/// The periodic cell of a homogenize scene, resolved at admission.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Cell {
+    /// `cells`^3 cubic cells of the lattice's spacing and connectivity.
+    Cubic {
+        spacing: f64,
+        cells: usize,
+        s14: bool,
+    },
+    /// A periodic RSA box of side `side` holding `nodes` nodes (a whole number).
+    Random {
+        side: f64,
+        nodes: f64,
+        min_distance: f64,
+        max_distance: f64,
+        seed: u64,
+    },
+}
+
+impl Cell {
+    /// Build the cell (uncalibrated).
+    pub fn build(&self, ctl: &Control) -> Result<PeriodicNetwork> {
+        match *self {
+            Cell::Cubic {
+                spacing,
+                cells,
+                s14,
+            } => periodic::cubic(spacing, cells, s14, ctl),
+            Cell::Random {
+                side,
+                nodes,
+                min_distance,
+                max_distance,
+                seed,
+            } => periodic::random(
+                side,
+                (nodes as usize).max(1),
+                min_distance,
+                max_distance,
+                seed,
+                ctl,
+            ),
         }
-        NetworkSpec::Triangular(_) => Err(Error::invalid(
-            "scenes.kind",
-            "homogenize runs on 3D networks",
-        )),
     }
 }
 
-pub fn run(
-    spec: &NetworkSpec,
-    net: &Network,
-    h: &HomogenizeSpec,
-    tol: f64,
-    ctl: &Control,
-) -> Result<HomogenizeResult> {
-    let cellnet = cell(spec, net, h, ctl)?;
+pub fn run(cell: &Cell, net: &Network, tol: f64, ctl: &Control) -> Result<HomogenizeResult> {
+    let cellnet = cell.build(ctl)?;
     let k0 = net.spring_constant;
     let n = cellnet.nodes();
     let m = cellnet.i.len();

@@ -70,10 +70,11 @@ impl PointForceSpec {
                 "must be a non-zero finite vector",
             ));
         }
-        if !(2..=10_000).contains(&self.samples) {
+        // the upper bound is the job limit on samples
+        if self.samples < 2 {
             return Err(Error::invalid(
                 format!("{at}.samples"),
-                "must be between 2 and 10000",
+                "must be at least 2",
             ));
         }
         if self.window[0] > self.window[1] || self.window[1] >= self.samples {

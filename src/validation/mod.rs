@@ -26,6 +26,8 @@ fn run_job_into(job: Value, log: &dyn Fn(&str), artifacts: Option<&Path>) -> Res
         max_nodes: 50_000_000,
         max_springs: 500_000_000,
         max_memory_bytes: 20 << 30,
+        max_artifact_bytes: 64 << 30,
+        ..Limits::default()
     };
     let plan = job::admit(&job.to_string(), &limits)?;
     let r = job::run(&plan, &Control::silent(), &mut |_, _| {}, artifacts)?;

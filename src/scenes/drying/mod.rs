@@ -121,11 +121,9 @@ impl DryingSpec {
                 return bad("depth", format!("must be a positive length, got {d}"));
             }
         }
-        if !(1..=10_000).contains(&self.steps) {
-            return bad(
-                "steps",
-                format!("must be between 1 and 10000, got {}", self.steps),
-            );
+        // upper bounds of steps and max_breaks: the job limits
+        if self.steps == 0 {
+            return bad("steps", "must be at least 1".into());
         }
         if !(self.threshold > 0.0 && self.threshold < 1.0) {
             return bad(

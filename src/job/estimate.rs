@@ -1,0 +1,216 @@
+//! What a job will allocate, estimated from its resolved plan before any work:
+//! the network (exact counts for the lattices, the target count and a bound on
+//! the springs for random networks), the site or RSA grid the generator
+//! indexes, the shared solve, each scene's own arrays (the drying fracture
+//! solver and its per-spring arrays, homogenize's periodic cell and its
+//! stiffness, sample points) and the artifact files. Every figure is an f64; a
+//! figure that overflows comes out infinite or NaN and the limits refuse it.
+
+use crate::error::{Error, Result};
+use crate::job::plan::{NetworkPlan, Plan, ScenePlan};
+use crate::network::random::springs_bound;
+use crate::network::{cubic, triangular, Counts};
+use crate::scenes::homogenize::Cell;
+
+/// Estimated size of a job, each figure with the field it is charged to.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Estimate {
+    /// Nodes of the network (or of a homogenize cell, if larger).
+    pub nodes: f64,
+    pub nodes_field: String,
+    /// Central springs of the network (or of a homogenize cell, if larger).
+    pub springs: f64,
+    pub springs_field: String,
+    /// Peak memory of the job (bytes).
+    pub memory_bytes: f64,
+    pub memory_field: String,
+    /// Bytes of the artifact files, when they are written.
+    pub artifact_bytes: f64,
+    pub artifact_field: String,
+    /// The network's own counts (exact for lattices, bounds for random
+    /// networks).
+    pub network: Counts,
+}
+
+/// Bytes per node and per spring of the network's arrays (positions, masses,
+/// surface flags, the spring arrays) with the pair list, the adjacency and the
+/// per-node scratch of generation and statistics.
+const NODE_BYTES: f64 = 33.0 + 64.0;
+const SPRING_BYTES: f64 = 24.0 + 24.0;
+
+/// The stiffness of 3 dofs per node: 9 (N + 2 springs) entries of 12 bytes; a
+/// whole solve (matrix, multigrid hierarchy or Cholesky fill below the direct
+/// limit, vectors) peaked at 3.9 times that (docs/benchmarks.md).
+fn solve_bytes(nodes: f64, springs: f64) -> f64 {
+    9.0 * (nodes + 2.0 * springs) * 12.0 * 4.0
+}
+
+/// Artifact files of one solved scene: VTK (positions, displacements, lines,
+/// forces, strains), LAMMPS (atoms, bonds) and JSON (positions,
+/// displacements, springs, constraints), numbers at up to 25 characters.
+const ARTIFACT_NODE_BYTES: f64 = 420.0;
+const ARTIFACT_SPRING_BYTES: f64 = 160.0;
+
+/// The fracture solver's per-spring state (eigenstrain loads, thresholds,
+/// strains, flags, the low-rank correction's columns of the removed springs)
+/// and one break record in the result and its JSON.
+const DRYING_SPRING_BYTES: f64 = 96.0;
+const BREAK_BYTES: f64 = 64.0 + 250.0;
+/// One drying step in the log, its JSON and its profile row.
+const STEP_BYTES: f64 = 400.0;
+/// One point_force sample (strain, stress, Kelvin's, its JSON).
+const SAMPLE_BYTES: f64 = 1000.0;
+/// One cantilever profile point and its JSON and CSV row.
+const PROFILE_BYTES: f64 = 200.0;
+
+/// Sizes of the job's network, before building it; lattice counts stop past
+/// `cap` nodes.
+pub fn network_counts(plan: &Plan, cap: f64) -> Result<Counts> {
+    let shape = &plan.shape;
+    let c = match &plan.network {
+        NetworkPlan::Cubic(p) => cubic::count(shape, p, cap)?,
+        NetworkPlan::Random { params, .. } => params.count(shape),
+        NetworkPlan::Triangular(p) => triangular::count(shape, p, cap)?,
+    };
+    let lattice = !matches!(plan.network, NetworkPlan::Random { .. });
+    if lattice && c.springs < 1.0 {
+        return Err(Error::invalid(
+            "network.spacing",
+            format!(
+                "the lattice would hold {} node(s) and no spring: the spacing is too large for the object",
+                c.nodes
+            ),
+        ));
+    }
+    Ok(c)
+}
+
+/// Nodes, springs and memory of a homogenize cell.
+fn cell_size(cell: &Cell) -> (f64, f64, f64) {
+    let (n, m, grid) = match *cell {
+        Cell::Cubic { cells, s14, .. } => {
+            let n = (cells as f64).powi(3);
+            (n, n * if s14 { 7.0 } else { 9.0 }, 0.0)
+        }
+        Cell::Random {
+            side,
+            nodes,
+            min_distance,
+            max_distance,
+            ..
+        } => {
+            let dens = nodes / side.powi(3);
+            let m = springs_bound(nodes, dens, min_distance, max_distance);
+            // grid of cells of side >= maxL, 24 bytes of Vec each
+            (nodes, m, (side / max_distance).floor().max(1.0).powi(3))
+        }
+    };
+    // springs: ids, constants, vectors, directions, lengths, affine strains
+    // (76 B) and the 36 stiffness contributions of 16 B assembled per spring;
+    // nodes: positions and four 3-vectors; the CSR matrix
+    let memory = m * (76.0 + 36.0 * 16.0)
+        + n * (24.0 + 4.0 * 24.0)
+        + 9.0 * (n + 2.0 * m) * 12.0
+        + 24.0 * grid;
+    (n, m, memory)
+}
+
+/// The estimate of a plan; counting stops past `max_nodes` (the job is then
+/// refused anyway).
+pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
+    let c = network_counts(plan, max_nodes as f64)?;
+    let (n, m) = (c.nodes, c.springs);
+    let grid_bytes = match &plan.network {
+        // site ids (u32) and cell flags
+        NetworkPlan::Cubic(_) => 5.0 * c.grid,
+        // occupant and candidate u32 per RSA cell, and the placed points of the margin
+        NetworkPlan::Random { .. } => 8.0 * c.grid + 24.0 * n,
+        // angular springs: 2 per spring of 28 bytes
+        NetworkPlan::Triangular(t) => 8.0 * c.grid + if t.angular > 0.0 { 56.0 * m } else { 0.0 },
+    };
+    let mut e = Estimate {
+        nodes: n,
+        nodes_field: "network".into(),
+        springs: m,
+        springs_field: "network".into(),
+        memory_field: "network".into(),
+        artifact_field: "scenes".into(),
+        network: c,
+        ..Estimate::default()
+    };
+    let network_bytes = n * NODE_BYTES + m * SPRING_BYTES + grid_bytes;
+    // scenes sharing the cached solve keep it to the end of the job
+    let cached = plan.scenes.iter().any(|s| {
+        matches!(
+            s,
+            ScenePlan::Uniaxial(_) | ScenePlan::Cantilever(_) | ScenePlan::PointForce(_)
+        )
+    });
+    let shared = if cached { solve_bytes(n, m) } else { 0.0 };
+    let mut peak_scene = 0.0f64;
+    let mut peak_field = String::from("network");
+    let mut artifacts = 0.0;
+    for (i, s) in plan.scenes.iter().enumerate() {
+        let at = format!("scenes[{i}]");
+        let (memory, files) = match s {
+            ScenePlan::Moduli => (0.0, 0.0),
+            ScenePlan::Uniaxial(_) => (n * 24.0, 0.0),
+            ScenePlan::Cantilever(cs) => {
+                let samples = cs.samples.unwrap_or(16).max(1) as f64;
+                // the nonlinear solve keeps a few more vectors
+                let nonlinear = if cs.nonlinear {
+                    n * 3.0 * 8.0 * 8.0
+                } else {
+                    0.0
+                };
+                (samples * PROFILE_BYTES + nonlinear, samples * 100.0)
+            }
+            ScenePlan::PointForce(p) => (p.samples as f64 * SAMPLE_BYTES + n * 8.0, 0.0),
+            ScenePlan::Drying(d) => {
+                let breaks = (d.max_breaks as f64).min(m);
+                let steps = d.steps as f64;
+                let memory = solve_bytes(n, m)
+                    + m * DRYING_SPRING_BYTES
+                    + breaks * BREAK_BYTES
+                    + steps * STEP_BYTES;
+                // broken-spring CSV, top view SVG (nodes and cuts), profile rows
+                (memory, breaks * 250.0 + n * 100.0 + steps * 80.0)
+            }
+            ScenePlan::Homogenize(cell) => {
+                let (cn, cm, memory) = cell_size(cell);
+                let field = match cell {
+                    Cell::Cubic { .. } => format!("{at}.cells"),
+                    Cell::Random { .. } => format!("{at}.size"),
+                };
+                if !(cn <= e.nodes) {
+                    e.nodes = cn;
+                    e.nodes_field = field.clone();
+                }
+                if !(cm <= e.springs) {
+                    e.springs = cm;
+                    e.springs_field = field.clone();
+                }
+                if !(memory <= peak_scene) {
+                    peak_field = field;
+                    peak_scene = memory;
+                }
+                (memory, 0.0)
+            }
+        };
+        if !(memory <= peak_scene) {
+            peak_scene = memory;
+            peak_field = at;
+        }
+        if s.solves() {
+            artifacts += n * ARTIFACT_NODE_BYTES + m * ARTIFACT_SPRING_BYTES + files;
+        }
+    }
+    e.memory_bytes = network_bytes + shared + peak_scene;
+    e.memory_field = if peak_scene > network_bytes + shared {
+        peak_field
+    } else {
+        "network".into()
+    };
+    e.artifact_bytes = artifacts;
+    Ok(e)
+}

@@ -1,0 +1,277 @@
+//! Admission under generated jobs: jobs drawn from the schema (every network
+//! kind, shape kind and scene kind) with extreme numbers (0, negative,
+//! subnormal, 1e-300, 1e300, f64::MAX, huge integers, combinations whose
+//! products overflow or give NaN) never make `job::admit` panic, and a job it
+//! admits never builds more than the limits allow: with small limits every
+//! admitted network is built for real and counted, and so is every
+//! homogenize cell. Deterministic (fixed seed), a bounded number of cases.
+
+use msm::control::Control;
+use msm::job::plan::ScenePlan;
+use msm::job::{self, run::build_network, Limits};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use proptest::prelude::*;
+use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
+use serde_json::{json, Value};
+
+/// Small limits: whatever is admitted is cheap to build.
+fn limits() -> Limits {
+    Limits {
+        max_nodes: 3_000,
+        max_springs: 30_000,
+        max_memory_bytes: 256 << 20,
+        max_artifact_bytes: 256 << 20,
+        max_scenes: 4,
+        max_steps: 50,
+        max_breaks: 1_000,
+        max_samples: 200,
+        max_cells: 12,
+        max_iterations: 10_000,
+    }
+}
+
+/// A length-like number: mostly ordinary values, often an extreme one.
+fn num() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        14 => prop::sample::select(vec![0.25, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0]),
+        3 => 0.01f64..20.0,
+        2 => prop::sample::select(vec![
+            0.0, -0.0, -1.0, -1e300, 5e-324, 2.2e-308, 1e-300, 1e-12, 1e12, 1e103, 1e150,
+            1e300, f64::MAX, f64::MIN_POSITIVE,
+        ]),
+    ]
+}
+
+/// A count-like integer.
+fn int() -> impl Strategy<Value = Value> {
+    prop_oneof![
+        10 => (2u64..40).prop_map(Value::from),
+        1 => prop::sample::select(vec![
+            json!(0), json!(1), json!(2), json!(3), json!(100), json!(10_000), json!(1_000_000),
+            json!(u32::MAX), json!(u64::MAX), json!(-1), json!(1.5), json!(1e300),
+        ]),
+    ]
+}
+
+fn opt<T: Strategy<Value = Value>>(s: T) -> impl Strategy<Value = Option<Value>> {
+    prop::option::weighted(0.5, s)
+}
+
+fn num_v() -> impl Strategy<Value = Value> {
+    num().prop_map(|v| json!(v))
+}
+
+fn network() -> impl Strategy<Value = Value> {
+    prop_oneof![
+        (num(), prop::bool::ANY, prop::bool::ANY).prop_map(|(a, s14, corner)| json!({
+            "kind": "cubic", "spacing": a,
+            "connectivity": if s14 { "s14" } else { "s18" },
+            "placement": if corner { "corner" } else { "node_centered" },
+        })),
+        (num(), num(), num(), prop::option::of(int()), 0u64..4, prop::bool::ANY).prop_map(
+            |(lo, ratio, fill, nodes, seed, prune)| {
+                let mut v = json!({
+                    "kind": "random", "min_distance": lo, "max_distance": lo * (1.0 + ratio.abs() / 4.0),
+                    "seed": seed, "prune_floppy": prune,
+                });
+                match nodes {
+                    Some(n) => v["nodes"] = n,
+                    // n minL^3 = fill / 8: 0.03 ... 0.75 for ordinary fills
+                    None => v["density"] = json!(fill / 8.0 / lo.powi(3)),
+                }
+                v
+            }
+        ),
+        (num(), opt(prop_oneof![num_v(), Just(json!("auto"))])).prop_map(|(a, ang)| {
+            let mut v = json!({"kind": "triangular", "spacing": a});
+            if let Some(x) = ang {
+                v["angular"] = x;
+            }
+            v
+        }),
+    ]
+}
+
+fn solid() -> impl Strategy<Value = Value> {
+    prop_oneof![
+        (num(), num(), num()).prop_map(|(x, y, z)| json!({"kind": "box", "size": [x, y, z]})),
+        num().prop_map(|r| json!({"kind": "sphere", "radius": r})),
+        (num(), num()).prop_map(|(r, h)| json!({"kind": "cylinder", "radius": r, "height": h})),
+    ]
+}
+
+fn flat() -> impl Strategy<Value = Value> {
+    prop_oneof![
+        (num(), num()).prop_map(|(x, y)| json!({"kind": "rectangle", "size": [x, y]})),
+        num().prop_map(|r| json!({"kind": "disk", "radius": r})),
+    ]
+}
+
+/// Mostly a shape of the network's dimension, sometimes the other.
+fn shape(flat_network: bool) -> BoxedStrategy<Value> {
+    if flat_network {
+        prop_oneof![8 => flat(), 1 => solid()].boxed()
+    } else {
+        prop_oneof![8 => solid(), 1 => flat()].boxed()
+    }
+}
+
+fn scene() -> impl Strategy<Value = Value> {
+    prop_oneof![
+        Just(json!({"kind": "moduli"})),
+        (num(), opt(num_v())).prop_map(|(s, g)| {
+            let mut v = json!({"kind": "uniaxial", "strain": -s.abs().min(0.1) * 0.01});
+            if let Some(g) = g {
+                v["grip_depth"] = g;
+            }
+            v
+        }),
+        (num(), opt(int()), prop::bool::ANY).prop_map(|(f, n, nl)| {
+            let mut v = json!({"kind": "cantilever", "force": f, "nonlinear": nl});
+            if let Some(n) = n {
+                v["samples"] = n;
+            }
+            v
+        }),
+        (opt(int()), opt(num_v())).prop_map(|(c, s)| {
+            let mut v = json!({"kind": "homogenize"});
+            if let Some(c) = c {
+                v["cells"] = c;
+            }
+            if let Some(s) = s {
+                v["size"] = s;
+            }
+            v
+        }),
+        (num(), int(), opt(num_v())).prop_map(|(f, n, r)| {
+            let mut v = json!({"kind": "point_force", "force": [0.0, f, 0.0], "samples": n,
+                "window": [0, 1]});
+            if let Some(r) = r {
+                v["radius"] = r;
+            }
+            v
+        }),
+        (num(), int(), int(), int(), opt(num_v())).prop_map(|(sh, steps, breaks, batch, d)| {
+            let mut v = json!({"kind": "drying", "shrinkage": sh.min(1.0) * 0.05,
+                "steps": steps, "max_breaks": breaks, "batch": batch});
+            if let Some(d) = d {
+                v["depth"] = d;
+            }
+            v
+        }),
+    ]
+}
+
+fn job() -> impl Strategy<Value = Value> {
+    network()
+        .prop_flat_map(|n| {
+            let flat = n["kind"] == "triangular";
+            (Just(n), shape(flat))
+        })
+        .prop_flat_map(|(n, s)| (Just(n), Just(s), prop::bool::ANY, prop::collection::vec(scene(), 0..3), opt(int())))
+        .prop_map(|(network, shape, by_e, scenes, iters)| {
+
+            let mut j = json!({
+                "network": network, "shape": shape, "scenes": scenes,
+                "material": if by_e { json!({"youngs_modulus": 1.0}) } else { json!({"spring_constant": 1.0}) },
+            });
+            if let Some(n) = iters {
+                j["solver"] = json!({"max_iterations": n});
+            }
+            j
+        })
+}
+
+/// Admit; if admitted, build the network and every homogenize cell and check
+/// the real sizes against the limits and the estimate.
+fn check(j: &Value) -> Result<bool, TestCaseError> {
+    let l = limits();
+    let Ok(plan) = job::admit(&j.to_string(), &l) else {
+        return Ok(false);
+    };
+    let e = &plan.estimate;
+    prop_assert!(e.nodes <= l.max_nodes as f64 && e.springs <= l.max_springs as f64);
+    prop_assert!(e.memory_bytes.is_finite() && e.memory_bytes <= l.max_memory_bytes as f64);
+    // RSA near jamming is slow by nature (bounded by its own failure count
+    // and the cancel flag): a build still running after 2 s is canceled and
+    // its sizes, which it never reached, are not checked
+    let cancel = std::sync::Arc::new(AtomicBool::new(false));
+    let timer = {
+        let cancel = cancel.clone();
+        std::thread::spawn(move || {
+            std::thread::sleep(std::time::Duration::from_secs(2));
+            cancel.store(true, Ordering::SeqCst);
+        })
+    };
+    drop(timer);
+    let progress = |_: &msm::control::Progress| {};
+    let ctl = Control::new(&progress, &cancel);
+    if let Ok(net) = build_network(&plan, &ctl) {
+        let (n, m) = (net.nodes() as f64, net.springs.len() as f64);
+        prop_assert!(n <= l.max_nodes as f64, "{j}: {n} nodes admitted");
+        prop_assert!(m <= l.max_springs as f64, "{j}: {m} springs admitted");
+        let c = &e.network;
+        prop_assert!(
+            n <= c.nodes && m <= c.springs,
+            "{j}: built {n}, {m} over {c:?}"
+        );
+        if c.exact {
+            prop_assert_eq!((n, m), (c.nodes, c.springs), "{}", j);
+        }
+    }
+    for s in &plan.scenes {
+        if let ScenePlan::Homogenize(cell) = s {
+            if let Ok(c) = cell.build(&ctl) {
+                let (n, m) = (c.nodes() as f64, c.i.len() as f64);
+                prop_assert!(
+                    n <= e.nodes && m <= e.springs,
+                    "{j}: cell {n}, {m} over {e:?}"
+                );
+            }
+        }
+    }
+    Ok(true)
+}
+
+#[test]
+fn admission_never_panics_and_never_admits_too_much() {
+    let config = Config {
+        cases: 3000,
+        failure_persistence: None,
+        max_shrink_iters: 64,
+        ..Config::default()
+    };
+    let rng = TestRng::from_seed(RngAlgorithm::ChaCha, &[7; 32]);
+    let mut runner = TestRunner::new_with_rng(config, rng);
+    let admitted = std::cell::Cell::new(0usize);
+    runner
+        .run(&job(), |j| {
+            if check(&j)? {
+                admitted.set(admitted.get() + 1);
+            }
+            Ok(())
+        })
+        .unwrap();
+    // the generator reaches admission often enough to test the builders
+    assert!(admitted.get() >= 120, "only {} admitted", admitted.get());
+    eprintln!("{} of 3000 generated jobs admitted", admitted.get());
+}
+
+#[test]
+fn the_issue_examples_are_refused_with_their_field() {
+    let l = Limits::default();
+    let homogenize = r#"{"network":{"kind":"random","min_distance":1,"max_distance":1.5,"density":0.5},"shape":{"kind":"box","size":[10,10,10]},"material":{"youngs_modulus":1},"scenes":[{"kind":"homogenize","size":10000}]}"#;
+    let e = job::admit(homogenize, &l).unwrap_err();
+    assert_eq!(e.code(), "job_too_big");
+    assert_eq!(e.field(), Some("scenes[0].size"));
+    let huge = r#"{"network":{"kind":"cubic","spacing":1e103},"shape":{"kind":"box","size":[1e300,1e300,1e300]},"material":{"youngs_modulus":1},"scenes":[]}"#;
+    let e = job::admit(huge, &l).unwrap_err();
+    assert_eq!(e.field(), Some("network.spacing"), "{e:?}");
+    let sphere = huge.replace(
+        r#""box","size":[1e300,1e300,1e300]"#,
+        r#""sphere","radius":1e300"#,
+    );
+    let e = job::admit(&sphere, &l).unwrap_err();
+    assert_eq!(e.field(), Some("network.spacing"), "{e:?}");
+}
