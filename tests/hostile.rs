@@ -24,7 +24,11 @@ fn with(mut j: Value, path: &[&str], v: Value) -> Value {
             Err(_) => &mut at[*p],
         };
     }
-    at[path[path.len() - 1]] = v;
+    let last = path[path.len() - 1];
+    match last.parse::<usize>() {
+        Ok(i) => at[i] = v,
+        Err(_) => at[last] = v,
+    }
     j
 }
 
