@@ -110,8 +110,9 @@ async fn the_token_guards_every_endpoint_but_health_and_metrics() {
             );
         }
     }
-    // with the token: the endpoints answer as usual
-    for (method, path) in &protected {
+    // with the token: the endpoints answer as usual (DELETE last: it may
+    // remove the job if it has already finished)
+    for (method, path) in protected.iter().filter(|(m, _)| *m != "DELETE") {
         let (code, _, b) = call(&c, &s, method, path, Some(&good)).await;
         assert_ne!(code, 401, "{method} {path}: {b}");
     }
@@ -148,6 +149,9 @@ async fn the_token_guards_every_endpoint_but_health_and_metrics() {
     assert_eq!(code, 401);
     let (code, _, _) = call(&c, &s, "GET", &format!("/jobs/{id}?token={TOKEN}"), None).await;
     assert_eq!(code, 401);
+    // the job has ended: with the token, DELETE removes it
+    let (code, _, b) = call(&c, &s, "DELETE", &format!("/jobs/{id}"), Some(&good)).await;
+    assert_eq!(code, 204, "{b}");
     // a CORS preflight carries no credentials and is answered without them
     let r = c
         .request(reqwest::Method::OPTIONS, s.url("/jobs"))
