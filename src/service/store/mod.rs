@@ -1,0 +1,194 @@
+//! The job store: jobs, their event logs and results, behind a small trait so a
+//! server-grade database can replace the embedded SQLite (`sqlite.rs`) later.
+//! Knows nothing of physics or HTTP. All methods are short and synchronous
+//! (blocking): callers on the async runtime run them on blocking threads. Every
+//! state change is conditional on the state it leaves, so two racing changes
+//! cannot both apply.
+
+use serde::Serialize;
+
+use crate::error::Result;
+pub use crate::service::event::{EventKind, EventRecord};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Hash)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    Queued,
+    Running,
+    Succeeded,
+    Failed,
+    Canceled,
+}
+
+impl Status {
+    pub const ALL: [Status; 5] = [
+        Status::Queued,
+        Status::Running,
+        Status::Succeeded,
+        Status::Failed,
+        Status::Canceled,
+    ];
+
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Status::Queued => "queued",
+            Status::Running => "running",
+            Status::Succeeded => "succeeded",
+            Status::Failed => "failed",
+            Status::Canceled => "canceled",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Status> {
+        Status::ALL.iter().copied().find(|x| x.as_str() == s)
+    }
+
+    pub fn is_terminal(&self) -> bool {
+        matches!(self, Status::Succeeded | Status::Failed | Status::Canceled)
+    }
+}
+
+/// One job as stored. Times are Unix milliseconds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JobRecord {
+    pub id: String,
+    pub name: Option<String>,
+    pub status: Status,
+    pub created_at: i64,
+    pub started_at: Option<i64>,
+    pub finished_at: Option<i64>,
+    /// The job as submitted (JSON).
+    pub spec: String,
+    pub stage: Option<String>,
+    /// Fraction of the current stage done.
+    pub stage_fraction: f64,
+    /// Fraction of the whole job done, across stages.
+    pub fraction: f64,
+    /// Result JSON when succeeded (not loaded by `list`).
+    pub result: Option<String>,
+    /// Error JSON when failed.
+    pub error: Option<String>,
+    /// Attempts charged: each start counts before the job runs.
+    pub attempts: i64,
+    /// The client's `Idempotency-Key`, if it sent one.
+    pub idempotency_key: Option<String>,
+}
+
+impl JobRecord {
+    /// A new queued job.
+    pub fn queued(id: String, name: Option<String>, spec: String, key: Option<String>) -> Self {
+        JobRecord {
+            id,
+            name,
+            status: Status::Queued,
+            created_at: crate::service::now_ms(),
+            started_at: None,
+            finished_at: None,
+            spec,
+            stage: None,
+            stage_fraction: 0.0,
+            fraction: 0.0,
+            result: None,
+            error: None,
+            attempts: 0,
+            idempotency_key: key,
+        }
+    }
+}
+
+/// Which jobs `list` returns; every filter is optional.
+#[derive(Debug, Clone, Default)]
+pub struct ListFilter {
+    /// Any of these statuses (empty: all).
+    pub statuses: Vec<Status>,
+    pub name_prefix: Option<String>,
+    /// Created at or after (Unix ms).
+    pub created_after: Option<i64>,
+    /// Created before (Unix ms).
+    pub created_before: Option<i64>,
+    pub limit: usize,
+    /// The id of the last job of the previous page.
+    pub after: Option<String>,
+}
+
+/// A page of jobs, newest first, and the size of the whole filtered set.
+#[derive(Debug, Clone)]
+pub struct JobPage {
+    pub jobs: Vec<JobRecord>,
+    pub total: u64,
+}
+
+/// What `insert` did.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Inserted {
+    /// Stored, with its first event (`queued`).
+    New(EventRecord),
+    /// A job with the same idempotency key was already stored: that one.
+    Existing(JobRecord),
+}
+
+/// What `delete` did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Deleted {
+    Gone,
+    NotFound,
+    /// Not finished: refused.
+    NotFinished(Status),
+}
+
+/// A job left `running` by a process that stopped without finishing it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Interrupted {
+    pub id: String,
+    pub attempts: i64,
+}
+
+pub trait JobStore: Send + Sync {
+    /// Insert a new queued job with its `queued` status event; durable when this
+    /// returns. A job whose idempotency key is taken is not inserted.
+    fn insert(&self, job: &JobRecord) -> Result<Inserted>;
+    fn get(&self, id: &str) -> Result<Option<JobRecord>>;
+    /// Newest first, without results.
+    fn list(&self, filter: &ListFilter) -> Result<JobPage>;
+    /// `queued -> running` if still queued: charges the attempt (durably) and
+    /// returns its number; None if the job is no longer queued.
+    fn claim(&self, id: &str, now: i64) -> Result<Option<i64>>;
+    fn progress(&self, id: &str, stage: &str, stage_fraction: f64, fraction: f64) -> Result<()>;
+    /// `from -> to` (a terminal status) if the job is still `from`, with its
+    /// result or error, appending `events` (ending with the terminal status
+    /// event) in the same transaction. Returns the stored events, or None if the
+    /// job was not `from` (nothing changed).
+    #[allow(clippy::too_many_arguments)]
+    fn finish(
+        &self,
+        id: &str,
+        from: Status,
+        to: Status,
+        result: Option<&str>,
+        error: Option<&str>,
+        now: i64,
+        events: &[(EventKind, String)],
+    ) -> Result<Option<Vec<EventRecord>>>;
+    /// `running -> queued`: the attempt's partial events are dropped, and
+    /// `event` (a `queued` status) appended. A graceful shutdown refunds the
+    /// attempt (`refund`); recovery after a crash keeps it charged.
+    fn requeue(&self, id: &str, event: &str, refund: bool) -> Result<Option<EventRecord>>;
+    /// Append to the job's event log; returns the event's seq.
+    fn append_event(&self, id: &str, kind: EventKind, data: &str) -> Result<u64>;
+    /// At most `limit` events after `after`, in order.
+    fn events_after(&self, id: &str, after: u64, limit: usize) -> Result<Vec<EventRecord>>;
+    /// Jobs left running by a previous process.
+    fn interrupted(&self) -> Result<Vec<Interrupted>>;
+    /// Queued jobs (id, spec), oldest first.
+    fn queued(&self) -> Result<Vec<(String, String)>>;
+    /// Remove a finished job and its events.
+    fn delete(&self, id: &str) -> Result<Deleted>;
+    /// Remove finished jobs that finished before `finished_before` or beyond the
+    /// newest `keep_max`; returns their ids.
+    fn prune(&self, finished_before: Option<i64>, keep_max: Option<usize>) -> Result<Vec<String>>;
+    fn count_by_status(&self) -> Result<Vec<(Status, u64)>>;
+}
+
+mod sqlite;
+
+pub use sqlite::SqliteStore;
