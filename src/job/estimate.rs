@@ -117,6 +117,8 @@ fn cell_size(cell: &Cell) -> (f64, f64, f64) {
 
 /// The estimate of a plan; counting stops past `max_nodes` (the job is then
 /// refused anyway).
+// `!(a <= b)` on purpose: a NaN figure counts as the larger
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
 pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
     let c = network_counts(plan, max_nodes as f64)?;
     let (n, m) = (c.nodes, c.springs);

@@ -172,7 +172,7 @@ fn resolve(job: Job) -> Result<Plan> {
         })
         .collect::<Result<Vec<_>>>()?;
     Ok(Plan {
-        solver: job.solver.clone(),
+        solver: job.solver,
         shape,
         network,
         target,
@@ -186,6 +186,8 @@ fn resolve(job: Job) -> Result<Plan> {
 /// The periodic cell of a homogenize scene: the lattice's own cell repeated
 /// `cells` times (default 4), or a random box of side `size` (default: about
 /// 3000 nodes) at the network's node density.
+// `!(side >= ...)` on purpose: a NaN side is refused too
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
 fn cell_of(
     network: &NetworkPlan,
     shape: &Shape,
@@ -201,7 +203,6 @@ fn cell_of(
         NetworkPlan::Random { params, .. } => {
             let density = params.target(shape) as f64 / shape.measure();
             let side = h.size.unwrap_or_else(|| (3000.0 / density).cbrt());
-            // a NaN side fails this test too
             if !(side >= 3.0 * params.max_distance) {
                 return Err(Error::invalid(
                     format!("scenes[{index}].size"),

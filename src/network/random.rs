@@ -63,6 +63,8 @@ impl RandomParams {
     }
 
     /// Refuse, before any work, a request beyond RSA's jamming limit.
+    // `!(nd3 <= ...)` on purpose: a NaN packing is refused too
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
     pub fn check_reachable(&self, shape: &Shape) -> Result<()> {
         let v = shape.measure();
         let target = self.target(shape);
