@@ -7,7 +7,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::control::Control;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::job::plan::{NetworkPlan, Plan, ScenePlan};
 use crate::network::stats::{self, NetworkStats};
 use crate::network::{cubic, random, triangular, Network};
@@ -125,41 +125,44 @@ pub fn run(
         ctl.stage(&stage, 0.0);
         let t = Instant::now();
         let mut fields = None;
-        let result = match spec {
-            ScenePlan::Moduli => SceneResult::Moduli(moduli::run(
-                &net,
-                &moduli::TargetMaterial {
-                    youngs_modulus: job.material.youngs_modulus,
-                    poisson_ratio: job.material.poisson_ratio,
-                },
-            )),
-            ScenePlan::Uniaxial(u) => {
-                let (r, f) = uniaxial::run(&net, shape, u, solver, &mut cache, ctl)?;
-                fields = Some(f);
-                SceneResult::Uniaxial(r)
-            }
-            ScenePlan::Cantilever(c) => {
-                let (r, f) = cantilever::run(&net, shape, c, solver, &mut cache, ctl)?;
-                fields = Some(f);
-                SceneResult::Cantilever(r)
-            }
-            ScenePlan::PointForce(pf) => {
-                let (r, f) = point_force::run(&net, shape, pf, solver, &mut cache, ctl)?;
-                fields = Some(f);
-                SceneResult::PointForce(r)
-            }
-            ScenePlan::Drying(d) => {
-                let (r, f) = drying::run(&net, shape, d, solver, ctl)?;
-                fields = Some(f);
-                SceneResult::Drying(Box::new(r))
-            }
-            ScenePlan::Homogenize(cell) => SceneResult::Homogenize(homogenize::run(
-                cell,
-                &net,
-                solver.tolerance.min(1e-10),
-                ctl,
-            )?),
-        };
+        let result = (|| -> Result<SceneResult> {
+            Ok(match spec {
+                ScenePlan::Moduli => SceneResult::Moduli(moduli::run(
+                    &net,
+                    &moduli::TargetMaterial {
+                        youngs_modulus: job.material.youngs_modulus,
+                        poisson_ratio: job.material.poisson_ratio,
+                    },
+                )),
+                ScenePlan::Uniaxial(u) => {
+                    let (r, f) = uniaxial::run(&net, shape, u, solver, &mut cache, ctl)?;
+                    fields = Some(f);
+                    SceneResult::Uniaxial(r)
+                }
+                ScenePlan::Cantilever(c) => {
+                    let (r, f) = cantilever::run(&net, shape, c, solver, &mut cache, ctl)?;
+                    fields = Some(f);
+                    SceneResult::Cantilever(r)
+                }
+                ScenePlan::PointForce(pf) => {
+                    let (r, f) = point_force::run(&net, shape, pf, solver, &mut cache, ctl)?;
+                    fields = Some(f);
+                    SceneResult::PointForce(r)
+                }
+                ScenePlan::Drying(d) => {
+                    let (r, f) = drying::run(&net, shape, d, solver, ctl)?;
+                    fields = Some(f);
+                    SceneResult::Drying(Box::new(r))
+                }
+                ScenePlan::Homogenize(cell) => SceneResult::Homogenize(homogenize::run(
+                    cell,
+                    &net,
+                    solver.tolerance.min(1e-10),
+                    ctl,
+                )?),
+            })
+        })()
+        .map_err(|e| at_scene(i, e))?;
         if let (Some(dir), Some(f)) = (artifacts, fields.take()) {
             for name in crate::artifacts::write_scene(dir, i, &net, &f)? {
                 written.push(Artifact { scene: i, name });
@@ -185,4 +188,34 @@ pub fn run(
         timings,
         artifacts: written,
     })
+}
+
+/// A scene's own field named at run time (`base_depth`) gets the scene's
+/// path (`scenes[2].base_depth`); fields of the job (`shape.kind`) stay.
+fn at_scene(i: usize, e: Error) -> Error {
+    match e {
+        Error::Invalid { field, message } if !field.contains(['.', '[']) => Error::Invalid {
+            field: format!("scenes[{i}].{field}"),
+            message,
+        },
+        other => other,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::job::{admit, Limits};
+
+    #[test]
+    fn a_scene_field_refused_at_run_time_is_named_by_its_path() {
+        let text = r#"{"network": {"kind": "cubic", "spacing": 1},
+            "shape": {"kind": "cylinder", "radius": 3, "height": 2},
+            "material": {"spring_constant": 1},
+            "scenes": [{"kind": "moduli"}, {"kind": "drying", "shrinkage": 0.05,
+                        "threshold": 0.01, "base_depth": 100}]}"#;
+        let plan = admit(text, &Limits::default()).unwrap();
+        let e = run(&plan, &Control::silent(), &mut |_, _| {}, None).unwrap_err();
+        assert_eq!(e.field(), Some("scenes[1].base_depth"), "{e}");
+    }
 }

@@ -140,7 +140,7 @@ pub fn run(
     let grip = spec.grip_depth.unwrap_or(1.5 * connection_range(net));
     if 2.0 * grip >= 0.8 * len {
         return Err(Error::invalid(
-            "scenes.grip_depth",
+            "grip_depth",
             format!("grips of depth {grip:.3} leave no free central region in a length of {len:.3}; use a longer block"),
         ));
     }
