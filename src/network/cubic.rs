@@ -117,7 +117,7 @@ fn too_many(cells: f64, axis: &str, len: f64, a: f64) -> Result<()> {
     Err(Error::TooBig {
         field: "network.spacing".into(),
         message: format!(
-            "the object's {axis} extent {len} is {cells:.3e} spacings of {a}, over the limit of {MAX_SITES_PER_AXIS:.0e} sites per axis; use a coarser network or a smaller object"
+            "the object's {axis} extent {len:.4e} is {cells:.3e} spacings of {a:.4e}, over the limit of {MAX_SITES_PER_AXIS:.0e} sites per axis; use a coarser network or a smaller object"
         ),
         estimate: if cells.is_nan() { f64::INFINITY } else { cells },
         limit: MAX_SITES_PER_AXIS,
