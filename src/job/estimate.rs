@@ -141,6 +141,14 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
         ..Estimate::default()
     };
     let network_bytes = n * NODE_BYTES + m * SPRING_BYTES + grid_bytes;
+    // a random network's RSA grid grows as (extent / minL)^3: when it is the
+    // bigger part (or not finite), the field to change is min_distance
+    let network_field = match &plan.network {
+        NetworkPlan::Random { .. } if !(grid_bytes <= n * NODE_BYTES + m * SPRING_BYTES) => {
+            "network.min_distance"
+        }
+        _ => "network",
+    };
     // scenes sharing the cached solve keep it to the end of the job
     let cached = plan.scenes.iter().any(|s| {
         matches!(
@@ -211,7 +219,7 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
     e.memory_field = if peak_scene > network_bytes + shared {
         peak_field
     } else {
-        "network".into()
+        network_field.into()
     };
     e.artifact_bytes = artifacts;
     Ok(e)
