@@ -100,7 +100,7 @@ fn cases() -> Vec<(&'static str, String, Want)> {
         ("number beyond f64", bar().to_string().replace("0.25", "1e400"), Refused("network")),
         ("random: u64::MAX nodes", j(random(json!({"nodes": u64::MAX, "density": null}))), Refused("network.nodes")),
         ("random: density past jamming", j(random(json!({"density": 1e300}))), Refused("network.density")),
-        ("random: min_distance 1e-300", j(random(json!({"min_distance": 1e-300, "density": 1.0}))), Refused("network")),
+        ("random: min_distance 1e-300", j(random(json!({"min_distance": 1e-300, "density": 1.0}))), Refused("network.min_distance")),
         (
             "random: max_distance 1e300",
             j(random(json!({"max_distance": 1e300}))),
