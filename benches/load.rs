@@ -11,8 +11,10 @@
 
 #[allow(dead_code)] // only proc_status_mib: the memory is the server's
 mod common;
+// the service tests' harness, for the line `msm serve` prints when it listens
+#[path = "../tests/common/mod.rs"]
+mod served;
 
-use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -79,15 +81,7 @@ impl Server {
             .stderr(Stdio::inherit())
             .spawn()
             .expect("msm serve starts");
-        let mut line = String::new();
-        BufReader::new(child.stdout.take().unwrap())
-            .read_line(&mut line)
-            .unwrap();
-        let base = line
-            .trim()
-            .strip_prefix("msm listening on ")
-            .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
-            .to_string();
+        let base = served::listening_base(&mut child);
         Server { child, base, data }
     }
 

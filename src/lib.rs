@@ -2,8 +2,9 @@
 //!
 //! The physics core (networks, theory, scenes) is a plain library: no async, no
 //! HTTP, no global state. Long computations take a [`control::Control`] carrying a
-//! progress callback and a cancel flag. See `ARCHITECTURE.md` for the map and
-//! `../shared/docs/physics.md` for the physics each module cites.
+//! progress callback and a cancel flag. See `ARCHITECTURE.md` for the map; the
+//! physics is that of Kot, Nagahashi and Szymczak, *Elastic moduli of simple
+//! mass spring models* (2015), whose equations the modules cite.
 
 // Index loops mirror the formulas of physics.md; iterator chains would hide them.
 #![allow(clippy::needless_range_loop)]

@@ -190,17 +190,7 @@ async fn cancel_then_sigterm_ends_canceled_not_requeued() {
         .await
         .unwrap();
     assert_eq!(r.status(), 202);
-    let pid = s.child.id().to_string();
-    assert!(Command::new("kill")
-        .args(["-TERM", &pid])
-        .status()
-        .unwrap()
-        .success());
-    let t = Instant::now();
-    while s.child.try_wait().unwrap().is_none() {
-        assert!(t.elapsed() < Duration::from_secs(20), "server did not stop");
-        tokio::time::sleep(Duration::from_millis(50)).await;
-    }
+    s.terminate().await;
     drop(s);
     let s = Server::start(&dir, &["--workers", "1"]);
     let j = wait_status(&c, &s, &id, "canceled", 5).await;

@@ -3,7 +3,6 @@
 
 mod common;
 
-use std::process::Command;
 use std::time::{Duration, Instant};
 
 use common::*;
@@ -392,20 +391,7 @@ async fn sigterm_requeues_running_jobs_after_the_grace_period() {
     let (_, long) = post(&c, &s, &long_job()).await;
     let id = long["id"].as_str().unwrap().to_string();
     wait_status(&c, &s, &id, "running", 30).await;
-    let pid = s.child.id().to_string();
-    assert!(Command::new("kill")
-        .args(["-TERM", &pid])
-        .status()
-        .unwrap()
-        .success());
-    let t = Instant::now();
-    let status = loop {
-        if let Some(st) = s.child.try_wait().unwrap() {
-            break st;
-        }
-        assert!(t.elapsed() < Duration::from_secs(20), "server did not stop");
-        tokio::time::sleep(Duration::from_millis(50)).await;
-    };
+    let status = s.terminate().await;
     assert!(status.success(), "{status:?}");
     drop(s);
     let s = Server::start(&dir, &["--workers", "1"]);

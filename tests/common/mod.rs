@@ -32,20 +32,30 @@ impl Server {
             .stderr(Stdio::null())
             .spawn()
             .expect("msm serve starts");
-        let mut line = String::new();
-        BufReader::new(child.stdout.take().unwrap())
-            .read_line(&mut line)
-            .unwrap();
-        let base = line
-            .trim()
-            .strip_prefix("msm listening on ")
-            .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
-            .to_string();
+        let base = listening_base(&mut child);
         Server { child, base }
     }
 
     pub fn url(&self, path: &str) -> String {
         format!("{}{}", self.base, path)
+    }
+
+    /// A graceful stop: SIGTERM, then wait (at most 20 s) for the process to end.
+    pub async fn terminate(&mut self) -> std::process::ExitStatus {
+        let pid = self.child.id().to_string();
+        assert!(Command::new("kill")
+            .args(["-TERM", &pid])
+            .status()
+            .unwrap()
+            .success());
+        let t = Instant::now();
+        loop {
+            if let Some(st) = self.child.try_wait().unwrap() {
+                return st;
+            }
+            assert!(t.elapsed() < Duration::from_secs(20), "server did not stop");
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
     }
 
     /// A real kill (SIGKILL), not a graceful stop.
@@ -60,6 +70,19 @@ impl Drop for Server {
         let _ = self.child.kill();
         let _ = self.child.wait();
     }
+}
+
+/// The base URL a starting `msm serve` prints on its first line of standard
+/// output (`msm listening on http://127.0.0.1:PORT`).
+pub fn listening_base(child: &mut Child) -> String {
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    line.trim()
+        .strip_prefix("msm listening on ")
+        .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
+        .to_string()
 }
 
 pub fn data_dir(name: &str) -> PathBuf {
