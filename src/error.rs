@@ -7,8 +7,13 @@ use std::fmt;
 /// Everything that can go wrong with a job.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Error {
-    /// The job is well-formed JSON but asks for something invalid or impossible.
+    /// The job breaks a rule of its JSON Schema (`api/job.schema.json`): a
+    /// wrong type, an unknown or missing field, a number out of its range.
     /// `field` is the dotted path of the offending field (`network.spacing`).
+    Schema { field: String, message: String },
+    /// The job follows its schema but asks for something invalid or impossible:
+    /// a rule tying several fields together (a 3D network in a 2D shape, a
+    /// Poisson ratio central springs cannot reach).
     Invalid { field: String, message: String },
     /// The job is valid but larger than the configured limits. `estimate` is the
     /// figure that made it too big, `limit` the configured bound.
@@ -34,6 +39,13 @@ impl Error {
         }
     }
 
+    pub fn schema(field: impl Into<String>, message: impl Into<String>) -> Self {
+        Error::Schema {
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+
     pub fn failed(stage: impl Into<String>, message: impl Into<String>) -> Self {
         Error::Failed {
             stage: stage.into(),
@@ -45,6 +57,7 @@ impl Error {
     pub fn field(&self) -> Option<&str> {
         match self {
             Error::Invalid { field, .. }
+            | Error::Schema { field, .. }
             | Error::TooBig { field, .. }
             | Error::Malformed { field, .. } => Some(field),
             _ => None,
@@ -54,7 +67,7 @@ impl Error {
     /// Stable machine-readable code of the error kind.
     pub fn code(&self) -> &'static str {
         match self {
-            Error::Invalid { .. } => "invalid_job",
+            Error::Invalid { .. } | Error::Schema { .. } => "invalid_job",
             Error::TooBig { .. } => "job_too_big",
             Error::Malformed { .. } => "malformed_job",
             Error::Canceled => "canceled",
@@ -66,8 +79,24 @@ impl Error {
     pub fn is_input_error(&self) -> bool {
         matches!(
             self,
-            Error::Invalid { .. } | Error::TooBig { .. } | Error::Malformed { .. }
+            Error::Invalid { .. }
+                | Error::Schema { .. }
+                | Error::TooBig { .. }
+                | Error::Malformed { .. }
         )
+    }
+
+    /// Which kind of rule an input error broke: `schema` (a rule the job's JSON
+    /// Schema states, so a schema-valid job never gets it), `semantic` (a rule
+    /// tying fields together), `limit` (the server's size limits); none for
+    /// other errors.
+    pub fn constraint(&self) -> Option<&'static str> {
+        match self {
+            Error::Schema { .. } | Error::Malformed { .. } => Some("schema"),
+            Error::Invalid { .. } => Some("semantic"),
+            Error::TooBig { .. } => Some("limit"),
+            _ => None,
+        }
     }
 
     /// JSON body of the error, `{"error": {"code", "field", "message", ...}}`.
@@ -75,6 +104,9 @@ impl Error {
         let mut e = serde_json::json!({"code": self.code(), "message": self.message()});
         if let Some(f) = self.field() {
             e["field"] = f.into();
+        }
+        if let Some(c) = self.constraint() {
+            e["constraint"] = c.into();
         }
         match self {
             Error::TooBig {
@@ -92,6 +124,7 @@ impl Error {
     pub fn message(&self) -> String {
         match self {
             Error::Invalid { message, .. }
+            | Error::Schema { message, .. }
             | Error::TooBig { message, .. }
             | Error::Malformed { message, .. }
             | Error::Failed { message, .. } => message.clone(),

@@ -29,6 +29,26 @@ enum Command {
     /// Serve the HTTP job API on an embedded store.
     #[cfg(feature = "service")]
     Serve(ServeArgs),
+    /// Print the service's OpenAPI 3.1 document (`api/openapi.json` is its
+    /// output with the default limits).
+    #[cfg(feature = "service")]
+    Openapi {
+        /// `json` or `yaml`.
+        #[arg(long, default_value = "json", value_parser = ["json", "yaml"])]
+        format: String,
+        #[command(flatten)]
+        limits: LimitArgs,
+    },
+    /// Print the JSON Schema of a job (`api/job.schema.json` is its output with
+    /// the default limits).
+    Schema {
+        /// Print the field reference of api/job-format.md (Markdown tables)
+        /// instead.
+        #[arg(long)]
+        markdown: bool,
+        #[command(flatten)]
+        limits: LimitArgs,
+    },
     /// Run the paper's experiments and write validation.md and its plots.
     Validate {
         /// Output directory.
@@ -76,7 +96,7 @@ struct ServeArgs {
     /// Keep at most this many finished jobs; the oldest are pruned (default: all).
     #[arg(long)]
     keep_max: Option<usize>,
-    /// Bearer token every endpoint but /health and /metrics requires (at least 16
+    /// Bearer token every endpoint but /health, /metrics and the OpenAPI document requires (at least 16
     /// characters). Prefer the environment variable: a command line is visible
     /// to every user of the machine.
     /// (Checked in `serve`, not by clap, whose message would repeat the value.)
@@ -177,6 +197,27 @@ fn main() -> ExitCode {
         Command::Run(args) => run(args),
         #[cfg(feature = "service")]
         Command::Serve(args) => serve(args),
+        #[cfg(feature = "service")]
+        Command::Openapi { format, limits } => {
+            let doc = msm::http::openapi::document(&limits.limits());
+            print!(
+                "{}",
+                match format.as_str() {
+                    "yaml" => msm::http::openapi::to_yaml(&doc),
+                    _ => msm::http::openapi::to_json(&doc),
+                }
+            );
+            ExitCode::SUCCESS
+        }
+        Command::Schema { markdown, limits } => {
+            let limits = limits.limits();
+            if markdown {
+                print!("{}", job::schema::markdown(&limits));
+            } else {
+                print!("{}", job::schema::to_text(&job::schema::document(&limits)));
+            }
+            ExitCode::SUCCESS
+        }
         Command::Validate { out } => {
             let log = |name: &str| eprintln!("[validate] {name}");
             match msm::validation::write(&out, &log) {
@@ -297,6 +338,9 @@ fn serve(args: ServeArgs) -> ExitCode {
             data_dir: args.data.clone(),
             max_body: args.max_body_kib * 1024,
             request_timeout: Duration::from_secs(args.request_timeout_seconds),
+            documents: std::sync::Arc::new(http::openapi::Documents::render(
+                &http::openapi::document(&args.limits.limits()),
+            )),
         };
         let access = http::Access {
             token,

@@ -61,7 +61,8 @@ fn the_readme_bar_runs_and_is_calibrated() {
     );
     // a moduli-only job assembles and solves nothing: only these stages ran
     let timings = r["timings"].as_object().unwrap();
-    let stages: Vec<&str> = timings.keys().map(|k| k.as_str()).collect();
+    let mut stages: Vec<&str> = timings.keys().map(|k| k.as_str()).collect();
+    stages.sort_unstable();
     assert_eq!(stages, ["build", "calibrate", "scenes", "stats", "total"]);
 }
 

@@ -63,7 +63,7 @@ async fn call(
 }
 
 #[tokio::test]
-async fn the_token_guards_every_endpoint_but_health_and_metrics() {
+async fn the_token_guards_every_endpoint_but_health_metrics_and_the_document() {
     // the token comes from the environment, as in the container
     let s = Server::start_env(
         &data_dir("sec-token"),
@@ -86,7 +86,6 @@ async fn the_token_guards_every_endpoint_but_health_and_metrics() {
         ("GET", format!("/jobs/{id}/events")),
         ("POST", format!("/jobs/{id}/cancel")),
         ("GET", format!("/jobs/{id}/artifacts/scene-0.json")),
-        ("GET", "/openapi.yaml".to_string()),
         ("GET", "/no/such/endpoint".to_string()),
     ];
     let wrong = [
@@ -129,6 +128,10 @@ async fn the_token_guards_every_endpoint_but_health_and_metrics() {
     // open endpoints
     assert_eq!(call(&c, &s, "GET", "/health", None).await.0, 200);
     assert_eq!(call(&c, &s, "GET", "/metrics", None).await.0, 200);
+    // the API's description is public: a client generator fetches it first
+    for doc in ["/openapi.json", "/openapi.yaml"] {
+        assert_eq!(call(&c, &s, "GET", doc, None).await.0, 200, "{doc}");
+    }
     // EventSource cannot set headers: the stream takes ?token=, nothing else does
     let events = follow(
         &c,

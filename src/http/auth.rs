@@ -50,9 +50,13 @@ impl Token {
     }
 }
 
-/// Endpoints anyone may call: a load balancer's probe and the scraper.
+/// Endpoints anyone may call: a load balancer's probe, the scraper, and the
+/// API's own description.
 fn is_open(path: &str) -> bool {
-    path == "/health" || path == "/metrics"
+    matches!(
+        path,
+        "/health" | "/metrics" | "/openapi.json" | "/openapi.yaml"
+    )
 }
 
 /// `GET /jobs/{id}/events`, the one endpoint that also takes `?token=`.

@@ -12,7 +12,9 @@ use serde_json::{json, Value};
 
 use crate::http::body;
 use crate::http::error::ApiError;
+use crate::http::model::{Accepted, CancelReply, ErrorResponse, JobPage, JobView, Links, Progress};
 use crate::http::AppState;
+use crate::job::Job;
 use crate::service::scheduler::{Refusal, Scheduler};
 use crate::service::store::{Deleted, JobRecord, ListFilter, Status};
 use crate::service::worker::eta_seconds;
@@ -39,11 +41,6 @@ fn refuse(status: StatusCode, code: &str, message: String) -> Response {
         .into_response()
 }
 
-fn links(id: &str) -> Value {
-    json!({"self": format!("/jobs/{id}"), "events": format!("/jobs/{id}/events"),
-           "cancel": format!("/jobs/{id}/cancel")})
-}
-
 /// Seconds left for a running job at its pace so far.
 fn eta(j: &JobRecord) -> Option<f64> {
     match (j.status, j.started_at) {
@@ -52,34 +49,76 @@ fn eta(j: &JobRecord) -> Option<f64> {
     }
 }
 
-/// The JSON view of a job; the result only when `full`.
-pub fn view(j: &JobRecord, full: bool) -> Value {
-    let mut v = json!({
-        "id": j.id,
-        "name": j.name,
-        "status": j.status,
-        "created_at": rfc3339(j.created_at),
-        "started_at": j.started_at.map(rfc3339),
-        "finished_at": j.finished_at.map(rfc3339),
-        "attempts": j.attempts,
-        "progress": {"stage": j.stage, "stage_fraction": j.stage_fraction,
-            "fraction": j.fraction, "eta_seconds": eta(j)},
-        "links": links(&j.id),
-    });
-    if full {
-        if let Some(r) = &j.result {
-            v["result"] = serde_json::from_str(r).unwrap_or(Value::Null);
-        }
-    }
-    if let Some(e) = &j.error {
-        v["error"] = serde_json::from_str::<Value>(e)
+/// The view of a job; the result only when `full`.
+pub fn view(j: &JobRecord, full: bool) -> JobView {
+    let result = match (&j.result, full) {
+        (Some(r), true) => Some(serde_json::from_str(r).unwrap_or(Value::Null)),
+        _ => None,
+    };
+    let error = j.error.as_ref().map(|e| {
+        serde_json::from_str::<Value>(e)
             .ok()
             .and_then(|e| e.get("error").cloned())
-            .unwrap_or(Value::Null);
+            .unwrap_or(Value::Null)
+    });
+    JobView {
+        id: j.id.clone(),
+        name: j.name.clone(),
+        status: j.status,
+        created_at: rfc3339(j.created_at),
+        started_at: j.started_at.map(rfc3339),
+        finished_at: j.finished_at.map(rfc3339),
+        attempts: j.attempts,
+        progress: Progress {
+            stage: j.stage.clone(),
+            stage_fraction: j.stage_fraction,
+            fraction: j.fraction,
+            eta_seconds: eta(j),
+        },
+        links: Links::of(&j.id),
+        result,
+        error,
     }
-    v
 }
 
+/// Submit a job.
+///
+/// The job is read, checked against its schema and the rules that tie its
+/// fields together, estimated, and checked against the server's limits before
+/// it is accepted; an accepted job is on disk before the answer is sent. With an
+/// `Idempotency-Key`, a repeated key answers the first job's 202 (with
+/// `Idempotent-Replayed: true`) instead of queuing a new job; the same key with a
+/// different body is refused (422 `idempotency_key_reused`).
+#[utoipa::path(post, path = "/jobs", operation_id = "submit_job", tag = "jobs",
+    request_body(content = Job, content_type = "application/json",
+        description = "The job (api/job-format.md, api/job.schema.json).",
+        example = json!({"name": "bar", "network": {"kind": "cubic", "spacing": 1},
+            "shape": {"kind": "box", "size": [4, 4, 8]},
+            "material": {"youngs_modulus": 1, "poisson_ratio": 0.25},
+            "scenes": [{"kind": "moduli"}, {"kind": "uniaxial", "axis": "z"}]})),
+    params(("Idempotency-Key" = Option<String>, Header, max_length = 255, min_length = 1, pattern = "^[!-~]([ -~]*[!-~])?$",
+        description = "1 to 255 visible ASCII characters: a repeated key answers the first job")),
+    responses(
+        (status = 202, description = "Accepted and queued", body = Accepted,
+            headers(("Location" = String, description = "/jobs/{id}"),
+                ("Idempotent-Replayed" = String, description = "`true` when a repeated Idempotency-Key answered the first job")),
+            links(
+                ("GetJob" = (operation_id = "get_job", parameters(("id" = "$response.body#/id")))),
+                ("JobEvents" = (operation_id = "job_events", parameters(("id" = "$response.body#/id")))),
+                ("CancelJob" = (operation_id = "cancel_job", parameters(("id" = "$response.body#/id")))),
+                ("DeleteJob" = (operation_id = "delete_job", parameters(("id" = "$response.body#/id")))),
+            )),
+        (status = 400, description = "Not JSON or not UTF-8 (`malformed_job`, `bad_request`)", body = ErrorResponse),
+        (status = 401, response = crate::http::openapi::Unauthorized),
+        (status = 408, description = "The body did not arrive within the request timeout (`request_timeout`); nothing was stored", body = ErrorResponse),
+        (status = 413, description = "The body is over the size limit (`body_too_large`)", body = ErrorResponse),
+        (status = 415, description = "Not sent as `Content-Type: application/json` (`unsupported_media_type`, field `content-type`); a charset other than utf-8 counts as not JSON", body = ErrorResponse,
+            headers(("Accept-Post" = String, description = "application/json"))),
+        (status = 422, description = "Refused: a rule of the job's schema (`invalid_job`, constraint `schema`), a rule tying fields together (`invalid_job`, constraint `semantic`), the server's limits (`job_too_big`, with `estimate` and `limit`), or an Idempotency-Key reused with another body (`idempotency_key_reused`); `field` names the offending field", body = ErrorResponse),
+        (status = 500, response = crate::http::openapi::Internal),
+        (status = 503, description = "The queue is full (`queue_full`) or the server is shutting down (`shutting_down`)", body = ErrorResponse,
+            headers(("Retry-After" = u32, description = "seconds"))),
+    ))]
 pub async fn create(
     State(st): State<AppState>,
     req_headers: HeaderMap,
@@ -128,15 +167,36 @@ pub async fn create(
     Ok((
         StatusCode::ACCEPTED,
         headers,
-        Json(json!({"id": id, "status": "queued", "links": links(id)})),
+        Json(Accepted {
+            id: id.clone(),
+            status: "queued",
+            links: Links::of(id),
+        }),
     )
         .into_response())
 }
 
+/// A job: its status and progress, its result once it succeeded, its error
+/// once it failed.
+#[utoipa::path(get, path = "/jobs/{id}", operation_id = "get_job", tag = "jobs",
+    params(("id" = String, Path, description = "The job's id")),
+    responses(
+        (status = 200, description = "The job", body = JobView,
+            links(
+                ("JobEvents" = (operation_id = "job_events", parameters(("id" = "$response.body#/id")))),
+                ("FirstArtifact" = (operation_id = "get_artifact", parameters(("id" = "$response.body#/id"),
+                    ("name" = "$response.body#/result/artifacts/0/name")))),
+            )),
+        (status = 401, response = crate::http::openapi::Unauthorized),
+        (status = 404, description = "No such job (`not_found`)", body = ErrorResponse),
+        (status = 408, response = crate::http::openapi::Timeout),
+        (status = 500, response = crate::http::openapi::Internal),
+    ))]
+
 pub async fn get(
     State(st): State<AppState>,
     Path(id): Path<String>,
-) -> Result<Json<Value>, ApiError> {
+) -> Result<Json<JobView>, ApiError> {
     let rec = blocking(&st, {
         let id = id.clone();
         move |s| Ok(s.store.get(&id)?)
@@ -146,36 +206,55 @@ pub async fn get(
     Ok(Json(view(&rec, true)))
 }
 
-#[derive(Deserialize)]
+#[derive(Deserialize, utoipa::IntoParams)]
 #[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
 pub struct ListQuery {
-    /// One status or several, comma-separated.
+    /// One status or several, comma-separated: queued, running, succeeded,
+    /// failed, canceled (e.g. `succeeded,failed`).
+    #[param(
+        pattern = "^ *(queued|running|succeeded|failed|canceled) *(, *(queued|running|succeeded|failed|canceled) *)*$"
+    )]
     status: Option<String>,
+    /// Jobs whose name starts with this.
     name_prefix: Option<String>,
+    /// Jobs created at or after this RFC 3339 UTC time (2026-01-31T12:00:00Z).
+    #[param(format = DateTime)]
     created_after: Option<String>,
+    /// Jobs created before this RFC 3339 UTC time.
+    #[param(format = DateTime)]
     created_before: Option<String>,
+    /// Jobs per page, 1 to 500 (default 50).
+    #[param(minimum = 1, maximum = 500)]
     limit: Option<usize>,
+    /// The `next` cursor of the previous page.
     after: Option<String>,
 }
 
 fn time_param(name: &str, v: Option<&str>) -> Result<Option<i64>, ApiError> {
     let Some(v) = v else { return Ok(None) };
-    let t = humantime::parse_rfc3339_weak(v).map_err(|e| {
+    let t = chrono::DateTime::parse_from_rfc3339(v).map_err(|e| {
         ApiError::BadRequest(format!(
-            "{name} must be an RFC 3339 UTC time such as 2026-01-31T12:00:00Z ({e}); got {v}"
+            "{name} must be an RFC 3339 time such as 2026-01-31T12:00:00Z ({e}); got {v}"
         ))
     })?;
-    let ms = t
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_millis() as i64)
-        .unwrap_or(0);
-    Ok(Some(ms))
+    Ok(Some(t.timestamp_millis()))
 }
 
+/// List jobs, newest first, filtered and paged.
+#[utoipa::path(get, path = "/jobs", operation_id = "list_jobs", tag = "jobs",
+    params(ListQuery),
+    responses(
+        (status = 200, description = "A page of jobs (without results)", body = JobPage),
+        (status = 400, description = "A bad query parameter (`bad_request`)", body = ErrorResponse),
+        (status = 401, response = crate::http::openapi::Unauthorized),
+        (status = 408, response = crate::http::openapi::Timeout),
+        (status = 500, response = crate::http::openapi::Internal),
+    ))]
 pub async fn list(
     State(st): State<AppState>,
     q: std::result::Result<Query<ListQuery>, axum::extract::rejection::QueryRejection>,
-) -> Result<Json<Value>, ApiError> {
+) -> Result<Json<JobPage>, ApiError> {
     let Query(q) = q.map_err(|e| ApiError::BadRequest(e.body_text()))?;
     let mut statuses = Vec::new();
     for s in q.status.iter().flat_map(|s| s.split(',')) {
@@ -206,13 +285,26 @@ pub async fn list(
     } else {
         None
     };
-    Ok(Json(json!({
-        "jobs": page.jobs.iter().map(|j| view(j, false)).collect::<Vec<_>>(),
-        "total": page.total,
-        "next": next,
-    })))
+    Ok(Json(JobPage {
+        jobs: page.jobs.iter().map(|j| view(j, false)).collect(),
+        total: page.total as u64,
+        next,
+    }))
 }
 
+/// Cancel a job. A queued job ends at once; a running one stops within about
+/// a second; a job whose cancel was accepted (202) always ends `canceled`,
+/// even if a shutdown or its timeout comes too.
+#[utoipa::path(post, path = "/jobs/{id}/cancel", operation_id = "cancel_job", tag = "jobs",
+    params(("id" = String, Path, description = "The job's id")),
+    responses(
+        (status = 202, description = "Canceled, or cancel requested", body = CancelReply),
+        (status = 401, response = crate::http::openapi::Unauthorized),
+        (status = 404, description = "No such job (`not_found`)", body = ErrorResponse),
+        (status = 408, response = crate::http::openapi::Timeout),
+        (status = 409, description = "The job already succeeded or failed", body = CancelReply),
+        (status = 500, response = crate::http::openapi::Internal),
+    ))]
 pub async fn cancel(
     State(st): State<AppState>,
     Path(id): Path<String>,
@@ -237,13 +329,27 @@ pub async fn cancel(
     };
     Ok((
         code,
-        Json(json!({"id": id, "status": status, "message": message})),
+        Json(CancelReply {
+            id,
+            status,
+            message: message.into(),
+        }),
     )
         .into_response())
 }
 
-/// `DELETE /jobs/{id}`: a finished job goes with its events and artifacts (204);
-/// a queued or running one is refused (409) until canceled.
+/// Delete a finished job with its events and artifacts; a queued or running
+/// one is refused until canceled.
+#[utoipa::path(delete, path = "/jobs/{id}", operation_id = "delete_job", tag = "jobs",
+    params(("id" = String, Path, description = "The job's id")),
+    responses(
+        (status = 204, description = "Deleted"),
+        (status = 401, response = crate::http::openapi::Unauthorized),
+        (status = 404, description = "No such job (`not_found`)", body = ErrorResponse),
+        (status = 408, response = crate::http::openapi::Timeout),
+        (status = 409, description = "The job is queued or running (`job_not_finished`): cancel it first", body = ErrorResponse),
+        (status = 500, response = crate::http::openapi::Internal),
+    ))]
 pub async fn delete(
     State(st): State<AppState>,
     Path(id): Path<String>,
@@ -267,6 +373,20 @@ pub async fn delete(
     })
 }
 
+/// A file a scene wrote: VTK, LAMMPS data, JSON, CSV or SVG, with its content
+/// type. The job's result lists them (`artifacts`).
+#[utoipa::path(get, path = "/jobs/{id}/artifacts/{name}", operation_id = "get_artifact", tag = "jobs",
+    params(("id" = String, Path, description = "The job's id"),
+        ("name" = String, Path, description = "The artifact's file name, from the result's `artifacts`")),
+    responses(
+        (status = 200, description = "The file", content(
+            (String = "application/json"), (String = "text/csv"), (String = "image/svg+xml"),
+            (String = "text/plain"), (Vec<u8> = "application/octet-stream"))),
+        (status = 401, response = crate::http::openapi::Unauthorized),
+        (status = 404, description = "No such job or artifact (`not_found`)", body = ErrorResponse),
+        (status = 408, response = crate::http::openapi::Timeout),
+        (status = 500, response = crate::http::openapi::Internal),
+    ))]
 pub async fn artifact(
     State(st): State<AppState>,
     Path((id, name)): Path<(String, String)>,

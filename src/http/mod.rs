@@ -1,13 +1,17 @@
 //! The HTTP service: a thin axum shell around the scheduler. `jobs.rs` the job
 //! endpoints, `sse.rs` the event streams, `auth.rs` the bearer token, `body.rs`
 //! the job body's media type and timed read, `error.rs`
-//! the error type, `server.rs` the accept loop; here the router with its
-//! middleware, health, metrics, the OpenAPI document and the serve entry point.
+//! the error type, `model.rs` the response bodies, `openapi.rs` the routes with
+//! their OpenAPI operations and the document, `server.rs` the accept loop;
+//! here the router with its middleware, health, metrics and the serve entry
+//! point.
 
 pub mod auth;
 pub mod body;
 pub mod error;
 pub mod jobs;
+pub mod model;
+pub mod openapi;
 pub mod server;
 pub mod sse;
 
@@ -19,18 +23,15 @@ use axum::extract::{DefaultBodyLimit, Request, State};
 use axum::http::{header, HeaderName, HeaderValue, Method};
 use axum::middleware::{self, Next};
 use axum::response::{IntoResponse, Response};
-use axum::routing::{get, post};
 use axum::{Json, Router};
-use serde_json::json;
 use tower_http::catch_panic::CatchPanicLayer;
 use tower_http::compression::CompressionLayer;
 use tower_http::cors::{AllowOrigin, CorsLayer};
 use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
 use tower_http::trace::TraceLayer;
 
+use crate::http::model::Health;
 use crate::service::scheduler::Scheduler;
-
-pub const OPENAPI: &str = include_str!("../../api/openapi.yaml");
 
 #[derive(Clone)]
 pub struct AppState {
@@ -39,12 +40,15 @@ pub struct AppState {
     pub max_body: usize,
     /// Bound on a request: the whole of a quick one, the body of POST /jobs.
     pub request_timeout: Duration,
+    /// The OpenAPI document, rendered for this server's limits.
+    pub documents: Arc<openapi::Documents>,
 }
 
 /// Who may call the service, and from which web pages.
 #[derive(Clone, Debug, Default)]
 pub struct Access {
-    /// When set, every endpoint but /health and /metrics needs it.
+    /// When set, every endpoint but /health, /metrics and the OpenAPI
+    /// document needs it.
     pub token: Option<auth::Token>,
     /// Origins whose pages may call the API (CORS); none by default.
     pub cors_origins: Vec<HeaderValue>,
@@ -106,28 +110,24 @@ fn span(req: &Request) -> tracing::Span {
     tracing::info_span!("request", method = %req.method(), path = %req.uri().path(), request_id = %id)
 }
 
+/// The router and the OpenAPI document of a server with these limits; the
+/// document goes into [`AppState::documents`].
+pub fn routes(
+    limits: &crate::job::Limits,
+    request_timeout: Duration,
+) -> (Router<AppState>, serde_json::Value) {
+    let (bounded, own_timing) = openapi::routes();
+    // Bounded as a whole by the request timeout. POST /jobs bounds the reading
+    // of its body only, so that admission and the durable commit always run to
+    // their answer; an event stream is unbounded.
+    let bounded = bounded.route_layer(middleware::from_fn_with_state(request_timeout, within));
+    openapi::assemble(bounded, own_timing, limits)
+}
+
 pub fn router(state: AppState, access: &Access) -> Router {
     let max_body = state.max_body;
-    // Bounded as a whole by the request timeout.
-    let quick = Router::new()
-        .route("/jobs", get(jobs::list))
-        .route("/jobs/{id}", get(jobs::get).delete(jobs::delete))
-        .route("/jobs/{id}/cancel", post(jobs::cancel))
-        .route("/jobs/{id}/artifacts/{name}", get(jobs::artifact))
-        .route("/health", get(health))
-        .route("/metrics", get(metrics))
-        .route("/openapi.yaml", get(openapi))
-        .route_layer(middleware::from_fn_with_state(
-            state.request_timeout,
-            within,
-        ));
-    // POST /jobs bounds the reading of its body only, so that admission and the
-    // durable commit always run to their answer; an event stream is unbounded.
-    let own_timing = Router::new()
-        .route("/jobs", post(jobs::create))
-        .route("/jobs/{id}/events", get(sse::events));
-    let mut app = quick
-        .merge(own_timing)
+    let (app, _) = routes(&state.scheduler.config.limits, state.request_timeout);
+    let mut app = app
         .fallback(|| async { error::ApiError::NotFound("no such endpoint".into()) })
         .layer(CatchPanicLayer::custom(error::on_panic))
         .layer(middleware::from_fn(error::conceal))
@@ -145,7 +145,14 @@ pub fn router(state: AppState, access: &Access) -> Router {
         .with_state(state)
 }
 
-async fn health(State(st): State<AppState>) -> impl IntoResponse {
+/// Liveness, queue depth and busy workers.
+#[utoipa::path(get, path = "/health", operation_id = "health", tag = "service",
+    security(()),
+    responses(
+        (status = 200, description = "Healthy (or shutting down)", body = Health),
+        (status = 503, description = "Unhealthy: the job store failed where no job could report it", body = Health),
+    ))]
+pub async fn health(State(st): State<AppState>) -> impl IntoResponse {
     let s = &st.scheduler;
     let health = s.health();
     let code = if health.is_ok() {
@@ -160,18 +167,23 @@ async fn health(State(st): State<AppState>) -> impl IntoResponse {
     };
     (
         code,
-        Json(json!({
-            "status": status,
-            "problem": health.err(),
-            "queue_depth": s.queue_depth(),
-            "queue_capacity": s.config.queue,
-            "workers": s.config.workers,
-            "workers_busy": s.busy_workers(),
-        })),
+        Json(Health {
+            status,
+            problem: health.err(),
+            queue_depth: s.queue_depth() as u64,
+            queue_capacity: s.config.queue as u64,
+            workers: s.config.workers as u64,
+            workers_busy: s.busy_workers() as u64,
+        }),
     )
 }
 
-async fn metrics(State(st): State<AppState>) -> impl IntoResponse {
+/// Prometheus metrics: `msm_jobs` by status, `msm_queue_depth`,
+/// `msm_workers_busy`, `msm_workers`, `msm_job_seconds`.
+#[utoipa::path(get, path = "/metrics", operation_id = "metrics", tag = "service",
+    security(()),
+    responses((status = 200, description = "Prometheus text exposition format", content_type = "text/plain", body = String)))]
+pub async fn metrics(State(st): State<AppState>) -> impl IntoResponse {
     let s = &st.scheduler;
     let mut out = String::new();
     out.push_str("# HELP msm_jobs Jobs in the store by status.\n# TYPE msm_jobs gauge\n");
@@ -197,10 +209,6 @@ async fn metrics(State(st): State<AppState>) -> impl IntoResponse {
         "msm_job_seconds_sum {secs}\nmsm_job_seconds_count {runs}\n"
     ));
     ([(header::CONTENT_TYPE, "text/plain; version=0.0.4")], out)
-}
-
-async fn openapi() -> impl IntoResponse {
-    ([(header::CONTENT_TYPE, "application/yaml")], OPENAPI)
 }
 
 /// Serve until SIGTERM or SIGINT, then shut down gracefully: refuse new jobs, let

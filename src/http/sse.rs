@@ -89,6 +89,31 @@ fn replay(st: AppState, id: String, after: u64) -> impl Stream<Item = Vec<EventR
     )
 }
 
+/// The job's events as server-sent events.
+///
+/// Events: `status` ({status, attempt?, reason?}), `progress` ({stage,
+/// stage_fraction, fraction (overall), eta_seconds (null until there is a
+/// pace), iteration?, residual?, ...}, a few per second at most), `scene`
+/// ({index, result}), then `result` (the whole result) or `error` ({error}),
+/// and last exactly one terminal `status` event (succeeded, failed or
+/// canceled); the stream ends after it. Every event has an increasing `id`;
+/// with `Last-Event-ID` exactly the events after it are sent. A finished job's
+/// whole log is replayed. Idle streams get keep-alive comments. The stream of a
+/// job requeued by a shutdown ends after its `status` {status: queued} event;
+/// reconnect with Last-Event-ID.
+#[utoipa::path(get, path = "/jobs/{id}/events", operation_id = "job_events", tag = "jobs",
+    params(("id" = String, Path, description = "The job's id"),
+        ("Last-Event-ID" = Option<String>, Header, pattern = "^[0-9]{1,19}$",
+            description = "The id of the last event received: only the events after it are sent")),
+    security(("bearer" = []), ("query_token" = [])),
+    responses(
+        (status = 200, description = "The event stream: one `StreamEvent` per event (`id`, `event` and `data` lines; `data` is JSON), and keep-alive comments",
+            content_type = "text/event-stream", body = crate::http::model::StreamEvent),
+        (status = 400, description = "Last-Event-ID is not a non-negative integer (`bad_request`)", body = crate::http::model::ErrorResponse),
+        (status = 401, response = crate::http::openapi::Unauthorized),
+        (status = 404, description = "No such job (`not_found`)", body = crate::http::model::ErrorResponse),
+        (status = 500, response = crate::http::openapi::Internal),
+    ))]
 pub async fn events(
     State(st): State<AppState>,
     Path(id): Path<String>,
@@ -96,12 +121,17 @@ pub async fn events(
 ) -> Result<Sse<impl Stream<Item = Result<Event, Infallible>>>, ApiError> {
     let last: u64 = match headers.get("last-event-id") {
         None => 0,
+        // an event's id as it was sent: 1 to 19 decimal digits
         Some(v) => v
             .to_str()
             .ok()
-            .and_then(|s| s.trim().parse().ok())
+            .map(str::trim)
+            .filter(|s| (1..=19).contains(&s.len()) && s.bytes().all(|b| b.is_ascii_digit()))
+            .and_then(|s| s.parse().ok())
             .ok_or_else(|| {
-                ApiError::BadRequest("Last-Event-ID must be an event id (integer)".into())
+                ApiError::BadRequest(
+                    "Last-Event-ID must be an event id (1 to 19 decimal digits)".into(),
+                )
             })?,
     };
     let known = blocking(&st, {

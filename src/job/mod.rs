@@ -1,4 +1,5 @@
-//! The job: its JSON format (`spec.rs`, `tagged.rs`), reading it (`parse.rs`),
+//! The job: its JSON format (`spec.rs`, `tagged.rs`) and the JSON Schema derived
+//! from it (`schema.rs`), reading it (`parse.rs`),
 //! validation before any work (`validate.rs`), admission into a resolved plan
 //! (`plan.rs`), size estimates (`estimate.rs`) checked against the configured
 //! limits (`limits.rs`), and the pipeline that runs a plan in-process
@@ -9,6 +10,7 @@ pub mod limits;
 pub mod parse;
 pub mod plan;
 pub mod run;
+pub mod schema;
 pub mod spec;
 pub mod tagged;
 pub mod validate;

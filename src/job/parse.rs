@@ -1,11 +1,11 @@
-//! Reading a job from JSON text: text that is not JSON is `Malformed`; JSON of
-//! the wrong shape (unknown field, wrong type, number out of range) is
-//! `Invalid`; each error names the field by its path. No validation here:
-//! [`crate::job::admit`] validates the parsed job once.
+//! Reading a job from JSON text: text that is not JSON is `Malformed`; JSON
+//! that breaks the job's schema (unknown field, wrong type, number out of its
+//! range) is `Schema`; each error names the field by its path. The rules that
+//! tie fields together are checked later, once, by [`crate::job::admit`].
 
 use crate::error::{Error, Result};
 use crate::job::spec::Job;
-use crate::job::tagged;
+use crate::job::{schema, tagged};
 
 /// Longest job text admitted (bytes); the HTTP body limit is of the same order.
 pub const MAX_TEXT_BYTES: usize = 1 << 20;
@@ -36,7 +36,7 @@ pub fn parse(text: &str) -> Result<Job> {
             path
         };
         if inner.to_string().starts_with("number out of range") {
-            Error::invalid(field, format!("{inner}: numbers must be finite f64"))
+            Error::schema(field, format!("{inner}: numbers must be finite f64"))
         } else {
             Error::Malformed {
                 field,
@@ -45,11 +45,42 @@ pub fn parse(text: &str) -> Result<Job> {
         }
     })?;
     if !value.is_object() {
-        return Err(Error::invalid("job", "a job is a JSON object"));
+        return Err(Error::schema("job", "a job is a JSON object"));
     }
-    tagged::from_value(value).map_err(|(path, msg)| {
-        Error::invalid(if path.is_empty() { "job".into() } else { path }, msg)
-    })
+    let mut value = value;
+    integral_numbers(&mut value);
+    // serde first, for its errors on types and unknown or missing fields; then
+    // the schema's bounds, on the same text
+    let job = tagged::from_value(value.clone()).map_err(|(path, msg)| {
+        Error::schema(if path.is_empty() { "job".into() } else { path }, msg)
+    })?;
+    schema::check(&value)?;
+    Ok(job)
+}
+
+/// JSON has one kind of number, and JSON Schema reads `3.0` as the integer 3:
+/// so do we. A number with no fractional part, in the range of 64-bit
+/// integers, becomes an integer before serde reads it (an `f64` field reads an
+/// integer exactly as it read the float).
+fn integral_numbers(v: &mut serde_json::Value) {
+    use serde_json::Value;
+    match v {
+        Value::Number(n) if n.is_f64() => {
+            let x = n.as_f64().unwrap_or(f64::NAN);
+            if x.fract() == 0.0
+                && (-9.223_372_036_854_776e18..1.844_674_407_370_955_2e19).contains(&x)
+            {
+                *v = if x >= 0.0 {
+                    Value::from(x as u64)
+                } else {
+                    Value::from(x as i64)
+                };
+            }
+        }
+        Value::Array(a) => a.iter_mut().for_each(integral_numbers),
+        Value::Object(o) => o.values_mut().for_each(integral_numbers),
+        _ => {}
+    }
 }
 
 /// Refuse deep nesting before serde sees it (serde_json stops at 128 levels,

@@ -1,17 +1,38 @@
-//! The job format, exactly as clients write it (`api/examples/`, `api/openapi.yaml`).
-//! Every struct denies unknown fields so a typo is an error, not a silent default.
+//! The job format, exactly as clients write it (`api/examples/`). Every struct
+//! denies unknown fields so a typo is an error, not a silent default.
 //! Units: lengths a0, spring constants k0, moduli k0/a0 (3D) or k0 (2D).
+//!
+//! The types derive their JSON Schema (`utoipa::ToSchema`): the per-field
+//! constraints (`exclusive_minimum`, `maximum`, enums, required fields) are
+//! stated once, here, in `#[schema(..)]`; the schema that `msm schema` prints
+//! and the service publishes is generated from them, and admission enforces
+//! the same schema ([`crate::job::schema::check`]). Rules that tie several
+//! fields together are in [`crate::job::validate`].
 
 use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
 
 use crate::job::tagged::tagged_enum;
 
 /// One job: a network filling a shape, a material to match, scenes to run.
-#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+/// Besides the rules each field states, a job is refused (422 `invalid_job`)
+/// when its network and shape differ in dimension (cubic and random fill box,
+/// sphere or cylinder; triangular fills rectangle or disk), when a scene does not
+/// fit the shape (point_force needs a sphere, cantilever a box, drying a box or a
+/// cylinder), when the material is unreachable (give exactly one of
+/// youngs_modulus and spring_constant; central springs have the Cauchy Poisson
+/// ratio 1/4 in 3D, 1/3 in 2D), and (422 `job_too_big`) when its estimated
+/// size is over the server's limits.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Job {
+    /// The JSON Schema this file follows, for editors (`"../job.schema.json"`);
+    /// ignored.
+    #[serde(rename = "$schema", default, skip_serializing_if = "Option::is_none")]
+    pub schema: Option<String>,
     /// Free-form label, echoed in results.
     #[serde(default)]
+    #[schema(max_length = 200)]
     pub name: Option<String>,
     /// The spring network and how it is generated.
     pub network: NetworkSpec,
@@ -19,7 +40,9 @@ pub struct Job {
     pub shape: ShapeSpec,
     /// The material the springs are calibrated to.
     pub material: MaterialSpec,
-    /// Scenes to run, in order; results come back in the same order.
+    /// Scenes to run, in order; results come back in the same order (at most
+    /// the server's `--max-scenes`, 16 by default). None: the network is built
+    /// and calibrated, and its statistics reported.
     pub scenes: Vec<SceneSpec>,
     /// Linear solver for the scenes that solve: `method` (`auto` | `direct` |
     /// `cg` | `multigrid`), `tolerance` (relative residual, default 1e-10),
@@ -39,7 +62,7 @@ pub enum NetworkSpec {
     Triangular(TriangularSpec),
 }
 
-#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Connectivity {
     /// Nearest neighbours and face diagonals, one k (18 springs per bulk node).
@@ -49,7 +72,7 @@ pub enum Connectivity {
     S14,
 }
 
-#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Placement {
     /// Nodes at cell centres, 0.5 a inside the surface.
@@ -59,52 +82,89 @@ pub enum Placement {
     Corner,
 }
 
-#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CubicSpec {
     /// `s18` (default) or `s14`.
     #[serde(default)]
+    #[schema(default = "s18")]
     pub connectivity: Connectivity,
-    /// Lattice spacing a (a0), > 0.
+    /// Lattice spacing a (a0).
+    #[schema(exclusive_minimum = 0.0)]
     pub spacing: f64,
     /// `node_centered` (default) or `corner`.
     #[serde(default)]
+    #[schema(default = "node_centered")]
     pub placement: Placement,
 }
 
-#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RandomSpec {
     /// Hard minimum distance between nodes, minL (a0).
+    #[schema(exclusive_minimum = 0.0)]
     pub min_distance: f64,
-    /// Springs join every pair closer than maxL (a0), > min_distance.
+    /// Springs join every pair closer than maxL (a0); must exceed min_distance.
+    #[schema(exclusive_minimum = 0.0)]
     pub max_distance: f64,
-    /// Nodes per unit volume n; give this or `nodes`.
+    /// Nodes per unit volume n; give exactly one of this and `nodes`. Below
+    /// random sequential addition's jamming density for min_distance.
     #[serde(default)]
+    #[schema(exclusive_minimum = 0.0)]
     pub density: Option<f64>,
-    /// Exact number of nodes N inside the object; give this or `density`.
+    /// Exact number of nodes N inside the object; give exactly one of this and
+    /// `density`.
     #[serde(default)]
+    #[schema(minimum = 1, maximum = 2147483647)]
     pub nodes: Option<u64>,
     /// Seed of the random generator (default 0); same seed, same network.
     #[serde(default)]
+    #[schema(default = 0)]
     pub seed: u64,
     /// Remove floppy nodes (fewer than 3 non-coplanar springs, the "floppy tails"
     /// of low-S networks) before calibration; default false (they are reported
     /// and a solve refuses them).
     #[serde(default)]
+    #[schema(default = false)]
     pub prune_floppy: bool,
 }
 
-#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct TriangularSpec {
-    /// Triangle side a (a0), > 0.
+    /// Triangle side a (a0).
+    #[schema(exclusive_minimum = 0.0)]
     pub spacing: f64,
     /// Kirkwood angular springs: beta in the paper's convention (k0 a0^2 per
     /// rad^2; nu2 = (1 - x)/(3 + x) with x = 3 beta / (2 k a^2)), or `"auto"` to
     /// choose beta from `material.poisson_ratio`. Absent or 0: none.
     #[serde(default)]
+    #[schema(schema_with = angular_schema)]
     pub angular: Option<Angular>,
+}
+
+/// `angular`: a non-negative beta or `"auto"` (or null: none).
+fn angular_schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+    use utoipa::openapi::schema::{ObjectBuilder, OneOfBuilder, Schema, Type};
+    let one_of = OneOfBuilder::new()
+        .item(ObjectBuilder::new().schema_type(Type::Null))
+        .item(
+            ObjectBuilder::new()
+                .schema_type(Type::Number)
+                .minimum(Some(0.0))
+                .description(Some("beta (k0 a0^2 per rad^2); 0: no angular springs")),
+        )
+        .item(
+            ObjectBuilder::new()
+                .schema_type(Type::String)
+                .enum_values(Some(["auto"]))
+                .description(Some("choose beta from material.poisson_ratio")),
+        )
+        .description(Some(
+            "Kirkwood angular springs: beta, or \"auto\" to choose it from material.poisson_ratio (which must then be at most 1/3); absent, null or 0: none",
+        ))
+        .build();
+    utoipa::openapi::RefOr::T(Schema::OneOf(one_of))
 }
 
 #[derive(Debug, Clone, Serialize, PartialEq)]
@@ -147,53 +207,69 @@ pub enum ShapeSpec {
     Disk(DiskSpec),
 }
 
-#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct BoxSpec {
     /// Edge lengths [Lx, Ly, Lz] (a0).
+    #[schema(schema_with = size3)]
     pub size: [f64; 3],
 }
 
-#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SphereSpec {
+    /// Radius (a0).
+    #[schema(exclusive_minimum = 0.0)]
     pub radius: f64,
 }
 
-#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CylinderSpec {
+    /// Radius (a0).
+    #[schema(exclusive_minimum = 0.0)]
     pub radius: f64,
+    /// Height along z (a0).
+    #[schema(exclusive_minimum = 0.0)]
     pub height: f64,
 }
 
-#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RectangleSpec {
     /// Edge lengths [Lx, Ly] (a0).
+    #[schema(schema_with = size2)]
     pub size: [f64; 2],
 }
 
-#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct DiskSpec {
+    /// Radius (a0).
+    #[schema(exclusive_minimum = 0.0)]
     pub radius: f64,
 }
 
-#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MaterialSpec {
-    /// Target Young's modulus E (k0/a0; k0 in 2D): k is set by Eq. 20 on the network.
+    /// Target Young's modulus E (k0/a0; k0 in 2D): k is set by Eq. 20 on the
+    /// network. Give exactly one of this and `spring_constant`.
     #[serde(default)]
+    #[schema(exclusive_minimum = 0.0)]
     pub youngs_modulus: Option<f64>,
     /// Spring constant k (k0), taken as given (nearest-neighbour k, kappa for s14).
     #[serde(default)]
+    #[schema(exclusive_minimum = 0.0)]
     pub spring_constant: Option<f64>,
-    /// Target Poisson ratio: must be 1/4 (3D) or 1/3 (2D) for central springs.
+    /// Target Poisson ratio: must be 1/4 (3D) or 1/3 (2D) for central springs;
+    /// with `network.angular: "auto"` any value up to 1/3 (2D).
     #[serde(default)]
+    #[schema(exclusive_minimum = -1.0, exclusive_maximum = 1.0)]
     pub poisson_ratio: Option<f64>,
     /// Mass density (m0/a0^3, m0/a0^2 in 2D), default 1.
     #[serde(default)]
+    #[schema(exclusive_minimum = 0.0)]
     pub density: Option<f64>,
 }
 
@@ -214,9 +290,32 @@ pub enum SceneSpec {
     Drying(crate::scenes::drying::DryingSpec),
 }
 
-#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ModuliSpec {}
+
+/// An array of `n` positive lengths.
+fn sizes(n: usize) -> utoipa::openapi::schema::Array {
+    use utoipa::openapi::schema::{ArrayBuilder, ObjectBuilder, Type};
+    ArrayBuilder::new()
+        .items(
+            ObjectBuilder::new()
+                .schema_type(Type::Number)
+                .exclusive_minimum(Some(0.0)),
+        )
+        .min_items(Some(n))
+        .max_items(Some(n))
+        .description(Some(format!("edge lengths, {n} positive numbers (a0)")))
+        .build()
+}
+
+fn size3() -> utoipa::openapi::schema::Array {
+    sizes(3)
+}
+
+fn size2() -> utoipa::openapi::schema::Array {
+    sizes(2)
+}
 
 tagged_enum!(NetworkSpec {
     "cubic" => Cubic(CubicSpec),

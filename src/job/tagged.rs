@@ -75,7 +75,58 @@ pub fn kind_of<E: serde::de::Error>(v: Value, expected: &[&str]) -> Result<(Stri
     }
 }
 
-/// Implement `Deserialize` for an enum of newtype variants tagged by `kind`.
+/// The schema of one variant of a tagged enum: the variant type's own object
+/// schema with `kind` (the tag, required) in front of its properties. Inlined
+/// rather than combined with `allOf`, because the variant types forbid unknown
+/// properties and `additionalProperties: false` does not see the properties of
+/// a sibling `allOf` branch.
+pub fn variant_schema(
+    tag: &str,
+    inner: utoipa::openapi::RefOr<utoipa::openapi::schema::Schema>,
+) -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+    use utoipa::openapi::schema::{Object, ObjectBuilder, Schema, Type};
+    use utoipa::openapi::RefOr;
+    let RefOr::T(Schema::Object(obj)) = inner else {
+        unreachable!("the variants of a tagged job enum are structs with named fields")
+    };
+    let kind = ObjectBuilder::new()
+        .schema_type(Type::String)
+        .enum_values(Some([tag]))
+        .description(Some(format!("`{tag}`")))
+        .build();
+    let mut props = Object::new().properties;
+    props.insert("kind".to_string(), RefOr::T(Schema::Object(kind)));
+    props.extend(obj.properties.clone());
+    let mut out = obj;
+    out.properties = props;
+    out.required.insert(0, "kind".to_string());
+    RefOr::T(Schema::Object(out))
+}
+
+/// The schema of a tagged enum: `oneOf` the variants' components, with a
+/// `kind` discriminator.
+pub fn enum_schema(
+    tags_and_names: &[(&str, String)],
+    description: &str,
+) -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+    use utoipa::openapi::schema::{Discriminator, OneOfBuilder, Ref, Schema};
+    let refs = |name: &str| format!("#/components/schemas/{name}");
+    let mut one_of = OneOfBuilder::new();
+    for (_, name) in tags_and_names {
+        one_of = one_of.item(Ref::new(refs(name)));
+    }
+    let one_of = one_of
+        .discriminator(Some(Discriminator::with_mapping(
+            "kind",
+            tags_and_names.iter().map(|(t, n)| (t.to_string(), refs(n))),
+        )))
+        .description(Some(description))
+        .build();
+    utoipa::openapi::RefOr::T(Schema::OneOf(one_of))
+}
+
+/// Implement `Deserialize` and the schema (`ToSchema`) for an enum of newtype
+/// variants tagged by `kind`.
 macro_rules! tagged_enum {
     ($name:ident { $($tag:literal => $variant:ident($ty:ty)),+ $(,)? }) => {
         impl<'de> serde::Deserialize<'de> for $name {
@@ -88,6 +139,29 @@ macro_rules! tagged_enum {
                         .map_err(|(p, m)| $crate::job::tagged::path_error(&p, &m)),)+
                     _ => unreachable!("kind_of checked the kind"),
                 }
+            }
+        }
+
+        impl utoipa::PartialSchema for $name {
+            fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+                $crate::job::tagged::enum_schema(
+                    &[$(($tag, <$ty as utoipa::ToSchema>::name().into_owned())),+],
+                    concat!("One of: ", $("`", $tag, "` "),+, "(by `kind`)."),
+                )
+            }
+        }
+
+        impl utoipa::ToSchema for $name {
+            fn schemas(
+                schemas: &mut Vec<(String, utoipa::openapi::RefOr<utoipa::openapi::schema::Schema>)>,
+            ) {
+                $(
+                    schemas.push((
+                        <$ty as utoipa::ToSchema>::name().into_owned(),
+                        $crate::job::tagged::variant_schema($tag, <$ty as utoipa::PartialSchema>::schema()),
+                    ));
+                    <$ty as utoipa::ToSchema>::schemas(schemas);
+                )+
             }
         }
     };

@@ -1,7 +1,9 @@
 //! Validation of a parsed job before any work (called once, by
-//! [`crate::job::admit`]): every number finite and in range,
-//! the network and the shape of the same dimension, the material reachable (the
-//! Cauchy relation), and for random networks a density below RSA's jamming limit.
+//! [`crate::job::admit`]), of the rules that tie fields together: the network
+//! and the shape of the same dimension, each scene on a shape it fits, the
+//! material reachable (the Cauchy relation), and for random networks a density
+//! below RSA's jamming limit. The single-field rules (ranges, enums, lengths)
+//! are the schema's ([`crate::job::schema`]), checked when the job is read.
 //! Each error names the offending field by its dotted path.
 
 use crate::error::{Error, Result};
@@ -10,26 +12,7 @@ use crate::job::spec::*;
 use crate::theory::calibrate::cauchy_error;
 use crate::theory::isotropic::Isotropic;
 
-fn positive(field: &str, v: f64) -> Result<()> {
-    if !v.is_finite() {
-        return Err(Error::invalid(
-            field,
-            format!("must be a finite number, got {v}"),
-        ));
-    }
-    if v <= 0.0 {
-        return Err(Error::invalid(field, format!("must be positive, got {v}")));
-    }
-    Ok(())
-}
-
 pub fn validate(job: &Job) -> Result<()> {
-    if let Some(name) = &job.name {
-        if name.len() > 200 {
-            return Err(Error::invalid("name", "at most 200 characters"));
-        }
-    }
-    validate_shape(&job.shape)?;
     let shape = shape_of(&job.shape);
     let net_dim = match &job.network {
         NetworkSpec::Triangular(_) => 2,
@@ -54,13 +37,9 @@ pub fn validate(job: &Job) -> Result<()> {
     let mut has_angular = false;
     let mut auto_angular = false;
     match &job.network {
-        NetworkSpec::Cubic(c) => {
-            // whole cells and the site count: the estimate, which counts them
-            positive("network.spacing", c.spacing)?;
-        }
+        // whole cells and the site count: the estimate, which counts them
+        NetworkSpec::Cubic(_) => {}
         NetworkSpec::Random(r) => {
-            positive("network.min_distance", r.min_distance)?;
-            positive("network.max_distance", r.max_distance)?;
             if r.min_distance >= r.max_distance {
                 return Err(Error::invalid(
                     "network.max_distance",
@@ -71,15 +50,7 @@ pub fn validate(job: &Job) -> Result<()> {
                 ));
             }
             match (r.density, r.nodes) {
-                (Some(n), None) => positive("network.density", n)?,
-                (None, Some(n)) => {
-                    if n == 0 || n > u32::MAX as u64 / 2 {
-                        return Err(Error::invalid(
-                            "network.nodes",
-                            format!("must be between 1 and {}, got {n}", u32::MAX / 2),
-                        ));
-                    }
-                }
+                (Some(_), None) | (None, Some(_)) => {}
                 _ => {
                     return Err(Error::invalid(
                         "network.density",
@@ -89,28 +60,16 @@ pub fn validate(job: &Job) -> Result<()> {
             }
             random_params(r, 1.0).check_reachable(&shape)?;
         }
-        NetworkSpec::Triangular(t) => {
-            positive("network.spacing", t.spacing)?;
-            match t.angular {
-                Some(Angular::Beta(b)) => {
-                    if !b.is_finite() || b < 0.0 {
-                        return Err(Error::invalid(
-                            "network.angular",
-                            format!("must be a finite non-negative number or \"auto\", got {b}"),
-                        ));
-                    }
-                    has_angular = b > 0.0;
-                }
-                Some(Angular::Mode(AngularMode::Auto)) => {
-                    has_angular = true;
-                    auto_angular = true;
-                }
-                None => {}
+        NetworkSpec::Triangular(t) => match t.angular {
+            Some(Angular::Beta(b)) => has_angular = b > 0.0,
+            Some(Angular::Mode(AngularMode::Auto)) => {
+                has_angular = true;
+                auto_angular = true;
             }
-        }
+            None => {}
+        },
     }
     validate_material(&job.material, net_dim, has_angular, auto_angular)?;
-    validate_solver(&job.solver)?;
     for (i, scene) in job.scenes.iter().enumerate() {
         let at = format!("scenes[{i}]");
         if scene.solves() && has_angular {
@@ -177,49 +136,9 @@ pub fn validate(job: &Job) -> Result<()> {
     Ok(())
 }
 
-fn validate_solver(s: &crate::solve::SolverOptions) -> Result<()> {
-    if !(s.tolerance.is_finite() && s.tolerance > 0.0 && s.tolerance < 1.0) {
-        return Err(Error::invalid(
-            "solver.tolerance",
-            format!("must be a relative residual in (0, 1), got {}", s.tolerance),
-        ));
-    }
-    if s.max_iterations == 0 {
-        return Err(Error::invalid(
-            "solver.max_iterations",
-            "must be at least 1",
-        ));
-    }
-    Ok(())
-}
-
-fn validate_shape(s: &ShapeSpec) -> Result<()> {
-    match s {
-        ShapeSpec::Box(BoxSpec { size }) => {
-            for (i, v) in size.iter().enumerate() {
-                positive(&format!("shape.size[{i}]"), *v)?;
-            }
-        }
-        ShapeSpec::Rectangle(RectangleSpec { size }) => {
-            for (i, v) in size.iter().enumerate() {
-                positive(&format!("shape.size[{i}]"), *v)?;
-            }
-        }
-        ShapeSpec::Sphere(SphereSpec { radius }) | ShapeSpec::Disk(DiskSpec { radius }) => {
-            positive("shape.radius", *radius)?
-        }
-        ShapeSpec::Cylinder(CylinderSpec { radius, height }) => {
-            positive("shape.radius", *radius)?;
-            positive("shape.height", *height)?;
-        }
-    }
-    Ok(())
-}
-
 fn validate_material(m: &MaterialSpec, dim: usize, has_angular: bool, auto: bool) -> Result<()> {
     match (m.youngs_modulus, m.spring_constant) {
-        (Some(e), None) => positive("material.youngs_modulus", e)?,
-        (None, Some(k)) => positive("material.spring_constant", k)?,
+        (Some(_), None) | (None, Some(_)) => {}
         (Some(_), Some(_)) => {
             return Err(Error::invalid(
                 "material.spring_constant",
@@ -233,17 +152,14 @@ fn validate_material(m: &MaterialSpec, dim: usize, has_angular: bool, auto: bool
             ))
         }
     }
-    if let Some(d) = m.density {
-        positive("material.density", d)?;
-    }
     let cauchy = Isotropic::cauchy_poisson_ratio(dim);
     match m.poisson_ratio {
         Some(nu) => {
-            let upper = if dim == 3 { 0.5 } else { 1.0 };
-            if !nu.is_finite() || nu <= -1.0 || nu >= upper {
+            // (-1, 1) is the schema's; a 3D solid is stable below 1/2
+            if dim == 3 && nu >= 0.5 {
                 return Err(Error::invalid(
                     "material.poisson_ratio",
-                    format!("must lie in (-1, {upper}) for a stable isotropic solid, got {nu}"),
+                    format!("must lie in (-1, 0.5) for a stable isotropic solid in 3D, got {nu}"),
                 ));
             }
             if auto {

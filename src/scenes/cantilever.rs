@@ -20,22 +20,34 @@ use crate::solve::nonlinear::{self, NonlinearReport};
 use crate::solve::{SolveReport, SolverOptions};
 use crate::theory::born::{born_parts, isotropic_projection};
 
-#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CantileverSpec {
     /// Total end force (k0 a0), default 0.1.
     #[serde(default = "default_force")]
+    #[schema(default = 0.1)]
     pub force: f64,
     /// Force direction: `-y` (default), `+y`, `-z`, `+z`.
     #[serde(default = "default_direction")]
+    #[schema(schema_with = direction_schema)]
     pub direction: String,
     /// Geometrically exact (large-load) solve, default false.
     #[serde(default)]
+    #[schema(default = false)]
     pub nonlinear: bool,
     /// Points of the deflection profile (default: one per lattice layer, 16 for
     /// random networks).
     #[serde(default)]
+    #[schema(minimum = 2)]
     pub samples: Option<usize>,
+}
+
+fn direction_schema() -> utoipa::openapi::schema::Object {
+    crate::job::schema::string_enum(
+        &["-y", "+y", "y", "-z", "+z", "z"],
+        "-y",
+        "force direction, perpendicular to the bar (which lies along x); `y` is `+y`",
+    )
 }
 
 fn default_force() -> f64 {
@@ -48,27 +60,10 @@ fn default_direction() -> String {
 
 impl CantileverSpec {
     pub fn validate(&self, at: &str) -> Result<()> {
-        if !self.force.is_finite() || self.force == 0.0 {
-            return Err(Error::invalid(
-                format!("{at}.force"),
-                "must be a non-zero finite force",
-            ));
+        if self.force == 0.0 {
+            return Err(Error::invalid(format!("{at}.force"), "must be non-zero"));
         }
-        if !["-y", "+y", "y", "-z", "+z", "z"].contains(&self.direction.as_str()) {
-            return Err(Error::invalid(
-                format!("{at}.direction"),
-                "must be -y, +y, -z or +z (perpendicular to the bar, which lies along x)",
-            ));
-        }
-        if let Some(s) = self.samples {
-            // the upper bound is the job limit on samples
-            if s < 2 {
-                return Err(Error::invalid(
-                    format!("{at}.samples"),
-                    "must be at least 2",
-                ));
-            }
-        }
+        // the direction and the samples' bounds: the schema and the job limits
         Ok(())
     }
 }

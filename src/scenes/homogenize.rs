@@ -10,7 +10,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::control::Control;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::network::periodic::{self, PeriodicNetwork};
 use crate::network::Network;
 use crate::scenes::common::rel;
@@ -21,30 +21,23 @@ use crate::solve::csr::Csr;
 use crate::theory::born::{isotropic_projection, isotropy, to_rows, VOIGT_3D};
 use crate::theory::isotropic::Isotropic;
 
-#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct HomogenizeSpec {
     /// Lattices: cells per side of the periodic cell (default 4).
     #[serde(default)]
+    #[schema(minimum = 3)]
     pub cells: Option<usize>,
     /// Random networks: side of the periodic box (a0); default: about 3000 nodes.
     #[serde(default)]
+    #[schema(exclusive_minimum = 0.0)]
     pub size: Option<f64>,
 }
 
 impl HomogenizeSpec {
     pub fn validate(&self, at: &str) -> Result<()> {
-        if let Some(c) = self.cells {
-            // the upper bound is the job limit on cells
-            if c < 3 {
-                return Err(Error::invalid(format!("{at}.cells"), "must be at least 3"));
-            }
-        }
-        if let Some(s) = self.size {
-            if !s.is_finite() || s <= 0.0 {
-                return Err(Error::invalid(format!("{at}.size"), "must be positive"));
-            }
-        }
+        // cells and size: the schema, and the job limit on cells
+        let _ = at;
         Ok(())
     }
 }

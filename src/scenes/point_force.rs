@@ -22,7 +22,7 @@ use crate::solve::bc::{BoundaryConditions, Region};
 use crate::solve::{SolveReport, SolverOptions};
 use crate::theory::born::{born_parts, isotropic_projection, VOIGT_3D};
 
-#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Outer {
     #[default]
@@ -30,24 +30,56 @@ pub enum Outer {
     Kelvin,
 }
 
-#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PointForceSpec {
     /// Force on the central node (k0 a0), default [0, 10, 0].
     #[serde(default = "default_force")]
+    #[schema(schema_with = force_schema)]
     pub force: [f64; 3],
     /// Outer shell: `fixed` (default, the paper) or `kelvin` (exact displacement).
     #[serde(default)]
+    #[schema(default = "fixed")]
     pub outer: Outer,
     /// Sample points on the ray, default 100.
     #[serde(default = "default_samples")]
+    #[schema(minimum = 2, default = 100)]
     pub samples: usize,
-    /// Sample indices [first, last] compared with Kelvin, default [15, 80].
+    /// Sample indices [first, last] compared with Kelvin, default [15, 80];
+    /// first <= last < samples.
     #[serde(default = "default_window")]
+    #[schema(schema_with = window_schema)]
     pub window: [usize; 2],
     /// Averaging radius h (a0); default 2 x the characteristic length.
     #[serde(default)]
+    #[schema(exclusive_minimum = 0.0)]
     pub radius: Option<f64>,
+}
+
+fn force_schema() -> utoipa::openapi::schema::Array {
+    use utoipa::openapi::schema::{ArrayBuilder, ObjectBuilder, Type};
+    ArrayBuilder::new()
+        .items(ObjectBuilder::new().schema_type(Type::Number))
+        .min_items(Some(3))
+        .max_items(Some(3))
+        .default(Some(serde_json::json!([0.0, 10.0, 0.0])))
+        .description(Some(
+            "force on the central node [Fx, Fy, Fz] (k0 a0), not all zero; default [0, 10, 0]",
+        ))
+        .build()
+}
+
+fn window_schema() -> utoipa::openapi::schema::Array {
+    use utoipa::openapi::schema::{ArrayBuilder, ObjectBuilder, Type};
+    ArrayBuilder::new()
+        .items(ObjectBuilder::new().schema_type(Type::Integer).minimum(Some(0)))
+        .min_items(Some(2))
+        .max_items(Some(2))
+        .default(Some(serde_json::json!([15, 80])))
+        .description(Some(
+            "sample indices [first, last] compared with Kelvin, first <= last < samples; default [15, 80]",
+        ))
+        .build()
 }
 
 fn default_force() -> [f64; 3] {
@@ -64,19 +96,13 @@ fn default_window() -> [usize; 2] {
 
 impl PointForceSpec {
     pub fn validate(&self, at: &str) -> Result<()> {
-        if self.force.iter().any(|f| !f.is_finite()) || norm(&self.force) == 0.0 {
+        if norm(&self.force) == 0.0 {
             return Err(Error::invalid(
                 format!("{at}.force"),
-                "must be a non-zero finite vector",
+                "must be a non-zero vector",
             ));
         }
-        // the upper bound is the job limit on samples
-        if self.samples < 2 {
-            return Err(Error::invalid(
-                format!("{at}.samples"),
-                "must be at least 2",
-            ));
-        }
+        // the samples' bounds: the schema and the job limit on samples
         if self.window[0] > self.window[1] || self.window[1] >= self.samples {
             return Err(Error::invalid(
                 format!("{at}.window"),
@@ -85,11 +111,6 @@ impl PointForceSpec {
                     self.samples
                 ),
             ));
-        }
-        if let Some(h) = self.radius {
-            if !h.is_finite() || h <= 0.0 {
-                return Err(Error::invalid(format!("{at}.radius"), "must be positive"));
-            }
         }
         Ok(())
     }

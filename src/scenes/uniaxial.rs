@@ -21,7 +21,7 @@ use crate::solve::{SolveReport, SolverOptions};
 use crate::theory::born::{born_parts, isotropic_projection};
 use crate::theory::closed_form;
 
-#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Ends {
     /// Grip nodes move freely in the transverse directions.
@@ -31,22 +31,31 @@ pub enum Ends {
     Clamped,
 }
 
-#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct UniaxialSpec {
     /// Loading axis: `x` (default), `y` or `z`.
     #[serde(default = "default_axis")]
+    #[schema(schema_with = axis_schema)]
     pub axis: String,
-    /// Imposed engineering strain, default -0.001 (compression).
+    /// Imposed engineering strain, default -0.001 (compression); non-zero, of
+    /// magnitude at most 0.1 (the scene is linear).
     #[serde(default = "default_strain")]
+    #[schema(minimum = -0.1, maximum = 0.1, default = -0.001)]
     pub strain: f64,
     /// `free` (default) or `clamped` lateral motion of the grips.
     #[serde(default)]
+    #[schema(default = "free")]
     pub ends: Ends,
     /// Depth of each grip from the object's end (a0); default 1.5 x the
     /// connection range.
     #[serde(default)]
+    #[schema(exclusive_minimum = 0.0)]
     pub grip_depth: Option<f64>,
+}
+
+fn axis_schema() -> utoipa::openapi::schema::Object {
+    crate::job::schema::string_enum(&["x", "y", "z"], "x", "loading axis")
 }
 
 fn default_axis() -> String {
@@ -59,22 +68,12 @@ fn default_strain() -> f64 {
 
 impl UniaxialSpec {
     pub fn validate(&self, at: &str) -> Result<()> {
-        if !["x", "y", "z"].contains(&self.axis.as_str()) {
-            return Err(Error::invalid(format!("{at}.axis"), "must be x, y or z"));
-        }
-        if !self.strain.is_finite() || self.strain == 0.0 || self.strain.abs() > 0.1 {
+        // the range of strain, the axis and the grip depth: the schema
+        if self.strain == 0.0 {
             return Err(Error::invalid(
                 format!("{at}.strain"),
-                "must be a non-zero strain of magnitude at most 0.1 (the scene is linear)",
+                "must be non-zero (a strain of magnitude at most 0.1)",
             ));
-        }
-        if let Some(g) = self.grip_depth {
-            if !g.is_finite() || g <= 0.0 {
-                return Err(Error::invalid(
-                    format!("{at}.grip_depth"),
-                    "must be positive",
-                ));
-            }
         }
         Ok(())
     }

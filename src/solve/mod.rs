@@ -31,7 +31,7 @@ use bc::BoundaryConditions;
 use csr::{norm, Csr};
 
 /// Which linear solver to run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Method {
     /// Direct up to `DIRECT_LIMIT` unknowns, multigrid above.
@@ -45,14 +45,18 @@ pub enum Method {
 /// Unknowns up to which `auto` picks the direct solver (3D fill grows as n^(4/3)).
 pub const DIRECT_LIMIT: usize = 150_000;
 
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields, default)]
+#[schema(default)]
 pub struct SolverOptions {
     /// `auto` | `direct` | `cg` | `multigrid`.
     pub method: Method,
     /// Relative residual ||b - A x|| / ||b|| to reach (iterative solvers).
+    #[schema(exclusive_minimum = 0.0, exclusive_maximum = 1.0)]
     pub tolerance: f64,
-    /// Iteration cap of the iterative solvers.
+    /// Iteration cap of the iterative solvers (at most the server's
+    /// `--max-iterations`).
+    #[schema(minimum = 1)]
     pub max_iterations: usize,
 }
 

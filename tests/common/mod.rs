@@ -184,7 +184,30 @@ pub async fn post(client: &reqwest::Client, s: &Server, body: &str) -> (u16, Val
         .await
         .unwrap();
     let code = r.status().as_u16();
+    if code == 202 {
+        follows_schema(body);
+    }
     (code, r.json().await.unwrap_or(Value::Null))
+}
+
+/// Every job the server accepts follows `api/job.schema.json`, as an
+/// independent validator reads it.
+pub fn follows_schema(body: &str) {
+    static SCHEMA: std::sync::OnceLock<jsonschema::Validator> = std::sync::OnceLock::new();
+    let v = SCHEMA.get_or_init(|| {
+        let path = format!("{}/api/job.schema.json", env!("CARGO_MANIFEST_DIR"));
+        let schema: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        jsonschema::draft202012::new(&schema).unwrap()
+    });
+    let job: Value = serde_json::from_str(body).expect("an accepted job is JSON");
+    let errors: Vec<String> = v
+        .iter_errors(&job)
+        .map(|e| format!("{}: {e}", e.instance_path))
+        .collect();
+    assert!(
+        errors.is_empty(),
+        "the server accepted a job that breaks its schema: {errors:?}\n{body}"
+    );
 }
 
 pub async fn wait_status(

@@ -41,46 +41,56 @@ use crate::solve::fracture::{
 use crate::solve::SolverOptions;
 use measures::TopLayer;
 
-#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct DryingSpec {
     /// Final eigenstrain (rest-length shrink) at the top face, default 0.05.
     #[serde(default = "default_shrinkage")]
+    #[schema(exclusive_minimum = 0.0, maximum = 0.5, default = 0.05)]
     pub shrinkage: f64,
     /// Decay length of the shrinkage below the top face (a0); default a
     /// quarter of the block's height.
     #[serde(default)]
+    #[schema(exclusive_minimum = 0.0)]
     pub depth: Option<f64>,
     /// Drying steps (progress events and the `step` of each break), default 10.
     #[serde(default = "default_steps")]
+    #[schema(minimum = 1, default = 10)]
     pub steps: usize,
     /// Breaking strain, default 0.01.
     #[serde(default = "default_threshold")]
+    #[schema(exclusive_minimum = 0.0, exclusive_maximum = 1.0, default = 0.01)]
     pub threshold: f64,
     /// Relative spread of the thresholds, in [0, 1), default 0.
     #[serde(default)]
+    #[schema(minimum = 0.0, exclusive_maximum = 1.0, default = 0.0)]
     pub threshold_spread: f64,
     /// Seed of the thresholds' spread, default 1.
     #[serde(default = "default_seed")]
+    #[schema(default = 1)]
     pub seed: u64,
     /// Springs broken at once in an avalanche, default 1.
     #[serde(default = "default_batch")]
+    #[schema(minimum = 1, maximum = 100000, default = 1)]
     pub batch: usize,
     /// Stop after this many breaks, default 100000.
     #[serde(default = "default_max_breaks")]
+    #[schema(minimum = 1, default = 100000)]
     pub max_breaks: usize,
     /// Thickness of the bonded base layer (a0); default one node layer
     /// (half a spacing; 1.1 minL for random networks).
     #[serde(default)]
+    #[schema(exclusive_minimum = 0.0)]
     pub base_depth: Option<f64>,
     /// `update` (default): keep the factorisation or hierarchy across breaks
     /// and rebuild it when that pays; `rebuild`: rebuild it after every break
     /// (for measurement: the same physics to the solver tolerance, slower).
     #[serde(default)]
+    #[schema(default = "update")]
     pub refactor: Refactor,
 }
 
-#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Refactor {
     #[default]
@@ -108,49 +118,9 @@ fn default_max_breaks() -> usize {
 }
 
 impl DryingSpec {
-    pub fn validate(&self, at: &str) -> Result<()> {
-        let bad = |f: &str, why: String| Err(Error::invalid(format!("{at}.{f}"), why));
-        if !(self.shrinkage > 0.0 && self.shrinkage <= 0.5) {
-            return bad(
-                "shrinkage",
-                format!("must be in (0, 0.5] (a strain), got {}", self.shrinkage),
-            );
-        }
-        if let Some(d) = self.depth {
-            if !(d.is_finite() && d > 0.0) {
-                return bad("depth", format!("must be a positive length, got {d}"));
-            }
-        }
-        // upper bounds of steps and max_breaks: the job limits
-        if self.steps == 0 {
-            return bad("steps", "must be at least 1".into());
-        }
-        if !(self.threshold > 0.0 && self.threshold < 1.0) {
-            return bad(
-                "threshold",
-                format!("must be a strain in (0, 1), got {}", self.threshold),
-            );
-        }
-        if !(0.0..1.0).contains(&self.threshold_spread) {
-            return bad(
-                "threshold_spread",
-                format!("must be in [0, 1), got {}", self.threshold_spread),
-            );
-        }
-        if !(1..=100_000).contains(&self.batch) {
-            return bad(
-                "batch",
-                format!("must be between 1 and 100000, got {}", self.batch),
-            );
-        }
-        if self.max_breaks == 0 {
-            return bad("max_breaks", "must be at least 1".into());
-        }
-        if let Some(d) = self.base_depth {
-            if !(d.is_finite() && d > 0.0) {
-                return bad("base_depth", format!("must be a positive length, got {d}"));
-            }
-        }
+    pub fn validate(&self, _at: &str) -> Result<()> {
+        // every bound of a drying scene is a single-field one: the schema
+        // (and, for steps and max_breaks, the job limits)
         Ok(())
     }
 }

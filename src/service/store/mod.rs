@@ -10,7 +10,7 @@ use serde::Serialize;
 use crate::error::Result;
 pub use crate::service::event::{EventKind, EventRecord};
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Hash, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Status {
     Queued,

@@ -1,0 +1,243 @@
+//! The bodies the service answers with, as types: what the handlers serialize
+//! is what the OpenAPI document (`openapi.rs`) states, both derived from here.
+
+use serde::Serialize;
+use serde_json::Value;
+use utoipa::ToSchema;
+
+use crate::service::store::Status;
+
+/// Where to follow a job.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct Links {
+    /// `/jobs/{id}`
+    #[serde(rename = "self")]
+    pub self_: String,
+    /// `/jobs/{id}/events`
+    pub events: String,
+    /// `/jobs/{id}/cancel`
+    pub cancel: String,
+}
+
+impl Links {
+    pub fn of(id: &str) -> Links {
+        Links {
+            self_: format!("/jobs/{id}"),
+            events: format!("/jobs/{id}/events"),
+            cancel: format!("/jobs/{id}/cancel"),
+        }
+    }
+}
+
+/// `202` to `POST /jobs`: the job is on disk and queued.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct Accepted {
+    pub id: String,
+    /// Always `queued`: the job's status when it was accepted (a replayed
+    /// Idempotency-Key answers the same body).
+    #[schema(schema_with = queued)]
+    pub status: &'static str,
+    pub links: Links,
+}
+
+fn queued() -> utoipa::openapi::schema::Object {
+    crate::job::schema::string_enum(&["queued"], "queued", "`queued`")
+}
+
+/// How far a job is.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct Progress {
+    /// The current stage (`build`, `calibrate`, `scene 1/3: uniaxial`...).
+    pub stage: Option<String>,
+    /// Fraction of the current stage done, in [0, 1].
+    #[schema(minimum = 0.0, maximum = 1.0)]
+    pub stage_fraction: f64,
+    /// Fraction of the whole job done, across stages, in [0, 1].
+    #[schema(minimum = 0.0, maximum = 1.0)]
+    pub fraction: f64,
+    /// Seconds left at the pace so far (running jobs with a pace only).
+    #[schema(minimum = 0.0)]
+    pub eta_seconds: Option<f64>,
+}
+
+/// A job as the service reports it.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct JobView {
+    pub id: String,
+    /// The job's `name`, if it had one.
+    pub name: Option<String>,
+    pub status: Status,
+    /// RFC 3339 UTC.
+    #[schema(format = DateTime)]
+    pub created_at: String,
+    #[schema(format = DateTime)]
+    pub started_at: Option<String>,
+    #[schema(format = DateTime)]
+    pub finished_at: Option<String>,
+    /// Starts charged (2 after a crash interrupted a run; a graceful shutdown
+    /// refunds its attempt); at `--max-attempts` the job ends failed with
+    /// `attempts_exhausted`.
+    #[schema(minimum = 0)]
+    pub attempts: i64,
+    pub progress: Progress,
+    pub links: Links,
+    /// The job's result, once it succeeded (`GET /jobs/{id}` only): `name`,
+    /// `network`, `material`, `scenes` (one result per scene, in order, each
+    /// with its own error against theory), `timings`, `artifacts`; see
+    /// api/job-format.md.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Object>)]
+    pub result: Option<Value>,
+    /// Why the job failed or was canceled.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<ErrorBody>)]
+    pub error: Option<Value>,
+}
+
+/// A page of jobs, newest first.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct JobPage {
+    /// The jobs of this page, without their results.
+    pub jobs: Vec<JobView>,
+    /// Jobs matching the filter, over all pages.
+    #[schema(minimum = 0)]
+    pub total: u64,
+    /// The `after` cursor of the next page; null on the last page.
+    pub next: Option<String>,
+}
+
+/// The answer to a cancel.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct CancelReply {
+    pub id: String,
+    /// The job's status after the request.
+    pub status: Status,
+    pub message: String,
+}
+
+/// Liveness and load.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct Health {
+    #[schema(schema_with = health_status)]
+    pub status: &'static str,
+    /// What failed, when unhealthy.
+    pub problem: Option<String>,
+    #[schema(minimum = 0)]
+    pub queue_depth: u64,
+    #[schema(minimum = 0)]
+    pub queue_capacity: u64,
+    #[schema(minimum = 0)]
+    pub workers: u64,
+    #[schema(minimum = 0)]
+    pub workers_busy: u64,
+}
+
+fn health_status() -> utoipa::openapi::schema::Object {
+    crate::job::schema::string_enum(
+        &["ok", "shutting_down", "unhealthy"],
+        "ok",
+        "`unhealthy` (with 503) when the job store failed where no job could report it",
+    )
+}
+
+/// Every error code the service answers with or a failed job reports.
+pub const ERROR_CODES: [&str; 19] = [
+    "malformed_job",
+    "invalid_job",
+    "job_too_big",
+    "failed",
+    "canceled",
+    "not_found",
+    "bad_request",
+    "body_too_large",
+    "queue_full",
+    "shutting_down",
+    "internal",
+    "timeout",
+    "attempts_exhausted",
+    "store",
+    "job_not_finished",
+    "idempotency_key_reused",
+    "unauthorized",
+    "unsupported_media_type",
+    "request_timeout",
+];
+
+/// What went wrong.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct ErrorBody {
+    #[schema(schema_with = error_code)]
+    pub code: String,
+    pub message: String,
+    /// The offending field's dotted path (`network.spacing`,
+    /// `scenes[1].steps`), or `body`, `content-type`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub field: Option<String>,
+    /// For a refused job: the kind of rule it broke. `schema`: a rule the job
+    /// schema states (a schema-valid job never gets it); `semantic`: a rule
+    /// tying fields together; `limit`: the server's size limits.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    #[schema(schema_with = constraint)]
+    pub constraint: Option<String>,
+    /// `job_too_big`: the estimate that was over the limit.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub estimate: Option<f64>,
+    /// `job_too_big`, `body_too_large`: the limit.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub limit: Option<f64>,
+    /// A failed job: the stage it was in.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stage: Option<String>,
+    /// `internal`: the X-Request-Id under which the server logged the details.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub request_id: Option<String>,
+}
+
+fn error_code() -> utoipa::openapi::schema::Object {
+    let mut o = crate::job::schema::string_enum(&ERROR_CODES, "internal", "machine-readable code");
+    o.default = None;
+    o
+}
+
+fn constraint() -> utoipa::openapi::schema::Object {
+    let mut o = crate::job::schema::string_enum(
+        &["schema", "semantic", "limit"],
+        "schema",
+        "the kind of rule a refused job broke",
+    );
+    o.default = None;
+    o
+}
+
+/// The body of every error response.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct ErrorResponse {
+    pub error: ErrorBody,
+}
+
+/// One server-sent event of `GET /jobs/{id}/events`, as an event-stream
+/// parser reads it.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct StreamEvent {
+    /// The event's sequence number in the job's log, increasing; send the last
+    /// one seen as `Last-Event-ID` to resume after it.
+    #[schema(pattern = "^[0-9]+$")]
+    pub id: Option<String>,
+    #[schema(schema_with = event_kind)]
+    pub event: String,
+    /// The event's JSON: `status` {status, attempt?, reason?}; `progress`
+    /// {stage, stage_fraction, fraction, eta_seconds, ...}; `scene` {index,
+    /// result}; `result` (the job's result); `error` {error}.
+    #[schema(content_media_type = "application/json")]
+    pub data: String,
+}
+
+fn event_kind() -> utoipa::openapi::schema::Object {
+    let mut o = crate::job::schema::string_enum(
+        &["status", "progress", "scene", "result", "error"],
+        "status",
+        "the event's kind",
+    );
+    o.default = None;
+    o
+}

@@ -1,0 +1,263 @@
+//! The service's OpenAPI 3.1 document, generated from the code: the operations
+//! from the handlers' `#[utoipa::path]` annotations, registered together with
+//! their routes (`utoipa_axum::routes!`, so no route is left out of the
+//! document), the bodies from `model.rs`, the job from its types
+//! (`crate::job::schema`, with the server's limits as maxima). `msm openapi`
+//! prints it; the server serves it at `/openapi.json` and `/openapi.yaml`.
+
+use axum::extract::State;
+use axum::http::header;
+use axum::response::IntoResponse;
+use serde_json::Value;
+use utoipa::openapi::security::{ApiKey, ApiKeyValue, HttpAuthScheme, HttpBuilder, SecurityScheme};
+use utoipa::openapi::{RefOr, Response, ResponseBuilder};
+use utoipa::{Modify, OpenApi, ToResponse};
+use utoipa_axum::router::OpenApiRouter;
+
+use crate::http::model::ErrorResponse;
+use crate::http::AppState;
+use crate::job::Limits;
+
+/// The document's text, rendered once when the server starts.
+#[derive(Debug, Clone)]
+pub struct Documents {
+    pub json: String,
+    pub yaml: String,
+}
+
+impl Documents {
+    pub fn render(doc: &Value) -> Documents {
+        Documents {
+            json: to_json(doc),
+            yaml: to_yaml(doc),
+        }
+    }
+}
+
+/// Pretty JSON with a final newline (the committed `api/openapi.json`).
+pub fn to_json(doc: &Value) -> String {
+    let mut s = serde_json::to_string_pretty(doc).expect("the document is JSON");
+    s.push('\n');
+    s
+}
+
+/// The same document as YAML.
+pub fn to_yaml(doc: &Value) -> String {
+    let api: utoipa::openapi::OpenApi =
+        serde_json::from_value(doc.clone()).expect("the document is an OpenAPI document");
+    api.to_yaml().expect("the document is YAML")
+}
+
+const DESCRIPTION: &str = "Physically calibrated mass-spring models as a job service. \
+Submit a job (`POST /jobs`, the format of api/job-format.md and api/job.schema.json), \
+follow its events over server-sent events, read its result. Units: lengths a0, spring \
+constants k0, moduli k0/a0 (3D) or k0 (2D). Every error is `{\"error\": {\"code\", \"message\", \
+\"field\"?, ...}}`. When the server has a token (`--token` or `MSM_TOKEN`), every endpoint but \
+/health, /metrics and this document needs `Authorization: Bearer <token>` (the event stream \
+also takes `?token=`); without one, no endpoint needs it (docs/security.md).";
+
+#[derive(OpenApi)]
+#[openapi(
+    info(title = "msm job service", description = DESCRIPTION,
+        license(name = "MIT", identifier = "MIT")),
+    components(
+        schemas(ErrorResponse),
+        responses(Unauthorized, Timeout, Internal)
+    ),
+    modifiers(&Security),
+    security(("bearer" = [])),
+    tags(
+        (name = "jobs", description = "Submit, follow, read, cancel and delete jobs"),
+        (name = "service", description = "Health, metrics and this document")
+    )
+)]
+struct ApiDoc;
+
+/// The bearer token, and its query form for the event stream.
+struct Security;
+
+impl Modify for Security {
+    fn modify(&self, api: &mut utoipa::openapi::OpenApi) {
+        let components = api.components.get_or_insert_with(Default::default);
+        components.add_security_scheme(
+            "bearer",
+            SecurityScheme::Http(
+                HttpBuilder::new()
+                    .scheme(HttpAuthScheme::Bearer)
+                    .description(Some(
+                        "The server's token (`--token` or `MSM_TOKEN`); not needed when it has none",
+                    ))
+                    .build(),
+            ),
+        );
+        components.add_security_scheme(
+            "query_token",
+            SecurityScheme::ApiKey(ApiKey::Query(ApiKeyValue::with_description(
+                "token",
+                "The bearer token as `?token=`, for EventSource clients that cannot set headers (the event stream only)",
+            ))),
+        );
+    }
+}
+
+fn error_response(description: &str) -> RefOr<Response> {
+    ResponseBuilder::new()
+        .description(description)
+        .content(
+            "application/json",
+            utoipa::openapi::ContentBuilder::new()
+                .schema(Some(utoipa::openapi::Ref::from_schema_name(
+                    "ErrorResponse",
+                )))
+                .build(),
+        )
+        .build()
+        .into()
+}
+
+/// 401: no valid bearer token.
+pub struct Unauthorized;
+
+impl<'r> ToResponse<'r> for Unauthorized {
+    fn response() -> (&'r str, RefOr<Response>) {
+        let RefOr::T(mut r) = error_response(
+            "No valid bearer token (`unauthorized`); only when the server has a token",
+        ) else {
+            unreachable!()
+        };
+        r.headers.insert(
+            "WWW-Authenticate".into(),
+            utoipa::openapi::HeaderBuilder::new()
+                .schema(Some(utoipa::openapi::schema::Object::with_type(
+                    utoipa::openapi::Type::String,
+                )))
+                .description(Some("`Bearer realm=\"msm\"`"))
+                .build()
+                .into(),
+        );
+        ("Unauthorized", r.into())
+    }
+}
+
+/// 408: the request took longer than the request timeout.
+pub struct Timeout;
+
+impl<'r> ToResponse<'r> for Timeout {
+    fn response() -> (&'r str, RefOr<Response>) {
+        (
+            "Timeout",
+            error_response(
+                "The request took longer than `--request-timeout-seconds` (`request_timeout`)",
+            ),
+        )
+    }
+}
+
+/// 500: a server-side failure, logged under the request id.
+pub struct Internal;
+
+impl<'r> ToResponse<'r> for Internal {
+    fn response() -> (&'r str, RefOr<Response>) {
+        (
+            "Internal",
+            error_response(
+                "A server-side failure (`internal`): the detail is in the server log under `request_id`",
+            ),
+        )
+    }
+}
+
+/// The routes of the API with their operations: `(bounded, own_timing)`.
+/// The first group is bounded as a whole by the request timeout (the caller
+/// layers it); the second times itself (POST /jobs its body only, the event
+/// stream not at all).
+pub fn routes() -> (OpenApiRouter<AppState>, OpenApiRouter<AppState>) {
+    use crate::http::{jobs, sse};
+    use utoipa_axum::routes;
+    let bounded = OpenApiRouter::new()
+        .routes(routes!(jobs::list))
+        .routes(routes!(jobs::get, jobs::delete))
+        .routes(routes!(jobs::cancel))
+        .routes(routes!(jobs::artifact))
+        .routes(routes!(crate::http::health))
+        .routes(routes!(crate::http::metrics))
+        .routes(routes!(openapi_json))
+        .routes(routes!(openapi_yaml));
+    let own_timing = OpenApiRouter::new()
+        .routes(routes!(jobs::create))
+        .routes(routes!(sse::events));
+    (bounded, own_timing)
+}
+
+/// Join the two route groups into the router and the finished document.
+pub fn assemble(
+    bounded: OpenApiRouter<AppState>,
+    own_timing: OpenApiRouter<AppState>,
+    limits: &Limits,
+) -> (axum::Router<AppState>, Value) {
+    let (router, api) = OpenApiRouter::with_openapi(ApiDoc::openapi())
+        .merge(bounded)
+        .merge(own_timing)
+        .split_for_parts();
+    let mut doc = serde_json::to_value(&api).expect("the document is JSON");
+    let schemas = doc
+        .pointer_mut("/components/schemas")
+        .and_then(Value::as_object_mut)
+        .expect("the document has component schemas");
+    schemas.extend(crate::job::schema::components_json(limits));
+    never_null_parameters(&mut doc);
+    (router, doc)
+}
+
+/// A header or query parameter is text: absent or a value, never JSON null
+/// (utoipa types an `Option` parameter as `[T, "null"]`).
+fn never_null_parameters(doc: &mut Value) {
+    let Some(paths) = doc.get_mut("paths").and_then(Value::as_object_mut) else {
+        return;
+    };
+    for op in paths.values_mut().filter_map(Value::as_object_mut) {
+        for params in op
+            .values_mut()
+            .filter_map(|o| o.get_mut("parameters"))
+            .filter_map(Value::as_array_mut)
+        {
+            for p in params {
+                if let Some(Value::Array(types)) = p.pointer_mut("/schema/type") {
+                    types.retain(|t| t != "null");
+                    if types.len() == 1 {
+                        let t = types[0].clone();
+                        p["schema"]["type"] = t;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The document of a server with these limits (`msm openapi`).
+pub fn document(limits: &Limits) -> Value {
+    let (bounded, own_timing) = routes();
+    assemble(bounded, own_timing, limits).1
+}
+
+/// This document, as JSON.
+#[utoipa::path(get, path = "/openapi.json", operation_id = "openapi_json", tag = "service",
+    security(()),
+    responses((status = 200, description = "The OpenAPI 3.1 document", content_type = "application/json", body = Object)))]
+pub async fn openapi_json(State(st): State<AppState>) -> impl IntoResponse {
+    (
+        [(header::CONTENT_TYPE, "application/json")],
+        st.documents.json.clone(),
+    )
+}
+
+/// This document, as YAML.
+#[utoipa::path(get, path = "/openapi.yaml", operation_id = "openapi_yaml", tag = "service",
+    security(()),
+    responses((status = 200, description = "The OpenAPI 3.1 document", content_type = "application/yaml", body = Object)))]
+pub async fn openapi_yaml(State(st): State<AppState>) -> impl IntoResponse {
+    (
+        [(header::CONTENT_TYPE, "application/yaml")],
+        st.documents.yaml.clone(),
+    )
+}
