@@ -36,6 +36,11 @@ enum Command {
         /// `json` or `yaml`.
         #[arg(long, default_value = "json", value_parser = ["json", "yaml"])]
         format: String,
+        /// The document of a server started with a token (`--token` or
+        /// `MSM_TOKEN`): every operation but /health, /metrics and the
+        /// document states the bearer requirement.
+        #[arg(long)]
+        with_token: bool,
         #[command(flatten)]
         limits: LimitArgs,
     },
@@ -198,8 +203,12 @@ fn main() -> ExitCode {
         #[cfg(feature = "service")]
         Command::Serve(args) => serve(args),
         #[cfg(feature = "service")]
-        Command::Openapi { format, limits } => {
-            let doc = msm::http::openapi::document(&limits.limits());
+        Command::Openapi {
+            format,
+            with_token,
+            limits,
+        } => {
+            let doc = msm::http::openapi::document(&limits.limits(), with_token);
             print!(
                 "{}",
                 match format.as_str() {
@@ -339,7 +348,7 @@ fn serve(args: ServeArgs) -> ExitCode {
             max_body: args.max_body_kib * 1024,
             request_timeout: Duration::from_secs(args.request_timeout_seconds),
             documents: std::sync::Arc::new(http::openapi::Documents::render(
-                &http::openapi::document(&args.limits.limits()),
+                &http::openapi::document(&args.limits.limits(), token.is_some()),
             )),
         };
         let access = http::Access {

@@ -11,7 +11,8 @@
 //! - The document's operations are exactly the router's routes.
 //!
 //! The checks against the running server (openapi-spec-validator,
-//! schemathesis, a generated client) are `tests/contract/run`, run by `.ci/run`.
+//! schemathesis, a generated client) are `tests/contract/run`, run by the last
+//! test here.
 
 use std::path::PathBuf;
 
@@ -47,8 +48,9 @@ fn committed(path: &str, generated: &str) {
 
 #[test]
 fn the_openapi_document_is_the_codes_output() {
-    let doc = msm::http::openapi::document(&Limits::default());
+    let doc = msm::http::openapi::document(&Limits::default(), false);
     assert_eq!(doc["openapi"], "3.1.0");
+    assert!(doc.get("security").is_none(), "no token, no requirement");
     committed("api/openapi.json", &msm::http::openapi::to_json(&doc));
 }
 
@@ -140,7 +142,7 @@ fn the_schema_refuses_what_admission_refuses_for_a_schema_rule() {
 
 #[test]
 fn the_document_lists_every_route_and_error_code() {
-    let doc = msm::http::openapi::document(&Limits::default());
+    let doc = msm::http::openapi::document(&Limits::default(), true);
     let paths: Vec<&str> = doc["paths"]
         .as_object()
         .unwrap()
@@ -205,5 +207,66 @@ fn the_running_server_keeps_its_contract() {
     assert!(out.status.success(), "tests/contract/run failed:\n{text}");
     let summary = text.rsplit("=== contract: summary").next().unwrap_or("");
     eprintln!("tests/contract/run:{summary}");
-    assert_eq!(summary.matches("\nok ").count(), 3, "{text}");
+    // with a token: the validator, schemathesis, the client; without: the
+    // validator and schemathesis
+    assert_eq!(summary.matches("\nok ").count(), 5, "{text}");
+    assert!(!summary.contains("FAILED"), "{text}");
+}
+
+/// The guide's own tables and lists of kinds (`network`, `shape`, `scenes`)
+/// name every kind the schema has and, for each, every field of its schema.
+#[test]
+fn the_guides_prose_names_every_kind_and_field_of_the_schema() {
+    let text = std::fs::read_to_string(repo("api/job-format.md")).unwrap();
+    let doc = schema::document(&Limits::default());
+    let defs = doc["$defs"].as_object().unwrap();
+    // the guide's text of one section, up to the next `## `
+    let section = |title: &str| -> String {
+        let start = text
+            .find(&format!("\n## `{title}`"))
+            .unwrap_or_else(|| panic!("## `{title}`"));
+        let rest = &text[start + 1..];
+        let end = rest[3..].find("\n## ").map_or(rest.len(), |e| e + 3);
+        rest[..end].to_string()
+    };
+    // the text about one kind: its table row, or its list item
+    let entry = |section: &str, kind: &str| -> Option<String> {
+        let row = format!("| `{kind}`");
+        let item = format!("- `{kind}`");
+        let start = section.find(&row).or_else(|| section.find(&item))?;
+        let rest = &section[start + 2..];
+        let end = if section[start..].starts_with('|') {
+            rest.find('\n')
+        } else {
+            rest.find("\n- ").or_else(|| rest.find("\n\n"))
+        };
+        Some(rest[..end.unwrap_or(rest.len())].to_string())
+    };
+    let mut checked = 0;
+    for (enum_name, title) in [
+        ("NetworkSpec", "network"),
+        ("ShapeSpec", "shape"),
+        ("SceneSpec", "scenes"),
+    ] {
+        let body = section(title);
+        let mapping = defs[enum_name]["discriminator"]["mapping"]
+            .as_object()
+            .unwrap();
+        for (kind, target) in mapping {
+            let name = target.as_str().unwrap().rsplit('/').next().unwrap();
+            let about = entry(&body, kind)
+                .unwrap_or_else(|| panic!("api/job-format.md, `{title}`: no entry for `{kind}`"));
+            for field in defs[name]["properties"].as_object().unwrap().keys() {
+                if field == "kind" {
+                    continue;
+                }
+                assert!(
+                    about.contains(&format!("`{field}`")),
+                    "api/job-format.md, `{title}`: `{kind}` does not mention its field `{field}`"
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 30, "{checked} fields checked");
 }

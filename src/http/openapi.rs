@@ -234,10 +234,31 @@ fn never_null_parameters(doc: &mut Value) {
     }
 }
 
-/// The document of a server with these limits (`msm openapi`).
-pub fn document(limits: &Limits) -> Value {
+/// The document of a server with these limits, with or without a token
+/// (`msm openapi [--with-token]`).
+pub fn document(limits: &Limits, token: bool) -> Value {
     let (bounded, own_timing) = routes();
-    assemble(bounded, own_timing, limits).1
+    let mut doc = assemble(bounded, own_timing, limits).1;
+    if !token {
+        without_security(&mut doc);
+    }
+    doc
+}
+
+/// A server without a token asks for no credentials: its document states no
+/// security requirement (the schemes stay described, and so do the 401s a
+/// server with a token answers).
+fn without_security(doc: &mut Value) {
+    if let Some(o) = doc.as_object_mut() {
+        o.remove("security");
+    }
+    if let Some(paths) = doc.get_mut("paths").and_then(Value::as_object_mut) {
+        for item in paths.values_mut().filter_map(Value::as_object_mut) {
+            for op in item.values_mut().filter_map(Value::as_object_mut) {
+                op.remove("security");
+            }
+        }
+    }
 }
 
 /// This document, as JSON.
