@@ -1,5 +1,5 @@
 //! One error type for the whole library. The service maps each variant to an HTTP
-//! status and a JSON body `{"error": {"field", "message"}}`; the CLI maps it to an
+//! status and a JSON body `{"error": {"code", "field", "constraint", "message"}}`; the CLI maps it to an
 //! exit code (2 for an invalid job, 1 otherwise).
 
 use std::fmt;
@@ -23,7 +23,7 @@ pub enum Error {
         estimate: f64,
         limit: f64,
     },
-    /// The input was not JSON, or not of the job's shape.
+    /// The input was not JSON (or not UTF-8, or nested too deep).
     Malformed { field: String, message: String },
     /// The job was canceled through its cancel flag.
     Canceled,
@@ -92,7 +92,7 @@ impl Error {
     /// other errors.
     pub fn constraint(&self) -> Option<&'static str> {
         match self {
-            Error::Schema { .. } | Error::Malformed { .. } => Some("schema"),
+            Error::Schema { .. } => Some("schema"),
             Error::Invalid { .. } => Some("semantic"),
             Error::TooBig { .. } => Some("limit"),
             _ => None,

@@ -183,11 +183,44 @@ fn job() -> impl Strategy<Value = Value> {
         })
 }
 
+/// The job's JSON Schema without the limit maxima, as the `jsonschema` crate
+/// compiles it.
+fn unlimited_schema() -> &'static jsonschema::Validator {
+    static V: std::sync::OnceLock<jsonschema::Validator> = std::sync::OnceLock::new();
+    V.get_or_init(|| {
+        let top = msm::job::schema::MAX_INTEGER;
+        let none = Limits {
+            max_scenes: top,
+            max_steps: top,
+            max_breaks: top,
+            max_samples: top,
+            max_cells: top,
+            max_iterations: top,
+            ..Limits::default()
+        };
+        jsonschema::draft202012::new(&msm::job::schema::document(&none)).unwrap()
+    })
+}
+
 /// Admit; if admitted, build the network and every homogenize cell and check
 /// the real sizes against the limits and the estimate.
 fn check(j: &Value) -> Result<bool, TestCaseError> {
     let l = limits();
-    let Ok(plan) = job::admit(&j.to_string(), &l) else {
+    let admitted = job::admit(&j.to_string(), &l);
+    // the schema and admission agree: a job is refused for a schema rule
+    // exactly when an independent validator finds it breaks the schema (its
+    // limit maxima aside, which are refused as limits)
+    let schema_ok = unlimited_schema().is_valid(j);
+    let schema_refused = matches!(&admitted, Err(e) if e.constraint() == Some("schema"));
+    prop_assert_eq!(
+        schema_ok,
+        !schema_refused,
+        "{}: the validator says {}, admission says {:?}",
+        j,
+        schema_ok,
+        admitted.as_ref().err()
+    );
+    let Ok(plan) = admitted else {
         return Ok(false);
     };
     let e = &plan.estimate;

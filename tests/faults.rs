@@ -85,12 +85,14 @@ async fn a_job_past_max_job_seconds_fails_with_timeout() {
     let dir = data_dir("timeout");
     let c = reqwest::Client::new();
     let s = Server::start(&dir, &["--workers", "1", "--max-job-seconds", "1"]);
+    // the clock starts before the POST: the job may start before its 202
+    // reaches the client
+    let t = Instant::now();
     let (_, long) = post(&c, &s, &long_job()).await;
     let id = long["id"].as_str().unwrap().to_string();
-    let t = Instant::now();
     let j = wait_status(&c, &s, &id, "failed", 30).await;
     assert_eq!(error_code(&j), "timeout", "{j}");
-    assert!(t.elapsed() >= Duration::from_secs(1));
+    assert!(t.elapsed() >= Duration::from_secs(1), "{:?}", t.elapsed());
     let events = follow(&c, &s.url(&format!("/jobs/{id}/events")), None, usize::MAX).await;
     assert_eq!(ending(&events, "failed").data["error"]["code"], "timeout");
     // the worker is free again

@@ -133,7 +133,9 @@ pub async fn create(
         Some(v) => Some(
             v.to_str()
                 .ok()
-                .filter(|k| !k.is_empty() && k.len() <= 255)
+                .filter(|k| {
+                    (1..=255).contains(&k.len()) && k.bytes().all(|b| (b' '..=b'~').contains(&b))
+                })
                 .ok_or_else(|| {
                     ApiError::BadRequest(
                         "Idempotency-Key must be 1 to 255 visible ASCII characters".into(),

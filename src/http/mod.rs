@@ -150,6 +150,8 @@ pub fn router(state: AppState, access: &Access) -> Router {
     security(()),
     responses(
         (status = 200, description = "Healthy (or shutting down)", body = Health),
+        (status = 408, response = crate::http::openapi::Timeout),
+        (status = 500, response = crate::http::openapi::Internal),
         (status = 503, description = "Unhealthy: the job store failed where no job could report it", body = Health),
     ))]
 pub async fn health(State(st): State<AppState>) -> impl IntoResponse {
@@ -182,7 +184,11 @@ pub async fn health(State(st): State<AppState>) -> impl IntoResponse {
 /// `msm_workers_busy`, `msm_workers`, `msm_job_seconds`.
 #[utoipa::path(get, path = "/metrics", operation_id = "metrics", tag = "service",
     security(()),
-    responses((status = 200, description = "Prometheus text exposition format", content_type = "text/plain", body = String)))]
+    responses(
+        (status = 200, description = "Prometheus text exposition format", content_type = "text/plain", body = String),
+        (status = 408, response = crate::http::openapi::Timeout),
+        (status = 500, response = crate::http::openapi::Internal),
+    ))]
 pub async fn metrics(State(st): State<AppState>) -> impl IntoResponse {
     let s = &st.scheduler;
     let mut out = String::new();

@@ -41,7 +41,7 @@ pub struct Accepted {
 }
 
 fn queued() -> utoipa::openapi::schema::Object {
-    crate::job::schema::string_enum(&["queued"], "queued", "`queued`")
+    crate::job::schema::string_enum(&["queued"], None, "`queued`")
 }
 
 /// How far a job is.
@@ -83,8 +83,8 @@ pub struct JobView {
     pub links: Links,
     /// The job's result, once it succeeded (`GET /jobs/{id}` only): `name`,
     /// `network`, `material`, `scenes` (one result per scene, in order, each
-    /// with its own error against theory), `timings`, `artifacts`; see
-    /// api/job-format.md.
+    /// with its own error against theory), `timings`, `artifacts` (the msm
+    /// repository's api/job-format.md describes each scene's result).
     #[serde(skip_serializing_if = "Option::is_none")]
     #[schema(value_type = Option<Object>)]
     pub result: Option<Value>,
@@ -135,7 +135,7 @@ pub struct Health {
 fn health_status() -> utoipa::openapi::schema::Object {
     crate::job::schema::string_enum(
         &["ok", "shutting_down", "unhealthy"],
-        "ok",
+        None,
         "`unhealthy` (with 503) when the job store failed where no job could report it",
     )
 }
@@ -194,19 +194,15 @@ pub struct ErrorBody {
 }
 
 fn error_code() -> utoipa::openapi::schema::Object {
-    let mut o = crate::job::schema::string_enum(&ERROR_CODES, "internal", "machine-readable code");
-    o.default = None;
-    o
+    crate::job::schema::string_enum(&ERROR_CODES, None, "machine-readable code")
 }
 
 fn constraint() -> utoipa::openapi::schema::Object {
-    let mut o = crate::job::schema::string_enum(
+    crate::job::schema::string_enum(
         &["schema", "semantic", "limit"],
-        "schema",
+        None,
         "the kind of rule a refused job broke",
-    );
-    o.default = None;
-    o
+    )
 }
 
 /// The body of every error response.
@@ -233,11 +229,9 @@ pub struct StreamEvent {
 }
 
 fn event_kind() -> utoipa::openapi::schema::Object {
-    let mut o = crate::job::schema::string_enum(
+    crate::job::schema::string_enum(
         &["status", "progress", "scene", "result", "error"],
-        "status",
+        None,
         "the event's kind",
-    );
-    o.default = None;
-    o
+    )
 }

@@ -49,12 +49,14 @@ pub fn to_yaml(doc: &Value) -> String {
 }
 
 const DESCRIPTION: &str = "Physically calibrated mass-spring models as a job service. \
-Submit a job (`POST /jobs`, the format of api/job-format.md and api/job.schema.json), \
-follow its events over server-sent events, read its result. Units: lengths a0, spring \
+Submit a job (`POST /jobs`, the `Job` schema below; the msm repository's guide \
+api/job-format.md explains each field and scene), follow its events over \
+server-sent events, read its result. Units: lengths a0, spring \
 constants k0, moduli k0/a0 (3D) or k0 (2D). Every error is `{\"error\": {\"code\", \"message\", \
 \"field\"?, ...}}`. When the server has a token (`--token` or `MSM_TOKEN`), every endpoint but \
 /health, /metrics and this document needs `Authorization: Bearer <token>` (the event stream \
-also takes `?token=`); without one, no endpoint needs it (docs/security.md).";
+also takes `?token=`); without one, no endpoint needs it, and this document \
+states no security requirement.";
 
 #[derive(OpenApi)]
 #[openapi(
@@ -264,7 +266,11 @@ fn without_security(doc: &mut Value) {
 /// This document, as JSON.
 #[utoipa::path(get, path = "/openapi.json", operation_id = "openapi_json", tag = "service",
     security(()),
-    responses((status = 200, description = "The OpenAPI 3.1 document", content_type = "application/json", body = Object)))]
+    responses(
+        (status = 200, description = "The OpenAPI 3.1 document", content_type = "application/json", body = Object),
+        (status = 408, response = Timeout),
+        (status = 500, response = Internal),
+    ))]
 pub async fn openapi_json(State(st): State<AppState>) -> impl IntoResponse {
     (
         [(header::CONTENT_TYPE, "application/json")],
@@ -275,7 +281,11 @@ pub async fn openapi_json(State(st): State<AppState>) -> impl IntoResponse {
 /// This document, as YAML.
 #[utoipa::path(get, path = "/openapi.yaml", operation_id = "openapi_yaml", tag = "service",
     security(()),
-    responses((status = 200, description = "The OpenAPI 3.1 document", content_type = "application/yaml", body = Object)))]
+    responses(
+        (status = 200, description = "The OpenAPI 3.1 document", content_type = "application/yaml", body = Object),
+        (status = 408, response = Timeout),
+        (status = 500, response = Internal),
+    ))]
 pub async fn openapi_yaml(State(st): State<AppState>) -> impl IntoResponse {
     (
         [(header::CONTENT_TYPE, "application/yaml")],

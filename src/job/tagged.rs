@@ -3,7 +3,7 @@
 //! the path below the tag (`network: unknown field` instead of
 //! `network.spcing: unknown field`); here the object is read as a JSON value, the
 //! kind picks the variant, and the variant's own path is carried up inside the
-//! error message between two `PATH_MARK`s, which [`crate::job::run::parse`] folds
+//! error message between two `PATH_MARK`s, which [`from_value`] folds
 //! back into the field path.
 
 use serde::de::DeserializeOwned;

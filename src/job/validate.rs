@@ -80,8 +80,7 @@ pub fn validate(job: &Job) -> Result<()> {
         }
         match scene {
             SceneSpec::Moduli(_) => {}
-            SceneSpec::Uniaxial(u) => {
-                u.validate(&at)?;
+            SceneSpec::Uniaxial(_) => {
                 if net_dim != 3 {
                     return Err(Error::invalid(
                         format!("{at}.kind"),
@@ -98,8 +97,7 @@ pub fn validate(job: &Job) -> Result<()> {
                     ));
                 }
             }
-            SceneSpec::Homogenize(h) => {
-                h.validate(&at)?;
+            SceneSpec::Homogenize(_) => {
                 if net_dim != 3 {
                     return Err(Error::invalid(
                         format!("{at}.kind"),
@@ -107,8 +105,7 @@ pub fn validate(job: &Job) -> Result<()> {
                     ));
                 }
             }
-            SceneSpec::Drying(d) => {
-                d.validate(&at)?;
+            SceneSpec::Drying(_) => {
                 if net_dim != 3 {
                     return Err(Error::invalid(
                         format!("{at}.kind"),
@@ -122,8 +119,7 @@ pub fn validate(job: &Job) -> Result<()> {
                     ));
                 }
             }
-            SceneSpec::Cantilever(c) => {
-                c.validate(&at)?;
+            SceneSpec::Cantilever(_) => {
                 if !matches!(job.shape, ShapeSpec::Box(_)) {
                     return Err(Error::invalid(
                         format!("{at}.kind"),

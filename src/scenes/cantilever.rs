@@ -45,7 +45,7 @@ pub struct CantileverSpec {
 fn direction_schema() -> utoipa::openapi::schema::Object {
     crate::job::schema::string_enum(
         &["-y", "+y", "y", "-z", "+z", "z"],
-        "-y",
+        Some("-y"),
         "force direction, perpendicular to the bar (which lies along x); `y` is `+y`",
     )
 }
@@ -56,16 +56,6 @@ fn default_force() -> f64 {
 
 fn default_direction() -> String {
     "-y".into()
-}
-
-impl CantileverSpec {
-    pub fn validate(&self, at: &str) -> Result<()> {
-        if self.force == 0.0 {
-            return Err(Error::invalid(format!("{at}.force"), "must be non-zero"));
-        }
-        // the direction and the samples' bounds: the schema and the job limits
-        Ok(())
-    }
 }
 
 #[derive(Debug, Clone, Serialize, PartialEq)]

@@ -34,14 +34,6 @@ pub struct HomogenizeSpec {
     pub size: Option<f64>,
 }
 
-impl HomogenizeSpec {
-    pub fn validate(&self, at: &str) -> Result<()> {
-        // cells and size: the schema, and the job limit on cells
-        let _ = at;
-        Ok(())
-    }
-}
-
 #[derive(Debug, Clone, Serialize)]
 pub struct HomogenizeResult {
     /// Exact (relaxed) elastic tensor, Voigt xx yy zz yz xz xy (k0/a0).

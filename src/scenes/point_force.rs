@@ -96,13 +96,8 @@ fn default_window() -> [usize; 2] {
 
 impl PointForceSpec {
     pub fn validate(&self, at: &str) -> Result<()> {
-        if norm(&self.force) == 0.0 {
-            return Err(Error::invalid(
-                format!("{at}.force"),
-                "must be a non-zero vector",
-            ));
-        }
-        // the samples' bounds: the schema and the job limit on samples
+        // single-field rules (a non-zero force, the samples' bounds): the
+        // schema and the job limit on samples; here the window against samples
         if self.window[0] > self.window[1] || self.window[1] >= self.samples {
             return Err(Error::invalid(
                 format!("{at}.window"),

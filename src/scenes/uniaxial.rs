@@ -55,7 +55,7 @@ pub struct UniaxialSpec {
 }
 
 fn axis_schema() -> utoipa::openapi::schema::Object {
-    crate::job::schema::string_enum(&["x", "y", "z"], "x", "loading axis")
+    crate::job::schema::string_enum(&["x", "y", "z"], Some("x"), "loading axis")
 }
 
 fn default_axis() -> String {
@@ -64,19 +64,6 @@ fn default_axis() -> String {
 
 fn default_strain() -> f64 {
     -0.001
-}
-
-impl UniaxialSpec {
-    pub fn validate(&self, at: &str) -> Result<()> {
-        // the range of strain, the axis and the grip depth: the schema
-        if self.strain == 0.0 {
-            return Err(Error::invalid(
-                format!("{at}.strain"),
-                "must be non-zero (a strain of magnitude at most 0.1)",
-            ));
-        }
-        Ok(())
-    }
 }
 
 #[derive(Debug, Clone, Serialize)]

@@ -376,12 +376,12 @@ impl Scheduler {
     /// Claim a job and run it on this (blocking) thread.
     fn execute(&self, id: &str, plan: &Plan) -> Option<(Outcome, f64)> {
         let stop = Arc::new(Stop::default());
-        let attempt = {
+        let started = {
             let mut running = self.running();
             match self.store.claim(id, now_ms()) {
-                Ok(Some(a)) => {
+                Ok(Some(ev)) => {
                     running.insert(id.to_string(), stop.clone());
-                    a
+                    ev
                 }
                 // canceled while queued
                 Ok(None) => return None,
@@ -398,7 +398,7 @@ impl Scheduler {
             runner: self.runner.as_ref(),
             id,
             plan,
-            attempt,
+            started,
             artifacts: &self.config.artifacts,
             stop: &stop,
         };

@@ -114,7 +114,8 @@ pub struct Job<'a> {
     pub runner: &'a Runner,
     pub id: &'a str,
     pub plan: &'a Plan,
-    pub attempt: i64,
+    /// The `status` {running, attempt} event the claim stored.
+    pub started: EventRecord,
     pub artifacts: &'a Path,
     pub stop: &'a Stop,
 }
@@ -135,10 +136,7 @@ pub fn run(j: &Job) -> Result<RunEnd> {
         id: j.id,
     };
     j.hub.open(j.id);
-    em.emit(
-        EventKind::Status,
-        &json!({"status": "running", "attempt": j.attempt}),
-    )?;
+    j.hub.publish(j.id, j.started.clone());
     let stage = Mutex::new(String::from("build"));
     let store_error: Mutex<Option<Error>> = Mutex::new(None);
     let overall = Mutex::new(Overall {

@@ -117,14 +117,6 @@ fn default_max_breaks() -> usize {
     100_000
 }
 
-impl DryingSpec {
-    pub fn validate(&self, _at: &str) -> Result<()> {
-        // every bound of a drying scene is a single-field one: the schema
-        // (and, for steps and max_breaks, the job limits)
-        Ok(())
-    }
-}
-
 /// The laterally constrained film check on the intact network at t = 1.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct FilmCheck {

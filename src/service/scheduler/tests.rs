@@ -107,7 +107,7 @@ impl JobStore for Breakable {
     fn list(&self, filter: &ListFilter) -> Result<JobPage> {
         self.inner.list(filter)
     }
-    fn claim(&self, id: &str, now: i64) -> Result<Option<i64>> {
+    fn claim(&self, id: &str, now: i64) -> Result<Option<EventRecord>> {
         self.check()?;
         self.inner.claim(id, now)
     }

@@ -150,9 +150,11 @@ pub trait JobStore: Send + Sync {
     fn get(&self, id: &str) -> Result<Option<JobRecord>>;
     /// Newest first, without results.
     fn list(&self, filter: &ListFilter) -> Result<JobPage>;
-    /// `queued -> running` if still queued: charges the attempt (durably) and
-    /// returns its number; None if the job is no longer queued.
-    fn claim(&self, id: &str, now: i64) -> Result<Option<i64>>;
+    /// `queued -> running` if still queued: charges the attempt and appends
+    /// the `status` {running, attempt} event, in one commit (a crash leaves
+    /// both or neither), and returns that event; None if the job is no longer
+    /// queued.
+    fn claim(&self, id: &str, now: i64) -> Result<Option<EventRecord>>;
     fn progress(&self, id: &str, stage: &str, stage_fraction: f64, fraction: f64) -> Result<()>;
     /// `from -> to` (a terminal status) if the job is still `from`, with its
     /// result or error, appending `events` (ending with the terminal status

@@ -291,15 +291,28 @@ impl JobStore for SqliteStore {
         })
     }
 
-    fn claim(&self, id: &str, now: i64) -> Result<Option<i64>> {
-        self.writer()
+    fn claim(&self, id: &str, now: i64) -> Result<Option<EventRecord>> {
+        let mut conn = self.writer();
+        let tx = conn.transaction().map_err(db)?;
+        let attempt: Option<i64> = tx
             .query_row(
                 "UPDATE jobs SET status = 'running', started_at = ?2, attempts = attempts + 1, stage = NULL, stage_fraction = 0, fraction = 0 WHERE id = ?1 AND status = 'queued' RETURNING attempts",
                 params![id, now],
                 |r| r.get(0),
             )
             .optional()
-            .map_err(db)
+            .map_err(db)?;
+        let Some(attempt) = attempt else {
+            return Ok(None);
+        };
+        let data = serde_json::json!({"status": "running", "attempt": attempt}).to_string();
+        let seq = append_in(&tx, id, EventKind::Status, &data)?;
+        tx.commit().map_err(db)?;
+        Ok(Some(EventRecord {
+            seq,
+            kind: EventKind::Status,
+            data,
+        }))
     }
 
     fn progress(&self, id: &str, stage: &str, stage_fraction: f64, fraction: f64) -> Result<()> {

@@ -43,11 +43,16 @@ fn conditional_changes_pagination_filters_and_recovery() {
     let page = s.list(&f(vec![], 2, Some("b"))).unwrap();
     assert_eq!((ids(&page), page.total), (vec!["a"], 3));
     // claim only from queued, once
-    assert_eq!(s.claim("b", 10).unwrap(), Some(1));
+    // the claim charges the attempt and logs it in the same commit
+    let started = s.claim("b", 10).unwrap().unwrap();
+    assert_eq!((started.seq, started.kind), (2, EventKind::Status));
+    let data: serde_json::Value = serde_json::from_str(&started.data).unwrap();
+    assert_eq!(data, serde_json::json!({"status": "running", "attempt": 1}));
+    assert_eq!(s.get("b").unwrap().unwrap().attempts, 1);
     assert_eq!(s.claim("b", 10).unwrap(), None);
-    assert_eq!(s.append_event("b", EventKind::Progress, "{}").unwrap(), 2);
+    assert_eq!(s.append_event("b", EventKind::Progress, "{}").unwrap(), 3);
     assert_eq!(s.events_after("b", 0, 1).unwrap().len(), 1);
-    assert_eq!(s.events_after("b", 1, 10).unwrap().len(), 1);
+    assert_eq!(s.events_after("b", 1, 10).unwrap().len(), 2);
     let running = s.list(&f(vec![Status::Running], 10, None)).unwrap();
     assert_eq!(ids(&running), ["b"]);
     // finish only from the stated status; its events in the same transaction
@@ -121,8 +126,9 @@ fn conditional_changes_pagination_filters_and_recovery() {
         .requeue("b", r#"{"status":"queued"}"#, false)
         .unwrap()
         .unwrap();
-    assert_eq!(ev.seq, 3);
-    assert_eq!(s.events_after("b", 0, 10).unwrap().len(), 2);
+    assert_eq!(ev.seq, 4);
+    // the progress is dropped; queued, running, queued stay
+    assert_eq!(s.events_after("b", 0, 10).unwrap().len(), 3);
     assert_eq!(s.get("b").unwrap().unwrap().attempts, 1);
     assert_eq!(
         s.queued()
