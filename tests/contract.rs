@@ -270,3 +270,70 @@ fn the_guides_prose_names_every_kind_and_field_of_the_schema() {
     }
     assert!(checked > 30, "{checked} fields checked");
 }
+
+/// The document's list of error codes is exactly the set of codes the source
+/// produces: every `"code": "..."` body, every `failure("...")` and
+/// `refuse(.., "...")` call, and the library's `Error::code`.
+#[test]
+fn the_documented_error_codes_are_the_ones_the_code_produces() {
+    fn sources(dir: &std::path::Path, out: &mut Vec<String>) {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                sources(&p, out);
+            } else if p.extension().is_some_and(|x| x == "rs") {
+                out.push(std::fs::read_to_string(&p).unwrap());
+            }
+        }
+    }
+    let mut texts = Vec::new();
+    sources(&repo("src/http"), &mut texts);
+    sources(&repo("src/service"), &mut texts);
+    // the literal after each marker, skipping whitespace and a status argument
+    let mut produced = std::collections::BTreeSet::new();
+    let mut take = |text: &str, marker: &str| {
+        for (i, _) in text.match_indices(marker) {
+            let rest = text[i + marker.len()..].trim_start();
+            let rest = match rest.strip_prefix("StatusCode::") {
+                Some(r) => r.split_once(',').map_or("", |(_, r)| r).trim_start(),
+                None => rest,
+            };
+            if let Some(lit) = rest.strip_prefix('"').and_then(|r| r.split('"').next()) {
+                if !lit.is_empty() && lit.bytes().all(|b| b.is_ascii_lowercase() || b == b'_') {
+                    produced.insert(lit.to_string());
+                }
+            }
+        }
+    };
+    for t in &texts {
+        take(t, "\"code\": ");
+        take(t, "failure(");
+        take(t, "refuse(");
+    }
+    for e in [
+        msm::Error::invalid("f", "m"),
+        msm::Error::schema("f", "m"),
+        msm::Error::TooBig {
+            field: "f".into(),
+            message: "m".into(),
+            estimate: 1.0,
+            limit: 0.0,
+        },
+        msm::Error::Malformed {
+            field: "f".into(),
+            message: "m".into(),
+        },
+        msm::Error::Canceled,
+        msm::Error::failed("s", "m"),
+    ] {
+        produced.insert(e.code().to_string());
+    }
+    let documented: std::collections::BTreeSet<String> = msm::http::model::ERROR_CODES
+        .iter()
+        .map(|c| c.to_string())
+        .collect();
+    assert_eq!(
+        produced, documented,
+        "the codes the source produces (left) and ERROR_CODES (right)"
+    );
+}
