@@ -347,9 +347,6 @@ fn serve(args: ServeArgs) -> ExitCode {
             data_dir: args.data.clone(),
             max_body: args.max_body_kib * 1024,
             request_timeout: Duration::from_secs(args.request_timeout_seconds),
-            documents: std::sync::Arc::new(http::openapi::Documents::render(
-                &http::openapi::document(&args.limits.limits(), token.is_some()),
-            )),
         };
         let access = http::Access {
             token,

@@ -181,7 +181,7 @@ pub async fn create(
 /// A job: its status and progress, its result once it succeeded, its error
 /// once it failed.
 #[utoipa::path(get, path = "/jobs/{id}", operation_id = "get_job", tag = "jobs",
-    params(("id" = String, Path, description = "The job's id")),
+    params(crate::http::openapi::JobId),
     responses(
         (status = 200, description = "The job", body = JobView,
             links(
@@ -190,7 +190,7 @@ pub async fn create(
                     ("name" = "$response.body#/result/artifacts/0/name")))),
             )),
         (status = 401, response = crate::http::openapi::Unauthorized),
-        (status = 404, description = "No such job (`not_found`)", body = ErrorResponse),
+        (status = 404, response = crate::http::openapi::NotFound),
         (status = 408, response = crate::http::openapi::Timeout),
         (status = 500, response = crate::http::openapi::Internal),
     ))]
@@ -298,11 +298,11 @@ pub async fn list(
 /// a second; a job whose cancel was accepted (202) always ends `canceled`,
 /// even if a shutdown or its timeout comes too.
 #[utoipa::path(post, path = "/jobs/{id}/cancel", operation_id = "cancel_job", tag = "jobs",
-    params(("id" = String, Path, description = "The job's id")),
+    params(crate::http::openapi::JobId),
     responses(
         (status = 202, description = "Canceled, or cancel requested", body = CancelReply),
         (status = 401, response = crate::http::openapi::Unauthorized),
-        (status = 404, description = "No such job (`not_found`)", body = ErrorResponse),
+        (status = 404, response = crate::http::openapi::NotFound),
         (status = 408, response = crate::http::openapi::Timeout),
         (status = 409, description = "The job already succeeded or failed", body = CancelReply),
         (status = 500, response = crate::http::openapi::Internal),
@@ -343,11 +343,11 @@ pub async fn cancel(
 /// Delete a finished job with its events and artifacts; a queued or running
 /// one is refused until canceled.
 #[utoipa::path(delete, path = "/jobs/{id}", operation_id = "delete_job", tag = "jobs",
-    params(("id" = String, Path, description = "The job's id")),
+    params(crate::http::openapi::JobId),
     responses(
         (status = 204, description = "Deleted"),
         (status = 401, response = crate::http::openapi::Unauthorized),
-        (status = 404, description = "No such job (`not_found`)", body = ErrorResponse),
+        (status = 404, response = crate::http::openapi::NotFound),
         (status = 408, response = crate::http::openapi::Timeout),
         (status = 409, description = "The job is queued or running (`job_not_finished`): cancel it first", body = ErrorResponse),
         (status = 500, response = crate::http::openapi::Internal),
@@ -378,7 +378,7 @@ pub async fn delete(
 /// A file a scene wrote: VTK, LAMMPS data, JSON, CSV or SVG, with its content
 /// type. The job's result lists them (`artifacts`).
 #[utoipa::path(get, path = "/jobs/{id}/artifacts/{name}", operation_id = "get_artifact", tag = "jobs",
-    params(("id" = String, Path, description = "The job's id"),
+    params(crate::http::openapi::JobId,
         ("name" = String, Path, description = "The artifact's file name, from the result's `artifacts`")),
     responses(
         (status = 200, description = "The file", content(

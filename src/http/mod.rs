@@ -40,8 +40,6 @@ pub struct AppState {
     pub max_body: usize,
     /// Bound on a request: the whole of a quick one, the body of POST /jobs.
     pub request_timeout: Duration,
-    /// The OpenAPI document, rendered for this server's limits.
-    pub documents: Arc<openapi::Documents>,
 }
 
 /// Who may call the service, and from which web pages.
@@ -111,7 +109,7 @@ fn span(req: &Request) -> tracing::Span {
 }
 
 /// The router and the OpenAPI document of a server with these limits; the
-/// document goes into [`AppState::documents`].
+/// router serves the document (see [`router`]).
 pub fn routes(
     limits: &crate::job::Limits,
     request_timeout: Duration,
@@ -126,8 +124,10 @@ pub fn routes(
 
 pub fn router(state: AppState, access: &Access) -> Router {
     let max_body = state.max_body;
-    let (app, _) = routes(&state.scheduler.config.limits, state.request_timeout);
+    let (app, doc) = routes(&state.scheduler.config.limits, state.request_timeout);
+    let doc = openapi::for_server(doc, access.token.is_some());
     let mut app = app
+        .layer(axum::Extension(Arc::new(openapi::Documents::render(&doc))))
         .fallback(|| async { error::ApiError::NotFound("no such endpoint".into()) })
         .layer(CatchPanicLayer::custom(error::on_panic))
         .layer(middleware::from_fn(error::conceal))

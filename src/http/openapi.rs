@@ -5,9 +5,11 @@
 //! (`crate::job::schema`, with the server's limits as maxima). `msm openapi`
 //! prints it; the server serves it at `/openapi.json` and `/openapi.yaml`.
 
-use axum::extract::State;
+use std::sync::Arc;
+
 use axum::http::header;
 use axum::response::IntoResponse;
+use axum::Extension;
 use serde_json::Value;
 use utoipa::openapi::security::{ApiKey, ApiKeyValue, HttpAuthScheme, HttpBuilder, SecurityScheme};
 use utoipa::openapi::{RefOr, Response, ResponseBuilder};
@@ -18,7 +20,8 @@ use crate::http::model::ErrorResponse;
 use crate::http::AppState;
 use crate::job::Limits;
 
-/// The document's text, rendered once when the server starts.
+/// The document's text, rendered once when the router is built (it reaches
+/// the two handlers as an `Extension`).
 #[derive(Debug, Clone)]
 pub struct Documents {
     pub json: String,
@@ -64,7 +67,7 @@ states no security requirement.";
         license(name = "MIT", identifier = "MIT")),
     components(
         schemas(ErrorResponse),
-        responses(Unauthorized, Timeout, Internal)
+        responses(Unauthorized, NotFound, Timeout, Internal)
     ),
     modifiers(&Security),
     security(("bearer" = [])),
@@ -139,6 +142,24 @@ impl<'r> ToResponse<'r> for Unauthorized {
         );
         ("Unauthorized", r.into())
     }
+}
+
+/// 404: no such job.
+pub struct NotFound;
+
+impl<'r> ToResponse<'r> for NotFound {
+    fn response() -> (&'r str, RefOr<Response>) {
+        ("NotFound", error_response("No such job (`not_found`)"))
+    }
+}
+
+/// The path parameter of every `/jobs/{id}` operation.
+#[derive(utoipa::IntoParams)]
+#[into_params(parameter_in = Path)]
+#[allow(dead_code)] // read by axum's `Path<String>`; here for the document
+pub struct JobId {
+    /// The job's id
+    id: String,
 }
 
 /// 408: the request took longer than the request timeout.
@@ -240,7 +261,11 @@ fn never_null_parameters(doc: &mut Value) {
 /// (`msm openapi [--with-token]`).
 pub fn document(limits: &Limits, token: bool) -> Value {
     let (bounded, own_timing) = routes();
-    let mut doc = assemble(bounded, own_timing, limits).1;
+    for_server(assemble(bounded, own_timing, limits).1, token)
+}
+
+/// The assembled document as a server with or without a token serves it.
+pub fn for_server(mut doc: Value, token: bool) -> Value {
     if !token {
         without_security(&mut doc);
     }
@@ -271,10 +296,10 @@ fn without_security(doc: &mut Value) {
         (status = 408, response = Timeout),
         (status = 500, response = Internal),
     ))]
-pub async fn openapi_json(State(st): State<AppState>) -> impl IntoResponse {
+pub async fn openapi_json(Extension(docs): Extension<Arc<Documents>>) -> impl IntoResponse {
     (
         [(header::CONTENT_TYPE, "application/json")],
-        st.documents.json.clone(),
+        docs.json.clone(),
     )
 }
 
@@ -286,9 +311,9 @@ pub async fn openapi_json(State(st): State<AppState>) -> impl IntoResponse {
         (status = 408, response = Timeout),
         (status = 500, response = Internal),
     ))]
-pub async fn openapi_yaml(State(st): State<AppState>) -> impl IntoResponse {
+pub async fn openapi_yaml(Extension(docs): Extension<Arc<Documents>>) -> impl IntoResponse {
     (
         [(header::CONTENT_TYPE, "application/yaml")],
-        st.documents.yaml.clone(),
+        docs.yaml.clone(),
     )
 }

@@ -102,7 +102,7 @@ fn replay(st: AppState, id: String, after: u64) -> impl Stream<Item = Vec<EventR
 /// job requeued by a shutdown ends after its `status` {status: queued} event;
 /// reconnect with Last-Event-ID.
 #[utoipa::path(get, path = "/jobs/{id}/events", operation_id = "job_events", tag = "jobs",
-    params(("id" = String, Path, description = "The job's id"),
+    params(crate::http::openapi::JobId,
         ("Last-Event-ID" = Option<String>, Header, pattern = "^[0-9]{1,19}$",
             description = "The id of the last event received: only the events after it are sent")),
     security(("bearer" = []), ("query_token" = [])),
@@ -111,7 +111,7 @@ fn replay(st: AppState, id: String, after: u64) -> impl Stream<Item = Vec<EventR
             content_type = "text/event-stream", body = crate::http::model::StreamEvent),
         (status = 400, description = "Last-Event-ID is not a non-negative integer (`bad_request`)", body = crate::http::model::ErrorResponse),
         (status = 401, response = crate::http::openapi::Unauthorized),
-        (status = 404, description = "No such job (`not_found`)", body = crate::http::model::ErrorResponse),
+        (status = 404, response = crate::http::openapi::NotFound),
         (status = 500, response = crate::http::openapi::Internal),
     ))]
 pub async fn events(

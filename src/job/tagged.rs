@@ -94,10 +94,10 @@ pub fn variant_schema(
         .enum_values(Some([tag]))
         .description(Some(format!("`{tag}`")))
         .build();
+    let mut out = obj;
     let mut props = Object::new().properties;
     props.insert("kind".to_string(), RefOr::T(Schema::Object(kind)));
-    props.extend(obj.properties.clone());
-    let mut out = obj;
+    props.extend(std::mem::take(&mut out.properties));
     out.properties = props;
     out.required.insert(0, "kind".to_string());
     RefOr::T(Schema::Object(out))

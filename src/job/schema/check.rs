@@ -1,6 +1,6 @@
 //! Admission's check of a job against its schema: the rules the schema states
 //! that serde does not enforce by itself (numeric ranges, array lengths,
-//! string enums and lengths, `not`), each refused with the field's path.
+//! string enums and lengths, `contains`), each refused with the field's path.
 //! Written here rather than with a JSON Schema validator crate because those
 //! report a failed `oneOf` at the enclosing object ("not valid under any of the
 //! schemas") instead of naming the field; here the `kind` discriminator picks
@@ -50,14 +50,6 @@ fn admits(defs: &Map<String, Value>, node: &Value, v: &Value) -> bool {
     }
 }
 
-/// JSON equality, numbers by value (`0` and `0.0` are the same number).
-fn same(a: &Value, b: &Value) -> bool {
-    match (a.as_f64(), b.as_f64()) {
-        (Some(x), Some(y)) => x == y,
-        _ => a == b,
-    }
-}
-
 fn walk(defs: &Map<String, Value>, node: &Value, v: &Value, path: &str) -> Result<()> {
     let node = resolve(defs, node);
     if v.is_null() {
@@ -98,19 +90,6 @@ fn walk(defs: &Map<String, Value>, node: &Value, v: &Value, path: &str) -> Resul
     }
     let field = if path.is_empty() { "job" } else { path };
     let fail = |why: String| Err(Error::schema(field, why));
-    if let Some(not) = node.get("not") {
-        if walk(defs, not, v, path).is_ok() {
-            return fail(match not.get("const") {
-                Some(c) => format!("must not be {c}"),
-                None => format!("must not match {not}"),
-            });
-        }
-    }
-    if let Some(c) = node.get("const") {
-        if !same(c, v) {
-            return fail(format!("must be {c}, got {v}"));
-        }
-    }
     if let Some(allowed) = node.get("enum").and_then(Value::as_array) {
         if !allowed.contains(v) {
             let names: Vec<String> = allowed.iter().map(|a| a.to_string()).collect();
