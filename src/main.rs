@@ -189,9 +189,15 @@ struct RunArgs {
     /// Print no progress on standard error.
     #[arg(long, short)]
     quiet: bool,
-    /// Write the solved scenes' VTK, LAMMPS, JSON and CSV files into this directory.
+    /// Write the solved scenes' artifact files into this directory: the
+    /// formats the job asks for (`artifacts`; by default the small summaries).
     #[arg(long)]
     out: Option<std::path::PathBuf>,
+    /// Artifact formats for every scene, replacing the job's: `all`, `none`,
+    /// or a comma-separated list (summary, vtu, vtp, vtk, npz, json, lammps,
+    /// lammps.gz).
+    #[arg(long, value_parser = msm::artifacts::Artifacts::from_arg)]
+    artifacts: Option<msm::artifacts::Artifacts>,
     #[command(flatten)]
     limits: LimitArgs,
 }
@@ -396,7 +402,7 @@ fn run(args: RunArgs) -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let plan = match job::admit(&text, &args.limits.limits()) {
+    let plan = match job::admit_with(&text, &args.limits.limits(), args.artifacts.as_ref()) {
         Ok(p) => p,
         Err(e) => return fail(&e),
     };

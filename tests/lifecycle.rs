@@ -127,7 +127,7 @@ async fn delete_finished_jobs_refuse_running_ones() {
     let done = b["id"].as_str().unwrap().to_string();
     wait_status(&c, &s, &done, "succeeded", 60).await;
     let art = dir.join("artifacts").join(&done);
-    assert!(art.join("scene-0.vtk").exists());
+    assert!(art.join("scene-0-profile.csv").exists());
     let (_, b) = post(&c, &s, &long_job()).await;
     let long = b["id"].as_str().unwrap().to_string();
     wait_status(&c, &s, &long, "running", 60).await;
@@ -148,7 +148,11 @@ async fn delete_finished_jobs_refuse_running_ones() {
         404
     );
     assert_eq!(
-        status(&c, &s.url(&format!("/jobs/{done}/artifacts/scene-0.vtk"))).await,
+        status(
+            &c,
+            &s.url(&format!("/jobs/{done}/artifacts/scene-0-profile.csv"))
+        )
+        .await,
         404
     );
     assert!(!art.exists());

@@ -135,7 +135,8 @@ fn large_load_cantilever_agrees_across_resolutions_and_writes_artifacts() {
                 "network": {"kind": "cubic", "spacing": a},
                 "shape": {"kind": "box", "size": [4, 1, 1]},
                 "material": {"youngs_modulus": 250},
-                "scenes": [{"kind": "cantilever", "force": 4.1, "nonlinear": true}]
+                "scenes": [{"kind": "cantilever", "force": 4.1, "nonlinear": true}],
+                "artifacts": ["summary", "vtk", "lammps", "json"]
             });
             let r = run(&job, Some(&dir));
             let s = &r["scenes"][0];
@@ -281,7 +282,9 @@ fn drying_cracks_follow_the_cubic_lattice_and_not_a_random_network() {
         json!({"kind": "random", "min_distance": 0.8, "max_distance": 1.5,
                                "density": 1.29, "seed": 7}),
     );
-    let c = run(&cubic, Some(&dir))["scenes"][0].clone();
+    let mut with_files = cubic.clone();
+    with_files["artifacts"] = json!(["summary", "vtk"]);
+    let c = run(&with_files, Some(&dir))["scenes"][0].clone();
     // deterministic for a seed: the same job gives the same breaks in the same order
     let again = run(&cubic, None)["scenes"][0].clone();
     assert!(c["broken"] == again["broken"], "the same breaks");

@@ -71,50 +71,6 @@ async fn post_follow_events_and_compare_with_the_job() {
 }
 
 #[tokio::test]
-async fn solved_scenes_serve_their_artifacts() {
-    let s = Server::start(&data_dir("artifacts"), &[]);
-    let c = reqwest::Client::new();
-    let (code, body) = post(&c, &s, &example("cantilever.json")).await;
-    assert_eq!(code, 202, "{body}");
-    let id = body["id"].as_str().unwrap().to_string();
-    let job = wait_status(&c, &s, &id, "succeeded", 60).await;
-    let names: Vec<String> = job["result"]["artifacts"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|a| a["name"].as_str().unwrap().to_string())
-        .collect();
-    assert!(names.contains(&"scene-1.vtk".to_string()), "{names:?}");
-    for (name, ctype) in [
-        ("scene-0.vtk", "text/plain"),
-        ("scene-0.lammps", "text/plain"),
-        ("scene-0.json", "application/json"),
-        ("scene-0-profile.csv", "text/csv"),
-    ] {
-        let r = c
-            .get(s.url(&format!("/jobs/{id}/artifacts/{name}")))
-            .send()
-            .await
-            .unwrap();
-        assert_eq!(r.status(), 200, "{name}");
-        assert!(
-            r.headers()["content-type"]
-                .to_str()
-                .unwrap()
-                .starts_with(ctype),
-            "{name}"
-        );
-        assert!(!r.bytes().await.unwrap().is_empty());
-    }
-    let r = c
-        .get(s.url(&format!("/jobs/{id}/artifacts/..%2Fmsm.db")))
-        .send()
-        .await
-        .unwrap();
-    assert_eq!(r.status(), 404);
-}
-
-#[tokio::test]
 async fn resume_a_live_stream_with_last_event_id() {
     let s = Server::start(&data_dir("resume"), &[]);
     let c = reqwest::Client::new();

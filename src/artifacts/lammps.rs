@@ -2,7 +2,8 @@
 //! harmonic): one atom per node (molecule 1, its mass), one bond per spring.
 //! LAMMPS's harmonic bond stores E = K (r - r0)^2, so K = k/2 and r0 is the rest
 //! length; springs with the same (k, rest length) share a bond type. 2D networks
-//! get z = 0 and a thin z box (use `dimension 2`).
+//! get z = 0 and a thin z box (use `dimension 2`). Optionally gzip-compressed
+//! as it is written (`.lammps.gz`; `read_data` reads it as it is).
 
 use std::collections::HashMap;
 use std::io::Write;
@@ -10,7 +11,24 @@ use std::path::Path;
 
 use crate::network::Network;
 
-pub fn write(path: &Path, net: &Network) -> std::io::Result<()> {
+pub fn write(path: &Path, net: &Network, gzip: bool) -> std::io::Result<()> {
+    let file = super::create(path).map_err(|e| std::io::Error::other(e.message()))?;
+    if gzip {
+        let z = flate2::write::GzEncoder::new(file, flate2::Compression::fast());
+        let mut w = std::io::BufWriter::with_capacity(1 << 16, z);
+        write_to(&mut w, net)?;
+        w.into_inner()
+            .map_err(|e| e.into_error())?
+            .finish()?
+            .flush()
+    } else {
+        let mut w = file;
+        write_to(&mut w, net)?;
+        w.flush()
+    }
+}
+
+fn write_to(w: &mut dyn Write, net: &Network) -> std::io::Result<()> {
     let n = net.nodes();
     let m = net.springs.len();
     // bond types by (k, r0), rounded to 12 significant digits
@@ -54,7 +72,6 @@ pub fn write(path: &Path, net: &Network) -> std::io::Result<()> {
             hi[c] = hi[c].max(p[c]);
         }
     }
-    let mut w = super::create(path).map_err(|e| std::io::Error::other(e.message()))?;
     writeln!(
         w,
         "LAMMPS data file from msm (units: a0, k0, m0; bond_style harmonic, K = k/2)\n"
@@ -116,5 +133,5 @@ pub fn write(path: &Path, net: &Network) -> std::io::Result<()> {
             net.springs.j[s] + 1
         )?;
     }
-    w.flush()
+    Ok(())
 }

@@ -30,6 +30,10 @@ pub enum ApiError {
     UnsupportedMediaType(Option<String>),
     /// The request (or its body) did not arrive in time.
     Timeout(String),
+    /// A `Range` that is not one byte range within a file of `size` bytes.
+    RangeNotSatisfiable {
+        size: u64,
+    },
     /// A server-side failure: the detail is logged, never sent.
     Internal(String),
 }
@@ -115,6 +119,11 @@ impl IntoResponse for ApiError {
                 StatusCode::REQUEST_TIMEOUT,
                 json!({"error": {"code": "request_timeout", "message": m}}),
             ),
+            ApiError::RangeNotSatisfiable { size } => (
+                StatusCode::RANGE_NOT_SATISFIABLE,
+                json!({"error": {"code": "range_not_satisfiable", "field": "range",
+                    "message": format!("the Range header must ask for one byte range within the file's {size} bytes (bytes=START-END, bytes=START- or bytes=-LAST)")}}),
+            ),
             ApiError::Internal(_) => (
                 StatusCode::INTERNAL_SERVER_ERROR,
                 json!({"error": {"code": "internal", "message": INTERNAL_MESSAGE}}),
@@ -138,6 +147,11 @@ impl IntoResponse for ApiError {
             }
             ApiError::UnsupportedMediaType(_) => {
                 headers.insert("accept-post", HeaderValue::from_static("application/json"));
+            }
+            ApiError::RangeNotSatisfiable { size } => {
+                if let Ok(v) = HeaderValue::from_str(&format!("bytes */{size}")) {
+                    headers.insert(header::CONTENT_RANGE, v);
+                }
             }
             ApiError::Internal(detail) => {
                 resp.extensions_mut().insert(InternalDetail(detail.clone()));

@@ -6,6 +6,7 @@
 //! here the router with its middleware, health, metrics and the serve entry
 //! point.
 
+pub mod artifacts;
 pub mod auth;
 pub mod body;
 pub mod error;
@@ -132,7 +133,7 @@ pub fn router(state: AppState, access: &Access) -> Router {
         .layer(CatchPanicLayer::custom(error::on_panic))
         .layer(middleware::from_fn(error::conceal))
         .layer(DefaultBodyLimit::max(max_body))
-        .layer(CompressionLayer::new());
+        .layer(compression());
     if let Some(token) = &access.token {
         app = app.layer(middleware::from_fn_with_state(token.clone(), auth::require));
     }
@@ -143,6 +144,19 @@ pub fn router(state: AppState, access: &Access) -> Router {
         .layer(PropagateRequestIdLayer::x_request_id())
         .layer(SetRequestIdLayer::x_request_id(MakeRequestUuid))
         .with_state(state)
+}
+
+/// gzip (fastest level) when the client accepts it, for text: never for the
+/// event stream, images, or the already compressed artifacts.
+fn compression() -> CompressionLayer<impl tower_http::compression::Predicate> {
+    use tower_http::compression::predicate::{DefaultPredicate, NotForContentType, Predicate};
+    let predicate = DefaultPredicate::new()
+        .and(NotForContentType::const_new("application/zip"))
+        .and(NotForContentType::const_new("application/gzip"))
+        .and(NotForContentType::const_new("application/octet-stream"));
+    CompressionLayer::new()
+        .quality(tower_http::CompressionLevel::Fastest)
+        .compress_when(predicate)
 }
 
 /// Liveness, queue depth and busy workers.
@@ -181,7 +195,8 @@ pub async fn health(State(st): State<AppState>) -> impl IntoResponse {
 }
 
 /// Prometheus metrics: `msm_jobs` by status, `msm_queue_depth`,
-/// `msm_workers_busy`, `msm_workers`, `msm_job_seconds`.
+/// `msm_workers_busy`, `msm_workers`, `msm_job_seconds`, and the artifact
+/// directory's `msm_artifact_bytes` and `msm_artifact_files`.
 #[utoipa::path(get, path = "/metrics", operation_id = "metrics", tag = "service",
     security(()),
     responses(
@@ -214,7 +229,42 @@ pub async fn metrics(State(st): State<AppState>) -> impl IntoResponse {
     out.push_str(&format!(
         "msm_job_seconds_sum {secs}\nmsm_job_seconds_count {runs}\n"
     ));
+    // the artifact directory, measured (not counted), on a blocking thread
+    let dir = st.data_dir.join("artifacts");
+    if let Ok((bytes, files)) = tokio::task::spawn_blocking(move || disk_usage(&dir)).await {
+        out.push_str(
+            "# HELP msm_artifact_bytes Bytes of the artifact files on disk.\n# TYPE msm_artifact_bytes gauge\n",
+        );
+        out.push_str(&format!("msm_artifact_bytes {bytes}\n"));
+        out.push_str(
+            "# HELP msm_artifact_files Artifact files on disk.\n# TYPE msm_artifact_files gauge\n",
+        );
+        out.push_str(&format!("msm_artifact_files {files}\n"));
+    }
     ([(header::CONTENT_TYPE, "text/plain; version=0.0.4")], out)
+}
+
+/// Bytes and files under `dir` (the artifact directory: one directory per
+/// job); a missing directory holds nothing.
+fn disk_usage(dir: &std::path::Path) -> (u64, u64) {
+    let (mut bytes, mut files) = (0, 0);
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            match e.metadata() {
+                Ok(m) if m.is_dir() => stack.push(e.path()),
+                Ok(m) => {
+                    bytes += m.len();
+                    files += 1;
+                }
+                Err(_) => {}
+            }
+        }
+    }
+    (bytes, files)
 }
 
 /// Serve until SIGTERM or SIGINT, then shut down gracefully: refuse new jobs, let

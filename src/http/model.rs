@@ -141,7 +141,7 @@ fn health_status() -> utoipa::openapi::schema::Object {
 }
 
 /// Every error code the service answers with or a failed job reports.
-pub const ERROR_CODES: [&str; 19] = [
+pub const ERROR_CODES: [&str; 20] = [
     "malformed_job",
     "invalid_job",
     "job_too_big",
@@ -161,6 +161,7 @@ pub const ERROR_CODES: [&str; 19] = [
     "unauthorized",
     "unsupported_media_type",
     "request_timeout",
+    "range_not_satisfiable",
 ];
 
 /// What went wrong.

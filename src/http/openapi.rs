@@ -201,7 +201,7 @@ pub fn routes() -> (OpenApiRouter<AppState>, OpenApiRouter<AppState>) {
         .routes(routes!(jobs::list))
         .routes(routes!(jobs::get, jobs::delete))
         .routes(routes!(jobs::cancel))
-        .routes(routes!(jobs::artifact))
+        .routes(routes!(crate::http::artifacts::artifact))
         .routes(routes!(crate::http::health))
         .routes(routes!(crate::http::metrics))
         .routes(routes!(openapi_json))

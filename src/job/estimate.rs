@@ -6,6 +6,7 @@
 //! stiffness, sample points) and the artifact files. Every figure is an f64; a
 //! figure that overflows comes out infinite or NaN and the limits refuse it.
 
+use crate::artifacts::Format;
 use crate::error::{Error, Result};
 use crate::job::plan::{NetworkPlan, Plan, ScenePlan};
 use crate::network::random::springs_bound;
@@ -44,12 +45,6 @@ const SPRING_BYTES: f64 = 24.0 + 24.0;
 fn solve_bytes(nodes: f64, springs: f64) -> f64 {
     9.0 * (nodes + 2.0 * springs) * 12.0 * 4.0
 }
-
-/// Artifact files of one solved scene: VTK (positions, displacements, lines,
-/// forces, strains), LAMMPS (atoms, bonds) and JSON (positions,
-/// displacements, springs, constraints), numbers at up to 25 characters.
-const ARTIFACT_NODE_BYTES: f64 = 420.0;
-const ARTIFACT_SPRING_BYTES: f64 = 160.0;
 
 /// The fracture solver's per-spring state (eigenstrain loads, thresholds,
 /// strains, flags, the low-rank correction's columns of the removed springs)
@@ -136,7 +131,6 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
         springs: m,
         springs_field: "network".into(),
         memory_field: "network".into(),
-        artifact_field: "scenes".into(),
         network: c,
         ..Estimate::default()
     };
@@ -159,12 +153,11 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
     let shared = if cached { solve_bytes(n, m) } else { 0.0 };
     let mut peak_scene = 0.0f64;
     let mut peak_field = String::from("network");
-    let mut artifacts = 0.0;
     for (i, s) in plan.scenes.iter().enumerate() {
         let at = format!("scenes[{i}]");
-        let (memory, files) = match s {
-            ScenePlan::Moduli => (0.0, 0.0),
-            ScenePlan::Uniaxial(_) => (n * 24.0, 0.0),
+        let memory = match s {
+            ScenePlan::Moduli => 0.0,
+            ScenePlan::Uniaxial(_) => n * 24.0,
             ScenePlan::Cantilever(cs) => {
                 let samples = cs.samples.unwrap_or(16).max(1) as f64;
                 // the nonlinear solve keeps a few more vectors
@@ -173,18 +166,16 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
                 } else {
                     0.0
                 };
-                (samples * PROFILE_BYTES + nonlinear, samples * 100.0)
+                samples * PROFILE_BYTES + nonlinear
             }
-            ScenePlan::PointForce(p) => (p.samples as f64 * SAMPLE_BYTES + n * 8.0, 0.0),
+            ScenePlan::PointForce(p) => p.samples as f64 * SAMPLE_BYTES + n * 8.0,
             ScenePlan::Drying(d) => {
                 let breaks = (d.max_breaks as f64).min(m);
                 let steps = d.steps as f64;
-                let memory = solve_bytes(n, m)
+                solve_bytes(n, m)
                     + m * DRYING_SPRING_BYTES
                     + breaks * BREAK_BYTES
-                    + steps * STEP_BYTES;
-                // broken-spring CSV, top view SVG (nodes and cuts), profile rows
-                (memory, breaks * 250.0 + n * 100.0 + steps * 80.0)
+                    + steps * STEP_BYTES
             }
             ScenePlan::Homogenize(cell) => {
                 let (cn, cm, memory) = cell_size(cell);
@@ -204,15 +195,12 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
                     peak_field = field;
                     peak_scene = memory;
                 }
-                (memory, 0.0)
+                memory
             }
         };
         if !(memory <= peak_scene) {
             peak_scene = memory;
             peak_field = at;
-        }
-        if s.solves() {
-            artifacts += n * ARTIFACT_NODE_BYTES + m * ARTIFACT_SPRING_BYTES + files;
         }
     }
     e.memory_bytes = network_bytes + shared + peak_scene;
@@ -221,6 +209,54 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
     } else {
         network_field.into()
     };
-    e.artifact_bytes = artifacts;
     Ok(e)
+}
+
+/// At most how many bytes the plan's artifact files take (from the network's
+/// counts in `plan.estimate`), and the field that asks for the most.
+pub fn artifact_bytes(plan: &Plan) -> (f64, String) {
+    let c = &plan.estimate.network;
+    let (n, m) = (c.nodes, c.springs);
+    let d = plan.shape.dim() as f64;
+    let (mut total, mut most, mut field) = (0.0, 0.0, String::from("scenes"));
+    // a cantilever's profile has a point per lattice layer along x by default
+    let layers = match &plan.network {
+        NetworkPlan::Cubic(p) => {
+            let (lo, hi) = plan.shape.bounds();
+            (hi[0] - lo[0]) / p.spacing + 2.0
+        }
+        _ => 16.0,
+    };
+    for (s, a) in plan.scenes.iter().zip(&plan.artifacts) {
+        // the summaries: profile rows; drying: broken-spring rows, the top
+        // view (nodes and cuts) and the step rows
+        let summary = match s {
+            ScenePlan::Cantilever(cs) => cs.samples.map_or(layers, |s| s as f64).max(2.0) * 100.0,
+            ScenePlan::PointForce(p) => 200.0 + p.samples as f64 * 130.0,
+            ScenePlan::Drying(d) => {
+                (d.max_breaks as f64).min(m) * 250.0 + n * 100.0 + d.steps as f64 * 80.0
+            }
+            _ => 0.0,
+        };
+        let bytes: f64 = a
+            .formats
+            .iter()
+            .map(|f| match f {
+                Format::Summary => summary,
+                f => f.max_bytes(n, m, d),
+            })
+            .sum();
+        total += bytes;
+        // `!(a <= b)` on purpose: a NaN figure counts as the larger
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
+        if !(bytes <= most) {
+            most = bytes;
+            field = if a.field.is_empty() {
+                "artifacts".into()
+            } else {
+                a.field.clone()
+            };
+        }
+    }
+    (total, field)
 }

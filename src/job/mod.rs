@@ -17,6 +17,6 @@ pub mod validate;
 
 pub use estimate::Estimate;
 pub use limits::Limits;
-pub use plan::{admit, Plan};
+pub use plan::{admit, admit_with, Plan};
 pub use run::{run, JobResult, Timings};
 pub use spec::Job;

@@ -6,6 +6,8 @@
 
 use serde::Serialize;
 
+use crate::artifacts::format::JSON_MAX_NODES;
+use crate::artifacts::{Artifacts, Format};
 use crate::error::{Error, Result};
 use crate::geometry::Shape;
 use crate::job::estimate::{self, Estimate};
@@ -39,8 +41,21 @@ pub struct Plan {
     /// The scenes, in order, with what they need resolved.
     pub scenes: Vec<ScenePlan>,
     pub solver: SolverOptions,
+    /// The files each scene writes (empty for the scenes that do not solve).
+    pub artifacts: Vec<SceneArtifacts>,
     /// What admission estimated; the figures the limits were checked against.
     pub estimate: Estimate,
+}
+
+/// The artifact formats of one scene and the field that asked for them.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SceneArtifacts {
+    pub formats: Vec<Format>,
+    /// `scenes[2].artifacts`, `artifacts`, or empty for the default.
+    pub field: String,
+    /// Asked for as `"all"`: formats that do not suit the network (JSON for a
+    /// big one) are left out instead of refused.
+    pub all: bool,
 }
 
 /// Which generator builds the network, with its parameters.
@@ -109,17 +124,83 @@ impl Plan {
 
 /// Parse, validate, resolve and estimate a job. Every refusal names its field.
 pub fn admit(text: &str, limits: &Limits) -> Result<Plan> {
+    admit_with(text, limits, None)
+}
+
+/// [`admit`], with every scene's artifacts replaced by `artifacts` (`msm run
+/// --artifacts`).
+pub fn admit_with(text: &str, limits: &Limits, artifacts: Option<&Artifacts>) -> Result<Plan> {
     let job = crate::job::parse::parse(text)?;
     crate::job::validate::validate(&job)?;
     limits.check_work(&job)?;
-    let mut plan = resolve(job)?;
+    let mut plan = resolve(job, artifacts)?;
     plan.estimate = estimate::estimate(&plan, limits.max_nodes)?;
+    settle_json(&mut plan)?;
+    let (bytes, field) = estimate::artifact_bytes(&plan);
+    plan.estimate.artifact_bytes = bytes;
+    plan.estimate.artifact_field = field;
     limits.check(&plan.estimate)?;
     Ok(plan)
 }
 
+/// The JSON artifact is for networks up to [`JSON_MAX_NODES`] nodes: asked
+/// for by name on a bigger one it is refused, pointing at `npz`; within
+/// `"all"` it is left out.
+fn settle_json(plan: &mut Plan) -> Result<()> {
+    let nodes = plan.estimate.network.nodes;
+    if nodes <= JSON_MAX_NODES {
+        return Ok(());
+    }
+    for a in &mut plan.artifacts {
+        if !a.formats.contains(&Format::Json) {
+            continue;
+        }
+        if !a.all {
+            return Err(Error::invalid(
+                a.field.clone(),
+                format!(
+                    "the json artifact is for networks up to {JSON_MAX_NODES} nodes, and this one has about {nodes}: ask for npz (the same arrays, for numpy.load)"
+                ),
+            ));
+        }
+        a.formats.retain(|f| *f != Format::Json);
+    }
+    Ok(())
+}
+
+/// Each scene's artifact formats: the override, else the scene's own, else the
+/// job's, else the default; none for the scenes that do not solve.
+fn scene_artifacts(job: &Job, over: Option<&Artifacts>) -> Vec<SceneArtifacts> {
+    job.scenes
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            let own = match s {
+                SceneSpec::Uniaxial(u) => &u.artifacts,
+                SceneSpec::Cantilever(c) => &c.artifacts,
+                SceneSpec::PointForce(p) => &p.artifacts,
+                SceneSpec::Drying(d) => &d.artifacts,
+                SceneSpec::Moduli(_) | SceneSpec::Homogenize(_) => {
+                    return SceneArtifacts::default()
+                }
+            };
+            let (asked, field) = match (over, own, &job.artifacts) {
+                (Some(a), _, _) => (Some(a), "artifacts".to_string()),
+                (None, Some(a), _) => (Some(a), format!("scenes[{i}].artifacts")),
+                (None, None, Some(a)) => (Some(a), "artifacts".to_string()),
+                (None, None, None) => (None, String::new()),
+            };
+            SceneArtifacts {
+                formats: asked.map_or(Format::DEFAULT.to_vec(), Artifacts::formats),
+                field,
+                all: matches!(asked, Some(Artifacts::All(_))),
+            }
+        })
+        .collect()
+}
+
 /// The library's types for a validated job, defaults applied.
-fn resolve(job: Job) -> Result<Plan> {
+fn resolve(job: Job, artifacts: Option<&Artifacts>) -> Result<Plan> {
     let shape = shape_of(&job.shape);
     let density = job.material.density.unwrap_or(1.0);
     let network = match &job.network {
@@ -172,6 +253,7 @@ fn resolve(job: Job) -> Result<Plan> {
         })
         .collect::<Result<Vec<_>>>()?;
     Ok(Plan {
+        artifacts: scene_artifacts(&job, artifacts),
         solver: job.solver,
         shape,
         network,

@@ -6,6 +6,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+use crate::artifacts::Artifact;
 use crate::control::Control;
 use crate::error::{Error, Result};
 use crate::job::plan::{NetworkPlan, Plan, ScenePlan};
@@ -27,15 +28,9 @@ pub struct JobResult {
     pub scenes: Vec<SceneResult>,
     /// Seconds per stage.
     pub timings: Timings,
-    /// Files written for the solved scenes (when an artifact directory was given).
+    /// Files written for the solved scenes (when an artifact directory was
+    /// given), in the formats each asked for, with their sizes.
     pub artifacts: Vec<Artifact>,
-}
-
-#[derive(Debug, Clone, Serialize)]
-pub struct Artifact {
-    /// Index of the scene in `scenes`.
-    pub scene: usize,
-    pub name: String,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -61,8 +56,10 @@ pub struct Timings {
     pub stats: f64,
     /// Calibrating spring constants.
     pub calibrate: f64,
-    /// One entry per scene, in order.
+    /// One entry per scene, in order (without writing its artifacts).
     pub scenes: Vec<f64>,
+    /// Writing the artifact files, all scenes.
+    pub artifacts: f64,
     /// Whole job.
     pub total: f64,
 }
@@ -163,12 +160,13 @@ pub fn run(
             })
         })()
         .map_err(|e| at_scene(i, e))?;
-        if let (Some(dir), Some(f)) = (artifacts, fields.take()) {
-            for name in crate::artifacts::write_scene(dir, i, &net, &f)? {
-                written.push(Artifact { scene: i, name });
-            }
-        }
         timings.scenes.push(t.elapsed().as_secs_f64());
+        if let (Some(dir), Some(f)) = (artifacts, fields.take()) {
+            let t = Instant::now();
+            let formats = &plan.artifacts[i].formats;
+            written.extend(crate::artifacts::write_scene(dir, i, &net, &f, formats)?);
+            timings.artifacts += t.elapsed().as_secs_f64();
+        }
         ctl.stage(&stage, 1.0);
         on_scene(i, &result);
         scenes.push(result);

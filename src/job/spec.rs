@@ -49,6 +49,13 @@ pub struct Job {
     /// `max_iterations`.
     #[serde(default)]
     pub solver: crate::solve::SolverOptions,
+    /// Files to write for the scenes that solve: `"all"` or a list of formats
+    /// (`summary`, `vtu`, `vtp`, `vtk`, `npz`, `json`, `lammps`, `lammps.gz`;
+    /// api/artifacts.md); absent: `["summary"]`, the small files only. A
+    /// scene's own `artifacts` replaces this for that scene.
+    #[serde(default)]
+    #[schema(schema_with = crate::artifacts::format::schema)]
+    pub artifacts: Option<crate::artifacts::Artifacts>,
 }
 
 #[derive(Debug, Clone, Serialize, PartialEq)]

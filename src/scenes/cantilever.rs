@@ -40,6 +40,11 @@ pub struct CantileverSpec {
     #[serde(default)]
     #[schema(minimum = 2)]
     pub samples: Option<usize>,
+    /// Files to write for this scene, replacing the job's `artifacts`:
+    /// `"all"` or a list of formats.
+    #[serde(default)]
+    #[schema(schema_with = crate::artifacts::format::schema)]
+    pub artifacts: Option<crate::artifacts::Artifacts>,
 }
 
 fn direction_schema() -> utoipa::openapi::schema::Object {

@@ -54,6 +54,11 @@ pub struct PointForceSpec {
     #[serde(default)]
     #[schema(exclusive_minimum = 0.0)]
     pub radius: Option<f64>,
+    /// Files to write for this scene, replacing the job's `artifacts`:
+    /// `"all"` or a list of formats.
+    #[serde(default)]
+    #[schema(schema_with = crate::artifacts::format::schema)]
+    pub artifacts: Option<crate::artifacts::Artifacts>,
 }
 
 fn force_schema() -> utoipa::openapi::schema::Array {

@@ -52,6 +52,11 @@ pub struct UniaxialSpec {
     #[serde(default)]
     #[schema(exclusive_minimum = 0.0)]
     pub grip_depth: Option<f64>,
+    /// Files to write for this scene, replacing the job's `artifacts`:
+    /// `"all"` or a list of formats.
+    #[serde(default)]
+    #[schema(schema_with = crate::artifacts::format::schema)]
+    pub artifacts: Option<crate::artifacts::Artifacts>,
 }
 
 fn axis_schema() -> utoipa::openapi::schema::Object {
@@ -84,6 +89,8 @@ pub struct UniaxialErrors {
 
 #[derive(Debug, Clone, Serialize)]
 pub struct UniaxialResult {
+    /// The loading axis (`x`, `y` or `z`).
+    pub axis: String,
     /// E = stress / axial_strain (k0/a0).
     pub youngs_modulus: f64,
     /// Mean of the two transverse Poisson ratios.
@@ -199,6 +206,7 @@ pub fn run(
     };
     Ok((
         UniaxialResult {
+            axis: spec.axis.clone(),
             youngs_modulus: youngs,
             poisson_ratio: nu,
             poisson_ratios: nus,

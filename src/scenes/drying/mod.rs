@@ -88,6 +88,11 @@ pub struct DryingSpec {
     #[serde(default)]
     #[schema(default = "update")]
     pub refactor: Refactor,
+    /// Files to write for this scene, replacing the job's `artifacts`:
+    /// `"all"` or a list of formats.
+    #[serde(default)]
+    #[schema(schema_with = crate::artifacts::format::schema)]
+    pub artifacts: Option<crate::artifacts::Artifacts>,
 }
 
 #[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default, utoipa::ToSchema)]

@@ -1,0 +1,74 @@
+//! The JSON artifact (`.json`, for networks up to
+//! [`super::format::JSON_MAX_NODES`] nodes): positions, springs,
+//! displacements and constraints, streamed to the file: its size in memory
+//! does not grow with the network.
+
+use std::io::Write;
+use std::path::Path;
+
+use serde_json::json;
+
+use super::Fields;
+use crate::network::Network;
+
+/// A sequence serialised straight from an iterator (no intermediate values).
+struct Seq<F>(F);
+
+impl<I, F> serde::Serialize for Seq<F>
+where
+    F: Fn() -> I,
+    I: Iterator,
+    I::Item: serde::Serialize,
+{
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        s.collect_seq((self.0)())
+    }
+}
+
+#[derive(serde::Serialize)]
+struct Table<R> {
+    columns: &'static [&'static str],
+    rows: R,
+}
+
+/// The JSON artifact, streamed to the file: its size in memory does not grow
+/// with the network. Keys in alphabetical order, as a JSON map prints them.
+#[derive(serde::Serialize)]
+struct JsonDoc<A, B, C, D, E> {
+    constrained: Table<A>,
+    dimension: usize,
+    displacements: B,
+    positions: C,
+    removed_springs: D,
+    springs: Table<E>,
+    units: serde_json::Value,
+}
+
+pub fn write(path: &Path, net: &Network, f: &Fields) -> std::io::Result<()> {
+    let d = net.dim;
+    let sp = &net.springs;
+    let doc = JsonDoc {
+        constrained: Table {
+            columns: &["node", "component"],
+            rows: Seq(|| {
+                f.fixed
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, &x)| x)
+                    .map(|(dof, _)| [dof / d, dof % d])
+            }),
+        },
+        dimension: d,
+        displacements: Seq(|| f.displacement.chunks(d)),
+        positions: Seq(|| net.pos.iter().map(|p| &p[..d])),
+        removed_springs: Seq(|| (0..f.removed.len()).filter(|&s| f.removed[s])),
+        springs: Table {
+            columns: &["i", "j", "k", "rest_length"],
+            rows: Seq(|| (0..sp.len()).map(|s| (sp.i[s], sp.j[s], sp.k[s], sp.rest[s]))),
+        },
+        units: json!({"length": "a0", "spring_constant": "k0", "force": "k0 a0"}),
+    };
+    let mut w = super::create(path).map_err(|e| std::io::Error::other(e.message()))?;
+    serde_json::to_writer(&mut w, &doc)?;
+    w.flush()
+}

@@ -1,0 +1,130 @@
+//! NumPy `.npz` (a zip of `.npy` arrays, deflated; `numpy.load`) of a solved
+//! scene: `positions` (n, d) and `displacements` (n, d) float64, `springs`
+//! (m, 2) uint32 node ids, `spring_constants` and `rest_lengths` (m,)
+//! float64, `constraints` (n, d) bool (prescribed dofs), `removed` (m,) bool
+//! (broken or detached springs). Each array is streamed into its zip entry:
+//! nothing the size of the network is held besides the network.
+
+use std::io::Write;
+use std::path::Path;
+
+use zip::write::SimpleFileOptions;
+use zip::{CompressionMethod, ZipWriter};
+
+use crate::network::Network;
+
+/// The `.npy` 1.0 header of an array: magic, version, header length, the
+/// dict padded with spaces so the data starts on a 64-byte boundary.
+fn npy_header(descr: &str, shape: &[usize]) -> Vec<u8> {
+    let dims: Vec<String> = shape.iter().map(|d| d.to_string()).collect();
+    let shape = match dims.len() {
+        1 => format!("({},)", dims[0]),
+        _ => format!("({})", dims.join(", ")),
+    };
+    let mut dict = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape}, }}");
+    let unpadded = 10 + dict.len() + 1;
+    dict.push_str(&" ".repeat(unpadded.next_multiple_of(64) - unpadded));
+    dict.push('\n');
+    let mut out = b"\x93NUMPY\x01\x00".to_vec();
+    out.extend_from_slice(&(dict.len() as u16).to_le_bytes());
+    out.extend_from_slice(dict.as_bytes());
+    out
+}
+
+pub fn write(
+    path: &Path,
+    net: &Network,
+    u: &[f64],
+    fixed: &[bool],
+    removed: &[bool],
+) -> std::io::Result<()> {
+    let w = super::create(path).map_err(|e| std::io::Error::other(e.message()))?;
+    let mut zip = ZipWriter::new(w);
+    let (n, m, d) = (net.nodes(), net.springs.len(), net.dim);
+    let sp = &net.springs;
+    let mut entry = |name: &str,
+                     descr: &str,
+                     shape: &[usize],
+                     bytes: usize,
+                     body: &mut dyn FnMut(&mut dyn Write) -> std::io::Result<()>|
+     -> std::io::Result<()> {
+        let options = SimpleFileOptions::default()
+            .compression_method(CompressionMethod::Deflated)
+            .compression_level(Some(1))
+            // zip64 when an entry might pass 4 GiB
+            .large_file(bytes >= (1 << 32) - 4096);
+        zip.start_file(format!("{name}.npy"), options)
+            .map_err(std::io::Error::other)?;
+        zip.write_all(&npy_header(descr, shape))?;
+        // the zip entry's writer is not buffered: batch the small writes
+        let mut b = std::io::BufWriter::with_capacity(1 << 16, &mut zip);
+        body(&mut b)?;
+        b.flush()
+    };
+    entry("positions", "<f8", &[n, d], 8 * n * d, &mut |w| {
+        for p in &net.pos {
+            for x in &p[..d] {
+                w.write_all(&x.to_le_bytes())?;
+            }
+        }
+        Ok(())
+    })?;
+    entry("displacements", "<f8", &[n, d], 8 * n * d, &mut |w| {
+        for x in u {
+            w.write_all(&x.to_le_bytes())?;
+        }
+        Ok(())
+    })?;
+    entry("springs", "<u4", &[m, 2], 8 * m, &mut |w| {
+        for s in 0..m {
+            w.write_all(&sp.i[s].to_le_bytes())?;
+            w.write_all(&sp.j[s].to_le_bytes())?;
+        }
+        Ok(())
+    })?;
+    entry("spring_constants", "<f8", &[m], 8 * m, &mut |w| {
+        for x in &sp.k {
+            w.write_all(&x.to_le_bytes())?;
+        }
+        Ok(())
+    })?;
+    entry("rest_lengths", "<f8", &[m], 8 * m, &mut |w| {
+        for x in &sp.rest {
+            w.write_all(&x.to_le_bytes())?;
+        }
+        Ok(())
+    })?;
+    entry("constraints", "|b1", &[n, d], n * d, &mut |w| {
+        for i in 0..n * d {
+            w.write_all(&[u8::from(fixed.get(i).copied().unwrap_or(false))])?;
+        }
+        Ok(())
+    })?;
+    entry("removed", "|b1", &[m], m, &mut |w| {
+        for s in 0..m {
+            w.write_all(&[u8::from(removed.get(s).copied().unwrap_or(false))])?;
+        }
+        Ok(())
+    })?;
+    let mut w = zip.finish().map_err(std::io::Error::other)?;
+    w.flush()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::npy_header;
+
+    #[test]
+    fn npy_headers_align_the_data_to_64_bytes() {
+        for shape in [&[3usize, 2][..], &[7], &[123456789, 3]] {
+            let h = npy_header("<f8", shape);
+            assert_eq!(h.len() % 64, 0);
+            assert_eq!(*h.last().unwrap(), b'\n');
+            let len = u16::from_le_bytes([h[8], h[9]]) as usize;
+            assert_eq!(len + 10, h.len());
+        }
+        let bytes = npy_header("<u4", &[5]);
+        let h = String::from_utf8_lossy(&bytes[10..]);
+        assert!(h.contains("'shape': (5,), }"), "{h}");
+    }
+}

@@ -1,0 +1,94 @@
+//! Artifact downloads, streamed from the file whatever its size (tower-http's
+//! `ServeFile`: 64 KiB reads): Content-Length, one byte range per request
+//! (`Range: bytes=START-`, 206, to resume a download), HEAD, and gzip when the
+//! client accepts it (the router's compression layer; text formats only, and
+//! never a range).
+
+use axum::extract::{Path, Request, State};
+use axum::http::{header, HeaderValue, StatusCode};
+use axum::response::{IntoResponse, Response};
+use tower::ServiceExt;
+use tower_http::services::ServeFile;
+
+use crate::http::error::ApiError;
+use crate::http::jobs::blocking;
+use crate::http::model::ErrorResponse;
+use crate::http::AppState;
+
+/// A file a scene wrote, in a format the job asked for (`artifacts`), with
+/// its content type. The job's result lists them (`result.artifacts`, with
+/// their sizes).
+#[utoipa::path(get, path = "/jobs/{id}/artifacts/{name}", operation_id = "get_artifact", tag = "jobs",
+    params(crate::http::openapi::JobId,
+        ("name" = String, Path, description = "The artifact's file name, from the result's `artifacts`"),
+        ("Range" = Option<String>, Header, description = "One byte range: `bytes=START-END`, `bytes=START-` (resume a download) or `bytes=-LAST`")),
+    responses(
+        (status = 200, description = "The whole file (gzip-compressed on the way when the client sends \
+            `Accept-Encoding: gzip` and the format is text; then without Content-Length)",
+            headers(("Content-Length" = u64, description = "The file's size in bytes"),
+                ("Accept-Ranges" = String, description = "`bytes`")),
+            content(
+                (String = "application/json"), (String = "text/csv"), (String = "image/svg+xml"),
+                (String = "text/plain"), (Vec<u8> = "application/zip"), (Vec<u8> = "application/gzip"),
+                (Vec<u8> = "application/octet-stream"))),
+        (status = 206, description = "The range asked for",
+            headers(("Content-Range" = String, description = "`bytes START-END/SIZE`"),
+                ("Content-Length" = u64, description = "The range's size in bytes")),
+            content((Vec<u8> = "application/octet-stream"))),
+        (status = 401, response = crate::http::openapi::Unauthorized),
+        (status = 404, description = "No such job or artifact (`not_found`)", body = ErrorResponse),
+        (status = 408, response = crate::http::openapi::Timeout),
+        (status = 416, description = "The range is not within the file, is not a byte range, or asks for \
+            several ranges (`range_not_satisfiable`)",
+            headers(("Content-Range" = String, description = "`bytes */SIZE`")), body = ErrorResponse),
+        (status = 500, response = crate::http::openapi::Internal),
+    ))]
+pub async fn artifact(
+    State(st): State<AppState>,
+    Path((id, name)): Path<(String, String)>,
+    req: Request,
+) -> Result<Response, ApiError> {
+    let safe = |s: &str| {
+        !s.is_empty()
+            && s.chars()
+                .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+            && !s.starts_with('.')
+    };
+    if !safe(&id) || !safe(&name) {
+        return Err(ApiError::NotFound(format!("no artifact {name}")));
+    }
+    let known = blocking(&st, {
+        let id = id.clone();
+        move |s| Ok(s.store.get(&id)?.is_some())
+    })
+    .await?;
+    if !known {
+        return Err(ApiError::NotFound(format!("no job with id {id}")));
+    }
+    let missing = || ApiError::NotFound(format!("job {id} has no artifact {name}"));
+    let path = st.data_dir.join("artifacts").join(&id).join(&name);
+    let size = match tokio::fs::metadata(&path).await {
+        Ok(m) if m.is_file() => m.len(),
+        _ => return Err(missing()),
+    };
+    let ctype = crate::artifacts::content_type(&name);
+    let mime: mime::Mime = ctype
+        .parse()
+        .map_err(|e| ApiError::Internal(format!("content type {ctype}: {e}")))?;
+    let Ok(resp) = ServeFile::new_with_mime(&path, &mime).oneshot(req).await;
+    match resp.status() {
+        StatusCode::RANGE_NOT_SATISFIABLE => return Err(ApiError::RangeNotSatisfiable { size }),
+        StatusCode::NOT_FOUND => return Err(missing()),
+        s if s.is_server_error() => {
+            return Err(ApiError::Internal(format!(
+                "serving artifact {name} of job {id}: {s}"
+            )))
+        }
+        _ => {}
+    }
+    let mut resp = resp.map(axum::body::Body::new).into_response();
+    if let Ok(v) = HeaderValue::from_str(&format!("attachment; filename=\"{name}\"")) {
+        resp.headers_mut().insert(header::CONTENT_DISPOSITION, v);
+    }
+    Ok(resp)
+}
