@@ -50,7 +50,7 @@ fn one(size: &str, formats: &str) {
         r.network.nodes,
         r.network.springs,
         r.timings.scenes[0],
-        r.timings.artifacts,
+        r.timings.artifacts.unwrap_or(0.0),
         r.timings.total,
         bytes as f64 / 1e6,
         plan.estimate.artifact_bytes / 1e6,

@@ -402,7 +402,17 @@ fn run(args: RunArgs) -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let plan = match job::admit_with(&text, &args.limits.limits(), args.artifacts.as_ref()) {
+    // without --out nothing is written, and nothing is budgeted
+    let none = msm::artifacts::Artifacts::List(Vec::new());
+    let artifacts = match (&args.out, &args.artifacts) {
+        (Some(_), a) => a.as_ref(),
+        (None, None) => Some(&none),
+        (None, Some(_)) => {
+            eprintln!("error: --artifacts needs --out DIR, where the files go");
+            return ExitCode::from(2);
+        }
+    };
+    let plan = match job::admit_with(&text, &args.limits.limits(), artifacts) {
         Ok(p) => p,
         Err(e) => return fail(&e),
     };

@@ -137,6 +137,16 @@ fn a_job_writes_what_it_asks_for_and_nothing_else() {
     let (_, e) = msm_run(&job, &dir, &[]);
     assert_eq!(e["error"]["field"], "artifacts[1]", "{e}");
     assert_eq!(e["error"]["constraint"], "schema", "{e}");
+    // --artifacts without --out has nowhere to write
+    let job = dir.with_extension("job.json");
+    let res = Command::new(env!("CARGO_BIN_EXE_msm"))
+        .args(["run", "-q"])
+        .arg(&job)
+        .args(["--artifacts", "all"])
+        .output()
+        .unwrap();
+    assert_eq!(res.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&res.stderr).contains("--out"));
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -282,10 +292,14 @@ async fn downloads_stream_with_length_ranges_and_gzip() {
     assert!(joined == whole, "the two ranges make the file");
     let tail = range("bytes=-10".into()).await;
     assert!(tail.bytes().await.unwrap() == whole[size - 10..]);
+    // a range in another unit is ignored: the whole file
+    let r = range("pages=1-2".into()).await;
+    assert_eq!(r.status(), 200);
+    assert!(r.bytes().await.unwrap() == whole);
     for bad in [
         format!("bytes={size}-"),
         "bytes=0-1,5-6".into(),
-        "pages=1-2".into(),
+        "bytes=abc".into(),
     ] {
         let r = range(bad.clone()).await;
         assert_eq!(r.status(), 416, "{bad}");

@@ -84,14 +84,6 @@ impl Format {
         }
     }
 
-    /// Is the file already compressed (so a download is not gzipped again)?
-    pub fn compressed(self) -> bool {
-        matches!(
-            self,
-            Format::Vtu | Format::Vtp | Format::Npz | Format::LammpsGz
-        )
-    }
-
     /// At most how many bytes the file takes for a network of `n` nodes and
     /// `m` springs in `d` dimensions (summaries: see the scene's estimate).
     /// Compressed formats count at their uncompressed size (deflate never

@@ -4,7 +4,6 @@
 //! does not grow with the network.
 
 use std::io::Write;
-use std::path::Path;
 
 use serde_json::json;
 
@@ -44,7 +43,7 @@ struct JsonDoc<A, B, C, D, E> {
     units: serde_json::Value,
 }
 
-pub fn write(path: &Path, net: &Network, f: &Fields) -> std::io::Result<()> {
+pub fn write(mut w: impl Write, net: &Network, f: &Fields) -> std::io::Result<()> {
     let d = net.dim;
     let sp = &net.springs;
     let doc = JsonDoc {
@@ -68,7 +67,6 @@ pub fn write(path: &Path, net: &Network, f: &Fields) -> std::io::Result<()> {
         },
         units: json!({"length": "a0", "spring_constant": "k0", "force": "k0 a0"}),
     };
-    let mut w = super::create(path).map_err(|e| std::io::Error::other(e.message()))?;
     serde_json::to_writer(&mut w, &doc)?;
     w.flush()
 }

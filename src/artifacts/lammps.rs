@@ -5,14 +5,11 @@
 //! get z = 0 and a thin z box (use `dimension 2`). Optionally gzip-compressed
 //! as it is written (`.lammps.gz`; `read_data` reads it as it is).
 
-use std::collections::HashMap;
 use std::io::Write;
-use std::path::Path;
 
 use crate::network::Network;
 
-pub fn write(path: &Path, net: &Network, gzip: bool) -> std::io::Result<()> {
-    let file = super::create(path).map_err(|e| std::io::Error::other(e.message()))?;
+pub fn write(file: impl Write, net: &Network, gzip: bool) -> std::io::Result<()> {
     if gzip {
         let z = flate2::write::GzEncoder::new(file, flate2::Compression::fast());
         let mut w = std::io::BufWriter::with_capacity(1 << 16, z);
@@ -28,43 +25,43 @@ pub fn write(path: &Path, net: &Network, gzip: bool) -> std::io::Result<()> {
     }
 }
 
+/// Group `count` items by their (a, b) values, equal to 12 significant
+/// digits: the type of each item (1-based) and one item per type. Sorted, so
+/// that the memory is two u32 per item whatever the number of types (a random
+/// network has a bond type per spring).
+fn types(count: usize, value: impl Fn(usize) -> (f64, f64)) -> (Vec<u32>, Vec<usize>) {
+    let mut order: Vec<u32> = (0..count as u32).collect();
+    order.sort_by(|&x, &y| {
+        let (a, b) = (value(x as usize), value(y as usize));
+        a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1))
+    });
+    let same = |x: f64, y: f64| (x - y).abs() <= 1e-12 * x.abs().max(y.abs());
+    let mut type_of = vec![0u32; count];
+    let mut first: Vec<usize> = Vec::new();
+    for &i in &order {
+        let v = value(i as usize);
+        let new = match first.last() {
+            Some(&f) => {
+                let r = value(f);
+                !(same(v.0, r.0) && same(v.1, r.1))
+            }
+            None => true,
+        };
+        if new {
+            first.push(i as usize);
+        }
+        type_of[i as usize] = first.len() as u32;
+    }
+    (type_of, first)
+}
+
 fn write_to(w: &mut dyn Write, net: &Network) -> std::io::Result<()> {
     let n = net.nodes();
     let m = net.springs.len();
-    // bond types by (k, r0), rounded to 12 significant digits
-    let key = |s: usize| {
-        (
-            format!("{:.12e}", net.springs.k[s]),
-            format!("{:.12e}", net.springs.rest[s]),
-        )
-    };
-    let mut types: HashMap<(String, String), usize> = HashMap::new();
-    let mut order: Vec<usize> = Vec::new();
-    let mut type_of = Vec::with_capacity(m);
-    for s in 0..m {
-        let next = types.len() + 1;
-        let t = *types.entry(key(s)).or_insert_with(|| {
-            order.push(s);
-            next
-        });
-        type_of.push(t);
-    }
-    // one atom type per distinct mass
-    let mut masses: Vec<f64> = Vec::new();
-    let mut atom_type = Vec::with_capacity(n);
-    for v in 0..n {
-        let t = match masses
-            .iter()
-            .position(|&x| (x - net.mass[v]).abs() <= 1e-12 * x.abs())
-        {
-            Some(t) => t,
-            None => {
-                masses.push(net.mass[v]);
-                masses.len() - 1
-            }
-        };
-        atom_type.push(t + 1);
-    }
+    let sp = &net.springs;
+    let (type_of, order) = types(m, |s| (sp.k[s], sp.rest[s]));
+    let (atom_type, mass_of) = types(n, |v| (net.mass[v], 0.0));
+    let masses: Vec<f64> = mass_of.iter().map(|&v| net.mass[v]).collect();
     let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
     for p in &net.pos {
         for c in 0..3 {
@@ -81,7 +78,7 @@ fn write_to(w: &mut dyn Write, net: &Network) -> std::io::Result<()> {
         w,
         "{} atom types\n{} bond types\n",
         masses.len(),
-        types.len()
+        order.len()
     )?;
     let names = ["x", "y", "z"];
     for c in 0..3 {

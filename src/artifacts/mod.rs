@@ -16,12 +16,14 @@ pub mod summary;
 pub mod vtk;
 pub mod vtk_xml;
 
+use std::io::{BufWriter, Seek, Write};
 use std::path::Path;
 
 use serde::Serialize;
 
 pub use format::{Artifacts, Format};
 
+use crate::control::Control;
 use crate::error::{Error, Result};
 use crate::network::Network;
 
@@ -55,24 +57,64 @@ pub struct Artifact {
 
 /// A write error names the file, not its directory: the message reaches service
 /// clients, who must not learn the server's paths (the CLI user knows `--out`).
-fn io(path: &Path, e: std::io::Error) -> Error {
-    let name = path.file_name().unwrap_or_default().to_string_lossy();
-    let name = name.trim_start_matches('.').trim_end_matches(".partial");
+fn io(name: &str, e: std::io::Error) -> Error {
     Error::failed("artifacts", format!("cannot write {name}: {e}"))
 }
 
-pub fn create(path: &Path) -> Result<std::io::BufWriter<std::fs::File>> {
+/// An artifact file being written: checks the job's cancel flag every
+/// [`Out::CHECK_BYTES`], so that a cancel or a timeout stops a long write.
+pub struct Out<'a> {
+    file: std::fs::File,
+    ctl: &'a Control<'a>,
+    unchecked: usize,
+}
+
+impl Out<'_> {
+    const CHECK_BYTES: usize = 8 << 20;
+}
+
+impl Write for Out<'_> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.unchecked += buf.len();
+        if self.unchecked >= Self::CHECK_BYTES {
+            self.unchecked = 0;
+            if self.ctl.is_canceled() {
+                return Err(std::io::Error::other("stopped"));
+            }
+        }
+        self.file.write(buf)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.file.flush()
+    }
+}
+
+impl Seek for Out<'_> {
+    fn seek(&mut self, pos: std::io::SeekFrom) -> std::io::Result<u64> {
+        self.file.seek(pos)
+    }
+}
+
+/// Create an artifact file (and its directory), buffered.
+pub fn create<'a>(path: &Path, ctl: &'a Control<'a>) -> std::io::Result<BufWriter<Out<'a>>> {
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir).map_err(|e| {
-            Error::failed(
-                "artifacts",
+            std::io::Error::new(
+                e.kind(),
                 format!("cannot create the artifact directory: {e}"),
             )
         })?;
     }
-    std::fs::File::create(path)
-        .map(|f| std::io::BufWriter::with_capacity(1 << 16, f))
-        .map_err(|e| io(path, e))
+    let file = std::fs::File::create(path)?;
+    Ok(BufWriter::with_capacity(
+        1 << 16,
+        Out {
+            file,
+            ctl,
+            unchecked: 0,
+        },
+    ))
 }
 
 /// The deformed length of spring `s` under displacements `u`.
@@ -105,24 +147,32 @@ pub fn content_type(name: &str) -> &'static str {
 /// Write the artifacts of scene `index` in `formats` into `dir`; returns what
 /// was written. Each file is written under a hidden temporary name
 /// (`.<name>.partial`) and renamed when complete, so a reader never sees half
-/// a file.
+/// a file; a failed or stopped write removes its temporary file.
 pub fn write_scene(
     dir: &Path,
     index: usize,
     net: &Network,
     f: &Fields,
     formats: &[Format],
+    ctl: &Control,
 ) -> Result<Vec<Artifact>> {
     let mut written = Vec::new();
     let mut put = |name: String,
                    format: Format,
                    write: &dyn Fn(&Path) -> std::io::Result<()>|
      -> Result<()> {
+        ctl.check()?;
+        ctl.stage(&format!("artifacts:{name}"), 0.0);
         let tmp = dir.join(format!(".{name}.partial"));
-        write(&tmp).map_err(|e| io(&tmp, e))?;
+        if let Err(e) = write(&tmp) {
+            let _ = std::fs::remove_file(&tmp);
+            ctl.check()?;
+            return Err(io(&name, e));
+        }
         let path = dir.join(&name);
-        std::fs::rename(&tmp, &path).map_err(|e| io(&path, e))?;
-        let bytes = std::fs::metadata(&path).map_err(|e| io(&path, e))?.len();
+        std::fs::rename(&tmp, &path).map_err(|e| io(&name, e))?;
+        let bytes = std::fs::metadata(&path).map_err(|e| io(&name, e))?.len();
+        ctl.stage(&format!("artifacts:{name}"), 1.0);
         written.push(Artifact {
             scene: index,
             content_type: content_type(&name).to_string(),
@@ -135,42 +185,53 @@ pub fn write_scene(
     let (u, fixed, removed) = (&f.displacement, &f.fixed, &f.removed);
     for &format in formats {
         let name = format.file_name(index);
+        let file = |p: &Path| create(p, ctl);
         match format {
             Format::Summary => {
                 for (name, contents) in summary::files(index, f) {
-                    put(name, format, &|p| summary::write(p, &contents))?;
+                    put(name, format, &|p| summary::write(file(p)?, &contents))?;
                 }
             }
             Format::Vtu => put(name, format, &|p| {
-                vtk_xml::write(p, vtk_xml::Kind::UnstructuredGrid, net, u, fixed, removed)
+                let kind = vtk_xml::Kind::UnstructuredGrid;
+                vtk_xml::write(file(p)?, kind, net, u, fixed, removed)
             })?,
             Format::Vtp => put(name, format, &|p| {
-                vtk_xml::write(p, vtk_xml::Kind::PolyData, net, u, fixed, removed)
+                let kind = vtk_xml::Kind::PolyData;
+                vtk_xml::write(file(p)?, kind, net, u, fixed, removed)
             })?,
-            Format::Vtk => put(name, format, &|p| vtk::write(p, net, u, removed))?,
-            Format::Npz => put(name, format, &|p| npz::write(p, net, u, fixed, removed))?,
-            Format::Json => put(name, format, &|p| json::write(p, net, f))?,
-            Format::Lammps => put(name, format, &|p| lammps::write(p, net, false))?,
-            Format::LammpsGz => put(name, format, &|p| lammps::write(p, net, true))?,
+            Format::Vtk => put(name, format, &|p| vtk::write(file(p)?, net, u, removed))?,
+            Format::Npz => put(name, format, &|p| {
+                npz::write(file(p)?, net, u, fixed, removed)
+            })?,
+            Format::Json => put(name, format, &|p| json::write(file(p)?, net, f))?,
+            Format::Lammps => put(name, format, &|p| lammps::write(file(p)?, net, false))?,
+            Format::LammpsGz => put(name, format, &|p| lammps::write(file(p)?, net, true))?,
         }
     }
     Ok(written)
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
-    use crate::control::Control;
     use crate::job::{admit, Limits};
 
-    fn network(job: &str) -> Network {
+    /// The (uncalibrated) network of a job text.
+    pub fn network(job: &str) -> Network {
         let plan = admit(job, &Limits::default()).unwrap();
         crate::job::run::build_network(&plan, &Control::silent()).unwrap()
     }
 
-    /// Admission's bound of each format holds for the widest numbers `{:e}`
-    /// prints, for a lattice, a random network (a bond type per spring in
-    /// LAMMPS) and a 2D lattice.
+    /// The widest number `{:e}` prints (negative, 17 digits, a 3-digit
+    /// exponent), a little different for each `i`.
+    fn wide(i: usize) -> f64 {
+        -1.234_567_890_123_456_7e-100 * (1.0 + i as f64 * 1e-9)
+    }
+
+    /// Admission's bound of each format holds when every number prints at
+    /// its widest, for a lattice, a random network and a 2D lattice, with a
+    /// bond type per spring in LAMMPS.
     #[test]
     fn every_file_is_within_the_bound_admission_counts() {
         let material = r#""material": {"spring_constant": 1}, "scenes": []"#;
@@ -187,17 +248,29 @@ mod tests {
         ];
         let dir = std::env::temp_dir().join(format!("msm-bounds-{}", std::process::id()));
         for job in &jobs {
-            let net = network(job);
+            let mut net = network(job);
             let (n, m, d) = (net.nodes(), net.springs.len(), net.dim);
+            for (v, p) in net.pos.iter_mut().enumerate() {
+                for (c, x) in p.iter_mut().enumerate().take(d) {
+                    *x = wide(3 * v + c);
+                }
+            }
+            for s in 0..m {
+                net.springs.k[s] = wide(s);
+                net.springs.rest[s] = -wide(m + s);
+            }
+            net.mass
+                .iter_mut()
+                .enumerate()
+                .for_each(|(v, x)| *x = -wide(v));
             let fields = Fields {
-                displacement: (0..n * d)
-                    .map(|i| -1.234_567_890_123_456_7e-100 * (1.0 + i as f64 * 1e-9))
-                    .collect(),
+                displacement: (0..n * d).map(|i| wide(7 * i)).collect(),
                 fixed: (0..n * d).map(|i| i % 3 == 0).collect(),
                 removed: (0..m).map(|s| s % 7 == 0).collect(),
                 ..Fields::default()
             };
-            let written = write_scene(&dir, 0, &net, &fields, &Format::ALL).unwrap();
+            let written =
+                write_scene(&dir, 0, &net, &fields, &Format::ALL, &Control::silent()).unwrap();
             assert_eq!(written.len(), Format::ALL.len() - 1, "{written:?}");
             for a in written {
                 let bound = a.format.max_bytes(n as f64, m as f64, d as f64);
@@ -210,6 +283,31 @@ mod tests {
                 assert_eq!(a.content_type, a.format.content_type());
             }
         }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_canceled_write_stops_and_leaves_no_file() {
+        let net = network(
+            r#"{"network": {"kind": "cubic", "spacing": 0.25}, "shape": {"kind": "box", "size": [8, 4, 4]},
+                "material": {"spring_constant": 1}, "scenes": []}"#,
+        );
+        let fields = Fields {
+            displacement: vec![0.0; 3 * net.nodes()],
+            ..Fields::default()
+        };
+        let cancel = std::sync::atomic::AtomicBool::new(true);
+        let ctl = Control::new(&|_| {}, &cancel);
+        let dir = std::env::temp_dir().join(format!("msm-cancel-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let e = write_scene(&dir, 0, &net, &fields, &[Format::Vtk], &ctl).unwrap_err();
+        assert!(matches!(e, Error::Canceled), "{e}");
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0);
+        // a write under way stops at its next check
+        let mut w = create(&dir.join("big"), &ctl).unwrap();
+        let chunk = vec![0u8; 1 << 20];
+        let stopped = (0..16).try_for_each(|_| w.write_all(&chunk));
+        assert!(stopped.is_err());
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

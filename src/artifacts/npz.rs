@@ -5,8 +5,7 @@
 //! (broken or detached springs). Each array is streamed into its zip entry:
 //! nothing the size of the network is held besides the network.
 
-use std::io::Write;
-use std::path::Path;
+use std::io::{Seek, Write};
 
 use zip::write::SimpleFileOptions;
 use zip::{CompressionMethod, ZipWriter};
@@ -32,13 +31,12 @@ fn npy_header(descr: &str, shape: &[usize]) -> Vec<u8> {
 }
 
 pub fn write(
-    path: &Path,
+    w: impl Write + Seek,
     net: &Network,
     u: &[f64],
     fixed: &[bool],
     removed: &[bool],
 ) -> std::io::Result<()> {
-    let w = super::create(path).map_err(|e| std::io::Error::other(e.message()))?;
     let mut zip = ZipWriter::new(w);
     let (n, m, d) = (net.nodes(), net.springs.len(), net.dim);
     let sp = &net.springs;
@@ -51,8 +49,9 @@ pub fn write(
         let options = SimpleFileOptions::default()
             .compression_method(CompressionMethod::Deflated)
             .compression_level(Some(1))
-            // zip64 when an entry might pass 4 GiB
-            .large_file(bytes >= (1 << 32) - 4096);
+            // zip64 for an entry over 2 GiB: deflate's stored blocks can
+            // grow incompressible data a little
+            .large_file(bytes >= 1 << 31);
         zip.start_file(format!("{name}.npy"), options)
             .map_err(std::io::Error::other)?;
         zip.write_all(&npy_header(descr, shape))?;

@@ -5,7 +5,6 @@
 
 use std::borrow::Cow;
 use std::io::Write;
-use std::path::Path;
 
 use super::Fields;
 
@@ -31,8 +30,7 @@ pub fn files(index: usize, f: &Fields) -> Vec<(String, Cow<'_, str>)> {
     out
 }
 
-pub fn write(path: &Path, contents: &str) -> std::io::Result<()> {
-    let mut w = super::create(path).map_err(|e| std::io::Error::other(e.message()))?;
+pub fn write(mut w: impl Write, contents: &str) -> std::io::Result<()> {
     w.write_all(contents.as_bytes())?;
     w.flush()
 }

@@ -4,18 +4,16 @@
 //! ParaView and OVITO.
 
 use std::io::Write;
-use std::path::Path;
 
 use super::spring_length;
 use crate::network::Network;
 
-pub fn write(path: &Path, net: &Network, u: &[f64], removed: &[bool]) -> std::io::Result<()> {
+pub fn write(mut w: impl Write, net: &Network, u: &[f64], removed: &[bool]) -> std::io::Result<()> {
     let d = net.dim;
     let n = net.nodes();
     let is_kept = |s: &usize| !removed.get(*s).copied().unwrap_or(false);
     let m = (0..net.springs.len()).filter(is_kept).count();
     let kept = || (0..net.springs.len()).filter(is_kept);
-    let mut w = super::create(path).map_err(|e| std::io::Error::other(e.message()))?;
     writeln!(w, "# vtk DataFile Version 3.0")?;
     writeln!(w, "msm network, deformed (units a0, k0)")?;
     writeln!(w, "ASCII\nDATASET POLYDATA")?;

@@ -16,7 +16,6 @@
 //! whitespace between elements.
 
 use std::io::{Seek, SeekFrom, Write};
-use std::path::Path;
 
 use flate2::write::ZlibEncoder;
 use flate2::Compression;
@@ -62,7 +61,7 @@ struct Array {
 }
 
 pub fn write(
-    path: &Path,
+    mut w: impl Write + Seek,
     kind: Kind,
     net: &Network,
     u: &[f64],
@@ -160,7 +159,6 @@ pub fn write(
     // offsets are known, the XML is written there, padded to fill the room.
     let room = header(&vec![u64::MAX; arrays.len()], 0).len();
 
-    let mut w = super::create(path).map_err(|e| std::io::Error::other(e.message()))?;
     w.write_all(&vec![b' '; room])?;
     let mut offsets = Vec::with_capacity(arrays.len());
     for a in &arrays {
@@ -197,7 +195,10 @@ fn fill<W: Write + Seek>(
                     match data {
                         Data::Displacement => sink.put(&x.to_le_bytes())?,
                         Data::Points => sink.put(&(net.pos[v][c] + x).to_le_bytes())?,
-                        _ => sink.put(&[u8::from(c < d && fixed[d * v + c])])?,
+                        _ => {
+                            let prescribed = c < d && fixed.get(d * v + c) == Some(&true);
+                            sink.put(&[u8::from(prescribed)])?
+                        }
                     }
                 }
             }
@@ -336,5 +337,138 @@ impl<'a, W: Write + Seek> Blocks<'a, W> {
         self.w.write_all(&header)?;
         self.w.seek(SeekFrom::Start(end))?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::io::Read;
+
+    use super::*;
+    use crate::artifacts::tests::network;
+
+    /// The arrays of a file this module wrote, decoded as a VTK reader does:
+    /// each DataArray's offset into the appended section, its UInt64 block
+    /// header, the zlib blocks. (name, raw bytes) in the order of the XML.
+    fn decode(bytes: &[u8]) -> Vec<(String, Vec<u8>)> {
+        let text = String::from_utf8_lossy(bytes);
+        let start = text.find("encoding=\"raw\">").unwrap();
+        let data = start + bytes[start..].iter().position(|&b| b == b'_').unwrap() + 1;
+        let word = |at: usize| u64::from_le_bytes(bytes[at..at + 8].try_into().unwrap()) as usize;
+        let mut out = Vec::new();
+        for tag in text[..start].split("<DataArray ").skip(1) {
+            let attr = |key: &str| {
+                let from = tag.find(&format!("{key}=\"")).unwrap() + key.len() + 2;
+                tag[from..from + tag[from..].find('"').unwrap()].to_string()
+            };
+            let at = data + attr("offset").parse::<usize>().unwrap();
+            let (blocks, block, last) = (word(at), word(at + 8), word(at + 16));
+            let mut pos = at + 24 + 8 * blocks;
+            let mut raw = Vec::new();
+            for b in 0..blocks {
+                let size = word(at + 24 + 8 * b);
+                let mut z = flate2::read::ZlibDecoder::new(&bytes[pos..pos + size]);
+                let before = raw.len();
+                z.read_to_end(&mut raw).unwrap();
+                let want = if b + 1 == blocks && last > 0 {
+                    last
+                } else {
+                    block
+                };
+                assert_eq!(raw.len() - before, want, "block {b} of {}", attr("Name"));
+                pos += size;
+            }
+            out.push((attr("Name"), raw));
+        }
+        out
+    }
+
+    fn f64s(b: &[u8]) -> Vec<f64> {
+        b.chunks(8)
+            .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+            .collect()
+    }
+
+    fn i32s(b: &[u8]) -> Vec<i32> {
+        b.chunks(4)
+            .map(|c| i32::from_le_bytes(c.try_into().unwrap()))
+            .collect()
+    }
+
+    #[test]
+    fn the_arrays_decode_to_the_network_and_its_displacements() {
+        // big enough for several blocks per array
+        let net = network(
+            r#"{"network": {"kind": "cubic", "spacing": 0.5}, "shape": {"kind": "box", "size": [20, 10, 10]},
+                "material": {"spring_constant": 1}, "scenes": []}"#,
+        );
+        let (n, m) = (net.nodes(), net.springs.len());
+        let u: Vec<f64> = (0..3 * n).map(|i| 1e-3 * (i as f64).sin()).collect();
+        let fixed: Vec<bool> = (0..3 * n).map(|i| i % 5 == 0).collect();
+        let removed: Vec<bool> = (0..m).map(|s| s % 3 == 0).collect();
+        let kept: Vec<usize> = (0..m).filter(|&s| !removed[s]).collect();
+        for kind in [Kind::UnstructuredGrid, Kind::PolyData] {
+            let mut file = std::io::Cursor::new(Vec::new());
+            write(&mut file, kind, &net, &u, &fixed, &removed).unwrap();
+            let arrays = decode(file.get_ref());
+            let get = |name: &str| &arrays.iter().find(|(a, _)| a == name).unwrap().1;
+            let points = f64s(get("Points"));
+            assert!(8 * kept.len() > 2 * BLOCK, "several blocks");
+            for v in 0..n {
+                for c in 0..3 {
+                    assert_eq!(points[3 * v + c], net.pos[v][c] + u[3 * v + c]);
+                }
+            }
+            assert_eq!(f64s(get("displacement")), u);
+            let constrained: Vec<bool> = get("constrained").iter().map(|&b| b == 1).collect();
+            assert_eq!(constrained, fixed);
+            let conn = i32s(get("connectivity"));
+            let index: Vec<u32> = get("spring")
+                .chunks(4)
+                .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
+                .collect();
+            assert_eq!(index.len(), kept.len());
+            for (c, &s) in kept.iter().enumerate() {
+                assert_eq!(index[c] as usize, s);
+                assert_eq!(conn[2 * c] as u32, net.springs.i[s]);
+                assert_eq!(conn[2 * c + 1] as u32, net.springs.j[s]);
+            }
+            assert_eq!(i32s(get("offsets")).last(), Some(&(2 * kept.len() as i32)));
+            let strain = f64s(get("strain"));
+            let s = kept[7];
+            let len = crate::artifacts::spring_length(&net, &u, s);
+            assert_eq!(strain[7], len / net.springs.rest[s] - 1.0);
+            assert_eq!(
+                arrays.iter().any(|(a, _)| a == "types"),
+                kind == Kind::UnstructuredGrid
+            );
+        }
+    }
+
+    #[test]
+    fn a_network_with_every_spring_removed_still_decodes() {
+        let net = network(
+            r#"{"network": {"kind": "cubic", "spacing": 1}, "shape": {"kind": "box", "size": [3, 3, 3]},
+                "material": {"spring_constant": 1}, "scenes": []}"#,
+        );
+        let u = vec![0.0; 3 * net.nodes()];
+        let removed = vec![true; net.springs.len()];
+        let mut file = std::io::Cursor::new(Vec::new());
+        write(&mut file, Kind::UnstructuredGrid, &net, &u, &[], &removed).unwrap();
+        let text = String::from_utf8_lossy(file.get_ref()).into_owned();
+        assert!(text.contains("NumberOfCells=\"0\""), "{text}");
+        let arrays = decode(file.get_ref());
+        assert_eq!(arrays.len(), 9);
+        assert!(arrays
+            .iter()
+            .filter(
+                |(a, _)| ["connectivity", "offsets", "types", "spring", "strain"]
+                    .contains(&a.as_str())
+            )
+            .all(|(_, raw)| raw.is_empty()));
+        assert_eq!(
+            arrays.iter().find(|(a, _)| a == "Points").unwrap().1.len(),
+            24 * net.nodes()
+        );
     }
 }

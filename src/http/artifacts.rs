@@ -12,7 +12,7 @@ use tower_http::services::ServeFile;
 
 use crate::http::error::ApiError;
 use crate::http::jobs::blocking;
-use crate::http::model::ErrorResponse;
+use crate::http::model::{Binary, ErrorResponse};
 use crate::http::AppState;
 
 /// A file a scene wrote, in a format the job asked for (`artifacts`), with
@@ -21,7 +21,7 @@ use crate::http::AppState;
 #[utoipa::path(get, path = "/jobs/{id}/artifacts/{name}", operation_id = "get_artifact", tag = "jobs",
     params(crate::http::openapi::JobId,
         ("name" = String, Path, description = "The artifact's file name, from the result's `artifacts`"),
-        ("Range" = Option<String>, Header, description = "One byte range: `bytes=START-END`, `bytes=START-` (resume a download) or `bytes=-LAST`")),
+        ("Range" = Option<String>, Header, description = "One byte range: `bytes=START-END`, `bytes=START-` (resume a download) or `bytes=-LAST`; a range in another unit is ignored")),
     responses(
         (status = 200, description = "The whole file (gzip-compressed on the way when the client sends \
             `Accept-Encoding: gzip` and the format is text; then without Content-Length)",
@@ -29,12 +29,16 @@ use crate::http::AppState;
                 ("Accept-Ranges" = String, description = "`bytes`")),
             content(
                 (String = "application/json"), (String = "text/csv"), (String = "image/svg+xml"),
-                (String = "text/plain"), (Vec<u8> = "application/zip"), (Vec<u8> = "application/gzip"),
-                (Vec<u8> = "application/octet-stream"))),
-        (status = 206, description = "The range asked for",
+                (String = "text/plain"), (Binary = "application/zip"), (Binary = "application/gzip"),
+                (Binary = "application/octet-stream"))),
+        (status = 206, description = "The range asked for, with the file's content type",
             headers(("Content-Range" = String, description = "`bytes START-END/SIZE`"),
                 ("Content-Length" = u64, description = "The range's size in bytes")),
-            content((Vec<u8> = "application/octet-stream"))),
+            content(
+                (Binary = "application/json"), (Binary = "text/csv"), (Binary = "image/svg+xml"),
+                (Binary = "text/plain"), (Binary = "application/zip"), (Binary = "application/gzip"),
+                (Binary = "application/octet-stream"))),
+        (status = 304, description = "Not modified since `If-Modified-Since`"),
         (status = 401, response = crate::http::openapi::Unauthorized),
         (status = 404, description = "No such job or artifact (`not_found`)", body = ErrorResponse),
         (status = 408, response = crate::http::openapi::Timeout),
@@ -46,7 +50,7 @@ use crate::http::AppState;
 pub async fn artifact(
     State(st): State<AppState>,
     Path((id, name)): Path<(String, String)>,
-    req: Request,
+    mut req: Request,
 ) -> Result<Response, ApiError> {
     let safe = |s: &str| {
         !s.is_empty()
@@ -75,6 +79,14 @@ pub async fn artifact(
     let mime: mime::Mime = ctype
         .parse()
         .map_err(|e| ApiError::Internal(format!("content type {ctype}: {e}")))?;
+    // a Range in a unit other than bytes is ignored (RFC 9110, 14.2)
+    let bytes_range = req
+        .headers()
+        .get(header::RANGE)
+        .map(|v| v.as_bytes().trim_ascii_start().starts_with(b"bytes="));
+    if bytes_range == Some(false) {
+        req.headers_mut().remove(header::RANGE);
+    }
     let Ok(resp) = ServeFile::new_with_mime(&path, &mime).oneshot(req).await;
     match resp.status() {
         StatusCode::RANGE_NOT_SATISFIABLE => return Err(ApiError::RangeNotSatisfiable { size }),

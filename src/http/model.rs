@@ -236,3 +236,19 @@ fn event_kind() -> utoipa::openapi::schema::Object {
         "the event's kind",
     )
 }
+
+/// A binary body (an artifact file): a string of bytes, as OpenAPI 3.1 states
+/// it (`contentMediaType`), not an array of numbers.
+pub struct Binary;
+
+impl utoipa::PartialSchema for Binary {
+    fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+        utoipa::openapi::schema::ObjectBuilder::new()
+            .schema_type(utoipa::openapi::schema::Type::String)
+            .content_media_type("application/octet-stream")
+            .description(Some("the file's bytes"))
+            .into()
+    }
+}
+
+impl utoipa::ToSchema for Binary {}

@@ -109,6 +109,7 @@ impl Limits {
     /// number (an overflow) is refused like one over the limit.
     pub fn check(&self, e: &Estimate) -> Result<()> {
         let hint = "use a coarser network or a smaller object";
+        let files = "ask for fewer artifact formats, or compact ones (vtu, npz, lammps.gz)";
         let over = |v: f64, limit: u64| !(v.is_finite() && v <= limit as f64);
         let figures = [
             (
@@ -136,9 +137,10 @@ impl Limits {
                 "the job's artifact files would take bytes:",
             ),
         ];
-        for (field, v, limit, what) in figures {
+        for (k, (field, v, limit, what)) in figures.into_iter().enumerate() {
             if over(v, limit) {
                 let est = if v.is_nan() { f64::INFINITY } else { v };
+                let hint = if k == 3 { files } else { hint };
                 return Err(too_big(field, est, limit, what, hint));
             }
         }

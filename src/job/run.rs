@@ -58,8 +58,9 @@ pub struct Timings {
     pub calibrate: f64,
     /// One entry per scene, in order (without writing its artifacts).
     pub scenes: Vec<f64>,
-    /// Writing the artifact files, all scenes.
-    pub artifacts: f64,
+    /// Writing the artifact files, all scenes (absent when none was written).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub artifacts: Option<f64>,
     /// Whole job.
     pub total: f64,
 }
@@ -164,8 +165,10 @@ pub fn run(
         if let (Some(dir), Some(f)) = (artifacts, fields.take()) {
             let t = Instant::now();
             let formats = &plan.artifacts[i].formats;
-            written.extend(crate::artifacts::write_scene(dir, i, &net, &f, formats)?);
-            timings.artifacts += t.elapsed().as_secs_f64();
+            written.extend(crate::artifacts::write_scene(
+                dir, i, &net, &f, formats, ctl,
+            )?);
+            *timings.artifacts.get_or_insert(0.0) += t.elapsed().as_secs_f64();
         }
         ctl.stage(&stage, 1.0);
         on_scene(i, &result);

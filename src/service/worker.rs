@@ -206,6 +206,19 @@ pub fn run(j: &Job) -> Result<RunEnd> {
     Ok(RunEnd { ran, store_error })
 }
 
+/// Remove the files of a job that did not succeed: no result lists them.
+fn drop_files(j: &Job) {
+    let dir = j.artifacts.join(j.id);
+    if let Err(e) = std::fs::remove_dir_all(&dir) {
+        if e.kind() != std::io::ErrorKind::NotFound {
+            tracing::warn!(
+                job = j.id,
+                "cannot remove the artifacts of an unfinished run: {e}"
+            );
+        }
+    }
+}
+
 /// A finished run, waiting to be recorded.
 pub struct RunEnd {
     ran: Ran,
@@ -266,6 +279,7 @@ pub fn finish(j: &Job, end: Result<RunEnd>) -> Outcome {
             )),
         ),
         (None, Some(Reason::ShuttingDown), Ran::Err(Error::Canceled)) => {
+            drop_files(j);
             let ev = r#"{"status":"queued","reason":"server shutting down; the job runs again at the next start"}"#;
             let out = match j.store.requeue(j.id, ev, true) {
                 Ok(Some(e)) => {
@@ -290,6 +304,9 @@ pub fn finish(j: &Job, end: Result<RunEnd>) -> Outcome {
             )),
         ),
     };
+    if status != Status::Succeeded {
+        drop_files(j);
+    }
     let result_text = result.as_ref().map(|v| v.to_string());
     let error_text = error.as_ref().map(|v| v.to_string());
     let out = record_end(
