@@ -334,3 +334,76 @@ fn drying_cracks_follow_the_cubic_lattice_and_not_a_random_network() {
     let vtk = std::fs::read_to_string(dir.join("scene-0.vtk")).unwrap();
     assert!(vtk.contains("LINES"));
 }
+
+#[test]
+fn homogenized_calibration_gives_the_bulk_material_its_target() {
+    // lattices: the closed form, E = 2.5 k / a (s18), 1.25 kappa / a (s14)
+    for (connectivity, per_k) in [("s18", 2.5), ("s14", 1.25)] {
+        let job = json!({
+            "network": {"kind": "cubic", "connectivity": connectivity, "spacing": 0.5},
+            "shape": {"kind": "box", "size": [4, 1, 1]},
+            "material": {"youngs_modulus": 250, "calibration": "homogenized"},
+            "scenes": []
+        });
+        let m = run(&job, None)["material"].clone();
+        let k = m["spring_constant"].as_f64().unwrap();
+        assert!((k - 250.0 * 0.5 / per_k).abs() < 1e-9 * k, "{m}");
+        let c = &m["calibration"];
+        assert_eq!(c["source"], "closed_form", "{m}");
+        // Eq. 20 counts the springs missing at the surface: a stiffer k
+        assert!(c["eq20_spring_constant"].as_f64().unwrap() > 1.1 * k, "{m}");
+    }
+    // a random network (set A): periodic cells of other seeds; a homogenize
+    // scene on the network's own seed checks the material
+    let job = json!({
+        "network": {"kind": "random", "min_distance": 0.8, "max_distance": 1.5,
+                    "density": 1.29, "seed": 7},
+        "shape": {"kind": "box", "size": [8, 8, 8]},
+        "material": {"youngs_modulus": 100, "calibration": "homogenized"},
+        "scenes": [{"kind": "homogenize"}]
+    });
+    let r = run(&job, None);
+    let c = &r["material"]["calibration"];
+    assert_eq!(c["source"], "periodic_cells", "{c}");
+    let seeds: Vec<u64> = c["cells"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x["seed"].as_u64().unwrap())
+        .collect();
+    assert_eq!(seeds, [8, 9, 10, 11], "{c}");
+    let uncertainty = c["relative_uncertainty"].as_f64().unwrap();
+    assert!(uncertainty > 0.0 && uncertainty < 0.01, "{c}");
+    let e = r["scenes"][0]["youngs_modulus"].as_f64().unwrap();
+    assert!((e / 100.0 - 1.0).abs() < 0.01, "fresh seed: E = {e}");
+    // Eq. 20 on the 8^3 block would make the material 15% stiff
+    let eq20 = c["eq20_spring_constant"].as_f64().unwrap();
+    let k = r["material"]["spring_constant"].as_f64().unwrap();
+    assert!(eq20 > 1.1 * k, "{eq20} against {k}");
+}
+
+#[test]
+fn homogenized_calibration_refuses_what_it_cannot_calibrate() {
+    let refused = |job: Value| -> Value {
+        let path = std::env::temp_dir().join(format!("msm-cal-{}.json", rand_suffix(&job)));
+        std::fs::write(&path, job.to_string()).unwrap();
+        let out = Command::new(env!("CARGO_BIN_EXE_msm"))
+            .args(["run", "-q"])
+            .arg(&path)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2));
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let e = refused(json!({"network": {"kind": "cubic", "spacing": 1},
+        "shape": {"kind": "box", "size": [4, 2, 2]},
+        "material": {"spring_constant": 1, "calibration": "homogenized"}, "scenes": []}));
+    assert_eq!(e["error"]["field"], "material.calibration", "{e}");
+    let e = refused(
+        json!({"network": {"kind": "triangular", "spacing": 1, "angular": "auto"},
+        "shape": {"kind": "rectangle", "size": [6, 4]},
+        "material": {"youngs_modulus": 1, "poisson_ratio": 0.2, "calibration": "homogenized"},
+        "scenes": []}),
+    );
+    assert_eq!(e["error"]["field"], "material.calibration", "{e}");
+}

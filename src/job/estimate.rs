@@ -203,6 +203,14 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
             peak_field = at;
         }
     }
+    // the homogenized calibration's periodic cells, one at a time
+    if let Some(cell) = plan.calibration_cells.first() {
+        let (_, _, memory) = cell_size(cell);
+        if !(memory <= peak_scene) {
+            peak_scene = memory;
+            peak_field = "material.calibration".into();
+        }
+    }
     e.memory_bytes = network_bytes + shared + peak_scene;
     e.memory_field = if peak_scene > network_bytes + shared {
         peak_field

@@ -5,6 +5,7 @@
 //! limits (`limits.rs`), and the pipeline that runs a plan in-process
 //! (`run.rs`). Knows nothing of HTTP.
 
+pub mod calibration;
 pub mod estimate;
 pub mod limits;
 pub mod parse;

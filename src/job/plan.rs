@@ -43,6 +43,9 @@ pub struct Plan {
     pub solver: SolverOptions,
     /// The files each scene writes (empty for the scenes that do not solve).
     pub artifacts: Vec<SceneArtifacts>,
+    /// The periodic cells of a random network's homogenized calibration
+    /// (empty otherwise).
+    pub calibration_cells: Vec<Cell>,
     /// What admission estimated; the figures the limits were checked against.
     pub estimate: Estimate,
 }
@@ -252,7 +255,14 @@ fn resolve(job: Job, artifacts: Option<&Artifacts>) -> Result<Plan> {
             })
         })
         .collect::<Result<Vec<_>>>()?;
+    let calibration_cells = match (&network, job.material.calibration) {
+        (NetworkPlan::Random { params, .. }, Calibration::Homogenized) => {
+            calibration_cells(params, &shape)
+        }
+        _ => Vec::new(),
+    };
     Ok(Plan {
+        calibration_cells,
         artifacts: scene_artifacts(&job, artifacts),
         solver: job.solver,
         shape,
@@ -263,6 +273,29 @@ fn resolve(job: Job, artifacts: Option<&Artifacts>) -> Result<Plan> {
         estimate: Estimate::default(),
         job,
     })
+}
+
+/// Periodic cells the homogenized calibration of a random network measures.
+pub const CALIBRATION_SEEDS: u64 = 4;
+
+/// The cells of a random network's homogenized calibration: boxes of about
+/// 3000 nodes (at least 3 max_distance wide) at the network's density, with
+/// the generator's statistics and seeds other than the network's own, so that
+/// a `homogenize` scene of the job checks the calibration on a fresh seed.
+fn calibration_cells(params: &RandomParams, shape: &Shape) -> Vec<Cell> {
+    let density = params.target(shape) as f64 / shape.measure();
+    let side = (3000.0 / density)
+        .cbrt()
+        .max(3.0 * params.max_distance * 1.01);
+    (1..=CALIBRATION_SEEDS)
+        .map(|k| Cell::Random {
+            side,
+            nodes: (density * side.powi(3)).round(),
+            min_distance: params.min_distance,
+            max_distance: params.max_distance,
+            seed: params.seed.wrapping_add(k),
+        })
+        .collect()
 }
 
 /// The periodic cell of a homogenize scene: the lattice's own cell repeated

@@ -9,7 +9,9 @@ use serde::Serialize;
 use crate::artifacts::Artifact;
 use crate::control::Control;
 use crate::error::{Error, Result};
+use crate::job::calibration::{self, CalibrationReport};
 use crate::job::plan::{NetworkPlan, Plan, ScenePlan};
+use crate::job::spec::Calibration;
 use crate::network::stats::{self, NetworkStats};
 use crate::network::{cubic, random, triangular, Network};
 use crate::scenes::common::SystemCache;
@@ -45,6 +47,9 @@ pub struct MaterialReport {
     pub poisson_ratio: Option<f64>,
     /// Mass density used for node masses.
     pub density: f64,
+    /// How k was chosen (`material.calibration`) and, when homogenized, the
+    /// bulk modulus it measured and its uncertainty.
+    pub calibration: CalibrationReport,
 }
 
 /// Wall-clock seconds per stage (rapier-style stage counters).
@@ -104,6 +109,12 @@ pub fn run(
 
     let t = Instant::now();
     calibrate(&mut net, &plan.target)?;
+    let calibration = match (job.material.calibration, job.material.youngs_modulus) {
+        (Calibration::Homogenized, Some(e)) => {
+            calibration::homogenized(&mut net, e, &plan.calibration_cells, ctl)?
+        }
+        _ => CalibrationReport::eq20(),
+    };
     timings.calibrate = t.elapsed().as_secs_f64();
     ctl.check()?;
 
@@ -184,6 +195,7 @@ pub fn run(
             youngs_modulus: job.material.youngs_modulus,
             poisson_ratio: job.material.poisson_ratio,
             density: plan.density,
+            calibration,
         },
         scenes,
         timings,

@@ -278,6 +278,24 @@ pub struct MaterialSpec {
     #[serde(default)]
     #[schema(exclusive_minimum = 0.0)]
     pub density: Option<f64>,
+    /// How k is chosen for `youngs_modulus`: `eq20` (default, the paper: Eq.
+    /// 20 on the network built, its surface included) or `homogenized` (the
+    /// network's bulk material has E: lattices by their closed form, random
+    /// networks by periodic homogenisation of cells with the same statistics,
+    /// over 4 seeds other than the network's; docs/physics.md 2).
+    #[serde(default)]
+    #[schema(default = "eq20")]
+    pub calibration: Calibration,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Calibration {
+    /// Eq. 20 on the network built (the paper).
+    #[default]
+    Eq20,
+    /// The bulk material's exact E: closed forms, or periodic cells.
+    Homogenized,
 }
 
 #[derive(Debug, Clone, Serialize, PartialEq)]

@@ -148,6 +148,20 @@ fn validate_material(m: &MaterialSpec, dim: usize, has_angular: bool, auto: bool
             ))
         }
     }
+    if m.calibration == Calibration::Homogenized {
+        if m.spring_constant.is_some() {
+            return Err(Error::invalid(
+                "material.calibration",
+                "\"homogenized\" chooses k for a material.youngs_modulus; with material.spring_constant k is given",
+            ));
+        }
+        if has_angular || auto {
+            return Err(Error::invalid(
+                "material.calibration",
+                "\"homogenized\" calibrates central springs (the triangular lattice without angular springs, cubic and random networks); use \"eq20\" with network.angular",
+            ));
+        }
+    }
     let cauchy = Isotropic::cauchy_poisson_ratio(dim);
     match m.poisson_ratio {
         Some(nu) => {

@@ -1,0 +1,127 @@
+//! The homogenized calibration (`material.calibration: "homogenized"`,
+//! docs/physics.md 2): after Eq. 20 has set k, measure the bulk Young's
+//! modulus the network's material has at that k, without its surface (the
+//! lattice's closed form; for a random network the mean over periodic cells
+//! of the same statistics, exact by homogenisation), and rescale k so that
+//! the bulk material has the target E. E is linear in k, so one rescale is
+//! exact.
+
+use serde::Serialize;
+
+use crate::control::Control;
+use crate::error::{Error, Result};
+use crate::network::Network;
+use crate::scenes::homogenize::{self, Cell};
+use crate::theory::closed_form;
+
+/// How k was chosen, as the result reports it.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct CalibrationReport {
+    /// `eq20` or `homogenized`.
+    pub method: &'static str,
+    /// Homogenized: `closed_form` (lattices) or `periodic_cells` (random).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub source: Option<&'static str>,
+    /// Homogenized: the k Eq. 20 would have chosen on this network.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub eq20_spring_constant: Option<f64>,
+    /// Homogenized: the bulk Young's modulus per unit spring constant.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bulk_youngs_modulus_per_k: Option<f64>,
+    /// Periodic cells: the cells' standard deviation over their mean (the
+    /// seed spread), and that over sqrt(cells) (the calibration's own
+    /// relative uncertainty: the standard error of the mean).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub relative_spread: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub relative_uncertainty: Option<f64>,
+    /// Periodic cells: each cell measured.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub cells: Vec<CellReport>,
+}
+
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct CellReport {
+    pub seed: u64,
+    pub side: f64,
+    pub nodes: usize,
+    pub mean_springs_per_node: f64,
+    /// The cell's exact Young's modulus per unit spring constant.
+    pub youngs_modulus_per_k: f64,
+}
+
+impl CalibrationReport {
+    pub fn eq20() -> Self {
+        CalibrationReport {
+            method: "eq20",
+            source: None,
+            eq20_spring_constant: None,
+            bulk_youngs_modulus_per_k: None,
+            relative_spread: None,
+            relative_uncertainty: None,
+            cells: Vec::new(),
+        }
+    }
+}
+
+/// Rescale the network (calibrated by Eq. 20 to `target`) so that its bulk
+/// material has Young's modulus `target`: `cells` for a random network, the
+/// closed form for a lattice.
+pub fn homogenized(
+    net: &mut Network,
+    target: f64,
+    cells: &[Cell],
+    ctl: &Control,
+) -> Result<CalibrationReport> {
+    let k = net.spring_constant;
+    let mut report = CalibrationReport {
+        method: "homogenized",
+        eq20_spring_constant: Some(k),
+        ..CalibrationReport::eq20()
+    };
+    let bulk = if cells.is_empty() {
+        let iso = closed_form::isotropic(net).ok_or_else(|| {
+            Error::invalid(
+                "material.calibration",
+                "this network has no closed form and no calibration cells",
+            )
+        })?;
+        report.source = Some("closed_form");
+        iso.youngs_modulus
+    } else {
+        report.source = Some("periodic_cells");
+        let mut values = Vec::with_capacity(cells.len());
+        for (i, cell) in cells.iter().enumerate() {
+            ctl.stage("calibrate", i as f64 / cells.len() as f64);
+            let h = homogenize::run(cell, net, 1e-10, ctl)?;
+            let seed = match cell {
+                Cell::Random { seed, .. } => *seed,
+                Cell::Cubic { .. } => 0,
+            };
+            report.cells.push(CellReport {
+                seed,
+                side: h.cell.side,
+                nodes: h.cell.nodes,
+                mean_springs_per_node: h.cell.mean_springs_per_node,
+                youngs_modulus_per_k: h.youngs_modulus / k,
+            });
+            values.push(h.youngs_modulus);
+        }
+        let n = values.len() as f64;
+        let mean = values.iter().sum::<f64>() / n;
+        let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+        report.relative_spread = Some(var.sqrt() / mean);
+        report.relative_uncertainty = Some(var.sqrt() / mean / n.sqrt());
+        mean
+    };
+    if !(bulk.is_finite() && bulk > 0.0) {
+        return Err(Error::failed(
+            "calibrate",
+            format!("the bulk material's Young's modulus came out {bulk}: no spring constant reaches the target"),
+        ));
+    }
+    report.bulk_youngs_modulus_per_k = Some(bulk / k);
+    net.scale_constants(target / bulk);
+    ctl.stage("calibrate", 1.0);
+    Ok(report)
+}
