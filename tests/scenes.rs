@@ -337,22 +337,59 @@ fn drying_cracks_follow_the_cubic_lattice_and_not_a_random_network() {
 
 #[test]
 fn homogenized_calibration_gives_the_bulk_material_its_target() {
-    // lattices: the closed form, E = 2.5 k / a (s18), 1.25 kappa / a (s14)
+    // lattices: the closed form, E = 2.5 k / a (s18), 1.25 kappa / a (s14);
+    // a periodic cell of the lattice (homogenize) measures the material
     for (connectivity, per_k) in [("s18", 2.5), ("s14", 1.25)] {
         let job = json!({
             "network": {"kind": "cubic", "connectivity": connectivity, "spacing": 0.5},
             "shape": {"kind": "box", "size": [4, 1, 1]},
             "material": {"youngs_modulus": 250, "calibration": "homogenized"},
-            "scenes": []
+            "scenes": [{"kind": "homogenize"}]
         });
-        let m = run(&job, None)["material"].clone();
+        let r = run(&job, None);
+        let m = &r["material"];
         let k = m["spring_constant"].as_f64().unwrap();
         assert!((k - 250.0 * 0.5 / per_k).abs() < 1e-9 * k, "{m}");
+        let e = r["scenes"][0]["youngs_modulus"].as_f64().unwrap();
+        assert!((e / 250.0 - 1.0).abs() < 1e-6, "{connectivity}: E = {e}");
         let c = &m["calibration"];
         assert_eq!(c["source"], "closed_form", "{m}");
+        assert!((c["bulk_poisson_ratio"].as_f64().unwrap() - 0.25).abs() < 1e-12);
         // Eq. 20 counts the springs missing at the surface: a stiffer k
         assert!(c["eq20_spring_constant"].as_f64().unwrap() > 1.1 * k, "{m}");
     }
+    // element superposition weakens its surface springs so that Eq. 20 gives
+    // the bulk k: the two calibrations agree
+    let job = json!({
+        "network": {"kind": "cubic", "spacing": 0.5, "placement": "corner"},
+        "shape": {"kind": "box", "size": [4, 1, 1]},
+        "material": {"youngs_modulus": 250, "calibration": "homogenized"},
+        "scenes": []
+    });
+    let m = run(&job, None)["material"].clone();
+    let (k, eq20) = (
+        m["spring_constant"].as_f64().unwrap(),
+        m["calibration"]["eq20_spring_constant"].as_f64().unwrap(),
+    );
+    assert!((k - 50.0).abs() < 1e-9 && (eq20 - k).abs() < 1e-9, "{m}");
+    // the triangular lattice: E2 = 2 k / sqrt3
+    let job = json!({
+        "network": {"kind": "triangular", "spacing": 1},
+        "shape": {"kind": "rectangle", "size": [8, 4]},
+        "material": {"youngs_modulus": 2, "calibration": "homogenized"},
+        "scenes": []
+    });
+    let k = run(&job, None)["material"]["spring_constant"]
+        .as_f64()
+        .unwrap();
+    assert!((k - 3f64.sqrt()).abs() < 1e-9, "{k}");
+    // a given k is reported as given
+    let mut given = job.clone();
+    given["material"] = json!({"spring_constant": 1});
+    assert_eq!(
+        run(&given, None)["material"]["calibration"]["method"],
+        "given"
+    );
     // a random network (set A): periodic cells of other seeds; a homogenize
     // scene on the network's own seed checks the material
     let job = json!({
@@ -385,7 +422,11 @@ fn homogenized_calibration_gives_the_bulk_material_its_target() {
 #[test]
 fn homogenized_calibration_refuses_what_it_cannot_calibrate() {
     let refused = |job: Value| -> Value {
-        let path = std::env::temp_dir().join(format!("msm-cal-{}.json", rand_suffix(&job)));
+        let path = std::env::temp_dir().join(format!(
+            "msm-cal-{}-{}.json",
+            std::process::id(),
+            rand_suffix(&job)
+        ));
         std::fs::write(&path, job.to_string()).unwrap();
         let out = Command::new(env!("CARGO_BIN_EXE_msm"))
             .args(["run", "-q"])

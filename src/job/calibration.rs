@@ -17,7 +17,7 @@ use crate::theory::closed_form;
 /// How k was chosen, as the result reports it.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct CalibrationReport {
-    /// `eq20` or `homogenized`.
+    /// `eq20`, `homogenized`, or `given` (`material.spring_constant`).
     pub method: &'static str,
     /// Homogenized: `closed_form` (lattices) or `periodic_cells` (random).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -25,12 +25,17 @@ pub struct CalibrationReport {
     /// Homogenized: the k Eq. 20 would have chosen on this network.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub eq20_spring_constant: Option<f64>,
-    /// Homogenized: the bulk Young's modulus per unit spring constant.
+    /// Homogenized: the bulk Young's modulus per unit spring constant, and
+    /// the bulk Poisson ratio (central springs: 1/4 for lattices; random
+    /// networks relax away from it).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bulk_youngs_modulus_per_k: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bulk_poisson_ratio: Option<f64>,
     /// Periodic cells: the cells' standard deviation over their mean (the
     /// seed spread), and that over sqrt(cells) (the calibration's own
-    /// relative uncertainty: the standard error of the mean).
+    /// relative uncertainty: the standard error of the mean; it covers the
+    /// seed scatter, not the cells' finite size).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub relative_spread: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -46,17 +51,21 @@ pub struct CellReport {
     pub side: f64,
     pub nodes: usize,
     pub mean_springs_per_node: f64,
-    /// The cell's exact Young's modulus per unit spring constant.
+    /// The cell's exact Young's modulus per unit spring constant and its
+    /// Poisson ratio.
     pub youngs_modulus_per_k: f64,
+    pub poisson_ratio: f64,
 }
 
 impl CalibrationReport {
-    pub fn eq20() -> Self {
+    /// Eq. 20 or a given k: nothing measured.
+    pub fn plain(method: &'static str) -> Self {
         CalibrationReport {
-            method: "eq20",
+            method,
             source: None,
             eq20_spring_constant: None,
             bulk_youngs_modulus_per_k: None,
+            bulk_poisson_ratio: None,
             relative_spread: None,
             relative_uncertainty: None,
             cells: Vec::new(),
@@ -77,7 +86,7 @@ pub fn homogenized(
     let mut report = CalibrationReport {
         method: "homogenized",
         eq20_spring_constant: Some(k),
-        ..CalibrationReport::eq20()
+        ..CalibrationReport::plain("homogenized")
     };
     let bulk = if cells.is_empty() {
         let iso = closed_form::isotropic(net).ok_or_else(|| {
@@ -87,23 +96,39 @@ pub fn homogenized(
             )
         })?;
         report.source = Some("closed_form");
+        report.bulk_poisson_ratio = Some(iso.poisson_ratio);
         iso.youngs_modulus
     } else {
         report.source = Some("periodic_cells");
         let mut values = Vec::with_capacity(cells.len());
+        let mut nus = 0.0;
         for (i, cell) in cells.iter().enumerate() {
             ctl.stage("calibrate", i as f64 / cells.len() as f64);
-            let h = homogenize::run(cell, net, 1e-10, ctl)?;
             let seed = match cell {
                 Cell::Random { seed, .. } => *seed,
                 Cell::Cubic { .. } => 0,
             };
+            // a cell that cannot be homogenised (a floppy node of a sparse
+            // network) is named with its seed; the job's own fields are not
+            // to blame
+            let h = homogenize::run(cell, net, 1e-10, ctl, "calibrate").map_err(|e| match e {
+                Error::Canceled => e,
+                e => Error::invalid(
+                    "material.calibration",
+                    format!(
+                        "the calibration cell of seed {seed} could not be homogenised ({}): use \"eq20\", or a network with more springs per node",
+                        e.message()
+                    ),
+                ),
+            })?;
+            nus += h.poisson_ratio;
             report.cells.push(CellReport {
                 seed,
                 side: h.cell.side,
                 nodes: h.cell.nodes,
                 mean_springs_per_node: h.cell.mean_springs_per_node,
                 youngs_modulus_per_k: h.youngs_modulus / k,
+                poisson_ratio: h.poisson_ratio,
             });
             values.push(h.youngs_modulus);
         }
@@ -112,6 +137,7 @@ pub fn homogenized(
         let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
         report.relative_spread = Some(var.sqrt() / mean);
         report.relative_uncertainty = Some(var.sqrt() / mean / n.sqrt());
+        report.bulk_poisson_ratio = Some(nus / n);
         mean
     };
     if !(bulk.is_finite() && bulk > 0.0) {

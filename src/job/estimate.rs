@@ -205,10 +205,19 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
     }
     // the homogenized calibration's periodic cells, one at a time
     if let Some(cell) = plan.calibration_cells.first() {
-        let (_, _, memory) = cell_size(cell);
+        let (cn, cm, memory) = cell_size(cell);
+        let field = "material.calibration";
+        if !(cn <= e.nodes) {
+            e.nodes = cn;
+            e.nodes_field = field.into();
+        }
+        if !(cm <= e.springs) {
+            e.springs = cm;
+            e.springs_field = field.into();
+        }
         if !(memory <= peak_scene) {
             peak_scene = memory;
-            peak_field = "material.calibration".into();
+            peak_field = field.into();
         }
     }
     e.memory_bytes = network_bytes + shared + peak_scene;

@@ -275,6 +275,13 @@ fn resolve(job: Job, artifacts: Option<&Artifacts>) -> Result<Plan> {
     })
 }
 
+/// The side of a random network's periodic cell (`size`, default about 3000
+/// nodes) and the network's node density, which the cell keeps.
+fn cell_side(params: &RandomParams, shape: &Shape, size: Option<f64>) -> (f64, f64) {
+    let density = params.target(shape) as f64 / shape.measure();
+    (size.unwrap_or_else(|| (3000.0 / density).cbrt()), density)
+}
+
 /// Periodic cells the homogenized calibration of a random network measures.
 pub const CALIBRATION_SEEDS: u64 = 4;
 
@@ -283,10 +290,8 @@ pub const CALIBRATION_SEEDS: u64 = 4;
 /// the generator's statistics and seeds other than the network's own, so that
 /// a `homogenize` scene of the job checks the calibration on a fresh seed.
 fn calibration_cells(params: &RandomParams, shape: &Shape) -> Vec<Cell> {
-    let density = params.target(shape) as f64 / shape.measure();
-    let side = (3000.0 / density)
-        .cbrt()
-        .max(3.0 * params.max_distance * 1.01);
+    let (side, density) = cell_side(params, shape, None);
+    let side = side.max(3.0 * params.max_distance * 1.01);
     (1..=CALIBRATION_SEEDS)
         .map(|k| Cell::Random {
             side,
@@ -316,8 +321,7 @@ fn cell_of(
             s14: c.s14,
         },
         NetworkPlan::Random { params, .. } => {
-            let density = params.target(shape) as f64 / shape.measure();
-            let side = h.size.unwrap_or_else(|| (3000.0 / density).cbrt());
+            let (side, density) = cell_side(params, shape, h.size);
             if !(side >= 3.0 * params.max_distance) {
                 return Err(Error::invalid(
                     format!("scenes[{index}].size"),

@@ -113,7 +113,8 @@ pub fn run(
         (Calibration::Homogenized, Some(e)) => {
             calibration::homogenized(&mut net, e, &plan.calibration_cells, ctl)?
         }
-        _ => CalibrationReport::eq20(),
+        (_, Some(_)) => CalibrationReport::plain("eq20"),
+        (_, None) => CalibrationReport::plain("given"),
     };
     timings.calibrate = t.elapsed().as_secs_f64();
     ctl.check()?;
@@ -168,6 +169,7 @@ pub fn run(
                     &net,
                     solver.tolerance.min(1e-10),
                     ctl,
+                    "scene:homogenize",
                 )?),
             })
         })()

@@ -261,7 +261,8 @@ pub struct DiskSpec {
 #[serde(deny_unknown_fields)]
 pub struct MaterialSpec {
     /// Target Young's modulus E (k0/a0; k0 in 2D): k is set by Eq. 20 on the
-    /// network. Give exactly one of this and `spring_constant`.
+    /// network, or for its bulk material (`calibration`). Give exactly one of
+    /// this and `spring_constant`.
     #[serde(default)]
     #[schema(exclusive_minimum = 0.0)]
     pub youngs_modulus: Option<f64>,

@@ -120,7 +120,15 @@ impl Cell {
     }
 }
 
-pub fn run(cell: &Cell, net: &Network, tol: f64, ctl: &Control) -> Result<HomogenizeResult> {
+/// Homogenise `cell` with the network's spring constant, reporting progress
+/// as `stage`.
+pub fn run(
+    cell: &Cell,
+    net: &Network,
+    tol: f64,
+    ctl: &Control,
+    stage: &str,
+) -> Result<HomogenizeResult> {
     let cellnet = cell.build(ctl)?;
     let k0 = net.spring_constant;
     let n = cellnet.nodes();
@@ -158,7 +166,7 @@ pub fn run(cell: &Cell, net: &Network, tol: f64, ctl: &Control) -> Result<Homoge
     let mut worst = 0.0f64;
     for (col, &(p, q)) in VOIGT_3D.iter().enumerate() {
         ctl.check()?;
-        ctl.stage("scene:homogenize", col as f64 / 6.0);
+        ctl.stage(stage, col as f64 / 6.0);
         // unit engineering strain: eps_pq = eps_qp = 1/2 off the diagonal
         let mut eps = [[0.0; 3]; 3];
         if p == q {
@@ -199,7 +207,7 @@ pub fn run(cell: &Cell, net: &Network, tol: f64, ctl: &Control) -> Result<Homoge
                 },
             )
         } else {
-            pcg(&a, &rhs, &pre, tol, 100_000, ctl, "scene:homogenize")?
+            pcg(&a, &rhs, &pre, tol, 100_000, ctl, stage)?
         };
         iterations.push(out.iterations);
         worst = worst.max(out.relative_residual);
