@@ -55,6 +55,58 @@ pub struct CellReport {
     /// Poisson ratio.
     pub youngs_modulus_per_k: f64,
     pub poisson_ratio: f64,
+    /// Measured by an earlier job of the same server with the same
+    /// statistics and seed (the cell is the same network: its E per k is
+    /// the same).
+    pub cached: bool,
+}
+
+/// The cells a server has measured, by their statistics and seed: a cell is
+/// a deterministic network, and its E per unit k does not depend on k, so a
+/// second job with the same statistics reuses it. Bounded: past
+/// [`CellCache::CAPACITY`] cells it starts afresh.
+#[derive(Debug, Default)]
+pub struct CellCache {
+    cells: std::sync::Mutex<std::collections::HashMap<[u64; 5], CellReport>>,
+}
+
+impl CellCache {
+    pub const CAPACITY: usize = 4096;
+
+    fn key(cell: &Cell) -> Option<[u64; 5]> {
+        match *cell {
+            Cell::Random {
+                side,
+                nodes,
+                min_distance,
+                max_distance,
+                seed,
+            } => Some([
+                side.to_bits(),
+                nodes.to_bits(),
+                min_distance.to_bits(),
+                max_distance.to_bits(),
+                seed,
+            ]),
+            Cell::Cubic { .. } => None,
+        }
+    }
+
+    fn get(&self, cell: &Cell) -> Option<CellReport> {
+        let key = Self::key(cell)?;
+        let cells = self.cells.lock().unwrap_or_else(|e| e.into_inner());
+        cells.get(&key).cloned()
+    }
+
+    fn put(&self, cell: &Cell, report: &CellReport) {
+        if let Some(key) = Self::key(cell) {
+            let mut cells = self.cells.lock().unwrap_or_else(|e| e.into_inner());
+            if cells.len() >= Self::CAPACITY {
+                cells.clear();
+            }
+            cells.insert(key, report.clone());
+        }
+    }
 }
 
 impl CalibrationReport {
@@ -73,6 +125,36 @@ impl CalibrationReport {
     }
 }
 
+/// Homogenise one calibration cell at k = 1 (E is linear in k; at a fixed k
+/// a cached cell is the same, to the bit, as one measured afresh).
+fn measure(cell: &Cell, ctl: &Control) -> Result<CellReport> {
+    let seed = match cell {
+        Cell::Random { seed, .. } => *seed,
+        Cell::Cubic { .. } => 0,
+    };
+    // a cell that cannot be homogenised (a floppy node of a sparse network)
+    // is named with its seed; the job's own fields are not to blame
+    let h = homogenize::run(cell, 1.0, 1e-10, ctl, "calibrate").map_err(|e| match e {
+        Error::Canceled => e,
+        e => Error::invalid(
+            "material.calibration",
+            format!(
+                "the calibration cell of seed {seed} could not be homogenised ({}): use \"eq20\", or a network with more springs per node",
+                e.message()
+            ),
+        ),
+    })?;
+    Ok(CellReport {
+        seed,
+        side: h.cell.side,
+        nodes: h.cell.nodes,
+        mean_springs_per_node: h.cell.mean_springs_per_node,
+        youngs_modulus_per_k: h.youngs_modulus,
+        poisson_ratio: h.poisson_ratio,
+        cached: false,
+    })
+}
+
 /// Rescale the network (calibrated by Eq. 20 to `target`) so that its bulk
 /// material has Young's modulus `target`: `cells` for a random network, the
 /// closed form for a lattice.
@@ -81,6 +163,7 @@ pub fn homogenized(
     target: f64,
     cells: &[Cell],
     ctl: &Control,
+    cache: Option<&CellCache>,
 ) -> Result<CalibrationReport> {
     let k = net.spring_constant;
     let mut report = CalibrationReport {
@@ -104,33 +187,22 @@ pub fn homogenized(
         let mut nus = 0.0;
         for (i, cell) in cells.iter().enumerate() {
             ctl.stage("calibrate", i as f64 / cells.len() as f64);
-            let seed = match cell {
-                Cell::Random { seed, .. } => *seed,
-                Cell::Cubic { .. } => 0,
+            let measured = match cache.and_then(|c| c.get(cell)) {
+                Some(hit) => CellReport {
+                    cached: true,
+                    ..hit
+                },
+                None => {
+                    let fresh = measure(cell, ctl)?;
+                    if let Some(c) = cache {
+                        c.put(cell, &fresh);
+                    }
+                    fresh
+                }
             };
-            // a cell that cannot be homogenised (a floppy node of a sparse
-            // network) is named with its seed; the job's own fields are not
-            // to blame
-            let h = homogenize::run(cell, net, 1e-10, ctl, "calibrate").map_err(|e| match e {
-                Error::Canceled => e,
-                e => Error::invalid(
-                    "material.calibration",
-                    format!(
-                        "the calibration cell of seed {seed} could not be homogenised ({}): use \"eq20\", or a network with more springs per node",
-                        e.message()
-                    ),
-                ),
-            })?;
-            nus += h.poisson_ratio;
-            report.cells.push(CellReport {
-                seed,
-                side: h.cell.side,
-                nodes: h.cell.nodes,
-                mean_springs_per_node: h.cell.mean_springs_per_node,
-                youngs_modulus_per_k: h.youngs_modulus / k,
-                poisson_ratio: h.poisson_ratio,
-            });
-            values.push(h.youngs_modulus);
+            values.push(measured.youngs_modulus_per_k * k);
+            nus += measured.poisson_ratio;
+            report.cells.push(measured);
         }
         let n = values.len() as f64;
         let mean = values.iter().sum::<f64>() / n;
@@ -150,4 +222,41 @@ pub fn homogenized(
     net.scale_constants(target / bulk);
     ctl.stage("calibrate", 1.0);
     Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_cached_cell_gives_the_same_calibration_to_the_bit() {
+        let net = crate::artifacts::tests::network(
+            r#"{"network": {"kind": "random", "min_distance": 0.8, "max_distance": 1.5, "nodes": 300, "seed": 1},
+                "shape": {"kind": "sphere", "radius": 4}, "material": {"spring_constant": 3}, "scenes": []}"#,
+        );
+        let cells: Vec<Cell> = (1..=2)
+            .map(|seed| Cell::Random {
+                side: 5.0,
+                nodes: 161.0,
+                min_distance: 0.8,
+                max_distance: 1.5,
+                seed,
+            })
+            .collect();
+        let cache = CellCache::default();
+        let ctl = Control::silent();
+        let calibrated = |cache: Option<&CellCache>| {
+            let mut n = net.clone();
+            let r = homogenized(&mut n, 100.0, &cells, &ctl, cache).unwrap();
+            (n.spring_constant, r)
+        };
+        let (cold, first) = calibrated(Some(&cache));
+        let (warm, second) = calibrated(Some(&cache));
+        let (none, _) = calibrated(None);
+        assert!(first.cells.iter().all(|c| !c.cached));
+        assert!(second.cells.iter().all(|c| c.cached));
+        assert_eq!(cold.to_bits(), warm.to_bits());
+        assert_eq!(cold.to_bits(), none.to_bits());
+        assert_eq!(first.relative_spread, second.relative_spread);
+    }
 }

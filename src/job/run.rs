@@ -9,7 +9,7 @@ use serde::Serialize;
 use crate::artifacts::Artifact;
 use crate::control::Control;
 use crate::error::{Error, Result};
-use crate::job::calibration::{self, CalibrationReport};
+use crate::job::calibration::{self, CalibrationReport, CellCache};
 use crate::job::plan::{NetworkPlan, Plan, ScenePlan};
 use crate::job::spec::Calibration;
 use crate::network::stats::{self, NetworkStats};
@@ -96,6 +96,18 @@ pub fn run(
     on_scene: &mut dyn FnMut(usize, &SceneResult),
     artifacts: Option<&std::path::Path>,
 ) -> Result<JobResult> {
+    run_with(plan, ctl, on_scene, artifacts, None)
+}
+
+/// [`run`], reusing the homogenized calibration's cells measured by earlier
+/// jobs (`cells`; the service keeps one for its lifetime).
+pub fn run_with(
+    plan: &Plan,
+    ctl: &Control,
+    on_scene: &mut dyn FnMut(usize, &SceneResult),
+    artifacts: Option<&std::path::Path>,
+    cells: Option<&CellCache>,
+) -> Result<JobResult> {
     let t0 = Instant::now();
     let job = &plan.job;
     let mut timings = Timings::default();
@@ -111,7 +123,7 @@ pub fn run(
     calibrate(&mut net, &plan.target)?;
     let calibration = match (job.material.calibration, job.material.youngs_modulus) {
         (Calibration::Homogenized, Some(e)) => {
-            calibration::homogenized(&mut net, e, &plan.calibration_cells, ctl)?
+            calibration::homogenized(&mut net, e, &plan.calibration_cells, ctl, cells)?
         }
         (_, Some(_)) => CalibrationReport::plain("eq20"),
         (_, None) => CalibrationReport::plain("given"),
@@ -166,7 +178,7 @@ pub fn run(
                 }
                 ScenePlan::Homogenize(cell) => SceneResult::Homogenize(homogenize::run(
                     cell,
-                    &net,
+                    net.spring_constant,
                     solver.tolerance.min(1e-10),
                     ctl,
                     "scene:homogenize",

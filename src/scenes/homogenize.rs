@@ -12,7 +12,6 @@ use serde::{Deserialize, Serialize};
 use crate::control::Control;
 use crate::error::Result;
 use crate::network::periodic::{self, PeriodicNetwork};
-use crate::network::Network;
 use crate::scenes::common::rel;
 use crate::solve::assemble::DofMap;
 use crate::solve::bc::BoundaryConditions;
@@ -120,17 +119,10 @@ impl Cell {
     }
 }
 
-/// Homogenise `cell` with the network's spring constant, reporting progress
-/// as `stage`.
-pub fn run(
-    cell: &Cell,
-    net: &Network,
-    tol: f64,
-    ctl: &Control,
-    stage: &str,
-) -> Result<HomogenizeResult> {
+/// Homogenise `cell` with springs of constant `k0` (the network's), reporting
+/// progress as `stage`.
+pub fn run(cell: &Cell, k0: f64, tol: f64, ctl: &Control, stage: &str) -> Result<HomogenizeResult> {
     let cellnet = cell.build(ctl)?;
-    let k0 = net.spring_constant;
     let n = cellnet.nodes();
     let m = cellnet.i.len();
     let dirs: Vec<[f64; 3]> = cellnet

@@ -27,8 +27,13 @@ pub type Runner = dyn Fn(&Plan, &Control, &mut dyn FnMut(usize, &SceneResult), O
     + Sync;
 
 /// The library's runner.
+/// The library's runner; the homogenized calibration's cells are measured
+/// once per server and statistics (`job::calibration::CellCache`).
 pub fn library() -> Arc<Runner> {
-    Arc::new(|plan, ctl, on_scene, dir| job::run(plan, ctl, on_scene, dir))
+    let cells = job::calibration::CellCache::default();
+    Arc::new(move |plan, ctl, on_scene, dir| {
+        job::run::run_with(plan, ctl, on_scene, dir, Some(&cells))
+    })
 }
 
 /// How a run ended.
