@@ -11,7 +11,7 @@ use tower::ServiceExt;
 use tower_http::services::ServeFile;
 
 use crate::http::error::ApiError;
-use crate::http::jobs::blocking;
+use crate::http::jobs::require_job;
 use crate::http::model::{Binary, ErrorResponse};
 use crate::http::AppState;
 
@@ -61,14 +61,7 @@ pub async fn artifact(
     if !safe(&id) || !safe(&name) {
         return Err(ApiError::NotFound(format!("no artifact {name}")));
     }
-    let known = blocking(&st, {
-        let id = id.clone();
-        move |s| Ok(s.store.get(&id)?.is_some())
-    })
-    .await?;
-    if !known {
-        return Err(ApiError::NotFound(format!("no job with id {id}")));
-    }
+    require_job(&st, &id).await?;
     let missing = || ApiError::NotFound(format!("job {id} has no artifact {name}"));
     let path = st.data_dir.join("artifacts").join(&id).join(&name);
     let size = match tokio::fs::metadata(&path).await {

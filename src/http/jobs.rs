@@ -32,6 +32,20 @@ where
         .map_err(|e| ApiError::Internal(format!("a request task failed: {e}")))?
 }
 
+/// `404 not_found` unless the store has job `id`.
+pub async fn require_job(st: &AppState, id: &str) -> Result<(), ApiError> {
+    let known = blocking(st, {
+        let id = id.to_string();
+        move |s| Ok(s.store.get(&id)?.is_some())
+    })
+    .await?;
+    if known {
+        Ok(())
+    } else {
+        Err(ApiError::NotFound(format!("no job with id {id}")))
+    }
+}
+
 /// A refusal with its own status and code.
 fn refuse(status: StatusCode, code: &str, message: String) -> Response {
     (

@@ -134,14 +134,7 @@ pub async fn events(
                 )
             })?,
     };
-    let known = blocking(&st, {
-        let id = id.clone();
-        move |s| Ok(s.store.get(&id)?.is_some())
-    })
-    .await?;
-    if !known {
-        return Err(ApiError::NotFound(format!("no job with id {id}")));
-    }
+    crate::http::jobs::require_job(&st, &id).await?;
     let live = st.scheduler.hub.subscribe(&id);
     // replay, remembering the last seq and whether the log ended
     let seen = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(last));

@@ -167,7 +167,6 @@ pub fn homogenized(
 ) -> Result<CalibrationReport> {
     let k = net.spring_constant;
     let mut report = CalibrationReport {
-        method: "homogenized",
         eq20_spring_constant: Some(k),
         ..CalibrationReport::plain("homogenized")
     };

@@ -178,24 +178,11 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
                     + steps * STEP_BYTES
             }
             ScenePlan::Homogenize(cell) => {
-                let (cn, cm, memory) = cell_size(cell);
                 let field = match cell {
                     Cell::Cubic { .. } => format!("{at}.cells"),
                     Cell::Random { .. } => format!("{at}.size"),
                 };
-                if !(cn <= e.nodes) {
-                    e.nodes = cn;
-                    e.nodes_field = field.clone();
-                }
-                if !(cm <= e.springs) {
-                    e.springs = cm;
-                    e.springs_field = field.clone();
-                }
-                if !(memory <= peak_scene) {
-                    peak_field = field;
-                    peak_scene = memory;
-                }
-                memory
+                charge_cell(&mut e, cell, field, &mut peak_scene, &mut peak_field)
             }
         };
         if !(memory <= peak_scene) {
@@ -205,20 +192,8 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
     }
     // the homogenized calibration's periodic cells, one at a time
     if let Some(cell) = plan.calibration_cells.first() {
-        let (cn, cm, memory) = cell_size(cell);
-        let field = "material.calibration";
-        if !(cn <= e.nodes) {
-            e.nodes = cn;
-            e.nodes_field = field.into();
-        }
-        if !(cm <= e.springs) {
-            e.springs = cm;
-            e.springs_field = field.into();
-        }
-        if !(memory <= peak_scene) {
-            peak_scene = memory;
-            peak_field = field.into();
-        }
+        let field = "material.calibration".to_string();
+        charge_cell(&mut e, cell, field, &mut peak_scene, &mut peak_field);
     }
     e.memory_bytes = network_bytes + shared + peak_scene;
     e.memory_field = if peak_scene > network_bytes + shared {
@@ -227,6 +202,34 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
         network_field.into()
     };
     Ok(e)
+}
+
+/// Charge a periodic cell (a homogenize scene's, or the calibration's) to
+/// `field`: its nodes and springs where they are the most, and its memory as
+/// the peak when it is the largest; returns its memory.
+// `!(a <= b)` on purpose: a NaN figure counts as the larger
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
+fn charge_cell(
+    e: &mut Estimate,
+    cell: &Cell,
+    field: String,
+    peak: &mut f64,
+    peak_field: &mut String,
+) -> f64 {
+    let (n, m, memory) = cell_size(cell);
+    if !(n <= e.nodes) {
+        e.nodes = n;
+        e.nodes_field = field.clone();
+    }
+    if !(m <= e.springs) {
+        e.springs = m;
+        e.springs_field = field.clone();
+    }
+    if !(memory <= *peak) {
+        *peak = memory;
+        *peak_field = field;
+    }
+    memory
 }
 
 /// At most how many bytes the plan's artifact files take (from the network's
