@@ -80,6 +80,12 @@ impl<'a> Control<'a> {
         });
     }
 
+    /// The cancel flag, for a control that reports elsewhere but stops with
+    /// this one.
+    pub fn flag(&self) -> &'a AtomicBool {
+        self.cancel
+    }
+
     pub fn is_canceled(&self) -> bool {
         self.cancel.load(Ordering::Relaxed)
     }

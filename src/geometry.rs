@@ -82,6 +82,23 @@ impl Shape {
         }
     }
 
+    /// Distance from a point inside to each of the shape's faces (a box's six
+    /// planes, a cylinder's mantle and two caps, a sphere's one surface): the
+    /// surface correction sums what each face takes away.
+    pub fn face_distances(&self, p: &Vec3) -> Vec<f64> {
+        match *self {
+            Shape::Box { size } => (0..3).flat_map(|i| [p[i], size[i] - p[i]]).collect(),
+            Shape::Rectangle { size } => (0..2).flat_map(|i| [p[i], size[i] - p[i]]).collect(),
+            Shape::Sphere { radius } => vec![radius - norm(p)],
+            Shape::Disk { radius } => vec![radius - (p[0] * p[0] + p[1] * p[1]).sqrt()],
+            Shape::Cylinder { radius, height } => vec![
+                radius - (p[0] * p[0] + p[1] * p[1]).sqrt(),
+                p[2],
+                height - p[2],
+            ],
+        }
+    }
+
     /// Inside or on the surface, with a relative tolerance for points generated on it.
     pub fn contains(&self, p: &Vec3) -> bool {
         let (lo, hi) = self.bounds();

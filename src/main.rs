@@ -159,6 +159,9 @@ struct LimitArgs {
     /// Highest `solver.max_iterations`.
     #[arg(long, default_value_t = Limits::default().max_iterations)]
     max_iterations: u64,
+    /// Most seeds of an ensemble (`network.seeds`).
+    #[arg(long, default_value_t = Limits::default().max_seeds)]
+    max_seeds: u64,
 }
 
 impl LimitArgs {
@@ -175,6 +178,7 @@ impl LimitArgs {
             max_samples: self.max_samples,
             max_cells: self.max_cells,
             max_iterations: self.max_iterations,
+            max_seeds: self.max_seeds,
         }
     }
 }

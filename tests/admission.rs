@@ -28,6 +28,7 @@ fn limits() -> Limits {
         max_samples: 200,
         max_cells: 12,
         max_iterations: 10_000,
+        max_seeds: 4,
     }
 }
 
@@ -196,6 +197,7 @@ fn unlimited_schema() -> &'static jsonschema::Validator {
             max_samples: top,
             max_cells: top,
             max_iterations: top,
+            max_seeds: top,
             ..Limits::default()
         };
         jsonschema::draft202012::new(&msm::job::schema::document(&none)).unwrap()

@@ -25,6 +25,28 @@ fn run(job: &Value, out: Option<&std::path::Path>) -> Value {
     serde_json::from_slice(&res.stdout).unwrap()
 }
 
+/// `msm run` on a job it refuses (exit 2): the error body.
+fn refused(job: Value) -> Value {
+    let path = std::env::temp_dir().join(format!(
+        "msm-refused-{}-{}.json",
+        std::process::id(),
+        rand_suffix(&job)
+    ));
+    std::fs::write(&path, job.to_string()).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_msm"))
+        .args(["run", "-q"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
 fn rand_suffix(v: &Value) -> u64 {
     use std::hash::{Hash, Hasher};
     let mut h = std::collections::hash_map::DefaultHasher::new();
@@ -421,21 +443,6 @@ fn homogenized_calibration_gives_the_bulk_material_its_target() {
 
 #[test]
 fn homogenized_calibration_refuses_what_it_cannot_calibrate() {
-    let refused = |job: Value| -> Value {
-        let path = std::env::temp_dir().join(format!(
-            "msm-cal-{}-{}.json",
-            std::process::id(),
-            rand_suffix(&job)
-        ));
-        std::fs::write(&path, job.to_string()).unwrap();
-        let out = Command::new(env!("CARGO_BIN_EXE_msm"))
-            .args(["run", "-q"])
-            .arg(&path)
-            .output()
-            .unwrap();
-        assert_eq!(out.status.code(), Some(2));
-        serde_json::from_slice(&out.stdout).unwrap()
-    };
     let e = refused(json!({"network": {"kind": "cubic", "spacing": 1},
         "shape": {"kind": "box", "size": [4, 2, 2]},
         "material": {"spring_constant": 1, "calibration": "homogenized"}, "scenes": []}));
@@ -447,4 +454,258 @@ fn homogenized_calibration_refuses_what_it_cannot_calibrate() {
         "scenes": []}),
     );
     assert_eq!(e["error"]["field"], "material.calibration", "{e}");
+}
+
+#[test]
+fn surface_correction_makes_node_centred_lattices_exact_in_uniaxial_stress() {
+    // physics.md 3.6: the face and edge factors make the homogeneous state an
+    // exact equilibrium with the exact stress, so E and nu are the target's at
+    // every resolution (Eq. 20 on the same blocks: +29.6%, +12.3%, +5.7%)
+    let uni = |connectivity: &str, a: f64, surface: &str, shape: Value, axis: &str| {
+        let job = json!({
+            "network": {"kind": "cubic", "connectivity": connectivity, "spacing": a,
+                        "surface": surface},
+            "shape": shape,
+            "material": {"youngs_modulus": 250},
+            "scenes": [{"kind": "uniaxial", "axis": axis}]
+        });
+        run(&job, None)
+    };
+    let block = json!({"kind": "box", "size": [12, 3, 3]});
+    for a in [1.0, 0.5, 0.25] {
+        let r = uni("s18", a, "corrected", block.clone(), "x");
+        let s = &r["scenes"][0];
+        let e = s["youngs_modulus"].as_f64().unwrap();
+        let nu = s["poisson_ratio"].as_f64().unwrap();
+        assert!((e / 250.0 - 1.0).abs() < 5e-4, "a={a}: E = {e}");
+        assert!((nu / 0.25 - 1.0).abs() < 2e-3, "a={a}: nu = {nu}");
+        // the scene compares with the material the network stands for
+        assert_eq!(s["material"]["source"], "closed_form");
+        let err = s["error"]["youngs_modulus_vs_material"].as_f64().unwrap();
+        assert!(err.abs() < 5e-4, "{err}");
+        let m = &r["material"];
+        assert_eq!(m["surface"]["method"], "lattice_faces", "{m}");
+        assert_eq!(m["calibration"]["source"], "bulk", "{m}");
+        // k is the bulk's: E = 2.5 k / a
+        let k = m["spring_constant"].as_f64().unwrap();
+        assert!((k - 100.0 * a).abs() < 1e-9 * k, "{k}");
+    }
+    let plain = uni("s18", 0.5, "none", block.clone(), "x")["scenes"][0]["youngs_modulus"]
+        .as_f64()
+        .unwrap();
+    assert!(plain > 1.1 * 250.0, "{plain}");
+    // s14: corrected in E (its mechanisms leave nu undetermined)
+    let e = uni("s14", 0.5, "corrected", block, "x")["scenes"][0]["youngs_modulus"]
+        .as_f64()
+        .unwrap();
+    assert!((e / 250.0 - 1.0).abs() < 0.02, "s14: E = {e}");
+    // a cylinder's staircase surface: the same rule
+    let cylinder = json!({"kind": "cylinder", "radius": 1.5, "height": 12});
+    let e = |surface: &str| {
+        uni("s18", 0.5, surface, cylinder.clone(), "z")["scenes"][0]["youngs_modulus"]
+            .as_f64()
+            .unwrap()
+    };
+    let (corrected, none) = (e("corrected"), e("none"));
+    assert!((corrected / 250.0 - 1.0).abs() < 0.02, "{corrected}");
+    assert!(none > 1.1 * 250.0, "{none}");
+}
+
+#[test]
+fn an_ensemble_reports_every_number_over_its_seeds() {
+    let job = json!({
+        "network": {"kind": "random", "min_distance": 0.8, "max_distance": 1.5,
+                    "density": 1.29, "seeds": [3, 4, 5], "prune_floppy": true},
+        "shape": {"kind": "box", "size": [12, 3, 3]},
+        "material": {"youngs_modulus": 100},
+        "scenes": [{"kind": "cantilever", "samples": 8}, {"kind": "moduli"},
+                   {"kind": "homogenize", "size": 6}]
+    });
+    let r = run(&job, None);
+    let e = &r["ensemble"];
+    assert_eq!(e["seeds"], json!([3, 4, 5]));
+    // the main result is the first member's
+    let single = {
+        let mut j = job.clone();
+        j["network"].as_object_mut().unwrap().remove("seeds");
+        j["network"]["seed"] = json!(3);
+        run(&j, None)
+    };
+    assert_eq!(
+        r["scenes"][0]["tip_deflection"],
+        single["scenes"][0]["tip_deflection"]
+    );
+    let tip = &e["scenes"][0]["tip_deflection"];
+    let values: Vec<f64> = tip["values"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert_eq!(values.len(), 3);
+    assert_eq!(
+        values[0],
+        single["scenes"][0]["tip_deflection"].as_f64().unwrap()
+    );
+    let mean = values.iter().sum::<f64>() / 3.0;
+    let std = (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / 2.0).sqrt();
+    assert!((tip["mean"].as_f64().unwrap() - mean).abs() < 1e-15);
+    assert!((tip["std"].as_f64().unwrap() - std).abs() < 1e-15);
+    assert!(std > 0.0, "the seeds make different networks");
+    let ci = tip["ci95"].as_array().unwrap();
+    let half = 4.303 * std / 3f64.sqrt();
+    assert!(
+        (ci[1].as_f64().unwrap() - mean - half).abs() < 1e-12,
+        "{tip}"
+    );
+    // the profile is a band, point by point
+    let band = e["scenes"][0]["profile"].as_array().unwrap();
+    assert_eq!(band.len(), 8);
+    assert!(band[7]["deflection"]["std"].as_f64().unwrap() > 0.0);
+    // each member's periodic cell has the member's seed
+    let cell = &e["scenes"][2]["youngs_modulus"];
+    assert!(cell["std"].as_f64().unwrap() > 0.0, "{cell}");
+    // what all members share stays as it is
+    assert_eq!(e["scenes"][0]["nonlinear"], false);
+    assert!(e["network"]["nodes"]["mean"].as_f64().unwrap() > 100.0);
+}
+
+#[test]
+fn point_force_compares_with_kelvin_through_the_same_smoothing() {
+    // physics.md 4.2: the h-sphere's least squares and Hardy average smooth
+    // Kelvin's 1/r^2 field; Kelvin put through the same estimators is what an
+    // exact network would read, and the lattice calibrated for its bulk
+    // follows it within 10% (Kelvin's point values: the smoothing adds more);
+    // the paper's sphere, whose window keeps the h-sphere off the loaded node
+    let job = json!({
+        "network": {"kind": "cubic", "spacing": 0.25},
+        "shape": {"kind": "sphere", "radius": 5},
+        "material": {"youngs_modulus": 100, "calibration": "homogenized"},
+        "scenes": [{"kind": "point_force", "outer": "kelvin"}]
+    });
+    let s = run(&job, None)["scenes"][0].clone();
+    let smoothed = s["deviation_smoothed"]["strain_relative"].as_f64().unwrap();
+    let pointwise = s["deviation"]["strain_relative"].as_f64().unwrap();
+    assert!(smoothed < 0.10, "{smoothed}");
+    assert!(smoothed < pointwise, "{smoothed} {pointwise}");
+    assert!(s["deviation_smoothed"]["stress_relative"].as_f64().unwrap() < 0.10);
+}
+
+#[test]
+fn an_accuracy_target_picks_the_coarsest_lattice_that_meets_it() {
+    let job = json!({
+        "network": {"kind": "cubic", "spacing": "auto"},
+        "shape": {"kind": "box", "size": [4, 1, 1]},
+        "material": {"youngs_modulus": 250},
+        "accuracy": {"relative_error": 0.02},
+        "scenes": [{"kind": "cantilever"}]
+    });
+    let r = run(&job, None);
+    let acc = &r["accuracy"];
+    let a = acc["spacing"].as_f64().unwrap();
+    let predicted = acc["predicted"][0]["relative_error"].as_f64().unwrap();
+    assert!(predicted <= 0.02, "{acc}");
+    // the job is echoed as written; the network is the chosen one
+    let err = r["scenes"][0]["error"]["tip_vs_timoshenko"]
+        .as_f64()
+        .unwrap();
+    assert!(err.abs() <= 0.02, "a = {a}: {err}");
+    // the next coarser spacing the box allows would not meet the model
+    assert!(a < 1.0 / 3.0 + 1e-12, "{acc}");
+    // a target the model cannot reach within the limits says the best it can
+    let mut hard = job.clone();
+    hard["accuracy"]["relative_error"] = json!(1e-9);
+    let e = refused(hard);
+    assert_eq!(e["error"]["code"], "job_too_big", "{e}");
+    assert_eq!(e["error"]["field"], "accuracy.relative_error", "{e}");
+    assert!(
+        e["error"]["message"].as_str().unwrap().contains("at best"),
+        "{e}"
+    );
+    // "auto" and accuracy go together; the model covers what it measured
+    let mut no_target = job.clone();
+    no_target.as_object_mut().unwrap().remove("accuracy");
+    assert_eq!(refused(no_target)["error"]["field"], "network.spacing");
+    let mut fixed = job.clone();
+    fixed["network"]["spacing"] = json!(0.25);
+    assert_eq!(refused(fixed)["error"]["field"], "accuracy");
+    let mut s14 = job.clone();
+    s14["network"]["connectivity"] = json!("s14");
+    let e = refused(s14);
+    assert_eq!(e["error"]["field"], "accuracy", "{e}");
+    assert!(
+        e["error"]["message"].as_str().unwrap().contains("s14"),
+        "{e}"
+    );
+}
+
+#[test]
+fn ensembles_and_corrected_surfaces_refuse_what_they_cannot_do() {
+    let random = |network: Value| {
+        json!({"network": network, "shape": {"kind": "box", "size": [8, 4, 4]},
+               "material": {"youngs_modulus": 100}, "scenes": []})
+    };
+    let base = json!({"kind": "random", "min_distance": 0.8, "max_distance": 1.5, "density": 1.29});
+    let with = |k: &str, v: Value| {
+        let mut n = base.clone();
+        n[k] = v;
+        n
+    };
+    let e = refused(random(with("seeds", json!([1, 2, 1]))));
+    assert_eq!(e["error"]["field"], "network.seeds[2]", "{e}");
+    let mut both = with("seeds", json!([1, 2]));
+    both["seed"] = json!(5);
+    assert_eq!(refused(random(both))["error"]["field"], "network.seeds");
+    let e = refused(random(with("seeds", json!((0..40).collect::<Vec<u64>>()))));
+    assert_eq!(e["error"]["code"], "job_too_big", "{e}");
+    assert_eq!(e["error"]["field"], "network.seeds", "{e}");
+    assert_eq!(
+        refused(random(with("seeds", json!([1]))))["error"]["field"],
+        "network.seeds"
+    );
+    // the error model measured set A's statistics (in node spacings) only
+    let e = refused(json!({
+        "network": {"kind": "random", "min_distance": 0.5, "max_distance": 1.0,
+                    "density": "auto", "surface": "corrected"},
+        "shape": {"kind": "box", "size": [12, 3, 3]},
+        "material": {"youngs_modulus": 100, "calibration": "homogenized"},
+        "accuracy": {"relative_error": 0.05},
+        "scenes": [{"kind": "uniaxial"}]}));
+    assert_eq!(e["error"]["field"], "accuracy", "{e}");
+    assert!(
+        e["error"]["message"].as_str().unwrap().contains("set A"),
+        "{e}"
+    );
+    let e = refused(json!({
+        "network": {"kind": "cubic", "spacing": 0.5, "placement": "corner", "surface": "corrected"},
+        "shape": {"kind": "box", "size": [4, 1, 1]},
+        "material": {"youngs_modulus": 250}, "scenes": []}));
+    assert_eq!(e["error"]["field"], "network.surface", "{e}");
+}
+
+#[test]
+fn corrected_random_blocks_meet_their_target_from_six_node_spacings_wide() {
+    // physics.md 3.6: set A (S about 15), a block 6 wide, 5 seeds, bulk
+    // calibration: the plain surface leaves it 15% soft, the corrected one
+    // within 2% (measured +1.1% +- 0.9%)
+    let job = |surface: &str, seeds: Value| {
+        json!({
+            "network": {"kind": "random", "min_distance": 0.8, "max_distance": 1.5,
+                        "density": 1.29, "seeds": seeds, "prune_floppy": true,
+                        "surface": surface},
+            "shape": {"kind": "box", "size": [18, 6, 6]},
+            "material": {"youngs_modulus": 100, "calibration": "homogenized"},
+            "scenes": [{"kind": "uniaxial"}]
+        })
+    };
+    let r = run(&job("corrected", json!([1, 2, 3, 4, 5])), None);
+    let e = &r["ensemble"]["scenes"][0]["youngs_modulus"];
+    let mean = e["mean"].as_f64().unwrap();
+    assert!((mean / 100.0 - 1.0).abs() < 0.02, "{e}");
+    assert_eq!(r["material"]["surface"]["method"], "surface_layer");
+    let plain = run(&job("none", json!([1, 2])), None);
+    let mean = plain["ensemble"]["scenes"][0]["youngs_modulus"]["mean"]
+        .as_f64()
+        .unwrap();
+    assert!(mean < 90.0, "{mean}");
 }

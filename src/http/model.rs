@@ -223,8 +223,9 @@ pub struct StreamEvent {
     #[schema(schema_with = event_kind)]
     pub event: String,
     /// The event's JSON: `status` {status, attempt?, reason?}; `progress`
-    /// {stage, stage_fraction, fraction, eta_seconds, ...}; `scene` {index,
-    /// result}; `result` (the job's result); `error` {error}.
+    /// {stage, stage_fraction, fraction, eta_seconds, ...; in an ensemble
+    /// also member, members, scenes_done}; `scene` {index, result}; `result`
+    /// (the job's result); `error` {error}.
     #[schema(content_media_type = "application/json")]
     pub data: String,
 }

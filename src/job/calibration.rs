@@ -10,7 +10,9 @@ use serde::Serialize;
 
 use crate::control::Control;
 use crate::error::{Error, Result};
+use crate::geometry::Shape;
 use crate::network::Network;
+use crate::scenes::common::Material;
 use crate::scenes::homogenize::{self, Cell};
 use crate::theory::closed_form;
 
@@ -123,6 +125,94 @@ impl CalibrationReport {
             cells: Vec::new(),
         }
     }
+}
+
+/// Eq. 20 of the network's bulk at its current constants: the closed form
+/// for lattices; for random networks E = (1/12) (N/V) <sum of k L^2 over a
+/// node's springs>, the mean over the nodes deeper than max_distance plus one node spacing below
+/// every face (docs/physics.md 3.6).
+pub fn bulk_eq20_youngs(net: &Network, shape: &Shape) -> Result<f64> {
+    match (closed_form::isotropic(net), &net.lattice) {
+        (Some(iso), _) => Ok(iso.youngs_modulus),
+        (None, crate::network::Lattice::Random { max_distance, .. }) => {
+            // nodes whose springs the surface correction left alone
+            let spacing = (net.volume / net.nodes().max(1) as f64).cbrt();
+            let depth = max_distance + crate::network::surface::RANDOM_DEPTH * spacing;
+            let deep = crate::network::surface::deep_nodes(net, shape, depth);
+            let mut w = vec![0.0; net.nodes()];
+            for s in 0..net.springs.len() {
+                let kl2 = net.springs.k[s] * net.springs.rest[s].powi(2);
+                w[net.springs.i[s] as usize] += kl2;
+                w[net.springs.j[s] as usize] += kl2;
+            }
+            let (sum, count) = w
+                .iter()
+                .zip(&deep)
+                .filter(|(_, &d)| d)
+                .fold((0.0, 0usize), |(s, c), (w, _)| (s + w, c + 1));
+            if count == 0 {
+                return Err(Error::invalid(
+                    "network.surface",
+                    format!("no node lies deeper than max_distance plus a node spacing ({depth:.4}) below the surface, so the network has no bulk to calibrate on: use a larger object or surface \"none\""),
+                ));
+            }
+            Ok(net.nodes() as f64 / net.volume * (sum / count as f64) / 12.0)
+        }
+        (None, _) => Err(Error::invalid(
+            "network.surface",
+            "this network has no bulk Eq. 20 to calibrate on",
+        )),
+    }
+}
+
+/// With `network.surface: "corrected"` and Eq. 20: rescale k so that Eq. 20
+/// of the bulk gives `target` (the corrected surface has no deficit for Eq.
+/// 20 to count).
+pub fn bulk_eq20(net: &mut Network, shape: &Shape, target: f64) -> Result<CalibrationReport> {
+    let k = net.spring_constant;
+    let bulk = bulk_eq20_youngs(net, shape)?;
+    net.scale_constants(target / bulk);
+    Ok(CalibrationReport {
+        eq20_spring_constant: Some(k),
+        source: Some("bulk"),
+        bulk_youngs_modulus_per_k: Some(bulk / k),
+        bulk_poisson_ratio: Some(0.25),
+        ..CalibrationReport::plain("eq20")
+    })
+}
+
+/// The material the scenes' theories use (`scenes::common::Material`): the
+/// bulk's after a bulk calibration or with a corrected surface, else the
+/// network's own Eq. 20 moduli.
+pub fn material(
+    net: &Network,
+    shape: &Shape,
+    surface: bool,
+    report: &CalibrationReport,
+) -> Result<Material> {
+    if report.method == "homogenized" {
+        let per_k = report.bulk_youngs_modulus_per_k.unwrap_or(0.0);
+        return Ok(Material {
+            youngs_modulus: per_k * net.spring_constant,
+            poisson_ratio: report.bulk_poisson_ratio.unwrap_or(0.25),
+            source: "homogenized",
+        });
+    }
+    if !surface {
+        return Ok(Material::of_network(net));
+    }
+    Ok(match closed_form::isotropic(net) {
+        Some(iso) => Material {
+            youngs_modulus: iso.youngs_modulus,
+            poisson_ratio: iso.poisson_ratio,
+            source: "closed_form",
+        },
+        None => Material {
+            youngs_modulus: bulk_eq20_youngs(net, shape)?,
+            poisson_ratio: 0.25,
+            source: "bulk_eq20",
+        },
+    })
 }
 
 /// Homogenise one calibration cell at k = 1 (E is linear in k; at a fixed k

@@ -29,6 +29,8 @@ pub struct Limits {
     pub max_cells: u64,
     /// Highest `solver.max_iterations`.
     pub max_iterations: u64,
+    /// Most seeds of an ensemble (`network.seeds`).
+    pub max_seeds: u64,
 }
 
 impl Default for Limits {
@@ -44,6 +46,7 @@ impl Default for Limits {
             max_samples: 10_000,
             max_cells: 60,
             max_iterations: 1_000_000,
+            max_seeds: 32,
         }
     }
 }
@@ -79,6 +82,16 @@ impl Limits {
             self.max_iterations,
             "iteration cap",
         )?;
+        if let crate::job::spec::NetworkSpec::Random(r) = &job.network {
+            if let Some(seeds) = &r.seeds {
+                count(
+                    "network.seeds",
+                    seeds.len(),
+                    self.max_seeds,
+                    "the ensemble has seeds:",
+                )?;
+            }
+        }
         for (i, s) in job.scenes.iter().enumerate() {
             let at = |f: &str| format!("scenes[{i}].{f}");
             match s {

@@ -5,7 +5,9 @@
 //! limits (`limits.rs`), and the pipeline that runs a plan in-process
 //! (`run.rs`). Knows nothing of HTTP.
 
+pub mod accuracy;
 pub mod calibration;
+pub mod ensemble;
 pub mod estimate;
 pub mod limits;
 pub mod parse;

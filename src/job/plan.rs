@@ -46,6 +46,12 @@ pub struct Plan {
     /// The periodic cells of a random network's homogenized calibration
     /// (empty otherwise).
     pub calibration_cells: Vec<Cell>,
+    /// `network.surface: "corrected"`.
+    pub surface: bool,
+    /// The seeds of an ensemble (`network.seeds`); empty for one network.
+    pub seeds: Vec<u64>,
+    /// What an accuracy target chose (`accuracy` with `"auto"`).
+    pub accuracy: Option<crate::job::accuracy::AccuracyReport>,
     /// What admission estimated; the figures the limits were checked against.
     pub estimate: Estimate,
 }
@@ -136,6 +142,26 @@ pub fn admit_with(text: &str, limits: &Limits, artifacts: Option<&Artifacts>) ->
     let job = crate::job::parse::parse(text)?;
     crate::job::validate::validate(&job)?;
     limits.check_work(&job)?;
+    if job.accuracy.is_none() {
+        return admit_resolved(job, limits, artifacts);
+    }
+    // the coarsest network that meets the target and the limits; the plan
+    // echoes the job as written ("auto")
+    let (chosen, report) = crate::job::accuracy::choose(&job, &|candidate| {
+        // a candidate has numbers where the job has "auto": validated as such
+        // (a random one's density against jamming)
+        crate::job::validate::validate(candidate)?;
+        admit_resolved(candidate.clone(), limits, artifacts).map(|_| ())
+    })?;
+    let mut plan = admit_resolved(chosen, limits, artifacts)?;
+    plan.job = job;
+    plan.accuracy = Some(report);
+    Ok(plan)
+}
+
+/// Admission of a job whose resolutions are all given: resolve, estimate,
+/// check against the limits.
+fn admit_resolved(job: Job, limits: &Limits, artifacts: Option<&Artifacts>) -> Result<Plan> {
     let mut plan = resolve(job, artifacts)?;
     plan.estimate = estimate::estimate(&plan, limits.max_nodes)?;
     settle_json(&mut plan)?;
@@ -208,7 +234,7 @@ fn resolve(job: Job, artifacts: Option<&Artifacts>) -> Result<Plan> {
     let density = job.material.density.unwrap_or(1.0);
     let network = match &job.network {
         NetworkSpec::Cubic(c) => NetworkPlan::Cubic(CubicParams {
-            spacing: c.spacing,
+            spacing: c.spacing.value().ok_or_else(auto_without_accuracy)?,
             s14: c.connectivity == Connectivity::S14,
             corner: c.placement == Placement::Corner,
             density,
@@ -261,7 +287,19 @@ fn resolve(job: Job, artifacts: Option<&Artifacts>) -> Result<Plan> {
         }
         _ => Vec::new(),
     };
+    let surface = match &job.network {
+        NetworkSpec::Cubic(c) => c.surface == Surface::Corrected,
+        NetworkSpec::Random(r) => r.surface == Surface::Corrected,
+        NetworkSpec::Triangular(_) => false,
+    };
+    let seeds = match &job.network {
+        NetworkSpec::Random(r) => r.seeds.clone().unwrap_or_default(),
+        _ => Vec::new(),
+    };
     Ok(Plan {
+        accuracy: None,
+        seeds,
+        surface,
         calibration_cells,
         artifacts: scene_artifacts(&job, artifacts),
         solver: job.solver,
@@ -273,6 +311,28 @@ fn resolve(job: Job, artifacts: Option<&Artifacts>) -> Result<Plan> {
         estimate: Estimate::default(),
         job,
     })
+}
+
+impl Plan {
+    /// The plan of one member of an ensemble: the network of `seed`, and the
+    /// calibration and homogenize cells of that seed.
+    pub fn for_seed(&self, seed: u64) -> Plan {
+        let mut p = self.clone();
+        p.seeds.clear();
+        if let NetworkPlan::Random { params, .. } = &mut p.network {
+            params.seed = seed;
+            if !p.calibration_cells.is_empty() {
+                p.calibration_cells = calibration_cells(params, &p.shape);
+            }
+        }
+        // a homogenize scene's cell has the member's seed too
+        for scene in &mut p.scenes {
+            if let ScenePlan::Homogenize(Cell::Random { seed: s, .. }) = scene {
+                *s = seed;
+            }
+        }
+        p
+    }
 }
 
 /// The side of a random network's periodic cell (`size`, default about 3000
@@ -361,13 +421,20 @@ pub fn shape_of(s: &ShapeSpec) -> Shape {
     }
 }
 
+fn auto_without_accuracy() -> Error {
+    Error::invalid(
+        "accuracy",
+        "\"auto\" is chosen for an accuracy target, which is missing",
+    )
+}
+
 pub fn random_params(r: &RandomSpec, density: f64) -> RandomParams {
     RandomParams {
         min_distance: r.min_distance,
         max_distance: r.max_distance,
         count: match (r.nodes, r.density) {
             (Some(n), _) => Count::Nodes(usize::try_from(n).unwrap_or(usize::MAX)),
-            (None, d) => Count::Density(d.unwrap_or(0.0)),
+            (None, d) => Count::Density(d.and_then(|d| d.value()).unwrap_or(0.0)),
         },
         seed: r.seed,
         mass_density: density,

@@ -13,8 +13,9 @@ use crate::job::calibration::{self, CalibrationReport, CellCache};
 use crate::job::plan::{NetworkPlan, Plan, ScenePlan};
 use crate::job::spec::Calibration;
 use crate::network::stats::{self, NetworkStats};
+use crate::network::surface::{self, SurfaceReport};
 use crate::network::{cubic, random, triangular, Network};
-use crate::scenes::common::SystemCache;
+use crate::scenes::common::{Material, SystemCache};
 use crate::scenes::{cantilever, drying, homogenize, moduli, point_force, uniaxial, SceneResult};
 use crate::theory::calibrate::calibrate;
 
@@ -33,6 +34,13 @@ pub struct JobResult {
     /// Files written for the solved scenes (when an artifact directory was
     /// given), in the formats each asked for, with their sizes.
     pub artifacts: Vec<Artifact>,
+    /// What an accuracy target chose and the errors it predicts.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub accuracy: Option<crate::job::accuracy::AccuracyReport>,
+    /// An ensemble (`network.seeds`): the members' statistics. The fields
+    /// above are then the first member's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ensemble: Option<crate::job::ensemble::EnsembleReport>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -50,6 +58,11 @@ pub struct MaterialReport {
     /// How k was chosen (`material.calibration`) and, when homogenized, the
     /// bulk modulus it measured and its uncertainty.
     pub calibration: CalibrationReport,
+    /// The continuum the network stands for, which the scenes' theories use.
+    pub theory: Material,
+    /// What `network.surface: "corrected"` changed (absent without it).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub surface: Option<SurfaceReport>,
 }
 
 /// Wall-clock seconds per stage (rapier-style stage counters).
@@ -100,8 +113,24 @@ pub fn run(
 }
 
 /// [`run`], reusing the homogenized calibration's cells measured by earlier
-/// jobs (`cells`; the service keeps one for its lifetime).
+/// jobs (`cells`; the service keeps one for its lifetime). An ensemble runs
+/// each member in turn (`job::ensemble`).
 pub fn run_with(
+    plan: &Plan,
+    ctl: &Control,
+    on_scene: &mut dyn FnMut(usize, &SceneResult),
+    artifacts: Option<&std::path::Path>,
+    cells: Option<&CellCache>,
+) -> Result<JobResult> {
+    if plan.seeds.is_empty() {
+        run_one(plan, ctl, on_scene, artifacts, cells)
+    } else {
+        crate::job::ensemble::run(plan, ctl, on_scene, artifacts, cells)
+    }
+}
+
+/// One network: build, calibrate, measure, run the scenes.
+pub fn run_one(
     plan: &Plan,
     ctl: &Control,
     on_scene: &mut dyn FnMut(usize, &SceneResult),
@@ -120,14 +149,21 @@ pub fn run_with(
     ctl.check()?;
 
     let t = Instant::now();
+    let surface = if plan.surface {
+        surface::correct(&mut net, &plan.shape)
+    } else {
+        None
+    };
     calibrate(&mut net, &plan.target)?;
     let calibration = match (job.material.calibration, job.material.youngs_modulus) {
         (Calibration::Homogenized, Some(e)) => {
             calibration::homogenized(&mut net, e, &plan.calibration_cells, ctl, cells)?
         }
+        (_, Some(e)) if plan.surface => calibration::bulk_eq20(&mut net, &plan.shape, e)?,
         (_, Some(_)) => CalibrationReport::plain("eq20"),
         (_, None) => CalibrationReport::plain("given"),
     };
+    let material = calibration::material(&net, &plan.shape, plan.surface, &calibration)?;
     timings.calibrate = t.elapsed().as_secs_f64();
     ctl.check()?;
 
@@ -157,17 +193,19 @@ pub fn run_with(
                     },
                 )),
                 ScenePlan::Uniaxial(u) => {
-                    let (r, f) = uniaxial::run(&net, shape, u, solver, &mut cache, ctl)?;
+                    let (r, f) = uniaxial::run(&net, shape, u, &material, solver, &mut cache, ctl)?;
                     fields = Some(f);
                     SceneResult::Uniaxial(r)
                 }
                 ScenePlan::Cantilever(c) => {
-                    let (r, f) = cantilever::run(&net, shape, c, solver, &mut cache, ctl)?;
+                    let (r, f) =
+                        cantilever::run(&net, shape, c, &material, solver, &mut cache, ctl)?;
                     fields = Some(f);
                     SceneResult::Cantilever(r)
                 }
                 ScenePlan::PointForce(pf) => {
-                    let (r, f) = point_force::run(&net, shape, pf, solver, &mut cache, ctl)?;
+                    let (r, f) =
+                        point_force::run(&net, shape, pf, &material, solver, &mut cache, ctl)?;
                     fields = Some(f);
                     SceneResult::PointForce(r)
                 }
@@ -210,10 +248,14 @@ pub fn run_with(
             poisson_ratio: job.material.poisson_ratio,
             density: plan.density,
             calibration,
+            theory: material,
+            surface,
         },
         scenes,
         timings,
         artifacts: written,
+        accuracy: plan.accuracy.clone(),
+        ensemble: None,
     })
 }
 

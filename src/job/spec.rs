@@ -49,6 +49,12 @@ pub struct Job {
     /// `max_iterations`.
     #[serde(default)]
     pub solver: crate::solve::SolverOptions,
+    /// The error the job accepts, with `network.spacing` (lattices) or
+    /// `network.density` (random networks) `"auto"`: msm picks the coarsest
+    /// network whose error model meets it for the scenes asked for, and the
+    /// result reports the choice and the predicted errors.
+    #[serde(default)]
+    pub accuracy: Option<AccuracySpec>,
     /// Files to write for the scenes that solve: `"all"` or a list of formats
     /// (`summary`, `vtu`, `vtp`, `vtk`, `npz`, `json`, `lammps`, `lammps.gz`;
     /// api/artifacts.md); absent: `["summary"]`, the small files only. A
@@ -96,13 +102,30 @@ pub struct CubicSpec {
     #[serde(default)]
     #[schema(default = "s18")]
     pub connectivity: Connectivity,
-    /// Lattice spacing a (a0).
-    #[schema(exclusive_minimum = 0.0)]
-    pub spacing: f64,
+    /// Lattice spacing a (a0), or `"auto"`: the coarsest spacing whose
+    /// error model meets the job's `accuracy` (docs/accuracy.md).
+    #[schema(schema_with = spacing_schema)]
+    pub spacing: OrAuto,
     /// `node_centered` (default) or `corner`.
     #[serde(default)]
     #[schema(default = "node_centered")]
     pub placement: Placement,
+    /// `none` (default) or `corrected`: scale the face and edge springs of a
+    /// node-centred lattice so that its surface layer is as stiff as the
+    /// bulk, and calibrate k for the bulk (docs/physics.md 3.6).
+    #[serde(default)]
+    #[schema(default = "none")]
+    pub surface: Surface,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Surface {
+    /// Springs as built (the paper).
+    #[default]
+    None,
+    /// Surface springs scaled to restore the bulk's stiffness at the surface.
+    Corrected,
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq, ToSchema)]
@@ -115,10 +138,14 @@ pub struct RandomSpec {
     #[schema(exclusive_minimum = 0.0)]
     pub max_distance: f64,
     /// Nodes per unit volume n; give exactly one of this and `nodes`. Below
-    /// random sequential addition's jamming density for min_distance.
+    /// random sequential addition's jamming density for min_distance. Or
+    /// `"auto"`: the coarsest density whose error model meets the job's
+    /// `accuracy`; min_distance and max_distance are then multiples of the
+    /// node spacing l = n^(-1/3), so refining keeps the statistics (set A:
+    /// 0.87 and 1.63).
     #[serde(default)]
-    #[schema(exclusive_minimum = 0.0)]
-    pub density: Option<f64>,
+    #[schema(schema_with = density_schema)]
+    pub density: Option<OrAuto>,
     /// Exact number of nodes N inside the object; give exactly one of this and
     /// `density`.
     #[serde(default)]
@@ -128,12 +155,26 @@ pub struct RandomSpec {
     #[serde(default)]
     #[schema(default = 0)]
     pub seed: u64,
+    /// An ensemble, instead of `seed`: the job runs on a network of each seed
+    /// (at least 2, all different), and the result's `ensemble` gives every
+    /// number as mean, standard deviation and 95% interval over them.
+    #[serde(default)]
+    #[schema(min_items = 2)]
+    pub seeds: Option<Vec<u64>>,
     /// Remove floppy nodes (fewer than 3 non-coplanar springs, the "floppy tails"
     /// of low-S networks) before calibration; default false (they are reported
     /// and a solve refuses them).
     #[serde(default)]
     #[schema(default = false)]
     pub prune_floppy: bool,
+    /// `none` (default) or `corrected`: scale the springs of the nodes within
+    /// one node spacing of a face by a fitted 1.44 per face, so that the
+    /// surface layer is as stiff as the bulk, and calibrate k for the bulk
+    /// (docs/physics.md 3.6). The object must be deeper than max_distance
+    /// plus a node spacing.
+    #[serde(default)]
+    #[schema(default = "none")]
+    pub surface: Surface,
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq, ToSchema)]
@@ -148,6 +189,100 @@ pub struct TriangularSpec {
     #[serde(default)]
     #[schema(schema_with = angular_schema)]
     pub angular: Option<Angular>,
+}
+
+/// A positive number, or `"auto"` (chosen for the job's `accuracy`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum OrAuto {
+    Value(f64),
+    Auto,
+}
+
+impl OrAuto {
+    /// The number, `None` for `"auto"`.
+    pub fn value(&self) -> Option<f64> {
+        match self {
+            OrAuto::Value(v) => Some(*v),
+            OrAuto::Auto => None,
+        }
+    }
+}
+
+impl Serialize for OrAuto {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            OrAuto::Value(v) => s.serialize_f64(*v),
+            OrAuto::Auto => s.serialize_str("auto"),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for OrAuto {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        match serde_json::Value::deserialize(d)? {
+            serde_json::Value::Number(n) => Ok(OrAuto::Value(n.as_f64().unwrap_or(f64::NAN))),
+            serde_json::Value::String(s) if s == "auto" => Ok(OrAuto::Auto),
+            other => Err(serde::de::Error::custom(format!(
+                "must be a positive number or \"auto\", got {other}"
+            ))),
+        }
+    }
+}
+
+/// A positive number (`what`) or `"auto"`, described by `doc` (the field's
+/// whole description); `nullable` for an optional field.
+fn or_auto_schema(
+    what: &str,
+    doc: &str,
+    nullable: bool,
+) -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+    use utoipa::openapi::schema::{ObjectBuilder, OneOfBuilder, Schema, Type};
+    let mut one_of = OneOfBuilder::new();
+    if nullable {
+        one_of = one_of.item(ObjectBuilder::new().schema_type(Type::Null));
+    }
+    let one_of = one_of
+        .item(
+            ObjectBuilder::new()
+                .schema_type(Type::Number)
+                .exclusive_minimum(Some(0.0))
+                .description(Some(what.to_string())),
+        )
+        .item(
+            ObjectBuilder::new()
+                .schema_type(Type::String)
+                .enum_values(Some(["auto"]))
+                .description(Some("chosen for the job's accuracy")),
+        )
+        .description(Some(doc.to_string()))
+        .build();
+    utoipa::openapi::RefOr::T(Schema::OneOf(one_of))
+}
+
+fn spacing_schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+    or_auto_schema(
+        "lattice spacing a (a0)",
+        "Lattice spacing a (a0; a box side or a cylinder's height must be a whole number of cells), or \"auto\": the coarsest spacing whose error model meets the job's accuracy (docs/accuracy.md).",
+        false,
+    )
+}
+
+fn density_schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+    or_auto_schema(
+        "nodes per unit volume",
+        "Nodes per unit volume n; give exactly one of this and nodes. Below random sequential addition's jamming density for min_distance. Or \"auto\": the coarsest density whose error model meets the job's accuracy; min_distance and max_distance are then multiples of the node spacing l = n^(-1/3), so that refining keeps the statistics (set A: 0.87 and 1.63).",
+        true,
+    )
+}
+
+/// `accuracy`: the error a job asks for (with `spacing` or `density` `"auto"`).
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct AccuracySpec {
+    /// The largest relative error against theory the job accepts, for every
+    /// scene it runs, as the error model predicts it (docs/accuracy.md).
+    #[schema(exclusive_minimum = 0.0, exclusive_maximum = 1.0)]
+    pub relative_error: f64,
 }
 
 /// `angular`: a non-negative beta or `"auto"` (or null: none).

@@ -38,7 +38,14 @@ pub fn validate(job: &Job) -> Result<()> {
     let mut auto_angular = false;
     match &job.network {
         // whole cells and the site count: the estimate, which counts them
-        NetworkSpec::Cubic(_) => {}
+        NetworkSpec::Cubic(c) => {
+            if c.surface == Surface::Corrected && c.placement == Placement::Corner {
+                return Err(Error::invalid(
+                    "network.surface",
+                    "corner placement already weights its surface springs by element superposition (its Eq. 20 k is the bulk k); \"corrected\" applies to node_centered lattices",
+                ));
+            }
+        }
         NetworkSpec::Random(r) => {
             if r.min_distance >= r.max_distance {
                 return Err(Error::invalid(
@@ -49,6 +56,22 @@ pub fn validate(job: &Job) -> Result<()> {
                     ),
                 ));
             }
+            if let Some(seeds) = &r.seeds {
+                if r.seed != 0 {
+                    return Err(Error::invalid(
+                        "network.seeds",
+                        "give seed (one network) or seeds (an ensemble), not both",
+                    ));
+                }
+                for (i, s) in seeds.iter().enumerate() {
+                    if seeds[..i].contains(s) {
+                        return Err(Error::invalid(
+                            format!("network.seeds[{i}]"),
+                            format!("seed {s} is already in the ensemble: the seeds must differ"),
+                        ));
+                    }
+                }
+            }
             match (r.density, r.nodes) {
                 (Some(_), None) | (None, Some(_)) => {}
                 _ => {
@@ -58,7 +81,33 @@ pub fn validate(job: &Job) -> Result<()> {
                     ))
                 }
             }
-            random_params(r, 1.0).check_reachable(&shape)?;
+            if r.density != Some(OrAuto::Auto) {
+                random_params(r, 1.0).check_reachable(&shape)?;
+                if r.surface == Surface::Corrected {
+                    // the bulk Eq. 20 and the correction need nodes deeper
+                    // than max_distance plus a node spacing
+                    let count = random_params(r, 1.0).target(&shape) as f64;
+                    let spacing = (shape.measure() / count.max(1.0)).cbrt();
+                    let (lo, hi) = shape.bounds();
+                    let inner = match shape {
+                        crate::geometry::Shape::Cylinder { radius, height } => {
+                            radius.min(0.5 * height)
+                        }
+                        _ => (0..3)
+                            .map(|d| 0.5 * (hi[d] - lo[d]))
+                            .fold(f64::INFINITY, f64::min),
+                    };
+                    let need = r.max_distance + spacing;
+                    if inner <= need {
+                        return Err(Error::invalid(
+                            "network.surface",
+                            format!(
+                                "\"corrected\" calibrates on the nodes deeper than max_distance plus a node spacing ({need:.4}), and this object is {inner:.4} deep at most: use a larger object or surface \"none\""
+                            ),
+                        ));
+                    }
+                }
+            }
         }
         NetworkSpec::Triangular(t) => match t.angular {
             Some(Angular::Beta(b)) => has_angular = b > 0.0,
@@ -70,6 +119,26 @@ pub fn validate(job: &Job) -> Result<()> {
         },
     }
     validate_material(&job.material, net_dim, has_angular, auto_angular)?;
+    let auto = match &job.network {
+        NetworkSpec::Cubic(c) => (c.spacing == OrAuto::Auto).then_some("network.spacing"),
+        NetworkSpec::Random(r) => (r.density == Some(OrAuto::Auto)).then_some("network.density"),
+        NetworkSpec::Triangular(_) => None,
+    };
+    match (auto, &job.accuracy) {
+        (Some(field), None) => {
+            return Err(Error::invalid(
+                field,
+                "\"auto\" is chosen for the job's accuracy: give accuracy.relative_error, or a number",
+            ))
+        }
+        (None, Some(_)) => {
+            return Err(Error::invalid(
+                "accuracy",
+                "an accuracy target chooses the resolution: give network.spacing (lattices) or network.density (random networks) as \"auto\"",
+            ))
+        }
+        _ => {}
+    }
     for (i, scene) in job.scenes.iter().enumerate() {
         let at = format!("scenes[{i}]");
         if scene.solves() && has_angular {

@@ -11,6 +11,7 @@ pub mod cubic;
 pub mod periodic;
 pub mod random;
 pub mod stats;
+pub mod surface;
 pub mod triangular;
 
 use crate::geometry::Vec3;

@@ -14,11 +14,10 @@ use crate::control::Control;
 use crate::error::{Error, Result};
 use crate::geometry::Shape;
 use crate::network::{Lattice, Network};
-use crate::scenes::common::{end_layer, extent, rel, section, SystemCache};
+use crate::scenes::common::{end_layer, extent, rel, section, Material, SystemCache};
 use crate::solve::bc::BoundaryConditions;
 use crate::solve::nonlinear::{self, NonlinearReport};
 use crate::solve::{SolveReport, SolverOptions};
-use crate::theory::born::{born_parts, isotropic_projection};
 
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
@@ -91,7 +90,8 @@ pub struct CantileverResult {
     /// Effective length: loaded end minus the middle of the frozen region (a0).
     pub length: f64,
     pub force: f64,
-    /// E and nu used by the beam theories (the network's Eq. 20 moduli).
+    /// E and nu used by the beam theories (the material the network stands
+    /// for: the bulk's when calibrated for it, else the network's Eq. 20).
     pub youngs_modulus: f64,
     pub poisson_ratio: f64,
     pub second_moment: f64,
@@ -108,6 +108,7 @@ pub fn run(
     net: &Network,
     shape: &Shape,
     spec: &CantileverSpec,
+    material: &Material,
     opts: &SolverOptions,
     cache: &mut SystemCache,
     ctl: &Control,
@@ -166,8 +167,7 @@ pub fn run(
     } else {
         (u_lin, None)
     };
-    let iso = isotropic_projection(net.dim, &born_parts(net).total());
-    let (e, nu) = (iso.youngs_modulus, iso.poisson_ratio);
+    let (e, nu) = (material.youngs_modulus, material.poisson_ratio);
     let g = e / (2.0 * (1.0 + nu));
     let fsigned = sign * spec.force;
     let eb = |x: f64| fsigned * x * x * (3.0 * length - x) / (6.0 * e * inertia);

@@ -12,6 +12,34 @@ use crate::network::{Lattice, Network};
 use crate::solve::bc::BoundaryConditions;
 use crate::solve::{LinearSystem, SolveReport, SolverOptions};
 
+/// The continuum material a network stands for, which the scenes' theories
+/// use: the target E when the network was calibrated for its bulk (with the
+/// bulk's Poisson ratio), else the network's own Eq. 20 (Born) moduli.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, utoipa::ToSchema)]
+pub struct Material {
+    pub youngs_modulus: f64,
+    pub poisson_ratio: f64,
+    /// `eq20` (the network's Born moduli), `closed_form` (a lattice's bulk),
+    /// `bulk_eq20` (a corrected random network's bulk), `homogenized` (the
+    /// periodic cells' mean).
+    pub source: &'static str,
+}
+
+impl Material {
+    /// The network's own Born (Eq. 20) moduli.
+    pub fn of_network(net: &Network) -> Material {
+        let iso = crate::theory::born::isotropic_projection(
+            net.dim,
+            &crate::theory::born::born_parts(net).total(),
+        );
+        Material {
+            youngs_modulus: iso.youngs_modulus,
+            poisson_ratio: iso.poisson_ratio,
+            source: "eq20",
+        }
+    }
+}
+
 /// Longest spring rest length: the connection range (lattices: a sqrt2 for s18,
 /// a sqrt3 for s14; random networks: about max_distance).
 pub fn connection_range(net: &Network) -> f64 {

@@ -16,11 +16,11 @@ use crate::error::{Error, Result};
 use crate::geometry::{norm, Shape, Vec3};
 use crate::network::cells::CellList;
 use crate::network::Network;
-use crate::scenes::common::{connection_range, SystemCache};
+use crate::scenes::common::{connection_range, Material, SystemCache};
 use crate::solve::assemble::linear_tension;
 use crate::solve::bc::{BoundaryConditions, Region};
 use crate::solve::{SolveReport, SolverOptions};
-use crate::theory::born::{born_parts, isotropic_projection, VOIGT_3D};
+use crate::theory::born::VOIGT_3D;
 
 #[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
@@ -125,6 +125,12 @@ pub struct Sample {
     pub stress: [f64; 6],
     pub kelvin_strain: [f64; 6],
     pub kelvin_stress: [f64; 6],
+    /// Kelvin's field through the same estimators (its displacements at the
+    /// same nodes fitted the same way, the tensions it gives the same springs
+    /// averaged the same way): what the measurement would read if the network
+    /// followed Kelvin exactly, the smoothing of the h-sphere included.
+    pub kelvin_strain_smoothed: [f64; 6],
+    pub kelvin_stress_smoothed: [f64; 6],
     /// Nodes in the averaging sphere.
     pub nodes: usize,
 }
@@ -143,7 +149,12 @@ pub struct Deviation {
 pub struct PointForceResult {
     pub samples: Vec<Sample>,
     pub window: [usize; 2],
+    /// Against Kelvin's point values (the h-sphere's smoothing of Kelvin's
+    /// 1/r^2 field counts as error).
     pub deviation: Deviation,
+    /// Against Kelvin through the same estimators (the smoothing corrected:
+    /// what an exact network would read).
+    pub deviation_smoothed: Deviation,
     pub outer: Outer,
     pub radius: f64,
     pub loaded_node: u32,
@@ -207,10 +218,109 @@ fn fraction_inside(a: &Vec3, b: &Vec3, c: &Vec3, h: f64) -> f64 {
     (t1.min(1.0) - t0.max(0.0)).max(0.0)
 }
 
+/// The measured fields over the window against a reference (Kelvin's, point
+/// by point or through the estimators).
+fn deviation_of(
+    win: &[Sample],
+    reference: impl Fn(&Sample) -> (&[f64; 6], &[f64; 6]),
+) -> Deviation {
+    let nw = win.len() as f64;
+    let mut dev = Deviation {
+        strain: [0.0; 6],
+        stress: [0.0; 6],
+        strain_relative: 0.0,
+        stress_relative: 0.0,
+    };
+    let (mut se, mut ss, mut ke, mut ks) = (0.0, 0.0, 0.0, 0.0);
+    for c in 0..6 {
+        let mean = |f: &dyn Fn(&Sample) -> f64| win.iter().map(f).sum::<f64>() / nw;
+        dev.strain[c] = mean(&|s| (s.strain[c] - reference(s).0[c]).abs());
+        dev.stress[c] = mean(&|s| (s.stress[c] - reference(s).1[c]).abs());
+        se += dev.strain[c];
+        ss += dev.stress[c];
+        ke += mean(&|s| reference(s).0[c].abs());
+        ks += mean(&|s| reference(s).1[c].abs());
+    }
+    // the window's samples hold 4 nodes or more (checked), and Kelvin's
+    // field is nowhere zero there unless the force is
+    dev.strain_relative = if ke > 0.0 { se / ke } else { 0.0 };
+    dev.stress_relative = if ks > 0.0 { ss / ks } else { 0.0 };
+    dev
+}
+
+/// Strain (least-squares displacement gradient over the nodes within h of
+/// p) and Hardy stress (the springs' force dyads, weighted by the length
+/// fraction inside the sphere, over its volume) of a displacement field `u`
+/// with spring tensions `tension`.
+#[allow(clippy::too_many_arguments)]
+fn estimate(
+    net: &Network,
+    near: &[u32],
+    p: &Vec3,
+    h: f64,
+    vol_h: f64,
+    off: &[u32],
+    adj: &[(u32, u32)],
+    u: &[f64],
+    tension: &[f64],
+) -> ([[f64; 3]; 3], [[f64; 3]; 3]) {
+    // least-squares displacement gradient: u = u0 + G (x - p)
+    let mut ata = nalgebra::Matrix4::<f64>::zeros();
+    let mut atb = nalgebra::Matrix4x3::<f64>::zeros();
+    for &v in near {
+        let x = net.pos[v as usize];
+        let row = nalgebra::Vector4::new(1.0, x[0] - p[0], x[1] - p[1], x[2] - p[2]);
+        ata += row * row.transpose();
+        for c in 0..3 {
+            for q in 0..4 {
+                atb[(q, c)] += row[q] * u[3 * v as usize + c];
+            }
+        }
+    }
+    let mut strain = [[0.0; 3]; 3];
+    if near.len() >= 4 {
+        if let Some(inv) = ata.try_inverse() {
+            let sol = inv * atb; // rows 1..4: d u_c / d x_q
+            for i in 0..3 {
+                for j in 0..3 {
+                    strain[i][j] = 0.5 * (sol[(j + 1, i)] + sol[(i + 1, j)]);
+                }
+            }
+        }
+    }
+    // Hardy stress from the springs touching the averaging sphere
+    let mut stress = [[0.0; 3]; 3];
+    let mut seen = std::collections::HashSet::new();
+    for &v in near {
+        for &(_, s) in &adj[off[v as usize] as usize..off[v as usize + 1] as usize] {
+            if !seen.insert(s) {
+                continue;
+            }
+            let (i, j) = (
+                net.springs.i[s as usize] as usize,
+                net.springs.j[s as usize] as usize,
+            );
+            let frac = fraction_inside(&net.pos[i], &net.pos[j], p, h);
+            if frac == 0.0 {
+                continue;
+            }
+            let rv: Vec<f64> = (0..3).map(|c| net.pos[j][c] - net.pos[i][c]).collect();
+            let len = (rv[0] * rv[0] + rv[1] * rv[1] + rv[2] * rv[2]).sqrt();
+            for a in 0..3 {
+                for b in 0..3 {
+                    stress[a][b] += tension[s as usize] * rv[a] * rv[b] / len * frac / vol_h;
+                }
+            }
+        }
+    }
+    (strain, stress)
+}
+
 pub fn run(
     net: &Network,
     shape: &Shape,
     spec: &PointForceSpec,
+    material: &Material,
     opts: &SolverOptions,
     cache: &mut SystemCache,
     ctl: &Control,
@@ -218,8 +328,7 @@ pub fn run(
     let Shape::Sphere { radius: big_r } = *shape else {
         return Err(Error::invalid("shape.kind", "point_force needs a sphere"));
     };
-    let iso = isotropic_projection(3, &born_parts(net).total());
-    let (e, nu) = (iso.youngs_modulus, iso.poisson_ratio);
+    let (e, nu) = (material.youngs_modulus, material.poisson_ratio);
     let range = connection_range(net);
     let l = (net.volume / net.nodes() as f64).cbrt();
     let h = spec.radius.unwrap_or(2.0 * l);
@@ -248,6 +357,24 @@ pub fn run(
     let tension: Vec<f64> = (0..net.springs.len())
         .map(|s| linear_tension(net, &u, s).0)
         .collect();
+    // Kelvin's field put through the same estimators: its displacement at
+    // every node (zero at the loaded node, where it is singular) and the
+    // spring tensions it would give
+    let u_kelvin: Vec<f64> = net
+        .pos
+        .iter()
+        .flat_map(|x| {
+            let rel = [x[0] - c0[0], x[1] - c0[1], x[2] - c0[2]];
+            if norm(&rel) < 1e-12 * big_r {
+                [0.0; 3]
+            } else {
+                kelvin_u(&rel, &spec.force, e, nu)
+            }
+        })
+        .collect();
+    let tension_kelvin: Vec<f64> = (0..net.springs.len())
+        .map(|s| linear_tension(net, &u_kelvin, s).0)
+        .collect();
     let (off, adj) = net.adjacency();
     let cells = CellList::new(&net.pos, h.max(range));
     let dir = 1.0 / 3f64.sqrt();
@@ -257,55 +384,18 @@ pub fn run(
         let r = big_r * (k as f64 + 0.5) / spec.samples as f64;
         let p = [c0[0] + r * dir, c0[1] + r * dir, c0[2] + r * dir];
         let near = cells.within(&net.pos, &p, h);
-        // least-squares displacement gradient: u = u0 + G (x - p)
-        let mut ata = nalgebra::Matrix4::<f64>::zeros();
-        let mut atb = nalgebra::Matrix4x3::<f64>::zeros();
-        for &v in &near {
-            let x = net.pos[v as usize];
-            let row = nalgebra::Vector4::new(1.0, x[0] - p[0], x[1] - p[1], x[2] - p[2]);
-            ata += row * row.transpose();
-            for c in 0..3 {
-                for q in 0..4 {
-                    atb[(q, c)] += row[q] * u[3 * v as usize + c];
-                }
-            }
-        }
-        let mut strain = [[0.0; 3]; 3];
-        if near.len() >= 4 {
-            if let Some(inv) = ata.try_inverse() {
-                let sol = inv * atb; // rows 1..4: d u_c / d x_q
-                for i in 0..3 {
-                    for j in 0..3 {
-                        strain[i][j] = 0.5 * (sol[(j + 1, i)] + sol[(i + 1, j)]);
-                    }
-                }
-            }
-        }
-        // Hardy stress from the springs touching the averaging sphere
-        let mut stress = [[0.0; 3]; 3];
-        let mut seen = std::collections::HashSet::new();
-        for &v in &near {
-            for &(_, s) in &adj[off[v as usize] as usize..off[v as usize + 1] as usize] {
-                if !seen.insert(s) {
-                    continue;
-                }
-                let (i, j) = (
-                    net.springs.i[s as usize] as usize,
-                    net.springs.j[s as usize] as usize,
-                );
-                let frac = fraction_inside(&net.pos[i], &net.pos[j], &p, h);
-                if frac == 0.0 {
-                    continue;
-                }
-                let rv: Vec<f64> = (0..3).map(|c| net.pos[j][c] - net.pos[i][c]).collect();
-                let len = (rv[0] * rv[0] + rv[1] * rv[1] + rv[2] * rv[2]).sqrt();
-                for a in 0..3 {
-                    for b in 0..3 {
-                        stress[a][b] += tension[s as usize] * rv[a] * rv[b] / len * frac / vol_h;
-                    }
-                }
-            }
-        }
+        let (strain, stress) = estimate(net, &near, &p, h, vol_h, &off, &adj, &u, &tension);
+        let (smoothed_strain, smoothed_stress) = estimate(
+            net,
+            &near,
+            &p,
+            h,
+            vol_h,
+            &off,
+            &adj,
+            &u_kelvin,
+            &tension_kelvin,
+        );
         let rel = [p[0] - c0[0], p[1] - c0[1], p[2] - c0[2]];
         let (ke, ks) = kelvin_fields(&rel, &spec.force, e, nu);
         samples.push(Sample {
@@ -314,36 +404,25 @@ pub fn run(
             stress: voigt(&stress),
             kelvin_strain: voigt(&ke),
             kelvin_stress: voigt(&ks),
+            kelvin_strain_smoothed: voigt(&smoothed_strain),
+            kelvin_stress_smoothed: voigt(&smoothed_stress),
             nodes: near.len(),
         });
     }
     let win = &samples[spec.window[0]..=spec.window[1]];
-    let nw = win.len() as f64;
-    let mut dev = Deviation {
-        strain: [0.0; 6],
-        stress: [0.0; 6],
-        strain_relative: 0.0,
-        stress_relative: 0.0,
-    };
-    let (mut se, mut ss, mut ke, mut ks) = (0.0, 0.0, 0.0, 0.0);
-    for c in 0..6 {
-        dev.strain[c] = win
-            .iter()
-            .map(|s| (s.strain[c] - s.kelvin_strain[c]).abs())
-            .sum::<f64>()
-            / nw;
-        dev.stress[c] = win
-            .iter()
-            .map(|s| (s.stress[c] - s.kelvin_stress[c]).abs())
-            .sum::<f64>()
-            / nw;
-        se += dev.strain[c];
-        ss += dev.stress[c];
-        ke += win.iter().map(|s| s.kelvin_strain[c].abs()).sum::<f64>() / nw;
-        ks += win.iter().map(|s| s.kelvin_stress[c].abs()).sum::<f64>() / nw;
+    if let Some(s) = win.iter().find(|s| s.nodes < 4) {
+        return Err(Error::invalid(
+            "radius",
+            format!(
+                "the averaging sphere of radius {h:.4} holds {} node(s) at r = {:.4}, too few for a strain: use a larger radius (default 2 l)",
+                s.nodes, s.r
+            ),
+        ));
     }
-    dev.strain_relative = se / ke;
-    dev.stress_relative = ss / ks;
+    let deviation = deviation_of(win, |s| (&s.kelvin_strain, &s.kelvin_stress));
+    let deviation_smoothed = deviation_of(win, |s| {
+        (&s.kelvin_strain_smoothed, &s.kelvin_stress_smoothed)
+    });
     let fields = Fields {
         displacement: u,
         fixed: bc.fixed,
@@ -373,7 +452,8 @@ pub fn run(
     Ok((
         PointForceResult {
             window: spec.window,
-            deviation: dev,
+            deviation,
+            deviation_smoothed,
             outer: spec.outer,
             radius: h,
             loaded_node: centre,

@@ -14,7 +14,9 @@ use crate::control::Control;
 use crate::error::{Error, Result};
 use crate::geometry::Shape;
 use crate::network::Network;
-use crate::scenes::common::{axis_index, connection_range, fit_line, rel, section, SystemCache};
+use crate::scenes::common::{
+    axis_index, connection_range, fit_line, rel, section, Material, SystemCache,
+};
 use crate::solve::assemble::linear_tension;
 use crate::solve::bc::BoundaryConditions;
 use crate::solve::{SolveReport, SolverOptions};
@@ -79,6 +81,10 @@ pub struct Moduli2 {
 
 #[derive(Debug, Clone, Serialize)]
 pub struct UniaxialErrors {
+    /// (measured - material) / material: against the continuum the network
+    /// stands for (`material`).
+    pub youngs_modulus_vs_material: f64,
+    pub poisson_ratio_vs_material: f64,
     /// (measured - Eq. 20 estimate) / estimate.
     pub youngs_modulus_vs_estimate: f64,
     pub poisson_ratio_vs_estimate: f64,
@@ -107,6 +113,9 @@ pub struct UniaxialResult {
     /// components over the springs crossing it (k0 a0; negative in compression).
     pub reaction_force: f64,
     pub area: f64,
+    /// The material the network stands for (the target when calibrated for
+    /// its bulk, else its Eq. 20 moduli), which `error` compares with first.
+    pub material: Material,
     /// The network's Eq. 20 (Born isotropic) moduli.
     pub estimate: Moduli2,
     pub closed_form: Option<Moduli2>,
@@ -120,6 +129,7 @@ pub fn run(
     net: &Network,
     shape: &Shape,
     spec: &UniaxialSpec,
+    material: &Material,
     opts: &SolverOptions,
     cache: &mut SystemCache,
     ctl: &Control,
@@ -215,6 +225,7 @@ pub fn run(
             imposed_strain: spec.strain,
             reaction_force: force,
             area,
+            material: *material,
             estimate: Moduli2 {
                 youngs_modulus: iso.youngs_modulus,
                 poisson_ratio: iso.poisson_ratio,
@@ -224,6 +235,8 @@ pub fn run(
                 poisson_ratio: m.poisson_ratio,
             }),
             error: UniaxialErrors {
+                youngs_modulus_vs_material: rel(youngs, material.youngs_modulus),
+                poisson_ratio_vs_material: rel(nu, material.poisson_ratio),
                 youngs_modulus_vs_estimate: rel(youngs, iso.youngs_modulus),
                 poisson_ratio_vs_estimate: rel(nu, iso.poisson_ratio),
                 youngs_modulus_vs_closed_form: cf.map(|m| rel(youngs, m.youngs_modulus)),

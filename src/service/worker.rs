@@ -77,7 +77,8 @@ impl Emitter<'_> {
 }
 
 /// The overall fraction of a job across its stages: `build` and `stats` one
-/// unit each, then one per scene; never decreasing.
+/// unit each, then one per scene, for each member of an ensemble (whose
+/// reports carry `member`, `members` and `scenes_done`); never decreasing.
 struct Overall {
     units: f64,
     scenes_done: usize,
@@ -86,17 +87,24 @@ struct Overall {
 }
 
 impl Overall {
-    fn at(&mut self, stage: &str, f: f64) -> f64 {
+    fn at(&mut self, stage: &str, f: f64, detail: &[(&str, f64)]) -> f64 {
         let f = if f.is_finite() {
             f.clamp(0.0, 1.0)
         } else {
             0.0
         };
+        let figure = |name: &str| detail.iter().find(|(k, _)| *k == name).map(|(_, v)| *v);
+        let (member, members) = match (figure("member"), figure("members")) {
+            (Some(m), Some(n)) if n >= 1.0 && m >= 0.0 && m < n => (m, n),
+            _ => (0.0, 1.0),
+        };
+        let scenes_done = figure("scenes_done").unwrap_or(self.scenes_done as f64);
         let pos = match stage {
             "build" => f,
             "stats" | "calibrate" => 1.0 + f,
-            _ => 2.0 + self.scenes_done as f64 + f,
+            _ => 2.0 + scenes_done + f,
         };
+        let pos = (member * self.units + pos) / members;
         self.last = self.last.max((pos / self.units).min(1.0));
         self.last
     }
@@ -164,7 +172,7 @@ pub fn run(j: &Job) -> Result<RunEnd> {
         *stage.lock().unwrap_or_else(|e| e.into_inner()) = p.stage.to_string();
         let (fraction, eta) = {
             let mut o = overall.lock().unwrap_or_else(|e| e.into_inner());
-            (o.at(p.stage, p.fraction), o.eta())
+            (o.at(p.stage, p.fraction, p.detail), o.eta())
         };
         note(j.store.progress(j.id, p.stage, p.fraction, fraction));
         let mut d = json!({"stage": p.stage, "stage_fraction": p.fraction,

@@ -84,25 +84,48 @@ pub fn write(out: &Path, log: &dyn Fn(&str)) -> Result<()> {
 
 fn uniaxial_lattices(md: &mut String, log: &dyn Fn(&str)) -> Result<()> {
     md.push_str("## Uniaxial compression of cubic lattices (physics.md 4.1)\n\n");
-    md.push_str("Block 12 x 3 x 3, strain -0.001 through grips of 1.5 x the connection range, free lateral ends; E = 250 by Eq. 20.\n");
-    md.push_str("`vs closed form` compares with 2.5 k/a (s18) or 1.25 kappa/a (s14) at the calibrated k.\n\n");
-    md.push_str("| lattice | placement | nodes / unit length | nodes | E measured | E vs Eq. 20 | E vs closed form | nu | solver |\n|---|---|---|---|---|---|---|---|---|\n");
+    md.push_str("Block 12 x 3 x 3, strain -0.001 through grips of 1.5 x the connection range, free lateral ends; E = 250 by Eq. 20 (`corrected`: the surface correction of physics.md 3.6 and the bulk k).\n");
+    md.push_str("`vs closed form` compares with 2.5 k/a (s18) or 1.25 kappa/a (s14) at the calibrated k. `end faces` is the share of `E vs Eq. 20` that Eq. 20's count of the springs missing at the two loaded end faces adds: the k of the 12-long block over that of a 24-long one, doubled (the end faces' deficit halves with the length; the lateral faces' does not).\n\n");
+    md.push_str("| lattice | placement | nodes / unit length | nodes | E measured | E vs Eq. 20 | end faces | E vs closed form | nu | solver |\n|---|---|---|---|---|---|---|---|---|---|\n");
     let mut worst_corner = 0.0f64;
     let mut spread: Vec<(String, f64, f64)> = Vec::new();
     for conn in ["s18", "s14"] {
-        for placement in ["node_centered", "corner"] {
+        for (placement, surface) in [
+            ("node_centered", "none"),
+            ("node_centered", "corrected"),
+            ("corner", "none"),
+        ] {
             let mut es = Vec::new();
             for res in [1.0, 2.0, 4.0, 8.0] {
+                let network = json!({"kind": "cubic", "connectivity": conn, "spacing": 1.0 / res, "placement": placement, "surface": surface});
                 let r = run_job(
                     json!({
-                        "name": format!("uniaxial {conn} {placement} {res}/unit"),
-                        "network": {"kind": "cubic", "connectivity": conn, "spacing": 1.0 / res, "placement": placement},
+                        "name": format!("uniaxial {conn} {placement} {surface} {res}/unit"),
+                        "network": network,
                         "shape": {"kind": "box", "size": [12, 3, 3]},
                         "material": {"youngs_modulus": 250},
                         "scenes": [{"kind": "uniaxial"}]
                     }),
                     log,
                 )?;
+                // the end faces' share: Eq. 20's k at lengths 12 and 24
+                let end = if placement == "node_centered" && surface == "none" {
+                    let k = |len: f64| -> Result<f64> {
+                        let r = run_job(
+                            json!({
+                                "network": network,
+                                "shape": {"kind": "box", "size": [len, 3, 3]},
+                                "material": {"youngs_modulus": 250},
+                                "scenes": []
+                            }),
+                            log,
+                        )?;
+                        Ok(f(&r["material"]["spring_constant"]))
+                    };
+                    pct(2.0 * (k(12.0)? / k(24.0)? - 1.0))
+                } else {
+                    "-".to_string()
+                };
                 let s = &r["scenes"][0];
                 let e = f(&s["youngs_modulus"]);
                 es.push(e);
@@ -119,10 +142,15 @@ fn uniaxial_lattices(md: &mut String, log: &dyn Fn(&str)) -> Result<()> {
                 };
                 let _ = writeln!(
                     md,
-                    "| {conn} | {placement} | {res} | {} | {:.3} | {} | {} | {:.4} | {solver} |",
+                    "| {conn} | {} | {res} | {} | {:.3} | {} | {end} | {} | {:.4} | {solver} |",
+                    if surface == "corrected" {
+                        "node_centered, corrected"
+                    } else {
+                        placement
+                    },
                     r["network"]["nodes"],
                     e,
-                    pct(f(&s["error"]["youngs_modulus_vs_estimate"])),
+                    pct(e / 250.0 - 1.0),
                     pct(ecf),
                     f(&s["poisson_ratio"])
                 );
@@ -130,15 +158,26 @@ fn uniaxial_lattices(md: &mut String, log: &dyn Fn(&str)) -> Result<()> {
             let (lo, hi) = es
                 .iter()
                 .fold((f64::INFINITY, 0.0f64), |(a, b), &e| (a.min(e), b.max(e)));
-            spread.push((format!("{conn} {placement}"), lo, hi));
+            let name = if surface == "corrected" {
+                format!("{conn} {placement} corrected")
+            } else {
+                format!("{conn} {placement}")
+            };
+            spread.push((name, lo, hi));
         }
     }
     md.push_str("\nWhat holds and what does not:\n");
     let _ = writeln!(md, "- Element superposition (`corner`) reproduces the closed forms exactly at every resolution (largest deviation {:.1e}): a corner-placed block in uniaxial stress is exactly the homogeneous lattice, so E is resolution independent, as the paper claims.", worst_corner);
     for (name, lo, hi) in &spread {
-        let _ = writeln!(md, "- {name}: E spans {:.2}% over 1-8 nodes per unit length (the paper claims 0.1% for its lattices).", 100.0 * (hi - lo) / hi);
+        let _ = writeln!(
+            md,
+            "- {name}: E spans {:.2}% over 1-8 nodes per unit length.",
+            100.0 * (hi - lo) / hi
+        );
     }
-    md.push_str("- Node-centred lattices calibrated by Eq. 20 are not resolution independent on a 3 x 3 section: their surface layer misses springs, Eq. 20 counts the missing springs affinely and over-corrects, and the measured E moves toward the target as the surface layer thins (first order in a). The paper's 70 x 15 x 15 block has a thinner surface layer relative to its section, which hides most of this.\n");
+    md.push_str("- The paper's 0.1% resolution independence is a property of element superposition (`corner`), which is exact in uniaxial stress; it does not carry over to node-centred lattices.\n");
+    md.push_str("- Node-centred lattices calibrated by Eq. 20 are not resolution independent on a 3 x 3 section: their surface layer misses springs, Eq. 20 counts the missing springs affinely and over-corrects, and the measured E moves toward the target as the surface layer thins (first order in a). Most of the excess comes from the lateral faces; the `end faces` column is the part the two loaded end faces add through Eq. 20 although they carry no lateral load. The paper's 70 x 15 x 15 block has a thinner surface layer relative to its section, which hides most of this.\n");
+    md.push_str("- The surface correction (`corrected`, physics.md 3.6) makes s18 exact at every resolution (E and nu); s14 is corrected in E only.\n");
     md.push_str("- s14 lattices carry three zero modes besides the rigid ones (found by eigen-analysis of small blocks; the paper calls s14 'less stable'). The direct factorisation reports the zero pivot; `auto` then uses CG, whose minimum-norm equilibrium is the affine state, and the moduli come out right.\n\n");
     Ok(())
 }
@@ -147,8 +186,8 @@ fn random_sweep(md: &mut String, log: &dyn Fn(&str)) -> Result<Vec<Series>> {
     md.push_str(
         "## Random networks: E and nu against S (physics.md 4.1, 4.5; paper Figs. 3-5)\n\n",
     );
-    md.push_str("Uniaxial block 36 x 9 x 9 (floppy nodes pruned), and `homogenize` on a periodic RSA cell (about 1200 nodes) of the same statistics: the exact tensor of the network material. Ratios are against the Eq. 20 estimate of the same network.\n\n");
-    md.push_str("| set | maxL | S | <L>/l | dL/l | E uniaxial / Eq. 20 | nu uniaxial | E exact / Eq. 20 | nu exact | isotropy dev. |\n|---|---|---|---|---|---|---|---|---|---|\n");
+    md.push_str("Uniaxial block 36 x 9 x 9 (floppy nodes pruned), and `homogenize` on a periodic RSA cell (about 1200 nodes) of the same statistics: the exact tensor of the network material. Ratios are against the Eq. 20 estimate of the same network. Each row is an ensemble of 5 seeds (`network.seeds`), mean +- standard deviation; `S` is the block's, `bulk S` the periodic cell's (no surface).\n\n");
+    md.push_str("| set | maxL | S | bulk S | <L>/l | dL/l | E uniaxial / Eq. 20 | nu uniaxial | E exact / Eq. 20 | nu exact | isotropy dev. |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
     let mut series = vec![
         Series {
             label: "set A uniaxial".into(),
@@ -179,9 +218,11 @@ fn random_sweep(md: &mut String, log: &dyn Fn(&str)) -> Result<Vec<Series>> {
             let r = match run_job(
                 json!({
                     "name": format!("random set {set} maxL {max_l}"),
-                    "network": {"kind": "random", "min_distance": min_d, "max_distance": max_d, "density": n, "seed": 11, "prune_floppy": true},
+                    "network": {"kind": "random", "min_distance": min_d, "max_distance": max_d, "density": n, "seeds": [11, 12, 13, 14, 15], "prune_floppy": true},
                     "shape": {"kind": "box", "size": [36, 9, 9]},
                     "material": {"youngs_modulus": 100},
+                    // nearly floppy members (S about 6) need more CG iterations
+                    "solver": {"max_iterations": 200000},
                     "scenes": [{"kind": "uniaxial"}, {"kind": "homogenize", "size": side}]
                 }),
                 log,
@@ -196,27 +237,33 @@ fn random_sweep(md: &mut String, log: &dyn Fn(&str)) -> Result<Vec<Series>> {
                     continue;
                 }
             };
-            let (u, h, net) = (&r["scenes"][0], &r["scenes"][1], &r["network"]);
-            let s_ = f(&net["mean_springs_per_node"]);
-            let l = f(&net["characteristic_length"]);
-            let eu = f(&u["youngs_modulus"]) / f(&u["estimate"]["youngs_modulus"]);
-            let eh = f(&h["youngs_modulus"]) / f(&h["estimate"]["youngs_modulus"]);
+            let e = &r["ensemble"];
+            let (u, h, net) = (&e["scenes"][0], &e["scenes"][1], &e["network"]);
+            let m = |v: &Value| f(&v["mean"]);
+            let s_ = m(&net["mean_springs_per_node"]);
+            let bulk_s = m(&h["cell"]["mean_springs_per_node"]);
+            let l = m(&net["characteristic_length"]);
+            let eu = ratio(&u["youngs_modulus"], &u["estimate"]["youngs_modulus"]);
+            let eh = ratio(&h["youngs_modulus"], &h["estimate"]["youngs_modulus"]);
             let k = if set == "A" { 0 } else { 1 };
-            series[k].points.push((s_, eu));
-            series[k + 2]
-                .points
-                .push((f(&h["cell"]["mean_springs_per_node"]), eh));
+            series[k].points.push((s_, eu.0));
+            series[k + 2].points.push((bulk_s, eh.0));
             if (15.0..=25.0).contains(&s_) {
-                claim.push((s_, f(&u["poisson_ratio"]), eu));
+                claim.push((s_, m(&u["poisson_ratio"]), eu.0));
             }
+            let pm = |v: &Value| format!("{:.3} +- {:.3}", m(v), f(&v["std"]));
             let _ = writeln!(
                 md,
-                "| {set} | {max_d:.3} | {s_:.1} | {:.3} | {:.3} | {eu:.3} | {:.3} | {eh:.3} | {:.3} | {:.3} |",
-                f(&net["mean_length"]) / l,
-                f(&net["length_std"]) / l,
-                f(&u["poisson_ratio"]),
-                f(&h["poisson_ratio"]),
-                f(&h["isotropy_deviation"])
+                "| {set} | {max_d:.3} | {s_:.1} | {bulk_s:.1} | {:.3} | {:.3} | {:.3} +- {:.3} | {} | {:.3} +- {:.3} | {} | {:.3} |",
+                m(&net["mean_length"]) / l,
+                m(&net["length_std"]) / l,
+                eu.0,
+                eu.1,
+                pm(&u["poisson_ratio"]),
+                eh.0,
+                eh.1,
+                pm(&h["poisson_ratio"]),
+                m(&h["isotropy_deviation"])
             );
         }
     }
@@ -234,15 +281,34 @@ fn random_sweep(md: &mut String, log: &dyn Fn(&str)) -> Result<Vec<Series>> {
         );
     }
     md.push_str("\nThe exact (periodic, non-affine) moduli show how far Eq. 20 is from the material itself: Eq. 20 assumes every spring follows the macroscopic strain, disordered networks relax and come out softer, much more so at low S, and their Poisson ratio rises above the Cauchy 1/4 as S drops. The uniaxial blocks add their surface layer and their finite size to that.\n\n");
+    md.push_str("The paper's E within 5% of Eq. 20 near S = 21 is two errors cancelling, not a material at its target: the bulk material is about 7% softer than Eq. 20 (`E exact / Eq. 20`, its bulk S higher than the block's), while Eq. 20 on the finite block also counts the springs its surface lacks and raises k by about as much. The homogenized calibration removes the first error and the surface correction the second (physics.md 2 and 3.6).\n\n");
     Ok(series)
+}
+
+/// Mean and standard deviation over an ensemble's members of a / b, from the
+/// summaries' `values`.
+fn ratio(a: &Value, b: &Value) -> (f64, f64) {
+    let values = |v: &Value| -> Vec<f64> {
+        v["values"]
+            .as_array()
+            .map(|x| x.iter().map(f).collect())
+            .unwrap_or_default()
+    };
+    let r: Vec<f64> = values(a)
+        .iter()
+        .zip(values(b))
+        .map(|(x, y)| x / y)
+        .collect();
+    let (mean, std, _) = crate::job::ensemble::statistics(&r);
+    (mean, std)
 }
 
 fn point_force(md: &mut String, log: &dyn Fn(&str)) -> Result<()> {
     md.push_str(
         "## Point force in a sphere, Kelvin's problem (physics.md 4.2; paper Figs. 10-11)\n\n",
     );
-    md.push_str("Sphere of radius 5, E = 100, F = 10 along y on the node nearest the centre; 100 samples on the [1,1,1] ray, points 15-80 compared with Kelvin; strain by least squares and Hardy stress within h = 2 l. Deviations are the mean |measured - Kelvin| summed over the six components, relative to the summed mean |Kelvin|.\n\n");
-    md.push_str("| network | S | nodes | outer shell | strain deviation | stress deviation |\n|---|---|---|---|---|---|\n");
+    md.push_str("Sphere of radius 5, E = 100, F = 10 along y on the node nearest the centre; 100 samples on the [1,1,1] ray, points 15-80 compared with Kelvin; strain by least squares and Hardy stress within h = 2 l. Deviations are the mean |measured - Kelvin| summed over the six components, relative to the summed mean |Kelvin|: `pointwise` against Kelvin's point values, `smoothed` against Kelvin put through the same estimators (physics.md 4.2). `bulk` calibrates k for the bulk (`homogenized`).\n\n");
+    md.push_str("| network | S | nodes | outer shell | strain deviation pointwise | stress deviation pointwise | strain deviation smoothed | stress deviation smoothed |\n|---|---|---|---|---|---|---|---|\n");
     let l = 0.25f64;
     let n = 1.0 / (l * l * l);
     let min_d = 0.8 * (1.29 / n).cbrt();
@@ -254,6 +320,11 @@ fn point_force(md: &mut String, log: &dyn Fn(&str)) -> Result<()> {
         ),
         (
             "cubic s18, a = 0.25".into(),
+            json!({"kind": "cubic", "spacing": 0.25}),
+            "kelvin",
+        ),
+        (
+            "cubic s18, a = 0.25, bulk".into(),
             json!({"kind": "cubic", "spacing": 0.25}),
             "kelvin",
         ),
@@ -279,7 +350,8 @@ fn point_force(md: &mut String, log: &dyn Fn(&str)) -> Result<()> {
                 "name": format!("point force {label} {outer}"),
                 "network": net,
                 "shape": {"kind": "sphere", "radius": 5},
-                "material": {"youngs_modulus": 100},
+                "material": {"youngs_modulus": 100,
+                             "calibration": if label.ends_with("bulk") { "homogenized" } else { "eq20" }},
                 "scenes": [{"kind": "point_force", "outer": outer}]
             }),
             log,
@@ -297,14 +369,16 @@ fn point_force(md: &mut String, log: &dyn Fn(&str)) -> Result<()> {
         let s = &r["scenes"][0];
         let _ = writeln!(
             md,
-            "| {label} | {:.1} | {} | {outer} | {:.3} | {:.3} |",
+            "| {label} | {:.1} | {} | {outer} | {:.3} | {:.3} | {:.3} | {:.3} |",
             f(&r["network"]["mean_springs_per_node"]),
             r["network"]["nodes"],
             f(&s["deviation"]["strain_relative"]),
-            f(&s["deviation"]["stress_relative"])
+            f(&s["deviation"]["stress_relative"]),
+            f(&s["deviation_smoothed"]["strain_relative"]),
+            f(&s["deviation_smoothed"]["stress_relative"])
         );
     }
-    md.push_str("\nThe lattice follows Kelvin's field best; the Kelvin outer condition removes the error the fixed shell adds. Random networks deviate more in strain as S drops, while Hardy's stress is less affected, as the paper reports. Part of every deviation is the Eq. 20 calibration bias (the comparison uses E = 100).\n\n");
+    md.push_str("\nThe lattice follows Kelvin's field best; the Kelvin outer condition removes the error the fixed shell adds. Random networks deviate more in strain as S drops, while Hardy's stress is less affected, as the paper reports. Part of the pointwise deviation is the h-sphere's smoothing of Kelvin's 1/r^2 field, which the smoothed column removes; part is the Eq. 20 calibration bias (the comparison uses E = 100), which the bulk calibration removes.\n\n");
     Ok(())
 }
 
@@ -313,7 +387,7 @@ type Curve = Vec<(f64, f64)>;
 
 fn cantilever(md: &mut String, log: &dyn Fn(&str)) -> Result<Vec<Series>> {
     md.push_str("## Cantilever deflection (physics.md 4.3; paper Figs. 13-14)\n\n");
-    md.push_str("Bar 4 x 1 x 1, E = 250, first layer frozen (random: within 1.1 minL), end force shared by the end nodes.\n\n");
+    md.push_str("Bar 4 x 1 x 1, E = 250, first layer frozen (random: within 1.1 minL), end force shared by the end nodes. Random networks: ensembles of 5 seeds, mean +- std (nodes and springs of the first seed; the profile plotted is the first seed's).\n\n");
     md.push_str("| network | nodes | springs | F = 0.1 tip | vs Euler-Bernoulli | vs Timoshenko | F = 4.1 tip (nonlinear) | Newton iterations |\n|---|---|---|---|---|---|---|---|\n");
     let seeds: Vec<(String, Value)> = vec![
         (
@@ -325,12 +399,28 @@ fn cantilever(md: &mut String, log: &dyn Fn(&str)) -> Result<Vec<Series>> {
             json!({"kind": "cubic", "spacing": 0.25}),
         ),
         (
+            "cubic a = 0.5, corrected".into(),
+            json!({"kind": "cubic", "spacing": 0.5, "surface": "corrected"}),
+        ),
+        (
+            "cubic a = 0.25, corrected".into(),
+            json!({"kind": "cubic", "spacing": 0.25, "surface": "corrected"}),
+        ),
+        (
+            "cubic a = 0.125, corrected".into(),
+            json!({"kind": "cubic", "spacing": 0.125, "surface": "corrected"}),
+        ),
+        (
+            "corner a = 0.25".into(),
+            json!({"kind": "cubic", "spacing": 0.25, "placement": "corner"}),
+        ),
+        (
             "random N = 57".into(),
-            json!({"kind": "random", "min_distance": 0.36, "max_distance": 0.75, "nodes": 57, "seed": 2, "prune_floppy": true}),
+            json!({"kind": "random", "min_distance": 0.36, "max_distance": 0.75, "nodes": 57, "seeds": [2, 3, 4, 5, 6], "prune_floppy": true}),
         ),
         (
             "random N = 161".into(),
-            json!({"kind": "random", "min_distance": 0.254, "max_distance": 0.5, "nodes": 161, "seed": 2, "prune_floppy": true}),
+            json!({"kind": "random", "min_distance": 0.254, "max_distance": 0.5, "nodes": 161, "seeds": [2, 3, 4, 5, 6], "prune_floppy": true}),
         ),
     ];
     let mut series = Vec::new();
@@ -357,13 +447,38 @@ fn cantilever(md: &mut String, log: &dyn Fn(&str)) -> Result<Vec<Series>> {
             }
         };
         let a = &r["scenes"][0];
+        // a number, or an ensemble's mean +- std (its summary at `path`)
+        let stat = |r: &Value, path: &str, digits: usize, percent: bool| -> String {
+            let scale = if percent { 100.0 } else { 1.0 };
+            let unit = if percent { "%" } else { "" };
+            match r.get("ensemble") {
+                Some(e) => {
+                    let v = e["scenes"][0].pointer(path).cloned().unwrap_or_default();
+                    format!(
+                        "{:+.digits$}{unit} +- {:.digits$}{unit}",
+                        scale * f(&v["mean"]),
+                        scale * f(&v["std"])
+                    )
+                }
+                None => {
+                    let v = f(r["scenes"][0].pointer(path).unwrap_or(&Value::Null));
+                    format!("{:+.digits$}{unit}", scale * v)
+                }
+            }
+        };
         let (big, newton) = match run_job(
             job(json!({"kind": "cantilever", "force": 4.1, "nonlinear": true})),
             log,
         ) {
             Ok(b) => (
-                format!("{:.3}", f(&b["scenes"][0]["tip_deflection"])),
-                b["scenes"][0]["nonlinear_solver"]["newton_iterations"].to_string(),
+                stat(&b, "/tip_deflection", 3, false),
+                match b.get("ensemble") {
+                    Some(e) => format!(
+                        "{:.0}",
+                        f(&e["scenes"][0]["nonlinear_solver"]["newton_iterations"]["mean"])
+                    ),
+                    None => b["scenes"][0]["nonlinear_solver"]["newton_iterations"].to_string(),
+                },
             ),
             Err(e) => (
                 format!("failed: {}", e.message().replace('|', "/")),
@@ -372,12 +487,12 @@ fn cantilever(md: &mut String, log: &dyn Fn(&str)) -> Result<Vec<Series>> {
         };
         let _ = writeln!(
             md,
-            "| {label} | {} | {} | {:.4} | {} | {} | {big} | {newton} |",
+            "| {label} | {} | {} | {} | {} | {} | {big} | {newton} |",
             r["network"]["nodes"],
             r["network"]["springs"],
-            f(&a["tip_deflection"]),
-            pct(f(&a["error"]["tip_vs_euler_bernoulli"])),
-            pct(f(&a["error"]["tip_vs_timoshenko"])),
+            stat(&r, "/tip_deflection", 4, false),
+            stat(&r, "/error/tip_vs_euler_bernoulli", 2, true),
+            stat(&r, "/error/tip_vs_timoshenko", 2, true),
         );
         let prof = a["profile"].as_array().cloned().unwrap_or_default();
         series.push(Series {
@@ -411,7 +526,7 @@ fn cantilever(md: &mut String, log: &dyn Fn(&str)) -> Result<Vec<Series>> {
             dashed: true,
         });
     }
-    md.push_str("\nSmall load: the lattices approach Timoshenko as a shrinks (2 nodes across the section are too few); Euler-Bernoulli misses the shear deflection (about 5% at L/h = 4). The small random networks are much softer than Eq. 20 promises (low S, non-affine). Large load: the bent bar carries the load partly in tension, the tip deflects far less than the linear 3.6, and the lattices agree with each other within a few percent, as the paper shows; the low-S random networks stay softer.\n\n");
+    md.push_str("\nSmall load: the lattices approach Timoshenko as a shrinks (2 nodes across the section are too few); Euler-Bernoulli misses the shear deflection (about 5% at L/h = 4). The surface correction makes the bar exact in tension but not in bending, where a lattice's rows hold its moment of inertia short of E I by about (a/h)^2 (physics.md 3.6): it converges in second order from the soft side, where Eq. 20's stiffer k happens to offset the deficit at 2 and 4 nodes across. The small random networks are much softer than Eq. 20 promises (low S, non-affine). Large load: the bent bar carries the load partly in tension, the tip deflects far less than the linear 3.6, and the lattices agree with each other within a few percent, as the paper shows; the low-S random networks stay softer.\n\n");
     Ok(series)
 }
 

@@ -40,8 +40,7 @@ pub fn markdown(limits: &Limits) -> String {
                     ""
                 },
                 rule_of(p),
-                one_line(p.get("description").and_then(Value::as_str).unwrap_or(""))
-                    .replace('|', "\\|"),
+                one_line(description(p)).replace('|', "\\|"),
             ));
         }
         out.push('\n');
@@ -167,4 +166,18 @@ fn rule_of(p: &Value) -> String {
         }
     }
     rules.join(", ")
+}
+
+/// A property's description, or for an optional reference (`oneOf` of the
+/// reference and null) the one utoipa puts beside the reference.
+fn description(p: &Value) -> &str {
+    p.get("description")
+        .and_then(Value::as_str)
+        .or_else(|| {
+            p.get("oneOf")?
+                .as_array()?
+                .iter()
+                .find_map(|b| b.get("description").and_then(Value::as_str))
+        })
+        .unwrap_or("")
 }

@@ -134,6 +134,7 @@ pub fn apply_limits(defs: &mut Map<String, Value>, limits: &Limits) {
         ("CantileverSpec", "samples", "maximum", limits.max_samples),
         ("PointForceSpec", "samples", "maximum", limits.max_samples),
         ("HomogenizeSpec", "cells", "maximum", limits.max_cells),
+        ("RandomSpec", "seeds", "maxItems", limits.max_seeds),
         (
             "SolverOptions",
             "max_iterations",

@@ -1,0 +1,627 @@
+//! An error a job asks for (`accuracy.relative_error` with `network.spacing`
+//! or `network.density` `"auto"`): msm picks the coarsest network whose error
+//! model meets the target for every scene the job runs, within the server's
+//! limits, and reports the choice and the predicted errors.
+//!
+//! The model is [`MODEL`]: for each kind of network, each scene's measured
+//! relative error against theory at a few resolutions, in nodes across the
+//! scene's length scale (the box's smaller cross-section side for uniaxial
+//! and cantilever, the sphere's radius for point_force, the shrinkage depth
+//! for drying). Between points it is interpolated log-log; past the finest
+//! it follows the last segment's slope when that one falls, else it stays
+//! at the finest point's error. Its provenance: the rows of
+//! `cargo bench --bench accuracy` (docs/accuracy.md), which regenerates them.
+
+use serde::Serialize;
+
+use crate::error::{Error, Result};
+use crate::job::spec::{
+    Calibration, Connectivity, Job, NetworkSpec, OrAuto, Placement, SceneSpec, ShapeSpec, Surface,
+};
+
+/// One curve of the model: a kind of network, a scene, and the measured
+/// (nodes across the length scale, |relative error|) points, coarse to fine.
+pub struct Curve {
+    pub network: &'static str,
+    pub scene: &'static str,
+    pub points: &'static [(f64, f64)],
+}
+
+/// The error model (docs/accuracy.md, `cargo bench --bench accuracy`: the
+/// bench's resolution n per unit length times the bench shape's length
+/// scale: 3 for the 12 x 3 x 3 uniaxial block, 1 for the 4 x 1 x 1
+/// cantilever, 5 for the sphere of radius 5, 0.5 for the drying depth).
+pub const MODEL: &[Curve] = &[
+    Curve {
+        network: "cubic node_centered eq20",
+        scene: "uniaxial",
+        points: &[
+            (3.0, 2.960e-1),
+            (6.0, 1.232e-1),
+            (9.0, 7.814e-2),
+            (12.0, 5.728e-2),
+            (18.0, 3.738e-2),
+            (24.0, 2.775e-2),
+            (36.0, 1.833e-2),
+            (48.0, 1.368e-2),
+        ],
+    },
+    Curve {
+        network: "cubic node_centered eq20",
+        scene: "cantilever",
+        points: &[
+            (2.0, 7.551e-2),
+            (3.0, 2.044e-2),
+            (4.0, 5.516e-3),
+            (6.0, 4.622e-3),
+            (8.0, 8.088e-3),
+            (12.0, 1.046e-2),
+            (16.0, 1.121e-2),
+        ],
+    },
+    Curve {
+        network: "cubic node_centered eq20",
+        scene: "cantilever_large",
+        points: &[
+            (2.0, 1.808e-1),
+            (3.0, 1.271e-1),
+            (4.0, 9.457e-2),
+            (6.0, 5.955e-2),
+            (8.0, 4.117e-2),
+            (12.0, 2.223e-2),
+            (16.0, 1.255e-2),
+        ],
+    },
+    Curve {
+        network: "cubic node_centered eq20",
+        scene: "point_force",
+        points: &[
+            (5.0, 5.172e-1),
+            (10.0, 4.037e-1),
+            (15.0, 1.076e-1),
+            (20.0, 9.736e-2),
+            (30.0, 5.887e-2),
+            (40.0, 4.201e-2),
+        ],
+    },
+    Curve {
+        network: "cubic node_centered eq20",
+        scene: "drying",
+        points: &[
+            (0.5, 1.341e-3),
+            (1.0, 2.609e-4),
+            (1.5, 9.095e-4),
+            (2.0, 4.714e-4),
+            (3.0, 5.502e-4),
+        ],
+    },
+    Curve {
+        network: "cubic node_centered corrected",
+        scene: "uniaxial",
+        points: &[
+            (3.0, 0.000e0),
+            (6.0, 2.987e-5),
+            (9.0, 2.943e-5),
+            (12.0, 2.551e-5),
+            (18.0, 1.904e-5),
+            (24.0, 1.494e-5),
+            (36.0, 1.034e-5),
+            (48.0, 7.876e-6),
+        ],
+    },
+    Curve {
+        network: "cubic node_centered corrected",
+        scene: "cantilever",
+        points: &[
+            (2.0, 5.578e-1),
+            (3.0, 2.128e-1),
+            (4.0, 1.128e-1),
+            (6.0, 4.494e-2),
+            (8.0, 2.134e-2),
+            (12.0, 4.130e-3),
+            (16.0, 2.115e-3),
+        ],
+    },
+    Curve {
+        network: "cubic node_centered corrected",
+        scene: "cantilever_large",
+        points: &[
+            (2.0, 2.645e-2),
+            (3.0, 4.553e-2),
+            (4.0, 4.327e-2),
+            (6.0, 3.259e-2),
+            (8.0, 2.380e-2),
+            (12.0, 1.255e-2),
+            (16.0, 5.949e-3),
+        ],
+    },
+    Curve {
+        network: "cubic node_centered corrected",
+        scene: "point_force",
+        points: &[
+            (5.0, 6.362e-1),
+            (10.0, 4.022e-1),
+            (15.0, 7.270e-2),
+            (20.0, 5.182e-2),
+            (30.0, 2.678e-2),
+            (40.0, 1.648e-2),
+        ],
+    },
+    Curve {
+        network: "cubic node_centered corrected",
+        scene: "drying",
+        points: &[
+            (0.5, 1.611e-3),
+            (1.0, 2.995e-4),
+            (1.5, 9.721e-4),
+            (2.0, 4.999e-4),
+            (3.0, 5.710e-4),
+        ],
+    },
+    Curve {
+        network: "cubic corner",
+        scene: "uniaxial",
+        points: &[
+            (3.0, 6.661e-16),
+            (6.0, 1.443e-15),
+            (9.0, 1.259e-13),
+            (12.0, 8.438e-15),
+            (18.0, 1.135e-12),
+            (24.0, 1.821e-11),
+            (36.0, 8.176e-11),
+            (48.0, 1.266e-11),
+        ],
+    },
+    Curve {
+        network: "cubic corner",
+        scene: "cantilever",
+        points: &[
+            (1.0, 4.764e-1),
+            (2.0, 2.118e-1),
+            (3.0, 1.163e-1),
+            (4.0, 7.512e-2),
+            (6.0, 4.196e-2),
+            (8.0, 2.931e-2),
+            (12.0, 1.975e-2),
+            (16.0, 1.622e-2),
+        ],
+    },
+    Curve {
+        network: "cubic corner",
+        scene: "cantilever_large",
+        points: &[
+            (1.0, 2.711e-1),
+            (2.0, 8.404e-2),
+            (3.0, 3.310e-2),
+            (4.0, 1.287e-2),
+            (6.0, 2.828e-3),
+            (8.0, 8.715e-3),
+            (12.0, 1.317e-2),
+            (16.0, 1.483e-2),
+        ],
+    },
+    Curve {
+        network: "cubic corner",
+        scene: "point_force",
+        points: &[
+            (5.0, 1.023e0),
+            (10.0, 4.040e-1),
+            (15.0, 7.540e-2),
+            (20.0, 4.719e-2),
+            (30.0, 2.653e-2),
+            (40.0, 1.706e-2),
+        ],
+    },
+    Curve {
+        network: "cubic corner",
+        scene: "drying",
+        points: &[
+            (0.5, 4.978e-3),
+            (1.0, 8.072e-4),
+            (1.5, 1.453e-3),
+            (2.0, 7.511e-4),
+            (3.0, 7.361e-4),
+        ],
+    },
+    Curve {
+        network: "random set A eq20",
+        scene: "uniaxial",
+        points: &[(3.0, 2.638e-1), (6.0, 7.748e-2), (12.0, 8.696e-2)],
+    },
+    Curve {
+        network: "random set A eq20",
+        scene: "cantilever",
+        points: &[(2.0, 7.177e-1), (4.0, 4.387e-1)],
+    },
+    Curve {
+        network: "random set A eq20",
+        scene: "cantilever_large",
+        points: &[(2.0, 7.435e-2), (4.0, 1.086e-1)],
+    },
+    Curve {
+        network: "random set A eq20",
+        scene: "point_force",
+        points: &[(5.0, 7.826e-1), (10.0, 4.960e-1), (20.0, 1.839e-1)],
+    },
+    Curve {
+        network: "random set A eq20",
+        scene: "drying",
+        points: &[(0.5, 2.744e-1), (1.0, 1.735e-1), (2.0, 1.589e-1)],
+    },
+    Curve {
+        network: "random set A corrected homogenized",
+        scene: "uniaxial",
+        points: &[(3.0, 3.237e-1), (6.0, 4.167e-2), (12.0, 1.045e-2)],
+    },
+    Curve {
+        network: "random set A corrected homogenized",
+        scene: "cantilever",
+        points: &[(2.0, 7.466e-1), (4.0, 2.532e-1)],
+    },
+    Curve {
+        network: "random set A corrected homogenized",
+        scene: "cantilever_large",
+        points: &[(2.0, 7.759e-2), (4.0, 6.576e-2)],
+    },
+    Curve {
+        network: "random set A corrected homogenized",
+        scene: "point_force",
+        points: &[(5.0, 8.841e-1), (10.0, 4.906e-1), (20.0, 1.982e-1)],
+    },
+    Curve {
+        network: "random set A corrected homogenized",
+        scene: "drying",
+        points: &[(0.5, 2.742e-1), (1.0, 1.803e-1), (2.0, 1.658e-1)],
+    },
+];
+
+/// What the accuracy target chose, as the result reports it.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct AccuracyReport {
+    /// The target (`accuracy.relative_error`).
+    pub relative_error: f64,
+    /// The model's kind of network.
+    pub network: &'static str,
+    /// The chosen lattice spacing, or for a random network the chosen
+    /// density with the distances it implies.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub spacing: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub density: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min_distance: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_distance: Option<f64>,
+    /// The model's error for each scene at the choice (scenes without a
+    /// resolution error, moduli and homogenize, are left out).
+    pub predicted: Vec<Predicted>,
+}
+
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Predicted {
+    pub scene: usize,
+    pub kind: &'static str,
+    /// Nodes across the scene's length scale.
+    pub nodes_across: f64,
+    pub relative_error: f64,
+}
+
+/// The model's error at `m` nodes across (see the module docs): on the
+/// curve's upper envelope (each point raised to the largest error measured
+/// at or past it, so an error that changes sign between two resolutions does
+/// not promise a zero), interpolated log-log.
+pub fn predict(points: &[(f64, f64)], m: f64) -> f64 {
+    // errors below 1e-12 (exact to round-off) are taken as 1e-12
+    let mut env: Vec<(f64, f64)> = points.iter().map(|&(m, e)| (m, e.max(1e-12))).collect();
+    for i in (0..env.len().saturating_sub(1)).rev() {
+        env[i].1 = env[i].1.max(env[i + 1].1);
+    }
+    let points = &env[..];
+    let (first, last) = (points[0], points[points.len() - 1]);
+    let log = |(x, y): (f64, f64)| (x.ln(), y.ln());
+    let at = |a: (f64, f64), b: (f64, f64), x: f64| {
+        let (a, b) = (log(a), log(b));
+        (a.1 + (b.1 - a.1) * (x.ln() - a.0) / (b.0 - a.0)).exp()
+    };
+    if points.len() == 1 || m <= first.0 {
+        // coarser than measured: no better than the coarsest point
+        return if points.len() > 1 && m < first.0 {
+            at(points[0], points[1], m).max(first.1)
+        } else {
+            first.1
+        };
+    }
+    for w in points.windows(2) {
+        if m <= w[1].0 {
+            return at(w[0], w[1], m);
+        }
+    }
+    let prev = points[points.len() - 2];
+    if last.1 < prev.1 {
+        at(prev, last, m)
+    } else {
+        last.1
+    }
+}
+
+/// Set A (minL 0.8, maxL 1.5 at 1.29 nodes per unit volume) in node
+/// spacings l = n^(-1/3): the random networks the model measured.
+pub const SET_A: (f64, f64) = (0.870, 1.632);
+
+fn near(x: f64, y: f64) -> bool {
+    (x / y - 1.0).abs() <= 0.05
+}
+
+/// The model's name for the job's network, or why it has none.
+fn network_class(job: &Job) -> Result<&'static str> {
+    let none = |why: &str| {
+        Err(Error::invalid(
+            "accuracy",
+            format!("no error model for {why}"),
+        ))
+    };
+    match &job.network {
+        NetworkSpec::Cubic(c) => {
+            if c.connectivity == Connectivity::S14 {
+                return none("s14 lattices (their mechanisms make the error depend on the solver)");
+            }
+            match (c.placement, c.surface, job.material.calibration) {
+                (Placement::NodeCentered, Surface::None, Calibration::Eq20) => {
+                    Ok("cubic node_centered eq20")
+                }
+                (Placement::NodeCentered, Surface::Corrected, _) => {
+                    Ok("cubic node_centered corrected")
+                }
+                (Placement::Corner, ..) => Ok("cubic corner"),
+                _ => none("node-centred lattices calibrated for the bulk without the surface correction: use surface \"corrected\""),
+            }
+        }
+        NetworkSpec::Random(r) if !near(r.min_distance, SET_A.0) || !near(r.max_distance, SET_A.1) => {
+            none(&format!(
+                "random networks other than set A's statistics (with density \"auto\", min_distance {} and max_distance {} node spacings, within 5%)",
+                SET_A.0, SET_A.1
+            ))
+        }
+        NetworkSpec::Random(r) => match (r.surface, job.material.calibration) {
+            (Surface::None, Calibration::Eq20) => Ok("random set A eq20"),
+            (Surface::Corrected, Calibration::Homogenized) => {
+                Ok("random set A corrected homogenized")
+            }
+            _ => none(
+                "random networks other than eq20 (plain) or homogenized with surface \"corrected\"",
+            ),
+        },
+        NetworkSpec::Triangular(_) => none("2D lattices"),
+    }
+}
+
+/// A scene's model name and length scale (module docs), or None for the
+/// scenes without a resolution error.
+fn scene_scale(job: &Job, scene: &SceneSpec, index: usize) -> Result<Option<(&'static str, f64)>> {
+    // the smaller side across an axis
+    let across = |axis: usize| match &job.shape {
+        ShapeSpec::Box(b) => b.size[(axis + 1) % 3].min(b.size[(axis + 2) % 3]),
+        ShapeSpec::Cylinder(c) if axis == 2 => 2.0 * c.radius,
+        ShapeSpec::Cylinder(c) => c.height.min(2.0 * c.radius),
+        ShapeSpec::Sphere(s) => 2.0 * s.radius,
+        _ => f64::NAN,
+    };
+    let cross = across(0);
+    Ok(match scene {
+        SceneSpec::Moduli(_) | SceneSpec::Homogenize(_) => None,
+        SceneSpec::Uniaxial(u) => Some((
+            "uniaxial",
+            across(crate::scenes::common::axis_index(&u.axis)),
+        )),
+        SceneSpec::Cantilever(c) if c.nonlinear => Some(("cantilever_large", cross)),
+        SceneSpec::Cantilever(_) => Some(("cantilever", cross)),
+        SceneSpec::PointForce(_) => Some(("point_force", 0.5 * cross)),
+        SceneSpec::Drying(d) => {
+            let height = match &job.shape {
+                ShapeSpec::Box(b) => b.size[2],
+                ShapeSpec::Cylinder(c) => c.height,
+                _ => f64::NAN,
+            };
+            Some(("drying", d.depth.unwrap_or(0.25 * height)))
+        }
+        #[allow(unreachable_patterns)]
+        _ => {
+            return Err(Error::invalid(
+                format!("scenes[{index}].kind"),
+                "no error model for this scene",
+            ))
+        }
+    })
+}
+
+/// The largest length that tiles every side a lattice must tile (a box's
+/// three, a cylinder's height), so that `base / k` is a valid spacing.
+fn tiling_base(shape: &ShapeSpec) -> Result<f64> {
+    let sides: Vec<f64> = match shape {
+        ShapeSpec::Box(b) => b.size.to_vec(),
+        ShapeSpec::Cylinder(c) => vec![c.height],
+        ShapeSpec::Sphere(s) => return Ok(s.radius),
+        _ => {
+            return Err(Error::invalid(
+                "network.spacing",
+                "\"auto\" fills 3D shapes",
+            ))
+        }
+    };
+    let small = sides.iter().cloned().fold(f64::INFINITY, f64::min);
+    for j in 1..=64 {
+        let base = small / j as f64;
+        if sides.iter().all(|s| {
+            let q = s / base;
+            (q - q.round()).abs() < 1e-9 * q.max(1.0)
+        }) {
+            return Ok(base);
+        }
+    }
+    Err(Error::invalid(
+        "network.spacing",
+        "\"auto\" needs the sides a lattice tiles to share a common measure (their ratios small fractions); give a spacing",
+    ))
+}
+
+/// The job with `"auto"` replaced by the coarsest choice that meets the
+/// target within the limits, and the report; `admissible` runs the rest of
+/// admission on a candidate (its estimate against the limits).
+pub fn choose(job: &Job, admissible: &dyn Fn(&Job) -> Result<()>) -> Result<(Job, AccuracyReport)> {
+    let target = job
+        .accuracy
+        .as_ref()
+        .map(|a| a.relative_error)
+        .unwrap_or(f64::NAN);
+    let class = network_class(job)?;
+    let mut scenes = Vec::new();
+    for (i, s) in job.scenes.iter().enumerate() {
+        if let Some((kind, scale)) = scene_scale(job, s, i)? {
+            let curve = MODEL
+                .iter()
+                .find(|c| c.network == class && c.scene == kind)
+                .ok_or_else(|| {
+                    Error::invalid(
+                        format!("scenes[{i}].kind"),
+                        format!("the error model has no {kind} curve for a {class} network; give the resolution instead of \"auto\""),
+                    )
+                })?;
+            scenes.push((i, kind, scale, curve));
+        }
+    }
+    let random = matches!(job.network, NetworkSpec::Random(_));
+    let base = if random {
+        1.0
+    } else {
+        tiling_base(&job.shape)?
+    };
+    // candidates, coarse to fine: spacings base / k, or 2^(k/8) nodes per
+    // unit length for random networks
+    let resolution = |k: usize| -> f64 {
+        if random {
+            2f64.powf(k as f64 / 8.0 - 2.0)
+        } else {
+            k as f64 / base
+        }
+    };
+    let predicted = |per_length: f64| -> Vec<Predicted> {
+        scenes
+            .iter()
+            .map(|(i, kind, scale, curve)| Predicted {
+                scene: *i,
+                kind,
+                nodes_across: scale * per_length,
+                relative_error: predict(curve.points, scale * per_length),
+            })
+            .collect()
+    };
+    let worst = |p: &[Predicted]| p.iter().map(|p| p.relative_error).fold(0.0, f64::max);
+    // candidates too coarse to build (a cube of one node, a random object of
+    // no node, a cell narrower than the springs) are skipped until the first
+    // that admission takes; past it, the first one over the limits ends the
+    // search (finer ones are bigger still)
+    let mut best: Option<(f64, f64)> = None;
+    let mut refused: Option<Error> = None;
+    for k in 1..=4096 {
+        let per_length = resolution(k);
+        let p = predicted(per_length);
+        let candidate = with_resolution(job, per_length);
+        if let Err(e) = admissible(&candidate) {
+            if best.is_some() {
+                break;
+            }
+            refused = Some(e);
+            if k >= MAX_SKIPPED {
+                break;
+            }
+            continue;
+        }
+        let err = worst(&p);
+        best = Some((per_length, err));
+        if err <= target {
+            let report = report(job, class, target, per_length, p);
+            return Ok((candidate, report));
+        }
+    }
+    Err(match (best, refused) {
+        (Some((per_length, err)), _) => Error::TooBig {
+            field: "accuracy.relative_error".into(),
+            message: format!(
+                "the error model reaches {err:.3e} at best within this server's limits ({per_length:.4} nodes per unit length), not {target}: ask for a larger error"
+            ),
+            estimate: err,
+            limit: target,
+        },
+        // no candidate was admissible: why the last one was not
+        (None, Some(e)) => e,
+        (None, None) => Error::invalid("accuracy", "no resolution to try"),
+    })
+}
+
+/// Candidates refused before the search gives up on finding an admissible
+/// one (2^8 in resolution for random networks, 1/64 of the tiling length for
+/// lattices).
+const MAX_SKIPPED: usize = 64;
+
+/// The job at `per_length` nodes per unit length: the spacing, or the
+/// density with min_distance and max_distance (given in node spacings)
+/// scaled to it.
+fn with_resolution(job: &Job, per_length: f64) -> Job {
+    let mut j = job.clone();
+    // the candidate is a job with its resolution given
+    j.accuracy = None;
+    match &mut j.network {
+        NetworkSpec::Cubic(c) => c.spacing = OrAuto::Value(1.0 / per_length),
+        NetworkSpec::Random(r) => {
+            r.density = Some(OrAuto::Value(per_length.powi(3)));
+            r.min_distance /= per_length;
+            r.max_distance /= per_length;
+        }
+        NetworkSpec::Triangular(_) => {}
+    }
+    j
+}
+
+fn report(
+    job: &Job,
+    class: &'static str,
+    target: f64,
+    per_length: f64,
+    predicted: Vec<Predicted>,
+) -> AccuracyReport {
+    let mut r = AccuracyReport {
+        relative_error: target,
+        network: class,
+        spacing: None,
+        density: None,
+        min_distance: None,
+        max_distance: None,
+        predicted,
+    };
+    match &job.network {
+        NetworkSpec::Random(n) => {
+            r.density = Some(per_length.powi(3));
+            r.min_distance = Some(n.min_distance / per_length);
+            r.max_distance = Some(n.max_distance / per_length);
+        }
+        _ => r.spacing = Some(1.0 / per_length),
+    }
+    r
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_model_interpolates_log_log_and_extrapolates_the_last_slope() {
+        let p = [(2.0, 0.4), (4.0, 0.1)];
+        assert!((predict(&p, 2.0) - 0.4).abs() < 1e-12);
+        assert!((predict(&p, 2f64.powf(1.5)) - 0.2).abs() < 1e-12);
+        assert!((predict(&p, 8.0) - 0.025).abs() < 1e-12);
+        // coarser than measured: at least the coarsest error
+        assert!(predict(&p, 1.0) >= 0.4);
+        // a curve that stops falling does not promise more
+        assert_eq!(predict(&[(2.0, 0.1), (4.0, 0.2)], 16.0), 0.2);
+    }
+}
