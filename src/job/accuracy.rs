@@ -7,9 +7,12 @@
 //! relative error against theory at a few resolutions, in nodes across the
 //! scene's length scale (the box's smaller cross-section side for uniaxial
 //! and cantilever, the sphere's radius for point_force, the shrinkage depth
-//! for drying). Between points it is interpolated log-log; past the finest
-//! it follows the last segment's slope when that one falls, else it stays
-//! at the finest point's error. Its provenance: the rows of
+//! for drying), on the shapes the bench measured (uniaxial and cantilever on
+//! boxes, point_force on spheres, drying on cylinders; others are refused).
+//! Between points it is interpolated log-log on the curve's upper envelope;
+//! past the finest it follows the last segment's slope when that one falls,
+//! else it stays at the finest point's error; coarser than the coarsest
+//! point it is not used. Its provenance: the rows of
 //! `cargo bench --bench accuracy` (docs/accuracy.md), which regenerates them.
 
 use serde::Serialize;
@@ -309,39 +312,36 @@ pub struct Predicted {
 /// The model's error at `m` nodes across (see the module docs): on the
 /// curve's upper envelope (each point raised to the largest error measured
 /// at or past it, so an error that changes sign between two resolutions does
-/// not promise a zero), interpolated log-log.
-pub fn predict(points: &[(f64, f64)], m: f64) -> f64 {
+/// not promise a zero), interpolated log-log; None coarser than the coarsest
+/// point measured (the model does not know).
+pub fn predict(points: &[(f64, f64)], m: f64) -> Option<f64> {
     // errors below 1e-12 (exact to round-off) are taken as 1e-12
     let mut env: Vec<(f64, f64)> = points.iter().map(|&(m, e)| (m, e.max(1e-12))).collect();
     for i in (0..env.len().saturating_sub(1)).rev() {
         env[i].1 = env[i].1.max(env[i + 1].1);
     }
-    let points = &env[..];
-    let (first, last) = (points[0], points[points.len() - 1]);
-    let log = |(x, y): (f64, f64)| (x.ln(), y.ln());
-    let at = |a: (f64, f64), b: (f64, f64), x: f64| {
-        let (a, b) = (log(a), log(b));
-        (a.1 + (b.1 - a.1) * (x.ln() - a.0) / (b.0 - a.0)).exp()
-    };
-    if points.len() == 1 || m <= first.0 {
-        // coarser than measured: no better than the coarsest point
-        return if points.len() > 1 && m < first.0 {
-            at(points[0], points[1], m).max(first.1)
-        } else {
-            first.1
-        };
+    let (first, last) = (*env.first()?, *env.last()?);
+    if m < first.0 * (1.0 - 1e-9) {
+        return None;
     }
-    for w in points.windows(2) {
+    let at = |a: (f64, f64), b: (f64, f64), x: f64| {
+        let t = (x.ln() - a.0.ln()) / (b.0.ln() - a.0.ln());
+        (a.1.ln() + (b.1.ln() - a.1.ln()) * t).exp()
+    };
+    if env.len() == 1 || m <= first.0 {
+        return Some(first.1);
+    }
+    for w in env.windows(2) {
         if m <= w[1].0 {
-            return at(w[0], w[1], m);
+            return Some(at(w[0], w[1], m));
         }
     }
-    let prev = points[points.len() - 2];
-    if last.1 < prev.1 {
+    let prev = env[env.len() - 2];
+    Some(if last.1 < prev.1 {
         at(prev, last, m)
     } else {
         last.1
-    }
+    })
 }
 
 /// Set A (minL 0.8, maxL 1.5 at 1.29 nodes per unit volume) in node
@@ -407,6 +407,25 @@ fn scene_scale(job: &Job, scene: &SceneSpec, index: usize) -> Result<Option<(&'s
         _ => f64::NAN,
     };
     let cross = across(0);
+    // the shapes the model measured each scene on (benches/accuracy.rs)
+    let measured_on = match scene {
+        SceneSpec::Uniaxial(_) | SceneSpec::Cantilever(_) => Some("box"),
+        SceneSpec::PointForce(_) => Some("sphere"),
+        SceneSpec::Drying(_) => Some("cylinder"),
+        _ => None,
+    };
+    let kind = match &job.shape {
+        ShapeSpec::Box(_) => "box",
+        ShapeSpec::Sphere(_) => "sphere",
+        ShapeSpec::Cylinder(_) => "cylinder",
+        _ => "2D shape",
+    };
+    if let Some(shape) = measured_on.filter(|s| *s != kind) {
+        return Err(Error::invalid(
+            format!("scenes[{index}].kind"),
+            format!("the error model measured this scene on a {shape}, not a {kind}: give the resolution instead of \"auto\""),
+        ));
+    }
     Ok(match scene {
         SceneSpec::Moduli(_) | SceneSpec::Homogenize(_) => None,
         SceneSpec::Uniaxial(u) => Some((
@@ -504,14 +523,17 @@ pub fn choose(job: &Job, admissible: &dyn Fn(&Job) -> Result<()>) -> Result<(Job
             k as f64 / base
         }
     };
-    let predicted = |per_length: f64| -> Vec<Predicted> {
+    // None while a scene is coarser than its curve's coarsest point
+    let predicted = |per_length: f64| -> Option<Vec<Predicted>> {
         scenes
             .iter()
-            .map(|(i, kind, scale, curve)| Predicted {
-                scene: *i,
-                kind,
-                nodes_across: scale * per_length,
-                relative_error: predict(curve.points, scale * per_length),
+            .map(|(i, kind, scale, curve)| {
+                Some(Predicted {
+                    scene: *i,
+                    kind,
+                    nodes_across: scale * per_length,
+                    relative_error: predict(curve.points, scale * per_length)?,
+                })
             })
             .collect()
     };
@@ -522,16 +544,20 @@ pub fn choose(job: &Job, admissible: &dyn Fn(&Job) -> Result<()>) -> Result<(Job
     // search (finer ones are bigger still)
     let mut best: Option<(f64, f64)> = None;
     let mut refused: Option<Error> = None;
+    let mut skipped = 0;
     for k in 1..=4096 {
         let per_length = resolution(k);
-        let p = predicted(per_length);
+        let Some(p) = predicted(per_length) else {
+            continue;
+        };
         let candidate = with_resolution(job, per_length);
         if let Err(e) = admissible(&candidate) {
             if best.is_some() {
                 break;
             }
             refused = Some(e);
-            if k >= MAX_SKIPPED {
+            skipped += 1;
+            if skipped >= MAX_SKIPPED {
                 break;
             }
             continue;
@@ -616,12 +642,13 @@ mod tests {
     #[test]
     fn the_model_interpolates_log_log_and_extrapolates_the_last_slope() {
         let p = [(2.0, 0.4), (4.0, 0.1)];
-        assert!((predict(&p, 2.0) - 0.4).abs() < 1e-12);
-        assert!((predict(&p, 2f64.powf(1.5)) - 0.2).abs() < 1e-12);
-        assert!((predict(&p, 8.0) - 0.025).abs() < 1e-12);
-        // coarser than measured: at least the coarsest error
-        assert!(predict(&p, 1.0) >= 0.4);
+        let at = |m: f64| predict(&p, m).unwrap();
+        assert!((at(2.0) - 0.4).abs() < 1e-12);
+        assert!((at(2f64.powf(1.5)) - 0.2).abs() < 1e-12);
+        assert!((at(8.0) - 0.025).abs() < 1e-12);
+        // coarser than measured: the model does not know
+        assert_eq!(predict(&p, 1.0), None);
         // a curve that stops falling does not promise more
-        assert_eq!(predict(&[(2.0, 0.1), (4.0, 0.2)], 16.0), 0.2);
+        assert_eq!(predict(&[(2.0, 0.1), (4.0, 0.2)], 16.0), Some(0.2));
     }
 }
