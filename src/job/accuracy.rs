@@ -565,7 +565,7 @@ pub fn choose(job: &Job, admissible: &dyn Fn(&Job) -> Result<()>) -> Result<(Job
         let err = worst(&p);
         best = Some((per_length, err));
         if err <= target {
-            let report = report(job, class, target, per_length, p);
+            let report = report(&candidate, class, target, p);
             return Ok((candidate, report));
         }
     }
@@ -608,11 +608,12 @@ fn with_resolution(job: &Job, per_length: f64) -> Job {
     j
 }
 
+/// The report of a choice: the resolution as `with_resolution` wrote it
+/// into the candidate.
 fn report(
-    job: &Job,
+    candidate: &Job,
     class: &'static str,
     target: f64,
-    per_length: f64,
     predicted: Vec<Predicted>,
 ) -> AccuracyReport {
     let mut r = AccuracyReport {
@@ -624,13 +625,14 @@ fn report(
         max_distance: None,
         predicted,
     };
-    match &job.network {
+    match &candidate.network {
         NetworkSpec::Random(n) => {
-            r.density = Some(per_length.powi(3));
-            r.min_distance = Some(n.min_distance / per_length);
-            r.max_distance = Some(n.max_distance / per_length);
+            r.density = n.density.and_then(|d| d.value());
+            r.min_distance = Some(n.min_distance);
+            r.max_distance = Some(n.max_distance);
         }
-        _ => r.spacing = Some(1.0 / per_length),
+        NetworkSpec::Cubic(c) => r.spacing = c.spacing.value(),
+        NetworkSpec::Triangular(_) => {}
     }
     r
 }

@@ -91,7 +91,10 @@ pub fn run(
         seeds: plan.seeds.clone(),
         network: summarise(&field(0)),
         material: summarise(&field(1)),
-        scenes: scenes.as_array().cloned().unwrap_or_default(),
+        scenes: match scenes {
+            Value::Array(a) => a,
+            _ => Vec::new(),
+        },
     };
     let mut first = first.ok_or_else(|| Error::failed("ensemble", "no member ran"))?;
     first.ensemble = Some(report);
