@@ -199,6 +199,7 @@ fn third_party_readers_agree_with_every_format() {
         ("uniaxial", example_json("uniaxial-s18.json")),
         ("random", example_json("cantilever-random.json")),
         ("drying", example_json("drying-cubic.json")),
+        ("sheet", example_json("sheet-kirkwood.json")),
         (
             "point",
             json!({"network": {"kind": "cubic", "spacing": 0.5},

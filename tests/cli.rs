@@ -94,7 +94,11 @@ fn standard_input_and_kirkwood_calibration() {
     assert_eq!(code, 0, "{err}");
     let m = &r["scenes"][0];
     assert!((m["youngs_modulus"].as_f64().unwrap() / 10.0 - 1.0).abs() < 1e-12);
-    assert!((m["poisson_ratio"].as_f64().unwrap() - 0.2).abs() < 1e-12);
+    // "auto" gives the bulk lattice (its closed form) the target nu; the
+    // disk's own Born projection counts its surface, within 1%
+    let bulk = m["closed_form"]["poisson_ratio"].as_f64().unwrap();
+    assert!((bulk - 0.2).abs() < 1e-12, "{bulk}");
+    assert!((m["poisson_ratio"].as_f64().unwrap() - 0.2).abs() < 2e-3);
     assert!(r["network"]["angular_springs"].as_u64().unwrap() > 0);
     assert!(r["material"]["angular_constant"].as_f64().unwrap() > 0.0);
 }

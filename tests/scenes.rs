@@ -447,13 +447,237 @@ fn homogenized_calibration_refuses_what_it_cannot_calibrate() {
         "shape": {"kind": "box", "size": [4, 2, 2]},
         "material": {"spring_constant": 1, "calibration": "homogenized"}, "scenes": []}));
     assert_eq!(e["error"]["field"], "material.calibration", "{e}");
+    // a given beta cannot be scaled with k to the target
     let e = refused(
-        json!({"network": {"kind": "triangular", "spacing": 1, "angular": "auto"},
+        json!({"network": {"kind": "triangular", "spacing": 1, "angular": 0.5},
         "shape": {"kind": "rectangle", "size": [6, 4]},
-        "material": {"youngs_modulus": 1, "poisson_ratio": 0.2, "calibration": "homogenized"},
+        "material": {"youngs_modulus": 1, "calibration": "homogenized"},
         "scenes": []}),
     );
     assert_eq!(e["error"]["field"], "material.calibration", "{e}");
+    let e = refused(
+        json!({"network": {"kind": "random", "min_distance": 0.8, "max_distance": 1.6, "density": 0.8},
+        "shape": {"kind": "rectangle", "size": [20, 10]},
+        "material": {"youngs_modulus": 1, "calibration": "homogenized"},
+        "scenes": []}),
+    );
+    assert_eq!(e["error"]["field"], "material.calibration", "{e}");
+}
+
+/// A 2D job: `network` in `shape`, with `material` and `scenes`.
+fn sheet(network: Value, shape: Value, material: Value, scenes: Value) -> Value {
+    run(
+        &json!({"network": network, "shape": shape, "material": material, "scenes": scenes}),
+        None,
+    )
+}
+
+fn num(v: &Value) -> f64 {
+    v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
+}
+
+#[test]
+fn homogenized_triangular_lattice_is_the_closed_form() {
+    let k = 1.7;
+    let r = sheet(
+        json!({"kind": "triangular", "spacing": 0.5}),
+        json!({"kind": "rectangle", "size": [6, 4]}),
+        json!({"spring_constant": k}),
+        json!([{"kind": "homogenize"}]),
+    );
+    let h = &r["scenes"][0];
+    let e2 = 2.0 * k / 3f64.sqrt();
+    assert!((num(&h["poisson_ratio"]) - 1.0 / 3.0).abs() < 1e-9, "{h}");
+    assert!((num(&h["youngs_modulus"]) / e2 - 1.0).abs() < 1e-9, "{h}");
+    assert!(num(&h["isotropy_deviation"]) < 1e-9, "{h}");
+    assert_eq!(h["cell"]["sides"].as_array().unwrap().len(), 2, "{h}");
+}
+
+/// The Kirkwood constant: with beta_p given, the periodic cell's exact
+/// Poisson ratio is the paper's printed (1 - x)/(3 + x), x = 3 beta_p /
+/// (2 k a^2), and "auto" reaches any target at or below 1/3 exactly.
+#[test]
+fn kirkwood_angular_springs_give_the_printed_poisson_ratio_exactly() {
+    let (k, a) = (2.0, 0.5);
+    for beta_p in [0.05, 0.2, 0.6] {
+        let r = sheet(
+            json!({"kind": "triangular", "spacing": a, "angular": beta_p}),
+            json!({"kind": "rectangle", "size": [6, 4]}),
+            json!({"spring_constant": k}),
+            json!([{"kind": "homogenize", "cells": 5}]),
+        );
+        let h = &r["scenes"][0];
+        let x = 3.0 * beta_p / (2.0 * k * a * a);
+        let nu = (1.0 - x) / (3.0 + x);
+        assert!(
+            (num(&h["poisson_ratio"]) - nu).abs() < 1e-9,
+            "{beta_p}: {h}"
+        );
+        assert!((num(&h["bulk_modulus"]) / (3f64.sqrt() * k / 2.0) - 1.0).abs() < 1e-9);
+    }
+    for nu in [0.0, 0.1, 0.2, 0.3] {
+        for calibration in ["homogenized", "eq20"] {
+            let r = sheet(
+                json!({"kind": "triangular", "spacing": 0.5, "angular": "auto"}),
+                json!({"kind": "disk", "radius": 5}),
+                json!({"youngs_modulus": 40, "poisson_ratio": nu, "calibration": calibration}),
+                json!([{"kind": "homogenize"}]),
+            );
+            let h = &r["scenes"][0];
+            assert!(
+                (num(&h["poisson_ratio"]) - nu).abs() < 1e-6,
+                "{nu} {calibration}: {h}"
+            );
+            if calibration == "homogenized" {
+                assert!(
+                    (num(&h["youngs_modulus"]) / 40.0 - 1.0).abs() < 1e-6,
+                    "{nu}: {h}"
+                );
+                assert_eq!(r["material"]["theory"]["source"], "homogenized");
+            } else {
+                // Eq. 20 on the disk counts its missing surface bonds and angles:
+                // the bulk comes out stiffer than the target
+                assert!(num(&h["youngs_modulus"]) > 40.0, "{nu}: {h}");
+            }
+        }
+    }
+}
+
+#[test]
+fn uniaxial_strips_measure_the_2d_poisson_ratio() {
+    let strip = json!({"kind": "rectangle", "size": [60, 20]});
+    for nu in [0.0, 0.1, 0.2, 1.0 / 3.0] {
+        let net = if nu < 0.3 {
+            json!({"kind": "triangular", "spacing": 1, "angular": "auto"})
+        } else {
+            json!({"kind": "triangular", "spacing": 1})
+        };
+        let r = sheet(
+            net,
+            strip.clone(),
+            json!({"youngs_modulus": 10, "poisson_ratio": nu, "calibration": "homogenized"}),
+            json!([{"kind": "uniaxial"}]),
+        );
+        for u in r["scenes"].as_array().unwrap() {
+            // within 3% (against nu = 0: within 0.003)
+            let measured = num(&u["poisson_ratio"]);
+            assert!((measured - nu).abs() < 0.03 * nu.max(0.1), "{nu}: {u}");
+            assert!(
+                num(&u["error"]["youngs_modulus_vs_material"]).abs() < 0.05,
+                "{u}"
+            );
+            assert_eq!(u["poisson_ratios"].as_array().unwrap().len(), 1);
+            assert!(num(&u["solver"]["relative_residual"]) < 1e-9);
+        }
+    }
+    // a 2D random network (RSA of disks), against its own Eq. 20 in 2D
+    let r = sheet(
+        json!({"kind": "random", "min_distance": 0.8, "max_distance": 2.0, "density": 0.9, "seed": 3}),
+        strip,
+        json!({"youngs_modulus": 10}),
+        json!([{"kind": "uniaxial"}, {"kind": "homogenize", "size": 30}]),
+    );
+    assert_eq!(r["network"]["dimension"], 2);
+    let (u, h) = (&r["scenes"][0], &r["scenes"][1]);
+    // S near 10: the nodes relax, E below Eq. 20 and nu above 1/3, in the
+    // strip as in the periodic cell (measured: 9.08 and 0.351 against 9.66
+    // and 0.346)
+    let (eu, eh) = (num(&u["youngs_modulus"]), num(&h["youngs_modulus"]));
+    assert!(
+        eu < 10.0 && eh < 10.0 && (eu / eh - 1.0).abs() < 0.08,
+        "{eu} {eh}"
+    );
+    let (nu_u, nu_h) = (num(&u["poisson_ratio"]), num(&h["poisson_ratio"]));
+    assert!(
+        nu_h > 1.0 / 3.0 && (nu_u / nu_h - 1.0).abs() < 0.03,
+        "{nu_u} {nu_h}"
+    );
+}
+
+#[test]
+fn sheet_cantilevers_with_angular_springs_agree_across_solvers_and_converge_at_the_papers_load() {
+    let mut tips: Vec<(String, f64, f64, f64)> = Vec::new();
+    for method in ["direct", "cg", "multigrid"] {
+        let r = run(
+            &json!({"network": {"kind": "triangular", "spacing": 0.125, "angular": "auto"},
+                "shape": {"kind": "rectangle", "size": [4, 0.9742785792574935]},
+                "material": {"youngs_modulus": 250, "poisson_ratio": 0.2, "calibration": "homogenized"},
+                "solver": {"method": method, "tolerance": 1e-12},
+                "scenes": [{"kind": "cantilever", "force": 0.1},
+                           {"kind": "cantilever", "force": 4.1, "nonlinear": true},
+                           {"kind": "uniaxial"}]}),
+            None,
+        );
+        let (lin, big, uni) = (&r["scenes"][0], &r["scenes"][1], &r["scenes"][2]);
+        assert_eq!(lin["convention"], "plane_stress", "{lin}");
+        // the sheet's rows fill its height: beam theory within 10%
+        assert!(num(&lin["error"]["tip_vs_timoshenko"]).abs() < 0.1, "{lin}");
+        let nl = &big["nonlinear_solver"];
+        assert!(num(&nl["relative_residual"]) < 1e-8, "{big}");
+        // large rotation: the tip falls short of the linear 41x
+        let (t_lin, t_big) = (num(&lin["tip_deflection"]), num(&big["tip_deflection"]));
+        assert!(
+            t_big < 0.0 && t_big.abs() < 41.0 * t_lin.abs() * 0.8,
+            "{t_lin} {t_big}"
+        );
+        tips.push((method.into(), t_lin, t_big, num(&uni["youngs_modulus"])));
+    }
+    let (_, l0, b0, e0) = tips[0].clone();
+    for (m, l, b, e) in &tips[1..] {
+        for (x, y) in [(l, l0), (b, b0), (e, e0)] {
+            assert!((x / y - 1.0).abs() < 1e-6, "{m}: {x} vs {y}");
+        }
+    }
+}
+
+#[test]
+fn sheets_refuse_what_a_plane_cannot_do() {
+    let base = json!({"network": {"kind": "triangular", "spacing": 1},
+        "shape": {"kind": "rectangle", "size": [20, 6]},
+        "material": {"spring_constant": 1}, "scenes": []});
+    for (scene, field) in [
+        (json!({"kind": "uniaxial", "axis": "z"}), "scenes[0].axis"),
+        (
+            json!({"kind": "cantilever", "direction": "-z"}),
+            "scenes[0].direction",
+        ),
+        (json!({"kind": "drying"}), "scenes[0].kind"),
+    ] {
+        let mut job = base.clone();
+        job["scenes"] = json!([scene]);
+        let e = refused(job);
+        assert_eq!(e["error"]["field"], field, "{e}");
+    }
+    let mut job = base.clone();
+    job["shape"] = json!({"kind": "disk", "radius": 5});
+    job["scenes"] = json!([{"kind": "uniaxial"}]);
+    assert_eq!(refused(job)["error"]["field"], "scenes[0].kind");
+    let e = refused(
+        json!({"network": {"kind": "random", "min_distance": 1, "max_distance": 1.6, "density": 1.0},
+        "shape": {"kind": "rectangle", "size": [40, 20]},
+        "material": {"spring_constant": 1}, "scenes": []}),
+    );
+    assert_eq!(e["error"]["field"], "network.density", "{e}");
+    assert!(
+        e["error"]["message"].as_str().unwrap().contains("jamming"),
+        "{e}"
+    );
+    // no error model was measured in 2D; each cell takes its own size field
+    let e = refused(
+        json!({"network": {"kind": "random", "min_distance": 0.87, "max_distance": 1.63, "density": "auto"},
+        "shape": {"kind": "rectangle", "size": [20, 10]}, "material": {"youngs_modulus": 1},
+        "accuracy": {"relative_error": 0.05}, "scenes": [{"kind": "moduli"}]}),
+    );
+    assert_eq!(e["error"]["field"], "accuracy", "{e}");
+    let mut job = base.clone();
+    job["scenes"] = json!([{"kind": "homogenize", "size": 5}]);
+    assert_eq!(refused(job)["error"]["field"], "scenes[0].size");
+    let e = refused(
+        json!({"network": {"kind": "random", "min_distance": 0.8, "max_distance": 1.6, "density": 0.8},
+        "shape": {"kind": "rectangle", "size": [20, 10]}, "material": {"youngs_modulus": 1},
+        "scenes": [{"kind": "homogenize", "cells": 5}]}),
+    );
+    assert_eq!(e["error"]["field"], "scenes[0].cells", "{e}");
 }
 
 #[test]

@@ -37,6 +37,13 @@ pub enum Format {
 /// for `npz`, which holds the same arrays in a sixth of the space.
 pub const JSON_MAX_NODES: f64 = 50_000.0;
 
+/// The spring count the byte bounds take for a network with `springs`
+/// springs and `angles` angular springs: an angle (three ids and two
+/// numbers, or four ids and a type) writes at most what two springs write.
+pub fn bound_springs(springs: f64, angles: f64) -> f64 {
+    springs + 2.0 * angles
+}
+
 impl Format {
     pub const ALL: [Format; 8] = [
         Format::Summary,
@@ -85,7 +92,8 @@ impl Format {
     }
 
     /// At most how many bytes the file takes for a network of `n` nodes and
-    /// `m` springs in `d` dimensions (summaries: see the scene's estimate).
+    /// `m` springs in `d` dimensions (summaries: see the scene's estimate);
+    /// an angular spring counts as two springs ([`bound_springs`]).
     /// Compressed formats count at their uncompressed size (deflate never
     /// grows data by more than 0.1%): the bound must hold whatever the data.
     pub fn max_bytes(self, n: f64, m: f64, d: f64) -> f64 {

@@ -1,6 +1,7 @@
 //! The JSON artifact (`.json`, for networks up to
 //! [`super::format::JSON_MAX_NODES`] nodes): positions, springs,
-//! displacements and constraints, streamed to the file: its size in memory
+//! displacements and constraints (and angular springs when the network has
+//! them), streamed to the file: its size in memory
 //! does not grow with the network.
 
 use std::io::Write;
@@ -33,7 +34,9 @@ struct Table<R> {
 /// The JSON artifact, streamed to the file: its size in memory does not grow
 /// with the network. Keys in alphabetical order, as a JSON map prints them.
 #[derive(serde::Serialize)]
-struct JsonDoc<A, B, C, D, E> {
+struct JsonDoc<A, B, C, D, E, G> {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    angles: Option<Table<G>>,
     constrained: Table<A>,
     dimension: usize,
     displacements: B,
@@ -46,7 +49,14 @@ struct JsonDoc<A, B, C, D, E> {
 pub fn write(mut w: impl Write, net: &Network, f: &Fields) -> std::io::Result<()> {
     let d = net.dim;
     let sp = &net.springs;
+    let an = &net.angles;
     let doc = JsonDoc {
+        angles: (!an.is_empty()).then_some(Table {
+            columns: &["center", "a", "b", "beta", "rest_angle"],
+            rows: Seq(|| {
+                (0..an.len()).map(|t| (an.center[t], an.a[t], an.b[t], an.beta[t], an.rest[t]))
+            }),
+        }),
         constrained: Table {
             columns: &["node", "component"],
             rows: Seq(|| {
@@ -65,7 +75,7 @@ pub fn write(mut w: impl Write, net: &Network, f: &Fields) -> std::io::Result<()
             columns: &["i", "j", "k", "rest_length"],
             rows: Seq(|| (0..sp.len()).map(|s| (sp.i[s], sp.j[s], sp.k[s], sp.rest[s]))),
         },
-        units: json!({"length": "a0", "spring_constant": "k0", "force": "k0 a0"}),
+        units: json!({"length": "a0", "spring_constant": "k0", "force": "k0 a0", "angle": "rad", "angular_constant": "k0 a0^2 per rad^2, energy (beta/2)(theta - rest_angle)^2"}),
     };
     serde_json::to_writer(&mut w, &doc)?;
     w.flush()

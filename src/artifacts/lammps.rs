@@ -2,7 +2,10 @@
 //! harmonic): one atom per node (molecule 1, its mass), one bond per spring.
 //! LAMMPS's harmonic bond stores E = K (r - r0)^2, so K = k/2 and r0 is the rest
 //! length; springs with the same (k, rest length) share a bond type. 2D networks
-//! get z = 0 and a thin z box (use `dimension 2`). Optionally gzip-compressed
+//! get z = 0 and a thin z box (use `dimension 2`). A network with angular
+//! springs is written for atom_style angle and angle_style harmonic, E = K
+//! (theta - theta0)^2: K = beta/2, theta0 the rest angle in degrees, atom 2 of
+//! each angle its vertex. Optionally gzip-compressed
 //! as it is written (`.lammps.gz`; `read_data` reads it as it is).
 
 use std::io::Write;
@@ -62,6 +65,10 @@ fn write_to(w: &mut dyn Write, net: &Network) -> std::io::Result<()> {
     let (type_of, order) = types(m, |s| (sp.k[s], sp.rest[s]));
     let (atom_type, mass_of) = types(n, |v| (net.mass[v], 0.0));
     let masses: Vec<f64> = mass_of.iter().map(|&v| net.mass[v]).collect();
+    let an = &net.angles;
+    let na = an.len();
+    let (angle_type, angle_order) = types(na, |t| (an.beta[t], an.rest[t]));
+    let style = if na > 0 { "angle" } else { "bond" };
     let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
     for p in &net.pos {
         for c in 0..3 {
@@ -71,15 +78,23 @@ fn write_to(w: &mut dyn Write, net: &Network) -> std::io::Result<()> {
     }
     writeln!(
         w,
-        "LAMMPS data file from msm (units: a0, k0, m0; bond_style harmonic, K = k/2)\n"
+        "LAMMPS data file from msm (units: a0, k0, m0; atom_style {style}; bond_style harmonic, K = k/2{})\n",
+        if na > 0 { "; angle_style harmonic, K = beta/2" } else { "" }
     )?;
-    writeln!(w, "{n} atoms\n{m} bonds\n")?;
+    writeln!(w, "{n} atoms\n{m} bonds")?;
+    if na > 0 {
+        writeln!(w, "{na} angles")?;
+    }
     writeln!(
         w,
-        "{} atom types\n{} bond types\n",
+        "\n{} atom types\n{} bond types",
         masses.len(),
         order.len()
     )?;
+    if na > 0 {
+        writeln!(w, "{} angle types", angle_order.len())?;
+    }
+    writeln!(w)?;
     let names = ["x", "y", "z"];
     for c in 0..3 {
         let pad = 0.5 * (hi[c] - lo[c]).max(1.0) * 0.1 + 0.5;
@@ -106,7 +121,19 @@ fn write_to(w: &mut dyn Write, net: &Network) -> std::io::Result<()> {
             net.springs.rest[s]
         )?;
     }
-    writeln!(w, "\nAtoms # bond\n")?;
+    if na > 0 {
+        writeln!(w, "\nAngle Coeffs # harmonic\n")?;
+        for (t, &a) in angle_order.iter().enumerate() {
+            writeln!(
+                w,
+                "{} {:e} {:e}",
+                t + 1,
+                0.5 * an.beta[a],
+                an.rest[a].to_degrees()
+            )?;
+        }
+    }
+    writeln!(w, "\nAtoms # {style}\n")?;
     for v in 0..n {
         let p = net.pos[v];
         writeln!(
@@ -129,6 +156,20 @@ fn write_to(w: &mut dyn Write, net: &Network) -> std::io::Result<()> {
             net.springs.i[s] + 1,
             net.springs.j[s] + 1
         )?;
+    }
+    if na > 0 {
+        writeln!(w, "\nAngles\n")?;
+        for t in 0..na {
+            writeln!(
+                w,
+                "{} {} {} {} {}",
+                t + 1,
+                angle_type[t],
+                an.a[t] + 1,
+                an.center[t] + 1,
+                an.b[t] + 1
+            )?;
+        }
     }
     Ok(())
 }

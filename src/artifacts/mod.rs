@@ -245,6 +245,9 @@ pub(crate) mod tests {
             format!(
                 r#"{{"network": {{"kind": "triangular", "spacing": 1}}, "shape": {{"kind": "disk", "radius": 6}}, {material}}}"#
             ),
+            format!(
+                r#"{{"network": {{"kind": "triangular", "spacing": 1, "angular": 0.5}}, "shape": {{"kind": "disk", "radius": 6}}, {material}}}"#
+            ),
         ];
         let dir = std::env::temp_dir().join(format!("msm-bounds-{}", std::process::id()));
         for job in &jobs {
@@ -259,6 +262,12 @@ pub(crate) mod tests {
                 net.springs.k[s] = wide(s);
                 net.springs.rest[s] = -wide(m + s);
             }
+            let angles = net.angles.len();
+            for t in 0..angles {
+                net.angles.beta[t] = wide(t);
+                net.angles.rest[t] = -wide(angles + t);
+            }
+            let bounded = format::bound_springs(m as f64, angles as f64);
             net.mass
                 .iter_mut()
                 .enumerate()
@@ -273,7 +282,7 @@ pub(crate) mod tests {
                 write_scene(&dir, 0, &net, &fields, &Format::ALL, &Control::silent()).unwrap();
             assert_eq!(written.len(), Format::ALL.len() - 1, "{written:?}");
             for a in written {
-                let bound = a.format.max_bytes(n as f64, m as f64, d as f64);
+                let bound = a.format.max_bytes(n as f64, bounded, d as f64);
                 assert!(
                     (a.bytes as f64) <= bound,
                     "{}: {} bytes over the bound {bound} ({n} nodes, {m} springs)",

@@ -2,7 +2,9 @@
 //! scene: `positions` (n, d) and `displacements` (n, d) float64, `springs`
 //! (m, 2) uint32 node ids, `spring_constants` and `rest_lengths` (m,)
 //! float64, `constraints` (n, d) bool (prescribed dofs), `removed` (m,) bool
-//! (broken or detached springs). Each array is streamed into its zip entry:
+//! (broken or detached springs); with angular springs also `angles` (p, 3)
+//! uint32 (vertex, a, b), `angle_constants` and `rest_angles` (p,) float64
+//! (beta, rad). Each array is streamed into its zip entry:
 //! nothing the size of the network is held besides the network.
 
 use std::io::{Seek, Write};
@@ -68,12 +70,7 @@ pub fn write(
         }
         Ok(())
     })?;
-    entry("displacements", "<f8", &[n, d], 8 * n * d, &mut |w| {
-        for x in u {
-            w.write_all(&x.to_le_bytes())?;
-        }
-        Ok(())
-    })?;
+    entry("displacements", "<f8", &[n, d], 8 * n * d, &mut floats(u))?;
     entry("springs", "<u4", &[m, 2], 8 * m, &mut |w| {
         for s in 0..m {
             w.write_all(&sp.i[s].to_le_bytes())?;
@@ -81,18 +78,28 @@ pub fn write(
         }
         Ok(())
     })?;
-    entry("spring_constants", "<f8", &[m], 8 * m, &mut |w| {
-        for x in &sp.k {
-            w.write_all(&x.to_le_bytes())?;
-        }
-        Ok(())
-    })?;
-    entry("rest_lengths", "<f8", &[m], 8 * m, &mut |w| {
-        for x in &sp.rest {
-            w.write_all(&x.to_le_bytes())?;
-        }
-        Ok(())
-    })?;
+    entry("spring_constants", "<f8", &[m], 8 * m, &mut floats(&sp.k))?;
+    entry("rest_lengths", "<f8", &[m], 8 * m, &mut floats(&sp.rest))?;
+    let an = &net.angles;
+    let na = an.len();
+    if na > 0 {
+        entry("angles", "<u4", &[na, 3], 12 * na, &mut |w| {
+            for t in 0..na {
+                for v in [an.center[t], an.a[t], an.b[t]] {
+                    w.write_all(&v.to_le_bytes())?;
+                }
+            }
+            Ok(())
+        })?;
+        entry(
+            "angle_constants",
+            "<f8",
+            &[na],
+            8 * na,
+            &mut floats(&an.beta),
+        )?;
+        entry("rest_angles", "<f8", &[na], 8 * na, &mut floats(&an.rest))?;
+    }
     entry("constraints", "|b1", &[n, d], n * d, &mut |w| {
         for i in 0..n * d {
             w.write_all(&[u8::from(fixed.get(i).copied().unwrap_or(false))])?;
@@ -107,6 +114,16 @@ pub fn write(
     })?;
     let mut w = zip.finish().map_err(std::io::Error::other)?;
     w.flush()
+}
+
+/// The body of a float64 array entry, its values in order.
+fn floats(v: &[f64]) -> impl FnMut(&mut dyn Write) -> std::io::Result<()> + '_ {
+    move |w| {
+        for x in v {
+            w.write_all(&x.to_le_bytes())?;
+        }
+        Ok(())
+    }
 }
 
 #[cfg(test)]

@@ -376,6 +376,9 @@ fn network_class(job: &Job) -> Result<&'static str> {
                 _ => none("node-centred lattices calibrated for the bulk without the surface correction: use surface \"corrected\""),
             }
         }
+        NetworkSpec::Random(_) if matches!(job.shape, ShapeSpec::Rectangle(_) | ShapeSpec::Disk(_)) => {
+            none("2D random networks (the models were measured in 3D)")
+        }
         NetworkSpec::Random(r) if !near(r.min_distance, SET_A.0) || !near(r.max_distance, SET_A.1) => {
             none(&format!(
                 "random networks other than set A's statistics (with density \"auto\", min_distance {} and max_distance {} node spacings, within 5%)",

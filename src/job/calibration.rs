@@ -69,28 +69,30 @@ pub struct CellReport {
 /// [`CellCache::CAPACITY`] cells it starts afresh.
 #[derive(Debug, Default)]
 pub struct CellCache {
-    cells: std::sync::Mutex<std::collections::HashMap<[u64; 5], CellReport>>,
+    cells: std::sync::Mutex<std::collections::HashMap<[u64; 6], CellReport>>,
 }
 
 impl CellCache {
     pub const CAPACITY: usize = 4096;
 
-    fn key(cell: &Cell) -> Option<[u64; 5]> {
+    fn key(cell: &Cell) -> Option<[u64; 6]> {
         match *cell {
             Cell::Random {
+                dim,
                 side,
                 nodes,
                 min_distance,
                 max_distance,
                 seed,
             } => Some([
+                dim as u64,
                 side.to_bits(),
                 nodes.to_bits(),
                 min_distance.to_bits(),
                 max_distance.to_bits(),
                 seed,
             ]),
-            Cell::Cubic { .. } => None,
+            Cell::Cubic { .. } | Cell::Triangular { .. } => None,
         }
     }
 
@@ -220,11 +222,11 @@ pub fn material(
 fn measure(cell: &Cell, ctl: &Control) -> Result<CellReport> {
     let seed = match cell {
         Cell::Random { seed, .. } => *seed,
-        Cell::Cubic { .. } => 0,
+        Cell::Cubic { .. } | Cell::Triangular { .. } => 0,
     };
     // a cell that cannot be homogenised (a floppy node of a sparse network)
     // is named with its seed; the job's own fields are not to blame
-    let h = homogenize::run(cell, 1.0, 1e-10, ctl, "calibrate").map_err(|e| match e {
+    let h = homogenize::run(cell, 1.0, 0.0, 1e-10, ctl, "calibrate").map_err(|e| match e {
         Error::Canceled => e,
         e => Error::invalid(
             "material.calibration",
@@ -325,6 +327,7 @@ mod tests {
         );
         let cells: Vec<Cell> = (1..=2)
             .map(|seed| Cell::Random {
+                dim: 3,
                 side: 5.0,
                 nodes: 161.0,
                 min_distance: 0.8,

@@ -87,17 +87,27 @@ fn cell_size(cell: &Cell) -> (f64, f64, f64) {
             let n = (cells as f64).powi(3);
             (n, n * if s14 { 7.0 } else { 9.0 }, 0.0)
         }
+        Cell::Triangular { cells, angular, .. } => {
+            // an angle (two bond vectors and ids) costs about two springs
+            let n = (cells * crate::network::periodic::triangular_rows(cells)) as f64;
+            (n, n * if angular { 15.0 } else { 3.0 }, 0.0)
+        }
         Cell::Random {
+            dim,
             side,
             nodes,
             min_distance,
             max_distance,
             ..
         } => {
-            let dens = nodes / side.powi(3);
-            let m = springs_bound(nodes, dens, min_distance, max_distance);
+            let dens = nodes / side.powi(dim as i32);
+            let m = springs_bound(dim, nodes, dens, min_distance, max_distance);
             // grid of cells of side >= maxL, 24 bytes of Vec each
-            (nodes, m, (side / max_distance).floor().max(1.0).powi(3))
+            (
+                nodes,
+                m,
+                (side / max_distance).floor().max(1.0).powi(dim as i32),
+            )
         }
     };
     // springs: ids, constants, vectors, directions, lengths, affine strains
@@ -179,7 +189,7 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
             }
             ScenePlan::Homogenize(cell) => {
                 let field = match cell {
-                    Cell::Cubic { .. } => format!("{at}.cells"),
+                    Cell::Cubic { .. } | Cell::Triangular { .. } => format!("{at}.cells"),
                     Cell::Random { .. } => format!("{at}.size"),
                 };
                 charge_cell(&mut e, cell, field, &mut peak_scene, &mut peak_field)
@@ -236,7 +246,15 @@ fn charge_cell(
 /// counts in `plan.estimate`), and the field that asks for the most.
 pub fn artifact_bytes(plan: &Plan) -> (f64, String) {
     let c = &plan.estimate.network;
-    let (n, m) = (c.nodes, c.springs);
+    // a triangular lattice has at most two angles per spring (six per node)
+    let angles = match &plan.network {
+        NetworkPlan::Triangular(t) if t.angular > 0.0 => 2.0 * c.springs,
+        _ => 0.0,
+    };
+    let (n, m) = (
+        c.nodes,
+        crate::artifacts::format::bound_springs(c.springs, angles),
+    );
     let d = plan.shape.dim() as f64;
     let (mut total, mut most, mut field) = (0.0, 0.0, String::from("scenes"));
     // a cantilever's profile has a point per lattice layer along x by default

@@ -3,12 +3,14 @@
 //! validation before any work (`validate.rs`), admission into a resolved plan
 //! (`plan.rs`), size estimates (`estimate.rs`) checked against the configured
 //! limits (`limits.rs`), and the pipeline that runs a plan in-process
-//! (`run.rs`). Knows nothing of HTTP.
+//! (`run.rs`), whose results `finite.rs` checks hold no NaN or infinity.
+//! Knows nothing of HTTP.
 
 pub mod accuracy;
 pub mod calibration;
 pub mod ensemble;
 pub mod estimate;
+pub mod finite;
 pub mod limits;
 pub mod parse;
 pub mod plan;

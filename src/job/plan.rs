@@ -339,7 +339,11 @@ impl Plan {
 /// nodes) and the network's node density, which the cell keeps.
 fn cell_side(params: &RandomParams, shape: &Shape, size: Option<f64>) -> (f64, f64) {
     let density = params.target(shape) as f64 / shape.measure();
-    (size.unwrap_or_else(|| (3000.0 / density).cbrt()), density)
+    let root = 1.0 / shape.dim() as f64;
+    (
+        size.unwrap_or_else(|| (3000.0 / density).powf(root)),
+        density,
+    )
 }
 
 /// Periodic cells the homogenized calibration of a random network measures.
@@ -354,6 +358,7 @@ fn calibration_cells(params: &RandomParams, shape: &Shape) -> Vec<Cell> {
     let side = side.max(3.0 * params.max_distance * 1.01);
     (1..=CALIBRATION_SEEDS)
         .map(|k| Cell::Random {
+            dim: 3,
             side,
             nodes: (density * side.powi(3)).round(),
             min_distance: params.min_distance,
@@ -374,6 +379,20 @@ fn cell_of(
     h: &crate::scenes::homogenize::HomogenizeSpec,
     index: usize,
 ) -> Result<Cell> {
+    // each kind of cell takes its own size field: refuse the other's
+    match (network, h.cells, h.size) {
+        (NetworkPlan::Random { .. }, Some(_), _) => return Err(Error::invalid(
+            format!("scenes[{index}].cells"),
+            "a random network's periodic cell is sized by `size` (its side), not by lattice cells",
+        )),
+        (NetworkPlan::Cubic(_) | NetworkPlan::Triangular(_), _, Some(_)) => {
+            return Err(Error::invalid(
+                format!("scenes[{index}].size"),
+                "a lattice's periodic cell is sized by `cells` (cells per side), not by `size`",
+            ))
+        }
+        _ => {}
+    }
     Ok(match network {
         NetworkPlan::Cubic(c) => Cell::Cubic {
             spacing: c.spacing,
@@ -392,19 +411,19 @@ fn cell_of(
                 ));
             }
             Cell::Random {
+                dim: shape.dim(),
                 side,
-                nodes: (density * side.powi(3)).round(),
+                nodes: (density * side.powi(shape.dim() as i32)).round(),
                 min_distance: params.min_distance,
                 max_distance: params.max_distance,
                 seed: params.seed,
             }
         }
-        NetworkPlan::Triangular(_) => {
-            return Err(Error::invalid(
-                format!("scenes[{index}].kind"),
-                "homogenize runs on 3D networks",
-            ))
-        }
+        NetworkPlan::Triangular(t) => Cell::Triangular {
+            spacing: t.spacing,
+            cells: h.cells.unwrap_or(4),
+            angular: t.angular > 0.0,
+        },
     })
 }
 

@@ -1,6 +1,8 @@
 //! Running an admitted plan in-process: build the network, calibrate it,
 //! measure it, run the scenes it asks for (and nothing else), with a timer per
-//! stage. Nothing here validates or checks a limit: admission did.
+//! stage. Nothing here validates or checks a limit: admission did. Every scene
+//! result, and the whole result, is checked finite (`job::finite`) before it
+//! is handed on: a NaN fails the job naming its JSON path.
 
 use std::time::Instant;
 
@@ -10,6 +12,7 @@ use crate::artifacts::Artifact;
 use crate::control::Control;
 use crate::error::{Error, Result};
 use crate::job::calibration::{self, CalibrationReport, CellCache};
+use crate::job::finite;
 use crate::job::plan::{NetworkPlan, Plan, ScenePlan};
 use crate::job::spec::Calibration;
 use crate::network::stats::{self, NetworkStats};
@@ -122,11 +125,14 @@ pub fn run_with(
     artifacts: Option<&std::path::Path>,
     cells: Option<&CellCache>,
 ) -> Result<JobResult> {
-    if plan.seeds.is_empty() {
+    let result = if plan.seeds.is_empty() {
         run_one(plan, ctl, on_scene, artifacts, cells)
     } else {
         crate::job::ensemble::run(plan, ctl, on_scene, artifacts, cells)
-    }
+    }?;
+    // serde_json would write a NaN as null: refuse it, naming where it is
+    finite::check(&result, "", "result")?;
+    Ok(result)
 }
 
 /// One network: build, calibrate, measure, run the scenes.
@@ -217,6 +223,7 @@ pub fn run_one(
                 ScenePlan::Homogenize(cell) => SceneResult::Homogenize(homogenize::run(
                     cell,
                     net.spring_constant,
+                    triangular::beta_per_angle(net.angular_constant),
                     solver.tolerance.min(1e-10),
                     ctl,
                     "scene:homogenize",
@@ -224,6 +231,8 @@ pub fn run_one(
             })
         })()
         .map_err(|e| at_scene(i, e))?;
+        // before it is streamed (`on_scene`) or written anywhere
+        finite::check(&result, &format!("scenes[{i}]"), &stage)?;
         timings.scenes.push(t.elapsed().as_secs_f64());
         if let (Some(dir), Some(f)) = (artifacts, fields.take()) {
             let t = Instant::now();
@@ -286,5 +295,40 @@ mod tests {
         let plan = admit(text, &Limits::default()).unwrap();
         let e = run(&plan, &Control::silent(), &mut |_, _| {}, None).unwrap_err();
         assert_eq!(e.field(), Some("scenes[1].base_depth"), "{e}");
+    }
+
+    #[test]
+    fn a_non_finite_number_in_a_result_fails_it_naming_the_json_path() {
+        let text = r#"{"network": {"kind": "cubic", "spacing": 0.5},
+            "shape": {"kind": "box", "size": [4, 1, 1]},
+            "material": {"spring_constant": 1},
+            "scenes": [{"kind": "moduli"}, {"kind": "uniaxial"}]}"#;
+        let plan = admit(text, &Limits::default()).unwrap();
+        let mut r = run(&plan, &Control::silent(), &mut |_, _| {}, None).unwrap();
+        // the real result is finite throughout
+        assert!(finite::check(&r, "", "result").is_ok());
+        let SceneResult::Uniaxial(u) = &mut r.scenes[1] else {
+            panic!("scene 1 is uniaxial")
+        };
+        u.solver.relative_residual = f64::NAN;
+        let e = finite::check(&r, "", "result").unwrap_err();
+        assert_eq!(e.code(), "failed");
+        assert!(
+            e.message().contains("`scenes[1].solver.relative_residual`"),
+            "{e}"
+        );
+        // serde_json alone would have written it as null
+        let v = serde_json::to_value(&r).unwrap();
+        assert!(v["scenes"][1]["solver"]["relative_residual"].is_null());
+        u_is_checked_before_streaming(&mut r);
+    }
+
+    /// A scene result is checked with its index as the path's root.
+    fn u_is_checked_before_streaming(r: &mut JobResult) {
+        let e = finite::check(&r.scenes[1], "scenes[1]", "scene:uniaxial").unwrap_err();
+        assert!(
+            e.message().contains("`scenes[1].solver.relative_residual`"),
+            "{e}"
+        );
     }
 }

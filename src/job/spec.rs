@@ -16,10 +16,11 @@ use crate::job::tagged::tagged_enum;
 
 /// One job: a network filling a shape, a material to match, scenes to run.
 /// Besides the rules each field states, a job is refused (422 `invalid_job`)
-/// when its network and shape differ in dimension (cubic and random fill box,
-/// sphere or cylinder; triangular fills rectangle or disk), when a scene does not
-/// fit the shape (point_force needs a sphere, cantilever a box, drying a box or a
-/// cylinder), when the material is unreachable (give exactly one of
+/// when its network and shape differ in dimension (cubic fills box, sphere or
+/// cylinder; triangular fills rectangle or disk; random fills either), when a
+/// scene does not fit the shape (point_force needs a sphere, cantilever a box or
+/// in 2D a rectangle, uniaxial in 2D a rectangle, drying a box or a cylinder),
+/// when the material is unreachable (give exactly one of
 /// youngs_modulus and spring_constant; central springs have the Cauchy Poisson
 /// ratio 1/4 in 3D, 1/3 in 2D), and (422 `job_too_big`) when its estimated
 /// size is over the server's limits.
@@ -69,7 +70,8 @@ pub struct Job {
 pub enum NetworkSpec {
     /// Cubic lattice (physics.md 3.1-3.3).
     Cubic(CubicSpec),
-    /// Random network by random sequential addition (physics.md 3.4).
+    /// Random network by random sequential addition (physics.md 3.4): of
+    /// spheres in a 3D shape, of disks in a 2D one.
     Random(RandomSpec),
     /// 2D triangular lattice, optionally with Kirkwood angular springs (3.5).
     Triangular(TriangularSpec),
@@ -137,7 +139,8 @@ pub struct RandomSpec {
     /// Springs join every pair closer than maxL (a0); must exceed min_distance.
     #[schema(exclusive_minimum = 0.0)]
     pub max_distance: f64,
-    /// Nodes per unit volume n; give exactly one of this and `nodes`. Below
+    /// Nodes per unit volume n (per unit area in 2D); give exactly one of this
+    /// and `nodes`. Below
     /// random sequential addition's jamming density for min_distance. Or
     /// `"auto"`: the coarsest density whose error model meets the job's
     /// `accuracy`; min_distance and max_distance are then multiples of the

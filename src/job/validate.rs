@@ -16,7 +16,9 @@ pub fn validate(job: &Job) -> Result<()> {
     let shape = shape_of(&job.shape);
     let net_dim = match &job.network {
         NetworkSpec::Triangular(_) => 2,
-        _ => 3,
+        // RSA fills either: disks in 2D, spheres in 3D
+        NetworkSpec::Random(_) => shape.dim(),
+        NetworkSpec::Cubic(_) => 3,
     };
     if shape.dim() != net_dim {
         return Err(Error::invalid(
@@ -81,6 +83,12 @@ pub fn validate(job: &Job) -> Result<()> {
                     ))
                 }
             }
+            if r.surface == Surface::Corrected && net_dim == 2 {
+                return Err(Error::invalid(
+                    "network.surface",
+                    "the random networks' surface layer is fitted in 3D; 2D random networks take surface \"none\"",
+                ));
+            }
             if r.density != Some(OrAuto::Auto) {
                 random_params(r, 1.0).check_reachable(&shape)?;
                 if r.surface == Surface::Corrected {
@@ -119,6 +127,15 @@ pub fn validate(job: &Job) -> Result<()> {
         },
     }
     validate_material(&job.material, net_dim, has_angular, auto_angular)?;
+    if net_dim == 2
+        && matches!(&job.network, NetworkSpec::Random(_))
+        && job.material.calibration == Calibration::Homogenized
+    {
+        return Err(Error::invalid(
+            "material.calibration",
+            "\"homogenized\" measures random networks on 3D periodic cells; a 2D random network takes \"eq20\" (its homogenize scene gives the exact tensor)",
+        ));
+    }
     let auto = match &job.network {
         NetworkSpec::Cubic(c) => (c.spacing == OrAuto::Auto).then_some("network.spacing"),
         NetworkSpec::Random(r) => (r.density == Some(OrAuto::Auto)).then_some("network.density"),
@@ -141,19 +158,19 @@ pub fn validate(job: &Job) -> Result<()> {
     }
     for (i, scene) in job.scenes.iter().enumerate() {
         let at = format!("scenes[{i}]");
-        if scene.solves() && has_angular {
-            return Err(Error::invalid(
-                format!("{at}.kind"),
-                "the solvers handle central springs only; this scene cannot run on a network with angular springs",
-            ));
-        }
         match scene {
             SceneSpec::Moduli(_) => {}
-            SceneSpec::Uniaxial(_) => {
-                if net_dim != 3 {
+            SceneSpec::Uniaxial(u) => {
+                if net_dim == 2 && u.axis == "z" {
+                    return Err(Error::invalid(
+                        format!("{at}.axis"),
+                        "a 2D network lies in the x-y plane: load it along x or y",
+                    ));
+                }
+                if net_dim == 2 && !matches!(job.shape, ShapeSpec::Rectangle(_)) {
                     return Err(Error::invalid(
                         format!("{at}.kind"),
-                        "uniaxial runs on 3D networks",
+                        "uniaxial in 2D loads a strip: the shape must be a rectangle",
                     ));
                 }
             }
@@ -166,14 +183,7 @@ pub fn validate(job: &Job) -> Result<()> {
                     ));
                 }
             }
-            SceneSpec::Homogenize(_) => {
-                if net_dim != 3 {
-                    return Err(Error::invalid(
-                        format!("{at}.kind"),
-                        "homogenize runs on 3D networks",
-                    ));
-                }
-            }
+            SceneSpec::Homogenize(_) => {}
             SceneSpec::Drying(_) => {
                 if net_dim != 3 {
                     return Err(Error::invalid(
@@ -188,11 +198,17 @@ pub fn validate(job: &Job) -> Result<()> {
                     ));
                 }
             }
-            SceneSpec::Cantilever(_) => {
-                if !matches!(job.shape, ShapeSpec::Box(_)) {
+            SceneSpec::Cantilever(c) => {
+                if !matches!(job.shape, ShapeSpec::Box(_) | ShapeSpec::Rectangle(_)) {
                     return Err(Error::invalid(
                         format!("{at}.kind"),
-                        "a cantilever is a bar: the shape must be a box along x",
+                        "a cantilever is a bar: the shape must be a box along x (a rectangle along x in 2D)",
+                    ));
+                }
+                if net_dim == 2 && c.direction.contains('z') {
+                    return Err(Error::invalid(
+                        format!("{at}.direction"),
+                        "a 2D cantilever bends in its plane: the force is along -y or +y",
                     ));
                 }
             }
@@ -224,10 +240,10 @@ fn validate_material(m: &MaterialSpec, dim: usize, has_angular: bool, auto: bool
                 "\"homogenized\" chooses k for a material.youngs_modulus; with material.spring_constant k is given",
             ));
         }
-        if has_angular || auto {
+        if has_angular && !auto {
             return Err(Error::invalid(
                 "material.calibration",
-                "\"homogenized\" calibrates central springs (the triangular lattice without angular springs, cubic and random networks); use \"eq20\" with network.angular",
+                "\"homogenized\" scales k and beta together to the bulk's target E; with a numeric network.angular beta is given, so use \"eq20\", or network.angular \"auto\"",
             ));
         }
     }

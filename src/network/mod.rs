@@ -10,6 +10,7 @@ pub mod cells;
 pub mod cubic;
 pub mod periodic;
 pub mod random;
+pub mod random_plane;
 pub mod stats;
 pub mod surface;
 pub mod triangular;

@@ -21,6 +21,7 @@ use crate::control::Control;
 use crate::error::{Error, Result};
 use crate::geometry::{Shape, Vec3};
 use crate::network::cells::CellList;
+use crate::network::random_plane::JAMMING_N_D2;
 use crate::network::{Angles, Counts, Lattice, Network, Springs};
 
 /// RSA of hard spheres of diameter d jams at packing fraction 0.3841, i.e. at
@@ -42,7 +43,7 @@ pub struct RandomParams {
     pub max_distance: f64,
     pub count: Count,
     pub seed: u64,
-    /// Mass density (m0/a0^3).
+    /// Mass density (m0/a0^3; m0/a0^2 in 2D).
     pub mass_density: f64,
 }
 
@@ -68,7 +69,13 @@ impl RandomParams {
     pub fn check_reachable(&self, shape: &Shape) -> Result<()> {
         let v = shape.measure();
         let target = self.target(shape);
-        let nd3 = target as f64 / v * self.min_distance.powi(3);
+        let dim = shape.dim() as i32;
+        let (jamming, power) = if dim == 2 {
+            (JAMMING_N_D2, "^2")
+        } else {
+            (JAMMING_N_D3, "^3")
+        };
+        let nd3 = target as f64 / v * self.min_distance.powi(dim);
         if !(v.is_finite() && v > 0.0 && nd3.is_finite()) {
             return Err(Error::invalid(
                 self.count_field(),
@@ -85,14 +92,15 @@ impl RandomParams {
             ));
         }
         // small objects fluctuate: allow three standard deviations of the count
-        let jam_count = JAMMING_N_D3 * v / self.min_distance.powi(3);
-        if !(nd3 <= JAMMING_N_D3 * (1.0 + 3.0 / jam_count.max(1.0).sqrt())) {
-            let reachable = (JAMMING_N_D3 * v / self.min_distance.powi(3)).floor();
+        let jam_count = jamming * v / self.min_distance.powi(dim);
+        if !(nd3 <= jamming * (1.0 + 3.0 / jam_count.max(1.0).sqrt())) {
+            let reachable = jam_count.floor();
             return Err(Error::invalid(
                 self.count_field(),
                 format!(
-                    "{target} nodes with min_distance {} in volume {v} means n*min_distance^3 = {nd3:.3}, beyond the jamming limit {JAMMING_N_D3:.3} of random sequential addition: at most about {reachable} nodes can be placed",
-                    self.min_distance
+                    "{target} nodes with min_distance {} in {} {v} means n*min_distance{power} = {nd3:.3}, beyond the jamming limit {jamming:.3} of random sequential addition: at most about {reachable} nodes can be placed",
+                    self.min_distance,
+                    if dim == 2 { "area" } else { "volume" }
                 ),
             ));
         }
@@ -106,10 +114,11 @@ impl RandomParams {
     pub fn count(&self, shape: &Shape) -> Counts {
         let n = self.target(shape) as f64;
         let lo = self.min_distance;
-        let springs = springs_bound(n, n / shape.measure(), lo, self.max_distance);
+        let dim = shape.dim();
+        let springs = springs_bound(dim, n, n / shape.measure(), lo, self.max_distance);
         let (blo, bhi) = shape.bounds();
-        let side = lo / 3f64.sqrt();
-        let grid = (0..3)
+        let side = lo / (dim as f64).sqrt();
+        let grid = (0..dim)
             .map(|d| ((bhi[d] - blo[d] + 4.0 * lo) / side).ceil() + 4.0)
             .product();
         Counts {
@@ -127,9 +136,14 @@ impl RandomParams {
 /// networks fluctuate), capped by the packing bound (balls of diameter minL
 /// around the neighbours fit in the ball of radius maxL + minL/2, less the
 /// node's own).
-pub fn springs_bound(nodes: f64, density: f64, min_d: f64, max_d: f64) -> f64 {
-    let shell = 4.0 / 3.0 * std::f64::consts::PI * (max_d.powi(3) - min_d.powi(3)).max(0.0);
-    let packing = ((2.0 * max_d / min_d + 1.0).powi(3) - 1.0) / 2.0;
+pub fn springs_bound(dim: usize, nodes: f64, density: f64, min_d: f64, max_d: f64) -> f64 {
+    let pi = std::f64::consts::PI;
+    let shell = if dim == 2 {
+        pi * (max_d.powi(2) - min_d.powi(2)).max(0.0)
+    } else {
+        4.0 / 3.0 * pi * (max_d.powi(3) - min_d.powi(3)).max(0.0)
+    };
+    let packing = ((2.0 * max_d / min_d + 1.0).powi(dim as i32) - 1.0) / 2.0;
     let mean = nodes * density * shell / 2.0;
     (mean * PAIR_EXCESS + 3.0 * mean.sqrt() + 8.0).min(nodes * packing)
 }
@@ -142,14 +156,12 @@ pub const PAIR_EXCESS: f64 = 2.5;
 
 /// Place nodes by RSA and connect them.
 pub fn build(shape: &Shape, p: &RandomParams, ctl: &Control) -> Result<Network> {
-    if shape.dim() != 3 {
-        return Err(Error::invalid(
-            "shape.kind",
-            "random networks fill 3D shapes (box, sphere, cylinder)",
-        ));
-    }
     let target = p.target(shape);
-    let placed = rsa(shape, p, target, ctl)?;
+    let placed = if shape.dim() == 2 {
+        crate::network::random_plane::rsa(shape, p, target, ctl)?
+    } else {
+        rsa(shape, p, target, ctl)?
+    };
     connect(shape, p, placed, ctl)
 }
 
@@ -398,7 +410,7 @@ fn connect(shape: &Shape, p: &RandomParams, placed: Vec<Vec3>, ctl: &Control) ->
         .collect();
     let volume = shape.measure();
     Ok(Network {
-        dim: 3,
+        dim: shape.dim(),
         mass: vec![p.mass_density * volume / n as f64; n],
         pos,
         surface,

@@ -26,7 +26,7 @@ pub struct CantileverSpec {
     #[serde(default = "default_force")]
     #[schema(default = 0.1)]
     pub force: f64,
-    /// Force direction: `-y` (default), `+y`, `-z`, `+z`.
+    /// Force direction: `-y` (default), `+y`, `-z`, `+z` (2D: `-y` or `+y`).
     #[serde(default = "default_direction")]
     #[schema(schema_with = direction_schema)]
     pub direction: String,
@@ -94,8 +94,18 @@ pub struct CantileverResult {
     /// for: the bulk's when calibrated for it, else the network's Eq. 20).
     pub youngs_modulus: f64,
     pub poisson_ratio: f64,
+    /// Second moment of the section (3D: a0^4; 2D: h^3/12 per unit
+    /// thickness, a0^3).
     pub second_moment: f64,
+    /// Section area (3D) or width h (2D).
     pub area: f64,
+    /// 2D only: how the beam theories read the sheet. `plane_stress`: the
+    /// network's E2 and nu2 are a thin sheet's in-plane moduli (E2 = E t,
+    /// nu2 = nu for thickness t), and the theories run per unit thickness with
+    /// I = h^3/12, A = h, G2 = E2 / (2 (1 + nu2)) (a plane-strain body, E2 =
+    /// E / (1 - nu^2) and nu2 = nu / (1 - nu), gives the same deflections in
+    /// E2 and nu2).
+    pub convention: Option<&'static str>,
     pub frozen_nodes: usize,
     pub loaded_nodes: usize,
     pub nonlinear: bool,
@@ -119,6 +129,7 @@ pub fn run(
         "-z" => (2, -1.0),
         _ => (2, 1.0),
     };
+    let d = net.dim;
     let (area, inertia) = section(shape, 0, bend)?;
     let (lo, hi) = extent(net, 0);
     let depth = end_layer(net);
@@ -180,7 +191,7 @@ pub fn run(
     let mut cnt = vec![0usize; nbins];
     for v in 0..net.nodes() {
         let b = (((net.pos[v][0] - lo) / width) as usize).min(nbins - 1);
-        sum[b] += u[3 * v + bend];
+        sum[b] += u[d * v + bend];
         sx[b] += net.pos[v][0];
         cnt[b] += 1;
     }
@@ -196,7 +207,7 @@ pub fn run(
             }
         })
         .collect();
-    let tip = loaded.iter().map(|&v| u[3 * v + bend]).sum::<f64>() / loaded.len() as f64;
+    let tip = loaded.iter().map(|&v| u[d * v + bend]).sum::<f64>() / loaded.len() as f64;
     let tip_t = timo(length);
     let profile_max = profile
         .iter()
@@ -224,6 +235,7 @@ pub fn run(
             poisson_ratio: nu,
             second_moment: inertia,
             area,
+            convention: (d == 2).then_some("plane_stress"),
             frozen_nodes: frozen.len(),
             loaded_nodes: loaded.len(),
             nonlinear: spec.nonlinear,

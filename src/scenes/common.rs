@@ -9,6 +9,8 @@ use crate::control::Control;
 use crate::error::{Error, Result};
 use crate::geometry::Shape;
 use crate::network::{Lattice, Network};
+use crate::solve::angle::{angle_nodes, linear_change};
+use crate::solve::assemble::linear_tension;
 use crate::solve::bc::BoundaryConditions;
 use crate::solve::{LinearSystem, SolveReport, SolverOptions};
 
@@ -84,6 +86,40 @@ pub fn fit_line(xs: &[f64], ys: &[f64]) -> Option<(f64, f64)> {
     Some((slope, my - slope * mx))
 }
 
+/// Momentum flow through the plane x_axis = `at` under the displacement `u`
+/// (linear forces): the force along `axis` the part beyond the plane exerts on
+/// the part before it, summed over the springs that cross it and the angles
+/// with nodes on both sides (each angle's forces on its nodes before the plane).
+pub fn plane_force(net: &Network, u: &[f64], axis: usize, at: f64) -> f64 {
+    let before = |v: usize| net.pos[v][axis] < at;
+    let mut force = 0.0;
+    for s in 0..net.springs.len() {
+        let (i, j) = (net.springs.i[s] as usize, net.springs.j[s] as usize);
+        if before(i) == before(j) {
+            continue;
+        }
+        // the pull of the far part on the near one along this spring
+        let (t, n) = linear_tension(net, u, s);
+        let toward_far = if before(i) { 1.0 } else { -1.0 };
+        force += t * toward_far * n[axis];
+    }
+    for t in 0..net.angles.len() {
+        let nodes = angle_nodes(net, t);
+        let near = nodes.iter().filter(|&&v| before(v)).count();
+        if near == 0 || near == 3 {
+            continue;
+        }
+        // force on node p: -beta (g . u) g_p
+        let (change, st) = linear_change(net, t, u);
+        for (p, &v) in nodes.iter().enumerate() {
+            if before(v) {
+                force -= net.angles.beta[t] * change * st.grad[2 * p + axis];
+            }
+        }
+    }
+    force
+}
+
 /// Area of the section perpendicular to `axis` and its second moment for bending
 /// along `bend` (the deflection direction), from the object's shape.
 pub fn section(shape: &Shape, axis: usize, bend: usize) -> Result<(f64, f64)> {
@@ -93,13 +129,18 @@ pub fn section(shape: &Shape, axis: usize, bend: usize) -> Result<(f64, f64)> {
             let (h, b) = (size[bend], size[other]);
             Ok((h * b, b * h.powi(3) / 12.0))
         }
+        // a 2D strip: its width is the section, per unit thickness
+        Shape::Rectangle { size } if axis < 2 && bend < 2 && bend != axis => {
+            let h = size[bend];
+            Ok((h, h.powi(3) / 12.0))
+        }
         Shape::Cylinder { radius, .. } if axis == 2 => {
             let a = std::f64::consts::PI * radius * radius;
             Ok((a, std::f64::consts::PI * radius.powi(4) / 4.0))
         }
         _ => Err(Error::invalid(
             "shape.kind",
-            "this scene needs a bar: a box (or a cylinder along z)",
+            "this scene needs a bar: a box (or a cylinder along z), or a rectangle in 2D",
         )),
     }
 }
@@ -138,7 +179,23 @@ impl SystemCache {
     }
 }
 
-/// Relative error (a - b) / b.
+/// Relative error (a - b) / b; against a reference of exactly 0 (a target
+/// Poisson ratio of 0) the difference a - b, which is what a relative error
+/// would be measured in for a quantity of order one.
 pub fn rel(a: f64, b: f64) -> f64 {
-    (a - b) / b
+    if b == 0.0 {
+        a - b
+    } else {
+        (a - b) / b
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn errors_against_zero_are_differences() {
+        assert_eq!(super::rel(1.5, 1.0), 0.5);
+        assert_eq!(super::rel(0.01, 0.0), 0.01);
+        assert!(super::rel(0.0, 0.0) == 0.0);
+    }
 }

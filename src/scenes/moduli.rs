@@ -6,6 +6,7 @@
 use serde::Serialize;
 
 use crate::network::Network;
+use crate::scenes::common::rel;
 use crate::theory::born::{self, born_parts, isotropic_projection, isotropy, sum_k_l2, to_rows};
 use crate::theory::closed_form;
 use crate::theory::isotropic::Isotropic;
@@ -74,10 +75,6 @@ pub struct RelativeErrors {
     pub poisson_ratio: Option<f64>,
     pub bulk_modulus: Option<f64>,
     pub shear_modulus: Option<f64>,
-}
-
-fn rel(a: f64, b: f64) -> f64 {
-    (a - b) / b
 }
 
 /// Target material, for the error against it.

@@ -15,9 +15,8 @@ use crate::error::{Error, Result};
 use crate::geometry::Shape;
 use crate::network::Network;
 use crate::scenes::common::{
-    axis_index, connection_range, fit_line, rel, section, Material, SystemCache,
+    axis_index, connection_range, fit_line, plane_force, rel, section, Material, SystemCache,
 };
-use crate::solve::assemble::linear_tension;
 use crate::solve::bc::BoundaryConditions;
 use crate::solve::{SolveReport, SolverOptions};
 use crate::theory::born::{born_parts, isotropic_projection};
@@ -36,7 +35,7 @@ pub enum Ends {
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct UniaxialSpec {
-    /// Loading axis: `x` (default), `y` or `z`.
+    /// Loading axis: `x` (default), `y` or `z` (2D: `x` or `y`).
     #[serde(default = "default_axis")]
     #[schema(schema_with = axis_schema)]
     pub axis: String,
@@ -99,19 +98,23 @@ pub struct UniaxialResult {
     pub axis: String,
     /// E = stress / axial_strain (k0/a0).
     pub youngs_modulus: f64,
-    /// Mean of the two transverse Poisson ratios.
+    /// Mean of the transverse Poisson ratios (one in 2D).
     pub poisson_ratio: f64,
-    /// -eps_t / eps for each transverse axis, in axis order.
-    pub poisson_ratios: [f64; 2],
-    /// Reaction force / cross-section area (k0/a0^2 ... k0/a0 per unit strain).
+    /// -eps_t / eps for each transverse axis (two in 3D, one in 2D), in axis
+    /// order after the loading axis.
+    pub poisson_ratios: Vec<f64>,
+    /// Reaction force / cross-section area (3D: k0/a0, a modulus times a
+    /// strain; 2D: reaction force / width, k0).
     pub stress: f64,
     /// Axial strain fitted over the central half.
     pub axial_strain: f64,
     /// Strain imposed through the grips.
     pub imposed_strain: f64,
-    /// Momentum flow through the mid plane: sum of the axial spring force
-    /// components over the springs crossing it (k0 a0; negative in compression).
+    /// Momentum flow through the mid plane: sum of the axial force components
+    /// of the springs (and angular springs) crossing it (k0 a0; negative in
+    /// compression).
     pub reaction_force: f64,
+    /// Cross-section area (3D) or width (2D, per unit thickness).
     pub area: f64,
     /// The material the network stands for (the target when calibrated for
     /// its bulk, else its Eq. 20 moduli), which `error` compares with first.
@@ -135,7 +138,8 @@ pub fn run(
     ctl: &Control,
 ) -> Result<(UniaxialResult, Fields)> {
     let a = axis_index(&spec.axis);
-    let trans = [(a + 1) % 3, (a + 2) % 3];
+    let d = net.dim;
+    let trans: Vec<usize> = (1..d).map(|k| (a + k) % d).collect();
     let (blo, bhi) = shape.bounds();
     let (lo, hi) = (blo[a], bhi[a]);
     let len = hi - lo;
@@ -164,19 +168,7 @@ pub fn run(
     }
     bc.remove_rigid_modes(net);
     let (u, report, _) = cache.solve(net, &bc, opts, ctl)?;
-    // momentum flow through the mid plane (linear spring forces)
-    let mut force = 0.0;
-    for s in 0..net.springs.len() {
-        let (i, j) = (net.springs.i[s] as usize, net.springs.j[s] as usize);
-        let (xi, xj) = (net.pos[i][a], net.pos[j][a]);
-        if (xi < mid) == (xj < mid) {
-            continue;
-        }
-        // the axial pull of the right part on the left one along this spring
-        let (t, n) = linear_tension(net, &u, s);
-        let toward_right = if xj >= mid { 1.0 } else { -1.0 };
-        force += t * toward_right * n[a];
-    }
+    let force = plane_force(net, &u, a, mid);
     let stress = force / area;
     // fits over the central half, transverse within 80% of the width
     let (c0, c1) = (mid - 0.25 * len, mid + 0.25 * len);
@@ -187,10 +179,10 @@ pub fn run(
         })
         .collect();
     let xs: Vec<f64> = central.iter().map(|&v| net.pos[v][a]).collect();
-    let us: Vec<f64> = central.iter().map(|&v| u[3 * v + a]).collect();
+    let us: Vec<f64> = central.iter().map(|&v| u[d * v + a]).collect();
     let (eps, _) = fit_line(&xs, &us)
         .ok_or_else(|| Error::failed("measure", "too few nodes in the central region"))?;
-    let mut nus = [0.0; 2];
+    let mut nus = vec![0.0; trans.len()];
     for (k, &t) in trans.iter().enumerate() {
         let (tlo, thi) = (blo[t], bhi[t]);
         let (w0, w1) = (tlo + 0.1 * (thi - tlo), thi - 0.1 * (thi - tlo));
@@ -200,13 +192,13 @@ pub fn run(
             .filter(|&v| net.pos[v][t] >= w0 && net.pos[v][t] <= w1)
             .collect();
         let ys: Vec<f64> = sel.iter().map(|&v| net.pos[v][t]).collect();
-        let vs: Vec<f64> = sel.iter().map(|&v| u[3 * v + t]).collect();
+        let vs: Vec<f64> = sel.iter().map(|&v| u[d * v + t]).collect();
         let (et, _) = fit_line(&ys, &vs)
             .ok_or_else(|| Error::failed("measure", "too few nodes across the central region"))?;
         nus[k] = -et / eps;
     }
     let youngs = stress / eps;
-    let nu = 0.5 * (nus[0] + nus[1]);
+    let nu = nus.iter().sum::<f64>() / nus.len() as f64;
     let iso = isotropic_projection(net.dim, &born_parts(net).total());
     let cf = closed_form::isotropic(net);
     let fields = Fields {

@@ -21,12 +21,12 @@ use crate::service::stop::{Reason, Stop};
 use crate::service::store::{JobStore, Status};
 use crate::service::{failure, now_ms};
 
-/// What runs a plan: `job::run`'s signature.
+/// What runs a plan: `job::run`'s signature. Its scenes and result are
+/// finite (the library's runner checks them, `job::finite`).
 pub type Runner = dyn Fn(&Plan, &Control, &mut dyn FnMut(usize, &SceneResult), Option<&Path>) -> Result<JobResult>
     + Send
     + Sync;
 
-/// The library's runner.
 /// The library's runner; the homogenized calibration's cells are measured
 /// once per server and statistics (`job::calibration::CellCache`).
 pub fn library() -> Arc<Runner> {
@@ -115,6 +115,42 @@ impl Overall {
     }
 }
 
+/// A reported fraction as stored and streamed: clamped into [0, 1], 0 when
+/// it is not a number.
+fn unit(f: f64) -> f64 {
+    if f.is_finite() {
+        f.clamp(0.0, 1.0)
+    } else {
+        0.0
+    }
+}
+
+/// The data of a `progress` event. Only finite numbers are streamed
+/// (serde_json would write a NaN as `null`): the fractions are clamped into
+/// [0, 1] (0 when not a number), and a residual, ETA or detail figure that is
+/// not finite is left out.
+pub fn progress_data(p: &Progress, fraction: f64, eta: Option<f64>) -> Value {
+    let mut d = json!({"stage": p.stage, "stage_fraction": unit(p.fraction),
+        "fraction": unit(fraction)});
+    if let Some(e) = eta.filter(|e| e.is_finite()) {
+        d["eta_seconds"] = e.into();
+    } else {
+        d["eta_seconds"] = Value::Null;
+    }
+    if let Some(it) = p.iteration {
+        d["iteration"] = it.into();
+    }
+    if let Some(r) = p.residual.filter(|r| r.is_finite()) {
+        d["residual"] = r.into();
+    }
+    for (k, v) in p.detail {
+        if v.is_finite() {
+            d[*k] = (*v).into();
+        }
+    }
+    d
+}
+
 /// Seconds left after `elapsed` seconds for a fraction `done`.
 pub fn eta_seconds(elapsed: f64, done: f64) -> Option<f64> {
     ((0.01..1.0).contains(&done) && elapsed > 0.0).then(|| elapsed * (1.0 - done) / done)
@@ -174,18 +210,8 @@ pub fn run(j: &Job) -> Result<RunEnd> {
             let mut o = overall.lock().unwrap_or_else(|e| e.into_inner());
             (o.at(p.stage, p.fraction, p.detail), o.eta())
         };
-        note(j.store.progress(j.id, p.stage, p.fraction, fraction));
-        let mut d = json!({"stage": p.stage, "stage_fraction": p.fraction,
-            "fraction": fraction, "eta_seconds": eta});
-        if let Some(it) = p.iteration {
-            d["iteration"] = it.into();
-        }
-        if let Some(r) = p.residual {
-            d["residual"] = r.into();
-        }
-        for (k, v) in p.detail {
-            d[*k] = (*v).into();
-        }
+        note(j.store.progress(j.id, p.stage, unit(p.fraction), fraction));
+        let d = progress_data(p, fraction, eta);
         note(em.emit(EventKind::Progress, &d).map(|_| ()));
     };
     let ctl = Control::new(&on_progress, j.stop.flag());
@@ -199,6 +225,8 @@ pub fn run(j: &Job) -> Result<RunEnd> {
                     .lock()
                     .unwrap_or_else(|e| e.into_inner())
                     .scenes_done = i + 1;
+                // finite: the library checks each scene before this callback
+                // (job::run_with) and the whole result before it returns
                 note(
                     em.emit(EventKind::Scene, &json!({"index": i, "result": scene}))
                         .map(|_| ()),
@@ -378,5 +406,83 @@ pub fn record_end(
             ]);
             Outcome::StoreFailed(message)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn progress<'a>(
+        fraction: f64,
+        residual: Option<f64>,
+        detail: &'a [(&'a str, f64)],
+    ) -> Progress<'a> {
+        Progress {
+            stage: "solve",
+            fraction,
+            iteration: Some(7),
+            residual,
+            detail,
+        }
+    }
+
+    /// Every number of the event, recursively.
+    fn numbers(v: &Value, out: &mut Vec<f64>) {
+        match v {
+            Value::Number(n) => out.push(n.as_f64().unwrap()),
+            Value::Array(a) => a.iter().for_each(|x| numbers(x, out)),
+            Value::Object(o) => o.values().for_each(|x| numbers(x, out)),
+            _ => {}
+        }
+    }
+
+    #[test]
+    fn a_finite_progress_report_is_streamed_as_is() {
+        let d = progress_data(
+            &progress(0.25, Some(1e-3), &[("step", 3.0)]),
+            0.5,
+            Some(2.0),
+        );
+        assert_eq!(d["stage"], "solve");
+        assert_eq!(d["stage_fraction"], 0.25);
+        assert_eq!(d["fraction"], 0.5);
+        assert_eq!(d["eta_seconds"], 2.0);
+        assert_eq!(d["iteration"], 7);
+        assert_eq!(d["residual"], 1e-3);
+        assert_eq!(d["step"], 3.0);
+    }
+
+    #[test]
+    fn a_non_finite_residual_or_fraction_is_never_streamed() {
+        let detail = [
+            ("step", f64::NAN),
+            ("broken", 4.0),
+            ("solver_seconds", f64::INFINITY),
+        ];
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let d = progress_data(&progress(bad, Some(bad), &detail), bad, Some(bad));
+            // the residual and the non-finite figures are left out ...
+            assert!(d.get("residual").is_none(), "{d}");
+            assert!(
+                d.get("step").is_none() && d.get("solver_seconds").is_none(),
+                "{d}"
+            );
+            assert_eq!(d["broken"], 4.0);
+            // ... the fractions clamped to 0, the ETA absent
+            assert_eq!(d["stage_fraction"], 0.0, "{d}");
+            assert_eq!(d["fraction"], 0.0, "{d}");
+            assert!(d["eta_seconds"].is_null());
+            let mut all = Vec::new();
+            numbers(&d, &mut all);
+            assert!(all.iter().all(|x| x.is_finite()), "{d}");
+            // and the text has no NaN either
+            let text = d.to_string();
+            assert!(!text.contains("NaN") && !text.contains("inf"), "{text}");
+        }
+        // out-of-range fractions are clamped into [0, 1]
+        let d = progress_data(&progress(1.5, None, &[]), -0.5, None);
+        assert_eq!(d["stage_fraction"], 1.0);
+        assert_eq!(d["fraction"], 0.0);
     }
 }

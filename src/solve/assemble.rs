@@ -2,9 +2,16 @@
 //! pattern is built once from the node adjacency (no triplet list), each spring
 //! remembers where its off-diagonal blocks sit, and values are refilled in place
 //! when k or the state changes. Also the spring forces of a displacement field.
+//!
+//! Angular springs (2D Kirkwood model, physics.md 3.5) couple three nodes: the
+//! angle theta at `center` from its bond to `a` to its bond to `b`, energy
+//! (beta/2)(theta - rest)^2. With g = d theta / dx and H its Hessian, the force is
+//! beta (theta - rest) g, the linear stiffness beta g g^T and the exact tangent
+//! beta g g^T + beta (theta - rest) H (`angle.rs`).
 
 use crate::geometry::sub;
 use crate::network::Network;
+use crate::solve::angle::{angle_nodes, angle_state, linear_change, ANGLE_NODES};
 use crate::solve::bc::BoundaryConditions;
 use crate::solve::csr::Csr;
 
@@ -87,6 +94,9 @@ pub struct Stiffness {
     diag_pos: Vec<u32>,
     /// Per node: its first free row (NONE if it has none).
     first_row: Vec<u32>,
+    /// Per angle: for each ordered pair (p, q) of its nodes (center, a, b), the
+    /// offset of q's column block in p's rows.
+    angle_pos: Vec<[u32; 9]>,
 }
 
 impl Stiffness {
@@ -95,6 +105,9 @@ impl Stiffness {
         let d = net.dim;
         let n = net.nodes();
         let (off, adj) = net.adjacency();
+        // the node pairs an angle couples, both ways (center-a and center-b are
+        // usually springs too, a-b in a triangle as well; duplicates merge below)
+        let (aoff, aadj) = angle_adjacency(net);
         let mut spring_pos = vec![[NONE; 2]; net.springs.len()];
         let mut diag_pos = vec![NONE; n];
         let mut first_row = vec![NONE; n];
@@ -110,6 +123,11 @@ impl Stiffness {
             }
             entries.clear();
             entries.extend_from_slice(&adj[off[i] as usize..off[i + 1] as usize]);
+            entries.extend(
+                aadj[aoff[i] as usize..aoff[i + 1] as usize]
+                    .iter()
+                    .map(|&m| (m, ANGLE)),
+            );
             entries.push((i as u32, NONE));
             entries.sort_unstable();
             cols_of_node.clear();
@@ -132,7 +150,7 @@ impl Stiffness {
                 };
                 if s == NONE {
                     diag_pos[i] = pos;
-                } else {
+                } else if s != ANGLE {
                     let side = if net.springs.i[s as usize] as usize == i {
                         0
                     } else {
@@ -148,7 +166,7 @@ impl Stiffness {
             }
         }
         let nnz = col.len();
-        Stiffness {
+        let mut k = Stiffness {
             matrix: Csr {
                 nrows: dofs.len(),
                 ncols: dofs.len(),
@@ -159,7 +177,40 @@ impl Stiffness {
             spring_pos,
             diag_pos,
             first_row,
+            angle_pos: Vec::new(),
+        };
+        k.angle_pos = (0..net.angles.len())
+            .map(|t| {
+                let nodes = angle_nodes(net, t);
+                let mut pos = [NONE; 9];
+                for (p, &row) in nodes.iter().enumerate() {
+                    for (q, &column) in nodes.iter().enumerate() {
+                        pos[3 * p + q] = k.block_offset(dofs, row, column);
+                    }
+                }
+                pos
+            })
+            .collect();
+        k
+    }
+
+    /// Offset of `col_node`'s column block in `row_node`'s rows (NONE when
+    /// either has no free dof or the pattern does not couple them). Each row's
+    /// columns are sorted, and a node's free dofs are consecutive.
+    fn block_offset(&self, dofs: &DofMap, row_node: usize, col_node: usize) -> u32 {
+        let d = dofs.dim;
+        let Some(first) = (0..d)
+            .map(|c| dofs.free[d * col_node + c])
+            .find(|&f| f != NONE)
+        else {
+            return NONE;
+        };
+        if self.first_row[row_node] == NONE {
+            return NONE;
         }
+        let r = self.first_row[row_node] as usize;
+        let cols = &self.matrix.col[self.matrix.row_ptr[r]..self.matrix.row_ptr[r + 1]];
+        cols.binary_search(&first).map_or(NONE, |p| p as u32)
     }
 
     /// Refill the values. `u` = None: the linear stiffness of the unstressed
@@ -173,6 +224,31 @@ impl Stiffness {
         for s in 0..net.springs.len() {
             let block = spring_block(net, s, u, drop_compressed);
             self.scatter(net, dofs, d, s, &block, 1.0);
+        }
+        for t in 0..net.angles.len() {
+            let st = angle_state(net, t, u);
+            let beta = net.angles.beta[t];
+            // without the curvature term (theta - rest) H, which is indefinite,
+            // when a positive semi-definite tangent is asked for
+            let geo = if u.is_none() || drop_compressed {
+                0.0
+            } else {
+                beta * st.excess
+            };
+            let nodes = angle_nodes(net, t);
+            for p in 0..3 {
+                for q in 0..3 {
+                    let mut block = [[0.0; 3]; 3];
+                    for (a, row) in block.iter_mut().enumerate().take(2) {
+                        for (c, v) in row.iter_mut().enumerate().take(2) {
+                            *v = beta * st.grad[2 * p + a] * st.grad[2 * q + c]
+                                + geo * st.hess[2 * p + a][2 * q + c];
+                        }
+                    }
+                    let pos = self.angle_pos[t][3 * p + q];
+                    self.add_block(dofs, d, nodes[p], nodes[q], pos, &block, 1.0);
+                }
+            }
         }
     }
 
@@ -245,19 +321,72 @@ impl Stiffness {
     }
 }
 
+/// Marks an angle coupling in the pattern's entry list.
+const ANGLE: u32 = NONE - 1;
+
+/// For node v, `adj[off[v]..off[v+1]]` are the nodes an angle couples it with.
+fn angle_adjacency(net: &Network) -> (Vec<u32>, Vec<u32>) {
+    let n = net.nodes();
+    let mut off = vec![0u32; n + 1];
+    for t in 0..net.angles.len() {
+        for w in ANGLE_NODES {
+            off[angle_nodes(net, t)[w] + 1] += 2;
+        }
+    }
+    for v in 0..n {
+        off[v + 1] += off[v];
+    }
+    let mut fill = off.clone();
+    let mut adj = vec![0u32; off[n] as usize];
+    for t in 0..net.angles.len() {
+        for w in ANGLE_NODES {
+            let v = angle_nodes(net, t)[w];
+            for o in ANGLE_NODES.into_iter().filter(|&o| o != w) {
+                adj[fill[v] as usize] = angle_nodes(net, t)[o] as u32;
+                fill[v] += 1;
+            }
+        }
+    }
+    (off, adj)
+}
+
 /// Spring direction, current length and tension at displacement u (or rest).
+/// The stretch is computed without cancellation: len - rest =
+/// ((|r0| - rest)(|r0| + rest) + 2 r0.du + du.du) / (len + rest), with r0 the
+/// rest vector and du the relative displacement, so that it keeps its
+/// relative precision however small the strain (|r0 + du| - rest loses all
+/// of it below a strain of about 1e-16, and most of it at 1e-10: the force
+/// residual of a tiny load would then sit on a round-off floor far above
+/// Newton's relative tolerance).
 fn spring_state(net: &Network, s: usize, u: Option<&[f64]>) -> ([f64; 3], f64, f64) {
     let d = net.dim;
     let (i, j) = (net.springs.i[s] as usize, net.springs.j[s] as usize);
-    let mut r = sub(&net.pos[j], &net.pos[i]);
+    let r0 = sub(&net.pos[j], &net.pos[i]);
+    let mut du = [0.0; 3];
     if let Some(u) = u {
         for c in 0..d {
-            r[c] += u[d * j + c] - u[d * i + c];
+            du[c] = u[d * j + c] - u[d * i + c];
         }
     }
+    let r = [r0[0] + du[0], r0[1] + du[1], r0[2] + du[2]];
     let len = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
     let n = [r[0] / len, r[1] / len, r[2] / len];
-    let tension = net.springs.k[s] * (len - net.springs.rest[s]);
+    let rest = net.springs.rest[s];
+    let len0 = (r0[0] * r0[0] + r0[1] * r0[1] + r0[2] * r0[2]).sqrt();
+    // a rest length that is the node distance up to its round-off (a lattice's
+    // a * sqrt(2) against the computed |r0|) is the unstressed reference the
+    // linear model assumes, not a pre-stress of k * 1e-16 a: that would set an
+    // absolute floor under the residual of small loads
+    let pre = if (len0 - rest).abs() <= 8.0 * f64::EPSILON * rest {
+        0.0
+    } else {
+        (len0 - rest) * (len0 + rest)
+    };
+    let num = pre
+        + 2.0 * (r0[0] * du[0] + r0[1] * du[1] + r0[2] * du[2])
+        + (du[0] * du[0] + du[1] * du[1] + du[2] * du[2]);
+    let stretch = num / (len + rest);
+    let tension = net.springs.k[s] * stretch;
     (n, len, tension)
 }
 
@@ -309,6 +438,15 @@ pub fn linear_forces(net: &Network, u: &[f64], out: &mut [f64]) {
             out[d * i + c] -= f * n[c];
         }
     }
+    for t in 0..net.angles.len() {
+        // beta g (g . u)
+        let (change, st) = linear_change(net, t, u);
+        let m = net.angles.beta[t] * change;
+        for (p, &v) in angle_nodes(net, t).iter().enumerate() {
+            out[2 * v] += m * st.grad[2 * p];
+            out[2 * v + 1] += m * st.grad[2 * p + 1];
+        }
+    }
 }
 
 /// Exact spring energy and its gradient (internal forces) at displacement u.
@@ -328,9 +466,10 @@ pub fn energy_and_gradient(
     let mut e = 0.0;
     for s in 0..net.springs.len() {
         let (i, j) = (net.springs.i[s] as usize, net.springs.j[s] as usize);
-        let (n, len, f) = spring_state(net, s, Some(u));
-        let stretch = len - net.springs.rest[s];
-        e += 0.5 * net.springs.k[s] * stretch * stretch;
+        let (n, _, f) = spring_state(net, s, Some(u));
+        // f = k * stretch (computed without cancellation)
+        let k = net.springs.k[s];
+        e += if k > 0.0 { 0.5 * f * f / k } else { 0.0 };
         for c in 0..d {
             grad[d * j + c] += f * n[c];
             grad[d * i + c] -= f * n[c];
@@ -339,6 +478,21 @@ pub fn energy_and_gradient(
             for c in 0..d {
                 fl[d * j + c] += (f * n[c]).abs();
                 fl[d * i + c] += (f * n[c]).abs();
+            }
+        }
+    }
+    for t in 0..net.angles.len() {
+        let st = angle_state(net, t, Some(u));
+        let beta = net.angles.beta[t];
+        e += 0.5 * beta * st.excess * st.excess;
+        let m = beta * st.excess;
+        for (p, w) in ANGLE_NODES.into_iter().enumerate() {
+            let v = angle_nodes(net, t)[w];
+            for c in 0..2 {
+                grad[2 * v + c] += m * st.grad[2 * p + c];
+                if let Some(fl) = flow.as_deref_mut() {
+                    fl[2 * v + c] += (m * st.grad[2 * p + c]).abs();
+                }
             }
         }
     }

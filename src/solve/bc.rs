@@ -165,7 +165,11 @@ impl BoundaryConditions {
 }
 
 /// The rigid-body modes of the network's nodes (dim*N each): translations, then
-/// rotations about the centroid of `nodes` (all if None).
+/// rotations about the centroid of `nodes` (all if None). The rotations are
+/// divided by the nodes' RMS distance from that centroid, so that every mode has
+/// entries of order one whatever the unit of length: the rank tests on their
+/// Gram matrices (relative thresholds) then give the same answer for a body
+/// 1e-6 or 1e6 across (a0).
 pub fn rigid_modes(net: &Network, nodes: Option<&[u32]>) -> Vec<Vec<f64>> {
     let d = net.dim;
     let n = net.nodes();
@@ -176,10 +180,21 @@ pub fn rigid_modes(net: &Network, nodes: Option<&[u32]>) -> Vec<Vec<f64>> {
         Some(s) => s.iter().for_each(|&v| acc(&net.pos[v as usize])),
         None => net.pos.iter().for_each(&mut acc),
     }
+    let mut r2 = 0.0;
+    let mut acc2 = |p: &Vec3| r2 += sub(p, &centroid).iter().map(|x| x * x).sum::<f64>() / count;
+    match nodes {
+        Some(s) => s.iter().for_each(|&v| acc2(&net.pos[v as usize])),
+        None => net.pos.iter().for_each(&mut acc2),
+    }
+    let radius = if r2.sqrt() > 0.0 && r2.is_finite() {
+        r2.sqrt()
+    } else {
+        1.0
+    };
     let nmodes = if d == 3 { 6 } else { 3 };
     let mut modes = vec![vec![0.0; d * n]; nmodes];
     for v in 0..n {
-        let x = sub(&net.pos[v], &centroid);
+        let x = sub(&net.pos[v], &centroid).map(|c| c / radius);
         for k in 0..d {
             modes[k][d * v + k] = 1.0;
         }

@@ -1,6 +1,9 @@
 //! Preconditioned conjugate gradients with a relative tolerance (residual over
 //! load), progress reports and cancellation, and the 3x3 block-Jacobi
-//! preconditioner (one block per node's free dofs).
+//! preconditioner (one block per node's free dofs). PCG keeps its step
+//! lengths alpha_k and beta_k: they are the Lanczos tridiagonal of the
+//! preconditioned matrix, whose extreme eigenvalues (Sturm bisection, O(m) per
+//! probe) give the condition estimate of the report.
 
 use crate::control::{Control, Progress};
 use crate::error::{Error, Result};
@@ -17,6 +20,98 @@ pub trait Preconditioner: Sync {
 pub struct CgOutcome {
     pub iterations: usize,
     pub relative_residual: f64,
+    /// Condition number of the preconditioned matrix M^-1 A estimated from the
+    /// Lanczos tridiagonal of the first `LANCZOS_CAP` iterations (a lower
+    /// bound: the extreme Ritz values approach the spectrum's ends from inside);
+    /// None without an iteration.
+    pub condition_estimate: Option<f64>,
+}
+
+/// Iterations whose coefficients the condition estimate keeps: 2 f64 each, and
+/// the estimate costs O(cap) per bisection step, once per solve.
+pub const LANCZOS_CAP: usize = 5000;
+
+/// The Lanczos tridiagonal of PCG from its coefficients: diagonal
+/// 1/alpha_k + beta_{k-1}/alpha_{k-1}, off-diagonal sqrt(beta_k)/alpha_k.
+/// `betas` has one fewer entry than `alphas` (or as many: the last is unused).
+pub fn lanczos_tridiagonal(alphas: &[f64], betas: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let m = alphas.len();
+    let mut d = Vec::with_capacity(m);
+    let mut e = Vec::with_capacity(m.saturating_sub(1));
+    for k in 0..m {
+        let mut dk = 1.0 / alphas[k];
+        if k > 0 {
+            dk += betas[k - 1] / alphas[k - 1];
+        }
+        d.push(dk);
+        if k + 1 < m {
+            e.push(betas[k].sqrt() / alphas[k]);
+        }
+    }
+    (d, e)
+}
+
+/// Eigenvalues of the symmetric tridiagonal (d, e) below `x` (Sturm count).
+fn sturm_count(d: &[f64], e: &[f64], x: f64, tiny: f64) -> usize {
+    let mut count = 0;
+    let mut q = 1.0;
+    for k in 0..d.len() {
+        q = d[k] - x - if k > 0 { e[k - 1] * e[k - 1] / q } else { 0.0 };
+        if q.abs() < tiny {
+            q = -tiny;
+        }
+        if q < 0.0 {
+            count += 1;
+        }
+    }
+    count
+}
+
+/// The extreme eigenvalues (min, max) of the symmetric tridiagonal (d, e) by
+/// Sturm bisection from Gershgorin bounds, each to 1e-10 relative (at most 200
+/// halvings).
+pub fn tridiagonal_extremes(d: &[f64], e: &[f64]) -> Option<(f64, f64)> {
+    let m = d.len();
+    if m == 0 || d.iter().chain(e).any(|v| !v.is_finite()) {
+        return None;
+    }
+    let (mut glo, mut ghi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for k in 0..m {
+        let r = if k > 0 { e[k - 1].abs() } else { 0.0 } + if k + 1 < m { e[k].abs() } else { 0.0 };
+        glo = glo.min(d[k] - r);
+        ghi = ghi.max(d[k] + r);
+    }
+    let scale = glo.abs().max(ghi.abs());
+    if scale == 0.0 {
+        return None;
+    }
+    let tiny = f64::EPSILON * scale * 1e-3;
+    // the index-th eigenvalue (0-based) by bisection on the Sturm count
+    let nth = |index: usize| {
+        let (mut lo, mut hi) = (glo, ghi);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if sturm_count(d, e, mid, tiny) > index {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+            // relative to the eigenvalue itself, however small
+            if hi - lo <= 1e-10 * lo.abs().min(hi.abs()) {
+                break;
+            }
+        }
+        0.5 * (lo + hi)
+    };
+    Some((nth(0), nth(m - 1)))
+}
+
+/// lambda_max / lambda_min of the Lanczos tridiagonal of PCG's coefficients;
+/// None when it has no positive lower end.
+pub fn condition_from_coefficients(alphas: &[f64], betas: &[f64]) -> Option<f64> {
+    let (d, e) = lanczos_tridiagonal(alphas, betas);
+    let (lo, hi) = tridiagonal_extremes(&d, &e)?;
+    (lo > 0.0 && hi.is_finite()).then(|| (hi / lo).max(1.0))
 }
 
 /// Solve A x = b from x = 0 to ||b - A x|| <= tol ||b||.
@@ -56,6 +151,7 @@ pub fn pcg_from(
             CgOutcome {
                 iterations: 0,
                 relative_residual: 0.0,
+                condition_estimate: None,
             },
         ));
     }
@@ -72,6 +168,7 @@ pub fn pcg_from(
             CgOutcome {
                 iterations: 0,
                 relative_residual,
+                condition_estimate: None,
             },
         ));
     }
@@ -81,6 +178,9 @@ pub fn pcg_from(
     let mut q = vec![0.0; n];
     let mut rz = dot(&r, &z);
     let mut res = 1.0;
+    let cap = max_iterations.min(LANCZOS_CAP);
+    let mut alphas = Vec::with_capacity(cap.min(256));
+    let mut betas = Vec::with_capacity(cap.min(256));
     for it in 1..=max_iterations {
         a.mul_vec(&p, &mut q);
         let pq = dot(&p, &q);
@@ -93,6 +193,9 @@ pub fn pcg_from(
             ));
         }
         let alpha = rz / pq;
+        if alphas.len() < cap {
+            alphas.push(alpha);
+        }
         axpy(alpha, &p, &mut x);
         axpy(-alpha, &q, &mut r);
         res = norm(&r) / bnorm;
@@ -113,12 +216,16 @@ pub fn pcg_from(
                 CgOutcome {
                     iterations: it,
                     relative_residual: res,
+                    condition_estimate: condition_from_coefficients(&alphas, &betas),
                 },
             ));
         }
         m.apply(&r, &mut z);
         let rz_new = dot(&r, &z);
         let beta = rz_new / rz;
+        if betas.len() + 1 < cap {
+            betas.push(beta);
+        }
         rz = rz_new;
         for (pi, zi) in p.iter_mut().zip(&z) {
             *pi = zi + beta * *pi;

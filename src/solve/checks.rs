@@ -9,12 +9,6 @@ use crate::solve::bc::{rigid_modes, BoundaryConditions};
 
 pub fn check_solvable(net: &Network, bc: &BoundaryConditions) -> Result<()> {
     let d = net.dim;
-    if !net.angles.is_empty() {
-        return Err(Error::failed(
-            "solve",
-            "the solvers handle central springs only; this network has angular springs",
-        ));
-    }
     let fully_fixed = |v: usize| (0..d).all(|c| bc.fixed[d * v + c]);
     let floppy = floppy_nodes_given(net, &|v, c| bc.fixed[d * v + c]);
     if !floppy.is_empty() {

@@ -7,6 +7,7 @@
 //! search and load stepping; `checks.rs` refuses singular systems up front.
 
 pub mod amg;
+pub mod angle;
 pub mod assemble;
 pub mod bc;
 pub mod cg;
@@ -79,7 +80,8 @@ pub struct SolveReport {
     pub unknowns: usize,
     /// Nonzeros of the stiffness matrix.
     pub nonzeros: usize,
-    /// Iterations (0 for direct).
+    /// Iterations (0 for direct, whose few steps of iterative refinement
+    /// toward `tolerance` are not counted).
     pub iterations: usize,
     /// Final ||b - A x|| / ||b||, computed afresh.
     pub relative_residual: f64,
@@ -95,6 +97,12 @@ pub struct SolveReport {
     /// The factorisation or hierarchy was prepared for an earlier load case and
     /// reused (its set-up time is not spent again).
     pub reused: bool,
+    /// Condition number of the preconditioned stiffness (M^-1 K) estimated
+    /// from the Lanczos coefficients of PCG (`cg` and `multigrid`; a lower
+    /// bound, from at most the first `cg::LANCZOS_CAP` iterations); None for
+    /// `direct`, which has no iteration to read it from, and for a solve that
+    /// needed no iteration.
+    pub condition_estimate: Option<f64>,
     /// Set when `auto` had to change method, with the reason (a singular
     /// stiffness: mechanisms the load does not excite).
     pub note: Option<String>,
@@ -215,7 +223,7 @@ impl LinearSystem {
             .fetch_add(1, std::sync::atomic::Ordering::Relaxed)
             > 0;
         let t = Instant::now();
-        let (x, iterations) = solve_prepared(
+        let (x, iterations, condition_estimate) = solve_prepared(
             &self.prepared,
             &self.stiffness.matrix,
             &b,
@@ -246,6 +254,7 @@ impl LinearSystem {
                 _ => None,
             },
             reused,
+            condition_estimate,
             note: self.note.clone(),
         };
         Ok((u, report))
@@ -279,6 +288,50 @@ pub fn relative_residual(a: &Csr, x: &[f64], b: &[f64]) -> f64 {
     }
 }
 
+/// Iterative refinement of a direct solution: x += A^-1 (b - A x) with the
+/// same factor while the relative residual is above `tol` and still halves, at
+/// most `REFINEMENTS` times. An ill-conditioned stiffness (a slender bar in
+/// bending: condition ~1e10) leaves the plain Cholesky solution at a relative
+/// residual of 1e-8 to 1e-7; one or two steps bring it to round-off. Returns
+/// the steps taken.
+pub fn refine(
+    a: &Csr,
+    b: &[f64],
+    x: &mut [f64],
+    tol: f64,
+    mut solve: impl FnMut(&mut [f64]),
+) -> usize {
+    let bn = norm(b);
+    if bn == 0.0 {
+        return 0;
+    }
+    let mut ax = vec![0.0; b.len()];
+    let residual = |x: &[f64], ax: &mut [f64]| -> Vec<f64> {
+        a.mul_vec(x, ax);
+        b.iter().zip(ax.iter()).map(|(p, q)| p - q).collect()
+    };
+    let mut r = residual(x, &mut ax);
+    let mut res = norm(&r) / bn;
+    let mut steps = 0;
+    while res > tol && steps < REFINEMENTS && res.is_finite() {
+        solve(&mut r);
+        let trial: Vec<f64> = x.iter().zip(&r).map(|(xi, di)| xi + di).collect();
+        let r_new = residual(&trial, &mut ax);
+        let res_new = norm(&r_new) / bn;
+        if res_new.is_nan() || res_new >= 0.5 * res {
+            break;
+        }
+        x.copy_from_slice(&trial);
+        r = r_new;
+        res = res_new;
+        steps += 1;
+    }
+    steps
+}
+
+/// Most refinement steps of a direct solve.
+pub const REFINEMENTS: usize = 4;
+
 /// Set up the chosen solver for matrix `a`.
 pub fn prepare(
     net: &Network,
@@ -308,19 +361,21 @@ pub fn prepare(
     Ok(p)
 }
 
-/// Solve with a prepared solver: (x, iterations).
+/// Solve with a prepared solver: (x, iterations, condition estimate of the
+/// iterative solvers).
 pub fn solve_prepared(
     p: &Prepared,
     a: &Csr,
     b: &[f64],
     options: &SolverOptions,
     ctl: &Control,
-) -> Result<(Vec<f64>, usize)> {
+) -> Result<(Vec<f64>, usize, Option<f64>)> {
     match p {
         Prepared::Direct(d) => {
             let mut x = b.to_vec();
             d.solve_in_place(&mut x);
-            Ok((x, 0))
+            refine(a, b, &mut x, options.tolerance, |r| d.solve_in_place(r));
+            Ok((x, 0, None))
         }
         iterative => {
             let pre = iterative
@@ -335,7 +390,7 @@ pub fn solve_prepared(
                 ctl,
                 "solve",
             )?;
-            Ok((x, o.iterations))
+            Ok((x, o.iterations, o.condition_estimate))
         }
     }
 }

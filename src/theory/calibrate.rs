@@ -3,11 +3,13 @@
 //! isotropic projection, which is Eq. 20 for central springs and adds the angular
 //! springs' share in 2D); `spring_constant` takes k as given. A Poisson ratio other
 //! than the Cauchy value is only reachable with 2D angular springs, whose strength
-//! is then chosen (`angular: "auto"`) so that the network's nu is the target.
+//! is then chosen (`angular: "auto"`) so that the bulk material's nu is the
+//! target (the lattice's closed form, which is exact for the infinite lattice).
 
 use crate::error::{Error, Result};
-use crate::network::Network;
+use crate::network::{Lattice, Network};
 use crate::theory::born::{born_parts, bulk_shear};
+use crate::theory::closed_form::triangular_shear_parts;
 use crate::theory::isotropic::Isotropic;
 
 /// What to calibrate to.
@@ -38,6 +40,26 @@ fn parts(net: &Network) -> Parts {
     Parts { kc, muc, ka, mua }
 }
 
+/// The bulk material's parts: the closed form of the infinite triangular
+/// lattice (3.5; its response is affine, so this is exact), else the network's
+/// own Born tensor. The angular constant that gives a Poisson ratio is a
+/// property of the material, so "auto" chooses it on the bulk.
+fn bulk_parts(net: &Network) -> Parts {
+    match net.lattice {
+        Lattice::Triangular { a } => {
+            let (muc, mua) = triangular_shear_parts(net.spring_constant, a, net.angular_constant);
+            // K2 = lambda + mu = 2 muc: angles change no dilation
+            Parts {
+                kc: 2.0 * muc,
+                muc,
+                ka: 0.0,
+                mua,
+            }
+        }
+        _ => parts(net),
+    }
+}
+
 /// Scale the network's constants in place to the target.
 pub fn calibrate(net: &mut Network, t: &Target) -> Result<()> {
     let dim = net.dim;
@@ -58,7 +80,7 @@ pub fn calibrate(net: &mut Network, t: &Target) -> Result<()> {
         } else {
             (1.0 - nu) / (1.0 + nu)
         };
-        let p = parts(net);
+        let p = bulk_parts(net);
         let denom = p.mua - r * p.ka;
         let factor = (r * p.kc - p.muc) / denom;
         if !(factor.is_finite() && factor >= 0.0) {
@@ -229,18 +251,38 @@ mod tests {
         calibrate(&mut net, &by_e(10.0)).unwrap();
         assert!((e_of(&net).youngs_modulus / 10.0 - 1.0).abs() < 1e-12);
         assert!((net.angular_constant - 0.2).abs() < 1e-15);
-        // auto: both met
-        let mut net = disk(1.0);
+        // auto: E met by the network's Eq. 20, nu by the bulk (the closed
+        // form, which the disk's Born tensor approaches as its surface shrinks)
         let t = Target {
             youngs_modulus: Some(10.0),
             spring_constant: None,
             poisson_ratio: Some(0.2),
             auto_angular: true,
         };
+        let mut net = disk(1.0);
         calibrate(&mut net, &t).unwrap();
         let m = e_of(&net);
         assert!((m.youngs_modulus / 10.0 - 1.0).abs() < 1e-12);
-        assert!((m.poisson_ratio - 0.2).abs() < 1e-12);
+        let bulk = crate::theory::closed_form::isotropic(&net).unwrap();
+        assert!(
+            (bulk.poisson_ratio - 0.2).abs() < 1e-14,
+            "{}",
+            bulk.poisson_ratio
+        );
+        assert!((m.poisson_ratio - 0.2).abs() < 0.02, "{}", m.poisson_ratio);
+        let mut big = triangular::build(
+            &Shape::Disk { radius: 40.0 },
+            &TriangularParams {
+                spacing: 1.0,
+                angular: 1.0,
+                density: 1.0,
+            },
+            &Control::silent(),
+        )
+        .unwrap();
+        calibrate(&mut big, &t).unwrap();
+        let far = e_of(&big).poisson_ratio - 0.2;
+        assert!(far.abs() < (m.poisson_ratio - 0.2).abs() / 4.0, "{far}");
     }
 
     #[test]

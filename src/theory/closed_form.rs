@@ -13,15 +13,24 @@ pub fn lame(net: &Network) -> Option<(f64, f64)> {
         Lattice::Cubic { a, s14: false, .. } => Some((k / a, k / a)),
         // s14: lambda = mu = kappa/(2a)
         Lattice::Cubic { a, s14: true, .. } => Some((k / (2.0 * a), k / (2.0 * a))),
-        // triangular: lambda = mu = sqrt3 k / 4; angles add 3 sqrt3 beta / (2 a^2) to mu
         Lattice::Triangular { a } => {
-            let c = 3f64.sqrt() * k / 4.0;
-            let beta = beta_per_angle(net.angular_constant);
-            let dmu = 3.0 * 3f64.sqrt() * beta / (2.0 * a * a);
+            let (c, dmu) = triangular_shear_parts(k, a, net.angular_constant);
             Some((c - dmu, c + dmu))
         }
         Lattice::Random { .. } => None,
     }
+}
+
+/// The triangular lattice's shear modulus from its springs and from its
+/// angles: lambda = mu = sqrt3 k / 4 without angles, which add
+/// 3 sqrt3 beta / (2 a^2) to mu and take it from lambda (K2 unchanged);
+/// `angular_paper` is beta_p (beta = beta_p / 4 per angle).
+pub fn triangular_shear_parts(k: f64, a: f64, angular_paper: f64) -> (f64, f64) {
+    let beta = beta_per_angle(angular_paper);
+    (
+        3f64.sqrt() * k / 4.0,
+        3.0 * 3f64.sqrt() * beta / (2.0 * a * a),
+    )
 }
 
 pub fn isotropic(net: &Network) -> Option<Isotropic> {

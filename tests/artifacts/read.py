@@ -67,6 +67,12 @@ NPZ_ARRAYS = {
     "constraints": (np.bool_, lambda n, m, d: (n, d)),
     "removed": (np.bool_, lambda n, m, d: (m,)),
 }
+# with angular springs (2D Kirkwood lattices); p = the result's angular_springs
+NPZ_ANGLE_ARRAYS = {
+    "angles": (np.uint32, lambda p: (p, 3)),
+    "angle_constants": (np.float64, lambda p: (p,)),
+    "rest_angles": (np.float64, lambda p: (p,)),
+}
 VTK_LINE = 3
 
 
@@ -120,7 +126,9 @@ class Scene:
     """What the scene's files say, as one set of arrays: the reference the
     other files are compared with (from the npz, else the json)."""
 
-    def __init__(self, source, positions, displacements, springs, k, rest, constraints, removed):
+    def __init__(self, source, positions, displacements, springs, k, rest, constraints, removed, angles=None):
+        # angles: None, or (vertex-a-b ids (p, 3), beta (p,), rest angle (p,))
+        self.angles = angles
         self.source = source
         self.positions = positions
         self.displacements = displacements
@@ -147,10 +155,25 @@ class Scene:
     def strains(self, idx):
         return self.lengths(idx) / self.rest[idx] - 1.0
 
+    def angle_energy(self):
+        """Sum of (beta/2)(theta - rest)^2 over the angles at the deformed
+        positions, theta the counter-clockwise angle from the bond to a to the
+        bond to b at the vertex."""
+        ids, beta, rest = self.angles
+        x = self.deformed()
+        ra = x[ids[:, 1]] - x[ids[:, 0]]
+        rb = x[ids[:, 2]] - x[ids[:, 0]]
+        theta = np.arctan2(ra[:, 0] * rb[:, 1] - ra[:, 1] * rb[:, 0], (ra * rb).sum(axis=1))
+        return float((0.5 * beta * (theta - rest) ** 2).sum())
+
     def compare(self, what, other):
         """Every array of two references equal (float round trip)."""
         for name in ("positions", "displacements", "springs", "k", "rest", "constraints", "removed"):
             equal(f"{what} {name} vs {self.source}", getattr(other, name), getattr(self, name))
+        need((self.angles is None) == (other.angles is None), f"{what}: angles in one of {self.source} and {other.source} only")
+        if self.angles is not None:
+            for i, name in enumerate(("angles", "angle constants", "rest angles")):
+                equal(f"{what} {name} vs {self.source}", other.angles[i], self.angles[i])
 
 
 def check_springs(what, springs, n, rest=None):
@@ -164,17 +187,28 @@ def check_springs(what, springs, n, rest=None):
 # --- npz ---------------------------------------------------------------------
 
 
-def read_npz(path, n, m, d):
+def read_npz(path, n, m, d, p=0):
     need(zipfile.is_zipfile(path), "not a zip file")
     with np.load(path, allow_pickle=False) as z:
         names = set(z.files)
-        need(names == set(NPZ_ARRAYS), f"arrays {sorted(names)}, expected {sorted(NPZ_ARRAYS)}")
+        want = set(NPZ_ARRAYS) | (set(NPZ_ANGLE_ARRAYS) if p else set())
+        need(names == want, f"arrays {sorted(names)}, expected {sorted(want)}")
         a = {}
         for name, (dtype, shape) in NPZ_ARRAYS.items():
             v = z[name]
             need(v.dtype == dtype, f"{name}: dtype {v.dtype}, expected {np.dtype(dtype)}")
             need(v.shape == shape(n, m, d), f"{name}: shape {v.shape}, expected {shape(n, m, d)}")
             a[name] = v
+        angles = None
+        if p:
+            for name, (dtype, shape) in NPZ_ANGLE_ARRAYS.items():
+                v = z[name]
+                need(v.dtype == dtype, f"{name}: dtype {v.dtype}, expected {np.dtype(dtype)}")
+                need(v.shape == shape(p), f"{name}: shape {v.shape}, expected {shape(p)}")
+                a[name] = v
+            ids = a["angles"].astype(np.int64)
+            need(ids.min() >= 0 and ids.max() < n, "angles: node ids outside the network")
+            angles = (ids, a["angle_constants"], a["rest_angles"])
     for name in ("positions", "displacements", "spring_constants", "rest_lengths"):
         need(np.all(np.isfinite(a[name])), f"{name}: not finite")
     check_springs("springs", a["springs"].astype(np.int64), n, a["rest_lengths"])
@@ -187,16 +221,27 @@ def read_npz(path, n, m, d):
         a["rest_lengths"],
         a["constraints"],
         a["removed"],
+        angles,
     )
-    return s, f"{n} nodes, {m} springs, {int(s.removed.sum())} removed (numpy)"
+    return s, f"{n} nodes, {m} springs, {p} angles, {int(s.removed.sum())} removed (numpy)"
 
 
 # --- json --------------------------------------------------------------------
 
 
-def read_json(path, n, m, d):
+def read_json(path, n, m, d, p=0):
     with open(path, encoding="utf-8") as f:
         j = json.load(f)
+    angles = None
+    need(("angles" in j) == (p > 0), f"angles {'missing' if p else 'present'}: the result has {p} angular springs")
+    if p:
+        an = j["angles"]
+        need(an.get("columns") == ["center", "a", "b", "beta", "rest_angle"], f"angles.columns {an.get('columns')!r}")
+        rows = an["rows"]
+        need(len(rows) == p, f"{len(rows)} angle rows, expected {p}")
+        ids = np.array([r[:3] for r in rows], dtype=np.int64).reshape(-1, 3)
+        need(ids.min() >= 0 and ids.max() < n, "angles: node ids outside the network")
+        angles = (ids, np.array([r[3] for r in rows], dtype=float), np.array([r[4] for r in rows], dtype=float))
     need(j.get("dimension") == d, f"dimension {j.get('dimension')!r}, expected {d}")
 
     def coords(key):
@@ -233,8 +278,8 @@ def read_json(path, n, m, d):
         need(isinstance(s, int) and 0 <= s < m, f"removed_springs: {s!r} is not a spring index")
         need(not removed[s], f"removed_springs: {s} twice")
         removed[s] = True
-    scene = Scene("json", pos, disp, springs, k, rest, constraints, removed)
-    return scene, f"{n} nodes, {m} springs, {int(removed.sum())} removed (json)"
+    scene = Scene("json", pos, disp, springs, k, rest, constraints, removed, angles)
+    return scene, f"{n} nodes, {m} springs, {p} angles, {int(removed.sum())} removed (json)"
 
 
 # --- meshes: vtu, vtp, legacy vtk ---------------------------------------------
@@ -546,7 +591,7 @@ def lammps_module():
     return lammps
 
 
-def read_lammps(path, ref, mesh, n, m, d):
+def read_lammps(path, ref, mesh, n, m, d, p=0):
     lammps = lammps_module()
     lmp = lammps.lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
     try:
@@ -558,7 +603,7 @@ def read_lammps(path, ref, mesh, n, m, d):
             need(
                 shutil.which("gzip") is not None, "LAMMPS reads a .gz data file through the gzip program: none on PATH"
             )
-        return lammps_checks(lammps, lmp, path, ref, mesh, n, m, d)
+        return lammps_checks(lammps, lmp, path, ref, mesh, n, m, d, p)
     except Exception as e:
         if isinstance(e, Fail):
             raise
@@ -567,20 +612,24 @@ def read_lammps(path, ref, mesh, n, m, d):
         lmp.close()
 
 
-def lammps_checks(lammps, lmp, path, ref, mesh, n, m, d):
+def lammps_checks(lammps, lmp, path, ref, mesh, n, m, d, p=0):
     """`ref`: the scene's npz/json arrays, else None; then `mesh` (a mesh file
-    of the scene, or None) is what the data file is compared with."""
+    of the scene, or None) is what the data file is compared with. `p`
+    angular springs: the file is for atom_style angle, angle_style harmonic."""
     # fixed boundaries while reading: an atom outside the file's box is an
     # error ("Did not assign all atoms correctly"), not silently wrapped
     for cmd in (
         "units lj",
         f"dimension {d}",
         "boundary f f f" if d == 3 else "boundary f f p",
-        "atom_style bond",
+        "atom_style angle" if p else "atom_style bond",
         "bond_style harmonic",
+        *(["angle_style harmonic"] if p else []),
         f'read_data "{path}"',
     ):
         lmp.command(cmd)
+    nangles = lmp.extract_global("nangles") if p else 0
+    need(nangles == p, f"LAMMPS: {nangles} angles, expected {p}")
     natoms = lmp.get_natoms()
     nbonds = lmp.extract_global("nbonds")
     need(natoms == n, f"LAMMPS: {natoms} atoms, expected {n}")
@@ -591,6 +640,7 @@ def lammps_checks(lammps, lmp, path, ref, mesh, n, m, d):
     count, flat = lmp.gather_bonds()
     bonds = np.array(flat[: 3 * count], dtype=np.int64).reshape(count, 3)
     need(count == m, f"LAMMPS: gather_bonds gave {count} bonds, expected {m}")
+    need(ref is not None or not p, f"LAMMPS: {p} angles, and no npz or json in the scene to check them against")
     if ref is None:
         if mesh is None:
             return f"{n} atoms, {m} bonds (lammps; no npz, json or mesh file in this scene to compare with)"
@@ -613,6 +663,15 @@ def lammps_checks(lammps, lmp, path, ref, mesh, n, m, d):
     need(np.all(order >= 0), "LAMMPS: compute property/local names a bond that is no spring")
     close("LAMMPS per-bond length vs deformed L", local[:, 0], L[order])
     close("LAMMPS per-bond energy (K = k/2, r0 = L0) vs (k/2)(L - L0)^2", local[:, 1], energy[order], ENERGY_REL)
+    if p:
+        need(ref.angles is not None, f"LAMMPS: {p} angles, but the {ref.source} has none")
+        eangle = lmp.get_thermo("eangle")
+        want = ref.angle_energy()
+        need(
+            abs(eangle - want) <= ENERGY_REL * max(abs(want), np.finfo(float).tiny),
+            f"LAMMPS angle energy {eangle!r} vs sum (beta/2)(theta - theta0)^2 = {want!r}",
+        )
+        return f"{n} atoms, {m} bonds, {p} angles, bond energy {ebond:.6e}, angle energy {eangle:.6e} (lammps)"
     return f"{n} atoms, {m} bonds, bond energy {ebond:.6e} (lammps)"
 
 
@@ -622,7 +681,7 @@ def lammps_deformed(lammps, lmp, deformed, n, m, d):
     lmp.command("change_box all boundary s s s" if d == 3 else "change_box all boundary s s p")
     lmp.scatter_atoms("x", 1, 3, (ctypes.c_double * (3 * n))(*deformed.ravel()))
     for cmd in (
-        "thermo_style custom step ebond",
+        "thermo_style custom step ebond eangle",
         "thermo_modify norm no",
         "compute bl all bond/local dist engpot",
         "compute pl all property/local batom1 batom2",
@@ -887,6 +946,7 @@ def check_dir(root, say):
         return 0, 1
     net, scenes = result["network"], result["scenes"]
     n, m, d = net["nodes"], net["springs"], net["dimension"]
+    p = net.get("angular_springs", 0)
     arts = result.get("artifacts")
     if not isinstance(arts, list):
         say(f"FAILED {root}/result.json: no artifacts list")
@@ -933,7 +993,7 @@ def check_dir(root, say):
                 size = os.path.getsize(path)
                 need(size == e["bytes"], f"{size} bytes, the result says {e['bytes']}")
                 if fmt in ("npz", "json"):
-                    s, what = (read_npz if fmt == "npz" else read_json)(path, n, m, d)
+                    s, what = (read_npz if fmt == "npz" else read_json)(path, n, m, d, p)
                     if ref is None:
                         ref = s
                     else:
@@ -969,7 +1029,7 @@ def check_dir(root, say):
                     else:
                         with open(path, "rb") as f:
                             lammps_text[fmt] = f.read()
-                    what = read_lammps(path, ref, mesh_view, n, m, d)
+                    what = read_lammps(path, ref, mesh_view, n, m, d, p)
                     if len(lammps_text) == 2:
                         need(
                             lammps_text["lammps"] == lammps_text["lammps.gz"],
