@@ -9,9 +9,10 @@
 use crate::artifacts::Format;
 use crate::error::{Error, Result};
 use crate::job::plan::{NetworkPlan, Plan, ScenePlan};
-use crate::network::random::springs_bound;
+use crate::network::random::{springs_bound, springs_expected};
 use crate::network::{cubic, triangular, Counts};
 use crate::scenes::homogenize::Cell;
+use crate::solve::{Method, DIRECT_LIMIT};
 
 /// Estimated size of a job, each figure with the field it is charged to.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -39,11 +40,35 @@ pub struct Estimate {
 const NODE_BYTES: f64 = 33.0 + 64.0;
 const SPRING_BYTES: f64 = 24.0 + 24.0;
 
-/// The stiffness of 3 dofs per node: 9 (N + 2 springs) entries of 12 bytes; a
-/// whole solve (matrix, multigrid hierarchy or Cholesky fill below the direct
-/// limit, vectors) peaked at 3.9 times that (docs/benchmarks.md).
-fn solve_bytes(nodes: f64, springs: f64) -> f64 {
-    9.0 * (nodes + 2.0 * springs) * 12.0 * 4.0
+/// Peak bytes of a linear solve of a network with `nodes` nodes and `springs`
+/// couplings in `dim` dimensions, per method (`auto` as the solver chooses it),
+/// calibrated on the peaks measured by `cargo bench --bench memory`
+/// (docs/benchmarks.md): the free-dof stiffness (d^2 (N + 2M) entries of 12
+/// bytes, the spring offsets), ten vectors, and
+/// - direct: the Cholesky factor, whose fill with the nested-dissection
+///   ordering grew as n^(4/3) in 3D (267 n^(4/3) bytes fits 2.7e3 to 9e4
+///   unknowns) and as n log2 n in 2D;
+/// - cg: the 3x3 block-Jacobi inverse;
+/// - multigrid: the f32 hierarchy with shared row patterns (8.6 bytes per fine
+///   entry) and the set-up's f64 prolongator before it is rounded (6.2).
+pub fn solve_bytes(dim: usize, nodes: f64, springs: f64, method: Method) -> f64 {
+    let d = dim as f64;
+    let rows = d * nodes;
+    let nnz = d * d * (nodes + 2.0 * springs);
+    let matrix = nnz * 12.0 + rows * 8.0 + springs * 8.0 + nodes * 12.0;
+    let vectors = 10.0 * rows * 8.0;
+    let method = match method {
+        Method::Auto if rows <= DIRECT_LIMIT as f64 => Method::Direct,
+        Method::Auto => Method::Multigrid,
+        m => m,
+    };
+    let own = match method {
+        Method::Direct if dim == 3 => 267.0 * rows.powf(4.0 / 3.0),
+        Method::Direct => 96.0 * rows * rows.max(2.0).log2(),
+        Method::Cg => nodes * d * d * 8.0,
+        _ => nnz * (8.6 + 6.2),
+    };
+    matrix + vectors + own
 }
 
 /// The fracture solver's per-spring state (eigenstrain loads, thresholds,
@@ -144,7 +169,19 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
         network: c,
         ..Estimate::default()
     };
-    let network_bytes = n * NODE_BYTES + m * SPRING_BYTES + grid_bytes;
+    // memory follows the springs a network typically has; the springs limit
+    // checks the bound
+    let m_mem = match &plan.network {
+        NetworkPlan::Random { params, .. } => springs_expected(
+            plan.shape.dim(),
+            n,
+            n / plan.shape.measure(),
+            params.min_distance,
+            params.max_distance,
+        ),
+        _ => m,
+    };
+    let network_bytes = n * NODE_BYTES + m_mem * SPRING_BYTES + grid_bytes;
     // a random network's RSA grid grows as (extent / minL)^3: when it is the
     // bigger part (or not finite), the field to change is min_distance
     let network_field = match &plan.network {
@@ -160,7 +197,23 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
             ScenePlan::Uniaxial(_) | ScenePlan::Cantilever(_) | ScenePlan::PointForce(_)
         )
     });
-    let shared = if cached { solve_bytes(n, m) } else { 0.0 };
+    let dim = plan.shape.dim();
+    // an angle couples three nodes, about two springs' worth of entries
+    let couplings = m_mem
+        + if let NetworkPlan::Triangular(t) = &plan.network {
+            if t.angular > 0.0 {
+                2.0 * m
+            } else {
+                0.0
+            }
+        } else {
+            0.0
+        };
+    let shared = if cached {
+        solve_bytes(dim, n, couplings, plan.solver.method)
+    } else {
+        0.0
+    };
     let mut peak_scene = 0.0f64;
     let mut peak_field = String::from("network");
     for (i, s) in plan.scenes.iter().enumerate() {
@@ -182,7 +235,7 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
             ScenePlan::Drying(d) => {
                 let breaks = (d.max_breaks as f64).min(m);
                 let steps = d.steps as f64;
-                solve_bytes(n, m)
+                solve_bytes(dim, n, couplings, plan.solver.method)
                     + m * DRYING_SPRING_BYTES
                     + breaks * BREAK_BYTES
                     + steps * STEP_BYTES

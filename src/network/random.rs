@@ -148,6 +148,23 @@ pub fn springs_bound(dim: usize, nodes: f64, density: f64, min_d: f64, max_d: f6
     (mean * PAIR_EXCESS + 3.0 * mean.sqrt() + 8.0).min(nodes * packing)
 }
 
+/// The springs an RSA network typically has, for its memory estimate: the
+/// mean-field count times the excess of pairs near minL, about
+/// 1 + phi minL / (4 (maxL - minL)) with phi = n minL^d (measured on 20^3
+/// boxes: 1.00 for set A, 1.28 at maxL = 1.5 minL, 1.74 at 1.25 minL, 2.2 at
+/// 1.125 minL, all near 90% of jamming), never above [`springs_bound`].
+pub fn springs_expected(dim: usize, nodes: f64, density: f64, min_d: f64, max_d: f64) -> f64 {
+    let pi = std::f64::consts::PI;
+    let shell = if dim == 2 {
+        pi * (max_d.powi(2) - min_d.powi(2)).max(0.0)
+    } else {
+        4.0 / 3.0 * pi * (max_d.powi(3) - min_d.powi(3)).max(0.0)
+    };
+    let phi = density * min_d.powi(dim as i32);
+    let excess = 1.0 + phi * min_d / (4.0 * (max_d - min_d).max(1e-12 * min_d));
+    (nodes * density * shell / 2.0 * excess).min(springs_bound(dim, nodes, density, min_d, max_d))
+}
+
 /// Bound on the ratio of an RSA network's springs to the mean-field count:
 /// RSA packs pairs near minL more densely than a uniform gas, most in thin
 /// shells (maxL close to minL) near jamming; the property test

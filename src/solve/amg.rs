@@ -16,6 +16,7 @@ use crate::network::Network;
 use crate::solve::assemble::DofMap;
 use crate::solve::cg::Preconditioner;
 use crate::solve::csr::Csr;
+use crate::solve::grouped::{galerkin, Grouped, Rows};
 
 const COARSEST: usize = 800;
 const MAX_LEVELS: usize = 12;
@@ -24,14 +25,77 @@ const NONE: u32 = u32::MAX;
 /// Strength-of-connection threshold on coarse levels.
 const STRENGTH: f64 = 0.25;
 
+/// A matrix the smoother applies.
+trait Operator: Sync {
+    fn apply(&self, x: &[f64], y: &mut [f64]);
+}
+
+impl<M: Rows> Operator for M {
+    fn apply(&self, x: &[f64], y: &mut [f64]) {
+        self.mul_vec(x, y)
+    }
+}
+
+/// One level of the hierarchy. The prolongator, the restriction and the
+/// coarse operators are stored in f32 with shared row patterns (`Grouped`):
+/// mixed precision inside the preconditioner, which stays a fixed symmetric
+/// operator; the outer CG works on the f64 fine matrix and recomputes its
+/// true residual. Each coarse operator is the Galerkin product of the
+/// f32-rounded transfers, so the levels are consistent with each other.
 struct Level {
-    a: Csr,
+    /// This level's matrix (empty on level 0, whose matrix the caller keeps).
+    a: Grouped,
     /// Prolongator to this level from the next coarser one (fine x coarse).
-    p: Csr,
-    r: Csr,
+    p: Grouped,
+    r: Grouped,
     inv_diag: Vec<f64>,
     /// Upper bound of the spectrum of D^-1 A.
     lmax: f64,
+}
+
+/// What one coarsening step makes.
+struct Built {
+    p: Grouped,
+    r: Grouped,
+    inv_diag: Vec<f64>,
+    lmax: f64,
+    coarse: Grouped,
+    b_coarse: Vec<f64>,
+    coarse_node: Vec<u32>,
+}
+
+/// Coarsen the level matrix `a` (rows grouped by `node`, near-null space `b`
+/// with `m` columns); None when no coarsening is possible.
+fn level<A: Rows>(a: &A, node: &[u32], b: &[f64], m: usize, theta: f64) -> Result<Option<Built>> {
+    let diag = a.diagonal();
+    if diag.iter().any(|&x| x.is_nan() || x <= 0.0) {
+        return Err(Error::failed(
+            "setup",
+            "a free degree of freedom has no stiffness: the network is floppy there",
+        ));
+    }
+    let inv_diag: Vec<f64> = diag.iter().map(|&x| 1.0 / x).collect();
+    drop(diag);
+    let lmax = spectral_radius(a, &inv_diag) * 1.2;
+    let agg = aggregate(a, node, theta);
+    let naggs = agg.iter().map(|&x| x as usize + 1).max().unwrap_or(0);
+    let (p_tent, b_coarse, coarse_node) = tentative(&agg, naggs, b, m);
+    if p_tent.ncols >= a.nrows() {
+        return Ok(None);
+    }
+    let p = Grouped::from_rows(&smooth_prolongator(a, &inv_diag, lmax, &p_tent));
+    drop(p_tent);
+    let r = p.transpose();
+    let coarse = galerkin(&r, a, &p);
+    Ok(Some(Built {
+        p,
+        r,
+        inv_diag,
+        lmax,
+        coarse,
+        b_coarse,
+        coarse_node,
+    }))
 }
 
 pub struct Amg {
@@ -42,6 +106,18 @@ pub struct Amg {
 impl Amg {
     pub fn levels(&self) -> usize {
         self.levels.len() + 1
+    }
+
+    /// Bytes held by the hierarchy (not counting the caller's finest matrix).
+    pub fn memory_bytes(&self) -> usize {
+        let n = self.coarse_factor.l_dirty().len();
+        self.levels
+            .iter()
+            .map(|l| {
+                l.a.memory_bytes() + l.p.memory_bytes() + l.r.memory_bytes() + l.inv_diag.len() * 8
+            })
+            .sum::<usize>()
+            + n * 8
     }
 
     pub fn new(net: &Network, dofs: &DofMap, a: &Csr, ctl: &Control) -> Result<Self> {
@@ -92,57 +168,48 @@ impl Amg {
         let mut levels = Vec::new();
         // the finest matrix is borrowed, not copied: the caller keeps it and
         // passes it back to `on` (level 0 stores an empty matrix)
-        let fine = a;
-        let mut owned: Option<Csr> = None;
+        let mut coarse: Option<Grouped> = None;
         loop {
-            let a: &Csr = owned.as_ref().unwrap_or(fine);
-            if a.nrows <= COARSEST || levels.len() >= MAX_LEVELS {
+            let rows = coarse.as_ref().map_or(a.nrows, |c| c.nrows);
+            if rows <= COARSEST || levels.len() >= MAX_LEVELS {
                 break;
             }
             ctl.check()?;
             ctl.stage("setup", levels.len() as f64 / 8.0);
-            let inv_diag: Vec<f64> = a
-                .diagonal()
-                .iter()
-                .map(|&x| if x > 0.0 { 1.0 / x } else { 0.0 })
-                .collect();
-            if a.diagonal().iter().any(|&x| x.is_nan() || x <= 0.0) {
-                return Err(Error::failed(
-                    "setup",
-                    "a free degree of freedom has no stiffness: the network is floppy there",
-                ));
-            }
-            let lmax = spectral_radius(a, &inv_diag) * 1.2;
             // every spring is a strong connection on the finest level; coarse operators
             // are denser and keep only their strong couplings
-            let theta = if levels.is_empty() { 0.0 } else { STRENGTH };
-            let agg = aggregate(a, &node, theta);
-            let naggs = agg.iter().map(|&x| x as usize + 1).max().unwrap_or(0);
-            let (p_tent, b_coarse, coarse_node) = tentative(&agg, naggs, &b, m);
-            if p_tent.ncols >= a.nrows {
+            let built = match &coarse {
+                None => level(a, &node, &b, m, 0.0)?,
+                Some(c) => level(c, &node, &b, m, STRENGTH)?,
+            };
+            let Some(built) = built else {
                 break; // no coarsening possible
-            }
-            let p = smooth_prolongator(a, &inv_diag, lmax, &p_tent);
-            drop(p_tent);
-            let r = p.transpose();
-            let ac = r.mul(&a.mul(&p));
+            };
             levels.push(Level {
-                a: owned.take().unwrap_or_default(),
-                p,
-                r,
-                inv_diag,
-                lmax,
+                a: coarse.take().unwrap_or_default(),
+                p: built.p,
+                r: built.r,
+                inv_diag: built.inv_diag,
+                lmax: built.lmax,
             });
-            owned = Some(ac);
-            b = b_coarse;
-            node = coarse_node;
+            coarse = Some(built.coarse);
+            b = built.b_coarse;
+            node = built.coarse_node;
         }
-        let a = owned.unwrap_or_else(|| fine.clone());
-        let n = a.nrows;
+        let n = coarse.as_ref().map_or(a.nrows, |c| c.nrows);
         let mut dense = nalgebra::DMatrix::<f64>::zeros(n, n);
         for i in 0..n {
-            let (c, v) = a.row(i);
-            for (&j, &x) in c.iter().zip(v) {
+            let (c, v) = match &coarse {
+                Some(m) => {
+                    let (c, v) = m.row(i);
+                    (c, v.iter().map(|&x| x as f64).collect::<Vec<_>>())
+                }
+                None => {
+                    let (c, v) = a.row(i);
+                    (c, v.to_vec())
+                }
+            };
+            for (&j, &x) in c.iter().zip(&v) {
                 dense[(i, j as usize)] = x;
             }
         }
@@ -152,10 +219,11 @@ impl Amg {
                 "the coarsest multigrid operator is not positive definite: the network has a floppy mode or an unconstrained rigid-body motion",
             )
         })?;
-        Ok(Amg {
+        let amg = Amg {
             levels,
             coarse_factor,
-        })
+        };
+        Ok(amg)
     }
 
     /// The preconditioner for the finest matrix `a` (the one the hierarchy was
@@ -173,11 +241,11 @@ impl Amg {
             return;
         }
         let lev = &self.levels[l];
-        let a = if l == 0 { fine } else { &lev.a };
+        let a: &dyn Operator = if l == 0 { fine } else { &lev.a };
         x.iter_mut().for_each(|v| *v = 0.0);
-        chebyshev(a, lev, b, x);
+        chebyshev(a, lev, b, x, true);
         let mut ax = vec![0.0; b.len()];
-        a.mul_vec(x, &mut ax);
+        a.apply(x, &mut ax);
         let r: Vec<f64> = b.iter().zip(&ax).map(|(p, q)| p - q).collect();
         let mut bc = vec![0.0; lev.r.nrows];
         lev.r.mul_vec(&r, &mut bc);
@@ -186,7 +254,7 @@ impl Amg {
         let mut corr = vec![0.0; b.len()];
         lev.p.mul_vec(&xc, &mut corr);
         x.iter_mut().zip(&corr).for_each(|(v, c)| *v += c);
-        chebyshev(a, lev, b, x);
+        chebyshev(a, lev, b, x, false);
     }
 }
 
@@ -203,7 +271,8 @@ impl Preconditioner for AmgOn<'_> {
 }
 
 /// Chebyshev smoothing of A x = b on [lmax/30, lmax] of D^-1 A, from the current x.
-fn chebyshev(a: &Csr, lev: &Level, b: &[f64], x: &mut [f64]) {
+/// With `zero` the current x is zero and its residual is b itself.
+fn chebyshev(a: &dyn Operator, lev: &Level, b: &[f64], x: &mut [f64], zero: bool) {
     let n = b.len();
     let (lmax, lmin) = (lev.lmax, lev.lmax / 30.0);
     let theta = 0.5 * (lmax + lmin);
@@ -211,8 +280,12 @@ fn chebyshev(a: &Csr, lev: &Level, b: &[f64], x: &mut [f64]) {
     let sigma = theta / delta;
     let mut rho = 1.0 / sigma;
     let mut ax = vec![0.0; n];
-    a.mul_vec(x, &mut ax);
-    let mut r: Vec<f64> = b.iter().zip(&ax).map(|(p, q)| p - q).collect();
+    let mut r: Vec<f64> = if zero {
+        b.to_vec()
+    } else {
+        a.apply(x, &mut ax);
+        b.iter().zip(&ax).map(|(p, q)| p - q).collect()
+    };
     let mut dvec: Vec<f64> = r
         .iter()
         .zip(&lev.inv_diag)
@@ -223,7 +296,7 @@ fn chebyshev(a: &Csr, lev: &Level, b: &[f64], x: &mut [f64]) {
         if k + 1 == CHEBYSHEV_DEGREE {
             break;
         }
-        a.mul_vec(&dvec, &mut ax);
+        a.apply(&dvec, &mut ax);
         r.iter_mut().zip(&ax).for_each(|(ri, a)| *ri -= a);
         let rho_new = 1.0 / (2.0 * sigma - rho);
         let c1 = rho_new * rho;
@@ -237,8 +310,8 @@ fn chebyshev(a: &Csr, lev: &Level, b: &[f64], x: &mut [f64]) {
 }
 
 /// Largest eigenvalue of D^-1 A by power iteration (15 steps, deterministic start).
-fn spectral_radius(a: &Csr, inv_diag: &[f64]) -> f64 {
-    let n = a.nrows;
+fn spectral_radius<A: Rows>(a: &A, inv_diag: &[f64]) -> f64 {
+    let n = a.nrows();
     let mut v: Vec<f64> = (0..n)
         .map(|i| 1.0 + ((i * 7919) % 101) as f64 / 101.0)
         .collect();
@@ -258,7 +331,7 @@ fn spectral_radius(a: &Csr, inv_diag: &[f64]) -> f64 {
 /// Greedy aggregation of the block graph (rows grouped by `node`): a root and all
 /// its free neighbours, then stragglers join a neighbouring aggregate, then the
 /// rest form their own. Returns the aggregate of every row.
-fn aggregate(a: &Csr, node: &[u32], theta: f64) -> Vec<u32> {
+fn aggregate<A: Rows>(a: &A, node: &[u32], theta: f64) -> Vec<u32> {
     let nn = node.iter().map(|&x| x as usize + 1).max().unwrap_or(0);
     // block graph: rows of each node, then neighbour nodes
     let mut first = vec![NONE; nn];
@@ -292,6 +365,7 @@ fn aggregate(a: &Csr, node: &[u32], theta: f64) -> Vec<u32> {
                     acc[w as usize] = 0.0;
                     touched.push(w);
                 }
+                let x: f64 = x.into();
                 acc[w as usize] += x * x;
             }
         }
@@ -426,9 +500,9 @@ fn tentative(agg: &[u32], naggs: usize, b: &[f64], m: usize) -> (Csr, Vec<f64>, 
 }
 
 /// P = P_tent - w D^-1 A P_tent with w = 4 / (3 lmax).
-fn smooth_prolongator(a: &Csr, inv_diag: &[f64], lmax: f64, p_tent: &Csr) -> Csr {
+fn smooth_prolongator<A: Rows>(a: &A, inv_diag: &[f64], lmax: f64, p_tent: &Csr) -> Csr {
     let w = 4.0 / (3.0 * lmax);
-    let mut ap = a.mul(p_tent);
+    let mut ap = crate::solve::csr::product(a, p_tent);
     for r in 0..ap.nrows {
         let (s, e) = (ap.row_ptr[r], ap.row_ptr[r + 1]);
         let scale = -w * inv_diag[r];

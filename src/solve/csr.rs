@@ -5,27 +5,32 @@
 
 use rayon::prelude::*;
 
+use crate::solve::grouped::Rows;
+
+/// Values are f64 by default; the multigrid hierarchy keeps its prolongators
+/// and coarse operators as `Csr<f32>` (half the value storage), applied to f64
+/// vectors with f64 accumulation.
 #[derive(Debug, Clone, Default, PartialEq)]
-pub struct Csr {
+pub struct Csr<T = f64> {
     pub nrows: usize,
     pub ncols: usize,
     /// Row r holds `col[row_ptr[r]..row_ptr[r + 1]]`, sorted.
     pub row_ptr: Vec<usize>,
     pub col: Vec<u32>,
-    pub val: Vec<f64>,
+    pub val: Vec<T>,
 }
 
-impl Csr {
+impl<T: Copy + Into<f64> + Send + Sync> Csr<T> {
     pub fn nnz(&self) -> usize {
         self.col.len()
     }
 
-    pub fn row(&self, r: usize) -> (&[u32], &[f64]) {
+    pub fn row(&self, r: usize) -> (&[u32], &[T]) {
         let (a, b) = (self.row_ptr[r], self.row_ptr[r + 1]);
         (&self.col[a..b], &self.val[a..b])
     }
 
-    /// y = A x, rows in parallel.
+    /// y = A x, rows in parallel, accumulated in f64.
     pub fn mul_vec(&self, x: &[f64], y: &mut [f64]) {
         y.par_chunks_mut(4096).enumerate().for_each(|(chunk, ys)| {
             let r0 = chunk * 4096;
@@ -34,13 +39,20 @@ impl Csr {
                 let (a, b) = (self.row_ptr[r], self.row_ptr[r + 1]);
                 let mut s = 0.0;
                 for p in a..b {
-                    s += self.val[p] * x[self.col[p] as usize];
+                    s += self.val[p].into() * x[self.col[p] as usize];
                 }
                 *yr = s;
             }
         });
     }
 
+    /// Bytes held.
+    pub fn memory_bytes(&self) -> usize {
+        self.row_ptr.len() * 8 + self.col.len() * 4 + self.val.len() * std::mem::size_of::<T>()
+    }
+}
+
+impl Csr {
     pub fn diagonal(&self) -> Vec<f64> {
         (0..self.nrows)
             .map(|r| {
@@ -86,91 +98,91 @@ impl Csr {
     /// the row lengths first, then the values straight into the final arrays,
     /// so no intermediate copy of C is ever held.
     pub fn mul(&self, b: &Csr) -> Csr {
-        assert_eq!(self.ncols, b.nrows);
-        const CHUNK: usize = 2048;
-        let nchunks = self.nrows.div_ceil(CHUNK);
-        // pass 1: row lengths
-        let lens: Vec<Vec<usize>> = (0..nchunks)
-            .into_par_iter()
-            .map(|k| {
-                let (r0, r1) = (k * CHUNK, ((k + 1) * CHUNK).min(self.nrows));
-                let mut mark = vec![u32::MAX; b.ncols];
-                (r0..r1)
-                    .map(|r| {
-                        let mut n = 0;
-                        for &kk in self.row(r).0 {
-                            for &c in b.row(kk as usize).0 {
-                                if mark[c as usize] != r as u32 {
-                                    mark[c as usize] = r as u32;
-                                    n += 1;
-                                }
+        product(self, b)
+    }
+}
+
+/// C = A B for any row storage A (see `Csr::mul`).
+pub fn product<A: Rows>(a: &A, b: &Csr) -> Csr {
+    assert_eq!(a.ncols(), b.nrows);
+    const CHUNK: usize = 2048;
+    let nchunks = a.nrows().div_ceil(CHUNK);
+    // pass 1: row lengths
+    let lens: Vec<Vec<usize>> = (0..nchunks)
+        .into_par_iter()
+        .map(|k| {
+            let (r0, r1) = (k * CHUNK, ((k + 1) * CHUNK).min(a.nrows()));
+            let mut mark = vec![u32::MAX; b.ncols];
+            (r0..r1)
+                .map(|r| {
+                    let mut n = 0;
+                    for &kk in a.row(r).0 {
+                        for &c in b.row(kk as usize).0 {
+                            if mark[c as usize] != r as u32 {
+                                mark[c as usize] = r as u32;
+                                n += 1;
                             }
                         }
-                        n
-                    })
-                    .collect()
-            })
-            .collect();
-        let mut row_ptr = Vec::with_capacity(self.nrows + 1);
-        row_ptr.push(0usize);
-        for l in lens.iter().flatten() {
-            row_ptr.push(row_ptr.last().unwrap() + l);
-        }
-        let nnz = *row_ptr.last().unwrap();
-        let mut col = vec![0u32; nnz];
-        let mut val = vec![0.0f64; nnz];
-        // pass 2: each chunk fills its own slice of the output
-        let mut parts: Vec<(usize, &mut [u32], &mut [f64])> = Vec::with_capacity(nchunks);
-        let (mut crest, mut vrest) = (&mut col[..], &mut val[..]);
-        for k in 0..nchunks {
-            let (r0, r1) = (k * CHUNK, ((k + 1) * CHUNK).min(self.nrows));
-            let n = row_ptr[r1] - row_ptr[r0];
-            let (c, cr) = crest.split_at_mut(n);
-            let (v, vr) = vrest.split_at_mut(n);
-            parts.push((k, c, v));
-            crest = cr;
-            vrest = vr;
-        }
-        parts.into_par_iter().for_each(|(k, cs, vs)| {
-            let (r0, r1) = (k * CHUNK, ((k + 1) * CHUNK).min(self.nrows));
-            let mut acc = vec![0.0f64; b.ncols];
-            let mut mark = vec![u32::MAX; b.ncols];
-            let mut touched: Vec<u32> = Vec::new();
-            let base = row_ptr[r0];
-            for r in r0..r1 {
-                touched.clear();
-                let (ac, av) = self.row(r);
-                for (&kk, &x) in ac.iter().zip(av) {
-                    let (bc, bv) = b.row(kk as usize);
-                    for (&c, &y) in bc.iter().zip(bv) {
-                        if mark[c as usize] != r as u32 {
-                            mark[c as usize] = r as u32;
-                            acc[c as usize] = 0.0;
-                            touched.push(c);
-                        }
-                        acc[c as usize] += x * y;
                     }
-                }
-                touched.sort_unstable();
-                let off = row_ptr[r] - base;
-                for (t, &c) in touched.iter().enumerate() {
-                    cs[off + t] = c;
-                    vs[off + t] = acc[c as usize];
+                    n
+                })
+                .collect()
+        })
+        .collect();
+    let mut row_ptr = Vec::with_capacity(a.nrows() + 1);
+    row_ptr.push(0usize);
+    for l in lens.iter().flatten() {
+        row_ptr.push(row_ptr.last().unwrap() + l);
+    }
+    let nnz = *row_ptr.last().unwrap();
+    let mut col = vec![0u32; nnz];
+    let mut val = vec![0.0f64; nnz];
+    // pass 2: each chunk fills its own slice of the output
+    let mut parts: Vec<(usize, &mut [u32], &mut [f64])> = Vec::with_capacity(nchunks);
+    let (mut crest, mut vrest) = (&mut col[..], &mut val[..]);
+    for k in 0..nchunks {
+        let (r0, r1) = (k * CHUNK, ((k + 1) * CHUNK).min(a.nrows()));
+        let n = row_ptr[r1] - row_ptr[r0];
+        let (c, cr) = crest.split_at_mut(n);
+        let (v, vr) = vrest.split_at_mut(n);
+        parts.push((k, c, v));
+        crest = cr;
+        vrest = vr;
+    }
+    parts.into_par_iter().for_each(|(k, cs, vs)| {
+        let (r0, r1) = (k * CHUNK, ((k + 1) * CHUNK).min(a.nrows()));
+        let mut acc = vec![0.0f64; b.ncols];
+        let mut mark = vec![u32::MAX; b.ncols];
+        let mut touched: Vec<u32> = Vec::new();
+        let base = row_ptr[r0];
+        for r in r0..r1 {
+            touched.clear();
+            let (ac, av) = a.row(r);
+            for (&kk, &x) in ac.iter().zip(av) {
+                let (bc, bv) = b.row(kk as usize);
+                for (&c, &y) in bc.iter().zip(bv) {
+                    if mark[c as usize] != r as u32 {
+                        mark[c as usize] = r as u32;
+                        acc[c as usize] = 0.0;
+                        touched.push(c);
+                    }
+                    acc[c as usize] += x.into() * y;
                 }
             }
-        });
-        Csr {
-            nrows: self.nrows,
-            ncols: b.ncols,
-            row_ptr,
-            col,
-            val,
+            touched.sort_unstable();
+            let off = row_ptr[r] - base;
+            for (t, &c) in touched.iter().enumerate() {
+                cs[off + t] = c;
+                vs[off + t] = acc[c as usize];
+            }
         }
-    }
-
-    /// Bytes held.
-    pub fn memory_bytes(&self) -> usize {
-        self.row_ptr.len() * 8 + self.col.len() * 4 + self.val.len() * 8
+    });
+    Csr {
+        nrows: a.nrows(),
+        ncols: b.ncols,
+        row_ptr,
+        col,
+        val,
     }
 }
 

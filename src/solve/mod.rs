@@ -15,6 +15,7 @@ pub mod checks;
 pub mod csr;
 pub mod direct;
 pub mod fracture;
+pub mod grouped;
 pub mod islands;
 pub mod lowrank;
 pub mod nonlinear;

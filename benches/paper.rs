@@ -1,0 +1,183 @@
+//! Whole jobs at the paper's resolution, and the memory estimate against the
+//! measured peak. Each row runs `msm run` under `/usr/bin/time -v` (wall time
+//! and peak RSS of the process) and admits the same job in-process for the
+//! estimate the limits check (`msm::job::admit`).
+//! `cargo bench --bench paper` runs both tables; `-- --memory` only the
+//! estimate table, `-- --block` only the paper's block.
+
+use serde_json::{json, Value};
+
+fn job(name: &str, spacing: f64, size: [f64; 3], method: &str, scene: Value) -> Value {
+    json!({
+        "name": name,
+        "network": {"kind": "cubic", "connectivity": "s18", "spacing": spacing, "placement": "corner"},
+        "shape": {"kind": "box", "size": size},
+        "material": {"youngs_modulus": 250},
+        "solver": {"method": method, "tolerance": 1e-8},
+        "scenes": [scene]
+    })
+}
+
+fn random_job(name: &str, nodes: usize, method: &str) -> Value {
+    // set A statistics in a 2:1:1 block
+    let side = (nodes as f64 / 1.29 / 2.0).cbrt();
+    json!({
+        "name": name,
+        "network": {"kind": "random", "min_distance": 0.8, "max_distance": 1.5, "nodes": nodes, "seed": 1, "prune_floppy": true},
+        "shape": {"kind": "box", "size": [2.0 * side, side, side]},
+        "material": {"youngs_modulus": 250, "poisson_ratio": 0.25},
+        "solver": {"method": method, "tolerance": 1e-8},
+        "scenes": [uniaxial()]
+    })
+}
+
+fn uniaxial() -> Value {
+    json!({"kind": "uniaxial", "axis": "x", "strain": -0.001, "ends": "free"})
+}
+
+struct Measured {
+    wall: f64,
+    peak_mib: f64,
+    result: Value,
+}
+
+fn run(job: &Value) -> Result<Measured, String> {
+    let dir = std::env::temp_dir().join("msm-bench-paper");
+    std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
+    let path = dir.join("job.json");
+    std::fs::write(&path, job.to_string()).map_err(|e| e.to_string())?;
+    let out = std::process::Command::new("/usr/bin/time")
+        .args(["-v", env!("CARGO_BIN_EXE_msm"), "run", "-q", "--compact"])
+        .args([
+            "--max-memory-gib",
+            "22",
+            "--max-nodes",
+            "20000000",
+            "--max-springs",
+            "200000000",
+        ])
+        .arg(&path)
+        .output()
+        .map_err(|e| format!("cannot start /usr/bin/time: {e}"))?;
+    let err = String::from_utf8_lossy(&out.stderr);
+    if !out.status.success() {
+        return Err(err
+            .lines()
+            .find(|l| !l.starts_with('\t'))
+            .unwrap_or("failed")
+            .to_string());
+    }
+    let field = |name: &str| {
+        err.lines()
+            .find_map(|l| l.trim().strip_prefix(name).map(|v| v.trim().to_string()))
+    };
+    let wall = field("Elapsed (wall clock) time (h:mm:ss or m:ss):")
+        .map(|t| {
+            t.split(':').fold(0.0, |acc, part| {
+                acc * 60.0 + part.parse::<f64>().unwrap_or(0.0)
+            })
+        })
+        .unwrap_or(f64::NAN);
+    let peak_mib = field("Maximum resident set size (kbytes):")
+        .and_then(|v| v.parse::<f64>().ok())
+        .map_or(f64::NAN, |kb| kb / 1024.0);
+    let result = serde_json::from_slice(&out.stdout).map_err(|e| e.to_string())?;
+    Ok(Measured {
+        wall,
+        peak_mib,
+        result,
+    })
+}
+
+/// The estimate admission checks, under the default limits except memory.
+fn estimate_mib(job: &Value) -> Result<(f64, bool), String> {
+    let mut limits = msm::job::Limits::default();
+    let default_memory = limits.max_memory_bytes;
+    limits.max_memory_bytes = u64::MAX;
+    limits.max_nodes = 20_000_000;
+    limits.max_springs = 200_000_000;
+    let plan = msm::job::admit(&job.to_string(), &limits).map_err(|e| e.to_string())?;
+    let bytes = plan.estimate.memory_bytes;
+    Ok((bytes / (1u64 << 20) as f64, bytes <= default_memory as f64))
+}
+
+fn row(label: &str, job: &Value) {
+    let est = estimate_mib(job);
+    match run(job) {
+        Ok(m) => {
+            let s = &m.result["scenes"][0];
+            let solver = &s["solver"];
+            let (est_mib, admitted) = est.unwrap_or((f64::NAN, false));
+            let stage = |k: &str| solver[k].as_f64().unwrap_or(f64::NAN);
+            println!(
+                "| {label} | {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {} | {:.1e} | {:.0} | {:.0} | {:+.0}% | {} |",
+                m.result["network"]["nodes"],
+                solver["unknowns"],
+                solver["method"].as_str().unwrap_or("-"),
+                m.wall,
+                stage("assemble_seconds"),
+                stage("setup_seconds"),
+                stage("solve_seconds"),
+                solver["iterations"],
+                stage("relative_residual"),
+                m.peak_mib,
+                est_mib,
+                100.0 * (est_mib / m.peak_mib - 1.0),
+                if admitted { "yes" } else { "no" },
+            );
+        }
+        Err(e) => println!("| {label} | failed: {e} |"),
+    }
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let only_memory = args.iter().any(|a| a == "--memory");
+    let only_block = args.iter().any(|a| a == "--block");
+    println!("| case | nodes | unknowns | method | wall s | assemble s | setup s | solve s | iterations | rel. residual | peak RSS MiB | estimate MiB | estimate vs peak | admitted by default |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    if !only_memory {
+        let block = [70.0, 15.0, 15.0];
+        row(
+            "paper block a = 0.25, uniaxial",
+            &job("block-uniaxial", 0.25, block, "multigrid", uniaxial()),
+        );
+        row(
+            "paper block a = 0.25, cantilever",
+            &job(
+                "block-cantilever",
+                0.25,
+                block,
+                "multigrid",
+                json!({"kind": "cantilever", "force": 0.1, "direction": "-y"}),
+            ),
+        );
+    }
+    if only_block {
+        return;
+    }
+    for (label, spacing, size, method) in [
+        ("direct 16 x 4 x 4", 0.25, [16.0, 4.0, 4.0], "direct"),
+        ("direct 20 x 5 x 5", 0.25, [20.0, 5.0, 5.0], "direct"),
+        ("cg 32 x 8 x 8", 0.25, [32.0, 8.0, 8.0], "cg"),
+        ("cg 48 x 12 x 12", 0.25, [48.0, 12.0, 12.0], "cg"),
+        ("multigrid 32 x 8 x 8", 0.25, [32.0, 8.0, 8.0], "multigrid"),
+        (
+            "multigrid 48 x 12 x 12",
+            0.25,
+            [48.0, 12.0, 12.0],
+            "multigrid",
+        ),
+        ("auto 24 x 6 x 6", 0.25, [24.0, 6.0, 6.0], "auto"),
+    ] {
+        row(label, &job(label, spacing, size, method, uniaxial()));
+    }
+    for (label, nodes, method) in [
+        ("random direct", 20_000usize, "direct"),
+        ("random cg", 100_000, "cg"),
+        ("random multigrid", 100_000, "multigrid"),
+        ("random multigrid", 300_000, "multigrid"),
+    ] {
+        row(label, &random_job(label, nodes, method));
+    }
+}

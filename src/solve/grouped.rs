@@ -1,0 +1,405 @@
+//! Sparse matrices whose consecutive rows share one column list, stored once
+//! per group: the rows of one node in a prolongator, the modes of one
+//! aggregate in a restriction or a coarse operator. With f32 values this is
+//! the storage of the multigrid hierarchy (about 4.3 bytes per entry against
+//! 12 for f64 CSR), applied to f64 vectors with f64 accumulation.
+//! Hand-written: no sparse crate stores shared row patterns.
+
+use rayon::prelude::*;
+
+use crate::solve::csr::Csr;
+
+/// Rows of a sparse matrix, each a sorted column list and its values.
+pub trait Rows: Sync {
+    type V: Copy + Into<f64> + Send + Sync;
+    fn nrows(&self) -> usize;
+    fn ncols(&self) -> usize;
+    fn row(&self, i: usize) -> (&[u32], &[Self::V]);
+
+    /// y = A x, rows in parallel, accumulated in f64.
+    fn mul_vec(&self, x: &[f64], y: &mut [f64]) {
+        y.par_chunks_mut(4096).enumerate().for_each(|(chunk, ys)| {
+            let r0 = chunk * 4096;
+            for (k, yr) in ys.iter_mut().enumerate() {
+                let (c, v) = self.row(r0 + k);
+                let mut s = 0.0;
+                for (&j, &a) in c.iter().zip(v) {
+                    s += a.into() * x[j as usize];
+                }
+                *yr = s;
+            }
+        });
+    }
+
+    fn diagonal(&self) -> Vec<f64> {
+        (0..self.nrows())
+            .map(|r| {
+                let (c, v) = self.row(r);
+                c.binary_search(&(r as u32)).map_or(0.0, |p| v[p].into())
+            })
+            .collect()
+    }
+}
+
+impl<T: Copy + Into<f64> + Send + Sync> Rows for Csr<T> {
+    type V = T;
+    fn nrows(&self) -> usize {
+        self.nrows
+    }
+    fn ncols(&self) -> usize {
+        self.ncols
+    }
+    fn row(&self, i: usize) -> (&[u32], &[T]) {
+        Csr::row(self, i)
+    }
+}
+
+/// Rows in groups with one column list each.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Grouped {
+    pub nrows: usize,
+    pub ncols: usize,
+    /// Group of each row.
+    group: Vec<u32>,
+    /// First row of each group (groups + 1 entries).
+    first: Vec<u32>,
+    /// Group g's columns are `col[col_ptr[g]..col_ptr[g + 1]]`.
+    col_ptr: Vec<usize>,
+    col: Vec<u32>,
+    /// Group g's values, row by row, from `val_ptr[g]`.
+    val_ptr: Vec<usize>,
+    val: Vec<f32>,
+}
+
+/// Most rows a group holds (the 6 rigid modes of an aggregate in 3D, the 3
+/// dofs of a node).
+pub const MAX_GROUP: usize = 8;
+
+impl Grouped {
+    /// Group consecutive rows with identical columns (at most `MAX_GROUP`),
+    /// values rounded to f32.
+    pub fn from_rows<M: Rows>(m: &M) -> Self {
+        let n = m.nrows();
+        let mut g = Grouped {
+            nrows: n,
+            ncols: m.ncols(),
+            group: Vec::with_capacity(n),
+            first: vec![0],
+            col_ptr: vec![0],
+            val_ptr: vec![0],
+            ..Default::default()
+        };
+        let mut i = 0;
+        while i < n {
+            let cols = m.row(i).0;
+            let mut e = i + 1;
+            while e < n && e - i < MAX_GROUP && m.row(e).0 == cols {
+                e += 1;
+            }
+            let id = g.first.len() as u32 - 1;
+            g.col.extend_from_slice(cols);
+            for r in i..e {
+                g.group.push(id);
+                g.val.extend(m.row(r).1.iter().map(|&v| v.into() as f32));
+            }
+            g.first.push(e as u32);
+            g.col_ptr.push(g.col.len());
+            g.val_ptr.push(g.val.len());
+            i = e;
+        }
+        g
+    }
+
+    /// Build from groups in order: each part holds, per group, its row count,
+    /// its columns and its values row by row.
+    pub(crate) fn from_parts(nrows: usize, ncols: usize, parts: Vec<GroupParts>) -> Self {
+        let ngroups: usize = parts.iter().map(|p| p.rows.len()).sum();
+        let ncol: usize = parts.iter().map(|p| p.col.len()).sum();
+        let nval: usize = parts.iter().map(|p| p.val.len()).sum();
+        let mut g = Grouped {
+            nrows,
+            ncols,
+            group: Vec::with_capacity(nrows),
+            first: Vec::with_capacity(ngroups + 1),
+            col_ptr: Vec::with_capacity(ngroups + 1),
+            col: Vec::with_capacity(ncol),
+            val_ptr: Vec::with_capacity(ngroups + 1),
+            val: Vec::with_capacity(nval),
+        };
+        g.first.push(0);
+        g.col_ptr.push(0);
+        g.val_ptr.push(0);
+        for p in parts {
+            let mut c0 = 0;
+            for (&rows, &len) in p.rows.iter().zip(&p.lens) {
+                let id = g.first.len() as u32 - 1;
+                let row0 = *g.first.last().unwrap();
+                g.group.extend(std::iter::repeat_n(id, rows));
+                g.first.push(row0 + rows as u32);
+                g.col.extend_from_slice(&p.col[c0..c0 + len]);
+                c0 += len;
+                g.col_ptr.push(g.col.len());
+                g.val_ptr.push(g.val_ptr.last().unwrap() + rows * len);
+            }
+            g.val.extend_from_slice(&p.val);
+        }
+        debug_assert_eq!(g.group.len(), nrows);
+        g
+    }
+
+    pub fn groups(&self) -> usize {
+        self.first.len() - 1
+    }
+
+    /// Rows of group `g`.
+    pub fn group_rows(&self, g: usize) -> std::ops::Range<usize> {
+        self.first[g] as usize..self.first[g + 1] as usize
+    }
+
+    pub fn nnz(&self) -> usize {
+        self.val.len()
+    }
+
+    /// Bytes held.
+    pub fn memory_bytes(&self) -> usize {
+        self.group.len() * 4
+            + self.first.len() * 4
+            + (self.col_ptr.len() + self.val_ptr.len()) * 8
+            + self.col.len() * 4
+            + self.val.len() * 4
+    }
+
+    /// The transpose, regrouped.
+    pub fn transpose(&self) -> Grouped {
+        let mut count = vec![0usize; self.ncols + 1];
+        for r in 0..self.nrows {
+            for &c in self.row(r).0 {
+                count[c as usize + 1] += 1;
+            }
+        }
+        for i in 0..self.ncols {
+            count[i + 1] += count[i];
+        }
+        let nnz = count[self.ncols];
+        let mut fill = count.clone();
+        let mut col = vec![0u32; nnz];
+        let mut val = vec![0.0f32; nnz];
+        for r in 0..self.nrows {
+            let (cs, vs) = self.row(r);
+            for (&c, &v) in cs.iter().zip(vs) {
+                let p = fill[c as usize];
+                col[p] = r as u32;
+                val[p] = v;
+                fill[c as usize] += 1;
+            }
+        }
+        drop(fill);
+        let t = Csr {
+            nrows: self.ncols,
+            ncols: self.nrows,
+            row_ptr: count,
+            col,
+            val,
+        };
+        Grouped::from_rows(&t)
+    }
+}
+
+/// A run of output groups (see `Grouped::from_parts`).
+#[derive(Default)]
+pub(crate) struct GroupParts {
+    pub rows: Vec<usize>,
+    pub lens: Vec<usize>,
+    pub col: Vec<u32>,
+    pub val: Vec<f32>,
+}
+
+impl Rows for Grouped {
+    type V = f32;
+    fn nrows(&self) -> usize {
+        self.nrows
+    }
+    fn ncols(&self) -> usize {
+        self.ncols
+    }
+    fn row(&self, i: usize) -> (&[u32], &[f32]) {
+        let g = self.group[i] as usize;
+        let cols = &self.col[self.col_ptr[g]..self.col_ptr[g + 1]];
+        let start = self.val_ptr[g] + (i - self.first[g] as usize) * cols.len();
+        (cols, &self.val[start..start + cols.len()])
+    }
+}
+
+/// The Galerkin product R A P (R = P^T), rows in parallel, without forming
+/// A P or R A whole: the rows of one group of R (the modes of one aggregate)
+/// accumulate their rows of R A side by side over the fine columns in a dense
+/// scratch, one marker test for the whole group, then multiply P the same
+/// way. Each entry is summed in one fixed order, so the result has the same
+/// bits whatever the thread count; it is rounded to f32 and grouped as R is.
+pub fn galerkin<A: Rows, P: Rows>(r: &Grouped, a: &A, p: &P) -> Grouped {
+    assert_eq!(r.ncols, a.nrows());
+    assert_eq!(a.ncols(), p.nrows());
+    let g = (0..r.groups())
+        .map(|k| r.group_rows(k).len())
+        .max()
+        .unwrap_or(1);
+    const CHUNK: usize = 128;
+    struct Scratch {
+        mark_f: Vec<u32>,
+        acc_f: Vec<f64>,
+        fine: Vec<u32>,
+        mark_c: Vec<u32>,
+        acc_c: Vec<f64>,
+        coarse: Vec<u32>,
+    }
+    let ngroups = r.groups();
+    let nchunks = ngroups.div_ceil(CHUNK);
+    let parts: Vec<GroupParts> = (0..nchunks)
+        .into_par_iter()
+        .map_init(
+            || Scratch {
+                mark_f: vec![u32::MAX; a.ncols()],
+                acc_f: vec![0.0; a.ncols() * g],
+                fine: Vec::new(),
+                mark_c: vec![u32::MAX; p.ncols()],
+                acc_c: vec![0.0; p.ncols() * g],
+                coarse: Vec::new(),
+            },
+            |s, k| {
+                let mut out = GroupParts::default();
+                for grp in k * CHUNK..((k + 1) * CHUNK).min(ngroups) {
+                    let rows = r.group_rows(grp);
+                    let (i0, n) = (rows.start, rows.len());
+                    let tag = grp as u32;
+                    s.fine.clear();
+                    let rc = r.row(i0).0;
+                    for (t, &f) in rc.iter().enumerate() {
+                        let mut x = [0.0f64; MAX_GROUP];
+                        for (q, xq) in x.iter_mut().enumerate().take(n) {
+                            *xq = r.row(i0 + q).1[t].into();
+                        }
+                        let (ac, av) = a.row(f as usize);
+                        for (&c, &y) in ac.iter().zip(av) {
+                            let c = c as usize;
+                            let y: f64 = y.into();
+                            let acc = &mut s.acc_f[c * g..c * g + n];
+                            if s.mark_f[c] != tag {
+                                s.mark_f[c] = tag;
+                                acc.iter_mut().for_each(|v| *v = 0.0);
+                                s.fine.push(c as u32);
+                            }
+                            for (v, xq) in acc.iter_mut().zip(&x) {
+                                *v += xq * y;
+                            }
+                        }
+                    }
+                    s.coarse.clear();
+                    for &f in &s.fine {
+                        let f = f as usize;
+                        let mut t = [0.0f64; MAX_GROUP];
+                        t[..n].copy_from_slice(&s.acc_f[f * g..f * g + n]);
+                        let (pc, pv) = p.row(f);
+                        for (&c, &y) in pc.iter().zip(pv) {
+                            let c = c as usize;
+                            let y: f64 = y.into();
+                            let acc = &mut s.acc_c[c * g..c * g + n];
+                            if s.mark_c[c] != tag {
+                                s.mark_c[c] = tag;
+                                acc.iter_mut().for_each(|v| *v = 0.0);
+                                s.coarse.push(c as u32);
+                            }
+                            for (v, tq) in acc.iter_mut().zip(&t) {
+                                *v += tq * y;
+                            }
+                        }
+                    }
+                    s.coarse.sort_unstable();
+                    out.rows.push(n);
+                    out.lens.push(s.coarse.len());
+                    out.col.extend_from_slice(&s.coarse);
+                    for q in 0..n {
+                        out.val
+                            .extend(s.coarse.iter().map(|&c| s.acc_c[c as usize * g + q] as f32));
+                    }
+                }
+                out
+            },
+        )
+        .collect();
+    Grouped::from_parts(r.nrows, p.ncols(), parts)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn random_csr(nrows: usize, ncols: usize, per_row: usize, seed: u64, block: usize) -> Csr {
+        // rows in blocks of `block` sharing columns, deterministic values
+        let mut state = seed;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 33) as usize
+        };
+        let mut row_ptr = vec![0];
+        let (mut col, mut val) = (Vec::new(), Vec::new());
+        let mut cols: Vec<u32> = Vec::new();
+        for r in 0..nrows {
+            if r % block == 0 {
+                cols = (0..per_row).map(|_| (next() % ncols) as u32).collect();
+                cols.sort_unstable();
+                cols.dedup();
+            }
+            for &c in &cols {
+                col.push(c);
+                val.push((next() % 1000) as f64 / 250.0 - 2.0);
+            }
+            row_ptr.push(col.len());
+        }
+        Csr {
+            nrows,
+            ncols,
+            row_ptr,
+            col,
+            val,
+        }
+    }
+
+    #[test]
+    fn grouped_storage_galerkin_and_transpose_match_csr() {
+        let a = random_csr(60, 60, 7, 3, 3);
+        let p = random_csr(60, 12, 4, 5, 3);
+        let pg = Grouped::from_rows(&p);
+        assert!(pg.groups() <= 20 && pg.nnz() == p.nnz());
+        // the reference in f64 from the f32-rounded prolongator
+        let p32 = Csr {
+            val: p.val.iter().map(|&v| v as f32 as f64).collect(),
+            ..p.clone()
+        };
+        let reference = p32.transpose().mul(&a.mul(&p32));
+        let rg = pg.transpose();
+        assert_eq!(rg.nrows, 12);
+        let p32t = p32.transpose();
+        for i in 0..12 {
+            let (c, v) = rg.row(i);
+            let (c2, v2) = p32t.row(i);
+            assert_eq!(c, c2);
+            v.iter()
+                .zip(v2)
+                .for_each(|(x, y)| assert_eq!(*x as f64, *y));
+        }
+        let ac = galerkin(&rg, &a, &pg);
+        assert_eq!(ac.nrows, 12);
+        let x: Vec<f64> = (0..12).map(|i| (i as f64 * 0.37).sin()).collect();
+        let (mut y1, mut y2) = (vec![0.0; 12], vec![0.0; 12]);
+        ac.mul_vec(&x, &mut y1);
+        reference.mul_vec(&x, &mut y2);
+        for (u, w) in y1.iter().zip(&y2) {
+            assert!((u - w).abs() <= 1e-6 * w.abs().max(1.0), "{u} vs {w}");
+        }
+        for i in 0..12 {
+            assert_eq!(ac.row(i).0, reference.row(i).0);
+        }
+    }
+}
