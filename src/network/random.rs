@@ -483,6 +483,95 @@ mod tests {
         assert!((shell / 2000.0 - share).abs() < 0.05, "{shell}");
     }
 
+    /// FNV-1a over the network's bits: positions in order, springs in order (ends,
+    /// constant, rest length), surface flags and masses.
+    fn fingerprint(net: &Network) -> u64 {
+        let mut h = 0xcbf2_9ce4_8422_2325u64;
+        let mut eat = |w: u64| {
+            for b in w.to_le_bytes() {
+                h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+            }
+        };
+        eat(net.nodes() as u64);
+        eat(net.springs.len() as u64);
+        for x in &net.pos {
+            x.iter().for_each(|c| eat(c.to_bits()));
+        }
+        for s in 0..net.springs.len() {
+            eat(((net.springs.i[s] as u64) << 32) | net.springs.j[s] as u64);
+            eat(net.springs.k[s].to_bits());
+            eat(net.springs.rest[s].to_bits());
+        }
+        net.surface.iter().for_each(|&b| eat(b as u64));
+        net.mass.iter().for_each(|m| eat(m.to_bits()));
+        h
+    }
+
+    fn set_a_cube(n: usize, seed: u64) -> Network {
+        let shape = cube((n as f64 / 1.29).cbrt());
+        build(&shape, &params(seed, Count::Nodes(n)), &Control::silent()).unwrap()
+    }
+
+    /// The output for a seed is pinned bit for bit: every test and validation
+    /// figure on random networks depends on it, so a faster generator must
+    /// reproduce the same random sequence (hashes taken from the generator of
+    /// commit c5e14fe).
+    #[test]
+    fn rsa_output_is_pinned_bit_for_bit() {
+        let got = [
+            fingerprint(&set_a_cube(1_000, 1)),
+            fingerprint(&set_a_cube(1_000, 2)),
+            fingerprint(&set_a_cube(10_000, 1)),
+            fingerprint(&set_a_cube(10_000, 3)),
+        ];
+        assert_eq!(
+            got,
+            [
+                0xb251_f160_fee9_3a87,
+                0x70b5_864d_e2d1_0e23,
+                0x56b3_5638_ef7a_74c7,
+                0x57fa_b29c_ac00_edc1
+            ],
+            "{got:#x?}"
+        );
+        // a sphere and a pruned cylinder at other statistics
+        let sphere = build(
+            &Shape::Sphere { radius: 7.0 },
+            &params(5, Count::Density(1.29)),
+            &Control::silent(),
+        )
+        .unwrap();
+        let mut cyl = build(
+            &Shape::Cylinder {
+                radius: 4.0,
+                height: 10.0,
+            },
+            &RandomParams {
+                min_distance: 0.6,
+                max_distance: 0.95,
+                count: Count::Density(2.5),
+                seed: 11,
+                mass_density: 2.0,
+            },
+            &Control::silent(),
+        )
+        .unwrap();
+        let pruned = crate::network::stats::prune_floppy(&mut cyl, &Control::silent()).unwrap();
+        let got = [fingerprint(&sphere), fingerprint(&cyl), pruned as u64];
+        assert_eq!(
+            got,
+            [0x9129_16f0_53da_f8ce, 0x1883_9bdc_4578_354d, 19],
+            "{got:#x?}"
+        );
+    }
+
+    /// As [`rsa_output_is_pinned_bit_for_bit`] at 10^5 nodes.
+    #[test]
+    fn rsa_output_is_pinned_bit_for_bit_at_1e5_nodes() {
+        let got = fingerprint(&set_a_cube(100_000, 1));
+        assert_eq!(got, 0x82d7_72ea_3ae2_310f, "{got:#x}");
+    }
+
     #[test]
     fn unreachable_counts_are_refused_with_the_reachable_count() {
         let shape = cube(8.0);
