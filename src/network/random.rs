@@ -13,6 +13,13 @@
 //! proposals never bias RSA, so restricting proposals to a superset of the free
 //! space leaves the statistics exact while keeping the cost linear in N up to close
 //! to jamming. Hand-written because no crate does RSA with cell lists.
+//!
+//! At 10^6 nodes the proposal loop waits on memory, not arithmetic (about 37
+//! proposals per placed node, each at a random place of a grid of tens of MB):
+//! candidates are 4-byte entries, the next proposal's candidate is guessed from
+//! the generator's buffered words and fetched while the current one is tested,
+//! and the 5^3 stencil and its occupants are fetched at once. None of it touches
+//! the random sequence: the output for a seed is pinned bit for bit by a test.
 
 use rand::{Rng, RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
