@@ -45,50 +45,8 @@ impl Amg {
     }
 
     pub fn new(net: &Network, dofs: &DofMap, a: &Csr, ctl: &Control) -> Result<Self> {
-        let d = net.dim;
-        let m = if d == 3 { 6 } else { 3 };
-        // near-null space: rigid-body modes on the free dofs
-        let mut centroid = [0.0; 3];
-        for p in &net.pos {
-            for k in 0..3 {
-                centroid[k] += p[k] / net.nodes() as f64;
-            }
-        }
-        let mut b = vec![0.0; a.nrows * m];
-        let mut node: Vec<u32> = Vec::with_capacity(a.nrows);
-        for (i, &dof) in dofs.dof.iter().enumerate() {
-            let v = dof as usize / d;
-            let c = dof as usize % d;
-            node.push(v as u32);
-            let x = [
-                net.pos[v][0] - centroid[0],
-                net.pos[v][1] - centroid[1],
-                net.pos[v][2] - centroid[2],
-            ];
-            let row = &mut b[i * m..(i + 1) * m];
-            row[c] = 1.0;
-            if d == 3 {
-                // columns 3..6: rotations about x, y, z (omega x r)
-                match c {
-                    0 => {
-                        row[4] = x[2];
-                        row[5] = -x[1];
-                    }
-                    1 => {
-                        row[3] = -x[2];
-                        row[5] = x[0];
-                    }
-                    _ => {
-                        row[3] = x[1];
-                        row[4] = -x[0];
-                    }
-                }
-            } else if c == 0 {
-                row[2] = -x[1];
-            } else {
-                row[2] = x[0];
-            }
-        }
+        let m = if net.dim == 3 { 6 } else { 3 };
+        let (mut b, mut node) = near_null_space(net, dofs);
         let mut levels = Vec::new();
         // the finest matrix is borrowed, not copied: the caller keeps it and
         // passes it back to `on` (level 0 stores an empty matrix)
@@ -200,6 +158,59 @@ impl Preconditioner for AmgOn<'_> {
     fn apply(&self, r: &[f64], z: &mut [f64]) {
         self.amg.cycle(self.fine, 0, r, z);
     }
+}
+
+/// The near-null space the hierarchy starts from: the rigid-body modes (3D: 3
+/// translations, then the rotations about x, y and z through the centroid of
+/// the nodes; 2D: 2 translations and the in-plane rotation) restricted to the
+/// free dofs, row-major (`dofs.len()` rows of 6 or 3), and the node of each
+/// free dof. Public so that other solvers can be handed the same modes
+/// (`benches/peers.rs` gives them to pyamg).
+pub fn near_null_space(net: &Network, dofs: &DofMap) -> (Vec<f64>, Vec<u32>) {
+    let d = net.dim;
+    let m = if d == 3 { 6 } else { 3 };
+    let mut centroid = [0.0; 3];
+    for p in &net.pos {
+        for k in 0..3 {
+            centroid[k] += p[k] / net.nodes() as f64;
+        }
+    }
+    let mut b = vec![0.0; dofs.len() * m];
+    let mut node: Vec<u32> = Vec::with_capacity(dofs.len());
+    for (i, &dof) in dofs.dof.iter().enumerate() {
+        let v = dof as usize / d;
+        let c = dof as usize % d;
+        node.push(v as u32);
+        let x = [
+            net.pos[v][0] - centroid[0],
+            net.pos[v][1] - centroid[1],
+            net.pos[v][2] - centroid[2],
+        ];
+        let row = &mut b[i * m..(i + 1) * m];
+        row[c] = 1.0;
+        if d == 3 {
+            // columns 3..6: rotations about x, y, z (omega x r)
+            match c {
+                0 => {
+                    row[4] = x[2];
+                    row[5] = -x[1];
+                }
+                1 => {
+                    row[3] = -x[2];
+                    row[5] = x[0];
+                }
+                _ => {
+                    row[3] = x[1];
+                    row[4] = -x[0];
+                }
+            }
+        } else if c == 0 {
+            row[2] = -x[1];
+        } else {
+            row[2] = x[0];
+        }
+    }
+    (b, node)
 }
 
 /// Chebyshev smoothing of A x = b on [lmax/30, lmax] of D^-1 A, from the current x.
