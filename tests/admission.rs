@@ -310,3 +310,37 @@ fn the_issue_examples_are_refused_with_their_field() {
     let e = job::admit(&sphere, &l).unwrap_err();
     assert_eq!(e.field(), Some("network.spacing"), "{e:?}");
 }
+
+/// The paper's 70 x 15 x 15 block at a = 0.25 (10^6 nodes) fits the default
+/// limits with multigrid (measured peak 4.5 GiB, `cargo bench --bench paper`),
+/// and the estimate follows the method: a direct factor of 3 x 10^6 unknowns
+/// is refused with the estimate that made it too big.
+#[test]
+fn the_paper_block_is_admitted_with_multigrid_and_its_estimate_follows_the_method() {
+    let block = |method: &str| {
+        json!({
+            "network": {"kind": "cubic", "connectivity": "s18", "spacing": 0.25, "placement": "corner"},
+            "shape": {"kind": "box", "size": [70, 15, 15]},
+            "material": {"youngs_modulus": 250},
+            "solver": {"method": method, "tolerance": 1e-8},
+            "scenes": [{"kind": "uniaxial", "axis": "x", "strain": -0.001}]
+        })
+        .to_string()
+    };
+    let defaults = Limits::default();
+    for method in ["multigrid", "auto"] {
+        let plan = job::admit(&block(method), &defaults).expect("admitted");
+        let gib = plan.estimate.memory_bytes / (1u64 << 30) as f64;
+        assert!((4.5..7.0).contains(&gib), "{method}: {gib} GiB");
+    }
+    let cg = job::admit(&block("cg"), &defaults).expect("admitted");
+    let mg = job::admit(&block("multigrid"), &defaults).unwrap();
+    assert!(cg.estimate.memory_bytes < mg.estimate.memory_bytes);
+    let err = job::admit(&block("direct"), &defaults)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("solver.method") && err.contains("memory") && err.contains("multigrid"),
+        "{err}"
+    );
+}

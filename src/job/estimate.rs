@@ -49,26 +49,32 @@ const SPRING_BYTES: f64 = 24.0 + 24.0;
 ///   ordering grew as n^(4/3) in 3D (267 n^(4/3) bytes fits 2.7e3 to 9e4
 ///   unknowns) and as n log2 n in 2D;
 /// - cg: the 3x3 block-Jacobi inverse;
-/// - multigrid: the f32 hierarchy with shared row patterns (8.6 bytes per fine
-///   entry) and the set-up's f64 prolongator before it is rounded (6.2).
+/// - multigrid: the f32 hierarchy with shared row patterns, the set-up's
+///   transients and the cycle's vectors, 14.8 bytes per fine entry in all
+///   (fitted: the measured peaks are 10-18% below the estimate).
 pub fn solve_bytes(dim: usize, nodes: f64, springs: f64, method: Method) -> f64 {
     let d = dim as f64;
     let rows = d * nodes;
     let nnz = d * d * (nodes + 2.0 * springs);
     let matrix = nnz * 12.0 + rows * 8.0 + springs * 8.0 + nodes * 12.0;
     let vectors = 10.0 * rows * 8.0;
-    let method = match method {
-        Method::Auto if rows <= DIRECT_LIMIT as f64 => Method::Direct,
-        Method::Auto => Method::Multigrid,
-        m => m,
-    };
-    let own = match method {
+    let own = match effective_method(dim, nodes, method) {
         Method::Direct if dim == 3 => 267.0 * rows.powf(4.0 / 3.0),
         Method::Direct => 96.0 * rows * rows.max(2.0).log2(),
         Method::Cg => nodes * d * d * 8.0,
-        _ => nnz * (8.6 + 6.2),
+        _ => nnz * 14.8,
     };
     matrix + vectors + own
+}
+
+/// The method a linear solve of `nodes` nodes uses: `auto` as the solver
+/// chooses it (direct up to `DIRECT_LIMIT` unknowns).
+fn effective_method(dim: usize, nodes: f64, method: Method) -> Method {
+    match method {
+        Method::Auto if dim as f64 * nodes <= DIRECT_LIMIT as f64 => Method::Direct,
+        Method::Auto => Method::Multigrid,
+        m => m,
+    }
 }
 
 /// The fracture solver's per-spring state (eigenstrain loads, thresholds,
@@ -259,8 +265,12 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
         charge_cell(&mut e, cell, field, &mut peak_scene, &mut peak_field);
     }
     e.memory_bytes = network_bytes + shared + peak_scene;
+    // a direct factor that outweighs the rest is the method's doing
+    let direct = matches!(effective_method(dim, n, plan.solver.method), Method::Direct);
     e.memory_field = if peak_scene > network_bytes + shared {
         peak_field
+    } else if direct && shared > 2.0 * solve_bytes(dim, n, couplings, Method::Multigrid) {
+        "solver.method".into()
     } else {
         network_field.into()
     };

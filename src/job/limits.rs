@@ -153,7 +153,13 @@ impl Limits {
         for (k, (field, v, limit, what)) in figures.into_iter().enumerate() {
             if over(v, limit) {
                 let est = if v.is_nan() { f64::INFINITY } else { v };
-                let hint = if k == 3 { files } else { hint };
+                let hint = if k == 3 {
+                    files
+                } else if field == "solver.method" {
+                    "a direct factor grows as n^(4/3): use \"multigrid\" (or \"cg\"), or a coarser network"
+                } else {
+                    hint
+                };
                 return Err(too_big(field, est, limit, what, hint));
             }
         }

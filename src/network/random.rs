@@ -156,10 +156,12 @@ pub fn springs_bound(dim: usize, nodes: f64, density: f64, min_d: f64, max_d: f6
 }
 
 /// The springs an RSA network typically has, for its memory estimate: the
-/// mean-field count times the excess of pairs near minL, about
-/// 1 + phi minL / (4 (maxL - minL)) with phi = n minL^d (measured on 20^3
-/// boxes: 1.00 for set A, 1.28 at maxL = 1.5 minL, 1.74 at 1.25 minL, 2.2 at
-/// 1.125 minL, all near 90% of jamming), never above [`springs_bound`].
+/// mean-field count times the excess of pairs near contact, a fixed number
+/// of pairs per node spread over the shell: 1 + 0.9 phi minL^d / (maxL^d -
+/// minL^d) with phi = n minL^d (measured on 20^3 boxes near 90% of jamming:
+/// 1.00 for set A, 1.28 at maxL = 1.5 minL, 1.74 at 1.25 minL, 2.2 at
+/// 1.125 minL; the formula gives 1.11, 1.26, 1.62 and 2.4), never above
+/// [`springs_bound`].
 pub fn springs_expected(dim: usize, nodes: f64, density: f64, min_d: f64, max_d: f64) -> f64 {
     let pi = std::f64::consts::PI;
     let shell = if dim == 2 {
@@ -167,8 +169,9 @@ pub fn springs_expected(dim: usize, nodes: f64, density: f64, min_d: f64, max_d:
     } else {
         4.0 / 3.0 * pi * (max_d.powi(3) - min_d.powi(3)).max(0.0)
     };
-    let phi = density * min_d.powi(dim as i32);
-    let excess = 1.0 + phi * min_d / (4.0 * (max_d - min_d).max(1e-12 * min_d));
+    let d = dim as i32;
+    let phi = density * min_d.powi(d);
+    let excess = 1.0 + 0.9 * phi * min_d.powi(d) / (max_d.powi(d) - min_d.powi(d)).max(1e-12);
     (nodes * density * shell / 2.0 * excess).min(springs_bound(dim, nodes, density, min_d, max_d))
 }
 

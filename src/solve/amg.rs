@@ -45,9 +45,9 @@ impl<M: Rows> Operator for M {
 struct Level {
     /// This level's matrix (empty on level 0, whose matrix the caller keeps).
     a: Grouped,
-    /// Prolongator to this level from the next coarser one (fine x coarse).
+    /// Prolongator to this level from the next coarser one (fine x coarse);
+    /// the restriction is its transpose, applied as such.
     p: Grouped,
-    r: Grouped,
     inv_diag: Vec<f64>,
     /// Upper bound of the spectrum of D^-1 A.
     lmax: f64,
@@ -56,7 +56,6 @@ struct Level {
 /// What one coarsening step makes.
 struct Built {
     p: Grouped,
-    r: Grouped,
     inv_diag: Vec<f64>,
     lmax: f64,
     coarse: Grouped,
@@ -83,13 +82,26 @@ fn level<A: Rows>(a: &A, node: &[u32], b: &[f64], m: usize, theta: f64) -> Resul
     if p_tent.ncols >= a.nrows() {
         return Ok(None);
     }
-    let p = Grouped::from_rows(&smooth_prolongator(a, &inv_diag, lmax, &p_tent));
+    let p = smooth_prolongator(a, &inv_diag, lmax, &p_tent);
     drop(p_tent);
-    let r = p.transpose();
+    // R = P^T grouped by aggregate, for the Galerkin product only
+    let coarse_group: Vec<u32> = {
+        let mut g = Vec::with_capacity(coarse_node.len());
+        let mut id = 0u32;
+        for (c, &v) in coarse_node.iter().enumerate() {
+            if c > 0 && v != coarse_node[c - 1] {
+                id += 1;
+            }
+            g.push(id);
+        }
+        g
+    };
+    let r = p.transpose_grouped(&coarse_group);
+    drop(coarse_group);
     let coarse = galerkin(&r, a, &p);
+    drop(r);
     Ok(Some(Built {
         p,
-        r,
         inv_diag,
         lmax,
         coarse,
@@ -113,9 +125,7 @@ impl Amg {
         let n = self.coarse_factor.l_dirty().len();
         self.levels
             .iter()
-            .map(|l| {
-                l.a.memory_bytes() + l.p.memory_bytes() + l.r.memory_bytes() + l.inv_diag.len() * 8
-            })
+            .map(|l| l.a.memory_bytes() + l.p.memory_bytes() + l.inv_diag.len() * 8)
             .sum::<usize>()
             + n * 8
     }
@@ -146,7 +156,6 @@ impl Amg {
             levels.push(Level {
                 a: coarse.take().unwrap_or_default(),
                 p: built.p,
-                r: built.r,
                 inv_diag: built.inv_diag,
                 lmax: built.lmax,
             });
@@ -205,8 +214,8 @@ impl Amg {
         let mut ax = vec![0.0; b.len()];
         a.apply(x, &mut ax);
         let r: Vec<f64> = b.iter().zip(&ax).map(|(p, q)| p - q).collect();
-        let mut bc = vec![0.0; lev.r.nrows];
-        lev.r.mul_vec(&r, &mut bc);
+        let mut bc = vec![0.0; lev.p.ncols];
+        lev.p.mul_transpose_vec(&r, &mut bc);
         let mut xc = vec![0.0; bc.len()];
         self.cycle(fine, l + 1, &bc, &mut xc);
         let mut corr = vec![0.0; b.len()];
@@ -510,25 +519,89 @@ fn tentative(agg: &[u32], naggs: usize, b: &[f64], m: usize) -> (Csr, Vec<f64>, 
     )
 }
 
-/// P = P_tent - w D^-1 A P_tent with w = 4 / (3 lmax).
-fn smooth_prolongator<A: Rows>(a: &A, inv_diag: &[f64], lmax: f64, p_tent: &Csr) -> Csr {
+/// P = P_tent - w D^-1 A P_tent with w = 4 / (3 lmax), straight into f32
+/// with shared row patterns: the rows of one node have the same columns in A
+/// and in P_tent, so their row pattern of A P_tent is found once and their
+/// values accumulate side by side (each summed in the order of a row-by-row
+/// product).
+fn smooth_prolongator<A: Rows>(a: &A, inv_diag: &[f64], lmax: f64, p_tent: &Csr) -> Grouped {
+    use crate::solve::grouped::{GroupParts, MAX_GROUP};
     let w = 4.0 / (3.0 * lmax);
-    let mut ap = crate::solve::csr::product(a, p_tent);
-    for r in 0..ap.nrows {
-        let (s, e) = (ap.row_ptr[r], ap.row_ptr[r + 1]);
-        let scale = -w * inv_diag[r];
-        for p in s..e {
-            ap.val[p] *= scale;
+    let n = a.nrows();
+    let mut groups: Vec<(usize, usize)> = Vec::new();
+    let mut i = 0;
+    while i < n {
+        let mut e = i + 1;
+        while e < n
+            && e - i < MAX_GROUP
+            && a.row(e).0 == a.row(i).0
+            && p_tent.row(e).0 == p_tent.row(i).0
+        {
+            e += 1;
         }
-        // add P_tent's row (its columns are a subset of AP's row)
-        let (tc, tv) = p_tent.row(r);
-        let mut p = s;
-        for (&c, &v) in tc.iter().zip(tv) {
-            while ap.col[p] != c {
-                p += 1;
-            }
-            ap.val[p] += v;
-        }
+        groups.push((i, e));
+        i = e;
     }
-    ap
+    let g = groups.iter().map(|&(s, e)| e - s).max().unwrap_or(1);
+    const CHUNK: usize = 512;
+    let nc = p_tent.ncols;
+    let parts: Vec<GroupParts> = groups
+        .par_chunks(CHUNK)
+        .map_init(
+            || {
+                let scratch = (vec![u32::MAX; nc], vec![0.0f64; nc * g]);
+                (scratch.0, scratch.1, Vec::<u32>::new(), Vec::<f64>::new())
+            },
+            |(mark, acc, cols, row), chunk| {
+                let mut out = GroupParts::default();
+                for &(i0, i1) in chunk {
+                    let k = i1 - i0;
+                    let tag = i0 as u32;
+                    cols.clear();
+                    let ac = a.row(i0).0;
+                    for (t, &f) in ac.iter().enumerate() {
+                        let mut x = [0.0f64; MAX_GROUP];
+                        for (q, xq) in x.iter_mut().enumerate().take(k) {
+                            *xq = a.row(i0 + q).1[t].into();
+                        }
+                        let (pc, pv) = p_tent.row(f as usize);
+                        for (&c, &y) in pc.iter().zip(pv) {
+                            let c = c as usize;
+                            let slot = &mut acc[c * g..c * g + k];
+                            if mark[c] != tag {
+                                mark[c] = tag;
+                                slot.iter_mut().for_each(|v| *v = 0.0);
+                                cols.push(c as u32);
+                            }
+                            for (v, xq) in slot.iter_mut().zip(&x) {
+                                *v += xq * y;
+                            }
+                        }
+                    }
+                    cols.sort_unstable();
+                    out.rows.push(k);
+                    out.lens.push(cols.len());
+                    out.col.extend_from_slice(cols);
+                    for q in 0..k {
+                        let r = i0 + q;
+                        let scale = -w * inv_diag[r];
+                        let (tc, tv) = p_tent.row(r);
+                        row.clear();
+                        row.extend(cols.iter().map(|&c| acc[c as usize * g + q] * scale));
+                        // P_tent's columns are a subset of the row's (A has its diagonal)
+                        let mut p = 0;
+                        for (&c, &v) in tc.iter().zip(tv) {
+                            while cols[p] != c {
+                                p += 1;
+                            }
+                            row[p] += v;
+                        }
+                        out.val.extend(row.iter().map(|&v| v as f32));
+                    }
+                }
+                out
+            },
+        )
+        .collect();
+    Grouped::from_parts(n, nc, parts)
 }

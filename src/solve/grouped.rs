@@ -114,17 +114,17 @@ impl Grouped {
     /// its columns and its values row by row.
     pub(crate) fn from_parts(nrows: usize, ncols: usize, parts: Vec<GroupParts>) -> Self {
         let ngroups: usize = parts.iter().map(|p| p.rows.len()).sum();
-        let ncol: usize = parts.iter().map(|p| p.col.len()).sum();
-        let nval: usize = parts.iter().map(|p| p.val.len()).sum();
         let mut g = Grouped {
             nrows,
             ncols,
             group: Vec::with_capacity(nrows),
             first: Vec::with_capacity(ngroups + 1),
             col_ptr: Vec::with_capacity(ngroups + 1),
-            col: Vec::with_capacity(ncol),
+            // grown part by part as each part is dropped, so the parts and
+            // the result are not both held whole
+            col: Vec::new(),
             val_ptr: Vec::with_capacity(ngroups + 1),
-            val: Vec::with_capacity(nval),
+            val: Vec::new(),
         };
         g.first.push(0);
         g.col_ptr.push(0);
@@ -167,6 +167,122 @@ impl Grouped {
             + (self.col_ptr.len() + self.val_ptr.len()) * 8
             + self.col.len() * 4
             + self.val.len() * 4
+    }
+
+    /// y = A^T x. Fixed chunks of rows in parallel, each summing into its own
+    /// range of y; the chunks are added in order, so the result has the same
+    /// bits whatever the thread count. Lets the hierarchy keep P alone and
+    /// restrict with its transpose.
+    pub fn mul_transpose_vec(&self, x: &[f64], y: &mut [f64]) {
+        const CHUNK: usize = 16384;
+        let parts: Vec<(usize, Vec<f64>)> = (0..self.nrows.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|k| {
+                let rows = k * CHUNK..((k + 1) * CHUNK).min(self.nrows);
+                let (mut lo, mut hi) = (usize::MAX, 0);
+                for r in rows.clone() {
+                    let c = self.row(r).0;
+                    if let (Some(&a), Some(&b)) = (c.first(), c.last()) {
+                        lo = lo.min(a as usize);
+                        hi = hi.max(b as usize + 1);
+                    }
+                }
+                if lo >= hi {
+                    return (0, Vec::new());
+                }
+                let mut acc = vec![0.0; hi - lo];
+                for r in rows {
+                    let (c, v) = self.row(r);
+                    let xr = x[r];
+                    for (&j, &a) in c.iter().zip(v) {
+                        acc[j as usize - lo] += a as f64 * xr;
+                    }
+                }
+                (lo, acc)
+            })
+            .collect();
+        y.iter_mut().for_each(|v| *v = 0.0);
+        for (lo, acc) in parts {
+            y[lo..lo + acc.len()]
+                .iter_mut()
+                .zip(&acc)
+                .for_each(|(v, a)| *v += a);
+        }
+    }
+
+    /// The transpose, with its rows grouped as given (`group_of[c]` for each
+    /// column c of this matrix, consecutive columns in one group). Built
+    /// without an intermediate copy when every row holding a column of a
+    /// group holds all its columns (a prolongator's rows hold all the modes
+    /// of an aggregate); otherwise by the plain transpose.
+    pub fn transpose_grouped(&self, group_of: &[u32]) -> Grouped {
+        self.transpose_in(group_of)
+            .unwrap_or_else(|| self.transpose())
+    }
+
+    fn transpose_in(&self, group_of: &[u32]) -> Option<Grouped> {
+        let ng = group_of.last().map_or(0, |&g| g as usize + 1);
+        let mut first = vec![0u32; ng + 1];
+        for (c, &g) in group_of.iter().enumerate() {
+            let prev = if c == 0 { 0 } else { group_of[c - 1] };
+            if g < prev || g > prev + 1 || (c == 0 && g != 0) {
+                return None;
+            }
+            first[g as usize + 1] = c as u32 + 1;
+        }
+        // rows per group (counted on each group's first column)
+        let mut len = vec![0usize; ng];
+        let mut count = vec![0usize; self.ncols];
+        for r in 0..self.nrows {
+            for &c in self.row(r).0 {
+                count[c as usize] += 1;
+            }
+        }
+        for g in 0..ng {
+            let cols = first[g] as usize..first[g + 1] as usize;
+            len[g] = count[cols.start];
+            if cols.clone().any(|c| count[c] != len[g]) {
+                return None;
+            }
+        }
+        drop(count);
+        let mut t = Grouped {
+            nrows: self.ncols,
+            ncols: self.nrows,
+            group: group_of.to_vec(),
+            first,
+            col_ptr: Vec::with_capacity(ng + 1),
+            col: Vec::new(),
+            val_ptr: Vec::with_capacity(ng + 1),
+            val: Vec::new(),
+        };
+        t.col_ptr.push(0);
+        t.val_ptr.push(0);
+        for g in 0..ng {
+            t.col_ptr.push(t.col_ptr[g] + len[g]);
+            t.val_ptr
+                .push(t.val_ptr[g] + len[g] * t.group_rows(g).len());
+        }
+        t.col = vec![u32::MAX; t.col_ptr[ng]];
+        t.val = vec![0.0; t.val_ptr[ng]];
+        let mut cursor = vec![0usize; ng];
+        for r in 0..self.nrows {
+            let (cs, vs) = self.row(r);
+            for (&c, &v) in cs.iter().zip(vs) {
+                let g = t.group[c as usize] as usize;
+                let q = c as usize - t.first[g] as usize;
+                if q == 0 {
+                    t.col[t.col_ptr[g] + cursor[g]] = r as u32;
+                    cursor[g] += 1;
+                }
+                let pos = cursor[g].checked_sub(1)?;
+                if t.col[t.col_ptr[g] + pos] != r as u32 {
+                    return None;
+                }
+                t.val[t.val_ptr[g] + q * len[g] + pos] = v;
+            }
+        }
+        Some(t)
     }
 
     /// The transpose, regrouped.
@@ -400,6 +516,49 @@ mod tests {
         }
         for i in 0..12 {
             assert_eq!(ac.row(i).0, reference.row(i).0);
+        }
+        // the transposed product, and the transpose grouped as asked: the random
+        // pattern falls back to the plain transpose
+        let xf: Vec<f64> = (0..60).map(|i| (i as f64 * 0.11).cos()).collect();
+        let (mut t1, mut t2) = (vec![0.0; 12], vec![0.0; 12]);
+        pg.mul_transpose_vec(&xf, &mut t1);
+        rg.mul_vec(&xf, &mut t2);
+        for (u, w) in t1.iter().zip(&t2) {
+            assert!((u - w).abs() <= 1e-12 * w.abs().max(1.0));
+        }
+        let group_of: Vec<u32> = (0..12).map(|c| c / 3).collect();
+        let tg = pg.transpose_grouped(&group_of);
+        for i in 0..12 {
+            assert_eq!(tg.row(i), rg.row(i));
+        }
+    }
+
+    #[test]
+    fn a_prolongator_with_whole_aggregates_transposes_in_place() {
+        // rows hold whole groups of 3 columns: the grouped transpose applies
+        let mut p = Csr {
+            nrows: 9,
+            ncols: 6,
+            row_ptr: vec![0],
+            ..Default::default()
+        };
+        for r in 0..9usize {
+            let groups: &[u32] = if r % 3 == 0 { &[0, 1] } else { &[r as u32 % 2] };
+            for &g in groups {
+                for m in 0..3 {
+                    p.col.push(3 * g + m);
+                    p.val.push((r * 7 + m as usize) as f64 * 0.25);
+                }
+            }
+            p.row_ptr.push(p.col.len());
+        }
+        let pg = Grouped::from_rows(&p);
+        let group_of = vec![0, 0, 0, 1, 1, 1];
+        let t = pg.transpose_in(&group_of).expect("whole aggregates");
+        assert_eq!(t.groups(), 2);
+        let plain = pg.transpose();
+        for i in 0..6 {
+            assert_eq!(t.row(i), plain.row(i));
         }
     }
 }
