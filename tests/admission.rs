@@ -344,3 +344,45 @@ fn the_paper_block_is_admitted_with_multigrid_and_its_estimate_follows_the_metho
         "{err}"
     );
 }
+
+/// Near the solver's direct limit `auto` is charged the larger of direct and
+/// multigrid (the solver decides on the free dofs, fewer than 3 N), and a
+/// random network's typical spring count does not depend on the unit.
+#[test]
+fn auto_near_the_direct_limit_is_charged_either_method_and_springs_are_scale_free() {
+    // 30 x 41 x 41 = 50 430 nodes, 151 290 dofs; a clamped face leaves fewer
+    // than the direct limit of 150 000 free
+    let bar = |method: &str| {
+        json!({
+            "network": {"kind": "cubic", "connectivity": "s18", "spacing": 0.25, "placement": "corner"},
+            "shape": {"kind": "box", "size": [7.25, 10, 10]},
+            "material": {"youngs_modulus": 250},
+            "solver": {"method": method},
+            "scenes": [{"kind": "cantilever", "force": 0.1}]
+        })
+        .to_string()
+    };
+    let mem = |method: &str| {
+        job::admit(&bar(method), &Limits::default())
+            .unwrap()
+            .estimate
+            .memory_bytes
+    };
+    let (auto, direct, mg) = (mem("auto"), mem("direct"), mem("multigrid"));
+    assert!(direct > mg, "{direct} {mg}");
+    assert_eq!(auto, direct.max(mg));
+    use msm::network::random::springs_expected;
+    let one = springs_expected(3, 1e5, 1.29, 0.8, 1.0);
+    for s in [1e-6, 1e6] {
+        let scaled = springs_expected(3, 1e5, 1.29 / (s * s * s), 0.8 * s, 1.0 * s);
+        assert!((scaled / one - 1.0).abs() < 1e-9, "{s}: {scaled} vs {one}");
+    }
+    // the excess over the mean-field count at maxL = 1.25 minL near jamming
+    // (measured 1.74 on a 20^3 box, the fit 1.62)
+    let mean_field = 1e5 * 1.29 * 4.0 / 3.0 * std::f64::consts::PI * (1.0 - 0.512) / 2.0;
+    assert!(
+        (one / mean_field - 1.62).abs() < 0.01,
+        "{}",
+        one / mean_field
+    );
+}

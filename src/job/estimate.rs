@@ -58,20 +58,36 @@ pub fn solve_bytes(dim: usize, nodes: f64, springs: f64, method: Method) -> f64 
     let nnz = d * d * (nodes + 2.0 * springs);
     let matrix = nnz * 12.0 + rows * 8.0 + springs * 8.0 + nodes * 12.0;
     let vectors = 10.0 * rows * 8.0;
-    let own = match effective_method(dim, nodes, method) {
-        Method::Direct if dim == 3 => 267.0 * rows.powf(4.0 / 3.0),
-        Method::Direct => 96.0 * rows * rows.max(2.0).log2(),
+    let direct = if dim == 3 {
+        267.0 * rows.powf(4.0 / 3.0)
+    } else {
+        96.0 * rows * rows.max(2.0).log2()
+    };
+    let multigrid = nnz * 14.8;
+    let own = match method {
+        Method::Direct => direct,
         Method::Cg => nodes * d * d * 8.0,
-        _ => nnz * 14.8,
+        Method::Multigrid => multigrid,
+        Method::Auto if rows <= DIRECT_LIMIT as f64 => direct,
+        // the solver decides on the free dofs, fewer than d N by the fixed
+        // and pruned ones: near its limit either method may run
+        Method::Auto if rows <= AUTO_BAND * DIRECT_LIMIT as f64 => direct.max(multigrid),
+        Method::Auto => multigrid,
     };
     matrix + vectors + own
 }
 
-/// The method a linear solve of `nodes` nodes uses: `auto` as the solver
-/// chooses it (direct up to `DIRECT_LIMIT` unknowns).
+/// `auto` below `AUTO_BAND` times the solver's direct limit in d N may run
+/// direct: the solver counts the free dofs, fewer by the fixed and pruned
+/// ones (a clamped face or gripped ends: a few percent).
+const AUTO_BAND: f64 = 1.1;
+
+/// The method whose memory a linear solve of `nodes` nodes is charged:
+/// `auto` as the solver may choose it (direct up to `DIRECT_LIMIT` free
+/// unknowns).
 fn effective_method(dim: usize, nodes: f64, method: Method) -> Method {
     match method {
-        Method::Auto if dim as f64 * nodes <= DIRECT_LIMIT as f64 => Method::Direct,
+        Method::Auto if dim as f64 * nodes <= AUTO_BAND * DIRECT_LIMIT as f64 => Method::Direct,
         Method::Auto => Method::Multigrid,
         m => m,
     }
@@ -191,7 +207,7 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
     // a random network's RSA grid grows as (extent / minL)^3: when it is the
     // bigger part (or not finite), the field to change is min_distance
     let network_field = match &plan.network {
-        NetworkPlan::Random { .. } if !(grid_bytes <= n * NODE_BYTES + m * SPRING_BYTES) => {
+        NetworkPlan::Random { .. } if !(grid_bytes <= n * NODE_BYTES + m_mem * SPRING_BYTES) => {
             "network.min_distance"
         }
         _ => "network",
@@ -220,6 +236,10 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
     } else {
         0.0
     };
+    // a direct factor that outweighs the rest is the method's doing
+    let direct_dominates = matches!(effective_method(dim, n, plan.solver.method), Method::Direct)
+        && solve_bytes(dim, n, couplings, plan.solver.method)
+            > 2.0 * solve_bytes(dim, n, couplings, Method::Multigrid);
     let mut peak_scene = 0.0f64;
     let mut peak_field = String::from("network");
     for (i, s) in plan.scenes.iter().enumerate() {
@@ -256,7 +276,11 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
         };
         if !(memory <= peak_scene) {
             peak_scene = memory;
-            peak_field = at;
+            peak_field = if matches!(s, ScenePlan::Drying(_)) && direct_dominates {
+                "solver.method".into()
+            } else {
+                at
+            };
         }
     }
     // the homogenized calibration's periodic cells, one at a time
@@ -265,11 +289,9 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
         charge_cell(&mut e, cell, field, &mut peak_scene, &mut peak_field);
     }
     e.memory_bytes = network_bytes + shared + peak_scene;
-    // a direct factor that outweighs the rest is the method's doing
-    let direct = matches!(effective_method(dim, n, plan.solver.method), Method::Direct);
     e.memory_field = if peak_scene > network_bytes + shared {
         peak_field
-    } else if direct && shared > 2.0 * solve_bytes(dim, n, couplings, Method::Multigrid) {
+    } else if cached && direct_dominates {
         "solver.method".into()
     } else {
         network_field.into()

@@ -171,7 +171,8 @@ pub fn springs_expected(dim: usize, nodes: f64, density: f64, min_d: f64, max_d:
     };
     let d = dim as i32;
     let phi = density * min_d.powi(d);
-    let excess = 1.0 + 0.9 * phi * min_d.powi(d) / (max_d.powi(d) - min_d.powi(d)).max(1e-12);
+    // scale-free: the shell relative to the exclusion volume
+    let excess = 1.0 + 0.9 * phi / ((max_d / min_d).powi(d) - 1.0).max(1e-12);
     (nodes * density * shell / 2.0 * excess).min(springs_bound(dim, nodes, density, min_d, max_d))
 }
 

@@ -36,11 +36,12 @@ impl<M: Rows> Operator for M {
     }
 }
 
-/// One level of the hierarchy. The prolongator, the restriction and the
-/// coarse operators are stored in f32 with shared row patterns (`Grouped`):
-/// mixed precision inside the preconditioner, which stays a fixed symmetric
-/// operator; the outer CG works on the f64 fine matrix and recomputes its
-/// true residual. Each coarse operator is the Galerkin product of the
+/// One level of the hierarchy. The prolongator and the coarse operators are
+/// stored in f32 with shared row patterns (`Grouped`):
+/// mixed precision inside the preconditioner, which stays a fixed operator
+/// (symmetric up to one f32 rounding of the coarse entries, whose two
+/// triangles are summed in different orders); the outer CG works on the f64
+/// fine matrix and recomputes its true residual. Each coarse operator is the Galerkin product of the
 /// f32-rounded transfers, so the levels are consistent with each other.
 struct Level {
     /// This level's matrix (empty on level 0, whose matrix the caller keeps).
