@@ -27,9 +27,6 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
-use msm::geometry::Shape;
-use msm::network::cubic::{self, CubicParams};
-use msm::network::random::{self, Count, RandomParams};
 use msm::network::{stats, Network};
 use msm::solve::amg::near_null_space;
 use msm::solve::bc::BoundaryConditions;
@@ -42,46 +39,15 @@ const SIZES: [usize; 4] = [100_000, 300_000, 1_000_000, 3_000_000];
 const TOLERANCE: f64 = 1e-8;
 
 fn network(kind: &str, nodes: usize) -> (Network, usize) {
-    let ctl = Control::silent();
-    let aspect = 2.0;
+    let mut net = common::network(kind, nodes, 2.0);
     if kind == "cubic" {
-        let side = (nodes as f64 / aspect).cbrt().round().max(2.0);
-        let net = cubic::build(
-            &Shape::Box {
-                size: [aspect * side, side, side],
-            },
-            &CubicParams {
-                spacing: 1.0,
-                s14: false,
-                corner: false,
-                density: 1.0,
-            },
-            &ctl,
-        )
-        .unwrap();
-        (net, 0)
-    } else {
-        let side = (nodes as f64 / 1.29 / aspect).cbrt();
-        let mut net = random::build(
-            &Shape::Box {
-                size: [aspect * side, side, side],
-            },
-            &RandomParams {
-                min_distance: 0.8,
-                max_distance: 1.5,
-                count: Count::Nodes(nodes),
-                seed: 1,
-                mass_density: 1.0,
-            },
-            &ctl,
-        )
-        .unwrap();
-        // a random network can have a node with too few spring directions
-        // (the solver bench's 3 x 10^4-node block has one): remove it, as a
-        // job's `"prune_floppy": true` does, rather than hand over a singular K
-        let pruned = stats::prune_floppy(&mut net, &ctl).unwrap();
-        (net, pruned)
+        return (net, 0);
     }
+    // a random network can have a node with too few spring directions
+    // (the solver bench's 3 x 10^4-node block has one): remove it, as a
+    // job's `"prune_floppy": true` does, rather than hand over a singular K
+    let pruned = stats::prune_floppy(&mut net, &Control::silent()).unwrap();
+    (net, pruned)
 }
 
 /// The solver bench's uniaxial load: u_x = -0.001 (x - lo) prescribed within

@@ -5,53 +5,14 @@
 //! `cargo bench --bench solvers` (`-- --quick` stops at 10^5 nodes).
 
 mod common;
-use common::peak_rss_mib;
+use common::{network, peak_rss_mib};
 
 use std::time::Instant;
 
-use msm::geometry::Shape;
-use msm::network::cubic::{self, CubicParams};
-use msm::network::random::{self, Count, RandomParams};
 use msm::network::Network;
 use msm::solve::bc::{BoundaryConditions, Region};
 use msm::solve::{LinearSystem, Method, SolverOptions};
 use msm::Control;
-
-fn network(kind: &str, nodes: usize, aspect: f64) -> Network {
-    let ctl = Control::silent();
-    if kind == "cubic" {
-        let side = (nodes as f64 / aspect).cbrt().round().max(2.0);
-        cubic::build(
-            &Shape::Box {
-                size: [aspect * side, side, side],
-            },
-            &CubicParams {
-                spacing: 1.0,
-                s14: false,
-                corner: false,
-                density: 1.0,
-            },
-            &ctl,
-        )
-        .unwrap()
-    } else {
-        let side = (nodes as f64 / 1.29 / aspect).cbrt();
-        random::build(
-            &Shape::Box {
-                size: [aspect * side, side, side],
-            },
-            &RandomParams {
-                min_distance: 0.8,
-                max_distance: 1.5,
-                count: Count::Nodes(nodes),
-                seed: 1,
-                mass_density: 1.0,
-            },
-            &ctl,
-        )
-        .unwrap()
-    }
-}
 
 fn extent(net: &Network) -> (f64, f64) {
     net.pos

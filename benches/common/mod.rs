@@ -39,3 +39,46 @@ pub fn run_case(case: &str) {
         );
     }
 }
+
+/// The solver benches' blocks: cubic s18 at a = 1, or random set A (min 0.8,
+/// max 1.5, 1.29 nodes per unit volume, seed 1), about `nodes` nodes in an
+/// `aspect`:1:1 box.
+#[allow(dead_code)] // not every bench builds these
+pub fn network(kind: &str, nodes: usize, aspect: f64) -> msm::network::Network {
+    use msm::geometry::Shape;
+    use msm::network::cubic::{self, CubicParams};
+    use msm::network::random::{self, Count, RandomParams};
+    let ctl = msm::Control::silent();
+    if kind == "cubic" {
+        let side = (nodes as f64 / aspect).cbrt().round().max(2.0);
+        cubic::build(
+            &Shape::Box {
+                size: [aspect * side, side, side],
+            },
+            &CubicParams {
+                spacing: 1.0,
+                s14: false,
+                corner: false,
+                density: 1.0,
+            },
+            &ctl,
+        )
+        .unwrap()
+    } else {
+        let side = (nodes as f64 / 1.29 / aspect).cbrt();
+        random::build(
+            &Shape::Box {
+                size: [aspect * side, side, side],
+            },
+            &RandomParams {
+                min_distance: 0.8,
+                max_distance: 1.5,
+                count: Count::Nodes(nodes),
+                seed: 1,
+                mass_density: 1.0,
+            },
+            &ctl,
+        )
+        .unwrap()
+    }
+}

@@ -560,10 +560,11 @@ fn smooth_prolongator<A: Rows>(a: &A, inv_diag: &[f64], lmax: f64, p_tent: &Csr)
                     let tag = i0 as u32;
                     cols.clear();
                     let ac = a.row(i0).0;
+                    let av: Vec<_> = (0..k).map(|q| a.row(i0 + q).1).collect();
                     for (t, &f) in ac.iter().enumerate() {
                         let mut x = [0.0f64; MAX_GROUP];
-                        for (q, xq) in x.iter_mut().enumerate().take(k) {
-                            *xq = a.row(i0 + q).1[t].into();
+                        for (xq, v) in x.iter_mut().zip(&av) {
+                            *xq = v[t].into();
                         }
                         let (pc, pv) = p_tent.row(f as usize);
                         for (&c, &y) in pc.iter().zip(pv) {

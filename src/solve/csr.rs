@@ -66,32 +66,7 @@ impl Csr {
     }
 
     pub fn transpose(&self) -> Csr {
-        let mut count = vec![0usize; self.ncols + 1];
-        for &c in &self.col {
-            count[c as usize + 1] += 1;
-        }
-        for i in 0..self.ncols {
-            count[i + 1] += count[i];
-        }
-        let mut fill = count.clone();
-        let mut col = vec![0u32; self.nnz()];
-        let mut val = vec![0.0; self.nnz()];
-        for r in 0..self.nrows {
-            let (cs, vs) = self.row(r);
-            for (&c, &v) in cs.iter().zip(vs) {
-                let p = fill[c as usize];
-                col[p] = r as u32;
-                val[p] = v;
-                fill[c as usize] += 1;
-            }
-        }
-        Csr {
-            nrows: self.ncols,
-            ncols: self.nrows,
-            row_ptr: count,
-            col,
-            val,
-        }
+        crate::solve::grouped::transpose(self)
     }
 
     /// C = A B (Gustavson, rows of C in parallel, sorted columns). Two passes:

@@ -287,37 +287,43 @@ impl Grouped {
 
     /// The transpose, regrouped.
     pub fn transpose(&self) -> Grouped {
-        let mut count = vec![0usize; self.ncols + 1];
-        for r in 0..self.nrows {
-            for &c in self.row(r).0 {
-                count[c as usize + 1] += 1;
-            }
+        Grouped::from_rows(&transpose(self))
+    }
+}
+
+/// The transpose of any row storage, as CSR.
+pub fn transpose<M: Rows>(m: &M) -> Csr<M::V>
+where
+    M::V: Default,
+{
+    let mut count = vec![0usize; m.ncols() + 1];
+    for r in 0..m.nrows() {
+        for &c in m.row(r).0 {
+            count[c as usize + 1] += 1;
         }
-        for i in 0..self.ncols {
-            count[i + 1] += count[i];
+    }
+    for i in 0..m.ncols() {
+        count[i + 1] += count[i];
+    }
+    let nnz = count[m.ncols()];
+    let mut fill = count.clone();
+    let mut col = vec![0u32; nnz];
+    let mut val = vec![M::V::default(); nnz];
+    for r in 0..m.nrows() {
+        let (cs, vs) = m.row(r);
+        for (&c, &v) in cs.iter().zip(vs) {
+            let p = fill[c as usize];
+            col[p] = r as u32;
+            val[p] = v;
+            fill[c as usize] += 1;
         }
-        let nnz = count[self.ncols];
-        let mut fill = count.clone();
-        let mut col = vec![0u32; nnz];
-        let mut val = vec![0.0f32; nnz];
-        for r in 0..self.nrows {
-            let (cs, vs) = self.row(r);
-            for (&c, &v) in cs.iter().zip(vs) {
-                let p = fill[c as usize];
-                col[p] = r as u32;
-                val[p] = v;
-                fill[c as usize] += 1;
-            }
-        }
-        drop(fill);
-        let t = Csr {
-            nrows: self.ncols,
-            ncols: self.nrows,
-            row_ptr: count,
-            col,
-            val,
-        };
-        Grouped::from_rows(&t)
+    }
+    Csr {
+        nrows: m.ncols(),
+        ncols: m.nrows(),
+        row_ptr: count,
+        col,
+        val,
     }
 }
 
@@ -389,10 +395,11 @@ pub fn galerkin<A: Rows, P: Rows>(r: &Grouped, a: &A, p: &P) -> Grouped {
                     let tag = grp as u32;
                     s.fine.clear();
                     let rc = r.row(i0).0;
+                    let rv: Vec<&[f32]> = (0..n).map(|q| r.row(i0 + q).1).collect();
                     for (t, &f) in rc.iter().enumerate() {
                         let mut x = [0.0f64; MAX_GROUP];
-                        for (q, xq) in x.iter_mut().enumerate().take(n) {
-                            *xq = r.row(i0 + q).1[t].into();
+                        for (xq, v) in x.iter_mut().zip(&rv) {
+                            *xq = v[t] as f64;
                         }
                         let (ac, av) = a.row(f as usize);
                         for (&c, &y) in ac.iter().zip(av) {
