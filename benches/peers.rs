@@ -119,7 +119,9 @@ fn msm_case(kind: &str, target: usize, dir: &Path) {
 
     let t = Instant::now();
     std::fs::create_dir_all(dir).unwrap();
-    let k = &sys.stiffness.matrix;
+    // msm solved matrix-free: the same stiffness, assembled for pyamg
+    let stiffness = sys.assembled(&net);
+    let k = &stiffness.matrix;
     let n = k.nrows;
     let b = sys.rhs(&net, &bc);
     let x = sys.dofs.gather(&u);

@@ -312,7 +312,8 @@ fn the_issue_examples_are_refused_with_their_field() {
 }
 
 /// The paper's 70 x 15 x 15 block at a = 0.25 (10^6 nodes) fits the default
-/// limits with multigrid (measured peak 4.5 GiB, `cargo bench --bench paper`),
+/// limits with multigrid (measured peak 3.2 GiB matrix-free, `cargo bench
+/// --bench paper`),
 /// and the estimate follows the method: a direct factor of 3 x 10^6 unknowns
 /// is refused with the estimate that made it too big.
 #[test]
@@ -331,7 +332,7 @@ fn the_paper_block_is_admitted_with_multigrid_and_its_estimate_follows_the_metho
     for method in ["multigrid", "auto"] {
         let plan = job::admit(&block(method), &defaults).expect("admitted");
         let gib = plan.estimate.memory_bytes / (1u64 << 30) as f64;
-        assert!((4.5..7.0).contains(&gib), "{method}: {gib} GiB");
+        assert!((3.2..4.5).contains(&gib), "{method}: {gib} GiB");
     }
     let cg = job::admit(&block("cg"), &defaults).expect("admitted");
     let mg = job::admit(&block("multigrid"), &defaults).unwrap();

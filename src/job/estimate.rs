@@ -40,19 +40,35 @@ pub struct Estimate {
 const NODE_BYTES: f64 = 33.0 + 64.0;
 const SPRING_BYTES: f64 = 24.0 + 24.0;
 
+/// How a linear solve holds its free-dof stiffness.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Storage {
+    /// Assembled CSR (the direct and CG solvers, angular springs, the
+    /// drying solver, a nonlinear solve's tangent).
+    Assembled,
+    /// Matrix-free under multigrid (`solve/matrix_free.rs`); `per_spring`:
+    /// one (k, n) table entry per spring (random networks; a lattice shares
+    /// a few).
+    MatrixFree { per_spring: bool },
+}
+
 /// Peak bytes of a linear solve of a network with `nodes` nodes and `springs`
 /// couplings in `dim` dimensions, per method (`auto` as the solver chooses it),
-/// calibrated on the peaks measured by `cargo bench --bench memory`
-/// (docs/benchmarks.md): the free-dof stiffness (d^2 (N + 2M) entries of 12
-/// bytes, the spring offsets), ten vectors, and
-/// - direct: the Cholesky factor, whose fill with the nested-dissection
-///   ordering grew as n^(4/3) in 3D (267 n^(4/3) bytes fits 2.7e3 to 9e4
-///   unknowns) and as n log2 n in 2D;
-/// - cg: the 3x3 block-Jacobi inverse;
-/// - multigrid: the f32 hierarchy with shared row patterns, the set-up's
-///   transients and the cycle's vectors, 14.8 bytes per fine entry in all
-///   (fitted: the measured peaks are 10-18% below the estimate).
-pub fn solve_bytes(dim: usize, nodes: f64, springs: f64, method: Method) -> f64 {
+/// calibrated on the peaks measured by `cargo bench --bench paper -- --memory`
+/// (docs/benchmarks.md): ten vectors, and
+/// - assembled: the free-dof stiffness (d^2 (N + 2M) entries of 12 bytes,
+///   the spring offsets), and
+///   - direct: the Cholesky factor, whose fill with the nested-dissection
+///     ordering grew as n^(4/3) in 3D (267 n^(4/3) bytes fits 2.7e3 to 9e4
+///     unknowns) and as n log2 n in 2D;
+///   - cg: the 3x3 block-Jacobi inverse;
+///   - multigrid: the f32 hierarchy with shared row patterns, the set-up's
+///     transients and the cycle's vectors, 14.8 bytes per fine entry;
+/// - matrix-free multigrid: 8 bytes per spring end and 13 per node, the
+///   table of springs, and the set-up's f32 fine rows with the hierarchy and
+///   its transients, 16 bytes per fine entry in all (fitted: the measured
+///   peaks are below the estimate by the margins of the table).
+pub fn solve_bytes(dim: usize, nodes: f64, springs: f64, method: Method, storage: Storage) -> f64 {
     let d = dim as f64;
     let rows = d * nodes;
     let nnz = d * d * (nodes + 2.0 * springs);
@@ -63,18 +79,26 @@ pub fn solve_bytes(dim: usize, nodes: f64, springs: f64, method: Method) -> f64 
     } else {
         96.0 * rows * rows.max(2.0).log2()
     };
-    let multigrid = nnz * 14.8;
+    let multigrid = match storage {
+        Storage::Assembled => matrix + nnz * 14.8,
+        Storage::MatrixFree { per_spring } => {
+            springs * 16.0
+                + nodes * 13.0
+                + if per_spring { springs * 32.0 } else { 0.0 }
+                + nnz * 16.0
+        }
+    };
     let own = match method {
-        Method::Direct => direct,
-        Method::Cg => nodes * d * d * 8.0,
+        Method::Direct => matrix + direct,
+        Method::Cg => matrix + nodes * d * d * 8.0,
         Method::Multigrid => multigrid,
-        Method::Auto if rows <= DIRECT_LIMIT as f64 => direct,
+        Method::Auto if rows <= DIRECT_LIMIT as f64 => matrix + direct,
         // the solver decides on the free dofs, fewer than d N by the fixed
         // and pruned ones: near its limit either method may run
-        Method::Auto if rows <= AUTO_BAND * DIRECT_LIMIT as f64 => direct.max(multigrid),
+        Method::Auto if rows <= AUTO_BAND * DIRECT_LIMIT as f64 => (matrix + direct).max(multigrid),
         Method::Auto => multigrid,
     };
-    matrix + vectors + own
+    vectors + own
 }
 
 /// `auto` below `AUTO_BAND` times the solver's direct limit in d N may run
@@ -231,15 +255,29 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
         } else {
             0.0
         };
+    // multigrid runs matrix-free on springs alone; a nonlinear cantilever
+    // assembles its tangent beside it (charged as the assembled solve)
+    let angular = matches!(&plan.network, NetworkPlan::Triangular(t) if t.angular > 0.0);
+    let nonlinear = plan
+        .scenes
+        .iter()
+        .any(|s| matches!(s, ScenePlan::Cantilever(c) if c.nonlinear));
+    let storage = if angular || nonlinear {
+        Storage::Assembled
+    } else {
+        Storage::MatrixFree {
+            per_spring: matches!(&plan.network, NetworkPlan::Random { .. }),
+        }
+    };
     let shared = if cached {
-        solve_bytes(dim, n, couplings, plan.solver.method)
+        solve_bytes(dim, n, couplings, plan.solver.method, storage)
     } else {
         0.0
     };
     // a direct factor that outweighs the rest is the method's doing
     let direct_dominates = matches!(effective_method(dim, n, plan.solver.method), Method::Direct)
-        && solve_bytes(dim, n, couplings, plan.solver.method)
-            > 2.0 * solve_bytes(dim, n, couplings, Method::Multigrid);
+        && solve_bytes(dim, n, couplings, plan.solver.method, Storage::Assembled)
+            > 2.0 * solve_bytes(dim, n, couplings, Method::Multigrid, Storage::Assembled);
     let mut peak_scene = 0.0f64;
     let mut peak_field = String::from("network");
     for (i, s) in plan.scenes.iter().enumerate() {
@@ -261,7 +299,7 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
             ScenePlan::Drying(d) => {
                 let breaks = (d.max_breaks as f64).min(m);
                 let steps = d.steps as f64;
-                solve_bytes(dim, n, couplings, plan.solver.method)
+                solve_bytes(dim, n, couplings, plan.solver.method, Storage::Assembled)
                     + m * DRYING_SPRING_BYTES
                     + breaks * BREAK_BYTES
                     + steps * STEP_BYTES

@@ -17,6 +17,7 @@ use crate::solve::assemble::DofMap;
 use crate::solve::cg::Preconditioner;
 use crate::solve::csr::Csr;
 use crate::solve::grouped::{galerkin, Grouped, Rows};
+use crate::solve::operator::Operator;
 
 const COARSEST: usize = 800;
 const MAX_LEVELS: usize = 12;
@@ -24,17 +25,6 @@ const CHEBYSHEV_DEGREE: usize = 3;
 const NONE: u32 = u32::MAX;
 /// Strength-of-connection threshold on coarse levels.
 const STRENGTH: f64 = 0.25;
-
-/// A matrix the smoother applies.
-trait Operator: Sync {
-    fn apply(&self, x: &[f64], y: &mut [f64]);
-}
-
-impl<M: Rows> Operator for M {
-    fn apply(&self, x: &[f64], y: &mut [f64]) {
-        self.mul_vec(x, y)
-    }
-}
 
 /// One level of the hierarchy. The prolongator and the coarse operators are
 /// stored in f32 with shared row patterns (`Grouped`):
@@ -66,7 +56,15 @@ struct Built {
 
 /// Coarsen the level matrix `a` (rows grouped by `node`, near-null space `b`
 /// with `m` columns); None when no coarsening is possible.
-fn level<A: Rows>(a: &A, node: &[u32], b: &[f64], m: usize, theta: f64) -> Result<Option<Built>> {
+/// `op` applies the same matrix (faster, or in f64): the power iteration's.
+fn level<A: Rows>(
+    a: &A,
+    op: &dyn Operator,
+    node: &[u32],
+    b: &[f64],
+    m: usize,
+    theta: f64,
+) -> Result<Option<Built>> {
     let diag = a.diagonal();
     if diag.iter().any(|&x| x.is_nan() || x <= 0.0) {
         return Err(Error::failed(
@@ -76,7 +74,7 @@ fn level<A: Rows>(a: &A, node: &[u32], b: &[f64], m: usize, theta: f64) -> Resul
     }
     let inv_diag: Vec<f64> = diag.iter().map(|&x| 1.0 / x).collect();
     drop(diag);
-    let lmax = spectral_radius(a, &inv_diag) * 1.2;
+    let lmax = spectral_radius(op, &inv_diag) * 1.2;
     let agg = aggregate(a, node, theta);
     let naggs = agg.iter().map(|&x| x as usize + 1).max().unwrap_or(0);
     let (p_tent, b_coarse, coarse_node) = tentative(&agg, naggs, b, m);
@@ -85,6 +83,7 @@ fn level<A: Rows>(a: &A, node: &[u32], b: &[f64], m: usize, theta: f64) -> Resul
     }
     let p = smooth_prolongator(a, &inv_diag, lmax, &p_tent);
     drop(p_tent);
+    crate::solve::heap::release_free_pages();
     // R = P^T grouped by aggregate, for the Galerkin product only
     let coarse_group: Vec<u32> = {
         let mut g = Vec::with_capacity(coarse_node.len());
@@ -101,6 +100,7 @@ fn level<A: Rows>(a: &A, node: &[u32], b: &[f64], m: usize, theta: f64) -> Resul
     drop(coarse_group);
     let coarse = galerkin(&r, a, &p);
     drop(r);
+    crate::solve::heap::release_free_pages();
     Ok(Some(Built {
         p,
         inv_diag,
@@ -131,7 +131,17 @@ impl Amg {
             + n * 8
     }
 
-    pub fn new(net: &Network, dofs: &DofMap, a: &Csr, ctl: &Control) -> Result<Self> {
+    /// The hierarchy for the finest matrix `a` (its rows: an assembled
+    /// matrix, or the f32 rows of the matrix-free stiffness, which the caller
+    /// may drop once this returns); `fine`, when given, applies the same
+    /// matrix faster.
+    pub fn new<A: Rows>(
+        net: &Network,
+        dofs: &DofMap,
+        a: &A,
+        fine: Option<&dyn Operator>,
+        ctl: &Control,
+    ) -> Result<Self> {
         let m = if net.dim == 3 { 6 } else { 3 };
         let (mut b, mut node) = near_null_space(net, dofs);
         let mut levels = Vec::new();
@@ -139,7 +149,7 @@ impl Amg {
         // passes it back to `on` (level 0 stores an empty matrix)
         let mut coarse: Option<Grouped> = None;
         loop {
-            let rows = coarse.as_ref().map_or(a.nrows, |c| c.nrows);
+            let rows = coarse.as_ref().map_or(a.nrows(), |c| c.nrows);
             if rows <= COARSEST || levels.len() >= MAX_LEVELS {
                 break;
             }
@@ -148,8 +158,8 @@ impl Amg {
             // every spring is a strong connection on the finest level; coarse operators
             // are denser and keep only their strong couplings
             let built = match &coarse {
-                None => level(a, &node, &b, m, 0.0)?,
-                Some(c) => level(c, &node, &b, m, STRENGTH)?,
+                None => level(a, fine.unwrap_or(a), &node, &b, m, 0.0)?,
+                Some(c) => level(c, c, &node, &b, m, STRENGTH)?,
             };
             let Some(built) = built else {
                 break; // no coarsening possible
@@ -164,7 +174,7 @@ impl Amg {
             b = built.b_coarse;
             node = built.coarse_node;
         }
-        let n = coarse.as_ref().map_or(a.nrows, |c| c.nrows);
+        let n = coarse.as_ref().map_or(a.nrows(), |c| c.nrows);
         let mut dense = nalgebra::DMatrix::<f64>::zeros(n, n);
         for i in 0..n {
             let (c, v) = match &coarse {
@@ -174,7 +184,7 @@ impl Amg {
                 }
                 None => {
                     let (c, v) = a.row(i);
-                    (c, v.to_vec())
+                    (c, v.iter().map(|&x| x.into()).collect::<Vec<f64>>())
                 }
             };
             for (&j, &x) in c.iter().zip(&v) {
@@ -196,11 +206,11 @@ impl Amg {
 
     /// The preconditioner for the finest matrix `a` (the one the hierarchy was
     /// built from, or one close to it such as a tangent stiffness).
-    pub fn on<'a>(&'a self, a: &'a Csr) -> AmgOn<'a> {
+    pub fn on<'a>(&'a self, a: &'a dyn Operator) -> AmgOn<'a> {
         AmgOn { amg: self, fine: a }
     }
 
-    fn cycle(&self, fine: &Csr, l: usize, b: &[f64], x: &mut [f64]) {
+    fn cycle(&self, fine: &dyn Operator, l: usize, b: &[f64], x: &mut [f64]) {
         if l == self.levels.len() {
             let v = self
                 .coarse_factor
@@ -229,7 +239,7 @@ impl Amg {
 /// A multigrid hierarchy applied to a given finest matrix.
 pub struct AmgOn<'a> {
     amg: &'a Amg,
-    fine: &'a Csr,
+    fine: &'a dyn Operator,
 }
 
 impl Preconditioner for AmgOn<'_> {
@@ -331,7 +341,7 @@ fn chebyshev(a: &dyn Operator, lev: &Level, b: &[f64], x: &mut [f64], zero: bool
 }
 
 /// Largest eigenvalue of D^-1 A by power iteration (15 steps, deterministic start).
-fn spectral_radius<A: Rows>(a: &A, inv_diag: &[f64]) -> f64 {
+fn spectral_radius(a: &dyn Operator, inv_diag: &[f64]) -> f64 {
     let n = a.nrows();
     let mut v: Vec<f64> = (0..n)
         .map(|i| 1.0 + ((i * 7919) % 101) as f64 / 101.0)
@@ -341,7 +351,7 @@ fn spectral_radius<A: Rows>(a: &A, inv_diag: &[f64]) -> f64 {
     for _ in 0..15 {
         let nv = v.iter().map(|x| x * x).sum::<f64>().sqrt();
         v.iter_mut().for_each(|x| *x /= nv);
-        a.mul_vec(&v, &mut w);
+        a.apply(&v, &mut w);
         w.iter_mut().zip(inv_diag).for_each(|(x, d)| *x *= d);
         lambda = w.iter().map(|x| x * x).sum::<f64>().sqrt();
         std::mem::swap(&mut v, &mut w);

@@ -9,6 +9,7 @@ use crate::control::{Control, Progress};
 use crate::error::{Error, Result};
 use crate::solve::assemble::DofMap;
 use crate::solve::csr::{axpy, dot, norm, Csr};
+use crate::solve::operator::Operator;
 
 /// z = M^-1 r for a symmetric positive definite M.
 pub trait Preconditioner: Sync {
@@ -116,7 +117,7 @@ pub fn condition_from_coefficients(alphas: &[f64], betas: &[f64]) -> Option<f64>
 
 /// Solve A x = b from x = 0 to ||b - A x|| <= tol ||b||.
 pub fn pcg(
-    a: &Csr,
+    a: &dyn Operator,
     b: &[f64],
     m: &dyn Preconditioner,
     tol: f64,
@@ -133,7 +134,7 @@ pub fn pcg(
 /// free mechanisms): CG then converges in the range.
 #[allow(clippy::too_many_arguments)]
 pub fn pcg_from(
-    a: &Csr,
+    a: &dyn Operator,
     b: &[f64],
     mut x: Vec<f64>,
     m: &dyn Preconditioner,
@@ -158,7 +159,7 @@ pub fn pcg_from(
     let mut r = b.to_vec();
     {
         let mut ax = vec![0.0; n];
-        a.mul_vec(&x, &mut ax);
+        a.apply(&x, &mut ax);
         axpy(-1.0, &ax, &mut r);
     }
     if norm(&r) <= tol * bnorm {
@@ -182,7 +183,7 @@ pub fn pcg_from(
     let mut alphas = Vec::with_capacity(cap.min(256));
     let mut betas = Vec::with_capacity(cap.min(256));
     for it in 1..=max_iterations {
-        a.mul_vec(&p, &mut q);
+        a.apply(&p, &mut q);
         let pq = dot(&p, &q);
         if pq.is_nan() || pq <= 0.0 || !pq.is_finite() {
             return Err(Error::failed(

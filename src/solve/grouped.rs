@@ -147,6 +147,62 @@ impl Grouped {
         g
     }
 
+    /// Build from each group's row and column counts, the columns and
+    /// values written by `fill(groups, cols, vals)` for fixed chunks of
+    /// groups in parallel (`cols` and `vals` the chunk's own ranges: per
+    /// group its columns, then its values row by row). Nothing is held twice.
+    pub(crate) fn build<F>(ncols: usize, rows: &[u8], lens: &[u32], fill: F) -> Self
+    where
+        F: Fn(std::ops::Range<usize>, &mut [u32], &mut [f32]) + Sync,
+    {
+        const GROUPS: usize = 1024;
+        let ng = rows.len();
+        let mut first = Vec::with_capacity(ng + 1);
+        let mut col_ptr = Vec::with_capacity(ng + 1);
+        let mut val_ptr = Vec::with_capacity(ng + 1);
+        let (mut r, mut c, mut v) = (0u32, 0usize, 0usize);
+        for (&k, &len) in rows.iter().zip(lens) {
+            first.push(r);
+            col_ptr.push(c);
+            val_ptr.push(v);
+            r += k as u32;
+            c += len as usize;
+            v += k as usize * len as usize;
+        }
+        first.push(r);
+        col_ptr.push(c);
+        val_ptr.push(v);
+        let mut group = Vec::with_capacity(r as usize);
+        for (g, &k) in rows.iter().enumerate() {
+            group.extend(std::iter::repeat_n(g as u32, k as usize));
+        }
+        let mut col = vec![0u32; c];
+        let mut val = vec![0.0f32; v];
+        let mut chunks = Vec::with_capacity(ng.div_ceil(GROUPS));
+        let (mut crest, mut vrest) = (&mut col[..], &mut val[..]);
+        for k in 0..ng.div_ceil(GROUPS) {
+            let (g0, g1) = (k * GROUPS, ((k + 1) * GROUPS).min(ng));
+            let (ch, ct) = crest.split_at_mut(col_ptr[g1] - col_ptr[g0]);
+            let (vh, vt) = vrest.split_at_mut(val_ptr[g1] - val_ptr[g0]);
+            chunks.push((g0..g1, ch, vh));
+            crest = ct;
+            vrest = vt;
+        }
+        chunks
+            .into_par_iter()
+            .for_each(|(groups, cs, vs)| fill(groups, cs, vs));
+        Grouped {
+            nrows: r as usize,
+            ncols,
+            group,
+            first,
+            col_ptr,
+            col,
+            val_ptr,
+            val,
+        }
+    }
+
     pub fn groups(&self) -> usize {
         self.first.len() - 1
     }
@@ -350,6 +406,58 @@ impl Rows for Grouped {
         let start = self.val_ptr[g] + (i - self.first[g] as usize) * cols.len();
         (cols, &self.val[start..start + cols.len()])
     }
+
+    /// y = A x group by group: the x entries of a group's columns are
+    /// gathered once for all its rows, then each row is a contiguous dot
+    /// product (four partial sums in a fixed order: the same bits for any
+    /// thread count).
+    fn mul_vec(&self, x: &[f64], y: &mut [f64]) {
+        const GROUPS: usize = 1024;
+        let ng = self.groups();
+        let mut slices = Vec::with_capacity(ng.div_ceil(GROUPS));
+        let mut rest = y;
+        for c in 0..ng.div_ceil(GROUPS) {
+            let (g0, g1) = (c * GROUPS, ((c + 1) * GROUPS).min(ng));
+            let len = (self.first[g1] - self.first[g0]) as usize;
+            let (head, tail) = rest.split_at_mut(len);
+            slices.push((g0, g1, head));
+            rest = tail;
+        }
+        slices.into_par_iter().for_each(|(g0, g1, ys)| {
+            let mut xg: Vec<f64> = Vec::new();
+            let mut out = 0;
+            for g in g0..g1 {
+                let cols = &self.col[self.col_ptr[g]..self.col_ptr[g + 1]];
+                let k = self.group_rows(g).len();
+                let len = cols.len();
+                xg.clear();
+                xg.extend(cols.iter().map(|&c| x[c as usize]));
+                let vals = &self.val[self.val_ptr[g]..self.val_ptr[g] + k * len];
+                for (row, yq) in vals.chunks_exact(len.max(1)).zip(&mut ys[out..out + k]) {
+                    *yq = dot_f32(row, &xg);
+                }
+                out += k;
+            }
+        });
+    }
+}
+
+/// sum a_t x_t with four partial sums (vectorisable), added in a fixed order.
+#[inline(always)]
+fn dot_f32(a: &[f32], x: &[f64]) -> f64 {
+    let mut s = [0.0f64; 4];
+    let (ah, at) = a.split_at(a.len() / 4 * 4);
+    let (xh, xt) = x.split_at(ah.len());
+    for (a4, x4) in ah.chunks_exact(4).zip(xh.chunks_exact(4)) {
+        for q in 0..4 {
+            s[q] += a4[q] as f64 * x4[q];
+        }
+    }
+    let mut tail = 0.0;
+    for (&a, &x) in at.iter().zip(xt) {
+        tail += a as f64 * x;
+    }
+    (s[0] + s[1]) + (s[2] + s[3]) + tail
 }
 
 /// The Galerkin product R A P (R = P^T), rows in parallel, without forming
@@ -361,17 +469,18 @@ impl Rows for Grouped {
 pub fn galerkin<A: Rows, P: Rows>(r: &Grouped, a: &A, p: &P) -> Grouped {
     assert_eq!(r.ncols, a.nrows());
     assert_eq!(a.ncols(), p.nrows());
-    let g = (0..r.groups())
-        .map(|k| r.group_rows(k).len())
-        .max()
-        .unwrap_or(1);
     const CHUNK: usize = 128;
+    // per fine and coarse column its slot in compact accumulators (valid
+    // while its mark is the group's tag): a group touches a few thousand
+    // columns, whose sums then stay in cache
     struct Scratch {
         mark_f: Vec<u32>,
-        acc_f: Vec<f64>,
+        slot_f: Vec<u32>,
+        acc_f: Vec<[f64; MAX_GROUP]>,
         fine: Vec<u32>,
         mark_c: Vec<u32>,
-        acc_c: Vec<f64>,
+        slot_c: Vec<u32>,
+        acc_c: Vec<[f64; MAX_GROUP]>,
         coarse: Vec<u32>,
     }
     let ngroups = r.groups();
@@ -381,10 +490,12 @@ pub fn galerkin<A: Rows, P: Rows>(r: &Grouped, a: &A, p: &P) -> Grouped {
         .map_init(
             || Scratch {
                 mark_f: vec![u32::MAX; a.ncols()],
-                acc_f: vec![0.0; a.ncols() * g],
+                slot_f: vec![0; a.ncols()],
+                acc_f: Vec::new(),
                 fine: Vec::new(),
                 mark_c: vec![u32::MAX; p.ncols()],
-                acc_c: vec![0.0; p.ncols() * g],
+                slot_c: vec![0; p.ncols()],
+                acc_c: Vec::new(),
                 coarse: Vec::new(),
             },
             |s, k| {
@@ -394,6 +505,7 @@ pub fn galerkin<A: Rows, P: Rows>(r: &Grouped, a: &A, p: &P) -> Grouped {
                     let (i0, n) = (rows.start, rows.len());
                     let tag = grp as u32;
                     s.fine.clear();
+                    s.acc_f.clear();
                     let rc = r.row(i0).0;
                     let rv: Vec<&[f32]> = (0..n).map(|q| r.row(i0 + q).1).collect();
                     for (t, &f) in rc.iter().enumerate() {
@@ -405,33 +517,33 @@ pub fn galerkin<A: Rows, P: Rows>(r: &Grouped, a: &A, p: &P) -> Grouped {
                         for (&c, &y) in ac.iter().zip(av) {
                             let c = c as usize;
                             let y: f64 = y.into();
-                            let acc = &mut s.acc_f[c * g..c * g + n];
                             if s.mark_f[c] != tag {
                                 s.mark_f[c] = tag;
-                                acc.iter_mut().for_each(|v| *v = 0.0);
+                                s.slot_f[c] = s.fine.len() as u32;
                                 s.fine.push(c as u32);
+                                s.acc_f.push([0.0; MAX_GROUP]);
                             }
-                            for (v, xq) in acc.iter_mut().zip(&x) {
+                            let acc = &mut s.acc_f[s.slot_f[c] as usize];
+                            for (v, xq) in acc.iter_mut().zip(&x).take(n) {
                                 *v += xq * y;
                             }
                         }
                     }
                     s.coarse.clear();
-                    for &f in &s.fine {
-                        let f = f as usize;
-                        let mut t = [0.0f64; MAX_GROUP];
-                        t[..n].copy_from_slice(&s.acc_f[f * g..f * g + n]);
-                        let (pc, pv) = p.row(f);
+                    s.acc_c.clear();
+                    for (&f, t) in s.fine.iter().zip(&s.acc_f) {
+                        let (pc, pv) = p.row(f as usize);
                         for (&c, &y) in pc.iter().zip(pv) {
                             let c = c as usize;
                             let y: f64 = y.into();
-                            let acc = &mut s.acc_c[c * g..c * g + n];
                             if s.mark_c[c] != tag {
                                 s.mark_c[c] = tag;
-                                acc.iter_mut().for_each(|v| *v = 0.0);
+                                s.slot_c[c] = s.coarse.len() as u32;
                                 s.coarse.push(c as u32);
+                                s.acc_c.push([0.0; MAX_GROUP]);
                             }
-                            for (v, tq) in acc.iter_mut().zip(&t) {
+                            let acc = &mut s.acc_c[s.slot_c[c] as usize];
+                            for (v, tq) in acc.iter_mut().zip(t).take(n) {
                                 *v += tq * y;
                             }
                         }
@@ -441,8 +553,11 @@ pub fn galerkin<A: Rows, P: Rows>(r: &Grouped, a: &A, p: &P) -> Grouped {
                     out.lens.push(s.coarse.len());
                     out.col.extend_from_slice(&s.coarse);
                     for q in 0..n {
-                        out.val
-                            .extend(s.coarse.iter().map(|&c| s.acc_c[c as usize * g + q] as f32));
+                        out.val.extend(
+                            s.coarse
+                                .iter()
+                                .map(|&c| s.acc_c[s.slot_c[c as usize] as usize][q] as f32),
+                        );
                     }
                 }
                 out

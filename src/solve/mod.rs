@@ -3,7 +3,8 @@
 //! `bc.rs` boundary conditions and node sets; `assemble.rs` the stiffness of the
 //! free dofs straight into CSR (`csr.rs`); the linear solvers `direct.rs` (faer
 //! Cholesky, `ordering.rs` nested dissection), `cg.rs` (block-Jacobi PCG) and
-//! `amg.rs` (smoothed-aggregation multigrid PCG); `nonlinear.rs` Newton with line
+//! `amg.rs` (smoothed-aggregation multigrid PCG, on the matrix-free stiffness of
+//! `matrix_free.rs` for networks of springs alone); `nonlinear.rs` Newton with line
 //! search and load stepping; `checks.rs` refuses singular systems up front.
 
 pub mod amg;
@@ -16,9 +17,12 @@ pub mod csr;
 pub mod direct;
 pub mod fracture;
 pub mod grouped;
+pub mod heap;
 pub mod islands;
 pub mod lowrank;
+pub mod matrix_free;
 pub mod nonlinear;
+pub mod operator;
 pub mod ordering;
 
 use std::time::Instant;
@@ -30,7 +34,9 @@ use crate::error::{Error, Result};
 use crate::network::Network;
 use assemble::{linear_forces, DofMap, Stiffness};
 use bc::BoundaryConditions;
-use csr::{norm, Csr};
+use csr::norm;
+use matrix_free::SpringOperator;
+use operator::Operator;
 
 /// Which linear solver to run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, utoipa::ToSchema)]
@@ -119,7 +125,10 @@ pub enum Prepared {
 impl Prepared {
     /// The preconditioner of an iterative solver for matrix `a` (the matrix it
     /// was prepared for or one close to it, such as a tangent); None for direct.
-    pub fn preconditioner<'a>(&'a self, a: &'a Csr) -> Option<Box<dyn cg::Preconditioner + 'a>> {
+    pub fn preconditioner<'a>(
+        &'a self,
+        a: &'a dyn Operator,
+    ) -> Option<Box<dyn cg::Preconditioner + 'a>> {
         match self {
             Prepared::Direct(_) => None,
             Prepared::Cg(m) => Some(Box::new(m)),
@@ -136,10 +145,20 @@ impl Prepared {
     }
 }
 
+/// The free-dof stiffness a linear system applies.
+pub enum Fine {
+    /// Assembled: the direct and CG solvers, networks with angular springs.
+    Assembled(Stiffness),
+    /// Matrix-free (`matrix_free.rs`): multigrid on networks of springs
+    /// only, which then hold no fine matrix; the hierarchy is built from
+    /// the f32 rows, dropped once it stands.
+    MatrixFree(SpringOperator),
+}
+
 /// The linear system of a network under boundary conditions, with its solver.
 pub struct LinearSystem {
     pub dofs: DofMap,
-    pub stiffness: Stiffness,
+    pub fine: Fine,
     pub prepared: Prepared,
     pub options: SolverOptions,
     pub assemble_seconds: f64,
@@ -155,6 +174,35 @@ impl LinearSystem {
         self.solves.load(std::sync::atomic::Ordering::Relaxed)
     }
 
+    /// The free-dof stiffness as an operator.
+    pub fn operator(&self) -> &dyn Operator {
+        match &self.fine {
+            Fine::Assembled(k) => &k.matrix,
+            Fine::MatrixFree(op) => op,
+        }
+    }
+
+    /// The assembled linear stiffness (a copy, or assembled now when the
+    /// system is matrix-free): what a nonlinear solve refills as its tangent.
+    pub fn assembled(&self, net: &Network) -> Stiffness {
+        match &self.fine {
+            Fine::Assembled(k) => k.clone(),
+            Fine::MatrixFree(_) => {
+                let mut k = Stiffness::pattern(net, &self.dofs);
+                k.fill(net, &self.dofs, None, false);
+                k
+            }
+        }
+    }
+
+    /// Entries of the free-dof stiffness (stored or not).
+    pub fn nonzeros(&self) -> usize {
+        match &self.fine {
+            Fine::Assembled(k) => k.matrix.nnz(),
+            Fine::MatrixFree(op) => op.nnz(),
+        }
+    }
+
     /// Check, assemble and prepare the solver (factorise / build the hierarchy).
     pub fn new(
         net: &Network,
@@ -164,7 +212,49 @@ impl LinearSystem {
     ) -> Result<Self> {
         checks::check_solvable(net, bc)?;
         let t = Instant::now();
-        let (dofs, stiffness) = assemble_linear(net, bc)?;
+        let dofs = free_dofs(bc)?;
+        if resolve(options.method, dofs.len()) == Method::Multigrid {
+            if let Some(op) = SpringOperator::new(net, &dofs) {
+                let assemble_seconds = t.elapsed().as_secs_f64();
+                ctl.stage("assemble", 1.0);
+                ctl.check()?;
+                let t = Instant::now();
+                ctl.stage("setup", 0.0);
+                let rows = op.rows_f32();
+                let built = amg::Amg::new(net, &dofs, &rows, Some(&op), ctl);
+                drop(rows);
+                let (prepared, fine, note) = match built {
+                    Ok(m) => (Prepared::Multigrid(Box::new(m)), Fine::MatrixFree(op), None),
+                    Err(Error::Failed { stage, message })
+                        if options.method == Method::Auto && stage == "setup" =>
+                    {
+                        drop(op);
+                        let mut k = Stiffness::pattern(net, &dofs);
+                        k.fill(net, &dofs, None, false);
+                        let pre = cg::BlockJacobi::new(&k.matrix, &dofs)?;
+                        (
+                            Prepared::Cg(pre),
+                            Fine::Assembled(k),
+                            Some(fallback_note(&message)),
+                        )
+                    }
+                    Err(e) => return Err(e),
+                };
+                ctl.stage("setup", 1.0);
+                return Ok(LinearSystem {
+                    dofs,
+                    fine,
+                    prepared,
+                    options: *options,
+                    assemble_seconds,
+                    setup_seconds: t.elapsed().as_secs_f64(),
+                    note,
+                    solves: std::sync::atomic::AtomicUsize::new(0),
+                });
+            }
+        }
+        let mut stiffness = Stiffness::pattern(net, &dofs);
+        stiffness.fill(net, &dofs, None, false);
         let assemble_seconds = t.elapsed().as_secs_f64();
         ctl.stage("assemble", 1.0);
         ctl.check()?;
@@ -179,16 +269,14 @@ impl LinearSystem {
             Err(Error::Failed { stage, message })
                 if options.method == Method::Auto && (stage == "factor" || stage == "setup") =>
             {
-                note = Some(format!(
-                    "{message}; switched to block-Jacobi CG, which converges to the minimum-norm equilibrium when the load does not excite the mechanism"
-                ));
+                note = Some(fallback_note(&message));
                 Prepared::Cg(cg::BlockJacobi::new(&stiffness.matrix, &dofs)?)
             }
             Err(e) => return Err(e),
         };
         Ok(LinearSystem {
             dofs,
-            stiffness,
+            fine: Fine::Assembled(stiffness),
             prepared,
             options: *options,
             assemble_seconds,
@@ -224,15 +312,10 @@ impl LinearSystem {
             .fetch_add(1, std::sync::atomic::Ordering::Relaxed)
             > 0;
         let t = Instant::now();
-        let (x, iterations, condition_estimate) = solve_prepared(
-            &self.prepared,
-            &self.stiffness.matrix,
-            &b,
-            &self.options,
-            ctl,
-        )?;
+        let (x, iterations, condition_estimate) =
+            solve_prepared(&self.prepared, self.operator(), &b, &self.options, ctl)?;
         let solve_seconds = t.elapsed().as_secs_f64();
-        let relative_residual = relative_residual(&self.stiffness.matrix, &x, &b);
+        let relative_residual = relative_residual(self.operator(), &x, &b);
         if !relative_residual.is_finite() || x.iter().any(|v| !v.is_finite()) {
             return Err(Error::failed("solve", "the solution is not finite"));
         }
@@ -240,7 +323,7 @@ impl LinearSystem {
         let report = SolveReport {
             method: self.prepared.name(),
             unknowns: self.dofs.len(),
-            nonzeros: self.stiffness.matrix.nnz(),
+            nonzeros: self.nonzeros(),
             iterations,
             relative_residual,
             assemble_seconds: self.assemble_seconds,
@@ -265,6 +348,14 @@ impl LinearSystem {
 /// The free dofs of `bc` and the linear stiffness of the unstressed network
 /// on them (an error when nothing is free).
 pub fn assemble_linear(net: &Network, bc: &BoundaryConditions) -> Result<(DofMap, Stiffness)> {
+    let dofs = free_dofs(bc)?;
+    let mut stiffness = Stiffness::pattern(net, &dofs);
+    stiffness.fill(net, &dofs, None, false);
+    Ok((dofs, stiffness))
+}
+
+/// The free dofs of `bc` (an error when nothing is free).
+fn free_dofs(bc: &BoundaryConditions) -> Result<DofMap> {
     let dofs = DofMap::new(bc);
     if dofs.is_empty() {
         return Err(Error::failed(
@@ -272,14 +363,27 @@ pub fn assemble_linear(net: &Network, bc: &BoundaryConditions) -> Result<(DofMap
             "every degree of freedom is prescribed",
         ));
     }
-    let mut stiffness = Stiffness::pattern(net, &dofs);
-    stiffness.fill(net, &dofs, None, false);
-    Ok((dofs, stiffness))
+    Ok(dofs)
 }
 
-pub fn relative_residual(a: &Csr, x: &[f64], b: &[f64]) -> f64 {
+fn fallback_note(message: &str) -> String {
+    format!(
+        "{message}; switched to block-Jacobi CG, which converges to the minimum-norm equilibrium when the load does not excite the mechanism"
+    )
+}
+
+/// The method `requested` runs for `unknowns` free dofs.
+pub fn resolve(requested: Method, unknowns: usize) -> Method {
+    match requested {
+        Method::Auto if unknowns <= DIRECT_LIMIT => Method::Direct,
+        Method::Auto => Method::Multigrid,
+        m => m,
+    }
+}
+
+pub fn relative_residual(a: &dyn Operator, x: &[f64], b: &[f64]) -> f64 {
     let mut ax = vec![0.0; b.len()];
-    a.mul_vec(x, &mut ax);
+    a.apply(x, &mut ax);
     let r: Vec<f64> = b.iter().zip(&ax).map(|(p, q)| p - q).collect();
     let bn = norm(b);
     if bn == 0.0 {
@@ -296,7 +400,7 @@ pub fn relative_residual(a: &Csr, x: &[f64], b: &[f64]) -> f64 {
 /// residual of 1e-8 to 1e-7; one or two steps bring it to round-off. Returns
 /// the steps taken.
 pub fn refine(
-    a: &Csr,
+    a: &dyn Operator,
     b: &[f64],
     x: &mut [f64],
     tol: f64,
@@ -308,7 +412,7 @@ pub fn refine(
     }
     let mut ax = vec![0.0; b.len()];
     let residual = |x: &[f64], ax: &mut [f64]| -> Vec<f64> {
-        a.mul_vec(x, ax);
+        a.apply(x, ax);
         b.iter().zip(ax.iter()).map(|(p, q)| p - q).collect()
     };
     let mut r = residual(x, &mut ax);
@@ -337,15 +441,11 @@ pub const REFINEMENTS: usize = 4;
 pub fn prepare(
     net: &Network,
     dofs: &DofMap,
-    a: &Csr,
+    a: &csr::Csr,
     options: &SolverOptions,
     ctl: &Control,
 ) -> Result<Prepared> {
-    let method = match options.method {
-        Method::Auto if a.nrows <= DIRECT_LIMIT => Method::Direct,
-        Method::Auto => Method::Multigrid,
-        m => m,
-    };
+    let method = resolve(options.method, a.nrows);
     ctl.stage("setup", 0.0);
     let p = match method {
         Method::Direct => {
@@ -355,7 +455,7 @@ pub fn prepare(
             Prepared::Direct(Box::new(d))
         }
         Method::Cg => Prepared::Cg(cg::BlockJacobi::new(a, dofs)?),
-        Method::Multigrid => Prepared::Multigrid(Box::new(amg::Amg::new(net, dofs, a, ctl)?)),
+        Method::Multigrid => Prepared::Multigrid(Box::new(amg::Amg::new(net, dofs, a, None, ctl)?)),
         Method::Auto => unreachable!(),
     };
     ctl.stage("setup", 1.0);
@@ -366,7 +466,7 @@ pub fn prepare(
 /// iterative solvers).
 pub fn solve_prepared(
     p: &Prepared,
-    a: &Csr,
+    a: &dyn Operator,
     b: &[f64],
     options: &SolverOptions,
     ctl: &Control,

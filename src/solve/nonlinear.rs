@@ -93,7 +93,7 @@ pub fn solve(
 ) -> Result<(Vec<f64>, NonlinearReport)> {
     let t0 = Instant::now();
     let nd = bc.fixed.len();
-    let mut tangent: Stiffness = sys.stiffness.clone();
+    let mut tangent: Stiffness = sys.assembled(net);
     let mut direct = match &sys.prepared {
         Prepared::Direct(_) => Some(crate::solve::direct::Direct::analyse(
             net,

@@ -3,6 +3,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::bc::{BoundaryConditions, Region};
+use super::csr::Csr;
 use super::*;
 use crate::control::Control;
 use crate::geometry::Shape;
@@ -609,5 +610,68 @@ fn angle_terms_land_on_the_free_rows_when_a_node_keeps_one_component() {
     for (f, &d) in dofs.dof.iter().enumerate() {
         let fd = (gp[d as usize] - gm[d as usize]) / (2.0 * h);
         assert!((fd - col[f]).abs() < 1e-5, "row {d}: {} vs {fd}", col[f]);
+    }
+}
+
+/// The matrix-free stiffness is the assembled one: the same products to
+/// round-off and, rounded to f32, the same rows; lattices share a few table
+/// entries, random networks have one per spring.
+#[test]
+fn the_matrix_free_stiffness_is_the_assembled_one() {
+    use super::grouped::Rows;
+    use super::matrix_free::SpringOperator;
+    use super::operator::Operator;
+    let lattice = bar(0.25);
+    // a spacing that is no binary fraction: positions rounded differently
+    let odd = cubic::build(
+        &Shape::Box {
+            size: [3.0, 0.9, 0.9],
+        },
+        &cubic::CubicParams {
+            spacing: 0.3,
+            s14: false,
+            corner: true,
+            density: 1.0,
+        },
+        &Control::silent(),
+    )
+    .unwrap();
+    let random = random_block();
+    for (net, bc, few) in [
+        (&lattice, cantilever(&lattice, 0.3), true),
+        (&lattice, uniaxial(&lattice, 0.01), true),
+        (&odd, uniaxial(&odd, 0.01), true),
+        (&random, uniaxial(&random, 0.01), false),
+    ] {
+        let (dofs, k) = assemble_linear(net, &bc).unwrap();
+        let op = SpringOperator::new(net, &dofs).unwrap();
+        assert_eq!(op.nrows(), dofs.len());
+        assert_eq!(op.nnz(), k.matrix.nnz());
+        assert_eq!(
+            op.distinct_springs() < 100,
+            few,
+            "{}",
+            op.distinct_springs()
+        );
+        let x: Vec<f64> = (0..dofs.len())
+            .map(|i| ((i * 37) % 11) as f64 - 5.0)
+            .collect();
+        let (mut y0, mut y1) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+        k.matrix.mul_vec(&x, &mut y0);
+        op.apply(&x, &mut y1);
+        let scale = y0.iter().map(|v| v.abs()).fold(0.0, f64::max);
+        for (a, b) in y0.iter().zip(&y1) {
+            assert!((a - b).abs() <= 1e-12 * scale, "{a} vs {b}");
+        }
+        let rows = op.rows_f32();
+        let top = k.matrix.val.iter().map(|v| v.abs()).fold(0.0, f64::max);
+        for r in 0..dofs.len() {
+            let (c0, v0) = k.matrix.row(r);
+            let (c1, v1) = rows.row(r);
+            assert_eq!(c0, c1, "row {r}");
+            for (a, &b) in v0.iter().zip(v1) {
+                assert!((a - b as f64).abs() <= 1e-6 * top, "row {r}: {a} vs {b}");
+            }
+        }
     }
 }

@@ -1,0 +1,384 @@
+//! The linear stiffness of the unstressed network applied spring by spring,
+//! without a stored matrix: (K x)_i = sum over the springs s = (i, j) of node i
+//! of k_s n_s (n_s . (x_i - x_j)), with n_s the unit rest direction and
+//! prescribed components of x taken as zero. Each node keeps its neighbours
+//! and a code into a table of the distinct (k, n) of its springs: a lattice
+//! has a few dozen (springs equal to 2^-44 share one), so the operator holds
+//! 8 bytes per spring end where f64 CSR
+//! holds about 36, and a product streams a fifth of the bytes. Rows are
+//! computed independently, each in a fixed order, so a product has the same
+//! bits for any thread count. Springs only: a network with angular springs
+//! keeps its assembled matrix. Hand-written: the operator is the physics of
+//! this crate's networks, no sparse crate knows it.
+
+use rayon::prelude::*;
+use rustc_hash::FxHashMap;
+
+use crate::network::Network;
+use crate::solve::assemble::{DofMap, NONE};
+use crate::solve::grouped::Grouped;
+use crate::solve::operator::Operator;
+
+/// The free-dof stiffness of a network without angular springs, matrix-free.
+pub struct SpringOperator {
+    nrows: usize,
+    dim: usize,
+    /// Free dofs before node v (nodes + 1 entries): node v's free components
+    /// are rows `base[v]..base[v + 1]`.
+    base: Vec<u32>,
+    /// Bit c set when component c of node v is free.
+    mask: Vec<u8>,
+    /// Node v's spring ends are `ptr[v]..ptr[v + 1]` of `nbr` and `code`,
+    /// by neighbour (empty for a node with nothing free).
+    ptr: Vec<usize>,
+    nbr: Vec<u32>,
+    code: Vec<u32>,
+    /// (k, n_x, n_y, n_z) of each distinct spring.
+    table: Vec<[f64; 4]>,
+    /// Entries the assembled matrix would hold.
+    nnz: usize,
+}
+
+/// Most distinct springs the table dedups; a network with more (a random
+/// network: every spring its own length and direction) gets one entry per
+/// spring.
+const DISTINCT_CAP: usize = 1 << 16;
+
+/// Springs whose table entries are found together.
+const CHUNK: usize = 1 << 18;
+
+impl SpringOperator {
+    /// None when the network has angular springs (they need the assembled
+    /// matrix).
+    pub fn new(net: &Network, dofs: &DofMap) -> Option<Self> {
+        if !net.angles.is_empty() {
+            return None;
+        }
+        let d = net.dim;
+        let n = net.nodes();
+        let mut base = Vec::with_capacity(n + 1);
+        let mut mask = vec![0u8; n];
+        let mut count = 0u32;
+        for (v, m) in mask.iter_mut().enumerate() {
+            base.push(count);
+            for c in 0..d {
+                if dofs.free[d * v + c] != NONE {
+                    *m |= 1 << c;
+                    count += 1;
+                }
+            }
+        }
+        base.push(count);
+        let (spring_code, table) = spring_table(net);
+        let (off, adj) = net.adjacency();
+        let mut ptr = Vec::with_capacity(n + 1);
+        ptr.push(0usize);
+        let ends: usize = (0..n)
+            .filter(|&v| mask[v] != 0)
+            .map(|v| (off[v + 1] - off[v]) as usize)
+            .sum();
+        let mut nbr = Vec::with_capacity(ends);
+        let mut code = Vec::with_capacity(ends);
+        let mut list: Vec<(u32, u32)> = Vec::new();
+        let mut nnz = 0usize;
+        for v in 0..n {
+            if mask[v] != 0 {
+                list.clear();
+                list.extend(
+                    adj[off[v] as usize..off[v + 1] as usize]
+                        .iter()
+                        .map(|&(j, s)| (j, spring_code[s as usize])),
+                );
+                list.sort_unstable();
+                let rows = mask[v].count_ones() as usize;
+                let mut cols = rows;
+                for (t, &(j, c)) in list.iter().enumerate() {
+                    nbr.push(j);
+                    code.push(c);
+                    if (t == 0 || list[t - 1].0 != j) && j as usize != v {
+                        cols += mask[j as usize].count_ones() as usize;
+                    }
+                }
+                nnz += rows * cols;
+            }
+            ptr.push(nbr.len());
+        }
+        Some(SpringOperator {
+            nrows: count as usize,
+            dim: d,
+            base,
+            mask,
+            ptr,
+            nbr,
+            code,
+            table,
+            nnz,
+        })
+    }
+
+    /// Entries the assembled matrix would hold.
+    pub fn nnz(&self) -> usize {
+        self.nnz
+    }
+
+    /// Bytes held.
+    pub fn memory_bytes(&self) -> usize {
+        self.base.len() * 4
+            + self.mask.len()
+            + self.ptr.len() * 8
+            + (self.nbr.len() + self.code.len()) * 4
+            + self.table.len() * 32
+    }
+
+    /// Node v's displacement from the free-dof vector x (prescribed
+    /// components 0).
+    #[inline(always)]
+    fn load(&self, x: &[f64], v: usize) -> [f64; 3] {
+        let m = self.mask[v];
+        let b = self.base[v] as usize;
+        if m == 7 {
+            return [x[b], x[b + 1], x[b + 2]];
+        }
+        let mut out = [0.0; 3];
+        let mut k = b;
+        for (c, o) in out.iter_mut().enumerate() {
+            if m & (1 << c) != 0 {
+                *o = x[k];
+                k += 1;
+            }
+        }
+        out
+    }
+
+    /// Node v's force (K x)_v.
+    #[inline(always)]
+    fn node_force(&self, x: &[f64], v: usize) -> [f64; 3] {
+        let xi = self.load(x, v);
+        let mut f = [0.0; 3];
+        for e in self.ptr[v]..self.ptr[v + 1] {
+            let xj = self.load(x, self.nbr[e] as usize);
+            let [k, n0, n1, n2] = self.table[self.code[e] as usize];
+            let s = k * (n0 * (xi[0] - xj[0]) + n1 * (xi[1] - xj[1]) + n2 * (xi[2] - xj[2]));
+            f[0] += s * n0;
+            f[1] += s * n1;
+            f[2] += s * n2;
+        }
+        f
+    }
+
+    /// The rows of the assembled matrix in f32, grouped by node (the rows of
+    /// a node share their columns): what the multigrid set-up reads. Sized
+    /// first, then filled in place.
+    pub fn rows_f32(&self) -> Grouped {
+        let n = self.mask.len();
+        let nodes: Vec<u32> = (0..n as u32)
+            .filter(|&v| self.mask[v as usize] != 0)
+            .collect();
+        let free = |w: usize| self.mask[w].count_ones();
+        let rows: Vec<u8> = nodes.iter().map(|&v| free(v as usize) as u8).collect();
+        let lens: Vec<u32> = nodes
+            .par_iter()
+            .map(|&v| {
+                let v = v as usize;
+                let ends = &self.nbr[self.ptr[v]..self.ptr[v + 1]];
+                free(v)
+                    + ends
+                        .iter()
+                        .enumerate()
+                        .filter(|&(t, &j)| j as usize != v && (t == 0 || ends[t - 1] != j))
+                        .map(|(_, &j)| free(j as usize))
+                        .sum::<u32>()
+            })
+            .collect();
+        let d = self.dim;
+        Grouped::build(self.nrows, &rows, &lens, |groups, cols, vals| {
+            // (neighbour, 3x3 block) of the node, merged by neighbour
+            let mut blocks: Vec<(u32, [[f64; 3]; 3])> = Vec::new();
+            let (mut co, mut vo) = (0, 0);
+            for &v in &nodes[groups] {
+                let v = v as usize;
+                let mv = self.mask[v];
+                blocks.clear();
+                let mut diag = [[0.0f64; 3]; 3];
+                for e in self.ptr[v]..self.ptr[v + 1] {
+                    let j = self.nbr[e];
+                    let [k, n0, n1, n2] = self.table[self.code[e] as usize];
+                    let nv = [n0, n1, n2];
+                    let mut b = [[0.0; 3]; 3];
+                    for a in 0..3 {
+                        for c in 0..3 {
+                            b[a][c] = k * nv[a] * nv[c];
+                            diag[a][c] += b[a][c];
+                        }
+                    }
+                    if j as usize == v {
+                        continue;
+                    }
+                    match blocks.last_mut() {
+                        Some((last, acc)) if *last == j => {
+                            for a in 0..3 {
+                                for c in 0..3 {
+                                    acc[a][c] += b[a][c];
+                                }
+                            }
+                        }
+                        _ => blocks.push((j, b)),
+                    }
+                }
+                // columns in order: neighbours below v, v, neighbours above
+                let split = blocks.partition_point(|&(j, _)| (j as usize) < v);
+                let order = blocks[..split]
+                    .iter()
+                    .map(|(j, b)| (*j as usize, b, -1.0))
+                    .chain(std::iter::once((v, &diag, 1.0)))
+                    .chain(blocks[split..].iter().map(|(j, b)| (*j as usize, b, -1.0)));
+                let len = lens_of(self, v, &blocks);
+                let mut t = 0;
+                for (w, b, sign) in order {
+                    let comps = (0..d).filter(|&c| self.mask[w] & (1 << c) != 0);
+                    for (k, c) in (self.base[w]..).zip(comps) {
+                        cols[co + t] = k;
+                        for (r, a) in (0..d).filter(|&a| mv & (1 << a) != 0).enumerate() {
+                            vals[vo + r * len + t] = (sign * b[a][c]) as f32;
+                        }
+                        t += 1;
+                    }
+                }
+                debug_assert_eq!(t, len);
+                co += len;
+                vo += len * mv.count_ones() as usize;
+            }
+        })
+    }
+}
+
+/// Columns of node v's rows: its free components and its neighbours'.
+fn lens_of(op: &SpringOperator, v: usize, blocks: &[(u32, [[f64; 3]; 3])]) -> usize {
+    let free = |w: usize| op.mask[w].count_ones() as usize;
+    free(v) + blocks.iter().map(|&(j, _)| free(j as usize)).sum::<usize>()
+}
+
+impl Operator for SpringOperator {
+    fn nrows(&self) -> usize {
+        self.nrows
+    }
+
+    fn apply(&self, x: &[f64], y: &mut [f64]) {
+        const NODES: usize = 4096;
+        let n = self.mask.len();
+        let d = self.dim;
+        // each chunk of nodes writes its own rows
+        let mut slices = Vec::with_capacity(n.div_ceil(NODES));
+        let mut rest = y;
+        for chunk in 0..n.div_ceil(NODES) {
+            let (v0, v1) = (chunk * NODES, ((chunk + 1) * NODES).min(n));
+            let len = (self.base[v1] - self.base[v0]) as usize;
+            let (head, tail) = rest.split_at_mut(len);
+            slices.push((v0, v1, head));
+            rest = tail;
+        }
+        slices.into_par_iter().for_each(|(v0, v1, ys)| {
+            let mut k = 0;
+            for v in v0..v1 {
+                let m = self.mask[v];
+                if m == 0 {
+                    continue;
+                }
+                let f = self.node_force(x, v);
+                for (c, &fc) in f.iter().enumerate().take(d) {
+                    if m & (1 << c) != 0 {
+                        ys[k] = fc;
+                        k += 1;
+                    }
+                }
+            }
+        });
+    }
+}
+
+/// Per spring its code into the table of distinct (k, n), found chunk by
+/// chunk in parallel and merged in chunk order (so the codes do not depend on
+/// the thread count); one entry per spring past `DISTINCT_CAP`.
+fn spring_table(net: &Network) -> (Vec<u32>, Vec<[f64; 4]>) {
+    let m = net.springs.len();
+    let entry = |s: usize| -> [f64; 4] {
+        let (i, j) = (net.springs.i[s] as usize, net.springs.j[s] as usize);
+        let r = [
+            net.pos[j][0] - net.pos[i][0],
+            net.pos[j][1] - net.pos[i][1],
+            net.pos[j][2] - net.pos[i][2],
+        ];
+        // as `assemble::linear_tension` has it
+        let len = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
+        [net.springs.k[s], r[0] / len, r[1] / len, r[2] / len]
+    };
+    // springs equal to about 2^-44 share the first one's entry: a lattice
+    // whose spacing is no binary fraction has node positions rounded
+    // differently from place to place, and its thousands of last-bit
+    // variants of a few directions would otherwise each take an entry
+    let key = |e: &[f64; 4]| e.map(|v| (v.to_bits().wrapping_add(0x80)) & !0xff);
+    type Local = Option<(Vec<u32>, Vec<[f64; 4]>)>;
+    let locals: Vec<Local> = (0..m.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| {
+            let mut seen: FxHashMap<[u64; 4], u32> = FxHashMap::default();
+            let mut codes = Vec::with_capacity(CHUNK);
+            let mut distinct = Vec::new();
+            for s in c * CHUNK..((c + 1) * CHUNK).min(m) {
+                let e = entry(s);
+                let id = *seen.entry(key(&e)).or_insert_with(|| {
+                    distinct.push(e);
+                    distinct.len() as u32 - 1
+                });
+                if distinct.len() > DISTINCT_CAP {
+                    return None;
+                }
+                codes.push(id);
+            }
+            Some((codes, distinct))
+        })
+        .collect();
+    let mut global: FxHashMap<[u64; 4], u32> = FxHashMap::default();
+    let mut table = Vec::new();
+    let mut remaps = Vec::with_capacity(locals.len());
+    for local in &locals {
+        let Some((_, distinct)) = local else {
+            return (
+                (0..m as u32).collect(),
+                (0..m).into_par_iter().map(entry).collect(),
+            );
+        };
+        let remap: Vec<u32> = distinct
+            .iter()
+            .map(|e| {
+                *global.entry(key(e)).or_insert_with(|| {
+                    table.push(*e);
+                    table.len() as u32 - 1
+                })
+            })
+            .collect();
+        if table.len() > DISTINCT_CAP {
+            return (
+                (0..m as u32).collect(),
+                (0..m).into_par_iter().map(entry).collect(),
+            );
+        }
+        remaps.push(remap);
+    }
+    let codes: Vec<u32> = locals
+        .into_par_iter()
+        .zip(remaps)
+        .flat_map_iter(|(local, remap)| {
+            let (codes, _) = local.expect("checked above");
+            codes.into_iter().map(move |c| remap[c as usize])
+        })
+        .collect();
+    (codes, table)
+}
+
+#[cfg(test)]
+impl SpringOperator {
+    pub(crate) fn distinct_springs(&self) -> usize {
+        self.table.len()
+    }
+}
