@@ -276,8 +276,8 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
     };
     // a direct factor that outweighs the rest is the method's doing
     let direct_dominates = matches!(effective_method(dim, n, plan.solver.method), Method::Direct)
-        && solve_bytes(dim, n, couplings, plan.solver.method, Storage::Assembled)
-            > 2.0 * solve_bytes(dim, n, couplings, Method::Multigrid, Storage::Assembled);
+        && solve_bytes(dim, n, couplings, plan.solver.method, storage)
+            > 2.0 * solve_bytes(dim, n, couplings, Method::Multigrid, storage);
     let mut peak_scene = 0.0f64;
     let mut peak_field = String::from("network");
     for (i, s) in plan.scenes.iter().enumerate() {

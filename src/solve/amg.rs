@@ -176,7 +176,19 @@ impl Amg {
         }
         let n = coarse.as_ref().map_or(a.nrows(), |c| c.nrows);
         let mut dense = nalgebra::DMatrix::<f64>::zeros(n, n);
-        for i in 0..n {
+        if let (None, Some(op)) = (&coarse, fine) {
+            // no coarser level: the exact f64 matrix, column by column from
+            // the operator, rather than its f32 rows
+            let mut e = vec![0.0; n];
+            let mut col = vec![0.0; n];
+            for j in 0..n {
+                e[j] = 1.0;
+                op.apply(&e, &mut col);
+                e[j] = 0.0;
+                dense.column_mut(j).copy_from_slice(&col);
+            }
+        }
+        for i in (0..n).filter(|_| coarse.is_some() || fine.is_none()) {
             let (c, v) = match &coarse {
                 Some(m) => {
                     let (c, v) = m.row(i);

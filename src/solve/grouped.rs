@@ -430,16 +430,27 @@ impl Rows for Grouped {
                 let cols = &self.col[self.col_ptr[g]..self.col_ptr[g + 1]];
                 let k = self.group_rows(g).len();
                 let len = cols.len();
+                if len == 0 {
+                    ys[out..out + k].fill(0.0);
+                    out += k;
+                    continue;
+                }
                 xg.clear();
                 xg.extend(cols.iter().map(|&c| x[c as usize]));
                 let vals = &self.val[self.val_ptr[g]..self.val_ptr[g] + k * len];
-                for (row, yq) in vals.chunks_exact(len.max(1)).zip(&mut ys[out..out + k]) {
+                for (row, yq) in vals.chunks_exact(len).zip(&mut ys[out..out + k]) {
                     *yq = dot_f32(row, &xg);
                 }
                 out += k;
             }
         });
     }
+}
+
+/// The same column list (one group's rows share theirs).
+#[inline(always)]
+fn same(a: &[u32], b: &[u32]) -> bool {
+    std::ptr::eq(a.as_ptr(), b.as_ptr()) && a.len() == b.len()
 }
 
 /// sum a_t x_t with four partial sums (vectorisable), added in a fixed order.
@@ -508,15 +519,30 @@ pub fn galerkin<A: Rows, P: Rows>(r: &Grouped, a: &A, p: &P) -> Grouped {
                     s.acc_f.clear();
                     let rc = r.row(i0).0;
                     let rv: Vec<&[f32]> = (0..n).map(|q| r.row(i0 + q).1).collect();
-                    for (t, &f) in rc.iter().enumerate() {
-                        let mut x = [0.0f64; MAX_GROUP];
-                        for (xq, v) in x.iter_mut().zip(&rv) {
-                            *xq = v[t] as f64;
+                    // consecutive fine rows sharing one column list (a node's
+                    // rows) are taken together: one slot lookup per column for
+                    // all of them, each entry still summed row after row (the
+                    // same order, so the same bits, as one row at a time);
+                    // the accumulators are 8 wide whatever n (zeros past n)
+                    let mut t = 0;
+                    while t < rc.len() {
+                        let ac = a.row(rc[t] as usize).0;
+                        let mut e = t + 1;
+                        while e < rc.len() && e - t < MAX_GROUP && same(a.row(rc[e] as usize).0, ac)
+                        {
+                            e += 1;
                         }
-                        let (ac, av) = a.row(f as usize);
-                        for (&c, &y) in ac.iter().zip(av) {
+                        let mut xs = [[0.0f64; MAX_GROUP]; MAX_GROUP];
+                        let mut avs: [&[A::V]; MAX_GROUP] = [&[]; MAX_GROUP];
+                        for (b, f) in (t..e).enumerate() {
+                            for (xq, v) in xs[b].iter_mut().zip(&rv) {
+                                *xq = v[f] as f64;
+                            }
+                            avs[b] = a.row(rc[f] as usize).1;
+                        }
+                        let batch = e - t;
+                        for (k, &c) in ac.iter().enumerate() {
                             let c = c as usize;
-                            let y: f64 = y.into();
                             if s.mark_f[c] != tag {
                                 s.mark_f[c] = tag;
                                 s.slot_f[c] = s.fine.len() as u32;
@@ -524,29 +550,50 @@ pub fn galerkin<A: Rows, P: Rows>(r: &Grouped, a: &A, p: &P) -> Grouped {
                                 s.acc_f.push([0.0; MAX_GROUP]);
                             }
                             let acc = &mut s.acc_f[s.slot_f[c] as usize];
-                            for (v, xq) in acc.iter_mut().zip(&x).take(n) {
-                                *v += xq * y;
+                            for b in 0..batch {
+                                let y: f64 = avs[b][k].into();
+                                for (v, xq) in acc.iter_mut().zip(&xs[b]) {
+                                    *v += xq * y;
+                                }
                             }
                         }
+                        t = e;
                     }
                     s.coarse.clear();
                     s.acc_c.clear();
-                    for (&f, t) in s.fine.iter().zip(&s.acc_f) {
-                        let (pc, pv) = p.row(f as usize);
-                        for (&c, &y) in pc.iter().zip(pv) {
+                    let mut t = 0;
+                    while t < s.fine.len() {
+                        let pc = p.row(s.fine[t] as usize).0;
+                        let mut e = t + 1;
+                        while e < s.fine.len()
+                            && e - t < MAX_GROUP
+                            && same(p.row(s.fine[e] as usize).0, pc)
+                        {
+                            e += 1;
+                        }
+                        let batch = e - t;
+                        let mut pvs: [&[P::V]; MAX_GROUP] = [&[]; MAX_GROUP];
+                        for (b, f) in (t..e).enumerate() {
+                            pvs[b] = p.row(s.fine[f] as usize).1;
+                        }
+                        for (k, &c) in pc.iter().enumerate() {
                             let c = c as usize;
-                            let y: f64 = y.into();
                             if s.mark_c[c] != tag {
                                 s.mark_c[c] = tag;
                                 s.slot_c[c] = s.coarse.len() as u32;
                                 s.coarse.push(c as u32);
                                 s.acc_c.push([0.0; MAX_GROUP]);
                             }
-                            let acc = &mut s.acc_c[s.slot_c[c] as usize];
-                            for (v, tq) in acc.iter_mut().zip(t).take(n) {
-                                *v += tq * y;
+                            let slot = s.slot_c[c] as usize;
+                            for b in 0..batch {
+                                let y: f64 = pvs[b][k].into();
+                                let tb = s.acc_f[t + b];
+                                for (v, tq) in s.acc_c[slot].iter_mut().zip(&tb) {
+                                    *v += tq * y;
+                                }
                             }
                         }
+                        t = e;
                     }
                     s.coarse.sort_unstable();
                     out.rows.push(n);

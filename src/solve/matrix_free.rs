@@ -195,13 +195,18 @@ impl SpringOperator {
             // (neighbour, 3x3 block) of the node, merged by neighbour
             let mut blocks: Vec<(u32, [[f64; 3]; 3])> = Vec::new();
             let (mut co, mut vo) = (0, 0);
-            for &v in &nodes[groups] {
+            for g in groups {
+                let v = nodes[g];
+                let len = lens[g] as usize;
                 let v = v as usize;
                 let mv = self.mask[v];
                 blocks.clear();
                 let mut diag = [[0.0f64; 3]; 3];
                 for e in self.ptr[v]..self.ptr[v + 1] {
                     let j = self.nbr[e];
+                    if j as usize == v {
+                        continue; // a spring from v to itself stretches by nothing
+                    }
                     let [k, n0, n1, n2] = self.table[self.code[e] as usize];
                     let nv = [n0, n1, n2];
                     let mut b = [[0.0; 3]; 3];
@@ -210,9 +215,6 @@ impl SpringOperator {
                             b[a][c] = k * nv[a] * nv[c];
                             diag[a][c] += b[a][c];
                         }
-                    }
-                    if j as usize == v {
-                        continue;
                     }
                     match blocks.last_mut() {
                         Some((last, acc)) if *last == j => {
@@ -232,7 +234,6 @@ impl SpringOperator {
                     .map(|(j, b)| (*j as usize, b, -1.0))
                     .chain(std::iter::once((v, &diag, 1.0)))
                     .chain(blocks[split..].iter().map(|(j, b)| (*j as usize, b, -1.0)));
-                let len = lens_of(self, v, &blocks);
                 let mut t = 0;
                 for (w, b, sign) in order {
                     let comps = (0..d).filter(|&c| self.mask[w] & (1 << c) != 0);
@@ -244,18 +245,12 @@ impl SpringOperator {
                         t += 1;
                     }
                 }
-                debug_assert_eq!(t, len);
+                assert_eq!(t, len, "node {v}: columns counted and written");
                 co += len;
                 vo += len * mv.count_ones() as usize;
             }
         })
     }
-}
-
-/// Columns of node v's rows: its free components and its neighbours'.
-fn lens_of(op: &SpringOperator, v: usize, blocks: &[(u32, [[f64; 3]; 3])]) -> usize {
-    let free = |w: usize| op.mask[w].count_ones() as usize;
-    free(v) + blocks.iter().map(|&(j, _)| free(j as usize)).sum::<usize>()
 }
 
 impl Operator for SpringOperator {
