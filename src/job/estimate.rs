@@ -66,8 +66,8 @@ pub enum Storage {
 ///     transients and the cycle's vectors, 14.8 bytes per fine entry;
 /// - matrix-free multigrid: 8 bytes per spring end and 13 per node, the
 ///   table of springs, and the set-up's f32 fine rows with the hierarchy and
-///   its transients, 16 bytes per fine entry in all (fitted: the measured
-///   peaks are below the estimate by the margins of the table).
+///   its transients, 16 bytes per fine entry in all, plus `MATRIX_FREE_BASE`
+///   (fitted: the measured peaks are 5-14% below the estimate).
 pub fn solve_bytes(dim: usize, nodes: f64, springs: f64, method: Method, storage: Storage) -> f64 {
     let d = dim as f64;
     let rows = d * nodes;
@@ -82,7 +82,8 @@ pub fn solve_bytes(dim: usize, nodes: f64, springs: f64, method: Method, storage
     let multigrid = match storage {
         Storage::Assembled => matrix + nnz * 14.8,
         Storage::MatrixFree { per_spring } => {
-            springs * 16.0
+            MATRIX_FREE_BASE
+                + springs * 16.0
                 + nodes * 13.0
                 + if per_spring { springs * 32.0 } else { 0.0 }
                 + nnz * 16.0
@@ -100,6 +101,11 @@ pub fn solve_bytes(dim: usize, nodes: f64, springs: f64, method: Method, storage
     };
     vectors + own
 }
+
+/// What a matrix-free multigrid solve holds whatever its size: the threads'
+/// set-up scratch, the dense coarsest factor (up to 800 unknowns), the
+/// allocator's arenas.
+const MATRIX_FREE_BASE: f64 = 24.0 * 1048576.0;
 
 /// `auto` below `AUTO_BAND` times the solver's direct limit in d N may run
 /// direct: the solver counts the free dofs, fewer by the fixed and pruned
