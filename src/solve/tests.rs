@@ -637,7 +637,25 @@ fn the_matrix_free_stiffness_is_the_assembled_one() {
     )
     .unwrap();
     let random = random_block();
+    let sheet = |angular: f64| {
+        crate::network::triangular::build(
+            &Shape::Rectangle { size: [12.0, 6.0] },
+            &crate::network::triangular::TriangularParams {
+                spacing: 0.5,
+                angular,
+                density: 1.0,
+            },
+            &Control::silent(),
+        )
+        .unwrap()
+    };
+    let plane = sheet(0.0);
+    // angular springs keep the assembled matrix
+    let angled = sheet(0.3);
+    let (adofs, _) = assemble_linear(&angled, &uniaxial(&angled, 0.01)).unwrap();
+    assert!(SpringOperator::new(&angled, &adofs).is_none());
     for (net, bc, few) in [
+        (&plane, uniaxial(&plane, 0.01), true),
         (&lattice, cantilever(&lattice, 0.3), true),
         (&lattice, uniaxial(&lattice, 0.01), true),
         (&odd, uniaxial(&odd, 0.01), true),
@@ -673,5 +691,49 @@ fn the_matrix_free_stiffness_is_the_assembled_one() {
                 assert!((a - b as f64).abs() <= 1e-6 * top, "row {r}: {a} vs {b}");
             }
         }
+    }
+}
+
+/// Multigrid on the matrix-free stiffness solves what the direct solver
+/// solves, in 3D and on a 2D sheet without angular springs.
+#[test]
+fn matrix_free_multigrid_agrees_with_direct() {
+    let sheet = crate::network::triangular::build(
+        &Shape::Rectangle { size: [30.0, 10.0] },
+        &crate::network::triangular::TriangularParams {
+            spacing: 0.5,
+            angular: 0.0,
+            density: 1.0,
+        },
+        &Control::silent(),
+    )
+    .unwrap();
+    let block = bar(0.25);
+    for (net, bc) in [
+        (&sheet, uniaxial(&sheet, 0.01)),
+        (&block, cantilever(&block, 0.3)),
+    ] {
+        let sys = LinearSystem::new(
+            net,
+            &bc,
+            &SolverOptions {
+                method: Method::Multigrid,
+                tolerance: 1e-12,
+                max_iterations: 1000,
+            },
+            &Control::silent(),
+        )
+        .unwrap();
+        assert!(matches!(sys.fine, Fine::MatrixFree(_)));
+        let (u, rep) = sys.solve(net, &bc, &Control::silent()).unwrap();
+        assert!(rep.relative_residual <= 1e-12, "{rep:?}");
+        let (v, _) = solve_with(net, &bc, Method::Direct);
+        let scale = v.iter().map(|x| x.abs()).fold(0.0, f64::max);
+        let diff = u
+            .iter()
+            .zip(&v)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(diff <= 1e-8 * scale, "{diff} against {scale}");
     }
 }
