@@ -16,7 +16,8 @@ use crate::network::Network;
 use crate::solve::assemble::DofMap;
 use crate::solve::cg::Preconditioner;
 use crate::solve::csr::Csr;
-use crate::solve::grouped::{galerkin, Grouped, Rows};
+use crate::solve::galerkin::galerkin;
+use crate::solve::grouped::{Grouped, Rows};
 use crate::solve::operator::Operator;
 
 const COARSEST: usize = 800;
@@ -176,32 +177,19 @@ impl Amg {
         }
         let n = coarse.as_ref().map_or(a.nrows(), |c| c.nrows);
         let mut dense = nalgebra::DMatrix::<f64>::zeros(n, n);
-        if let (None, Some(op)) = (&coarse, fine) {
+        match (&coarse, fine) {
+            (Some(m), _) => fill_dense(&mut dense, m),
             // no coarser level: the exact f64 matrix, column by column from
             // the operator, rather than its f32 rows
-            let mut e = vec![0.0; n];
-            let mut col = vec![0.0; n];
-            for j in 0..n {
-                e[j] = 1.0;
-                op.apply(&e, &mut col);
-                e[j] = 0.0;
-                dense.column_mut(j).copy_from_slice(&col);
-            }
-        }
-        for i in (0..n).filter(|_| coarse.is_some() || fine.is_none()) {
-            let (c, v) = match &coarse {
-                Some(m) => {
-                    let (c, v) = m.row(i);
-                    (c, v.iter().map(|&x| x as f64).collect::<Vec<_>>())
+            (None, Some(op)) => {
+                let mut e = vec![0.0; n];
+                for j in 0..n {
+                    e[j] = 1.0;
+                    op.apply(&e, dense.column_mut(j).as_mut_slice());
+                    e[j] = 0.0;
                 }
-                None => {
-                    let (c, v) = a.row(i);
-                    (c, v.iter().map(|&x| x.into()).collect::<Vec<f64>>())
-                }
-            };
-            for (&j, &x) in c.iter().zip(&v) {
-                dense[(i, j as usize)] = x;
             }
+            (None, None) => fill_dense(&mut dense, a),
         }
         let coarse_factor = nalgebra::Cholesky::new(dense).ok_or_else(|| {
             Error::failed(
@@ -245,6 +233,16 @@ impl Amg {
         lev.p.mul_vec(&xc, &mut corr);
         x.iter_mut().zip(&corr).for_each(|(v, c)| *v += c);
         chebyshev(a, lev, b, x, false);
+    }
+}
+
+/// The entries of `m` into the zeroed dense matrix `dense`.
+fn fill_dense<M: Rows>(dense: &mut nalgebra::DMatrix<f64>, m: &M) {
+    for i in 0..m.nrows() {
+        let (c, v) = m.row(i);
+        for (&j, &x) in c.iter().zip(v) {
+            dense[(i, j as usize)] = x.into();
+        }
     }
 }
 

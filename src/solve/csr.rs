@@ -164,6 +164,27 @@ pub fn product<A: Rows>(a: &A, b: &Csr) -> Csr {
 /// Chunked in parallel, the chunk sums added in order: the same bits whatever
 /// the thread count or scheduling (a rayon `sum` reduces in a tree whose shape
 /// depends on work stealing).
+/// `s` cut into consecutive pieces of the given lengths: the disjoint output
+/// ranges that parallel chunks of rows (or groups, or nodes) write.
+pub fn split_lengths<T>(s: &mut [T], lens: impl IntoIterator<Item = usize>) -> Vec<&mut [T]> {
+    let mut rest = s;
+    let mut out = Vec::new();
+    for len in lens {
+        let (head, tail) = std::mem::take(&mut rest).split_at_mut(len);
+        out.push(head);
+        rest = tail;
+    }
+    out
+}
+
+/// The ranges 0..size, size..2 size, ... covering 0..n.
+pub fn chunk_ranges(n: usize, size: usize) -> Vec<std::ops::Range<usize>> {
+    (0..n)
+        .step_by(size.max(1))
+        .map(|a| a..(a + size).min(n))
+        .collect()
+}
+
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     let parts: Vec<f64> = a
         .par_chunks(8192)

@@ -7,7 +7,7 @@
 
 use rayon::prelude::*;
 
-use crate::solve::csr::Csr;
+use crate::solve::csr::{chunk_ranges, split_lengths, Csr};
 
 /// Rows of a sparse matrix, each a sorted column list and its values.
 pub trait Rows: Sync {
@@ -178,19 +178,20 @@ impl Grouped {
         }
         let mut col = vec![0u32; c];
         let mut val = vec![0.0f32; v];
-        let mut chunks = Vec::with_capacity(ng.div_ceil(GROUPS));
-        let (mut crest, mut vrest) = (&mut col[..], &mut val[..]);
-        for k in 0..ng.div_ceil(GROUPS) {
-            let (g0, g1) = (k * GROUPS, ((k + 1) * GROUPS).min(ng));
-            let (ch, ct) = crest.split_at_mut(col_ptr[g1] - col_ptr[g0]);
-            let (vh, vt) = vrest.split_at_mut(val_ptr[g1] - val_ptr[g0]);
-            chunks.push((g0..g1, ch, vh));
-            crest = ct;
-            vrest = vt;
-        }
+        let chunks = chunk_ranges(ng, GROUPS);
+        let cs = split_lengths(
+            &mut col,
+            chunks.iter().map(|g| col_ptr[g.end] - col_ptr[g.start]),
+        );
+        let vs = split_lengths(
+            &mut val,
+            chunks.iter().map(|g| val_ptr[g.end] - val_ptr[g.start]),
+        );
         chunks
             .into_par_iter()
-            .for_each(|(groups, cs, vs)| fill(groups, cs, vs));
+            .zip(cs)
+            .zip(vs)
+            .for_each(|((groups, cs), vs)| fill(groups, cs, vs));
         Grouped {
             nrows: r as usize,
             ncols,
@@ -413,20 +414,17 @@ impl Rows for Grouped {
     /// thread count).
     fn mul_vec(&self, x: &[f64], y: &mut [f64]) {
         const GROUPS: usize = 1024;
-        let ng = self.groups();
-        let mut slices = Vec::with_capacity(ng.div_ceil(GROUPS));
-        let mut rest = y;
-        for c in 0..ng.div_ceil(GROUPS) {
-            let (g0, g1) = (c * GROUPS, ((c + 1) * GROUPS).min(ng));
-            let len = (self.first[g1] - self.first[g0]) as usize;
-            let (head, tail) = rest.split_at_mut(len);
-            slices.push((g0, g1, head));
-            rest = tail;
-        }
-        slices.into_par_iter().for_each(|(g0, g1, ys)| {
+        let chunks = chunk_ranges(self.groups(), GROUPS);
+        let ys = split_lengths(
+            y,
+            chunks
+                .iter()
+                .map(|g| (self.first[g.end] - self.first[g.start]) as usize),
+        );
+        chunks.into_par_iter().zip(ys).for_each(|(groups, ys)| {
             let mut xg: Vec<f64> = Vec::new();
             let mut out = 0;
-            for g in g0..g1 {
+            for g in groups {
                 let cols = &self.col[self.col_ptr[g]..self.col_ptr[g + 1]];
                 let k = self.group_rows(g).len();
                 let len = cols.len();
@@ -447,12 +445,6 @@ impl Rows for Grouped {
     }
 }
 
-/// The same column list (one group's rows share theirs).
-#[inline(always)]
-fn same(a: &[u32], b: &[u32]) -> bool {
-    std::ptr::eq(a.as_ptr(), b.as_ptr()) && a.len() == b.len()
-}
-
 /// sum a_t x_t with four partial sums (vectorisable), added in a fixed order.
 #[inline(always)]
 fn dot_f32(a: &[f32], x: &[f64]) -> f64 {
@@ -471,152 +463,10 @@ fn dot_f32(a: &[f32], x: &[f64]) -> f64 {
     (s[0] + s[1]) + (s[2] + s[3]) + tail
 }
 
-/// The Galerkin product R A P (R = P^T), rows in parallel, without forming
-/// A P or R A whole: the rows of one group of R (the modes of one aggregate)
-/// accumulate their rows of R A side by side over the fine columns in a dense
-/// scratch, one marker test for the whole group, then multiply P the same
-/// way. Each entry is summed in one fixed order, so the result has the same
-/// bits whatever the thread count; it is rounded to f32 and grouped as R is.
-pub fn galerkin<A: Rows, P: Rows>(r: &Grouped, a: &A, p: &P) -> Grouped {
-    assert_eq!(r.ncols, a.nrows());
-    assert_eq!(a.ncols(), p.nrows());
-    const CHUNK: usize = 128;
-    // per fine and coarse column its slot in compact accumulators (valid
-    // while its mark is the group's tag): a group touches a few thousand
-    // columns, whose sums then stay in cache
-    struct Scratch {
-        mark_f: Vec<u32>,
-        slot_f: Vec<u32>,
-        acc_f: Vec<[f64; MAX_GROUP]>,
-        fine: Vec<u32>,
-        mark_c: Vec<u32>,
-        slot_c: Vec<u32>,
-        acc_c: Vec<[f64; MAX_GROUP]>,
-        coarse: Vec<u32>,
-    }
-    let ngroups = r.groups();
-    let nchunks = ngroups.div_ceil(CHUNK);
-    let parts: Vec<GroupParts> = (0..nchunks)
-        .into_par_iter()
-        .map_init(
-            || Scratch {
-                mark_f: vec![u32::MAX; a.ncols()],
-                slot_f: vec![0; a.ncols()],
-                acc_f: Vec::new(),
-                fine: Vec::new(),
-                mark_c: vec![u32::MAX; p.ncols()],
-                slot_c: vec![0; p.ncols()],
-                acc_c: Vec::new(),
-                coarse: Vec::new(),
-            },
-            |s, k| {
-                let mut out = GroupParts::default();
-                for grp in k * CHUNK..((k + 1) * CHUNK).min(ngroups) {
-                    let rows = r.group_rows(grp);
-                    let (i0, n) = (rows.start, rows.len());
-                    let tag = grp as u32;
-                    s.fine.clear();
-                    s.acc_f.clear();
-                    let rc = r.row(i0).0;
-                    let rv: Vec<&[f32]> = (0..n).map(|q| r.row(i0 + q).1).collect();
-                    // consecutive fine rows sharing one column list (a node's
-                    // rows) are taken together: one slot lookup per column for
-                    // all of them, each entry still summed row after row (the
-                    // same order, so the same bits, as one row at a time);
-                    // the accumulators are 8 wide whatever n (zeros past n)
-                    let mut t = 0;
-                    while t < rc.len() {
-                        let ac = a.row(rc[t] as usize).0;
-                        let mut e = t + 1;
-                        while e < rc.len() && e - t < MAX_GROUP && same(a.row(rc[e] as usize).0, ac)
-                        {
-                            e += 1;
-                        }
-                        let mut xs = [[0.0f64; MAX_GROUP]; MAX_GROUP];
-                        let mut avs: [&[A::V]; MAX_GROUP] = [&[]; MAX_GROUP];
-                        for (b, f) in (t..e).enumerate() {
-                            for (xq, v) in xs[b].iter_mut().zip(&rv) {
-                                *xq = v[f] as f64;
-                            }
-                            avs[b] = a.row(rc[f] as usize).1;
-                        }
-                        let batch = e - t;
-                        for (k, &c) in ac.iter().enumerate() {
-                            let c = c as usize;
-                            if s.mark_f[c] != tag {
-                                s.mark_f[c] = tag;
-                                s.slot_f[c] = s.fine.len() as u32;
-                                s.fine.push(c as u32);
-                                s.acc_f.push([0.0; MAX_GROUP]);
-                            }
-                            let acc = &mut s.acc_f[s.slot_f[c] as usize];
-                            for b in 0..batch {
-                                let y: f64 = avs[b][k].into();
-                                for (v, xq) in acc.iter_mut().zip(&xs[b]) {
-                                    *v += xq * y;
-                                }
-                            }
-                        }
-                        t = e;
-                    }
-                    s.coarse.clear();
-                    s.acc_c.clear();
-                    let mut t = 0;
-                    while t < s.fine.len() {
-                        let pc = p.row(s.fine[t] as usize).0;
-                        let mut e = t + 1;
-                        while e < s.fine.len()
-                            && e - t < MAX_GROUP
-                            && same(p.row(s.fine[e] as usize).0, pc)
-                        {
-                            e += 1;
-                        }
-                        let batch = e - t;
-                        let mut pvs: [&[P::V]; MAX_GROUP] = [&[]; MAX_GROUP];
-                        for (b, f) in (t..e).enumerate() {
-                            pvs[b] = p.row(s.fine[f] as usize).1;
-                        }
-                        for (k, &c) in pc.iter().enumerate() {
-                            let c = c as usize;
-                            if s.mark_c[c] != tag {
-                                s.mark_c[c] = tag;
-                                s.slot_c[c] = s.coarse.len() as u32;
-                                s.coarse.push(c as u32);
-                                s.acc_c.push([0.0; MAX_GROUP]);
-                            }
-                            let slot = s.slot_c[c] as usize;
-                            for b in 0..batch {
-                                let y: f64 = pvs[b][k].into();
-                                let tb = s.acc_f[t + b];
-                                for (v, tq) in s.acc_c[slot].iter_mut().zip(&tb) {
-                                    *v += tq * y;
-                                }
-                            }
-                        }
-                        t = e;
-                    }
-                    s.coarse.sort_unstable();
-                    out.rows.push(n);
-                    out.lens.push(s.coarse.len());
-                    out.col.extend_from_slice(&s.coarse);
-                    for q in 0..n {
-                        out.val.extend(
-                            s.coarse
-                                .iter()
-                                .map(|&c| s.acc_c[s.slot_c[c as usize] as usize][q] as f32),
-                        );
-                    }
-                }
-                out
-            },
-        )
-        .collect();
-    Grouped::from_parts(r.nrows, p.ncols(), parts)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::solve::galerkin::galerkin;
 
     fn random_csr(nrows: usize, ncols: usize, per_row: usize, seed: u64, block: usize) -> Csr {
         // rows in blocks of `block` sharing columns, deterministic values

@@ -16,6 +16,7 @@ use rustc_hash::FxHashMap;
 
 use crate::network::Network;
 use crate::solve::assemble::{DofMap, NONE};
+use crate::solve::csr::{chunk_ranges, split_lengths};
 use crate::solve::grouped::Grouped;
 use crate::solve::operator::Operator;
 
@@ -263,18 +264,16 @@ impl Operator for SpringOperator {
         let n = self.mask.len();
         let d = self.dim;
         // each chunk of nodes writes its own rows
-        let mut slices = Vec::with_capacity(n.div_ceil(NODES));
-        let mut rest = y;
-        for chunk in 0..n.div_ceil(NODES) {
-            let (v0, v1) = (chunk * NODES, ((chunk + 1) * NODES).min(n));
-            let len = (self.base[v1] - self.base[v0]) as usize;
-            let (head, tail) = rest.split_at_mut(len);
-            slices.push((v0, v1, head));
-            rest = tail;
-        }
-        slices.into_par_iter().for_each(|(v0, v1, ys)| {
+        let chunks = chunk_ranges(n, NODES);
+        let ys = split_lengths(
+            y,
+            chunks
+                .iter()
+                .map(|v| (self.base[v.end] - self.base[v.start]) as usize),
+        );
+        chunks.into_par_iter().zip(ys).for_each(|(nodes, ys)| {
             let mut k = 0;
-            for v in v0..v1 {
+            for v in nodes {
                 let m = self.mask[v];
                 if m == 0 {
                     continue;

@@ -16,6 +16,7 @@ pub mod checks;
 pub mod csr;
 pub mod direct;
 pub mod fracture;
+pub mod galerkin;
 pub mod grouped;
 pub mod heap;
 pub mod islands;
@@ -187,11 +188,7 @@ impl LinearSystem {
     pub fn assembled(&self, net: &Network) -> Stiffness {
         match &self.fine {
             Fine::Assembled(k) => k.clone(),
-            Fine::MatrixFree(_) => {
-                let mut k = Stiffness::pattern(net, &self.dofs);
-                k.fill(net, &self.dofs, None, false);
-                k
-            }
+            Fine::MatrixFree(_) => linear_stiffness(net, &self.dofs),
         }
     }
 
@@ -204,6 +201,7 @@ impl LinearSystem {
     }
 
     /// Check, assemble and prepare the solver (factorise / build the hierarchy).
+    /// Multigrid on a network of springs alone runs matrix-free.
     pub fn new(
         net: &Network,
         bc: &BoundaryConditions,
@@ -213,55 +211,29 @@ impl LinearSystem {
         checks::check_solvable(net, bc)?;
         let t = Instant::now();
         let dofs = free_dofs(bc)?;
-        if resolve(options.method, dofs.len()) == Method::Multigrid {
-            if let Some(op) = SpringOperator::new(net, &dofs) {
-                let assemble_seconds = t.elapsed().as_secs_f64();
-                ctl.stage("assemble", 1.0);
-                ctl.check()?;
-                let t = Instant::now();
-                ctl.stage("setup", 0.0);
-                let rows = op.rows_f32();
-                let built = amg::Amg::new(net, &dofs, &rows, Some(&op), ctl);
-                drop(rows);
-                let (prepared, fine, note) = match built {
-                    Ok(m) => (Prepared::Multigrid(Box::new(m)), Fine::MatrixFree(op), None),
-                    Err(Error::Failed { stage, message })
-                        if options.method == Method::Auto && stage == "setup" =>
-                    {
-                        drop(op);
-                        let mut k = Stiffness::pattern(net, &dofs);
-                        k.fill(net, &dofs, None, false);
-                        let pre = cg::BlockJacobi::new(&k.matrix, &dofs)?;
-                        (
-                            Prepared::Cg(pre),
-                            Fine::Assembled(k),
-                            Some(fallback_note(&message)),
-                        )
-                    }
-                    Err(e) => return Err(e),
-                };
-                ctl.stage("setup", 1.0);
-                return Ok(LinearSystem {
-                    dofs,
-                    fine,
-                    prepared,
-                    options: *options,
-                    assemble_seconds,
-                    setup_seconds: t.elapsed().as_secs_f64(),
-                    note,
-                    solves: std::sync::atomic::AtomicUsize::new(0),
-                });
-            }
+        let fine = match resolve(options.method, dofs.len()) {
+            Method::Multigrid => SpringOperator::new(net, &dofs).map(Fine::MatrixFree),
+            _ => None,
         }
-        let mut stiffness = Stiffness::pattern(net, &dofs);
-        stiffness.fill(net, &dofs, None, false);
+        .unwrap_or_else(|| Fine::Assembled(linear_stiffness(net, &dofs)));
         let assemble_seconds = t.elapsed().as_secs_f64();
         ctl.stage("assemble", 1.0);
         ctl.check()?;
         let t = Instant::now();
-        let mut note = None;
-        let prepared = match prepare(net, &dofs, &stiffness.matrix, options, ctl) {
-            Ok(p) => p,
+        let prepared = match &fine {
+            Fine::Assembled(k) => prepare(net, &dofs, &k.matrix, options, ctl),
+            Fine::MatrixFree(op) => {
+                ctl.stage("setup", 0.0);
+                // the hierarchy reads the f32 rows, dropped once it stands
+                let rows = op.rows_f32();
+                let m = amg::Amg::new(net, &dofs, &rows, Some(op), ctl);
+                drop(rows);
+                ctl.stage("setup", 1.0);
+                m.map(|m| Prepared::Multigrid(Box::new(m)))
+            }
+        };
+        let (fine, prepared, note) = match prepared {
+            Ok(p) => (fine, p, None),
             // A zero pivot or a singular coarse operator: the network has
             // mechanisms (s14 lattices have three). CG still converges to the
             // minimum-norm equilibrium when the load does not excite them, and
@@ -269,14 +241,25 @@ impl LinearSystem {
             Err(Error::Failed { stage, message })
                 if options.method == Method::Auto && (stage == "factor" || stage == "setup") =>
             {
-                note = Some(fallback_note(&message));
-                Prepared::Cg(cg::BlockJacobi::new(&stiffness.matrix, &dofs)?)
+                let k = match fine {
+                    Fine::Assembled(k) => k,
+                    Fine::MatrixFree(op) => {
+                        drop(op);
+                        linear_stiffness(net, &dofs)
+                    }
+                };
+                let pre = cg::BlockJacobi::new(&k.matrix, &dofs)?;
+                (
+                    Fine::Assembled(k),
+                    Prepared::Cg(pre),
+                    Some(fallback_note(&message)),
+                )
             }
             Err(e) => return Err(e),
         };
         Ok(LinearSystem {
             dofs,
-            fine: Fine::Assembled(stiffness),
+            fine,
             prepared,
             options: *options,
             assemble_seconds,
@@ -349,9 +332,15 @@ impl LinearSystem {
 /// on them (an error when nothing is free).
 pub fn assemble_linear(net: &Network, bc: &BoundaryConditions) -> Result<(DofMap, Stiffness)> {
     let dofs = free_dofs(bc)?;
-    let mut stiffness = Stiffness::pattern(net, &dofs);
-    stiffness.fill(net, &dofs, None, false);
+    let stiffness = linear_stiffness(net, &dofs);
     Ok((dofs, stiffness))
+}
+
+/// The linear stiffness of the unstressed network on the free dofs, assembled.
+fn linear_stiffness(net: &Network, dofs: &DofMap) -> Stiffness {
+    let mut stiffness = Stiffness::pattern(net, dofs);
+    stiffness.fill(net, dofs, None, false);
+    stiffness
 }
 
 /// The free dofs of `bc` (an error when nothing is free).
