@@ -16,9 +16,11 @@ use crate::network::Network;
 use crate::solve::assemble::DofMap;
 use crate::solve::cg::Preconditioner;
 use crate::solve::csr::Csr;
-use crate::solve::galerkin::galerkin;
+use crate::solve::galerkin::{galerkin, Smoothed};
 use crate::solve::grouped::{Grouped, Rows};
+use crate::solve::lattice_blocks::lattice_aggregates;
 use crate::solve::operator::Operator;
+use crate::solve::row_groups::RowGroups;
 
 const COARSEST: usize = 800;
 const MAX_LEVELS: usize = 12;
@@ -26,6 +28,9 @@ const CHEBYSHEV_DEGREE: usize = 3;
 const NONE: u32 = u32::MAX;
 /// Strength-of-connection threshold on coarse levels.
 const STRENGTH: f64 = 0.25;
+/// The Chebyshev smoother's upper bound over the Lanczos estimate of the
+/// largest eigenvalue of D^-1 A (which is at most 1-2% low after 20 steps).
+const LMAX_SAFETY: f64 = 1.1;
 
 /// One level of the hierarchy. The prolongator and the coarse operators are
 /// stored in f32 with shared row patterns (`Grouped`):
@@ -58,13 +63,14 @@ struct Built {
 /// Coarsen the level matrix `a` (rows grouped by `node`, near-null space `b`
 /// with `m` columns); None when no coarsening is possible.
 /// `op` applies the same matrix (faster, or in f64): the power iteration's.
-fn level<A: Rows>(
+fn level<A: RowGroups>(
     a: &A,
     op: &dyn Operator,
     node: &[u32],
-    b: &[f64],
+    b: Vec<f64>,
     m: usize,
     theta: f64,
+    structured: Option<Vec<u32>>,
 ) -> Result<Option<Built>> {
     let diag = a.diagonal();
     if diag.iter().any(|&x| x.is_nan() || x <= 0.0) {
@@ -75,32 +81,20 @@ fn level<A: Rows>(
     }
     let inv_diag: Vec<f64> = diag.iter().map(|&x| 1.0 / x).collect();
     drop(diag);
-    let lmax = spectral_radius(op, &inv_diag) * 1.2;
-    let agg = aggregate(a, node, theta);
+    let lmax = spectral_radius(op, &inv_diag) * LMAX_SAFETY;
+    let agg = structured.unwrap_or_else(|| aggregate(a, node, theta));
     let naggs = agg.iter().map(|&x| x as usize + 1).max().unwrap_or(0);
-    let (p_tent, b_coarse, coarse_node) = tentative(&agg, naggs, b, m);
+    let (p_tent, b_coarse, coarse_node) = tentative(&agg, naggs, &b, m);
+    drop(b);
     if p_tent.ncols >= a.nrows() {
         return Ok(None);
     }
-    let p = smooth_prolongator(a, &inv_diag, lmax, &p_tent);
-    drop(p_tent);
+    let w = 4.0 / (3.0 * lmax);
+    let p = smooth_prolongator(a, &inv_diag, w, &p_tent);
     crate::solve::heap::release_free_pages();
-    // R = P^T grouped by aggregate, for the Galerkin product only
-    let coarse_group: Vec<u32> = {
-        let mut g = Vec::with_capacity(coarse_node.len());
-        let mut id = 0u32;
-        for (c, &v) in coarse_node.iter().enumerate() {
-            if c > 0 && v != coarse_node[c - 1] {
-                id += 1;
-            }
-            g.push(id);
-        }
-        g
-    };
-    let r = p.transpose_grouped(&coarse_group);
-    drop(coarse_group);
-    let coarse = galerkin(&r, a, &p);
-    drop(r);
+    // R = P^T computed an aggregate at a time as the product needs it
+    let coarse = galerkin(&Smoothed::new(a, &p_tent, &agg, &inv_diag, w), a, &p);
+    drop(p_tent);
     crate::solve::heap::release_free_pages();
     Ok(Some(Built {
         p,
@@ -132,15 +126,14 @@ impl Amg {
             + n * 8
     }
 
-    /// The hierarchy for the finest matrix `a` (its rows: an assembled
-    /// matrix, or the f32 rows of the matrix-free stiffness, which the caller
-    /// may drop once this returns); `fine`, when given, applies the same
-    /// matrix faster.
-    pub fn new<A: Rows>(
+    /// The hierarchy for the finest matrix `a`, read a node's rows at a
+    /// time (an assembled matrix, or the matrix-free stiffness computing its
+    /// f32 rows when asked); `fine` applies the same matrix (in f64).
+    pub fn new<A: RowGroups>(
         net: &Network,
         dofs: &DofMap,
         a: &A,
-        fine: Option<&dyn Operator>,
+        fine: &dyn Operator,
         ctl: &Control,
     ) -> Result<Self> {
         let m = if net.dim == 3 { 6 } else { 3 };
@@ -159,8 +152,11 @@ impl Amg {
             // every spring is a strong connection on the finest level; coarse operators
             // are denser and keep only their strong couplings
             let built = match &coarse {
-                None => level(a, fine.unwrap_or(a), &node, &b, m, 0.0)?,
-                Some(c) => level(c, c, &node, &b, m, STRENGTH)?,
+                None => {
+                    let blocks = lattice_aggregates(net, &node, a);
+                    level(a, fine, &node, b, m, 0.0, blocks)?
+                }
+                Some(c) => level(c, c, &node, b, m, STRENGTH, None)?,
             };
             let Some(built) = built else {
                 break; // no coarsening possible
@@ -177,19 +173,18 @@ impl Amg {
         }
         let n = coarse.as_ref().map_or(a.nrows(), |c| c.nrows);
         let mut dense = nalgebra::DMatrix::<f64>::zeros(n, n);
-        match (&coarse, fine) {
-            (Some(m), _) => fill_dense(&mut dense, m),
+        match &coarse {
+            Some(m) => fill_dense(&mut dense, m),
             // no coarser level: the exact f64 matrix, column by column from
             // the operator, rather than its f32 rows
-            (None, Some(op)) => {
+            None => {
                 let mut e = vec![0.0; n];
                 for j in 0..n {
                     e[j] = 1.0;
-                    op.apply(&e, dense.column_mut(j).as_mut_slice());
+                    fine.apply(&e, dense.column_mut(j).as_mut_slice());
                     e[j] = 0.0;
                 }
             }
-            (None, None) => fill_dense(&mut dense, a),
         }
         let coarse_factor = nalgebra::Cholesky::new(dense).ok_or_else(|| {
             Error::failed(
@@ -350,29 +345,70 @@ fn chebyshev(a: &dyn Operator, lev: &Level, b: &[f64], x: &mut [f64], zero: bool
     }
 }
 
-/// Largest eigenvalue of D^-1 A by power iteration (15 steps, deterministic start).
+/// Largest eigenvalue of D^-1 A, from 20 Lanczos steps on the symmetric
+/// D^-1/2 A D^-1/2 (no reorthogonalisation: the largest Ritz value never
+/// exceeds the true one, and approaches it much faster than power iteration,
+/// whose estimate from a smooth start stayed 10-25% low on the coarse levels
+/// of a 2.5 x 10^6-unknown lattice and let the Chebyshev smoother amplify the
+/// top of the spectrum). Deterministic start (a hash of the index).
 fn spectral_radius(a: &dyn Operator, inv_diag: &[f64]) -> f64 {
+    const STEPS: usize = 20;
     let n = a.nrows();
-    let mut v: Vec<f64> = (0..n)
-        .map(|i| 1.0 + ((i * 7919) % 101) as f64 / 101.0)
+    let sq: Vec<f64> = inv_diag.iter().map(|d| d.sqrt()).collect();
+    let mut v: Vec<f64> = (0..n as u64)
+        .map(|i| {
+            let mut z = i.wrapping_add(0x9e3779b97f4a7c15);
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58476d1ce4e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d049bb133111eb);
+            z ^= z >> 31;
+            (z >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        })
         .collect();
-    let mut w = vec![0.0; n];
-    let mut lambda = 1.0;
-    for _ in 0..15 {
-        let nv = v.iter().map(|x| x * x).sum::<f64>().sqrt();
-        v.iter_mut().for_each(|x| *x /= nv);
-        a.apply(&v, &mut w);
-        w.iter_mut().zip(inv_diag).for_each(|(x, d)| *x *= d);
-        lambda = w.iter().map(|x| x * x).sum::<f64>().sqrt();
-        std::mem::swap(&mut v, &mut w);
+    let norm = |x: &[f64]| x.par_iter().map(|y| y * y).sum::<f64>().sqrt();
+    let nv = norm(&v);
+    v.iter_mut().for_each(|x| *x /= nv);
+    let mut prev = vec![0.0; n];
+    let (mut x, mut w) = (vec![0.0; n], vec![0.0; n]);
+    let (mut alpha, mut beta) = (Vec::new(), Vec::new());
+    let mut b_prev = 0.0;
+    for _ in 0..STEPS.min(n) {
+        // w = S v - b_prev prev, S = D^-1/2 A D^-1/2
+        x.par_iter_mut()
+            .zip(v.par_iter().zip(&sq))
+            .for_each(|(x, (v, s))| *x = v * s);
+        a.apply(&x, &mut w);
+        w.par_iter_mut()
+            .zip(sq.par_iter().zip(&prev))
+            .for_each(|(w, (s, p))| *w = *w * s - b_prev * p);
+        let al: f64 = w.par_iter().zip(&v).map(|(w, v)| w * v).sum();
+        w.par_iter_mut().zip(&v).for_each(|(w, v)| *w -= al * v);
+        alpha.push(al);
+        let b = norm(&w);
+        // an invariant subspace found (or a NaN): the Ritz values are exact
+        if b.is_nan() || b <= 1e-12 * al.abs() {
+            break;
+        }
+        beta.push(b);
+        b_prev = b;
+        std::mem::swap(&mut prev, &mut v);
+        v.par_iter_mut().zip(&w).for_each(|(v, w)| *v = w / b);
     }
-    lambda
+    let k = alpha.len();
+    let mut t = nalgebra::DMatrix::<f64>::zeros(k, k);
+    for i in 0..k {
+        t[(i, i)] = alpha[i];
+        if i + 1 < k {
+            t[(i, i + 1)] = beta[i];
+            t[(i + 1, i)] = beta[i];
+        }
+    }
+    t.symmetric_eigenvalues().max()
 }
 
 /// Greedy aggregation of the block graph (rows grouped by `node`): a root and all
 /// its free neighbours, then stragglers join a neighbouring aggregate, then the
 /// rest form their own. Returns the aggregate of every row.
-fn aggregate<A: Rows>(a: &A, node: &[u32], theta: f64) -> Vec<u32> {
+fn aggregate<A: RowGroups>(a: &A, node: &[u32], theta: f64) -> Vec<u32> {
     let nn = node.iter().map(|&x| x as usize + 1).max().unwrap_or(0);
     // block graph: rows of each node, then neighbour nodes
     let mut first = vec![NONE; nn];
@@ -383,32 +419,37 @@ fn aggregate<A: Rows>(a: &A, node: &[u32], theta: f64) -> Vec<u32> {
     }
     // block norms ||A_vw||_F of every block pair, then the strong neighbours:
     // ||A_vw|| >= theta max_u ||A_vu|| (relative to the row's strongest coupling)
-    let mut rows_of: Vec<Vec<u32>> = vec![Vec::new(); nn];
-    for (r, &v) in node.iter().enumerate() {
-        rows_of[v as usize].push(r as u32);
-    }
+    // a node's rows are consecutive
     let mut mark = vec![NONE; nn];
     let mut acc = vec![0.0f64; nn];
     let mut adj_ptr = vec![0usize; nn + 1];
     let mut adj: Vec<u32> = Vec::new();
     let mut touched: Vec<u32> = Vec::new();
+    let mut buf = A::Buf::default();
     for v in 0..nn {
         touched.clear();
-        for &r in &rows_of[v] {
-            let (cols, vals) = a.row(r as usize);
-            for (&c, &x) in cols.iter().zip(vals) {
-                let w = node[c as usize];
-                if w as usize == v {
-                    continue;
+        let mut r = first[v] as usize;
+        while first[v] != NONE && r < node.len() && node[r] as usize == v {
+            let view = a.rows_at(r, &mut buf);
+            for q in 0..view.count {
+                if node[r + q] as usize != v {
+                    break;
                 }
-                if mark[w as usize] != v as u32 {
-                    mark[w as usize] = v as u32;
-                    acc[w as usize] = 0.0;
-                    touched.push(w);
+                for (&c, &x) in view.cols.iter().zip(view.vals(q)) {
+                    let w = node[c as usize];
+                    if w as usize == v {
+                        continue;
+                    }
+                    if mark[w as usize] != v as u32 {
+                        mark[w as usize] = v as u32;
+                        acc[w as usize] = 0.0;
+                        touched.push(w);
+                    }
+                    let x: f64 = x.into();
+                    acc[w as usize] += x * x;
                 }
-                let x: f64 = x.into();
-                acc[w as usize] += x * x;
             }
+            r += view.count;
         }
         let strongest = touched.iter().map(|&w| acc[w as usize]).fold(0.0, f64::max);
         for &w in &touched {
@@ -418,7 +459,6 @@ fn aggregate<A: Rows>(a: &A, node: &[u32], theta: f64) -> Vec<u32> {
         }
         adj_ptr[v + 1] = adj.len();
     }
-    drop(rows_of);
     let nbrs = |v: usize| &adj[adj_ptr[v]..adj_ptr[v + 1]];
     let mut agg = vec![NONE; nn];
     let mut count = 0u32;
@@ -540,24 +580,20 @@ fn tentative(agg: &[u32], naggs: usize, b: &[f64], m: usize) -> (Csr, Vec<f64>, 
     )
 }
 
-/// P = P_tent - w D^-1 A P_tent with w = 4 / (3 lmax), straight into f32
+/// P = P_tent - w D^-1 A P_tent (w = 4 / (3 lmax)), straight into f32
 /// with shared row patterns: the rows of one node have the same columns in A
 /// and in P_tent, so their row pattern of A P_tent is found once and their
 /// values accumulate side by side (each summed in the order of a row-by-row
 /// product).
-fn smooth_prolongator<A: Rows>(a: &A, inv_diag: &[f64], lmax: f64, p_tent: &Csr) -> Grouped {
+fn smooth_prolongator<A: RowGroups>(a: &A, inv_diag: &[f64], w: f64, p_tent: &Csr) -> Grouped {
     use crate::solve::grouped::{GroupParts, MAX_GROUP};
-    let w = 4.0 / (3.0 * lmax);
     let n = a.nrows();
     let mut groups: Vec<(usize, usize)> = Vec::new();
     let mut i = 0;
     while i < n {
+        let run = a.run_len(i);
         let mut e = i + 1;
-        while e < n
-            && e - i < MAX_GROUP
-            && a.row(e).0 == a.row(i).0
-            && p_tent.row(e).0 == p_tent.row(i).0
-        {
+        while e < i + run && p_tent.row(e).0 == p_tent.row(i).0 {
             e += 1;
         }
         groups.push((i, e));
@@ -571,16 +607,23 @@ fn smooth_prolongator<A: Rows>(a: &A, inv_diag: &[f64], lmax: f64, p_tent: &Csr)
         .map_init(
             || {
                 let scratch = (vec![u32::MAX; nc], vec![0.0f64; nc * g]);
-                (scratch.0, scratch.1, Vec::<u32>::new(), Vec::<f64>::new())
+                (
+                    scratch.0,
+                    scratch.1,
+                    Vec::<u32>::new(),
+                    Vec::<f64>::new(),
+                    A::Buf::default(),
+                )
             },
-            |(mark, acc, cols, row), chunk| {
+            |(mark, acc, cols, row, buf), chunk| {
                 let mut out = GroupParts::default();
                 for &(i0, i1) in chunk {
                     let k = i1 - i0;
                     let tag = i0 as u32;
                     cols.clear();
-                    let ac = a.row(i0).0;
-                    let av: Vec<_> = (0..k).map(|q| a.row(i0 + q).1).collect();
+                    let view = a.rows_at(i0, buf);
+                    let ac = view.cols;
+                    let av: Vec<_> = (0..k).map(|q| view.vals(q)).collect();
                     for (t, &f) in ac.iter().enumerate() {
                         let mut x = [0.0f64; MAX_GROUP];
                         for (xq, v) in x.iter_mut().zip(&av) {
@@ -626,4 +669,114 @@ fn smooth_prolongator<A: Rows>(a: &A, inv_diag: &[f64], lmax: f64, p_tent: &Csr)
         )
         .collect();
     Grouped::from_parts(n, nc, parts)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Shape;
+    use crate::network::{cubic, random};
+    use crate::solve::assemble_linear;
+    use crate::solve::bc::BoundaryConditions;
+    use crate::solve::matrix_free::SpringOperator;
+
+    fn lattice(shape: Shape, a: f64) -> Network {
+        let p = cubic::CubicParams {
+            spacing: a,
+            s14: false,
+            corner: true,
+            density: 1.0,
+        };
+        cubic::build(&shape, &p, &Control::silent()).unwrap()
+    }
+
+    /// One end face fixed: prescribed rows are left out.
+    fn clamped(net: &Network) -> BoundaryConditions {
+        let mut bc = BoundaryConditions::new(net);
+        let x0 = net.pos.iter().map(|p| p[0]).fold(f64::MAX, f64::min);
+        for (v, p) in net.pos.iter().enumerate() {
+            if p[0] < x0 + 1e-9 {
+                bc.fix(v as u32);
+            }
+        }
+        bc
+    }
+
+    /// The coarse operator from the restriction computed an aggregate at a
+    /// time has the bits of the one from the stored transpose of P.
+    fn same_coarse_operator<A: RowGroups>(a: &A, op: &dyn Operator, net: &Network, dofs: &DofMap) {
+        let (b, node) = near_null_space(net, dofs);
+        let inv_diag: Vec<f64> = a.diagonal().iter().map(|d| 1.0 / d).collect();
+        let w = 4.0 / (3.0 * spectral_radius(op, &inv_diag) * LMAX_SAFETY);
+        let agg = lattice_aggregates(net, &node, a).unwrap_or_else(|| aggregate(a, &node, 0.0));
+        let naggs = agg.iter().map(|&x| x as usize + 1).max().unwrap();
+        let (tent, _, coarse_node) = tentative(&agg, naggs, &b, 6);
+        let p = smooth_prolongator(a, &inv_diag, w, &tent);
+        let r = p.transpose_grouped(&coarse_node);
+        let stored = galerkin(&r, a, &p);
+        let computed = galerkin(&Smoothed::new(a, &tent, &agg, &inv_diag, w), a, &p);
+        assert!(stored.nnz() > 0);
+        assert_eq!(stored, computed);
+    }
+
+    #[test]
+    fn the_computed_restriction_is_the_transpose_of_the_prolongator() {
+        // a lattice, matrix-free, in structured blocks
+        let net = lattice(
+            Shape::Box {
+                size: [5.0, 2.0, 1.5],
+            },
+            0.25,
+        );
+        let (dofs, k) = assemble_linear(&net, &clamped(&net)).unwrap();
+        let op = SpringOperator::new(&net, &dofs).unwrap();
+        same_coarse_operator(&op, &op, &net, &dofs);
+        // a random network, assembled, greedy aggregates
+        let net = random::build(
+            &Shape::Box {
+                size: [8.0, 4.0, 4.0],
+            },
+            &random::RandomParams {
+                min_distance: 0.8,
+                max_distance: 1.5,
+                count: random::Count::Density(1.29),
+                seed: 5,
+                mass_density: 1.0,
+            },
+            &Control::silent(),
+        )
+        .unwrap();
+        let (dofs2, k2) = assemble_linear(&net, &clamped(&net)).unwrap();
+        same_coarse_operator(&k2.matrix, &k2.matrix, &net, &dofs2);
+        drop(k);
+    }
+
+    #[test]
+    fn the_spectral_radius_estimate_is_tight_from_below() {
+        // D^-1 A of the path Laplacian tridiag(-1, 2, -1): the largest
+        // eigenvalue is 1 + cos(pi / (n + 1))
+        let n = 4000;
+        let mut a = Csr {
+            nrows: n,
+            ncols: n,
+            row_ptr: vec![0],
+            ..Default::default()
+        };
+        for i in 0..n {
+            for (j, v) in [(i.wrapping_sub(1), -1.0), (i, 2.0), (i + 1, -1.0)] {
+                if j < n {
+                    a.col.push(j as u32);
+                    a.val.push(v);
+                }
+            }
+            a.row_ptr.push(a.col.len());
+        }
+        let exact = 1.0 + (std::f64::consts::PI / (n + 1) as f64).cos();
+        let est = spectral_radius(&a, &vec![0.5; n]);
+        assert!(
+            est <= exact * (1.0 + 1e-12) && est >= 0.99 * exact,
+            "{est} vs {exact}"
+        );
+        assert!(est * LMAX_SAFETY > exact);
+    }
 }

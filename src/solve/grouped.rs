@@ -114,22 +114,22 @@ impl Grouped {
     /// its columns and its values row by row.
     pub(crate) fn from_parts(nrows: usize, ncols: usize, parts: Vec<GroupParts>) -> Self {
         let ngroups: usize = parts.iter().map(|p| p.rows.len()).sum();
+        let ncol: usize = parts.iter().map(|p| p.col.len()).sum();
+        let nval: usize = parts.iter().map(|p| p.val.len()).sum();
         let mut g = Grouped {
             nrows,
             ncols,
             group: Vec::with_capacity(nrows),
             first: Vec::with_capacity(ngroups + 1),
             col_ptr: Vec::with_capacity(ngroups + 1),
-            // grown part by part as each part is dropped, so the parts and
-            // the result are not both held whole
-            col: Vec::new(),
+            col: Vec::with_capacity(ncol),
             val_ptr: Vec::with_capacity(ngroups + 1),
-            val: Vec::new(),
+            val: Vec::with_capacity(nval),
         };
         g.first.push(0);
         g.col_ptr.push(0);
         g.val_ptr.push(0);
-        for p in parts {
+        for (k, p) in parts.into_iter().enumerate() {
             let mut c0 = 0;
             for (&rows, &len) in p.rows.iter().zip(&p.lens) {
                 let id = g.first.len() as u32 - 1;
@@ -142,66 +142,16 @@ impl Grouped {
                 g.val_ptr.push(g.val_ptr.last().unwrap() + rows * len);
             }
             g.val.extend_from_slice(&p.val);
+            drop(p);
+            // the parts' pages go back as they are copied, so the parts and
+            // the result are not both resident whole (freed pieces of this
+            // size stay in the allocator's arenas otherwise)
+            if k % 256 == 255 {
+                crate::solve::heap::release_free_pages();
+            }
         }
         debug_assert_eq!(g.group.len(), nrows);
         g
-    }
-
-    /// Build from each group's row and column counts, the columns and
-    /// values written by `fill(groups, cols, vals)` for fixed chunks of
-    /// groups in parallel (`cols` and `vals` the chunk's own ranges: per
-    /// group its columns, then its values row by row). Nothing is held twice.
-    pub(crate) fn build<F>(ncols: usize, rows: &[u8], lens: &[u32], fill: F) -> Self
-    where
-        F: Fn(std::ops::Range<usize>, &mut [u32], &mut [f32]) + Sync,
-    {
-        const GROUPS: usize = 1024;
-        let ng = rows.len();
-        let mut first = Vec::with_capacity(ng + 1);
-        let mut col_ptr = Vec::with_capacity(ng + 1);
-        let mut val_ptr = Vec::with_capacity(ng + 1);
-        let (mut r, mut c, mut v) = (0u32, 0usize, 0usize);
-        for (&k, &len) in rows.iter().zip(lens) {
-            first.push(r);
-            col_ptr.push(c);
-            val_ptr.push(v);
-            r += k as u32;
-            c += len as usize;
-            v += k as usize * len as usize;
-        }
-        first.push(r);
-        col_ptr.push(c);
-        val_ptr.push(v);
-        let mut group = Vec::with_capacity(r as usize);
-        for (g, &k) in rows.iter().enumerate() {
-            group.extend(std::iter::repeat_n(g as u32, k as usize));
-        }
-        let mut col = vec![0u32; c];
-        let mut val = vec![0.0f32; v];
-        let chunks = chunk_ranges(ng, GROUPS);
-        let cs = split_lengths(
-            &mut col,
-            chunks.iter().map(|g| col_ptr[g.end] - col_ptr[g.start]),
-        );
-        let vs = split_lengths(
-            &mut val,
-            chunks.iter().map(|g| val_ptr[g.end] - val_ptr[g.start]),
-        );
-        chunks
-            .into_par_iter()
-            .zip(cs)
-            .zip(vs)
-            .for_each(|((groups, cs), vs)| fill(groups, cs, vs));
-        Grouped {
-            nrows: r as usize,
-            ncols,
-            group,
-            first,
-            col_ptr,
-            col,
-            val_ptr,
-            val,
-        }
     }
 
     pub fn groups(&self) -> usize {
@@ -215,6 +165,11 @@ impl Grouped {
 
     pub fn nnz(&self) -> usize {
         self.val.len()
+    }
+
+    /// The rows of the group holding row i.
+    pub fn rows_of_group_at(&self, i: usize) -> std::ops::Range<usize> {
+        self.group_rows(self.group[i] as usize)
     }
 
     /// Bytes held.

@@ -17,8 +17,8 @@ use rustc_hash::FxHashMap;
 use crate::network::Network;
 use crate::solve::assemble::{DofMap, NONE};
 use crate::solve::csr::{chunk_ranges, split_lengths};
-use crate::solve::grouped::Grouped;
 use crate::solve::operator::Operator;
+use crate::solve::row_groups::{RowGroups, RowView};
 
 /// The free-dof stiffness of a network without angular springs, matrix-free.
 pub struct SpringOperator {
@@ -29,6 +29,8 @@ pub struct SpringOperator {
     base: Vec<u32>,
     /// Bit c set when component c of node v is free.
     mask: Vec<u8>,
+    /// The node of each row.
+    row_node: Vec<u32>,
     /// Node v's spring ends are `ptr[v]..ptr[v + 1]` of `nbr` and `code`,
     /// by neighbour (empty for a node with nothing free).
     ptr: Vec<usize>,
@@ -70,6 +72,10 @@ impl SpringOperator {
             }
         }
         base.push(count);
+        let mut row_node = Vec::with_capacity(count as usize);
+        for (v, m) in mask.iter().enumerate() {
+            row_node.extend(std::iter::repeat_n(v as u32, m.count_ones() as usize));
+        }
         let (spring_code, table) = spring_table(net);
         let (off, adj) = net.adjacency();
         let mut ptr = Vec::with_capacity(n + 1);
@@ -109,6 +115,7 @@ impl SpringOperator {
             dim: d,
             base,
             mask,
+            row_node,
             ptr,
             nbr,
             code,
@@ -124,7 +131,7 @@ impl SpringOperator {
 
     /// Bytes held.
     pub fn memory_bytes(&self) -> usize {
-        self.base.len() * 4
+        (self.base.len() + self.row_node.len()) * 4
             + self.mask.len()
             + self.ptr.len() * 8
             + (self.nbr.len() + self.code.len()) * 4
@@ -167,90 +174,125 @@ impl SpringOperator {
         f
     }
 
-    /// The rows of the assembled matrix in f32, grouped by node (the rows of
-    /// a node share their columns): what the multigrid set-up reads. Sized
-    /// first, then filled in place.
-    pub fn rows_f32(&self) -> Grouped {
-        let n = self.mask.len();
-        let nodes: Vec<u32> = (0..n as u32)
-            .filter(|&v| self.mask[v as usize] != 0)
-            .collect();
-        let free = |w: usize| self.mask[w].count_ones();
-        let rows: Vec<u8> = nodes.iter().map(|&v| free(v as usize) as u8).collect();
-        let lens: Vec<u32> = nodes
-            .par_iter()
-            .map(|&v| {
-                let v = v as usize;
-                let ends = &self.nbr[self.ptr[v]..self.ptr[v + 1]];
-                free(v)
-                    + ends
-                        .iter()
-                        .enumerate()
-                        .filter(|&(t, &j)| j as usize != v && (t == 0 || ends[t - 1] != j))
-                        .map(|(_, &j)| free(j as usize))
-                        .sum::<u32>()
-            })
-            .collect();
+    /// Node v's columns in the assembled matrix (v and its neighbours' free
+    /// components).
+    fn node_len(&self, v: usize) -> usize {
+        let free = |w: usize| self.mask[w].count_ones() as usize;
+        let ends = &self.nbr[self.ptr[v]..self.ptr[v + 1]];
+        free(v)
+            + ends
+                .iter()
+                .enumerate()
+                .filter(|&(t, &j)| j as usize != v && (t == 0 || ends[t - 1] != j))
+                .map(|(_, &j)| free(j as usize))
+                .sum::<usize>()
+    }
+
+    /// Node v's rows of the assembled matrix in f32: its columns into `cols`
+    /// (`node_len(v)` of them) and its rows' values one after the other into
+    /// `vals`. `blocks` is scratch.
+    fn fill_node(
+        &self,
+        v: usize,
+        blocks: &mut Vec<(u32, [[f64; 3]; 3])>,
+        cols: &mut [u32],
+        vals: &mut [f32],
+    ) {
         let d = self.dim;
-        Grouped::build(self.nrows, &rows, &lens, |groups, cols, vals| {
-            // (neighbour, 3x3 block) of the node, merged by neighbour
-            let mut blocks: Vec<(u32, [[f64; 3]; 3])> = Vec::new();
-            let (mut co, mut vo) = (0, 0);
-            for g in groups {
-                let v = nodes[g];
-                let len = lens[g] as usize;
-                let v = v as usize;
-                let mv = self.mask[v];
-                blocks.clear();
-                let mut diag = [[0.0f64; 3]; 3];
-                for e in self.ptr[v]..self.ptr[v + 1] {
-                    let j = self.nbr[e];
-                    if j as usize == v {
-                        continue; // a spring from v to itself stretches by nothing
-                    }
-                    let [k, n0, n1, n2] = self.table[self.code[e] as usize];
-                    let nv = [n0, n1, n2];
-                    let mut b = [[0.0; 3]; 3];
+        let len = cols.len();
+        let mv = self.mask[v];
+        // (neighbour, 3x3 block) of the node, merged by neighbour
+        blocks.clear();
+        let mut diag = [[0.0f64; 3]; 3];
+        for e in self.ptr[v]..self.ptr[v + 1] {
+            let j = self.nbr[e];
+            if j as usize == v {
+                continue; // a spring from v to itself stretches by nothing
+            }
+            let [k, n0, n1, n2] = self.table[self.code[e] as usize];
+            let nv = [n0, n1, n2];
+            let mut b = [[0.0; 3]; 3];
+            for a in 0..3 {
+                for c in 0..3 {
+                    b[a][c] = k * nv[a] * nv[c];
+                    diag[a][c] += b[a][c];
+                }
+            }
+            match blocks.last_mut() {
+                Some((last, acc)) if *last == j => {
                     for a in 0..3 {
                         for c in 0..3 {
-                            b[a][c] = k * nv[a] * nv[c];
-                            diag[a][c] += b[a][c];
+                            acc[a][c] += b[a][c];
                         }
-                    }
-                    match blocks.last_mut() {
-                        Some((last, acc)) if *last == j => {
-                            for a in 0..3 {
-                                for c in 0..3 {
-                                    acc[a][c] += b[a][c];
-                                }
-                            }
-                        }
-                        _ => blocks.push((j, b)),
                     }
                 }
-                // columns in order: neighbours below v, v, neighbours above
-                let split = blocks.partition_point(|&(j, _)| (j as usize) < v);
-                let order = blocks[..split]
-                    .iter()
-                    .map(|(j, b)| (*j as usize, b, -1.0))
-                    .chain(std::iter::once((v, &diag, 1.0)))
-                    .chain(blocks[split..].iter().map(|(j, b)| (*j as usize, b, -1.0)));
-                let mut t = 0;
-                for (w, b, sign) in order {
-                    let comps = (0..d).filter(|&c| self.mask[w] & (1 << c) != 0);
-                    for (k, c) in (self.base[w]..).zip(comps) {
-                        cols[co + t] = k;
-                        for (r, a) in (0..d).filter(|&a| mv & (1 << a) != 0).enumerate() {
-                            vals[vo + r * len + t] = (sign * b[a][c]) as f32;
-                        }
-                        t += 1;
-                    }
-                }
-                assert_eq!(t, len, "node {v}: columns counted and written");
-                co += len;
-                vo += len * mv.count_ones() as usize;
+                _ => blocks.push((j, b)),
             }
-        })
+        }
+        // columns in order: neighbours below v, v, neighbours above
+        let split = blocks.partition_point(|&(j, _)| (j as usize) < v);
+        let order = blocks[..split]
+            .iter()
+            .map(|(j, b)| (*j as usize, b, -1.0))
+            .chain(std::iter::once((v, &diag, 1.0)))
+            .chain(blocks[split..].iter().map(|(j, b)| (*j as usize, b, -1.0)));
+        let mut t = 0;
+        for (w, b, sign) in order {
+            let comps = (0..d).filter(|&c| self.mask[w] & (1 << c) != 0);
+            for (k, c) in (self.base[w]..).zip(comps) {
+                cols[t] = k;
+                for (r, a) in (0..d).filter(|&a| mv & (1 << a) != 0).enumerate() {
+                    vals[r * len + t] = (sign * b[a][c]) as f32;
+                }
+                t += 1;
+            }
+        }
+        assert_eq!(t, len, "node {v}: columns counted and written");
+    }
+}
+
+/// A node's rows computed on demand (`RowGroups for SpringOperator`): the
+/// last node asked for is kept.
+#[derive(Default)]
+pub struct NodeRows {
+    node: Option<usize>,
+    cols: Vec<u32>,
+    vals: Vec<f32>,
+    blocks: Vec<(u32, [[f64; 3]; 3])>,
+}
+
+/// The f32 rows of the assembled matrix, a node's at a time, computed when
+/// asked for: what the multigrid set-up reads instead of a stored matrix.
+impl RowGroups for SpringOperator {
+    type V = f32;
+    type Buf = NodeRows;
+    fn nrows(&self) -> usize {
+        self.nrows
+    }
+    fn ncols(&self) -> usize {
+        self.nrows
+    }
+    fn run_len(&self, i: usize) -> usize {
+        let v = self.row_node[i] as usize;
+        self.base[v + 1] as usize - i
+    }
+    fn rows_at<'a>(&'a self, i: usize, buf: &'a mut NodeRows) -> RowView<'a, f32> {
+        let v = self.row_node[i] as usize;
+        if buf.node != Some(v) {
+            let len = self.node_len(v);
+            let k = self.mask[v].count_ones() as usize;
+            buf.cols.resize(len, 0);
+            buf.vals.resize(k * len, 0.0);
+            self.fill_node(v, &mut buf.blocks, &mut buf.cols, &mut buf.vals);
+            buf.node = Some(v);
+        }
+        let (b0, b1) = (self.base[v] as usize, self.base[v + 1] as usize);
+        let len = buf.cols.len();
+        let mut view = RowView::new(i, &buf.cols);
+        for r in i..b1 {
+            view.push(&buf.vals[(r - b0) * len..(r - b0 + 1) * len]);
+        }
+        view
     }
 }
 

@@ -20,11 +20,13 @@ pub mod galerkin;
 pub mod grouped;
 pub mod heap;
 pub mod islands;
+pub mod lattice_blocks;
 pub mod lowrank;
 pub mod matrix_free;
 pub mod nonlinear;
 pub mod operator;
 pub mod ordering;
+pub mod row_groups;
 
 use std::time::Instant;
 
@@ -224,10 +226,8 @@ impl LinearSystem {
             Fine::Assembled(k) => prepare(net, &dofs, &k.matrix, options, ctl),
             Fine::MatrixFree(op) => {
                 ctl.stage("setup", 0.0);
-                // the hierarchy reads the f32 rows, dropped once it stands
-                let rows = op.rows_f32();
-                let m = amg::Amg::new(net, &dofs, &rows, Some(op), ctl);
-                drop(rows);
+                // the hierarchy reads the f32 rows a node at a time
+                let m = amg::Amg::new(net, &dofs, op, op, ctl);
                 ctl.stage("setup", 1.0);
                 m.map(|m| Prepared::Multigrid(Box::new(m)))
             }
@@ -444,7 +444,7 @@ pub fn prepare(
             Prepared::Direct(Box::new(d))
         }
         Method::Cg => Prepared::Cg(cg::BlockJacobi::new(a, dofs)?),
-        Method::Multigrid => Prepared::Multigrid(Box::new(amg::Amg::new(net, dofs, a, None, ctl)?)),
+        Method::Multigrid => Prepared::Multigrid(Box::new(amg::Amg::new(net, dofs, a, a, ctl)?)),
         Method::Auto => unreachable!(),
     };
     ctl.stage("setup", 1.0);

@@ -4,6 +4,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::bc::{BoundaryConditions, Region};
 use super::csr::Csr;
+use super::row_groups::RowGroups;
 use super::*;
 use crate::control::Control;
 use crate::geometry::Shape;
@@ -618,7 +619,6 @@ fn angle_terms_land_on_the_free_rows_when_a_node_keeps_one_component() {
 /// entries, random networks have one per spring.
 #[test]
 fn the_matrix_free_stiffness_is_the_assembled_one() {
-    use super::grouped::Rows;
     use super::matrix_free::SpringOperator;
     use super::operator::Operator;
     let lattice = bar(0.25);
@@ -663,7 +663,7 @@ fn the_matrix_free_stiffness_is_the_assembled_one() {
     ] {
         let (dofs, k) = assemble_linear(net, &bc).unwrap();
         let op = SpringOperator::new(net, &dofs).unwrap();
-        assert_eq!(op.nrows(), dofs.len());
+        assert_eq!(Operator::nrows(&op), dofs.len());
         assert_eq!(op.nnz(), k.matrix.nnz());
         assert_eq!(
             op.distinct_springs() < 100,
@@ -681,16 +681,28 @@ fn the_matrix_free_stiffness_is_the_assembled_one() {
         for (a, b) in y0.iter().zip(&y1) {
             assert!((a - b).abs() <= 1e-12 * scale, "{a} vs {b}");
         }
-        let rows = op.rows_f32();
+        // the f32 rows computed a node at a time, read from any row
         let top = k.matrix.val.iter().map(|v| v.abs()).fold(0.0, f64::max);
+        let mut buf = Default::default();
+        let mut diag = Vec::new();
         for r in 0..dofs.len() {
             let (c0, v0) = k.matrix.row(r);
-            let (c1, v1) = rows.row(r);
-            assert_eq!(c0, c1, "row {r}");
-            for (a, &b) in v0.iter().zip(v1) {
+            let view = RowGroups::rows_at(&op, r, &mut buf);
+            assert_eq!(view.first, r);
+            assert_eq!(view.count, RowGroups::run_len(&op, r));
+            assert_eq!(view.cols, c0, "row {r}");
+            for (a, &b) in v0.iter().zip(view.vals(0)) {
                 assert!((a - b as f64).abs() <= 1e-6 * top, "row {r}: {a} vs {b}");
             }
+            for q in 1..view.count {
+                let mut other = Default::default();
+                let next = RowGroups::rows_at(&op, r + q, &mut other);
+                assert_eq!(view.vals(q), next.vals(0));
+            }
+            let d = c0.binary_search(&(r as u32)).unwrap();
+            diag.push(v0[d] as f32 as f64);
         }
+        assert_eq!(RowGroups::diagonal(&op), diag);
     }
 }
 
