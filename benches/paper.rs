@@ -3,7 +3,9 @@
 //! and peak RSS of the process) and admits the same job in-process for the
 //! estimate the limits check (`msm::job::admit`).
 //! `cargo bench --bench paper` runs both tables; `-- --memory` only the
-//! estimate table, `-- --block` only the paper's block.
+//! estimate table, `-- --block` only the paper's block at a = 0.25,
+//! `-- --finest` only the block at the paper's finest spacing, a = 0.125
+//! (8.2 x 10^6 nodes: about 3.5 minutes and 11.4 GiB).
 
 use serde_json::{json, Value};
 
@@ -134,10 +136,18 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let only_memory = args.iter().any(|a| a == "--memory");
     let only_block = args.iter().any(|a| a == "--block");
+    let finest = args.iter().any(|a| a == "--finest");
     println!("| case | nodes | unknowns | method | wall s | assemble s | setup s | solve s | iterations | rel. residual | peak RSS MiB | estimate MiB | estimate vs peak | admitted by default |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let block = [70.0, 15.0, 15.0];
+    if finest {
+        row(
+            "paper block a = 0.125, uniaxial",
+            &job("block-finest", 0.125, block, "multigrid", uniaxial()),
+        );
+        return;
+    }
     if !only_memory {
-        let block = [70.0, 15.0, 15.0];
         row(
             "paper block a = 0.25, uniaxial",
             &job("block-uniaxial", 0.25, block, "multigrid", uniaxial()),
@@ -180,4 +190,14 @@ fn main() {
     ] {
         row(label, &random_job(label, nodes, method));
     }
+    // a 2D sheet of springs alone runs matrix-free with greedy aggregates
+    let sheet = json!({
+        "name": "sheet",
+        "network": {"kind": "triangular", "spacing": 0.5, "angular": 0.0},
+        "shape": {"kind": "rectangle", "size": [400, 200]},
+        "material": {"spring_constant": 1.0},
+        "solver": {"method": "multigrid", "tolerance": 1e-8},
+        "scenes": [{"kind": "uniaxial", "axis": "x", "strain": -0.001, "ends": "free"}]
+    });
+    row("triangular multigrid 400 x 200", &sheet);
 }

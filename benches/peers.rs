@@ -15,7 +15,7 @@
 //! into target/peers-venv (benches/peers/requirements.txt) when missing.
 //!
 //! `cargo bench --bench peers` (`-- --quick` stops at 3 x 10^5 unknowns,
-//! `-- --max-unknowns N` at N; `-- --layout auto|csr|padded` picks how pyamg is
+//! `-- --max-unknowns N` at N, `-- --kind cubic|random` runs one network; `-- --layout auto|csr|padded` picks how pyamg is
 //! handed the matrix, see the script; `-- --clean` deletes each case's .npy
 //! files once its row is printed: at 3 x 10^6 unknowns they are about 2 GB).
 
@@ -294,7 +294,11 @@ fn main() {
     println!("| case | unknowns | msm setup s | msm solve s | msm total s | msm iterations | msm residual | pyamg layout | pyamg setup s | pyamg solve s | pyamg total s | pyamg iterations | pyamg residual | ratio pyamg/msm | msm peak RSS MiB | pyamg peak RSS MiB | same matrix: ‖K‖_F rel. diff, msm x residual in scipy |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut notes = Vec::new();
+    let only = arg("--kind");
     for kind in ["cubic", "random"] {
+        if only.is_some_and(|k| k != kind) {
+            continue;
+        }
         for &n in &SIZES {
             if (quick && n > 300_000) || n > max {
                 continue;

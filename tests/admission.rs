@@ -312,10 +312,11 @@ fn the_issue_examples_are_refused_with_their_field() {
 }
 
 /// The paper's 70 x 15 x 15 block at a = 0.25 (10^6 nodes) fits the default
-/// limits with multigrid (measured peak 3.2 GiB matrix-free, `cargo bench
+/// limits with multigrid (measured peak 1.5 GiB matrix-free, `cargo bench
 /// --bench paper`),
-/// and the estimate follows the method: a direct factor of 3 x 10^6 unknowns
-/// is refused with the estimate that made it too big.
+/// and the estimate follows the method: CG holds the assembled matrix, and
+/// a direct factor of 3 x 10^6 unknowns is refused with the estimate that
+/// made it too big.
 #[test]
 fn the_paper_block_is_admitted_with_multigrid_and_its_estimate_follows_the_method() {
     let block = |method: &str| {
@@ -332,11 +333,11 @@ fn the_paper_block_is_admitted_with_multigrid_and_its_estimate_follows_the_metho
     for method in ["multigrid", "auto"] {
         let plan = job::admit(&block(method), &defaults).expect("admitted");
         let gib = plan.estimate.memory_bytes / (1u64 << 30) as f64;
-        assert!((3.2..4.5).contains(&gib), "{method}: {gib} GiB");
+        assert!((1.5..2.0).contains(&gib), "{method}: {gib} GiB");
     }
     let cg = job::admit(&block("cg"), &defaults).expect("admitted");
     let mg = job::admit(&block("multigrid"), &defaults).unwrap();
-    assert!(cg.estimate.memory_bytes < mg.estimate.memory_bytes);
+    assert!(cg.estimate.memory_bytes > 1.5 * mg.estimate.memory_bytes);
     let err = job::admit(&block("direct"), &defaults)
         .unwrap_err()
         .to_string();
@@ -344,6 +345,32 @@ fn the_paper_block_is_admitted_with_multigrid_and_its_estimate_follows_the_metho
         err.contains("solver.method") && err.contains("memory") && err.contains("multigrid"),
         "{err}"
     );
+}
+
+/// The same block at the paper's finest spacing, a = 0.125 (8.2 x 10^6
+/// nodes), is over the default node limit, and fits 16 GiB: measured peak
+/// 11.4 GiB (`cargo bench --bench paper -- --finest`).
+#[test]
+fn the_finest_block_fits_sixteen_gib() {
+    let job = json!({
+        "network": {"kind": "cubic", "connectivity": "s18", "spacing": 0.125, "placement": "corner"},
+        "shape": {"kind": "box", "size": [70, 15, 15]},
+        "material": {"youngs_modulus": 250},
+        "solver": {"method": "multigrid", "tolerance": 1e-8},
+        "scenes": [{"kind": "uniaxial", "axis": "x", "strain": -0.001}]
+    })
+    .to_string();
+    let err = job::admit(&job, &Limits::default()).unwrap_err();
+    assert!(err.to_string().contains("nodes"), "{err}");
+    let big = Limits {
+        max_nodes: 20_000_000,
+        max_springs: 200_000_000,
+        max_memory_bytes: 16 << 30,
+        ..Limits::default()
+    };
+    let plan = job::admit(&job, &big).expect("admitted");
+    let gib = plan.estimate.memory_bytes / (1u64 << 30) as f64;
+    assert!((11.4..14.0).contains(&gib), "{gib} GiB");
 }
 
 /// Near the solver's direct limit `auto` is charged the larger of direct and

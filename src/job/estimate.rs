@@ -64,10 +64,14 @@ pub enum Storage {
 ///   - cg: the 3x3 block-Jacobi inverse;
 ///   - multigrid: the f32 hierarchy with shared row patterns, the set-up's
 ///     transients and the cycle's vectors, 14.8 bytes per fine entry;
-/// - matrix-free multigrid: 8 bytes per spring end and 13 per node, the
-///   table of springs, and the set-up's f32 fine rows with the hierarchy and
-///   its transients, 16 bytes per fine entry in all, plus `MATRIX_FREE_BASE`
-///   (fitted: the measured peaks are 5-14% below the estimate).
+/// - matrix-free multigrid: 8 bytes per spring end, 13 per node and 4 per
+///   row, the
+///   table of springs, and the f32 hierarchy with the set-up's transients
+///   (the fine rows are computed as read, never stored): 4.6 bytes per
+///   fine entry for cubic lattices (3 x 3 x 3 block aggregates), 6.6 for
+///   3D random networks (greedy aggregates, denser levels), 10 in 2D, plus `MATRIX_FREE_BASE`
+///   (fitted: the measured peaks are 10-17% below the estimate, from 10^5
+///   to 8 x 10^6 nodes).
 pub fn solve_bytes(dim: usize, nodes: f64, springs: f64, method: Method, storage: Storage) -> f64 {
     let d = dim as f64;
     let rows = d * nodes;
@@ -85,8 +89,16 @@ pub fn solve_bytes(dim: usize, nodes: f64, springs: f64, method: Method, storage
             MATRIX_FREE_BASE
                 + springs * 16.0
                 + nodes * 13.0
+                + rows * 4.0
                 + if per_spring { springs * 32.0 } else { 0.0 }
-                + nnz * 16.0
+                + nnz
+                    * match (dim, per_spring) {
+                        (3, false) => 4.6,
+                        (3, true) => 6.6,
+                        // 2D: greedy aggregates of 3 modes, fewer entries
+                        // per row for the same vectors and pieces
+                        _ => 10.0,
+                    }
         }
     };
     let own = match method {

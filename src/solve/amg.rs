@@ -2,9 +2,13 @@
 //! preconditioner of conjugate gradients. The near-null space is the rigid-body
 //! modes (6 in 3D, 3 in 2D) restricted to the free dofs, so random networks
 //! coarsen as well as lattices. Per level: greedy aggregation of the block (node)
-//! graph, a tentative prolongator from a per-aggregate orthonormalisation of the
-//! near-null space, one damped-Jacobi smoothing step P = (I - w D^-1 A) P_tent,
-//! the Galerkin product A_c = P^T A P, and a Chebyshev smoother. The coarsest level
+//! graph (a cubic lattice's finest level takes its 3 x 3 x 3 node blocks,
+//! `lattice_blocks.rs`), a tentative prolongator from a per-aggregate
+//! orthonormalisation of the near-null space, one damped-Jacobi smoothing step
+//! P = (I - w D^-1 A) P_tent, the Galerkin product A_c = P^T A P, and a
+//! Chebyshev smoother bounded by a Lanczos estimate. The finest matrix is read
+//! a node's rows at a time (`row_groups.rs`), so a matrix-free one is never
+//! stored. The coarsest level
 //! is solved by dense Cholesky. Hand-written: no maintained Rust crate offers SA-AMG
 //! for systems with a near-null space.
 
@@ -29,7 +33,9 @@ const NONE: u32 = u32::MAX;
 /// Strength-of-connection threshold on coarse levels.
 const STRENGTH: f64 = 0.25;
 /// The Chebyshev smoother's upper bound over the Lanczos estimate of the
-/// largest eigenvalue of D^-1 A (which is at most 1-2% low after 20 steps).
+/// largest eigenvalue of D^-1 A (a lower bound: within 1% on a path
+/// Laplacian, and above a 60-step power iteration on every level of the
+/// lattice blocks measured in docs/benchmarks.md).
 const LMAX_SAFETY: f64 = 1.1;
 
 /// One level of the hierarchy. The prolongator and the coarse operators are
@@ -62,7 +68,7 @@ struct Built {
 
 /// Coarsen the level matrix `a` (rows grouped by `node`, near-null space `b`
 /// with `m` columns); None when no coarsening is possible.
-/// `op` applies the same matrix (faster, or in f64): the power iteration's.
+/// `op` applies the same matrix (faster, or in f64): the Lanczos estimate's.
 fn level<A: RowGroups>(
     a: &A,
     op: &dyn Operator,
@@ -364,7 +370,8 @@ fn spectral_radius(a: &dyn Operator, inv_diag: &[f64]) -> f64 {
             (z >> 11) as f64 / (1u64 << 53) as f64 - 0.5
         })
         .collect();
-    let norm = |x: &[f64]| x.par_iter().map(|y| y * y).sum::<f64>().sqrt();
+    // fixed-chunk reductions: the same bits whatever the thread count
+    use crate::solve::csr::{dot, norm};
     let nv = norm(&v);
     v.iter_mut().for_each(|x| *x /= nv);
     let mut prev = vec![0.0; n];
@@ -380,7 +387,7 @@ fn spectral_radius(a: &dyn Operator, inv_diag: &[f64]) -> f64 {
         w.par_iter_mut()
             .zip(sq.par_iter().zip(&prev))
             .for_each(|(w, (s, p))| *w = *w * s - b_prev * p);
-        let al: f64 = w.par_iter().zip(&v).map(|(w, v)| w * v).sum();
+        let al = dot(&w, &v);
         w.par_iter_mut().zip(&v).for_each(|(w, v)| *w -= al * v);
         alpha.push(al);
         let b = norm(&w);

@@ -161,9 +161,6 @@ pub fn product<A: Rows>(a: &A, b: &Csr) -> Csr {
     }
 }
 
-/// Chunked in parallel, the chunk sums added in order: the same bits whatever
-/// the thread count or scheduling (a rayon `sum` reduces in a tree whose shape
-/// depends on work stealing).
 /// `s` cut into consecutive pieces of the given lengths: the disjoint output
 /// ranges that parallel chunks of rows (or groups, or nodes) write.
 pub fn split_lengths<T>(s: &mut [T], lens: impl IntoIterator<Item = usize>) -> Vec<&mut [T]> {
@@ -185,6 +182,9 @@ pub fn chunk_ranges(n: usize, size: usize) -> Vec<std::ops::Range<usize>> {
         .collect()
 }
 
+/// Chunked in parallel, the chunk sums added in order: the same bits whatever
+/// the thread count or scheduling (a rayon `sum` reduces in a tree whose shape
+/// depends on work stealing).
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     let parts: Vec<f64> = a
         .par_chunks(8192)

@@ -109,6 +109,7 @@ impl<'a, A: RowGroups> Smoothed<'a, A> {
         // had rank 0, which the tentative prolongator never leaves)
         let mut coarse_ptr = vec![0usize; naggs + 1];
         for g in 0..naggs {
+            debug_assert!(agg_ptr[g] < agg_ptr[g + 1], "aggregate {g} is empty");
             let r = agg_rows[agg_ptr[g]] as usize;
             let c = tent.row(r).0;
             coarse_ptr[g] = c.first().map_or(coarse_ptr[g], |&c| c as usize);

@@ -1,6 +1,8 @@
 //! Structured aggregation for cubic lattices: the finest level's aggregates
-//! are the lattice's 3 x 3 x 3 node blocks (3 or 4 nodes a side where the
-//! extent is no multiple of 3), found from the node coordinates. Against the
+//! are the lattice's 3 x 3 x 3 node blocks (2 to 4 nodes a side where the
+//! extent is no multiple of 3), found from the node coordinates (not from the
+//! springs: a block may straddle a notch or a crack, which costs convergence,
+//! not correctness). Against the
 //! greedy aggregation of a general graph (`amg.rs`), blocks tile the lattice
 //! without stragglers, so each coarse node couples to its 26 block
 //! neighbours only: the first coarse operator holds about half the entries,
@@ -108,11 +110,15 @@ pub fn lattice_aggregates<A: RowGroups>(net: &Network, node: &[u32], a: &A) -> O
             .max_by(|x, y| x.1.cmp(&y.1).then(y.0.cmp(&x.0)))
             .map(|&(h, _)| h);
         if let Some(h) = best {
-            for &v in &members[g] {
+            let moved = std::mem::take(&mut members[g]);
+            for &v in &moved {
                 node_agg[v] = h;
             }
             size[h as usize] += size[g];
             size[g] = 0;
+            // a small block not yet processed takes these nodes along if it
+            // joins another in its turn
+            members[h as usize].extend(moved);
         }
     }
     // renumber the aggregates left in row order
@@ -222,7 +228,7 @@ mod tests {
         assert_eq!(total, net.nodes() - 1); // node 0 is fixed
         for (lo, hi, c) in &e {
             // small blocks were merged; every aggregate stays compact (at
-            // most two blocks, 3 or 4 nodes a side each)
+            // most two blocks, 2 to 4 nodes a side each)
             assert!(*c >= MIN_NODES, "{c} nodes");
             for d in 0..3 {
                 assert!(hi[d] - lo[d] <= 8.0 * 0.5, "{lo:?} {hi:?}");

@@ -153,8 +153,8 @@ pub enum Fine {
     /// Assembled: the direct and CG solvers, networks with angular springs.
     Assembled(Stiffness),
     /// Matrix-free (`matrix_free.rs`): multigrid on networks of springs
-    /// only, which then hold no fine matrix; the hierarchy is built from
-    /// the f32 rows, dropped once it stands.
+    /// only, which then hold no fine matrix; the hierarchy's set-up reads
+    /// the f32 rows a node at a time, computed as it asks.
     MatrixFree(SpringOperator),
 }
 

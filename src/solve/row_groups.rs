@@ -78,7 +78,8 @@ pub trait RowGroups: Sync {
     }
 }
 
-/// Each row its own run (an assembled matrix's rows are not grouped).
+/// A run: the next rows with the same columns (an assembled matrix stores
+/// each row's, but a node's rows have the same), found by comparing them.
 impl<T: Copy + Into<f64> + Send + Sync> RowGroups for Csr<T> {
     type V = T;
     type Buf = ();
@@ -88,13 +89,19 @@ impl<T: Copy + Into<f64> + Send + Sync> RowGroups for Csr<T> {
     fn ncols(&self) -> usize {
         self.ncols
     }
-    fn run_len(&self, _: usize) -> usize {
-        1
+    fn run_len(&self, i: usize) -> usize {
+        let c = self.row(i).0;
+        let mut e = i + 1;
+        while e < self.nrows && e - i < MAX_GROUP && self.row(e).0 == c {
+            e += 1;
+        }
+        e - i
     }
     fn rows_at<'a>(&'a self, i: usize, _: &'a mut ()) -> RowView<'a, T> {
-        let (c, v) = self.row(i);
-        let mut view = RowView::new(i, c);
-        view.push(v);
+        let mut view = RowView::new(i, self.row(i).0);
+        for r in i..i + self.run_len(i) {
+            view.push(self.row(r).1);
+        }
         view
     }
 }
