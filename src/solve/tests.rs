@@ -749,3 +749,66 @@ fn matrix_free_multigrid_agrees_with_direct() {
         assert!(diff <= 1e-8 * scale, "{diff} against {scale}");
     }
 }
+
+/// Multigrid gives the same bits on 1 and 3 threads: the matrix-free
+/// lattice (structured blocks) and a random network (greedy aggregates),
+/// each large enough that every parallel product splits into chunks.
+#[test]
+fn multigrid_bits_do_not_depend_on_the_thread_count() {
+    let lattice = cubic::build(
+        &Shape::Box {
+            size: [12.0, 4.0, 4.0],
+        },
+        &cubic::CubicParams {
+            spacing: 0.25,
+            s14: false,
+            corner: true,
+            density: 1.0,
+        },
+        &Control::silent(),
+    )
+    .unwrap();
+    let random = random::build(
+        &Shape::Box {
+            size: [40.0, 20.0, 20.0],
+        },
+        &RandomParams {
+            min_distance: 0.8,
+            max_distance: 1.5,
+            count: Count::Density(1.29),
+            seed: 3,
+            mass_density: 1.0,
+        },
+        &Control::silent(),
+    )
+    .unwrap();
+    for net in [&lattice, &random] {
+        let bc = uniaxial(net, 0.01);
+        let solve = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let sys = LinearSystem::new(
+                    net,
+                    &bc,
+                    &SolverOptions {
+                        method: Method::Multigrid,
+                        tolerance: 1e-10,
+                        max_iterations: 500,
+                    },
+                    &Control::silent(),
+                )
+                .unwrap();
+                assert!(matches!(sys.fine, Fine::MatrixFree(_)));
+                sys.solve(net, &bc, &Control::silent()).unwrap()
+            })
+        };
+        let (u1, r1) = solve(1);
+        let (u3, r3) = solve(3);
+        assert!(r1.relative_residual <= 1e-10, "{r1:?}");
+        assert_eq!(r1.iterations, r3.iterations);
+        assert!(u1.iter().zip(&u3).all(|(a, b)| a.to_bits() == b.to_bits()));
+    }
+}
