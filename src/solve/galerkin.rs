@@ -90,21 +90,17 @@ pub struct Smoothed<'a, A: RowGroups> {
 }
 
 impl<'a, A: RowGroups> Smoothed<'a, A> {
-    pub fn new(a: &'a A, tent: &'a Csr, agg: &'a [u32], inv_diag: &'a [f64], w: f64) -> Self {
-        let naggs = agg.iter().map(|&g| g as usize + 1).max().unwrap_or(0);
-        let mut agg_ptr = vec![0usize; naggs + 1];
-        for &g in agg {
-            agg_ptr[g as usize + 1] += 1;
-        }
-        for g in 0..naggs {
-            agg_ptr[g + 1] += agg_ptr[g];
-        }
-        let mut fill = agg_ptr.clone();
-        let mut agg_rows = vec![0u32; agg.len()];
-        for (r, &g) in agg.iter().enumerate() {
-            agg_rows[fill[g as usize]] = r as u32;
-            fill[g as usize] += 1;
-        }
+    /// `agg_ptr`, `agg_rows`: each aggregate's rows (`aggregation::group_rows`).
+    pub fn new(
+        a: &'a A,
+        tent: &'a Csr,
+        agg: &'a [u32],
+        agg_ptr: Vec<usize>,
+        agg_rows: Vec<u32>,
+        inv_diag: &'a [f64],
+        w: f64,
+    ) -> Self {
+        let naggs = agg_ptr.len() - 1;
         // an aggregate's rows all hold its coarse dofs (none when its modes
         // had rank 0, which the tentative prolongator never leaves)
         let mut coarse_ptr = vec![0usize; naggs + 1];
@@ -278,14 +274,15 @@ pub fn galerkin<R: Restriction, A: RowGroups, P: Rows>(r: &R, a: &A, p: &P) -> G
                         }
                         let batch = e - t;
                         for (k, &c) in view.cols.iter().enumerate() {
-                            let c = c as usize;
-                            if s.mark_f[c] != tag {
-                                s.mark_f[c] = tag;
-                                s.slot_f[c] = s.fine.len() as u32;
-                                s.fine.push(c as u32);
-                                s.acc_f.push([0.0; MAX_GROUP]);
-                            }
-                            let acc = &mut s.acc_f[s.slot_f[c] as usize];
+                            let slot = slot_of(
+                                c,
+                                tag,
+                                &mut s.mark_f,
+                                &mut s.slot_f,
+                                &mut s.fine,
+                                &mut s.acc_f,
+                            );
+                            let acc = &mut s.acc_f[slot];
                             for b in 0..batch {
                                 let y: f64 = avs[b][k].into();
                                 for (v, xq) in acc.iter_mut().zip(&xs[b]) {
@@ -313,14 +310,14 @@ pub fn galerkin<R: Restriction, A: RowGroups, P: Rows>(r: &R, a: &A, p: &P) -> G
                             pvs[b] = p.row(s.fine[f] as usize).1;
                         }
                         for (k, &c) in pc.iter().enumerate() {
-                            let c = c as usize;
-                            if s.mark_c[c] != tag {
-                                s.mark_c[c] = tag;
-                                s.slot_c[c] = s.coarse.len() as u32;
-                                s.coarse.push(c as u32);
-                                s.acc_c.push([0.0; MAX_GROUP]);
-                            }
-                            let slot = s.slot_c[c] as usize;
+                            let slot = slot_of(
+                                c,
+                                tag,
+                                &mut s.mark_c,
+                                &mut s.slot_c,
+                                &mut s.coarse,
+                                &mut s.acc_c,
+                            );
                             for b in 0..batch {
                                 let y: f64 = pvs[b][k].into();
                                 let tb = s.acc_f[t + b];
@@ -348,6 +345,27 @@ pub fn galerkin<R: Restriction, A: RowGroups, P: Rows>(r: &R, a: &A, p: &P) -> G
         )
         .collect();
     Grouped::from_parts(r.nrows(), p.ncols(), parts)
+}
+
+/// Column c's slot in a group's compact accumulators (`tag` the group):
+/// found, or made and zeroed, marking c.
+#[inline(always)]
+fn slot_of(
+    c: u32,
+    tag: u32,
+    mark: &mut [u32],
+    slot: &mut [u32],
+    cols: &mut Vec<u32>,
+    acc: &mut Vec<[f64; MAX_GROUP]>,
+) -> usize {
+    let k = c as usize;
+    if mark[k] != tag {
+        mark[k] = tag;
+        slot[k] = cols.len() as u32;
+        cols.push(c);
+        acc.push([0.0; MAX_GROUP]);
+    }
+    slot[k] as usize
 }
 
 /// The same column list (one group's rows share theirs).

@@ -7,11 +7,13 @@
 //! `matrix_free.rs` for networks of springs alone); `nonlinear.rs` Newton with line
 //! search and load stepping; `checks.rs` refuses singular systems up front.
 
+pub mod aggregation;
 pub mod amg;
 pub mod angle;
 pub mod assemble;
 pub mod bc;
 pub mod cg;
+pub mod chebyshev;
 pub mod checks;
 pub mod csr;
 pub mod direct;

@@ -98,12 +98,18 @@ impl<T: Copy + Into<f64> + Send + Sync> RowGroups for Csr<T> {
         e - i
     }
     fn rows_at<'a>(&'a self, i: usize, _: &'a mut ()) -> RowView<'a, T> {
-        let mut view = RowView::new(i, self.row(i).0);
-        for r in i..i + self.run_len(i) {
-            view.push(self.row(r).1);
-        }
-        view
+        stored_run(self, i, self.run_len(i))
     }
+}
+
+/// The view of rows i..i + len of a stored matrix, which share row i's
+/// columns.
+fn stored_run<M: Rows>(m: &M, i: usize, len: usize) -> RowView<'_, M::V> {
+    let mut view = RowView::new(i, m.row(i).0);
+    for r in i..i + len {
+        view.push(m.row(r).1);
+    }
+    view
 }
 
 /// A run is the rest of the row's group.
@@ -120,12 +126,6 @@ impl RowGroups for Grouped {
         self.rows_of_group_at(i).end - i
     }
     fn rows_at<'a>(&'a self, i: usize, _: &'a mut ()) -> RowView<'a, f32> {
-        let (c, v) = self.row(i);
-        let mut view = RowView::new(i, c);
-        view.push(v);
-        for r in i + 1..self.rows_of_group_at(i).end {
-            view.push(self.row(r).1);
-        }
-        view
+        stored_run(self, i, self.run_len(i))
     }
 }

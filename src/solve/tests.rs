@@ -465,18 +465,23 @@ fn iterative_reports_carry_a_condition_estimate_and_direct_none() {
     );
 }
 
-/// A triangular sheet with angular springs, its nodes displaced a little.
-fn kirkwood_sheet() -> (Network, Vec<f64>) {
-    let net = crate::network::triangular::build(
-        &Shape::Rectangle { size: [4.0, 2.0] },
+/// A triangular sheet of spacing 0.5, with the given angular constant.
+fn sheet(size: [f64; 2], angular: f64) -> Network {
+    crate::network::triangular::build(
+        &Shape::Rectangle { size },
         &crate::network::triangular::TriangularParams {
             spacing: 0.5,
-            angular: 0.8,
+            angular,
             density: 1.0,
         },
         &Control::silent(),
     )
-    .unwrap();
+    .unwrap()
+}
+
+/// A triangular sheet with angular springs, its nodes displaced a little.
+fn kirkwood_sheet() -> (Network, Vec<f64>) {
+    let net = sheet([4.0, 2.0], 0.8);
     let u: Vec<f64> = (0..2 * net.nodes())
         .map(|i| 0.02 * ((i as f64 * 0.7).sin() + 0.3 * (i as f64 * 1.3).cos()))
         .collect();
@@ -637,21 +642,9 @@ fn the_matrix_free_stiffness_is_the_assembled_one() {
     )
     .unwrap();
     let random = random_block();
-    let sheet = |angular: f64| {
-        crate::network::triangular::build(
-            &Shape::Rectangle { size: [12.0, 6.0] },
-            &crate::network::triangular::TriangularParams {
-                spacing: 0.5,
-                angular,
-                density: 1.0,
-            },
-            &Control::silent(),
-        )
-        .unwrap()
-    };
-    let plane = sheet(0.0);
+    let plane = sheet([12.0, 6.0], 0.0);
     // angular springs keep the assembled matrix
-    let angled = sheet(0.3);
+    let angled = sheet([12.0, 6.0], 0.3);
     let (adofs, _) = assemble_linear(&angled, &uniaxial(&angled, 0.01)).unwrap();
     assert!(SpringOperator::new(&angled, &adofs).is_none());
     for (net, bc, few) in [
@@ -710,19 +703,10 @@ fn the_matrix_free_stiffness_is_the_assembled_one() {
 /// solves, in 3D and on a 2D sheet without angular springs.
 #[test]
 fn matrix_free_multigrid_agrees_with_direct() {
-    let sheet = crate::network::triangular::build(
-        &Shape::Rectangle { size: [30.0, 10.0] },
-        &crate::network::triangular::TriangularParams {
-            spacing: 0.5,
-            angular: 0.0,
-            density: 1.0,
-        },
-        &Control::silent(),
-    )
-    .unwrap();
+    let plane = sheet([30.0, 10.0], 0.0);
     let block = bar(0.25);
     for (net, bc) in [
-        (&sheet, uniaxial(&sheet, 0.01)),
+        (&plane, uniaxial(&plane, 0.01)),
         (&block, cantilever(&block, 0.3)),
     ] {
         let sys = LinearSystem::new(
