@@ -219,7 +219,20 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
     let grid_bytes = match &plan.network {
         // site ids (u32) and cell flags
         NetworkPlan::Cubic(_) => 5.0 * c.grid,
-        // occupant and candidate u32 per RSA cell, and the placed points of the margin
+        // per RSA cell in 3D: its point (24 bytes), about 1.5 candidates of 4
+        // bytes (8 on grids too large for 4-byte keys) with their batch fates
+        // of 2, the lists rebuilt beside them after a batch and the survivors:
+        // 56 bytes, calibrated on the 10^6-node set A box (465 MiB measured,
+        // 517 MiB charged); in 2D an occupant and a candidate u32; and the
+        // placed points of the margin
+        NetworkPlan::Random { .. } if plan.shape.dim() == 3 => {
+            let per_cell = if c.grid * 64.0 < 2f64.powi(31) {
+                56.0
+            } else {
+                68.0
+            };
+            per_cell * c.grid + 24.0 * n
+        }
         NetworkPlan::Random { .. } => 8.0 * c.grid + 24.0 * n,
         // angular springs: 2 per spring of 28 bytes
         NetworkPlan::Triangular(t) => 8.0 * c.grid + if t.angular > 0.0 { 56.0 * m } else { 0.0 },
@@ -245,11 +258,21 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
         ),
         _ => m,
     };
-    let network_bytes = n * NODE_BYTES + m_mem * SPRING_BYTES + grid_bytes;
+    // a 3D random network's RSA grid lives only while the nodes are placed
+    // (before the springs and any solve): it is charged as its own phase
+    let (network_bytes, generation_bytes) = match &plan.network {
+        NetworkPlan::Random { .. } if plan.shape.dim() == 3 => {
+            (n * NODE_BYTES + m_mem * SPRING_BYTES, grid_bytes)
+        }
+        _ => (n * NODE_BYTES + m_mem * SPRING_BYTES + grid_bytes, 0.0),
+    };
     // a random network's RSA grid grows as (extent / minL)^3: when it is the
     // bigger part (or not finite), the field to change is min_distance
     let network_field = match &plan.network {
-        NetworkPlan::Random { .. } if !(grid_bytes <= n * NODE_BYTES + m_mem * SPRING_BYTES) => {
+        NetworkPlan::Random { .. }
+            if generation_bytes == 0.0
+                && !(grid_bytes <= n * NODE_BYTES + m_mem * SPRING_BYTES) =>
+        {
             "network.min_distance"
         }
         _ => "network",
@@ -344,8 +367,17 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
         let field = "material.calibration".to_string();
         charge_cell(&mut e, cell, field, &mut peak_scene, &mut peak_field);
     }
-    e.memory_bytes = network_bytes + shared + peak_scene;
-    e.memory_field = if peak_scene > network_bytes + shared {
+    let rest = network_bytes + shared + peak_scene;
+    // `!(a <= b)` on purpose: a NaN figure counts as the larger
+    let generation_peaks = !rest.is_nan() && !(generation_bytes <= rest);
+    e.memory_bytes = if generation_peaks {
+        generation_bytes
+    } else {
+        rest
+    };
+    e.memory_field = if generation_peaks {
+        "network.min_distance".into()
+    } else if peak_scene > network_bytes + shared {
         peak_field
     } else if cached && direct_dominates {
         "solver.method".into()

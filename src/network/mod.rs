@@ -13,6 +13,7 @@ pub mod periodic;
 pub mod random;
 pub mod random_plane;
 pub mod random_space;
+mod rsa_grid;
 pub mod stats;
 pub mod surface;
 pub mod triangular;

@@ -320,10 +320,10 @@ mod tests {
         assert_eq!(
             got,
             [
-                0xb251_f160_fee9_3a87,
-                0x70b5_864d_e2d1_0e23,
-                0x56b3_5638_ef7a_74c7,
-                0x57fa_b29c_ac00_edc1
+                0xec6c_3d4d_cca2_ff37,
+                0xdc10_d321_d497_c62d,
+                0x743c_38ef_c7eb_7451,
+                0xba03_ec72_3cad_2ce1
             ],
             "{got:#x?}"
         );
@@ -353,7 +353,7 @@ mod tests {
         let got = [fingerprint(&sphere), fingerprint(&cyl), pruned as u64];
         assert_eq!(
             got,
-            [0x9129_16f0_53da_f8ce, 0x1883_9bdc_4578_354d, 19],
+            [0xf78d_e543_ed2e_77d4, 0xd1f6_2f87_f879_5324, 14],
             "{got:#x?}"
         );
     }
@@ -362,7 +362,7 @@ mod tests {
     #[test]
     fn rsa_output_is_pinned_bit_for_bit_at_1e5_nodes() {
         let got = fingerprint(&set_a_cube(100_000, 1));
-        assert_eq!(got, 0x82d7_72ea_3ae2_310f, "{got:#x}");
+        assert_eq!(got, 0x5ec6_ccee_4d50_df7d, "{got:#x}");
     }
 
     #[test]

@@ -1,32 +1,39 @@
 //! Random sequential addition of hard spheres in 3D for random networks
-//! (`random.rs` connects them).
+//! (`random.rs` connects them; `rsa_grid.rs` holds the grid and the tests).
 //!
 //! RSA runs in the object's bounding box grown by a margin of 2 minL and keeps the
 //! nodes inside the object, so the object's faces see bulk statistics (no wall
 //! layering), which is what the paper's moving sampling window achieves. Proposals
 //! are drawn in a grid of cells of side minL/sqrt3 (at most one node each): a point
-//! is uniform in a uniformly chosen *candidate* cell, and cells proven fully covered
-//! by the exclusion spheres of their neighbours leave the candidate list; a cell
-//! that rejected a proposal is split into eight subcells, of which those proven
-//! covered are dropped. Rejected
-//! proposals never bias RSA, so restricting proposals to a superset of the free
-//! space leaves the statistics exact while keeping the cost linear in N up to close
-//! to jamming. Hand-written because no crate does RSA with cell lists.
+//! is uniform in a *candidate* box chosen by volume; cells proven covered by the
+//! exclusion spheres of their neighbours leave the candidate list, and a cell that
+//! rejected a proposal is split into eight subcells, of which those proven covered
+//! are dropped. Rejected proposals never bias RSA, so restricting proposals to a
+//! superset of the free space leaves the statistics exact while keeping the cost
+//! linear in N up to close to jamming. Hand-written because no crate does RSA with
+//! cell lists.
 //!
-//! At 10^6 nodes the proposal loop waits on memory, not arithmetic (about 37
-//! proposals per placed node, each at a random place of a grid of tens of MB):
-//! candidates are 4-byte entries, the next proposal's candidate is guessed from
-//! the generator's buffered words and fetched while the current one is tested,
-//! and the 5^3 stencil and its occupants are fetched at once. None of it touches
-//! the random sequence: the output for a seed is pinned bit for bit by a test.
+//! Proposals come in batches, drawn from the candidates as they stand at the
+//! batch's start: a Poisson number of them, uniform over the candidates, in a
+//! uniformly random order of time. That is the RSA process itself (proposals
+//! are a Poisson process in space and time), and a candidate filled or covered
+//! during the batch is still a superset of the free space. So a batch is tested
+//! in parallel against the points placed before it (read only), and only the
+//! survivors, a few per cent late in the run, are then placed one by one in
+//! their time order against the batch's own earlier points. The candidate lists
+//! are kept in tile order, so a stretch of a list is a compact patch of the grid
+//! whose neighbourhood stays in cache; each stretch of 64 proposals on average
+//! draws from its own place of the generator's stream. Nothing depends on the
+//! thread count: the output for a seed is pinned bit for bit by a test.
 
-use rand::{Rng, RngCore, SeedableRng};
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::control::Control;
 use crate::error::{Error, Result};
 use crate::geometry::{Shape, Vec3};
 use crate::network::random::RandomParams;
+use crate::network::rsa_grid::{octant_rows, rows, Grid, Space, KEEP, MARK, REFINE, REMOVE};
 
 pub(crate) fn rsa(
     shape: &Shape,
@@ -35,57 +42,28 @@ pub(crate) fn rsa(
     ctl: &Control,
 ) -> Result<Vec<Vec3>> {
     let grid = Grid::new(shape, p.min_distance);
-    // a candidate packs a cell (and subcell) index: 4 bytes while 8 per cell and
+    if grid.cells() >= u32::MAX as usize {
+        // cells and list slots travel as u32 (admission refuses such grids long
+        // before: 2^32 cells are 100 GB)
+        return Err(Error::invalid(
+            "network.min_distance",
+            format!(
+                "random sequential addition would need a grid of {} cells, over 2^32; raise min_distance",
+                grid.cells()
+            ),
+        ));
+    }
+    // a candidate packs a cell's key (and subcell): 4 bytes while 8 per key and
     // the flag bit fit
-    if (grid.cells() as u64) * 8 < 1 << 31 {
+    if (grid.keys() as u64) * 8 < 1 << 31 {
         rsa_with::<u32>(shape, p, target, &grid, ctl)
     } else {
         rsa_with::<u64>(shape, p, target, &grid, ctl)
     }
 }
 
-/// The RSA grid: cells of side a hair below minL/sqrt3 (two points of one cell
-/// are always closer than minL) over the bounding box grown by the margin, and
-/// two padding cells on each side so the 5^3 stencil needs no bounds checks.
-struct Grid {
-    side: f64,
-    lo: Vec3,
-    dims: [usize; 3],
-}
-
-impl Grid {
-    const PAD: usize = 2;
-
-    fn new(shape: &Shape, min_d: f64) -> Self {
-        let margin = 2.0 * min_d;
-        let (blo, bhi) = shape.bounds();
-        let side = min_d / 3f64.sqrt() * (1.0 - 1e-9);
-        let inner = [0, 1, 2].map(|d| ((bhi[d] - blo[d] + 2.0 * margin) / side).ceil() as usize);
-        Grid {
-            side,
-            lo: [0, 1, 2].map(|d| blo[d] - margin - Self::PAD as f64 * side),
-            dims: inner.map(|n| n + 2 * Self::PAD),
-        }
-    }
-
-    fn cells(&self) -> usize {
-        self.dims[0] * self.dims[1] * self.dims[2]
-    }
-
-    fn cell_lo(&self, c: usize) -> Vec3 {
-        let x = c % self.dims[0];
-        let y = (c / self.dims[0]) % self.dims[1];
-        let z = c / (self.dims[0] * self.dims[1]);
-        [
-            self.lo[0] + x as f64 * self.side,
-            self.lo[1] + y as f64 * self.side,
-            self.lo[2] + z as f64 * self.side,
-        ]
-    }
-}
-
-/// A candidate: a cell (level 0) or a cell and one of its eight subcells
-/// (level 1, index cell * 8 + subcell), and the flag of a subcell whose
+/// A candidate: a cell (level 0, its key) or a cell and one of its eight
+/// subcells (level 1, index key * 8 + subcell), and the flag of a subcell whose
 /// union-coverage test already failed, in the top bit.
 trait Entry: Copy {
     fn pack(v: u64) -> Self;
@@ -124,68 +102,6 @@ impl Entry for u64 {
     }
 }
 
-/// The generator's words, buffered so the next proposal's candidate can be
-/// guessed (and fetched from memory) while the current one is tested. Hands out
-/// the words of the ChaCha8 stream in order, a u64 as two words low first, as
-/// the generator itself does: the draws are the same.
-struct Words {
-    rng: ChaCha8Rng,
-    buf: [u32; 256],
-    head: usize,
-    tail: usize,
-}
-
-impl Words {
-    fn new(rng: ChaCha8Rng) -> Self {
-        Words {
-            rng,
-            buf: [0; 256],
-            head: 0,
-            tail: 0,
-        }
-    }
-
-    #[inline]
-    fn ensure(&mut self, n: usize) {
-        if self.tail - self.head < n {
-            self.buf.copy_within(self.head..self.tail, 0);
-            self.tail -= self.head;
-            self.head = 0;
-            while self.tail < self.buf.len() {
-                self.buf[self.tail] = self.rng.next_u32();
-                self.tail += 1;
-            }
-        }
-    }
-
-    /// The k-th word to come, without drawing it.
-    #[inline]
-    fn peek(&mut self, k: usize) -> u32 {
-        self.ensure(k + 1);
-        self.buf[self.head + k]
-    }
-}
-
-impl RngCore for Words {
-    #[inline]
-    fn next_u32(&mut self) -> u32 {
-        self.ensure(1);
-        self.head += 1;
-        self.buf[self.head - 1]
-    }
-
-    #[inline]
-    fn next_u64(&mut self) -> u64 {
-        let lo = self.next_u32() as u64;
-        let hi = self.next_u32() as u64;
-        (hi << 32) | lo
-    }
-
-    fn fill_bytes(&mut self, dst: &mut [u8]) {
-        rand::rand_core::impls::fill_bytes_via_next(self, dst)
-    }
-}
-
 /// Ask the memory for the line holding `x` (a hint: no effect on results).
 #[inline(always)]
 fn prefetch<T>(x: &T) {
@@ -199,94 +115,93 @@ fn prefetch<T>(x: &T) {
     let _ = x;
 }
 
-fn rsa_with<E: Entry>(
+/// A proposal that no point placed before its batch is in the way of.
+#[derive(Clone, Copy)]
+struct Survivor {
+    level: u8,
+    slot: u32,
+    cell: u32,
+    x: Vec3,
+}
+
+/// A Poisson draw of mean `lambda` (at most a few hundred) by inversion.
+fn poisson(rng: &mut impl Rng, lambda: f64) -> usize {
+    let u: f64 = rng.random();
+    let (mut k, mut p) = (0usize, (-lambda).exp());
+    let mut cdf = p;
+    while u > cdf && p > 0.0 {
+        k += 1;
+        p *= lambda / k as f64;
+        cdf += p;
+    }
+    k
+}
+
+/// Proposals per segment of a batch, on average: segments are drawn from in
+/// parallel, each from its own place of the generator's stream.
+const SEGMENT: f64 = 64.0;
+
+fn rsa_with<E: Entry + Send + Sync>(
     shape: &Shape,
     p: &RandomParams,
     target: usize,
     grid: &Grid,
     ctl: &Control,
 ) -> Result<Vec<Vec3>> {
+    use rand::seq::SliceRandom;
+    use rayon::prelude::*;
+    use std::sync::atomic::{AtomicU16, Ordering::Relaxed};
     let min_d = p.min_distance;
-    let min2 = min_d * min_d;
     let margin = 2.0 * min_d;
     let (side, dims) = (grid.side, grid.dims);
     let pad = Grid::PAD;
-    let ncell = grid.cells();
-    // candidate cells: those whose centre lies within the margin of the object
+    // candidate cells: those whose centre lies within the margin of the object,
+    // by key (the lists stay sorted, so a stretch of a list is a patch of the
+    // grid)
     let half_diag = 0.5 * side * 3f64.sqrt();
     let mut cand: Vec<E> = Vec::new();
-    for z in pad..dims[2] - pad {
-        for y in pad..dims[1] - pad {
-            for x in pad..dims[0] - pad {
-                let c = (z * dims[1] + y) * dims[0] + x;
-                let l = grid.cell_lo(c);
-                let centre = [l[0] + 0.5 * side, l[1] + 0.5 * side, l[2] + 0.5 * side];
-                if shape.signed_distance(&centre) <= margin - half_diag {
-                    cand.push(E::pack(c as u64));
-                }
-            }
+    for key in 0..grid.keys() as u64 {
+        let [x, y, z] = grid.coords(key);
+        if [x, y, z]
+            .iter()
+            .zip(&dims)
+            .any(|(&i, &n)| i < pad || i >= n - pad)
+        {
+            continue;
+        }
+        let c = (z * dims[1] + y) * dims[0] + x;
+        let l = grid.cell_lo(c);
+        let centre = [l[0] + 0.5 * side, l[1] + 0.5 * side, l[2] + 0.5 * side];
+        if shape.signed_distance(&centre) <= margin - half_diag {
+            cand.push(E::pack(key));
         }
     }
-    // the 124 neighbour cells, nearest first so conflicts are found early
-    let mut stencil: Vec<(i64, isize)> = Vec::with_capacity(124);
-    for dz in -2i64..=2 {
-        for dy in -2i64..=2 {
-            for dx in -2i64..=2 {
-                if (dx, dy, dz) != (0, 0, 0) {
-                    let off = dx + dims[0] as i64 * (dy + dims[1] as i64 * dz);
-                    stencil.push((dx * dx + dy * dy + dz * dz, off as isize));
-                }
-            }
-        }
-    }
-    stencil.sort();
-    let stencil: Vec<isize> = stencil.into_iter().map(|(_, o)| o).collect();
-    // the first cell of each of the stencil's 25 rows of 5, to prefetch them
-    let rows: Vec<isize> = (-2isize..=2)
-        .flat_map(|dz| (-2isize..=2).map(move |dy| (dz, dy)))
-        .map(|(dz, dy)| -2 + dims[0] as isize * (dy + dims[1] as isize * dz))
-        .collect();
-
-    let mut occupant = vec![u32::MAX; ncell];
-    // candidates at two levels: whole cells (level 0, the list `cand`) and the
-    // 2^3 subcells of cells that failed once (level 1; 4^3 measured slower: the
-    // refinement tests cost more than the finer subcells save); sampling is
-    // uniform by volume.
+    let mut space = Space {
+        grid,
+        cellpos: vec![[0.0; 3]; grid.cells()],
+        occupied: vec![0; grid.cells().div_ceil(64) + 2],
+        rows: rows(dims),
+        octant_rows: octant_rows(dims),
+        min2: min_d * min_d,
+        sides: [side, side / 2.0],
+    };
+    // candidates at two levels: whole cells (level 0) and the 2^3 subcells of
+    // cells that failed once (level 1; 4^3 measured slower: the refinement
+    // tests cost more than the finer subcells save); sampling is uniform by
+    // volume.
     let mut levels: [Vec<E>; 2] = [cand, Vec::new()];
     const WEIGHT: [usize; 2] = [8, 1];
-    const BITS: [u32; 2] = [0, 3];
-    let sides = [side, side / 2.0];
-    let entry_box = |level: usize, e: u64| -> (usize, Vec3) {
-        let c = (e >> BITS[level]) as usize;
-        let mut l = grid.cell_lo(c);
-        if level == 1 {
-            let b = (e & 7) as usize;
-            let q = sides[1];
-            l = [
-                l[0] + (b & 1) as f64 * q,
-                l[1] + ((b >> 1) & 1) as f64 * q,
-                l[2] + (b >> 2) as f64 * q,
-            ];
-        }
-        (c, l)
-    };
     let mut pts: Vec<Vec3> = Vec::with_capacity(target + target / 2);
     let mut inside = 0usize;
-    let mut rng = Words::new(ChaCha8Rng::seed_from_u64(p.seed));
-    let mut neigh: Vec<Vec3> = Vec::with_capacity(124);
-    // the occupants of the stencil, nearest first
-    let mut ids = [0u32; 124];
-    let mut failures_in_a_row = 0usize;
-    let mut proposals = 0u64;
-    while inside < target {
-        proposals += 1;
-        if proposals.is_multiple_of(65536) {
-            ctl.check()?;
-            ctl.stage("build", 0.5 * inside as f64 / target as f64);
-        }
+    let base = ChaCha8Rng::seed_from_u64(p.seed);
+    let mut since_placed = 0usize;
+    let mut nbatch = 0u64;
+    'batches: while inside < target {
+        ctl.check()?;
+        ctl.stage("build", 0.5 * inside as f64 / target as f64);
         let total: usize = (0..2).map(|l| WEIGHT[l] * levels[l].len()).sum();
         let entries: usize = levels.iter().map(|l| l.len()).sum();
-        if total == 0 || failures_in_a_row > 1_000_000 + 20 * entries {
+        if total == 0 || since_placed > 1_000_000 + 20 * entries {
             return Err(Error::invalid(
                 p.count_field(),
                 format!(
@@ -294,149 +209,147 @@ fn rsa_with<E: Entry>(
                 ),
             ));
         }
-        let mut r = rng.random_range(0..total);
-        let mut level = 0;
-        while r >= WEIGHT[level] * levels[level].len() {
-            r -= WEIGHT[level] * levels[level].len();
-            level += 1;
-        }
-        let slot = r / WEIGHT[level];
-        let entry = levels[level][slot];
-        let (c, blo) = entry_box(level, entry.index());
-        // the whole stencil at once, rather than line by line as the scan finds it
-        for &o in &rows {
-            let row = &occupant[(c as isize + o) as usize..(c as isize + o + 5) as usize];
-            prefetch(&row[0]);
-            prefetch(&row[4]);
-        }
-        if occupant[c] != u32::MAX {
-            // part of a cell filled since it was refined
-            levels[level].swap_remove(slot);
-            failures_in_a_row += 1;
-            continue;
-        }
-        let w = sides[level];
-        let x = [
-            blo[0] + rng.random::<f64>() * w,
-            blo[1] + rng.random::<f64>() * w,
-            blo[2] + rng.random::<f64>() * w,
-        ];
-        // the next proposal's candidate, if this one changes no list: most do
-        // not, so fetch it while this one is tested
-        if total <= u32::MAX as usize {
-            let r = ((rng.peek(0) as u64 * total as u64) >> 32) as usize;
-            let next = if r < WEIGHT[0] * levels[0].len() {
-                levels[0].get(r / WEIGHT[0])
-            } else {
-                levels[1].get(r - WEIGHT[0] * levels[0].len())
-            };
-            if let Some(e) = next {
-                prefetch(e);
-            }
-        }
-        let mut n = 0;
-        for &o in &stencil {
-            let q = occupant[(c as isize + o) as usize];
-            ids[n] = q;
-            n += (q != u32::MAX) as usize;
-        }
-        for &q in &ids[..n] {
-            prefetch(&pts[q as usize]);
-        }
-        // nearest first; remember who is in the way
-        let mut blocker = u32::MAX;
-        for &q in &ids[..n] {
-            let y = &pts[q as usize];
-            if (x[0] - y[0]).powi(2) + (x[1] - y[1]).powi(2) + (x[2] - y[2]).powi(2) < min2 {
-                blocker = q;
-                break;
-            }
-        }
-        if blocker == u32::MAX {
-            occupant[c] = pts.len() as u32;
-            pts.push(x);
-            if shape.contains(&x) {
-                inside += 1;
-            }
-            levels[level].swap_remove(slot);
-            failures_in_a_row = 0;
-            continue;
-        }
-        failures_in_a_row += 1;
-        if level > 0
-            && covered(
-                &blo,
-                w,
-                0,
-                std::slice::from_ref(&pts[blocker as usize]),
-                min2,
+        // A batch: a Poisson number of proposals uniform over the candidates as
+        // they stand, in a uniformly random order. A candidate filled or covered
+        // during the batch is still a superset of the free space, and rejected
+        // proposals never bias RSA, so the statistics stay exact. The weight
+        // space (level 0, then level 1) is cut into segments, each with its own
+        // Poisson count and its own place in the stream (stream 2b for batch b),
+        // so they are drawn and tested in parallel, and the outcome does not
+        // depend on the thread count.
+        let k = (entries / 2).clamp(4096, 4 * pts.len() + 65536) as f64;
+        let seg_len = ((SEGMENT * total as f64 / k).ceil() as usize).max(1);
+        let nseg = total.div_ceil(seg_len);
+        let fate: [Vec<AtomicU16>; 2] = [0, 1].map(|l| {
+            let mut v = Vec::with_capacity(levels[l].len());
+            v.resize_with(levels[l].len(), || AtomicU16::new(KEEP));
+            v
+        });
+        let (sp, lv, fa) = (&space, &levels, &fate);
+        let parts: Vec<(Vec<Survivor>, usize)> = (0..nseg)
+            .into_par_iter()
+            .with_min_len(16)
+            .map_init(
+                || ([[0.0; 3]; 125], base.clone()),
+                |(near, rng), s| {
+                    rng.set_stream(2 * nbatch);
+                    rng.set_word_pos((s as u128) << 24);
+                    let lo = s * seg_len;
+                    let len = seg_len.min(total - lo);
+                    let n = poisson(rng, SEGMENT * len as f64 / seg_len as f64);
+                    let mut out = Vec::new();
+                    for _ in 0..n {
+                        let r = lo + rng.random_range(0..len);
+                        let (level, slot) = if r < WEIGHT[0] * lv[0].len() {
+                            (0, r / WEIGHT[0])
+                        } else {
+                            (1, r - WEIGHT[0] * lv[0].len())
+                        };
+                        let e = lv[level][slot];
+                        let (c, cell, blo) = sp.entry_box(level, e.index());
+                        let w = sp.sides[level];
+                        let u: [f64; 3] = rng.random();
+                        let x = [blo[0] + u[0] * w, blo[1] + u[1] * w, blo[2] + u[2] * w];
+                        // what an earlier proposal of the batch proved is what
+                        // this one would: skip the finer tests then (the fate is
+                        // the same whichever order the proposals run in)
+                        let known = fa[level][slot].load(Relaxed) != KEEP;
+                        match sp.test(level, e.tested(), c, &cell, &blo, &x, near, known) {
+                            None => out.push(Survivor {
+                                level: level as u8,
+                                slot: slot as u32,
+                                cell: c as u32,
+                                x,
+                            }),
+                            Some(f) => {
+                                // a cell's subcell mask comes from the cell and
+                                // the points before the batch alone, so every
+                                // proposal in it writes the same one
+                                fa[level][slot].fetch_max(f, Relaxed);
+                            }
+                        }
+                    }
+                    (out, n)
+                },
             )
-        {
-            levels[level].swap_remove(slot);
-            continue;
-        }
-        if level == 1 && entry.tested() {
-            continue;
-        }
-        // the spheres reaching into the box (nearest point closer than minL, with
-        // a margin far above rounding): the others cannot hold any part of it, so
-        // leaving them out changes no answer
-        let reach = min2 * (1.0 + 1e-9);
-        neigh.clear();
-        for &q in &ids[..n] {
-            let y = pts[q as usize];
-            let mut d2 = 0.0;
-            for d in 0..3 {
-                let near = (blo[d] - y[d]).max(y[d] - blo[d] - w).max(0.0);
-                d2 += near * near;
+            .collect();
+        let proposed: usize = parts.iter().map(|p| p.1).sum();
+        let mut survivors: Vec<Survivor> = parts.into_iter().flat_map(|p| p.0).collect();
+        // the survivors in a uniformly random order (that of the proposals'
+        // times), each against the batch's earlier points
+        let mut rng = base.clone();
+        rng.set_stream(2 * nbatch + 1);
+        survivors.shuffle(&mut rng);
+        nbatch += 1;
+        let mut placed = 0;
+        for (i, q) in survivors.iter().enumerate() {
+            if let Some(next) = survivors.get(i + 4) {
+                prefetch(&space.occupied[next.cell as usize >> 6]);
             }
-            if d2 < reach {
-                neigh.push(y);
+            let c = q.cell as usize;
+            if space
+                .first_blocker(c, &space.grid.cell_lo(c), &q.x)
+                .is_some()
+            {
+                continue;
             }
-        }
-        if level == 0 {
-            // refine into the subcells not proven covered
-            levels[0].swap_remove(slot);
-            for k in 0..8u64 {
-                let child = (entry.index() << 3) | k;
-                let (_, klo) = entry_box(1, child);
-                if !covered(&klo, sides[1], 0, &neigh, min2) {
-                    levels[1].push(E::pack(child));
+            space.place(c, q.x);
+            pts.push(q.x);
+            placed += 1;
+            fate[q.level as usize][q.slot as usize].store(REMOVE, Relaxed);
+            if shape.contains(&q.x) {
+                inside += 1;
+                if inside == target {
+                    break 'batches;
                 }
             }
-        } else if covered(&blo, w, 2, &neigh, min2) {
-            levels[1].swap_remove(slot);
-        } else {
-            levels[1][slot].mark();
         }
+        since_placed = if placed == 0 {
+            since_placed + proposed
+        } else {
+            0
+        };
+        // the lists after the batch, still by key
+        let mut children: Vec<E> = Vec::new();
+        let mut f0 = fate[0].iter();
+        levels[0].retain(|e| {
+            let f = f0.next().unwrap().load(Relaxed);
+            if f & 0xff00 == REFINE {
+                for b in 0..8u64 {
+                    if f & (1 << b) != 0 {
+                        children.push(E::pack((e.index() << 3) | b));
+                    }
+                }
+            }
+            f == KEEP
+        });
+        let mut f1 = fate[1].iter();
+        let mut old = std::mem::take(&mut levels[1]);
+        old.retain_mut(|e| match f1.next().unwrap().load(Relaxed) {
+            KEEP => true,
+            MARK => {
+                e.mark();
+                true
+            }
+            _ => false,
+        });
+        levels[1] = merge(&old, &children);
     }
     Ok(pts)
 }
 
-/// Is the box [lo, lo + side]^3 inside the union of the exclusion spheres? Proven
-/// by one sphere holding the whole box, or recursively all eight halves.
-fn covered(lo: &Vec3, side: f64, depth: u32, centres: &[Vec3], r2: f64) -> bool {
-    let one = centres.iter().any(|q| {
-        let mut d2 = 0.0;
-        for d in 0..3 {
-            let far = (q[d] - lo[d]).abs().max((q[d] - lo[d] - side).abs());
-            d2 += far * far;
-        }
-        d2 < r2
-    });
-    if one {
-        return true;
+/// Two lists sorted by index, merged.
+fn merge<E: Entry>(a: &[E], b: &[E]) -> Vec<E> {
+    let mut out = Vec::with_capacity(a.len() + b.len());
+    let (mut i, mut j) = (0, 0);
+    while i < a.len() && j < b.len() {
+        // branch-free: which list gives the next entry is a coin toss
+        let take_a = a[i].index() <= b[j].index();
+        out.push(if take_a { a[i] } else { b[j] });
+        i += take_a as usize;
+        j += !take_a as usize;
     }
-    if depth == 0 {
-        return false;
-    }
-    let h = 0.5 * side;
-    (0..8).all(|k| {
-        let sub = [
-            lo[0] + h * (k & 1) as f64,
-            lo[1] + h * ((k >> 1) & 1) as f64,
-            lo[2] + h * ((k >> 2) & 1) as f64,
-        ];
-        covered(&sub, h, depth - 1, centres, r2)
-    })
+    out.extend_from_slice(&a[i..]);
+    out.extend_from_slice(&b[j..]);
+    out
 }
