@@ -67,18 +67,39 @@ impl CellList {
     }
 
     /// Every pair (i, j), i < j, with |p_i - p_j| < r, sorted by i then j. Requires
-    /// `side >= r`.
+    /// `side >= r`. Runs of nodes are searched in parallel and their pairs
+    /// joined in order, so the list does not depend on the thread count.
     pub fn pairs_within(&self, pos: &[Vec3], r: f64, ctl: &Control) -> Result<Vec<(u32, u32)>> {
+        use rayon::prelude::*;
         assert!(self.side >= r);
-        let r2 = r * r;
+        // the cancel flag and progress are looked at between blocks of runs
+        const RUN: usize = 4096;
+        const BLOCK: usize = 64 * RUN;
         let mut out: Vec<(u32, u32)> = Vec::new();
-        let [nx, ny, nz] = self.dims;
-        let mut row: Vec<u32> = Vec::new();
-        for (count, i) in (0..pos.len()).enumerate() {
-            if count.is_multiple_of(65536) {
-                ctl.check()?;
-                ctl.stage("build", 0.5 + 0.5 * count as f64 / pos.len() as f64);
+        for start in (0..pos.len()).step_by(BLOCK) {
+            ctl.check()?;
+            ctl.stage("build", 0.5 + 0.5 * start as f64 / pos.len() as f64);
+            let end = (start + BLOCK).min(pos.len());
+            let runs: Vec<Vec<(u32, u32)>> = (start..end)
+                .step_by(RUN)
+                .collect::<Vec<_>>()
+                .into_par_iter()
+                .map(|lo| self.pairs_of(pos, lo..(lo + RUN).min(end), r * r))
+                .collect();
+            for run in runs {
+                out.extend(run);
             }
+        }
+        Ok(out)
+    }
+
+    /// The pairs (i, j), i < j, |p_i - p_j|^2 < r2, of the nodes i in `nodes`,
+    /// sorted.
+    fn pairs_of(&self, pos: &[Vec3], nodes: std::ops::Range<usize>, r2: f64) -> Vec<(u32, u32)> {
+        let [nx, ny, nz] = self.dims;
+        let mut out = Vec::new();
+        let mut row: Vec<u32> = Vec::new();
+        for i in nodes {
             let p = &pos[i];
             let c = Self::coords(&self.lo, self.side, &self.dims, p);
             row.clear();
@@ -105,7 +126,7 @@ impl CellList {
             row.sort_unstable();
             out.extend(row.iter().map(|&j| (i as u32, j)));
         }
-        Ok(out)
+        out
     }
 
     /// Nodes within distance r of point p (requires `side >= r`).

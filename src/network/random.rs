@@ -185,17 +185,25 @@ fn connect(shape: &Shape, p: &RandomParams, placed: Vec<Vec3>, ctl: &Control) ->
     drop(kept);
     let cells = CellList::new(&pos, p.max_distance);
     let pairs = cells.pairs_within(&pos, p.max_distance, ctl)?;
-    let mut springs = Springs {
-        i: Vec::with_capacity(pairs.len()),
-        j: Vec::with_capacity(pairs.len()),
-        k: Vec::with_capacity(pairs.len()),
-        rest: Vec::with_capacity(pairs.len()),
+    // the rest lengths in parallel (each its own: the same bits on any number
+    // of threads)
+    let rest: Vec<f64> = {
+        use rayon::prelude::*;
+        pairs
+            .par_iter()
+            .map(|&(i, j)| {
+                let (a, b) = (&pos[i as usize], &pos[j as usize]);
+                ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+            })
+            .collect()
     };
-    for (i, j) in pairs {
-        let (a, b) = (&pos[i as usize], &pos[j as usize]);
-        let l = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
-        springs.push(i, j, 1.0, l);
-    }
+    let (i, j): (Vec<u32>, Vec<u32>) = pairs.into_iter().unzip();
+    let springs = Springs {
+        k: vec![1.0; i.len()],
+        i,
+        j,
+        rest,
+    };
     let n = pos.len();
     let surface = pos
         .iter()

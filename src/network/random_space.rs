@@ -102,19 +102,6 @@ impl Entry for u64 {
     }
 }
 
-/// Ask the memory for the line holding `x` (a hint: no effect on results).
-#[inline(always)]
-fn prefetch<T>(x: &T) {
-    #[cfg(target_arch = "x86_64")]
-    // SAFETY: a prefetch is a hint that never faults; nothing is read or written.
-    unsafe {
-        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-        _mm_prefetch::<_MM_HINT_T0>(x as *const T as *const i8);
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = x;
-}
-
 /// A proposal that no point placed before its batch is in the way of.
 #[derive(Clone, Copy)]
 struct Survivor {
@@ -159,23 +146,25 @@ fn rsa_with<E: Entry + Send + Sync>(
     // by key (the lists stay sorted, so a stretch of a list is a patch of the
     // grid)
     let half_diag = 0.5 * side * 3f64.sqrt();
-    let mut cand: Vec<E> = Vec::new();
-    for key in 0..grid.keys() as u64 {
-        let [x, y, z] = grid.coords(key);
-        if [x, y, z]
-            .iter()
-            .zip(&dims)
-            .any(|(&i, &n)| i < pad || i >= n - pad)
-        {
-            continue;
-        }
-        let c = (z * dims[1] + y) * dims[0] + x;
-        let l = grid.cell_lo(c);
-        let centre = [l[0] + 0.5 * side, l[1] + 0.5 * side, l[2] + 0.5 * side];
-        if shape.signed_distance(&centre) <= margin - half_diag {
-            cand.push(E::pack(key));
-        }
-    }
+    let cand: Vec<E> = (0..grid.keys())
+        .into_par_iter()
+        .with_min_len(4096)
+        .filter(|&key| {
+            let [x, y, z] = grid.coords(key as u64);
+            if [x, y, z]
+                .iter()
+                .zip(&dims)
+                .any(|(&i, &n)| i < pad || i >= n - pad)
+            {
+                return false;
+            }
+            let c = (z * dims[1] + y) * dims[0] + x;
+            let l = grid.cell_lo(c);
+            let centre = [l[0] + 0.5 * side, l[1] + 0.5 * side, l[2] + 0.5 * side];
+            shape.signed_distance(&centre) <= margin - half_diag
+        })
+        .map(|key| E::pack(key as u64))
+        .collect();
     let mut space = Space {
         grid,
         cellpos: vec![[0.0; 3]; grid.cells()],
@@ -230,14 +219,16 @@ fn rsa_with<E: Entry + Send + Sync>(
             .into_par_iter()
             .with_min_len(16)
             .map_init(
-                || ([[0.0; 3]; 125], base.clone()),
-                |(near, rng), s| {
+                || ([[0.0; 3]; 125], base.clone(), Vec::new()),
+                |(near, rng, drawn), s| {
                     rng.set_stream(2 * nbatch);
                     rng.set_word_pos((s as u128) << 24);
                     let lo = s * seg_len;
                     let len = seg_len.min(total - lo);
                     let n = poisson(rng, SEGMENT * len as f64 / seg_len as f64);
-                    let mut out = Vec::new();
+                    // the segment's proposals drawn first, asking the memory for
+                    // what their tests read, then tested in the same order
+                    drawn.clear();
                     for _ in 0..n {
                         let r = lo + rng.random_range(0..len);
                         let (level, slot) = if r < WEIGHT[0] * lv[0].len() {
@@ -250,23 +241,35 @@ fn rsa_with<E: Entry + Send + Sync>(
                         let w = sp.sides[level];
                         let u: [f64; 3] = rng.random();
                         let x = [blo[0] + u[0] * w, blo[1] + u[1] * w, blo[2] + u[2] * w];
+                        if level == 0 || !e.tested() {
+                            // a rejection here makes the full test
+                            sp.prefetch_block(c);
+                        } else {
+                            sp.prefetch_around(c);
+                        }
+                        drawn.push((level, slot, e.tested(), c, cell, blo, x));
+                    }
+                    let mut out = Vec::new();
+                    for &(level, slot, tested, c, cell, blo, x) in drawn.iter() {
                         // what an earlier proposal of the batch proved is what
                         // this one would: skip the finer tests then (the fate is
                         // the same whichever order the proposals run in)
-                        let known = fa[level][slot].load(Relaxed) != KEEP;
-                        match sp.test(level, e.tested(), c, &cell, &blo, &x, near, known) {
+                        let now = fa[level][slot].load(Relaxed);
+                        match sp.test(level, tested, c, &cell, &blo, &x, near, now != KEEP) {
                             None => out.push(Survivor {
                                 level: level as u8,
                                 slot: slot as u32,
                                 cell: c as u32,
                                 x,
                             }),
-                            Some(f) => {
-                                // a cell's subcell mask comes from the cell and
-                                // the points before the batch alone, so every
-                                // proposal in it writes the same one
+                            // a cell's subcell mask comes from the cell and the
+                            // points before the batch alone, so every proposal
+                            // in it writes the same one (and one that proves no
+                            // more than is known writes nothing)
+                            Some(f) if f > now => {
                                 fa[level][slot].fetch_max(f, Relaxed);
                             }
+                            Some(_) => {}
                         }
                     }
                     (out, n)
@@ -284,7 +287,7 @@ fn rsa_with<E: Entry + Send + Sync>(
         let mut placed = 0;
         for (i, q) in survivors.iter().enumerate() {
             if let Some(next) = survivors.get(i + 4) {
-                prefetch(&space.occupied[next.cell as usize >> 6]);
+                space.prefetch_around(next.cell as usize);
             }
             let c = q.cell as usize;
             if space

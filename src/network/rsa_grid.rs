@@ -201,6 +201,26 @@ impl Space<'_> {
         self.occupied[c >> 6] >> (c & 63) & 1 != 0
     }
 
+    /// Ask the memory for the cells nearest to cell `c` (a hint).
+    #[inline]
+    pub(super) fn prefetch_around(&self, c: usize) {
+        let (dx, dxy) = (self.grid.dims[0], self.grid.dims[0] * self.grid.dims[1]);
+        prefetch(&self.occupied[c >> 6]);
+        for o in [c - 2, c + 2, c - dx, c + dx, c - dxy, c + dxy] {
+            prefetch(&self.cellpos[o]);
+        }
+    }
+
+    /// Ask the memory for all the 5^3 cells around cell `c` (a hint).
+    #[inline]
+    pub(super) fn prefetch_block(&self, c: usize) {
+        for &o in &self.rows {
+            let first = (c as isize + o) as usize;
+            prefetch(&self.cellpos[first]);
+            prefetch(&self.cellpos[first + 4]);
+        }
+    }
+
     pub(super) fn place(&mut self, c: usize, x: Vec3) {
         self.cellpos[c] = x;
         self.occupied[c >> 6] |= 1 << (c & 63);
@@ -317,6 +337,19 @@ impl Space<'_> {
             MARK
         })
     }
+}
+
+/// Ask the memory for the line holding `x` (a hint: no effect on results).
+#[inline(always)]
+pub(super) fn prefetch<T>(x: &T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch is a hint that never faults; nothing is read or written.
+    unsafe {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        _mm_prefetch::<_MM_HINT_T0>(x as *const T as *const i8);
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = x;
 }
 
 #[inline]

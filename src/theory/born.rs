@@ -61,37 +61,18 @@ pub fn born_parts(net: &Network) -> BornParts {
     let pairs = voigt_pairs(dim);
     let m = pairs.len();
     let mut central = DMatrix::<f64>::zeros(m, m);
-    // accumulate the symmetric outer products in a local array for speed
-    let mut acc = vec![0.0f64; m * m];
-    let mut nn = vec![0.0f64; m];
-    for s in 0..net.springs.len() {
-        let r = sub(
-            &net.pos[net.springs.j[s] as usize],
-            &net.pos[net.springs.i[s] as usize],
-        );
-        let len = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
-        if len == 0.0 {
-            continue;
-        }
-        let l0 = net.springs.rest[s];
-        let w = net.springs.k[s] * l0 * l0;
-        for (p, &(i, j)) in pairs.iter().enumerate() {
-            nn[p] = r[i] * r[j] / (len * len);
-        }
-        for p in 0..m {
-            for q in 0..m {
-                acc[p * m + q] += w * nn[p] * nn[q];
-            }
-        }
-    }
+    let acc = central_sums(net, pairs);
+    let mut t = 0;
     for p in 0..m {
-        for q in 0..m {
-            central[(p, q)] = acc[p * m + q] / net.volume;
+        for q in p..m {
+            central[(p, q)] = acc[t] / net.volume;
+            central[(q, p)] = central[(p, q)];
+            t += 1;
         }
     }
     let mut angular = DMatrix::<f64>::zeros(m, m);
     if !net.angles.is_empty() {
-        acc.iter_mut().for_each(|v| *v = 0.0);
+        let mut acc = vec![0.0f64; m * m];
         let mut sv = vec![0.0f64; m];
         for t in 0..net.angles.len() {
             let c = net.pos[net.angles.center[t] as usize];
@@ -126,6 +107,53 @@ pub fn born_parts(net: &Network) -> BornParts {
         central,
         angular,
     }
+}
+
+/// The sums over the springs of k L^2 (n n)_p (n n)_q, for p <= q in Voigt
+/// order (the upper triangle by rows). Summed in parallel over fixed chunks of
+/// springs, the chunks' sums added in order: the same bits whatever the number
+/// of threads.
+fn central_sums(net: &Network, pairs: &[(usize, usize)]) -> Vec<f64> {
+    use rayon::prelude::*;
+    const CHUNK: usize = 1 << 15;
+    let m = pairs.len();
+    let tri = m * (m + 1) / 2;
+    let sp = &net.springs;
+    let chunk = |c: usize| -> [f64; 21] {
+        let mut acc = [0.0f64; 21];
+        let mut nn = [0.0f64; 6];
+        for s in c * CHUNK..((c + 1) * CHUNK).min(sp.len()) {
+            let r = sub(&net.pos[sp.j[s] as usize], &net.pos[sp.i[s] as usize]);
+            let len2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+            if len2 == 0.0 {
+                continue;
+            }
+            let w = sp.k[s] * sp.rest[s] * sp.rest[s];
+            for (p, &(i, j)) in pairs.iter().enumerate() {
+                nn[p] = r[i] * r[j] / len2;
+            }
+            let mut t = 0;
+            for p in 0..m {
+                let wp = w * nn[p];
+                for q in p..m {
+                    acc[t] += wp * nn[q];
+                    t += 1;
+                }
+            }
+        }
+        acc
+    };
+    let parts: Vec<[f64; 21]> = (0..sp.len().div_ceil(CHUNK))
+        .into_par_iter()
+        .map(chunk)
+        .collect();
+    let mut acc = vec![0.0; tri];
+    for part in parts {
+        for (a, b) in acc.iter_mut().zip(part) {
+            *a += b;
+        }
+    }
+    acc
 }
 
 /// Bulk and shear modulus of the isotropic tensor nearest to C (Frobenius norm):
