@@ -306,29 +306,55 @@ fn drying_cracks_follow_the_cubic_lattice_and_not_a_random_network() {
     );
     let mut with_files = cubic.clone();
     with_files["artifacts"] = json!(["summary", "vtk"]);
-    let c = run(&with_files, Some(&dir))["scenes"][0].clone();
-    // deterministic for a seed: the same job gives the same breaks in the same order
+    let c = run(&with_files, Some(&dir.join("cubic")))["scenes"][0].clone();
+    // deterministic for a seed: the same job gives the same cracks (and
+    // without files asked for, none is drawn)
     let again = run(&cubic, None)["scenes"][0].clone();
-    assert!(c["broken"] == again["broken"], "the same breaks");
     assert!(c["top"] == again["top"], "the same crack measures");
-    let r = run(&random, None)["scenes"][0].clone();
-    for s in [&c, &r] {
+    let per_step = |s: &Value| -> Vec<(Value, Value, Value)> {
+        s["log"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| {
+                (
+                    r["broken"].clone(),
+                    r["relaxations"].clone(),
+                    r["iterations"].clone(),
+                )
+            })
+            .collect()
+    };
+    assert_eq!(per_step(&c), per_step(&again), "the same breaks per step");
+    let r = run(&random, Some(&dir.join("random")))["scenes"][0].clone();
+    for (s, name) in [(&c, "cubic"), (&r, "random")] {
         let broken = s["broken_springs"].as_u64().unwrap();
         assert!(broken > 20, "cracks formed: {broken}");
-        assert_eq!(s["broken"].as_array().unwrap().len() as u64, broken);
+        // the list of breaks is an artifact only, not in the result
+        assert!(s.get("broken").is_none());
         assert!(s["top"]["broken"].as_u64().unwrap() > 10);
         assert!(s["top"]["crack_length_per_area"].as_f64().unwrap() > 0.0);
-        // every spring broke at its threshold at a load event, above it in an avalanche
-        for b in s["broken"].as_array().unwrap() {
-            let (e, t) = (
-                b["strain"].as_f64().unwrap(),
-                b["threshold"].as_f64().unwrap(),
-            );
-            if b["avalanche"].as_bool().unwrap() {
+        let csv = std::fs::read_to_string(dir.join(name).join("scene-0-broken.csv")).unwrap();
+        let mut lines = csv.lines();
+        assert_eq!(
+            lines.next(),
+            Some("spring,i,j,step,load,time,strain,threshold,avalanche")
+        );
+        let rows: Vec<Vec<f64>> = lines
+            .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+            .collect();
+        assert_eq!(rows.len() as u64, broken);
+        // every spring broke at its threshold at a load event, above it in an
+        // avalanche, in order of load
+        for (k, b) in rows.iter().enumerate() {
+            let (e, t) = (b[6], b[7]);
+            if b[8] == 1.0 {
                 assert!(e > t);
             } else {
                 assert!((e - t).abs() < 1e-9 * t, "{e} {t}");
             }
+            assert!((b[5] - b[4] / 4.0).abs() < 1e-12, "time = load / steps");
+            assert!(k == 0 || b[4] >= rows[k - 1][4], "in order of load");
         }
         // no crack before the film theory's onset time, within the rim's effect
         // and a random network's spread (onset / film time over seeds 1-8 of
@@ -347,15 +373,10 @@ fn drying_cracks_follow_the_cubic_lattice_and_not_a_random_network() {
         ac > 0.8 && ar < 0.25 && ac > 4.0 * ar,
         "cubic {ac}, random {ar}"
     );
-    // artifacts: the top view, the broken springs, the cracked network
-    let svg = std::fs::read_to_string(dir.join("scene-0-top.svg")).unwrap();
+    // artifacts: the top view, the cracked network
+    let svg = std::fs::read_to_string(dir.join("cubic").join("scene-0-top.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("<line"));
-    let csv = std::fs::read_to_string(dir.join("scene-0-broken.csv")).unwrap();
-    assert_eq!(
-        csv.lines().count() as u64,
-        1 + c["broken_springs"].as_u64().unwrap()
-    );
-    let vtk = std::fs::read_to_string(dir.join("scene-0.vtk")).unwrap();
+    let vtk = std::fs::read_to_string(dir.join("cubic").join("scene-0.vtk")).unwrap();
     assert!(vtk.contains("LINES"));
 }
 

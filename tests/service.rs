@@ -388,6 +388,8 @@ async fn a_drying_job_streams_one_progress_event_per_step_and_serves_its_image()
         for key in ["broken", "relaxations", "solver_seconds"] {
             assert!(p[key].is_number(), "{key} in {p}");
         }
+        // the drying time, for a dashboard drawing the cracks as they grow
+        assert_eq!(p["time"].as_f64().unwrap(), (k + 1) as f64 / 5.0);
     }
     let result = &ending(&events, "succeeded").data;
     let broken = result["scenes"][0]["broken_springs"].as_f64().unwrap();

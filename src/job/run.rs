@@ -216,7 +216,13 @@ pub fn run_one(
                     SceneResult::PointForce(r)
                 }
                 ScenePlan::Drying(d) => {
-                    let (r, f) = drying::run(&net, shape, d, solver, ctl)?;
+                    // the top view and the list of breaks are drawn for the
+                    // summary files only
+                    let files = artifacts.is_some()
+                        && plan.artifacts[i]
+                            .formats
+                            .contains(&crate::artifacts::Format::Summary);
+                    let (r, f) = drying::run(&net, shape, d, solver, files, ctl)?;
                     fields = Some(f);
                     SceneResult::Drying(Box::new(r))
                 }

@@ -76,6 +76,9 @@ pub struct FractureOptions {
     /// starts from a fresh factorisation (the baseline the update strategy
     /// is measured against).
     pub rebuild_always: bool,
+    /// The load steps the whole load is split into: progress reports the
+    /// time of each break as load / steps (in [0, 1]).
+    pub steps: usize,
 }
 
 /// A network under load, breaking.
@@ -352,7 +355,14 @@ impl<'a> Fracture<'a> {
                         fraction: lambda,
                         iteration: None,
                         residual: None,
-                        detail: &[("step", step as f64), ("broken", self.breaks.len() as f64)],
+                        detail: &[
+                            ("step", step as f64),
+                            ("broken", self.breaks.len() as f64),
+                            (
+                                "time",
+                                (step as f64 - 1.0 + lambda) / self.fopts.steps.max(1) as f64,
+                            ),
+                        ],
                     });
                 }
                 _ => {

@@ -789,26 +789,20 @@ def read_summary(path, suffix, scene, ref):
     need(
         len(body) == scene.get("broken_springs"), f"{len(body)} rows, broken_springs is {scene.get('broken_springs')!r}"
     )
-    broken = scene.get("broken")
-    need(
-        isinstance(broken, list) and len(broken) == len(body),
-        "the result's broken list does not have a row per broken spring",
-    )
+    # the list is in this file only; the result has the counts per step
     steps = scene.get("steps")
-    for r, b in zip(body, broken):
-        want = [
-            b["spring"],
-            b["i"],
-            b["j"],
-            b["step"],
-            b["load"],
-            b["load"] / steps,
-            b["strain"],
-            b["threshold"],
-            1 if b["avalanche"] else 0,
-        ]
-        got = [float(v) for v in r]
-        need(got == [float(w) for w in want], f"row {r!r} differs from the result's {b!r}")
+    loads = []
+    for r in body:
+        step, load, time, avalanche = int(r[3]), float(r[4]), float(r[5]), r[8]
+        need(step - 1 <= load <= step, f"row {r!r}: load {load} outside its step {step}")
+        need(abs(time - load / steps) <= 1e-12, f"row {r!r}: time is not load / steps")
+        need(avalanche in ("0", "1"), f"row {r!r}: avalanche is not 0 or 1")
+        need(float(r[6]) >= float(r[7]) * (1 - 1e-9), f"row {r!r}: broke below its threshold")
+        loads.append(load)
+    need(loads == sorted(loads), "the breaks are not in order of load")
+    for entry in scene.get("log", []):
+        upto = sum(1 for r in body if int(r[3]) <= entry["step"])
+        need(upto == entry["broken"], f"{upto} rows up to step {entry['step']}, the result's log has {entry['broken']}")
     springs = [int(r[0]) for r in body]
     if ref is not None:
         need(all(ref.removed[s] for s in springs), f"a broken spring that the {ref.source} does not mark removed")
@@ -816,7 +810,7 @@ def read_summary(path, suffix, scene, ref):
             all((ref.springs[s_] == [int(r[1]), int(r[2])]).all() for s_, r in zip(springs, body)),
             f"a row whose i, j are not the {ref.source}'s spring's nodes",
         )
-    return f"{len(body)} broken springs, equal to the result's broken list (csv)"
+    return f"{len(body)} broken springs, in order, matching the result's per-step counts (csv)"
 
 
 # --- physics -----------------------------------------------------------------

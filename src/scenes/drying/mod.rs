@@ -171,11 +171,9 @@ pub struct DryingResult {
     pub film: FilmCheck,
     pub onset: Onset,
     pub error: DryingErrors,
-    /// One entry per drying step.
+    /// One entry per drying step. Every broken spring, in breaking order, is
+    /// in the `broken.csv` artifact only: the list grows with the network.
     pub log: Vec<StepReport>,
-    /// Every broken spring, in breaking order; `load` is in steps
-    /// (time t = load / steps).
-    pub broken: Vec<Break>,
     pub solver: FractureReport,
     /// Scene seconds per broken spring.
     pub seconds_per_break: Option<f64>,
@@ -213,11 +211,14 @@ fn central(shape: &Shape, p: &[f64; 3]) -> bool {
     }
 }
 
+/// Run the drying scene. The top view (SVG) and the list of breaks (CSV) are
+/// rendered only when `files` asks for them (the job's summary artifacts).
 pub fn run(
     net: &Network,
     shape: &Shape,
     spec: &DryingSpec,
     opts: &SolverOptions,
+    files: bool,
     ctl: &Control,
 ) -> Result<(DryingResult, Fields)> {
     let t_scene = Instant::now();
@@ -266,6 +267,7 @@ pub fn run(
             batch: spec.batch,
             max_breaks: spec.max_breaks,
             rebuild_always: spec.refactor == Refactor::Rebuild,
+            steps: spec.steps,
         },
         ctl,
     )?;
@@ -315,6 +317,7 @@ pub fn run(
             residual: None,
             detail: &[
                 ("step", step as f64),
+                ("time", step as f64 / spec.steps as f64),
                 ("broken", r.broken as f64),
                 ("relaxations", r.relaxations as f64),
                 ("solver_seconds", r.solver_seconds),
@@ -339,50 +342,15 @@ pub fn run(
     );
     let u = f.displacement();
     let onset_time = f.breaks.first().map(|b| b.load / spec.steps as f64);
-    let title = format!(
-        "{} broken, {} fragments, crack length/area {:.3}, anisotropy {:.2}",
-        top.broken, top.fragments, top.crack_length_per_area, top.anisotropy_index
-    );
-    let view = TopView {
-        title,
-        outline,
-        nodes: (0..net.nodes())
-            .filter(|&v| layer.in_layer[v] && !f.dropped[v])
-            .map(|v| {
-                (
-                    [net.pos[v][0] + u[3 * v], net.pos[v][1] + u[3 * v + 1]],
-                    layer.fragment[v],
-                )
-            })
-            .collect(),
-        cracks: (0..sp.len())
-            .filter(|&s| {
-                broken_mask[s]
-                    && layer.in_layer[sp.i[s] as usize]
-                    && layer.in_layer[sp.j[s] as usize]
-            })
-            .map(|s| {
-                let (a, b) = (net.pos[sp.i[s] as usize], net.pos[sp.j[s] as usize]);
-                ([a[0], a[1]], [b[0], b[1]])
-            })
-            .collect(),
-        dot: 0.18 * connection_range(net),
+    let files = if files {
+        let view = top_view(net, &f, &layer, &broken_mask, &u, outline, &top);
+        vec![
+            ("top.svg".into(), cracks::svg(&view)),
+            ("broken.csv".into(), breaks_csv(&f.breaks, spec.steps)),
+        ]
+    } else {
+        Vec::new()
     };
-    let mut csv = String::from("spring,i,j,step,load,time,strain,threshold,avalanche\n");
-    for b in &f.breaks {
-        csv.push_str(&format!(
-            "{},{},{},{},{:e},{:e},{:e},{:e},{}\n",
-            b.spring,
-            b.i,
-            b.j,
-            b.step,
-            b.load,
-            b.load / spec.steps as f64,
-            b.strain,
-            b.threshold,
-            b.avalanche as u8
-        ));
-    }
     let fields = Fields {
         displacement: u,
         fixed: bc.fixed.clone(),
@@ -407,10 +375,7 @@ pub fn run(
                 .collect(),
         )),
         removed: (0..sp.len()).map(|s| !f.intact[s]).collect(),
-        files: vec![
-            ("top.svg".into(), cracks::svg(&view)),
-            ("broken.csv".into(), csv),
-        ],
+        files,
     };
     let broken_springs = f.breaks.len();
     let seconds = t_scene.elapsed().as_secs_f64();
@@ -441,8 +406,70 @@ pub fn run(
             solver: f.report.clone(),
             seconds_per_break: (broken_springs > 0).then(|| seconds / broken_springs as f64),
             stopped: f.stopped.clone(),
-            broken: std::mem::take(&mut f.breaks),
         },
         fields,
     ))
+}
+
+/// The top layer as drawn: its nodes where they moved, coloured by fragment,
+/// and its broken springs.
+fn top_view(
+    net: &Network,
+    f: &Fracture,
+    layer: &measures::Layer,
+    broken_mask: &[bool],
+    u: &[f64],
+    outline: Outline,
+    top: &TopLayer,
+) -> TopView {
+    let sp = &net.springs;
+    let title = format!(
+        "{} broken, {} fragments, crack length/area {:.3}, anisotropy {:.2}",
+        top.broken, top.fragments, top.crack_length_per_area, top.anisotropy_index
+    );
+    TopView {
+        title,
+        outline,
+        nodes: (0..net.nodes())
+            .filter(|&v| layer.in_layer[v] && !f.dropped[v])
+            .map(|v| {
+                (
+                    [net.pos[v][0] + u[3 * v], net.pos[v][1] + u[3 * v + 1]],
+                    layer.fragment[v],
+                )
+            })
+            .collect(),
+        cracks: (0..sp.len())
+            .filter(|&s| {
+                broken_mask[s]
+                    && layer.in_layer[sp.i[s] as usize]
+                    && layer.in_layer[sp.j[s] as usize]
+            })
+            .map(|s| {
+                let (a, b) = (net.pos[sp.i[s] as usize], net.pos[sp.j[s] as usize]);
+                ([a[0], a[1]], [b[0], b[1]])
+            })
+            .collect(),
+        dot: 0.18 * connection_range(net),
+    }
+}
+
+/// Every break in order, as CSV (`load` in steps, `time` = load / steps).
+fn breaks_csv(breaks: &[Break], steps: usize) -> String {
+    let mut csv = String::from("spring,i,j,step,load,time,strain,threshold,avalanche\n");
+    for b in breaks {
+        csv.push_str(&format!(
+            "{},{},{},{},{:e},{:e},{:e},{:e},{}\n",
+            b.spring,
+            b.i,
+            b.j,
+            b.step,
+            b.load,
+            b.load / steps as f64,
+            b.strain,
+            b.threshold,
+            b.avalanche as u8
+        ));
+    }
+    csv
 }

@@ -31,6 +31,7 @@ fn fracture<'a>(net: &'a Network, bc: &BoundaryConditions, thresholds: Vec<f64>)
         batch: 1,
         max_breaks: 1000,
         rebuild_always: false,
+        steps: 1,
     };
     Fracture::new(
         net,
