@@ -49,8 +49,8 @@ pub fn run(
     let cells = cells.unwrap_or(&local);
     let n = plan.seeds.len();
     // the first member's whole result, and every member's summary input
-    // (long lists cut to their length, so that n members of a drying scene
-    // with a million breaks do not hold n copies of them)
+    // (long lists cut to their length, so that n members with a long
+    // profile or many samples do not hold n copies of them)
     let mut first: Option<JobResult> = None;
     let mut members: Vec<[Value; 3]> = Vec::with_capacity(n);
     for (m, &seed) in plan.seeds.iter().enumerate() {
@@ -102,8 +102,8 @@ pub fn run(
     Ok(first)
 }
 
-/// Longest list a member's summary keeps; a longer one (a drying scene's
-/// breaks, say) is summarised by its length alone.
+/// Longest list a member's summary keeps; a longer one is summarised by its
+/// length alone.
 pub const MAX_LIST: usize = 4096;
 
 /// `v` with every list longer than [`MAX_LIST`] replaced by `{"length": n}`.

@@ -137,9 +137,10 @@ fn effective_method(dim: usize, nodes: f64, method: Method) -> Method {
 
 /// The fracture solver's per-spring state (eigenstrain loads, thresholds,
 /// strains, flags, the low-rank correction's columns of the removed springs)
-/// and one break record in the result and its JSON.
+/// and one break record and its row of the broken-spring CSV (the result
+/// holds only the counts).
 const DRYING_SPRING_BYTES: f64 = 96.0;
-const BREAK_BYTES: f64 = 64.0 + 250.0;
+const BREAK_BYTES: f64 = 64.0 + 100.0;
 /// One drying step in the log, its JSON and its profile row.
 const STEP_BYTES: f64 = 400.0;
 /// One point_force sample (strain, stress, Kelvin's, its JSON).

@@ -999,8 +999,12 @@ def check_dir(root, say):
                             removed >= scene["broken_springs"],
                             f"{removed} removed springs, fewer than broken_springs {scene['broken_springs']}",
                         )
-                        missing = [b["spring"] for b in scene.get("broken", []) if not s.removed[b["spring"]]]
-                        need(not missing, f"broken springs {missing[:5]} not marked removed")
+                        # the broken springs are listed in the scene's CSV (when written)
+                        listed = os.path.join(root, f"scene-{N}-broken.csv")
+                        if os.path.exists(listed):
+                            springs = [int(r[0]) for r in read_csv(listed, BROKEN_HEADER)]
+                            missing = [sp for sp in springs if not s.removed[sp]]
+                            need(not missing, f"broken springs {missing[:5]} not marked removed")
                     else:
                         need(removed == 0, f"{removed} removed springs in a {scene.get('kind')!r} scene")
                 elif fmt in ("vtu", "vtp", "vtk"):

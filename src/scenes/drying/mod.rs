@@ -310,6 +310,12 @@ pub fn run(
     for step in 1..=spec.steps {
         ctl.check()?;
         let r = f.step(step, &step_load, ctl)?;
+        // the drying time reached: the step's end, or the last break's load
+        // when `max_breaks` stopped it
+        let time = match (&f.stopped, f.breaks.last()) {
+            (Some(_), Some(b)) => b.load / spec.steps as f64,
+            _ => step as f64 / spec.steps as f64,
+        };
         ctl.milestone(Progress {
             stage,
             fraction: step as f64 / spec.steps as f64,
@@ -317,7 +323,7 @@ pub fn run(
             residual: None,
             detail: &[
                 ("step", step as f64),
-                ("time", step as f64 / spec.steps as f64),
+                ("time", time),
                 ("broken", r.broken as f64),
                 ("relaxations", r.relaxations as f64),
                 ("solver_seconds", r.solver_seconds),
