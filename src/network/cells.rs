@@ -81,9 +81,8 @@ impl CellList {
             ctl.stage("build", 0.5 + 0.5 * start as f64 / pos.len() as f64);
             let end = (start + BLOCK).min(pos.len());
             let runs: Vec<Vec<(u32, u32)>> = (start..end)
-                .step_by(RUN)
-                .collect::<Vec<_>>()
                 .into_par_iter()
+                .step_by(RUN)
                 .map(|lo| self.pairs_of(pos, lo..(lo + RUN).min(end), r * r))
                 .collect();
             for run in runs {

@@ -313,7 +313,7 @@ pub fn run(
         // the drying time reached: the step's end, or the last break's load
         // when `max_breaks` stopped it
         let time = match (&f.stopped, f.breaks.last()) {
-            (Some(_), Some(b)) => b.load / spec.steps as f64,
+            (Some(_), Some(b)) => b.time(spec.steps),
             _ => step as f64 / spec.steps as f64,
         };
         ctl.milestone(Progress {
@@ -347,7 +347,7 @@ pub fn run(
         connection_range(net),
     );
     let u = f.displacement();
-    let onset_time = f.breaks.first().map(|b| b.load / spec.steps as f64);
+    let onset_time = f.breaks.first().map(|b| b.time(spec.steps));
     let files = if files {
         let view = top_view(net, &f, &layer, &broken_mask, &u, outline, &top);
         vec![
@@ -471,7 +471,7 @@ fn breaks_csv(breaks: &[Break], steps: usize) -> String {
             b.j,
             b.step,
             b.load,
-            b.load / steps as f64,
+            b.time(steps),
             b.strain,
             b.threshold,
             b.avalanche as u8

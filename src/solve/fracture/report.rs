@@ -21,6 +21,13 @@ pub struct Break {
     pub avalanche: bool,
 }
 
+impl Break {
+    /// The drying time of the break in [0, 1], the load split into `steps`.
+    pub fn time(&self, steps: usize) -> f64 {
+        self.load / steps as f64
+    }
+}
+
 /// What the breaking solver did.
 #[derive(Debug, Clone, PartialEq, Serialize, Default)]
 pub struct FractureReport {

@@ -31,6 +31,19 @@ fn scaled(bc: &BoundaryConditions, s: f64) -> BoundaryConditions {
     b
 }
 
+/// The linear and the nonlinear displacements under `bc`, on one system.
+fn linear_and_nonlinear(
+    net: &Network,
+    bc: &BoundaryConditions,
+    opts: &SolverOptions,
+) -> (Vec<f64>, Vec<f64>, nonlinear::NonlinearReport) {
+    let sys = LinearSystem::new(net, bc, opts, &Control::silent()).unwrap();
+    let (ul, _) = sys.solve(net, bc, &Control::silent()).unwrap();
+    let (un, rep) =
+        nonlinear::solve(net, bc, &sys, opts, &Default::default(), &Control::silent()).unwrap();
+    (ul, un, rep)
+}
+
 #[test]
 fn nonlinear_matches_linear_for_tiny_loads() {
     let net = calibrated_bar(0.25);
@@ -41,17 +54,7 @@ fn nonlinear_matches_linear_for_tiny_loads() {
             tolerance: 1e-12,
             max_iterations: 10_000,
         };
-        let sys = LinearSystem::new(&net, &bc, &opts, &Control::silent()).unwrap();
-        let (ul, _) = sys.solve(&net, &bc, &Control::silent()).unwrap();
-        let (un, rep) = nonlinear::solve(
-            &net,
-            &bc,
-            &sys,
-            &opts,
-            &Default::default(),
-            &Control::silent(),
-        )
-        .unwrap();
+        let (ul, un, rep) = linear_and_nonlinear(&net, &bc, &opts);
         assert!(
             rel_diff(&un, &ul) < 1e-4,
             "{method:?}: {} {rep:?}",
@@ -65,18 +68,7 @@ fn nonlinear_cantilever_converges_under_a_large_load() {
     // physics.md 4.3: F = 4.1 on the 4 x 1 x 1 bar, E = 250
     let net = calibrated_bar(0.25);
     let bc = scaled(&cantilever(&net, 0.2), 41.0);
-    let opts = SolverOptions::default();
-    let sys = LinearSystem::new(&net, &bc, &opts, &Control::silent()).unwrap();
-    let (ul, _) = sys.solve(&net, &bc, &Control::silent()).unwrap();
-    let (un, rep) = nonlinear::solve(
-        &net,
-        &bc,
-        &sys,
-        &opts,
-        &Default::default(),
-        &Control::silent(),
-    )
-    .unwrap();
+    let (ul, un, rep) = linear_and_nonlinear(&net, &bc, &SolverOptions::default());
     let (lin, non) = (tip_deflection(&net, &ul), tip_deflection(&net, &un));
     eprintln!("linear tip {lin}, nonlinear tip {non}, {rep:?}");
     assert!(rep.newton_iterations <= 60 && rep.cutbacks <= 2, "{rep:?}");
