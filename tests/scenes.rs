@@ -380,6 +380,64 @@ fn drying_cracks_follow_the_cubic_lattice_and_not_a_random_network() {
     assert!(vtk.contains("LINES"));
 }
 
+/// The fast path (`path: fast`: a break relaxes its neighbourhood) against
+/// the exact one (each break re-solves the whole network) on cylinders small
+/// enough for both: the crack statistics, over three threshold seeds, within
+/// 5%, and the onset (the first break, from whole solves on both paths) the
+/// same. One seed's crack length differs by up to 15% at this size (900
+/// breaks), in both directions: the seeds average it out.
+#[test]
+fn the_fast_drying_path_agrees_with_the_exact_one() {
+    for network in [
+        json!({"kind": "cubic", "spacing": 1.0}),
+        json!({"kind": "random", "min_distance": 0.8, "max_distance": 1.5,
+               "density": 1.29, "seed": 7}),
+    ] {
+        let mut sums = [[0.0; 3]; 2];
+        for seed in 1..=3 {
+            let mut onset = [0.0; 2];
+            for (k, path) in ["exact", "fast"].into_iter().enumerate() {
+                let job = json!({
+                    "network": network,
+                    "shape": {"kind": "cylinder", "radius": 8, "height": 4},
+                    "material": {"spring_constant": 1.0},
+                    "scenes": [{"kind": "drying", "shrinkage": 0.05, "depth": 1.5,
+                                "steps": 10, "threshold": 0.01, "threshold_spread": 0.2,
+                                "seed": seed, "path": path}]
+                });
+                let s = run(&job, None)["scenes"][0].clone();
+                assert_eq!(s["solver"]["path"], path);
+                let top = &s["top"];
+                for (m, v) in [
+                    s["broken_springs"].as_f64().unwrap(),
+                    top["crack_length_per_area"].as_f64().unwrap(),
+                    top["fragments"].as_f64().unwrap(),
+                ]
+                .into_iter()
+                .enumerate()
+                {
+                    sums[k][m] += v;
+                }
+                onset[k] = s["onset"]["measured_time"].as_f64().unwrap();
+            }
+            assert!(
+                (onset[1] / onset[0] - 1.0).abs() < 1e-6,
+                "{network} seed {seed}: onset {onset:?}"
+            );
+        }
+        for (m, name) in ["broken", "crack length per area", "fragments"]
+            .iter()
+            .enumerate()
+        {
+            let (exact, fast) = (sums[0][m], sums[1][m]);
+            assert!(
+                (fast / exact - 1.0).abs() < 0.05,
+                "{network}: {name} exact {exact} fast {fast}"
+            );
+        }
+    }
+}
+
 #[test]
 fn homogenized_calibration_gives_the_bulk_material_its_target() {
     // lattices: the closed form, E = 2.5 k / a (s18), 1.25 kappa / a (s14);

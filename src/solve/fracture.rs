@@ -60,6 +60,7 @@ const SHIFT: f64 = 1e-8;
 
 mod cracks;
 mod load;
+mod local;
 mod precondition;
 mod report;
 
@@ -79,6 +80,9 @@ pub struct FractureOptions {
     /// The load steps the whole load is split into: progress reports the
     /// time of each break as load / steps (in [0, 1]).
     pub steps: usize,
+    /// The fast path (`local.rs`): a break relaxes its neighbourhood, the
+    /// whole network is re-solved when the residual says so.
+    pub fast: bool,
 }
 
 /// A network under load, breaking.
@@ -133,6 +137,10 @@ pub struct Fracture<'a> {
     stale: bool,
     /// Why breaking stopped early (`max_breaks`), if it did.
     pub stopped: Option<String>,
+    /// The fast path: the springs removed since the last relaxation, and its
+    /// own state.
+    removed: Vec<u32>,
+    local: Option<local::Local>,
 }
 
 impl<'a> Fracture<'a> {
@@ -189,7 +197,17 @@ impl<'a> Fracture<'a> {
             diag0,
             prepared: None,
             reg: Csr::default(),
-            options: *options,
+            // the fast path's whole solves are few and start near the
+            // answer: a kept hierarchy serves them at a fraction of a
+            // factorisation's cost (2.5x less solve time on a 38k-unknown
+            // cylinder), so `auto` means multigrid there
+            options: match (fopts.fast, options.method) {
+                (true, crate::solve::Method::Auto) => SolverOptions {
+                    method: crate::solve::Method::Multigrid,
+                    ..*options
+                },
+                _ => *options,
+            },
             fopts,
             dir,
             len0,
@@ -216,7 +234,10 @@ impl<'a> Fracture<'a> {
             factor_flops: 0.0,
             stale: false,
             stopped: None,
+            removed: Vec::new(),
+            local: None,
         };
+        f.report.path = if fopts.fast { "fast" } else { "exact" };
         // pieces that no boundary condition holds are islands from the start
         let anchored = &f.anchored;
         let loose: Vec<Vec<u32>> = pieces_of(net, &|_| true)
@@ -281,24 +302,11 @@ impl<'a> Fracture<'a> {
     /// Apply `increment` over one step, breaking springs as they reach their
     /// thresholds. `step` is the 1-based step number recorded with each break.
     pub fn step(&mut self, step: usize, increment: &Load, ctl: &Control) -> Result<StepReport> {
-        let (relax0, it0, t0) = (
-            self.report.relaxations,
-            self.report.iterations,
-            self.report.solve_seconds,
-        );
-        let stage = "scene:drying";
-        let d = self.net.dim;
-        for v in 0..self.net.nodes() {
-            if (0..d).any(|c| increment.force[d * v + c] != 0.0) {
-                if self.dropped[v] {
-                    return Err(Error::failed(
-                        "solve",
-                        format!("a force acts on node {v}, which a crack has cut loose"),
-                    ));
-                }
-                self.loaded[v] = true;
-            }
+        if self.fopts.fast {
+            return self.step_fast(step, increment, ctl);
         }
+        let start = self.report.clone();
+        self.note_forces(increment)?;
         let mut lambda = 0.0;
         let b = self.rhs(increment);
         let mut x_inc = self.solve(&b, vec![0.0; self.dofs.len()], ctl)?;
@@ -350,20 +358,7 @@ impl<'a> Fracture<'a> {
                     self.break_spring(s, step, step as f64 - 1.0 + lambda, strain, false);
                     self.relax_state(ctl)?;
                     inc_stale = true;
-                    ctl.progress(Progress {
-                        stage,
-                        fraction: lambda,
-                        iteration: None,
-                        residual: None,
-                        detail: &[
-                            ("step", step as f64),
-                            ("broken", self.breaks.len() as f64),
-                            (
-                                "time",
-                                (step as f64 - 1.0 + lambda) / self.fopts.steps.max(1) as f64,
-                            ),
-                        ],
-                    });
+                    self.progress(step, lambda, ctl);
                 }
                 _ => {
                     self.advance(1.0 - lambda, increment, &x_inc);
@@ -371,13 +366,54 @@ impl<'a> Fracture<'a> {
                 }
             }
         }
-        Ok(StepReport {
+        Ok(self.step_report(step, &start))
+    }
+
+    /// What a step did, against the report at its start.
+    fn step_report(&self, step: usize, start: &FractureReport) -> StepReport {
+        StepReport {
             step,
             broken: self.breaks.len(),
-            relaxations: self.report.relaxations - relax0,
-            iterations: self.report.iterations - it0,
-            solver_seconds: self.report.solve_seconds - t0,
-        })
+            relaxations: self.report.relaxations - start.relaxations,
+            iterations: self.report.iterations - start.iterations,
+            solver_seconds: self.report.solve_seconds - start.solve_seconds,
+        }
+    }
+
+    /// A load event's progress: the step, the springs broken, the drying time.
+    fn progress(&self, step: usize, lambda: f64, ctl: &Control) {
+        ctl.progress(Progress {
+            stage: "scene:drying",
+            fraction: lambda,
+            iteration: None,
+            residual: None,
+            detail: &[
+                ("step", step as f64),
+                ("broken", self.breaks.len() as f64),
+                (
+                    "time",
+                    (step as f64 - 1.0 + lambda) / self.fopts.steps.max(1) as f64,
+                ),
+            ],
+        });
+    }
+
+    /// Nodes the increment pushes are loaded (never dropped as loose); a
+    /// force on a node a crack cut loose is an error.
+    fn note_forces(&mut self, increment: &Load) -> Result<()> {
+        let d = self.net.dim;
+        for v in 0..self.net.nodes() {
+            if (0..d).any(|c| increment.force[d * v + c] != 0.0) {
+                if self.dropped[v] {
+                    return Err(Error::failed(
+                        "solve",
+                        format!("a force acts on node {v}, which a crack has cut loose"),
+                    ));
+                }
+                self.loaded[v] = true;
+            }
+        }
+        Ok(())
     }
 
     /// Move the load and the state along the increment (exact between breaks).

@@ -88,6 +88,14 @@ pub struct DryingSpec {
     #[serde(default)]
     #[schema(default = "update")]
     pub refactor: Refactor,
+    /// `auto` (default): `fast` above 5000 nodes, `exact` below; `exact`:
+    /// every break re-solves the whole network; `fast`: a break relaxes the
+    /// springs within three hops of it, and the whole network is re-solved
+    /// when the residual left outside passes 1e-3 of the load's, and at the
+    /// end of every step (docs/benchmarks.md compares the two).
+    #[serde(default)]
+    #[schema(default = "auto")]
+    pub path: BreakPath,
     /// Files to write for this scene, replacing the job's `artifacts`:
     /// `"all"` or a list of formats.
     #[serde(default)]
@@ -102,6 +110,18 @@ pub enum Refactor {
     Update,
     Rebuild,
 }
+
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum BreakPath {
+    #[default]
+    Auto,
+    Exact,
+    Fast,
+}
+
+/// Nodes above which `path: auto` takes the fast path.
+pub const FAST_NODES: usize = 5000;
 
 fn default_shrinkage() -> f64 {
     0.05
@@ -268,6 +288,11 @@ pub fn run(
             max_breaks: spec.max_breaks,
             rebuild_always: spec.refactor == Refactor::Rebuild,
             steps: spec.steps,
+            fast: match spec.path {
+                BreakPath::Auto => net.nodes() > FAST_NODES,
+                BreakPath::Exact => false,
+                BreakPath::Fast => true,
+            },
         },
         ctl,
     )?;

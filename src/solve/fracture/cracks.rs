@@ -42,6 +42,11 @@ impl Fracture<'_> {
         self.degree[net.springs.i[s] as usize] -= 1;
         self.degree[net.springs.j[s] as usize] -= 1;
         self.stiffness.add_spring(net, &self.dofs, s, -1.0);
+        if self.fopts.fast {
+            // the fast path corrects no factorisation: it relaxes locally
+            self.removed.push(s as u32);
+            return;
+        }
         // (the rebuild-always baseline refactorises instead)
         if let (Some(Prepared::Direct(d)), false, false) =
             (&self.prepared, self.stale, self.fopts.rebuild_always)

@@ -31,6 +31,9 @@ impl Break {
 /// What the breaking solver did.
 #[derive(Debug, Clone, PartialEq, Serialize, Default)]
 pub struct FractureReport {
+    /// `exact` (every break re-solves the whole network) or `fast` (a break
+    /// relaxes its neighbourhood; the whole network when the residual says so).
+    pub path: &'static str,
     /// The preconditioner's method (`direct`, `cg`, `multigrid`); every solve
     /// is CG on the exact stiffness.
     pub method: &'static str,
@@ -60,6 +63,10 @@ pub struct FractureReport {
     /// intact springs in independent directions), their springs detached.
     pub loose_nodes: usize,
     pub detached_springs: usize,
+    /// The fast path: neighbourhoods relaxed after breaks, and solves of the
+    /// whole network (each step's start and end, and when the residual grew).
+    pub local_relaxations: usize,
+    pub global_corrections: usize,
 }
 
 /// Per step: what the step did.

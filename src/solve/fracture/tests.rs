@@ -32,6 +32,7 @@ fn fracture<'a>(net: &'a Network, bc: &BoundaryConditions, thresholds: Vec<f64>)
         max_breaks: 1000,
         rebuild_always: false,
         steps: 1,
+        fast: false,
     };
     Fracture::new(
         net,
