@@ -89,10 +89,11 @@ pub struct DryingSpec {
     #[schema(default = "update")]
     pub refactor: Refactor,
     /// `auto` (default): `fast` above 5000 nodes, `exact` below; `exact`:
-    /// every break re-solves the whole network; `fast`: a break relaxes the
-    /// springs within three hops of it, and the whole network is re-solved
-    /// when the residual left outside passes 1e-3 of the load's, and at the
-    /// end of every step (docs/benchmarks.md compares the two).
+    /// every break re-solves the whole network; `fast`: a break relaxes its
+    /// neighbourhood (the nodes within two springs, then every dof whose
+    /// residual is over 5e-3 of the largest spring tension), breaking one
+    /// spring at a time, and the whole network is re-solved at each step's
+    /// start and end (docs/benchmarks.md compares the two).
     #[serde(default)]
     #[schema(default = "auto")]
     pub path: BreakPath,

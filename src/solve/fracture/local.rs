@@ -11,14 +11,16 @@
 //!   (the reactions of the held nodes);
 //! - every dof whose residual is over a limit is then relaxed on its own,
 //!   until none is (Southwell's relaxation: the residual spreads and shrinks).
-//!   The limit is `RELAX` times the largest spring tension of x at the last
-//!   whole solve (`RELAX_Y` for y, which only times the events: an error in
-//!   it reaches x through r_x and is relaxed there);
+//!   The limit is `RELAX` times the largest spring tension of x (or of y,
+//!   if larger) at the last whole solve (`RELAX_Y` times y's for y, which
+//!   only times the events: an error in it reaches x through r_x and is
+//!   relaxed there);
 //! - when that takes more than `SWEEP` relaxations per node of the patch, the
 //!   whole network is re-solved instead (warm CG with the run's
 //!   preconditioner, to the solver tolerance).
 //!
-//! x and y relax in parallel, each in a fixed order.
+//! x and y relax in parallel, each in a fixed order. Springs break one at a
+//! time (`batch` is the exact path's).
 //!
 //! Each spring's next event is a key in a tree of minima: the load at which
 //! it reaches its threshold, lambda + (threshold - e) / e_y, or, when it is
@@ -328,19 +330,23 @@ impl Fracture<'_> {
         local.y = self.solve(&by, y0, ctl)?;
         self.report.global_corrections += 1;
         self.report.relaxations += 1;
+        // springs removed before (the setup's loose nodes and pieces) are in
+        // the residuals just computed
+        self.removed.clear();
         let sp = &self.net.springs;
-        for (k, b) in [(0, &bx), (1, &by)] {
-            let (x, load) = if k == 0 {
-                (&self.x_now, &self.current)
-            } else {
-                (&local.y, increment)
-            };
-            let tension = (0..sp.len())
+        let tension = [(&self.x_now, &self.current), (&local.y, increment)].map(|(x, load)| {
+            (0..sp.len())
                 .filter(|&s| self.intact[s])
                 .map(|s| (sp.k[s] * self.len0[s] * self.strain_one(s, x, load)).abs())
-                .fold(0.0, f64::max);
+                .fold(0.0, f64::max)
+        });
+        // x's scale is at least a step's worth of tension (x is zero before
+        // the first step)
+        let limits = [RELAX * tension[0].max(tension[1]), RELAX_Y * tension[1]];
+        for (k, b) in [(0, &bx), (1, &by)] {
+            let x = if k == 0 { &self.x_now } else { &local.y };
             let t = &mut local.track[k];
-            t.limit = tension * if k == 0 { RELAX } else { RELAX_Y };
+            t.limit = limits[k];
             t.hot.clear();
             self.stiffness.matrix.mul_vec(x, &mut t.r);
             for ((ri, &bi), &p) in t.r.iter_mut().zip(b).zip(&self.pinned) {
@@ -566,7 +572,12 @@ impl Fracture<'_> {
                 }
             }
             m.ptr.push(m.col.len());
-            m.dinv.push(if dg > 0.0 { 1.0 / dg } else { 0.0 });
+            // a direction no intact spring holds stays where it is
+            m.dinv.push(if dg > 1e-9 * self.diag0[f] {
+                1.0 / dg
+            } else {
+                0.0
+            });
         }
         m.dofs = dofs;
         m
