@@ -6,17 +6,30 @@
 //! `-- --targets` the two cylinders only (fast path).
 //! The cylinder keeps its proportions (height = radius / 2, shrinkage depth
 //! 1.5 a0, thresholds 0.01 +- 20%, 10 steps); rows stop growing for a network
-//! kind and path once one takes longer than fifteen minutes. The first rows
+//! kind and path once one takes fifteen minutes, where that row is stopped and
+//! says how far it got. The first rows
 //! are the baseline that rebuilds the factorisation after every break.
 
 mod common;
 
-use std::time::Instant;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::RecvTimeoutError;
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
 
 use msm::job;
 use msm::job::limits::Limits;
 use msm::scenes::SceneResult;
-use msm::Control;
+use msm::{Control, Progress};
+
+/// Seconds after which a row is stopped (and its series grows no further):
+/// 900, or `DRYING_CAP_SECONDS`.
+fn cap() -> u64 {
+    std::env::var("DRYING_CAP_SECONDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(900)
+}
 use serde_json::json;
 
 fn one(kind: &str, radius: f64, refactor: &str, path: &str) {
@@ -64,9 +77,54 @@ fn one(kind: &str, radius: f64, refactor: &str, path: &str) {
         "scenes": [scene]
     });
     let plan = job::admit(&spec.to_string(), &Limits::default()).unwrap();
+    // a row is stopped after CAP seconds; it then reports how far it got
+    let cancel = AtomicBool::new(false);
+    let seen = Mutex::new((String::new(), 0.0, 0.0, 0.0));
+    let note = |p: &Progress| {
+        let mut s = seen.lock().unwrap();
+        s.0 = p.stage.to_string();
+        s.1 = p.fraction;
+        for (k, v) in p.detail {
+            match *k {
+                "broken" => s.2 = *v,
+                "step" => s.3 = *v,
+                _ => {}
+            }
+        }
+    };
+    let ctl = Control::new(&note, &cancel);
     let t = Instant::now();
-    let r = job::run(&plan, &Control::silent(), &mut |_, _| {}, None).unwrap();
+    let r = std::thread::scope(|sc| {
+        let (tx, rx) = std::sync::mpsc::channel::<()>();
+        let flag = &cancel;
+        sc.spawn(move || {
+            // a dropped sender (the row finished) ends the wait early
+            if let Err(RecvTimeoutError::Timeout) = rx.recv_timeout(Duration::from_secs(cap())) {
+                flag.store(true, Ordering::Relaxed);
+            }
+        });
+        let r = job::run(&plan, &ctl, &mut |_, _| {}, None);
+        drop(tx);
+        r
+    });
     let total = t.elapsed().as_secs_f64();
+    let r = match r {
+        Ok(r) => r,
+        Err(msm::Error::Canceled) => {
+            let s = seen.lock().unwrap();
+            println!(
+                "| {kind} | {radius} | {path} | {refactor} | stopped at {} s in {} (step {}) at {:.0}%, {} broken | | | | | | | > {total:.0} | | | | | | | {:.0} |",
+                cap(),
+                s.0,
+                s.3,
+                100.0 * s.1,
+                s.2,
+                common::peak_rss_mib()
+            );
+            return;
+        }
+        Err(e) => panic!("{e}"),
+    };
     let SceneResult::Drying(d) = &r.scenes[0] else {
         unreachable!()
     };
@@ -140,7 +198,7 @@ fn main() {
         }
         let t = Instant::now();
         common::run_case(&c);
-        if t.elapsed().as_secs() > 900 && !c.contains("rebuild") {
+        if t.elapsed().as_secs() >= cap() && !c.contains("rebuild") {
             slow.push(series);
         }
     }
