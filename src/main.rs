@@ -74,6 +74,26 @@ struct ServeArgs {
     /// Data directory: the SQLite store `msm.db` and the job artifacts.
     #[arg(long, default_value = "./msm-data")]
     data: std::path::PathBuf,
+    /// The job store: `sqlite` (the default: `msm.db` in the data directory,
+    /// one instance), or `postgres://USER[:PASSWORD]@HOST[:PORT]/DB`, a queue
+    /// several instances share (give them one `--artifacts-dir`).
+    #[arg(
+        long,
+        env = "MSM_STORE",
+        default_value = "sqlite",
+        hide_env_values = true
+    )]
+    store: String,
+    /// Where job artifacts are written and served from (default: `artifacts`
+    /// in the data directory). Instances sharing a store share this directory.
+    #[arg(long)]
+    artifacts_dir: Option<std::path::PathBuf>,
+    /// On a shared store: seconds a claimed job stays this instance's without
+    /// a heartbeat (heartbeats come every third of it, at least once a
+    /// second). An instance that stops has its running jobs queued again
+    /// once their lease runs out, the attempt counted as for a crash.
+    #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u64).range(1..=3600))]
+    lease_seconds: u64,
     /// Jobs run at once (default: number of cores).
     #[arg(long)]
     workers: Option<usize>,
@@ -282,7 +302,7 @@ fn serve(args: ServeArgs) -> ExitCode {
 
     use msm::http::{self, AppState};
     use msm::service::scheduler::{Config, Scheduler};
-    use msm::service::store::SqliteStore;
+    use msm::service::store::{JobStore, PgStore, SqliteStore};
 
     tracing_subscriber::fmt()
         .with_env_filter(
@@ -309,13 +329,28 @@ fn serve(args: ServeArgs) -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let store = match SqliteStore::open(&args.data.join("msm.db")) {
-        Ok(s) => Arc::new(s),
+    let lease = Duration::from_secs(args.lease_seconds);
+    let opened: msm::Result<Arc<dyn JobStore>> = match args.store.as_str() {
+        "sqlite" => SqliteStore::open(&args.data.join("msm.db")).map(|s| Arc::new(s) as _),
+        url if url.starts_with("postgres://") || url.starts_with("postgresql://") => {
+            PgStore::open(url, lease).map(|s| Arc::new(s) as _)
+        }
+        _ => {
+            eprintln!("error: --store (or MSM_STORE) must be `sqlite` or a postgres:// address");
+            return ExitCode::from(2);
+        }
+    };
+    let store = match opened {
+        Ok(s) => s,
         Err(e) => {
             eprintln!("error: {e}");
             return ExitCode::from(1);
         }
     };
+    let artifacts = args
+        .artifacts_dir
+        .clone()
+        .unwrap_or_else(|| args.data.join("artifacts"));
     let workers = args.workers.unwrap_or_else(|| {
         std::thread::available_parallelism()
             .map(|n| n.get())
@@ -326,12 +361,8 @@ fn serve(args: ServeArgs) -> ExitCode {
         max_job: std::time::Duration::from_secs(args.max_job_seconds),
         keep_finished: args.keep_finished,
         keep_max: args.keep_max,
-        ..Config::new(
-            args.data.join("artifacts"),
-            workers,
-            args.queue,
-            args.limits.limits(),
-        )
+        lease,
+        ..Config::new(artifacts.clone(), workers, args.queue, args.limits.limits())
     };
     let runtime = tokio::runtime::Runtime::new().expect("tokio runtime");
     runtime.block_on(async move {
@@ -354,7 +385,7 @@ fn serve(args: ServeArgs) -> ExitCode {
         let _ = std::io::stdout().flush();
         let state = AppState {
             scheduler,
-            data_dir: args.data.clone(),
+            artifacts,
             max_body: args.max_body_kib * 1024,
             request_timeout: Duration::from_secs(args.request_timeout_seconds),
         };

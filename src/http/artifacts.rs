@@ -63,7 +63,7 @@ pub async fn artifact(
     }
     require_job(&st, &id).await?;
     let missing = || ApiError::NotFound(format!("job {id} has no artifact {name}"));
-    let path = st.data_dir.join("artifacts").join(&id).join(&name);
+    let path = st.artifacts.join(&id).join(&name);
     let size = match tokio::fs::metadata(&path).await {
         Ok(m) if m.is_file() => m.len(),
         _ => return Err(missing()),

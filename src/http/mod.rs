@@ -37,7 +37,8 @@ use crate::service::scheduler::Scheduler;
 #[derive(Clone)]
 pub struct AppState {
     pub scheduler: Arc<Scheduler>,
-    pub data_dir: PathBuf,
+    /// Where job artifacts are (shared by the instances of a shared store).
+    pub artifacts: PathBuf,
     pub max_body: usize,
     /// Bound on a request: the whole of a quick one, the body of POST /jobs.
     pub request_timeout: Duration,
@@ -230,7 +231,7 @@ pub async fn metrics(State(st): State<AppState>) -> impl IntoResponse {
         "msm_job_seconds_sum {secs}\nmsm_job_seconds_count {runs}\n"
     ));
     // the artifact directory, measured (not counted), on a blocking thread
-    let dir = st.data_dir.join("artifacts");
+    let dir = st.artifacts.clone();
     if let Ok((bytes, files)) = tokio::task::spawn_blocking(move || disk_usage(&dir)).await {
         out.push_str(
             "# HELP msm_artifact_bytes Bytes of the artifact files on disk.\n# TYPE msm_artifact_bytes gauge\n",

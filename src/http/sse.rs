@@ -2,15 +2,18 @@
 //! after `Last-Event-ID` is replayed from the store in pages (each read on a
 //! blocking thread), then live events follow from the hub; the stream ends
 //! after the job's terminal status event, its last. Subscribing before reading
-//! the log means no event falls between the two.
+//! the log means no event falls between the two. On a shared store (several
+//! instances) the job may run elsewhere: the log is read again whenever the
+//! store's notifications say it grew.
 
 use std::convert::Infallible;
 use std::time::Duration;
 
 use axum::extract::{Path, State};
 use axum::http::HeaderMap;
-use axum::response::sse::{Event, KeepAlive, Sse};
-use futures_util::stream::{self, Stream, StreamExt};
+use axum::response::sse::{Event, KeepAlive, KeepAliveStream, Sse};
+use futures_util::stream::{self, BoxStream, Stream, StreamExt};
+use tokio::sync::broadcast;
 use tokio_stream::wrappers::BroadcastStream;
 
 use crate::http::error::ApiError;
@@ -18,6 +21,7 @@ use crate::http::jobs::blocking;
 use crate::http::AppState;
 use crate::service::event::EventRecord;
 use crate::service::failure;
+use crate::service::store::Wake;
 
 /// Events read from the store per page of a replay.
 const PAGE: usize = 256;
@@ -72,21 +76,98 @@ fn replay(st: AppState, id: String, after: u64) -> impl Stream<Item = Vec<EventR
                 }
                 Err(_) => {
                     r.done = true;
-                    let ev = EventRecord {
-                        seq: r.after,
-                        kind: crate::service::event::EventKind::Error,
-                        data: failure(
-                            "store",
-                            "store",
-                            "the event log cannot be read; reconnect later",
-                        )
-                        .to_string(),
-                    };
-                    Some((vec![ev], r))
+                    Some((vec![store_error(r.after)], r))
                 }
             }
         },
     )
+}
+
+/// Follow state on a shared store: the last seq sent, the notifications.
+struct Follow {
+    st: AppState,
+    id: String,
+    after: u64,
+    wakes: Option<broadcast::Receiver<Wake>>,
+    done: bool,
+}
+
+/// The longest a follower waits before it reads the log again without a
+/// notification (one lost on a dropped connection delays events this much).
+const POLL: Duration = Duration::from_secs(1);
+
+/// On a shared store a job may run on another instance: its log is read
+/// from the store in pages, and again whenever a notification says it grew
+/// (or after `POLL` at most), until the terminal event.
+fn follow(st: AppState, id: String, after: u64) -> impl Stream<Item = Vec<EventRecord>> {
+    // subscribed before the first read: no notification falls in between
+    let wakes = st.scheduler.store.wakes();
+    stream::unfold(
+        Follow {
+            st,
+            id,
+            after,
+            wakes,
+            done: false,
+        },
+        |mut f| async move {
+            if f.done {
+                return None;
+            }
+            loop {
+                let (id, after) = (f.id.clone(), f.after);
+                let read = blocking(&f.st, move |s| {
+                    Ok(s.store.events_after(&id, after, PAGE)?)
+                })
+                .await;
+                match read {
+                    Ok(page) if !page.is_empty() => {
+                        f.after = page.last().map_or(f.after, |e| e.seq);
+                        f.done = page.iter().any(EventRecord::is_terminal);
+                        return Some((page, f));
+                    }
+                    Ok(_) => wait_for_events(&mut f.wakes, &f.id).await,
+                    Err(_) => {
+                        f.done = true;
+                        return Some((vec![store_error(f.after)], f));
+                    }
+                }
+            }
+        },
+    )
+}
+
+/// Wait for a notification of new events of job `id`, or `POLL` at most.
+async fn wait_for_events(wakes: &mut Option<broadcast::Receiver<Wake>>, id: &str) {
+    let Some(rx) = wakes.as_mut() else {
+        tokio::time::sleep(POLL).await;
+        return;
+    };
+    let _ = tokio::time::timeout(POLL, async {
+        loop {
+            match rx.recv().await {
+                Ok(Wake::Events(j)) if j == id => return,
+                Ok(_) => {}
+                Err(broadcast::error::RecvError::Lagged(_)) => return,
+                Err(broadcast::error::RecvError::Closed) => std::future::pending::<()>().await,
+            }
+        }
+    })
+    .await;
+}
+
+/// The (not stored) event that ends a stream whose log cannot be read.
+fn store_error(after: u64) -> EventRecord {
+    EventRecord {
+        seq: after,
+        kind: crate::service::event::EventKind::Error,
+        data: failure(
+            "store",
+            "store",
+            "the event log cannot be read; reconnect later",
+        )
+        .to_string(),
+    }
 }
 
 /// The job's events as server-sent events.
@@ -118,7 +199,7 @@ pub async fn events(
     State(st): State<AppState>,
     Path(id): Path<String>,
     headers: HeaderMap,
-) -> Result<Sse<impl Stream<Item = Result<Event, Infallible>>>, ApiError> {
+) -> Result<Sse<KeepAliveStream<BoxStream<'static, Result<Event, Infallible>>>>, ApiError> {
     let last: u64 = match headers.get("last-event-id") {
         None => 0,
         // an event's id as it was sent: 1 to 19 decimal digits
@@ -135,6 +216,13 @@ pub async fn events(
             })?,
     };
     crate::http::jobs::require_job(&st, &id).await?;
+    let keep_alive = KeepAlive::new()
+        .interval(Duration::from_secs(10))
+        .text("keep-alive");
+    if st.scheduler.store.shared() {
+        let s = follow(st, id, last).flat_map(stream::iter).map(to_event);
+        return Ok(Sse::new(s.boxed()).keep_alive(keep_alive));
+    }
     let live = st.scheduler.hub.subscribe(&id);
     // replay, remembering the last seq and whether the log ended
     let seen = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(last));
@@ -175,9 +263,5 @@ pub async fn events(
     })
     .flatten();
     let s = replayed.chain(live_stream).map(to_event);
-    Ok(Sse::new(s).keep_alive(
-        KeepAlive::new()
-            .interval(Duration::from_secs(10))
-            .text("keep-alive"),
-    ))
+    Ok(Sse::new(s.boxed()).keep_alive(keep_alive))
 }

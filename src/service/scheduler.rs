@@ -42,6 +42,10 @@ pub struct Config {
     pub keep_max: Option<usize>,
     /// How often retention runs (it also runs after each job).
     pub prune_every: Duration,
+    /// On a shared store: how long a claimed job stays this instance's
+    /// without a heartbeat (`--lease-seconds`); past it another instance
+    /// takes it back.
+    pub lease: Duration,
 }
 
 impl Config {
@@ -61,6 +65,7 @@ impl Config {
             keep_finished: None,
             keep_max: None,
             prune_every: Duration::from_secs(60),
+            lease: Duration::from_secs(30),
         }
     }
 }
@@ -150,7 +155,10 @@ impl Scheduler {
             run_micros: AtomicU64::new(0),
             runs: AtomicU64::new(0),
         });
-        s.recover()?;
+        // a shared store's interrupted jobs are found by their leases
+        if !s.store.shared() {
+            s.recover()?;
+        }
         Ok(s)
     }
 
@@ -271,12 +279,25 @@ impl Scheduler {
             return Err(Refusal::ShuttingDown);
         }
         let plan = job::admit(body, &self.config.limits).map_err(Refusal::Job)?;
-        // reserve a queue slot
-        let prev = self.queued.fetch_add(1, Ordering::SeqCst);
-        if prev >= self.config.queue {
-            self.queued.fetch_sub(1, Ordering::SeqCst);
-            return Err(Refusal::QueueFull);
+        let shared = self.store.shared();
+        if shared {
+            // the shared queue's length, whoever queued its jobs
+            if self.shared_queue_len().map_err(Refusal::Store)? >= self.config.queue {
+                return Err(Refusal::QueueFull);
+            }
+        } else {
+            // reserve a queue slot
+            let prev = self.queued.fetch_add(1, Ordering::SeqCst);
+            if prev >= self.config.queue {
+                self.queued.fetch_sub(1, Ordering::SeqCst);
+                return Err(Refusal::QueueFull);
+            }
         }
+        let unreserve = || {
+            if !shared {
+                self.queued.fetch_sub(1, Ordering::SeqCst);
+            }
+        };
         let rec = JobRecord::queued(
             uuid::Uuid::now_v7().to_string(),
             plan.job.name.clone(),
@@ -285,11 +306,11 @@ impl Scheduler {
         );
         match self.store.insert(&rec) {
             Err(e) => {
-                self.queued.fetch_sub(1, Ordering::SeqCst);
+                unreserve();
                 Err(Refusal::Store(e))
             }
             Ok(Inserted::Existing(first)) => {
-                self.queued.fetch_sub(1, Ordering::SeqCst);
+                unreserve();
                 if first.spec == body {
                     Ok(Submitted {
                         job: first,
@@ -300,9 +321,12 @@ impl Scheduler {
                 }
             }
             Ok(Inserted::New(ev)) => {
-                self.hub.open(&rec.id);
-                self.hub.publish(&rec.id, ev);
-                let _ = self.tx.send((rec.id.clone(), Arc::new(plan)));
+                // a shared store announces the job to every instance
+                if !shared {
+                    self.hub.open(&rec.id);
+                    self.hub.publish(&rec.id, ev);
+                    let _ = self.tx.send((rec.id.clone(), Arc::new(plan)));
+                }
                 Ok(Submitted {
                     job: rec,
                     replayed: false,
@@ -329,6 +353,10 @@ impl Scheduler {
         let status = self.store.get(id)?.map(|r| r.status);
         if status == Some(Status::Canceled) {
             self.hub.close(id);
+        }
+        // running on another instance: its heartbeat sees the request
+        if status == Some(Status::Running) && self.store.shared() {
+            self.store.request_cancel(id)?;
         }
         Ok(status)
     }
@@ -391,6 +419,17 @@ impl Scheduler {
                 }
             }
         };
+        Some(self.run_claimed(id, plan, started, stop))
+    }
+
+    /// Run a job this instance claimed (and holds in `running`) to its end.
+    fn run_claimed(
+        &self,
+        id: &str,
+        plan: &Plan,
+        started: crate::service::event::EventRecord,
+        stop: Arc<Stop>,
+    ) -> (Outcome, f64) {
         let t0 = std::time::Instant::now();
         let j = worker::Job {
             store: self.store.as_ref(),
@@ -409,19 +448,25 @@ impl Scheduler {
             running.remove(id);
             o
         };
-        Some((outcome, t0.elapsed().as_secs_f64()))
+        (outcome, t0.elapsed().as_secs_f64())
     }
 
     /// The dispatch loop: runs until shutdown, at most `workers` jobs at a time.
+    /// On a shared store jobs are claimed from it instead ([`shared`]).
     pub async fn run(self: Arc<Self>) {
+        let permits = Arc::new(Semaphore::new(self.config.workers.max(1)));
+        let pruner = tokio::spawn(self.clone().retention());
+        if self.store.shared() {
+            self.clone().run_shared(permits).await;
+            pruner.abort();
+            return;
+        }
         let mut rx = self
             .rx
             .lock()
             .unwrap_or_else(|p| p.into_inner())
             .take()
             .expect("run is called once");
-        let permits = Arc::new(Semaphore::new(self.config.workers.max(1)));
-        let pruner = tokio::spawn(self.clone().retention());
         loop {
             let permit = tokio::select! {
                 p = permits.clone().acquire_owned() => p.expect("semaphore open"),
@@ -432,46 +477,55 @@ impl Scheduler {
                 _ = wait_for(&self.shutdown) => break,
             };
             self.queued.fetch_sub(1, Ordering::SeqCst);
-            self.busy.fetch_add(1, Ordering::SeqCst);
-            let me = self.clone();
-            let job_id = id.clone();
-            let mut handle = tokio::task::spawn_blocking(move || {
-                let _busy = Busy(&me.busy);
-                let _permit = permit;
-                let span = tracing::info_span!("job", id = %id);
-                let _g = span.enter();
-                match me.execute(&id, &plan) {
-                    None => tracing::info!("not started (no longer queued)"),
-                    Some((outcome, secs)) => {
-                        tracing::info!(?outcome, seconds = secs, "ended");
-                        if let Outcome::StoreFailed(m) = &outcome {
-                            me.store_failed("end of a job", m);
-                        }
-                        if let Outcome::Finished(_) = outcome {
-                            me.run_micros
-                                .fetch_add((secs * 1e6) as u64, Ordering::Relaxed);
-                            me.runs.fetch_add(1, Ordering::Relaxed);
-                        }
-                        if let Err(e) = me.prune() {
-                            me.store_failed("retention", &e.message());
-                        }
-                    }
-                }
-            });
-            // the wall-clock limit
-            let me = self.clone();
-            let max = self.config.max_job;
-            tokio::spawn(async move {
-                if tokio::time::timeout(max, &mut handle).await.is_err() {
-                    if let Some(stop) = me.running().get(&job_id) {
-                        tracing::warn!(job = %job_id, "past --max-job-seconds: stopping");
-                        stop.timeout();
-                    }
-                    let _ = handle.await;
-                }
-            });
+            self.launch(permit, id, move |me, id| me.execute(id, &plan));
         }
         pruner.abort();
+    }
+
+    /// Run `work` (a claim and its run) on a blocking thread holding `permit`,
+    /// under the wall-clock limit; log its end and prune.
+    fn launch<F>(self: &Arc<Self>, permit: tokio::sync::OwnedSemaphorePermit, id: String, work: F)
+    where
+        F: FnOnce(&Scheduler, &str) -> Option<(Outcome, f64)> + Send + 'static,
+    {
+        self.busy.fetch_add(1, Ordering::SeqCst);
+        let me = self.clone();
+        let job_id = id.clone();
+        let mut handle = tokio::task::spawn_blocking(move || {
+            let _busy = Busy(&me.busy);
+            let _permit = permit;
+            let span = tracing::info_span!("job", id = %id);
+            let _g = span.enter();
+            match work(&me, &id) {
+                None => tracing::info!("not started (no longer queued)"),
+                Some((outcome, secs)) => {
+                    tracing::info!(?outcome, seconds = secs, "ended");
+                    if let Outcome::StoreFailed(m) = &outcome {
+                        me.store_failed("end of a job", m);
+                    }
+                    if let Outcome::Finished(_) = outcome {
+                        me.run_micros
+                            .fetch_add((secs * 1e6) as u64, Ordering::Relaxed);
+                        me.runs.fetch_add(1, Ordering::Relaxed);
+                    }
+                    if let Err(e) = me.prune() {
+                        me.store_failed("retention", &e.message());
+                    }
+                }
+            }
+        });
+        // the wall-clock limit
+        let me = self.clone();
+        let max = self.config.max_job;
+        tokio::spawn(async move {
+            if tokio::time::timeout(max, &mut handle).await.is_err() {
+                if let Some(stop) = me.running().get(&job_id) {
+                    tracing::warn!(job = %job_id, "past --max-job-seconds: stopping");
+                    stop.timeout();
+                }
+                let _ = handle.await;
+            }
+        });
     }
 
     /// Retention on a timer.
@@ -517,5 +571,6 @@ async fn wait_for(flag: &AtomicBool) {
     }
 }
 
+mod shared;
 #[cfg(test)]
 mod tests;

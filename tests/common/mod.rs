@@ -2,6 +2,8 @@
 //! port with its own data directory, driven over HTTP with reqwest.
 #![allow(dead_code)]
 
+pub mod postgres;
+
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -22,7 +24,13 @@ impl Server {
 
     /// `start` with environment variables (e.g. MSM_TOKEN).
     pub fn start_env(data: &Path, extra: &[&str], env: &[(&str, &str)]) -> Server {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_msm"))
+        Server::listening(Server::spawn(data, extra, env))
+    }
+
+    /// Start the process without waiting for it to listen (several servers
+    /// starting together): then [`Server::listening`].
+    pub fn spawn(data: &Path, extra: &[&str], env: &[(&str, &str)]) -> Child {
+        Command::new(env!("CARGO_BIN_EXE_msm"))
             .args(["serve", "--port", "0", "--data"])
             .arg(data)
             .args(extra)
@@ -31,7 +39,11 @@ impl Server {
             .stdout(Stdio::piped())
             .stderr(Stdio::null())
             .spawn()
-            .expect("msm serve starts");
+            .expect("msm serve starts")
+    }
+
+    /// A spawned server once it listens.
+    pub fn listening(mut child: Child) -> Server {
         let base = listening_base(&mut child);
         Server { child, base }
     }

@@ -1,6 +1,8 @@
-//! The job store: jobs, their event logs and results, behind a small trait so a
-//! server-grade database can replace the embedded SQLite (`sqlite.rs`) later.
-//! Knows nothing of physics or HTTP. All methods are short and synchronous
+//! The job store: jobs, their event logs and results, behind a small trait with
+//! two implementations: the embedded SQLite of one instance (`sqlite.rs`), and
+//! PostgreSQL (`postgres.rs`), whose queue several instances share (claims
+//! with `FOR UPDATE SKIP LOCKED`, leases renewed by heartbeats, events
+//! announced with LISTEN/NOTIFY). Knows nothing of physics or HTTP. All methods are short and synchronous
 //! (blocking): callers on the async runtime run them on blocking threads. Every
 //! state change is conditional on the state it leaves, so two racing changes
 //! cannot both apply.
@@ -143,6 +145,42 @@ pub struct Interrupted {
     pub attempts: i64,
 }
 
+/// A job claimed from a shared queue: its id, its spec (admitted again by the
+/// instance that runs it) and the `status` {running, attempt} event.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Claimed {
+    pub id: String,
+    pub spec: String,
+    pub event: EventRecord,
+}
+
+/// One of this instance's running jobs after a heartbeat renewed its lease,
+/// and whether a cancel was asked for it (on any instance).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Lease {
+    pub id: String,
+    pub cancel: bool,
+}
+
+/// What a shared store's notifications announce, from any instance.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Wake {
+    /// A job was queued or put back in the queue: there is work to claim.
+    Queue,
+    /// Events were appended to this job's log.
+    Events(String),
+}
+
+/// How an expired job is taken back ([`JobStore::reap`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reaping<'a> {
+    /// The `status` {queued, reason, attempts} event, logged first.
+    pub queued: &'a str,
+    /// With its attempts used up: the error body it fails with (then an
+    /// `error` and a `failed` status event follow); else it is queued again.
+    pub fail: Option<&'a str>,
+}
+
 pub trait JobStore: Send + Sync {
     /// Insert a new queued job with its `queued` status event; durable when this
     /// returns. A job whose idempotency key is taken is not inserted.
@@ -189,8 +227,57 @@ pub trait JobStore: Send + Sync {
     /// newest `keep_max`; returns their ids.
     fn prune(&self, finished_before: Option<i64>, keep_max: Option<usize>) -> Result<Vec<String>>;
     fn count_by_status(&self) -> Result<Vec<(Status, u64)>>;
+    /// Jobs waiting in the queue.
+    fn count_queued(&self) -> Result<u64> {
+        Ok(self
+            .count_by_status()?
+            .into_iter()
+            .find(|(s, _)| *s == Status::Queued)
+            .map_or(0, |(_, n)| n))
+    }
+
+    // A shared queue (several instances on one database). The embedded store
+    // is one instance's: it keeps the defaults, and its scheduler queues in
+    // memory and recovers at start instead.
+
+    /// Whether several instances share this store: jobs are then claimed
+    /// from it ([`JobStore::claim_next`]) and leased, not queued in memory.
+    fn shared(&self) -> bool {
+        false
+    }
+    /// Claim the oldest queued job for this instance, leased until a heartbeat
+    /// renews it (charging the attempt, with its `running` event, in one
+    /// commit); None when nothing is queued.
+    fn claim_next(&self, _now: i64) -> Result<Option<Claimed>> {
+        Ok(None)
+    }
+    /// Renew the leases of this instance's running jobs; returns them.
+    fn heartbeat(&self, _now: i64) -> Result<Vec<Lease>> {
+        Ok(Vec::new())
+    }
+    /// Running jobs whose lease ran out: their instance stopped.
+    fn expired(&self, _now: i64) -> Result<Vec<Interrupted>> {
+        Ok(Vec::new())
+    }
+    /// Take back a job whose lease ran out, if it still has: its partial
+    /// events dropped, the attempt kept charged, queued again or failed (see
+    /// [`Reaping`]). Returns the events logged, or None if it was not expired.
+    fn reap(&self, _id: &str, _now: i64, _how: &Reaping) -> Result<Option<Vec<EventRecord>>> {
+        Ok(None)
+    }
+    /// Ask whichever instance runs the job to cancel it; false if it is not
+    /// running.
+    fn request_cancel(&self, _id: &str) -> Result<bool> {
+        Ok(false)
+    }
+    /// The store's notifications, from every instance.
+    fn wakes(&self) -> Option<tokio::sync::broadcast::Receiver<Wake>> {
+        None
+    }
 }
 
+mod postgres;
 mod sqlite;
 
+pub use postgres::PgStore;
 pub use sqlite::SqliteStore;

@@ -1,0 +1,877 @@
+//! The shared store: PostgreSQL, whose queue several `msm serve` instances
+//! share (`--store postgres://USER@HOST:PORT/DB`).
+//!
+//! - Jobs are claimed with `FOR UPDATE SKIP LOCKED`: two instances never claim
+//!   one job, and neither waits for the other's claim.
+//! - A claim leases the job to this instance (`owner`, `lease_until`); its
+//!   heartbeat renews the lease. A job whose lease runs out (its instance
+//!   died) is taken back by any instance's reaper, its attempt kept charged.
+//!   Every write a running job makes (progress, events, its end) is
+//!   conditional on this instance still owning it, so an instance that lost
+//!   its lease cannot write into the next attempt's log. A finished job keeps
+//!   the name of the instance that ran it in `owner`.
+//! - Events go in one table with per-job increasing ids and are announced
+//!   with NOTIFY (`msm_events`, the job's id; `msm_queue` when a job is
+//!   queued). One connection per instance LISTENs, and hands the
+//!   notifications to the scheduler and the event streams ([`Wake`]).
+//! - The schema is versioned (`msm_migrations`); migrations run at start
+//!   under an advisory lock, so instances that start together apply each
+//!   one once.
+//!
+//! The client is tokio-postgres with a deadpool pool, on a small runtime of
+//! the store's own: the trait is blocking (callers are on blocking threads,
+//! as for SQLite), and each call hands its query to that runtime and waits.
+
+use std::future::Future;
+use std::str::FromStr;
+use std::time::Duration;
+
+use deadpool_postgres::{Manager, ManagerConfig, Pool, RecyclingMethod, Transaction};
+use futures_util::StreamExt;
+use tokio::sync::broadcast;
+use tokio_postgres::types::ToSql;
+use tokio_postgres::{AsyncMessage, NoTls, Row};
+
+use super::*;
+use crate::error::Error;
+
+/// Connections in each instance's pool (besides its one listener).
+const POOL: usize = 8;
+/// Notifications buffered for slow readers (who then poll the store).
+const WAKES: usize = 4096;
+/// The advisory lock migrations run under (any constant unique to msm).
+const MIGRATION_LOCK: i64 = 0x6d73_6d5f_6d69_6772;
+
+/// The versioned schema: each entry runs once, in order, in one transaction.
+const MIGRATIONS: [&str; 1] = ["
+CREATE TABLE jobs (
+    id TEXT PRIMARY KEY,
+    name TEXT,
+    status TEXT NOT NULL,
+    created_at BIGINT NOT NULL,
+    started_at BIGINT,
+    finished_at BIGINT,
+    spec TEXT NOT NULL,
+    stage TEXT,
+    stage_fraction DOUBLE PRECISION NOT NULL DEFAULT 0,
+    fraction DOUBLE PRECISION NOT NULL DEFAULT 0,
+    result TEXT,
+    error TEXT,
+    attempts BIGINT NOT NULL DEFAULT 0,
+    next_seq BIGINT NOT NULL DEFAULT 1,
+    idempotency_key TEXT UNIQUE,
+    owner TEXT,
+    lease_until BIGINT,
+    cancel_requested BOOLEAN NOT NULL DEFAULT FALSE
+);
+CREATE INDEX jobs_by_time ON jobs (created_at DESC, id DESC);
+CREATE INDEX jobs_by_status ON jobs (status, created_at, id);
+CREATE INDEX jobs_by_finish ON jobs (finished_at) WHERE finished_at IS NOT NULL;
+CREATE INDEX jobs_by_owner ON jobs (owner) WHERE status = 'running';
+CREATE TABLE events (
+    job_id TEXT NOT NULL,
+    seq BIGINT NOT NULL,
+    kind TEXT NOT NULL,
+    data TEXT NOT NULL,
+    PRIMARY KEY (job_id, seq)
+);
+"];
+
+/// A database error with its causes (tokio-postgres says only `db error`
+/// at the top, the server's message below).
+fn db(e: impl std::error::Error) -> Error {
+    let mut m = e.to_string();
+    let mut source = e.source();
+    while let Some(s) = source {
+        m.push_str(&format!(": {s}"));
+        source = s.source();
+    }
+    Error::failed("store", format!("database error: {m}"))
+}
+
+pub struct PgStore {
+    /// The store's runtime (None once dropped: see `Drop`).
+    rt: Option<tokio::runtime::Runtime>,
+    pool: Pool,
+    /// This instance's name in `owner`: unique per process.
+    instance: String,
+    lease_ms: i64,
+    wake: broadcast::Sender<Wake>,
+}
+
+impl Drop for PgStore {
+    fn drop(&mut self) {
+        // a runtime may not be dropped where blocking is not allowed (the
+        // server's own runtime drops the store)
+        if let Some(rt) = self.rt.take() {
+            rt.shutdown_background();
+        }
+    }
+}
+
+const COLUMNS: &str = "id, name, status, created_at, started_at, finished_at, spec, stage, fraction, result, error, attempts, stage_fraction, idempotency_key";
+/// The same without the result and the spec, for lists (neither is shown).
+const LIST_COLUMNS: &str = "id, name, status, created_at, started_at, finished_at, '' AS spec, stage, fraction, NULL::text AS result, error, attempts, stage_fraction, idempotency_key";
+
+const TERMINAL: &str = "('succeeded', 'failed', 'canceled')";
+
+fn row_to_job(r: &Row) -> JobRecord {
+    let status: String = r.get(2);
+    JobRecord {
+        id: r.get(0),
+        name: r.get(1),
+        status: Status::parse(&status).unwrap_or(Status::Failed),
+        created_at: r.get(3),
+        started_at: r.get(4),
+        finished_at: r.get(5),
+        spec: r.get(6),
+        stage: r.get(7),
+        fraction: r.get(8),
+        result: r.get(9),
+        error: r.get(10),
+        attempts: r.get(11),
+        stage_fraction: r.get(12),
+        idempotency_key: r.get(13),
+    }
+}
+
+fn row_to_event(r: &Row) -> Result<EventRecord> {
+    let kind: String = r.get(1);
+    Ok(EventRecord {
+        seq: r.get::<_, i64>(0) as u64,
+        kind: EventKind::parse(&kind)
+            .ok_or_else(|| Error::failed("store", format!("unknown event kind {kind:?}")))?,
+        data: r.get(2),
+    })
+}
+
+/// Append one event (the job's row gives its seq) and announce it; the
+/// notification is delivered when the transaction commits.
+async fn append_in(tx: &Transaction<'_>, id: &str, kind: EventKind, data: &str) -> Result<u64> {
+    let row = tx
+        .query_one(
+            "WITH s AS (UPDATE jobs SET next_seq = next_seq + 1 WHERE id = $1 RETURNING next_seq - 1 AS seq),
+                  e AS (INSERT INTO events (job_id, seq, kind, data) SELECT $1, seq, $2, $3 FROM s RETURNING seq)
+             SELECT seq, pg_notify('msm_events', $1) FROM e",
+            &[&id, &kind.as_str(), &data],
+        )
+        .await
+        .map_err(db)?;
+    Ok(row.get::<_, i64>(0) as u64)
+}
+
+async fn append_all(
+    tx: &Transaction<'_>,
+    id: &str,
+    events: &[(EventKind, String)],
+) -> Result<Vec<EventRecord>> {
+    let mut out = Vec::with_capacity(events.len());
+    for (kind, data) in events {
+        let seq = append_in(tx, id, *kind, data).await?;
+        out.push(EventRecord {
+            seq,
+            kind: *kind,
+            data: data.clone(),
+        });
+    }
+    Ok(out)
+}
+
+async fn notify_queue(tx: &Transaction<'_>) -> Result<()> {
+    tx.execute("SELECT pg_notify('msm_queue', '')", &[])
+        .await
+        .map_err(db)?;
+    Ok(())
+}
+
+/// The WHERE clause of a filter (without the page cursor) and its arguments.
+fn filter_sql(f: &ListFilter) -> (String, Vec<Box<dyn ToSql + Sync + Send>>) {
+    let mut sql = String::from(" WHERE TRUE");
+    let mut args: Vec<Box<dyn ToSql + Sync + Send>> = Vec::new();
+    if !f.statuses.is_empty() {
+        let names: Vec<String> = f.statuses.iter().map(|s| s.as_str().into()).collect();
+        args.push(Box::new(names));
+        sql.push_str(&format!(" AND status = ANY(${})", args.len()));
+    }
+    if let Some(p) = &f.name_prefix {
+        args.push(Box::new(p.clone()));
+        sql.push_str(&format!(" AND starts_with(name, ${})", args.len()));
+    }
+    if let Some(t) = f.created_after {
+        args.push(Box::new(t));
+        sql.push_str(&format!(" AND created_at >= ${}", args.len()));
+    }
+    if let Some(t) = f.created_before {
+        args.push(Box::new(t));
+        sql.push_str(&format!(" AND created_at < ${}", args.len()));
+    }
+    (sql, args)
+}
+
+fn refs(args: &[Box<dyn ToSql + Sync + Send>]) -> Vec<&(dyn ToSql + Sync)> {
+    args.iter()
+        .map(|a| a.as_ref() as &(dyn ToSql + Sync))
+        .collect()
+}
+
+impl PgStore {
+    /// Connect (`postgres://USER[:PASSWORD]@HOST[:PORT]/DB`), run the
+    /// migrations not yet applied, and start listening. Jobs this instance
+    /// claims are leased for `lease` at a time.
+    pub fn open(url: &str, lease: Duration) -> Result<Self> {
+        let cfg = tokio_postgres::Config::from_str(url)
+            .map_err(|e| Error::failed("store", format!("bad --store address: {e}")))?;
+        let rt = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(2)
+            .thread_name("msm-postgres")
+            .enable_all()
+            .build()
+            .map_err(|e| Error::failed("store", format!("cannot start the store: {e}")))?;
+        let manager = Manager::from_config(
+            cfg.clone(),
+            NoTls,
+            ManagerConfig {
+                recycling_method: RecyclingMethod::Fast,
+            },
+        );
+        let pool = {
+            let _g = rt.enter();
+            Pool::builder(manager)
+                .max_size(POOL)
+                .runtime(deadpool_postgres::Runtime::Tokio1)
+                .wait_timeout(Some(Duration::from_secs(30)))
+                .create_timeout(Some(Duration::from_secs(10)))
+                .build()
+                .map_err(db)?
+        };
+        let (wake, _) = broadcast::channel(WAKES);
+        let store = PgStore {
+            rt: Some(rt),
+            pool,
+            instance: format!("{}-{}", std::process::id(), uuid::Uuid::now_v7().simple()),
+            lease_ms: lease.as_millis().max(1) as i64,
+            wake,
+        };
+        store.run(|pool, _| async move {
+            let mut c = pool.get().await.map_err(db)?;
+            migrate(&mut c).await
+        })?;
+        store.rt().spawn(listen(cfg, store.wake.clone()));
+        Ok(store)
+    }
+
+    /// This instance's name in the jobs it owns.
+    pub fn instance(&self) -> &str {
+        &self.instance
+    }
+
+    fn rt(&self) -> &tokio::runtime::Runtime {
+        self.rt
+            .as_ref()
+            .expect("the store's runtime lives as long as it")
+    }
+
+    /// Run `f(pool, instance)` on the store's runtime and wait for it: usable
+    /// from any thread, blocking it as an SQLite call would.
+    fn run<T, F, Fut>(&self, f: F) -> Result<T>
+    where
+        T: Send + 'static,
+        F: FnOnce(Pool, String) -> Fut,
+        Fut: Future<Output = Result<T>> + Send + 'static,
+    {
+        let (tx, rx) = std::sync::mpsc::sync_channel(1);
+        let fut = f(self.pool.clone(), self.instance.clone());
+        self.rt().spawn(async move {
+            let _ = tx.send(fut.await);
+        });
+        rx.recv()
+            .map_err(|_| Error::failed("store", "the store's runtime stopped"))?
+    }
+}
+
+/// Apply the migrations this database has not seen, one transaction under an
+/// advisory lock (instances starting together wait for each other).
+async fn migrate(c: &mut deadpool_postgres::Object) -> Result<()> {
+    let tx = c.transaction().await.map_err(db)?;
+    tx.batch_execute("SET LOCAL client_min_messages = warning")
+        .await
+        .map_err(db)?;
+    tx.execute("SELECT pg_advisory_xact_lock($1)", &[&MIGRATION_LOCK])
+        .await
+        .map_err(db)?;
+    tx.batch_execute(
+        "CREATE TABLE IF NOT EXISTS msm_migrations (version INTEGER PRIMARY KEY, applied_at BIGINT NOT NULL)",
+    )
+    .await
+    .map_err(db)?;
+    let done: i32 = tx
+        .query_one("SELECT COALESCE(MAX(version), 0) FROM msm_migrations", &[])
+        .await
+        .map_err(db)?
+        .get(0);
+    if done as usize > MIGRATIONS.len() {
+        return Err(Error::failed(
+            "store",
+            format!(
+                "the database's schema (version {done}) is newer than this msm's ({}): upgrade msm",
+                MIGRATIONS.len()
+            ),
+        ));
+    }
+    for (i, m) in MIGRATIONS.iter().enumerate().skip(done as usize) {
+        tx.batch_execute(m).await.map_err(db)?;
+        tx.execute(
+            "INSERT INTO msm_migrations (version, applied_at) VALUES ($1, $2)",
+            &[&(i as i32 + 1), &crate::service::now_ms()],
+        )
+        .await
+        .map_err(db)?;
+        tracing::info!(version = i + 1, "store schema migrated");
+    }
+    tx.commit().await.map_err(db)
+}
+
+/// The listening connection: LISTEN, then turn notifications into wakes;
+/// reconnect after a second if the connection drops (readers poll the store
+/// meanwhile, so nothing is lost, only later).
+async fn listen(cfg: tokio_postgres::Config, wake: broadcast::Sender<Wake>) {
+    loop {
+        match cfg.connect(NoTls).await {
+            Ok((client, mut conn)) => {
+                let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel();
+                let driver = tokio::spawn(async move {
+                    let mut messages =
+                        futures_util::stream::poll_fn(move |cx| conn.poll_message(cx));
+                    while let Some(m) = messages.next().await {
+                        match m {
+                            Ok(m) => {
+                                if tx.send(m).is_err() {
+                                    break;
+                                }
+                            }
+                            Err(e) => {
+                                tracing::warn!("store notifications: {e}");
+                                break;
+                            }
+                        }
+                    }
+                });
+                match client
+                    .batch_execute("LISTEN msm_queue; LISTEN msm_events;")
+                    .await
+                {
+                    Ok(()) => {
+                        // anything missed while not listening
+                        let _ = wake.send(Wake::Queue);
+                        while let Some(m) = rx.recv().await {
+                            if let AsyncMessage::Notification(n) = m {
+                                let w = match n.channel() {
+                                    "msm_queue" => Wake::Queue,
+                                    _ => Wake::Events(n.payload().to_string()),
+                                };
+                                let _ = wake.send(w);
+                            }
+                        }
+                    }
+                    Err(e) => tracing::warn!("store notifications: LISTEN failed: {e}"),
+                }
+                driver.abort();
+            }
+            Err(e) => tracing::warn!("store notifications: cannot connect: {e}"),
+        }
+        tokio::time::sleep(Duration::from_secs(1)).await;
+    }
+}
+
+impl JobStore for PgStore {
+    fn insert(&self, j: &JobRecord) -> Result<Inserted> {
+        let j = j.clone();
+        self.run(|pool, _| async move {
+            let mut c = pool.get().await.map_err(db)?;
+            let tx = c.transaction().await.map_err(db)?;
+            let inserted = tx
+                .execute(
+                    "INSERT INTO jobs (id, name, status, created_at, spec, idempotency_key) VALUES ($1, $2, $3, $4, $5, $6) ON CONFLICT (idempotency_key) DO NOTHING",
+                    &[&j.id, &j.name, &j.status.as_str(), &j.created_at, &j.spec, &j.idempotency_key],
+                )
+                .await
+                .map_err(db)?;
+            if inserted == 0 {
+                let row = tx
+                    .query_one(
+                        &format!("SELECT {COLUMNS} FROM jobs WHERE idempotency_key = $1"),
+                        &[&j.idempotency_key],
+                    )
+                    .await
+                    .map_err(db)?;
+                return Ok(Inserted::Existing(row_to_job(&row)));
+            }
+            let data = r#"{"status":"queued"}"#;
+            let seq = append_in(&tx, &j.id, EventKind::Status, data).await?;
+            notify_queue(&tx).await?;
+            tx.commit().await.map_err(db)?;
+            Ok(Inserted::New(EventRecord {
+                seq,
+                kind: EventKind::Status,
+                data: data.into(),
+            }))
+        })
+    }
+
+    fn get(&self, id: &str) -> Result<Option<JobRecord>> {
+        let id = id.to_string();
+        self.run(|pool, _| async move {
+            let c = pool.get().await.map_err(db)?;
+            let row = c
+                .query_opt(&format!("SELECT {COLUMNS} FROM jobs WHERE id = $1"), &[&id])
+                .await
+                .map_err(db)?;
+            Ok(row.as_ref().map(row_to_job))
+        })
+    }
+
+    fn list(&self, f: &ListFilter) -> Result<JobPage> {
+        let f = f.clone();
+        self.run(|pool, _| async move {
+            let c = pool.get().await.map_err(db)?;
+            let (wh, mut args) = filter_sql(&f);
+            let total: i64 = c
+                .query_one(&format!("SELECT COUNT(*) FROM jobs{wh}"), &refs(&args))
+                .await
+                .map_err(db)?
+                .get(0);
+            let mut sql = format!("SELECT {LIST_COLUMNS} FROM jobs{wh}");
+            if let Some(a) = &f.after {
+                let cursor = c
+                    .query_opt("SELECT created_at, id FROM jobs WHERE id = $1", &[a])
+                    .await
+                    .map_err(db)?;
+                if let Some(r) = cursor {
+                    let (t, id): (i64, String) = (r.get(0), r.get(1));
+                    args.push(Box::new(t));
+                    let n = args.len();
+                    args.push(Box::new(id));
+                    sql.push_str(&format!(
+                        " AND (created_at < ${n} OR (created_at = ${n} AND id < ${}))",
+                        n + 1
+                    ));
+                }
+            }
+            args.push(Box::new(f.limit as i64));
+            sql.push_str(&format!(
+                " ORDER BY created_at DESC, id DESC LIMIT ${}",
+                args.len()
+            ));
+            let rows = c.query(&sql, &refs(&args)).await.map_err(db)?;
+            Ok(JobPage {
+                jobs: rows.iter().map(row_to_job).collect(),
+                total: total as u64,
+            })
+        })
+    }
+
+    /// A job queued on this store is claimed by [`JobStore::claim_next`]; a
+    /// claim by id takes it only if it is still queued.
+    fn claim(&self, id: &str, now: i64) -> Result<Option<EventRecord>> {
+        let (id, lease) = (id.to_string(), self.lease_ms);
+        self.run(move |pool, me| async move {
+            let mut c = pool.get().await.map_err(db)?;
+            let tx = c.transaction().await.map_err(db)?;
+            let row = tx
+                .query_opt(
+                    "UPDATE jobs SET status = 'running', started_at = $2, attempts = attempts + 1, stage = NULL, stage_fraction = 0, fraction = 0, owner = $3, lease_until = $2::bigint + $4::bigint, cancel_requested = FALSE WHERE id = $1 AND status = 'queued' RETURNING attempts",
+                    &[&id, &now, &me, &lease],
+                )
+                .await
+                .map_err(db)?;
+            let Some(row) = row else { return Ok(None) };
+            let attempt: i64 = row.get(0);
+            let data = serde_json::json!({"status": "running", "attempt": attempt}).to_string();
+            let seq = append_in(&tx, &id, EventKind::Status, &data).await?;
+            tx.commit().await.map_err(db)?;
+            Ok(Some(EventRecord {
+                seq,
+                kind: EventKind::Status,
+                data,
+            }))
+        })
+    }
+
+    fn progress(&self, id: &str, stage: &str, stage_fraction: f64, fraction: f64) -> Result<()> {
+        let (id, stage) = (id.to_string(), stage.to_string());
+        self.run(move |pool, me| async move {
+            let c = pool.get().await.map_err(db)?;
+            c.execute(
+                "UPDATE jobs SET stage = $2, stage_fraction = $3, fraction = $4 WHERE id = $1 AND owner = $5 AND status = 'running'",
+                &[&id, &stage, &stage_fraction, &fraction, &me],
+            )
+            .await
+            .map_err(db)?;
+            Ok(())
+        })
+    }
+
+    fn finish(
+        &self,
+        id: &str,
+        from: Status,
+        to: Status,
+        result: Option<&str>,
+        error: Option<&str>,
+        now: i64,
+        events: &[(EventKind, String)],
+    ) -> Result<Option<Vec<EventRecord>>> {
+        debug_assert!(to.is_terminal());
+        let (id, result, error) = (
+            id.to_string(),
+            result.map(str::to_string),
+            error.map(str::to_string),
+        );
+        let events = events.to_vec();
+        self.run(move |pool, me| async move {
+            let mut c = pool.get().await.map_err(db)?;
+            let tx = c.transaction().await.map_err(db)?;
+            // a running job is ended only by the instance that owns it
+            let changed = tx
+                .execute(
+                    "UPDATE jobs SET status = $3, result = $4, error = $5, finished_at = $6, lease_until = NULL WHERE id = $1 AND status = $2 AND (status <> 'running' OR owner = $7)",
+                    &[&id, &from.as_str(), &to.as_str(), &result, &error, &now, &me],
+                )
+                .await
+                .map_err(db)?;
+            if changed == 0 {
+                return Ok(None);
+            }
+            let out = append_all(&tx, &id, &events).await?;
+            tx.commit().await.map_err(db)?;
+            Ok(Some(out))
+        })
+    }
+
+    fn requeue(&self, id: &str, event: &str, refund: bool) -> Result<Option<EventRecord>> {
+        let (id, event) = (id.to_string(), event.to_string());
+        self.run(move |pool, me| async move {
+            let mut c = pool.get().await.map_err(db)?;
+            let tx = c.transaction().await.map_err(db)?;
+            let changed = tx
+                .execute(
+                    "UPDATE jobs SET status = 'queued', started_at = NULL, stage = NULL, stage_fraction = 0, fraction = 0, attempts = GREATEST(attempts - $2, 0), owner = NULL, lease_until = NULL WHERE id = $1 AND status = 'running' AND owner = $3",
+                    &[&id, &(refund as i64), &me],
+                )
+                .await
+                .map_err(db)?;
+            if changed == 0 {
+                return Ok(None);
+            }
+            tx.execute(
+                "DELETE FROM events WHERE job_id = $1 AND kind <> 'status'",
+                &[&id],
+            )
+            .await
+            .map_err(db)?;
+            let seq = append_in(&tx, &id, EventKind::Status, &event).await?;
+            notify_queue(&tx).await?;
+            tx.commit().await.map_err(db)?;
+            Ok(Some(EventRecord {
+                seq,
+                kind: EventKind::Status,
+                data: event,
+            }))
+        })
+    }
+
+    /// Only the instance running the job appends to its log.
+    fn append_event(&self, id: &str, kind: EventKind, data: &str) -> Result<u64> {
+        let (id, data) = (id.to_string(), data.to_string());
+        self.run(move |pool, me| async move {
+            let mut c = pool.get().await.map_err(db)?;
+            let tx = c.transaction().await.map_err(db)?;
+            let owned = tx
+                .query_opt(
+                    "SELECT 1 FROM jobs WHERE id = $1 AND status = 'running' AND owner = $2 FOR UPDATE",
+                    &[&id, &me],
+                )
+                .await
+                .map_err(db)?;
+            if owned.is_none() {
+                return Err(Error::failed(
+                    "store",
+                    "the job is no longer leased to this instance",
+                ));
+            }
+            let seq = append_in(&tx, &id, kind, &data).await?;
+            tx.commit().await.map_err(db)?;
+            Ok(seq)
+        })
+    }
+
+    fn events_after(&self, id: &str, after: u64, limit: usize) -> Result<Vec<EventRecord>> {
+        let id = id.to_string();
+        self.run(move |pool, _| async move {
+            let c = pool.get().await.map_err(db)?;
+            let rows = c
+                .query(
+                    "SELECT seq, kind, data FROM events WHERE job_id = $1 AND seq > $2 ORDER BY seq LIMIT $3",
+                    &[&id, &(after.min(i64::MAX as u64) as i64), &(limit as i64)],
+                )
+                .await
+                .map_err(db)?;
+            rows.iter().map(row_to_event).collect()
+        })
+    }
+
+    /// On a shared store a running job may be another instance's: the ones
+    /// left by a stopped instance are found by their expired lease instead.
+    fn interrupted(&self) -> Result<Vec<Interrupted>> {
+        Ok(Vec::new())
+    }
+
+    /// Queued jobs are claimed from the store, not queued in memory.
+    fn queued(&self) -> Result<Vec<(String, String)>> {
+        Ok(Vec::new())
+    }
+
+    fn delete(&self, id: &str) -> Result<Deleted> {
+        let id = id.to_string();
+        self.run(move |pool, _| async move {
+            let mut c = pool.get().await.map_err(db)?;
+            let tx = c.transaction().await.map_err(db)?;
+            let row = tx
+                .query_opt("SELECT status FROM jobs WHERE id = $1 FOR UPDATE", &[&id])
+                .await
+                .map_err(db)?;
+            let Some(row) = row else {
+                return Ok(Deleted::NotFound);
+            };
+            let status = Status::parse(row.get(0)).unwrap_or(Status::Failed);
+            if !status.is_terminal() {
+                return Ok(Deleted::NotFinished(status));
+            }
+            tx.execute("DELETE FROM events WHERE job_id = $1", &[&id])
+                .await
+                .map_err(db)?;
+            tx.execute("DELETE FROM jobs WHERE id = $1", &[&id])
+                .await
+                .map_err(db)?;
+            tx.commit().await.map_err(db)?;
+            Ok(Deleted::Gone)
+        })
+    }
+
+    fn prune(&self, finished_before: Option<i64>, keep_max: Option<usize>) -> Result<Vec<String>> {
+        self.run(move |pool, _| async move {
+            let mut c = pool.get().await.map_err(db)?;
+            let tx = c.transaction().await.map_err(db)?;
+            let mut ids: Vec<String> = Vec::new();
+            if let Some(t) = finished_before {
+                let rows = tx
+                    .query(
+                        &format!("SELECT id FROM jobs WHERE status IN {TERMINAL} AND finished_at < $1 ORDER BY finished_at, id FOR UPDATE SKIP LOCKED"),
+                        &[&t],
+                    )
+                    .await
+                    .map_err(db)?;
+                ids.extend(rows.iter().map(|r| r.get::<_, String>(0)));
+            }
+            if let Some(keep) = keep_max {
+                let rows = tx
+                    .query(
+                        &format!("SELECT id FROM jobs WHERE status IN {TERMINAL} ORDER BY finished_at DESC, id DESC OFFSET $1 FOR UPDATE SKIP LOCKED"),
+                        &[&(keep as i64)],
+                    )
+                    .await
+                    .map_err(db)?;
+                for r in rows.iter().rev() {
+                    let id: String = r.get(0);
+                    if !ids.contains(&id) {
+                        ids.push(id);
+                    }
+                }
+            }
+            tx.execute("DELETE FROM events WHERE job_id = ANY($1)", &[&ids])
+                .await
+                .map_err(db)?;
+            tx.execute("DELETE FROM jobs WHERE id = ANY($1)", &[&ids])
+                .await
+                .map_err(db)?;
+            tx.commit().await.map_err(db)?;
+            Ok(ids)
+        })
+    }
+
+    fn count_by_status(&self) -> Result<Vec<(Status, u64)>> {
+        let rows = self.run(|pool, _| async move {
+            let c = pool.get().await.map_err(db)?;
+            let rows = c
+                .query("SELECT status, COUNT(*) FROM jobs GROUP BY status", &[])
+                .await
+                .map_err(db)?;
+            Ok(rows
+                .iter()
+                .map(|r| (r.get::<_, String>(0), r.get::<_, i64>(1)))
+                .collect::<Vec<_>>())
+        })?;
+        Ok(Status::ALL
+            .iter()
+            .map(|s| {
+                let n = rows.iter().find(|(n, _)| n == s.as_str()).map(|r| r.1);
+                (*s, n.unwrap_or(0) as u64)
+            })
+            .collect())
+    }
+
+    fn count_queued(&self) -> Result<u64> {
+        self.run(|pool, _| async move {
+            let c = pool.get().await.map_err(db)?;
+            let n: i64 = c
+                .query_one("SELECT COUNT(*) FROM jobs WHERE status = 'queued'", &[])
+                .await
+                .map_err(db)?
+                .get(0);
+            Ok(n as u64)
+        })
+    }
+
+    fn shared(&self) -> bool {
+        true
+    }
+
+    fn claim_next(&self, now: i64) -> Result<Option<Claimed>> {
+        let lease = self.lease_ms;
+        self.run(move |pool, me| async move {
+            let mut c = pool.get().await.map_err(db)?;
+            let tx = c.transaction().await.map_err(db)?;
+            let row = tx
+                .query_opt(
+                    "UPDATE jobs SET status = 'running', started_at = $1, attempts = attempts + 1, stage = NULL, stage_fraction = 0, fraction = 0, owner = $2, lease_until = $1::bigint + $3::bigint, cancel_requested = FALSE
+                     WHERE id = (SELECT id FROM jobs WHERE status = 'queued' ORDER BY created_at, id LIMIT 1 FOR UPDATE SKIP LOCKED)
+                     RETURNING id, spec, attempts",
+                    &[&now, &me, &lease],
+                )
+                .await
+                .map_err(db)?;
+            let Some(row) = row else { return Ok(None) };
+            let (id, spec, attempt): (String, String, i64) = (row.get(0), row.get(1), row.get(2));
+            let data = serde_json::json!({"status": "running", "attempt": attempt}).to_string();
+            let seq = append_in(&tx, &id, EventKind::Status, &data).await?;
+            tx.commit().await.map_err(db)?;
+            Ok(Some(Claimed {
+                id,
+                spec,
+                event: EventRecord {
+                    seq,
+                    kind: EventKind::Status,
+                    data,
+                },
+            }))
+        })
+    }
+
+    fn heartbeat(&self, now: i64) -> Result<Vec<Lease>> {
+        let lease = self.lease_ms;
+        self.run(move |pool, me| async move {
+            let c = pool.get().await.map_err(db)?;
+            let rows = c
+                .query(
+                    "UPDATE jobs SET lease_until = $2::bigint + $3::bigint WHERE owner = $1 AND status = 'running' RETURNING id, cancel_requested",
+                    &[&me, &now, &lease],
+                )
+                .await
+                .map_err(db)?;
+            Ok(rows
+                .iter()
+                .map(|r| Lease {
+                    id: r.get(0),
+                    cancel: r.get(1),
+                })
+                .collect())
+        })
+    }
+
+    fn expired(&self, now: i64) -> Result<Vec<Interrupted>> {
+        self.run(move |pool, _| async move {
+            let c = pool.get().await.map_err(db)?;
+            let rows = c
+                .query(
+                    "SELECT id, attempts FROM jobs WHERE status = 'running' AND lease_until < $1 ORDER BY created_at, id",
+                    &[&now],
+                )
+                .await
+                .map_err(db)?;
+            Ok(rows
+                .iter()
+                .map(|r| Interrupted {
+                    id: r.get(0),
+                    attempts: r.get(1),
+                })
+                .collect())
+        })
+    }
+
+    fn reap(&self, id: &str, now: i64, how: &Reaping) -> Result<Option<Vec<EventRecord>>> {
+        let (id, queued, fail) = (
+            id.to_string(),
+            how.queued.to_string(),
+            how.fail.map(str::to_string),
+        );
+        self.run(move |pool, _| async move {
+            let mut c = pool.get().await.map_err(db)?;
+            let tx = c.transaction().await.map_err(db)?;
+            let changed = tx
+                .execute(
+                    "UPDATE jobs SET status = 'queued', started_at = NULL, stage = NULL, stage_fraction = 0, fraction = 0, owner = NULL, lease_until = NULL WHERE id = $1 AND status = 'running' AND lease_until < $2",
+                    &[&id, &now],
+                )
+                .await
+                .map_err(db)?;
+            if changed == 0 {
+                return Ok(None);
+            }
+            tx.execute(
+                "DELETE FROM events WHERE job_id = $1 AND kind <> 'status'",
+                &[&id],
+            )
+            .await
+            .map_err(db)?;
+            let mut events = vec![(EventKind::Status, queued)];
+            match &fail {
+                Some(body) => {
+                    tx.execute(
+                        "UPDATE jobs SET status = 'failed', error = $2, finished_at = $3 WHERE id = $1",
+                        &[&id, body, &now],
+                    )
+                    .await
+                    .map_err(db)?;
+                    events.push((EventKind::Error, body.clone()));
+                    events.push((
+                        EventKind::Status,
+                        serde_json::json!({"status": Status::Failed}).to_string(),
+                    ));
+                }
+                None => notify_queue(&tx).await?,
+            }
+            let out = append_all(&tx, &id, &events).await?;
+            tx.commit().await.map_err(db)?;
+            Ok(Some(out))
+        })
+    }
+
+    fn request_cancel(&self, id: &str) -> Result<bool> {
+        let id = id.to_string();
+        self.run(move |pool, _| async move {
+            let c = pool.get().await.map_err(db)?;
+            let n = c
+                .execute(
+                    "UPDATE jobs SET cancel_requested = TRUE WHERE id = $1 AND status = 'running'",
+                    &[&id],
+                )
+                .await
+                .map_err(db)?;
+            Ok(n > 0)
+        })
+    }
+
+    fn wakes(&self) -> Option<broadcast::Receiver<Wake>> {
+        Some(self.wake.subscribe())
+    }
+}

@@ -1,0 +1,322 @@
+//! Several `msm serve` instances on one real PostgreSQL (`--store postgres://`):
+//! a shared queue of 60 jobs, an instance killed with SIGKILL mid-job, event
+//! streams across instances with resume, a cancel across instances, and
+//! migrations run by instances starting together. Each test starts its own
+//! database (tests/common/postgres.rs).
+
+mod common;
+
+use std::collections::{HashMap, HashSet};
+use std::time::{Duration, Instant};
+
+use common::postgres::Postgres;
+use common::*;
+use serde_json::{json, Value};
+
+/// `n` instances on the database, one data directory each, one shared
+/// artifact directory.
+fn instances(pg: &Postgres, name: &str, n: usize, extra: &[&str]) -> Vec<Server> {
+    let shared = data_dir(&format!("{name}-artifacts"));
+    let mut args = vec![
+        "--store".to_string(),
+        pg.url(),
+        "--artifacts-dir".into(),
+        shared.to_str().unwrap().into(),
+    ];
+    args.extend(extra.iter().map(|s| s.to_string()));
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    (0..n)
+        .map(|i| Server::start(&data_dir(&format!("{name}-{i}")), &args))
+        .collect()
+}
+
+/// A job of about a second here (a 60 000-node random network's moduli).
+fn mid_job(seed: u64) -> String {
+    json!({"name": format!("mid-{seed}"), "network": {"kind": "random", "min_distance": 0.8,
+        "max_distance": 1.5, "nodes": 60000, "seed": seed},
+        "shape": {"kind": "box", "size": [45, 35, 35]},
+        "material": {"youngs_modulus": 100}, "scenes": [{"kind": "moduli"}]})
+    .to_string()
+}
+
+/// The instance (its `owner` name in the database) each job ran on.
+async fn owners(pg: &Postgres) -> HashMap<String, String> {
+    let c = pg.client().await;
+    c.query("SELECT id, COALESCE(owner, '') FROM jobs", &[])
+        .await
+        .unwrap()
+        .iter()
+        .map(|r| (r.get(0), r.get(1)))
+        .collect()
+}
+
+/// A log in which attempts never overlap: every `running` status event
+/// follows a `queued` one (no second run starts before the first was taken
+/// back), the progress left is one attempt's, and exactly one terminal
+/// status event ends it.
+fn one_run_at_a_time(events: &[Sse]) {
+    let mut queued = false;
+    for e in events {
+        if e.event == "status" {
+            match e.data["status"].as_str().unwrap() {
+                "queued" => queued = true,
+                "running" => {
+                    assert!(queued, "a run started without being queued: {events:?}");
+                    queued = false;
+                }
+                _ => {}
+            }
+        }
+    }
+    assert_eq!(terminal_count(events), 1, "{events:?}");
+    let ids: Vec<u64> = events.iter().map(|e| e.id).collect();
+    assert!(ids.windows(2).all(|w| w[0] < w[1]), "{ids:?}");
+}
+
+#[tokio::test]
+async fn three_instances_share_one_queue_of_sixty_jobs() {
+    let pg = Postgres::start("sixty");
+    let servers = instances(&pg, "sixty", 3, &["--workers", "2", "--queue", "100"]);
+    let c = reqwest::Client::new();
+    let body = example("cantilever.json");
+    let mut ids = Vec::new();
+    for i in 0..60 {
+        let (code, j) = post(&c, &servers[i % 3], &body).await;
+        assert_eq!(code, 202, "{j}");
+        ids.push(j["id"].as_str().unwrap().to_string());
+    }
+    for (i, id) in ids.iter().enumerate() {
+        // any instance answers for any job
+        let j = wait_status(&c, &servers[(i + 1) % 3], id, "succeeded", 300).await;
+        assert_eq!(j["attempts"], 1, "{j}");
+    }
+    // every instance ran some, and each job's log is one run's
+    let by = owners(&pg).await;
+    let ran: HashSet<&String> = ids.iter().map(|id| &by[id]).collect();
+    assert_eq!(ran.len(), 3, "the jobs ran on {ran:?}");
+    for (i, id) in ids.iter().enumerate().step_by(7) {
+        let events = follow(
+            &c,
+            &servers[i % 3].url(&format!("/jobs/{id}/events")),
+            None,
+            usize::MAX,
+        )
+        .await;
+        one_run_at_a_time(&events);
+        assert_eq!(ending(&events, "succeeded").event, "result");
+    }
+    // the list is the shared one
+    let list = get_json(&c, &servers[2].url("/jobs?status=succeeded&limit=100")).await;
+    assert_eq!(list["total"], 60, "{list}");
+    // artifacts written by one instance are served by every other
+    let id = &ids[0];
+    let done = get_json(&c, &servers[0].url(&format!("/jobs/{id}"))).await;
+    let name = done["result"]["artifacts"][0]["name"]
+        .as_str()
+        .expect("a profile")
+        .to_string();
+    for s in &servers {
+        let url = s.url(&format!("/jobs/{id}/artifacts/{name}"));
+        assert_eq!(status(&c, &url).await, 200, "{url}");
+    }
+}
+
+#[tokio::test]
+async fn a_killed_instance_has_its_jobs_run_again_elsewhere_exactly_once() {
+    let pg = Postgres::start("kill");
+    let mut servers = instances(&pg, "kill", 3, &["--workers", "1", "--lease-seconds", "2"]);
+    let c = reqwest::Client::new();
+    let mut ids = Vec::new();
+    for i in 0..9 {
+        let (code, j) = post(&c, &servers[i % 3], &mid_job(i as u64 + 1)).await;
+        assert_eq!(code, 202, "{j}");
+        ids.push(j["id"].as_str().unwrap().to_string());
+    }
+    // wait until the first instance runs a job, then kill it
+    let victim = servers.remove(0);
+    let prefix = format!("{}-", victim.child.id());
+    let db = pg.client().await;
+    let deadline = Instant::now() + Duration::from_secs(120);
+    let running = "SELECT id FROM jobs WHERE status = 'running' AND starts_with(owner, $1)";
+    while db.query(running, &[&prefix]).await.unwrap().is_empty() {
+        assert!(
+            Instant::now() < deadline,
+            "the first instance never ran a job"
+        );
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    victim.kill();
+    // the job it was running when it died (its lease has not run out yet)
+    let rows = db.query(running, &[&prefix]).await.unwrap();
+    assert_eq!(rows.len(), 1, "one worker");
+    let taken: String = rows[0].get(0);
+    // every job ends succeeded once, the killed one on a second attempt
+    for id in &ids {
+        let j = wait_status(&c, &servers[0], id, "succeeded", 300).await;
+        let want = if *id == taken { 2 } else { 1 };
+        assert_eq!(j["attempts"], want, "{j}");
+        let events = follow(
+            &c,
+            &servers[1].url(&format!("/jobs/{id}/events")),
+            None,
+            usize::MAX,
+        )
+        .await;
+        one_run_at_a_time(&events);
+        assert_eq!(ending(&events, "succeeded").event, "result");
+        if *id == taken {
+            let requeued = events
+                .iter()
+                .filter(|e| e.event == "status" && e.data["status"] == "queued")
+                .count();
+            assert_eq!(requeued, 2, "{events:?}");
+        }
+    }
+    let by = owners(&pg).await;
+    assert!(!by[&taken].starts_with(&prefix), "{by:?}");
+    for s in &servers {
+        assert_eq!(status(&c, &s.url("/health")).await, 200);
+    }
+}
+
+#[tokio::test]
+async fn an_event_stream_from_another_instance_resumes_on_a_third() {
+    let pg = Postgres::start("sse");
+    let servers = instances(&pg, "sse", 3, &["--workers", "1"]);
+    let c = reqwest::Client::new();
+    let (code, j) = post(&c, &servers[0], &long_job()).await;
+    assert_eq!(code, 202, "{j}");
+    let id = j["id"].as_str().unwrap().to_string();
+    wait_status(&c, &servers[0], &id, "running", 60).await;
+    let by = owners(&pg).await;
+    let runner = servers
+        .iter()
+        .position(|s| by[&id].starts_with(&format!("{}-", s.child.id())))
+        .expect("one of them runs it");
+    let others: Vec<&Server> = (0..3)
+        .filter(|&i| i != runner)
+        .map(|i| &servers[i])
+        .collect();
+    let path = format!("/jobs/{id}/events");
+    // three events from one instance that does not run it, then the
+    // connection is dropped; the rest from the other one
+    let head = follow(&c, &others[0].url(&path), None, 3).await;
+    assert_eq!(head.len(), 3);
+    let rest = follow(&c, &others[1].url(&path), Some(head[2].id), usize::MAX).await;
+    let mut joined = head.clone();
+    joined.extend(rest);
+    ending(&joined, "succeeded");
+    // exactly the log, as the instance that ran it serves it
+    let whole = follow(&c, &servers[runner].url(&path), None, usize::MAX).await;
+    assert_eq!(joined, whole);
+    assert!(whole.iter().any(|e| e.event == "progress"), "{whole:?}");
+    one_run_at_a_time(&whole);
+}
+
+#[tokio::test]
+async fn a_cancel_on_one_instance_stops_a_job_running_on_another() {
+    let pg = Postgres::start("cancel");
+    let servers = instances(&pg, "cancel", 2, &["--workers", "1"]);
+    let c = reqwest::Client::new();
+    let (code, j) = post(&c, &servers[0], &long_job()).await;
+    assert_eq!(code, 202, "{j}");
+    let id = j["id"].as_str().unwrap().to_string();
+    wait_status(&c, &servers[0], &id, "running", 60).await;
+    let by = owners(&pg).await;
+    // cancel on the instance that does not run it
+    let runner = servers
+        .iter()
+        .position(|s| by[&id].starts_with(&format!("{}-", s.child.id())))
+        .expect("one of them runs it");
+    let other = &servers[1 - runner];
+    let r = c
+        .post(other.url(&format!("/jobs/{id}/cancel")))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 202);
+    let t = Instant::now();
+    wait_status(&c, other, &id, "canceled", 30).await;
+    assert!(t.elapsed() < Duration::from_secs(10), "{:?}", t.elapsed());
+    let events = follow(
+        &c,
+        &other.url(&format!("/jobs/{id}/events")),
+        None,
+        usize::MAX,
+    )
+    .await;
+    ending(&events, "canceled");
+}
+
+#[tokio::test]
+async fn a_stopped_instance_hands_its_running_job_to_another() {
+    let pg = Postgres::start("term");
+    let mut servers = instances(&pg, "term", 2, &["--workers", "1", "--grace-seconds", "1"]);
+    let c = reqwest::Client::new();
+    let (code, j) = post(&c, &servers[0], &long_job()).await;
+    assert_eq!(code, 202, "{j}");
+    let id = j["id"].as_str().unwrap().to_string();
+    wait_status(&c, &servers[0], &id, "running", 60).await;
+    let by = owners(&pg).await;
+    let runner = servers
+        .iter()
+        .position(|s| by[&id].starts_with(&format!("{}-", s.child.id())))
+        .expect("one of them runs it");
+    let mut stopped = servers.remove(runner);
+    // SIGTERM: past its grace the job goes back to the queue, its attempt
+    // refunded, and the other instance runs it at once (no lease to wait for)
+    let st = stopped.terminate().await;
+    assert!(st.success(), "{st:?}");
+    let j = wait_status(&c, &servers[0], &id, "succeeded", 120).await;
+    assert_eq!(j["attempts"], 1, "{j}");
+    let events = follow(
+        &c,
+        &servers[0].url(&format!("/jobs/{id}/events")),
+        None,
+        usize::MAX,
+    )
+    .await;
+    one_run_at_a_time(&events);
+    let runs = events
+        .iter()
+        .filter(|e| e.event == "status" && e.data["status"] == "running")
+        .count();
+    assert_eq!(runs, 2, "{events:?}");
+    assert!(!owners(&pg).await[&id].starts_with(&format!("{}-", stopped.child.id())));
+}
+
+#[tokio::test]
+async fn instances_starting_together_migrate_the_schema_once() {
+    let pg = Postgres::start("migrate");
+    let shared = data_dir("migrate-artifacts");
+    let url = pg.url();
+    let args = [
+        "--store",
+        url.as_str(),
+        "--artifacts-dir",
+        shared.to_str().unwrap(),
+    ];
+    let children: Vec<_> = (0..3)
+        .map(|i| Server::spawn(&data_dir(&format!("migrate-{i}")), &args, &[]))
+        .collect();
+    let servers: Vec<Server> = children.into_iter().map(Server::listening).collect();
+    let db = pg.client().await;
+    let rows = db
+        .query("SELECT version FROM msm_migrations ORDER BY version", &[])
+        .await
+        .unwrap();
+    let versions: Vec<i32> = rows.iter().map(|r| r.get(0)).collect();
+    assert_eq!(versions, vec![1]);
+    // and the schema works from each
+    let c = reqwest::Client::new();
+    for s in &servers {
+        let (code, j) = post(&c, s, &example("cantilever.json")).await;
+        assert_eq!(code, 202, "{j}");
+        wait_status(&c, s, j["id"].as_str().unwrap(), "succeeded", 120).await;
+    }
+    // a restart finds the schema current
+    drop(servers);
+    let s = Server::start(&data_dir("migrate-again"), &args);
+    let list: Value = get_json(&c, &s.url("/jobs")).await;
+    assert_eq!(list["total"], 3, "{list}");
+}
