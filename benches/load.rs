@@ -5,9 +5,17 @@
 //! all). Every answer other than 200 / 202 counts as an error. The server's
 //! resident memory is read from /proc before and after each phase.
 //!
+//! Then, per store, a third and fourth phase: the claim latency (200 jobs one
+//! after another on an idle server: the time from a job's creation to its
+//! claim by a worker, `started_at - created_at`), and the event throughput of
+//! the store itself (in process, no HTTP: one job's `progress` events
+//! appended back to back by one writer, and by four writers on four jobs).
+//!
 //! `cargo bench --bench load` (options after `--`: `--seconds N`,
-//! `--concurrency C`, `--bin PATH` to load another build of `msm`, `--only get`
-//! or `--only post`).
+//! `--concurrency C`, `--bin PATH` to load another build of `msm`, `--only get`,
+//! `post`, `claim` or `events`, `--stores sqlite,postgres`: the stores to
+//! measure, side by side; PostgreSQL is started for the bench with the
+//! machine's initdb and pg_ctl, as the tests do).
 
 #[allow(dead_code)] // only proc_status_mib: the memory is the server's
 mod common;
@@ -30,6 +38,7 @@ struct Options {
     concurrency: usize,
     bin: String,
     only: Option<String>,
+    stores: Vec<String>,
 }
 
 fn options() -> Options {
@@ -38,6 +47,7 @@ fn options() -> Options {
         concurrency: 16,
         bin: env!("CARGO_BIN_EXE_msm").to_string(),
         only: None,
+        stores: vec!["sqlite".into()],
     };
     let args: Vec<String> = std::env::args().skip(1).collect();
     let mut it = args.iter();
@@ -48,6 +58,7 @@ fn options() -> Options {
             "--concurrency" => o.concurrency = value().parse().expect("--concurrency C"),
             "--bin" => o.bin = value(),
             "--only" => o.only = Some(value()),
+            "--stores" => o.stores = value().split(',').map(str::to_string).collect(),
             _ => {} // cargo bench passes --bench
         }
     }
@@ -61,7 +72,8 @@ struct Server {
 }
 
 impl Server {
-    fn start(bin: &str) -> Server {
+    /// On `store`: `sqlite` or a postgres:// address.
+    fn start(bin: &str, store: &str) -> Server {
         let data = std::env::temp_dir().join(format!("msm-load-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&data);
         let mut child = Command::new(bin)
@@ -73,6 +85,8 @@ impl Server {
                 "1",
                 "--queue",
                 "10000000",
+                "--store",
+                store,
             ])
             .arg("--data")
             .arg(&data)
@@ -147,12 +161,12 @@ where
     (all, t0.elapsed().as_secs_f64())
 }
 
-fn row(what: &str, o: &Options, t: &mut Tally, secs: f64, rss: (f64, f64)) {
+fn row(store: &str, what: &str, o: &Options, t: &mut Tally, secs: f64, rss: (f64, f64)) {
     t.latencies_us.sort_unstable();
     let n = t.latencies_us.len();
     let q = |p: f64| t.latencies_us[((n as f64 * p) as usize).min(n - 1)] as f64 / 1000.0;
     println!(
-        "| {what} | {secs:.0} | {} | {n} | {} | {:.0} | {:.2} | {:.2} | {:.1} | {:.1} | {:.1} |",
+        "| {store} | {what} | {secs:.0} | {} | {n} | {} | {:.0} | {:.2} | {:.2} | {:.1} | {:.1} | {:.1} |",
         o.concurrency,
         t.errors,
         n as f64 / secs,
@@ -177,15 +191,152 @@ async fn health(c: &reqwest::Client, s: &Server) -> Value {
 #[tokio::main]
 async fn main() {
     let o = options();
-    let s = Server::start(&o.bin);
+    let pg = o
+        .stores
+        .iter()
+        .any(|s| s == "postgres")
+        .then(|| served::postgres::Postgres::start_durable("load"));
+    let mut claims = Vec::new();
+    let mut events = Vec::new();
+    println!(
+        "| store | phase | s | clients | requests | errors | requests/s | p50 ms | p99 ms | max ms | RSS before MiB | RSS after MiB |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for store in &o.stores {
+        let address = match store.as_str() {
+            "postgres" => pg.as_ref().unwrap().url(),
+            _ => "sqlite".to_string(),
+        };
+        let s = Server::start(&o.bin, &address);
+        if let Some(c) = http_phases(&o, store, &s).await {
+            claims.push((store.clone(), c));
+        }
+        drop(s);
+        if o.only.as_deref().is_none_or(|x| x == "events") {
+            events.push((store.clone(), event_throughput(&address)));
+        }
+    }
+    if !claims.is_empty() {
+        println!("\n| store | claim latency p50 ms | p99 ms | max ms | jobs |");
+        println!("|---|---|---|---|---|");
+        for (store, mut ms) in claims {
+            ms.sort_unstable();
+            let n = ms.len();
+            println!(
+                "| {store} | {} | {} | {} | {n} |",
+                ms[n / 2],
+                ms[(n * 99 / 100).min(n - 1)],
+                ms[n - 1]
+            );
+        }
+    }
+    if !events.is_empty() {
+        println!("\n| store | events/s, one writer | events/s, four writers on four jobs |");
+        println!("|---|---|---|");
+        for (store, (one, four)) in events {
+            println!("| {store} | {one:.0} | {four:.0} |");
+        }
+    }
+}
+
+/// 200 small jobs one after another on the idle server: for each, the time
+/// from its creation to its claim (the store's millisecond times).
+async fn claim_latency(s: &Server) -> Vec<i64> {
+    let c = reqwest::Client::new();
+    let mut out = Vec::new();
+    for _ in 0..200 {
+        let r = c
+            .post(format!("{}/jobs", s.base))
+            .header("content-type", "application/json")
+            .body(JOB)
+            .send()
+            .await
+            .unwrap();
+        let id = r.json::<Value>().await.unwrap()["id"]
+            .as_str()
+            .unwrap()
+            .to_string();
+        let url = format!("{}/jobs/{id}/events", s.base);
+        served::follow(&c, &url, None, usize::MAX).await;
+        let j: Value = c
+            .get(format!("{}/jobs/{id}", s.base))
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        let t = |k: &str| {
+            chrono::DateTime::parse_from_rfc3339(j[k].as_str().unwrap())
+                .unwrap()
+                .timestamp_millis()
+        };
+        out.push(t("started_at") - t("created_at"));
+    }
+    out
+}
+
+/// The store's own event appends per second (no HTTP): 20 000 `progress`
+/// events of one running job by one writer, then 5 000 on each of four jobs
+/// by four writers at once.
+fn event_throughput(address: &str) -> (f64, f64) {
+    use msm::service::store::{EventKind, JobRecord, JobStore, PgStore, SqliteStore};
+    let dir = std::env::temp_dir().join(format!("msm-load-events-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let store: Arc<dyn JobStore> = if address == "sqlite" {
+        Arc::new(SqliteStore::open(&dir.join("msm.db")).unwrap())
+    } else {
+        Arc::new(PgStore::open(address, Duration::from_secs(30)).unwrap())
+    };
+    let data = r#"{"stage":"solve","stage_fraction":0.5,"fraction":0.5,"eta_seconds":1.0}"#;
+    let running = |n: usize| -> Vec<String> {
+        (0..n)
+            .map(|i| {
+                let id = format!(
+                    "bench-{}-{i}-{}",
+                    std::process::id(),
+                    msm::service::now_ms()
+                );
+                store
+                    .insert(&JobRecord::queued(id.clone(), None, JOB.into(), None))
+                    .unwrap();
+                store.claim(&id, msm::service::now_ms()).unwrap().unwrap();
+                id
+            })
+            .collect()
+    };
+    let one = running(1);
+    let t = Instant::now();
+    for _ in 0..20_000 {
+        store
+            .append_event(&one[0], EventKind::Progress, data)
+            .unwrap();
+    }
+    let single = 20_000.0 / t.elapsed().as_secs_f64();
+    let four = running(4);
+    let t = Instant::now();
+    std::thread::scope(|sc| {
+        for id in &four {
+            let store = store.clone();
+            sc.spawn(move || {
+                for _ in 0..5_000 {
+                    store.append_event(id, EventKind::Progress, data).unwrap();
+                }
+            });
+        }
+    });
+    let parallel = 20_000.0 / t.elapsed().as_secs_f64();
+    let _ = std::fs::remove_dir_all(&dir);
+    (single, parallel)
+}
+
+/// The GET phase, the claim latency (on the idle server) and the POST phase,
+/// on one server; returns the claim latencies if they were measured.
+async fn http_phases(o: &Options, store: &str, s: &Server) -> Option<Vec<i64>> {
     let c = reqwest::Client::builder()
         .pool_max_idle_per_host(o.concurrency)
         .build()
         .unwrap();
-    println!(
-        "| phase | s | clients | requests | errors | requests/s | p50 ms | p99 ms | max ms | RSS before MiB | RSS after MiB |"
-    );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|");
     let run = |phase: &str| o.only.as_deref().is_none_or(|x| x == phase);
     if run("get") {
         let r = c
@@ -218,8 +369,20 @@ async fn main() {
             client.get(&url).send()
         })
         .await;
-        row("GET /jobs/{id}", &o, &mut t, secs, (before, s.rss_mib()));
+        row(
+            store,
+            "GET /jobs/{id}",
+            o,
+            &mut t,
+            secs,
+            (before, s.rss_mib()),
+        );
     }
+    let claims = if run("claim") {
+        Some(claim_latency(s).await)
+    } else {
+        None
+    };
     if run("post") {
         let before = s.rss_mib();
         let client = c.clone();
@@ -233,11 +396,12 @@ async fn main() {
         })
         .await;
         let after = s.rss_mib();
-        row("POST /jobs", &o, &mut t, secs, (before, after));
-        let h = health(&c, &s).await;
+        row(store, "POST /jobs", o, &mut t, secs, (before, after));
+        let h = health(&c, s).await;
         println!(
             "\nAfter the POST phase: {} jobs still queued (one worker runs them).",
             h["queue_depth"]
         );
     }
+    claims
 }

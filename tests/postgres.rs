@@ -69,6 +69,14 @@ fn one_run_at_a_time(events: &[Sse]) {
         }
     }
     assert_eq!(terminal_count(events), 1, "{events:?}");
+    // an interrupted attempt's progress was dropped: all of it follows the
+    // last start
+    let last_start = events
+        .iter()
+        .rposition(|e| e.event == "status" && e.data["status"] == "running");
+    if let Some(p) = events.iter().position(|e| e.event == "progress") {
+        assert!(last_start.is_some_and(|s| s < p), "{events:?}");
+    }
     let ids: Vec<u64> = events.iter().map(|e| e.id).collect();
     assert!(ids.windows(2).all(|w| w[0] < w[1]), "{ids:?}");
 }
@@ -124,7 +132,7 @@ async fn three_instances_share_one_queue_of_sixty_jobs() {
 #[tokio::test]
 async fn a_killed_instance_has_its_jobs_run_again_elsewhere_exactly_once() {
     let pg = Postgres::start("kill");
-    let mut servers = instances(&pg, "kill", 3, &["--workers", "1", "--lease-seconds", "2"]);
+    let mut servers = instances(&pg, "kill", 3, &["--workers", "1", "--lease-seconds", "4"]);
     let c = reqwest::Client::new();
     let mut ids = Vec::new();
     for i in 0..9 {
@@ -146,10 +154,11 @@ async fn a_killed_instance_has_its_jobs_run_again_elsewhere_exactly_once() {
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
     victim.kill();
-    // the job it was running when it died (its lease has not run out yet)
+    // the job it was running when it died (its lease has not run out yet;
+    // none if that job ended just before the kill)
     let rows = db.query(running, &[&prefix]).await.unwrap();
-    assert_eq!(rows.len(), 1, "one worker");
-    let taken: String = rows[0].get(0);
+    assert!(rows.len() <= 1, "one worker");
+    let taken: String = rows.first().map(|r| r.get(0)).unwrap_or_default();
     // every job ends succeeded once, the killed one on a second attempt
     for id in &ids {
         let j = wait_status(&c, &servers[0], id, "succeeded", 300).await;
@@ -173,7 +182,9 @@ async fn a_killed_instance_has_its_jobs_run_again_elsewhere_exactly_once() {
         }
     }
     let by = owners(&pg).await;
-    assert!(!by[&taken].starts_with(&prefix), "{by:?}");
+    if !taken.is_empty() {
+        assert!(!by[&taken].starts_with(&prefix), "{by:?}");
+    }
     for s in &servers {
         assert_eq!(status(&c, &s.url("/health")).await, 200);
     }
@@ -206,7 +217,7 @@ async fn an_event_stream_from_another_instance_resumes_on_a_third() {
     let mut joined = head.clone();
     joined.extend(rest);
     ending(&joined, "succeeded");
-    // exactly the log, as the instance that ran it serves it
+    // exactly the whole log, read again from the start
     let whole = follow(&c, &servers[runner].url(&path), None, usize::MAX).await;
     assert_eq!(joined, whole);
     assert!(whole.iter().any(|e| e.event == "progress"), "{whole:?}");
@@ -283,6 +294,56 @@ async fn a_stopped_instance_hands_its_running_job_to_another() {
         .count();
     assert_eq!(runs, 2, "{events:?}");
     assert!(!owners(&pg).await[&id].starts_with(&format!("{}-", stopped.child.id())));
+}
+
+#[tokio::test]
+async fn an_instance_that_stalls_past_its_lease_gives_the_job_up() {
+    let pg = Postgres::start("stall");
+    let servers = instances(&pg, "stall", 2, &["--workers", "1", "--lease-seconds", "2"]);
+    let c = reqwest::Client::new();
+    let (code, j) = post(&c, &servers[0], &long_job()).await;
+    assert_eq!(code, 202, "{j}");
+    let id = j["id"].as_str().unwrap().to_string();
+    wait_status(&c, &servers[0], &id, "running", 60).await;
+    let by = owners(&pg).await;
+    let runner = servers
+        .iter()
+        .position(|s| by[&id].starts_with(&format!("{}-", s.child.id())))
+        .expect("one of them runs it");
+    let (stalled, other) = (&servers[runner], &servers[1 - runner]);
+    let pid = stalled.child.id().to_string();
+    // frozen past its lease: the other instance takes the job back and runs it
+    let signal = |s: &str| {
+        assert!(std::process::Command::new("kill")
+            .args([s, &pid])
+            .status()
+            .unwrap()
+            .success())
+    };
+    signal("-STOP");
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while !owners(&pg).await[&id].starts_with(&format!("{}-", other.child.id())) {
+        assert!(Instant::now() < deadline, "the job was not taken back");
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    // thawed, the first run finds its lease gone and writes nothing more
+    signal("-CONT");
+    let j = wait_status(&c, other, &id, "succeeded", 120).await;
+    assert_eq!(j["attempts"], 2, "{j}");
+    let events = follow(
+        &c,
+        &other.url(&format!("/jobs/{id}/events")),
+        None,
+        usize::MAX,
+    )
+    .await;
+    one_run_at_a_time(&events);
+    assert_eq!(ending(&events, "succeeded").event, "result");
+    assert!(owners(&pg).await[&id].starts_with(&format!("{}-", other.child.id())));
+    // both instances stay healthy
+    for s in &servers {
+        assert_eq!(status(&c, &s.url("/health")).await, 200);
+    }
 }
 
 #[tokio::test]

@@ -90,6 +90,8 @@ struct Follow {
     after: u64,
     wakes: Option<broadcast::Receiver<Wake>>,
     done: bool,
+    /// The job had ended (or the server is stopping) at the last empty read.
+    last_look: bool,
 }
 
 /// The longest a follower waits before it reads the log again without a
@@ -109,6 +111,7 @@ fn follow(st: AppState, id: String, after: u64) -> impl Stream<Item = Vec<EventR
             after,
             wakes,
             done: false,
+            last_look: false,
         },
         |mut f| async move {
             if f.done {
@@ -126,7 +129,26 @@ fn follow(st: AppState, id: String, after: u64) -> impl Stream<Item = Vec<EventR
                         f.done = page.iter().any(EventRecord::is_terminal);
                         return Some((page, f));
                     }
-                    Ok(_) => wait_for_events(&mut f.wakes, &f.id).await,
+                    Ok(_) => {
+                        // nothing new: the stream ends if the job has ended
+                        // (a resume after its last event) or is gone, or the
+                        // server is stopping; else it waits for more. An end
+                        // seen after the read is read once more (its events
+                        // were committed with it).
+                        if f.last_look {
+                            return None;
+                        }
+                        let id = f.id.clone();
+                        let ended = blocking(&f.st, move |s| Ok(s.store.get(&id)?))
+                            .await
+                            .map(|j| j.is_none_or(|j| j.status.is_terminal()))
+                            .unwrap_or(true);
+                        if ended || f.st.scheduler.is_shutting_down() {
+                            f.last_look = true;
+                            continue;
+                        }
+                        wait_for_events(&mut f.wakes, &f.id).await
+                    }
                     Err(_) => {
                         f.done = true;
                         return Some((vec![store_error(f.after)], f));

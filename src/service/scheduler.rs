@@ -445,7 +445,11 @@ impl Scheduler {
         let outcome = {
             let mut running = self.running();
             let o = worker::finish(&j, end);
-            running.remove(id);
+            // this run's entry only (on a shared store a later claim of the
+            // same job may hold the slot)
+            if running.get(id).is_some_and(|s| Arc::ptr_eq(s, &stop)) {
+                running.remove(id);
+            }
             o
         };
         (outcome, t0.elapsed().as_secs_f64())

@@ -1,13 +1,15 @@
 //! Why a running job is being stopped. One flag is what the library sees (its
 //! `Control` cancel flag); the reasons say what the stop means when the run
-//! returns. A client's cancel wins over everything, a timeout over shutdown, so
-//! cancel + SIGTERM never becomes a requeue.
+//! returns. A lost lease wins over everything (the job is no longer this
+//! instance's: nothing of the run is recorded), then a client's cancel, then a
+//! timeout, then shutdown, so cancel + SIGTERM never becomes a requeue.
 
 use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
 
 const CANCEL: u8 = 1;
 const TIMEOUT: u8 = 2;
 const SHUTDOWN: u8 = 4;
+const LOST: u8 = 8;
 
 #[derive(Debug, Default)]
 pub struct Stop {
@@ -18,6 +20,9 @@ pub struct Stop {
 /// What a stop means, by precedence.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Reason {
+    /// On a shared store: the job's lease ran out and another instance took
+    /// it back; this run writes nothing more.
+    LeaseLost,
     Canceled,
     TimedOut,
     ShuttingDown,
@@ -44,6 +49,11 @@ impl Stop {
         self.set(SHUTDOWN)
     }
 
+    /// The job's lease was lost (shared store).
+    pub fn lease_lost(&self) {
+        self.set(LOST)
+    }
+
     /// Stop without a reason of its own (the job failed another way, e.g. its
     /// events cannot be stored).
     pub fn halt(&self) {
@@ -57,7 +67,9 @@ impl Stop {
 
     pub fn reason(&self) -> Option<Reason> {
         let r = self.reasons.load(Ordering::SeqCst);
-        if r & CANCEL != 0 {
+        if r & LOST != 0 {
+            Some(Reason::LeaseLost)
+        } else if r & CANCEL != 0 {
             Some(Reason::Canceled)
         } else if r & TIMEOUT != 0 {
             Some(Reason::TimedOut)

@@ -36,6 +36,10 @@ pub fn library() -> Arc<Runner> {
     })
 }
 
+/// The stage of the store error a shared store returns for a write by an
+/// instance that no longer owns the job.
+pub const LEASE_LOST: &str = "lease";
+
 /// How a run ended.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Outcome {
@@ -295,6 +299,16 @@ pub fn finish(j: &Job, end: Result<RunEnd>) -> Outcome {
         reason,
         end.ran,
     ) {
+        // on a shared store, another instance runs the job now (this one's
+        // lease ran out): its files and its log are not this run's to touch
+        (Some(Error::Failed { stage, .. }), _, _) if stage == LEASE_LOST => {
+            j.hub.close(j.id);
+            return Outcome::Requeued;
+        }
+        (_, Some(Reason::LeaseLost), _) => {
+            j.hub.close(j.id);
+            return Outcome::Requeued;
+        }
         (Some(e), _, _) => (
             Status::Failed,
             None,

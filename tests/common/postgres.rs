@@ -75,7 +75,19 @@ fn free_port() -> u16 {
 }
 
 impl Postgres {
+    /// A server for tests: no fsync (a test's data need not survive a
+    /// power cut).
     pub fn start(name: &str) -> Postgres {
+        Postgres::start_with(name, false)
+    }
+
+    /// A server with PostgreSQL's default durability (fsync, synchronous
+    /// commit), for benchmarks that compare stores.
+    pub fn start_durable(name: &str) -> Postgres {
+        Postgres::start_with(name, true)
+    }
+
+    fn start_with(name: &str, durable: bool) -> Postgres {
         let bin = bin_dir();
         let dir = std::env::temp_dir().join(format!("msm-pg-{name}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
@@ -105,8 +117,13 @@ impl Postgres {
             ],
         );
         let port = free_port();
+        let fast = if durable {
+            ""
+        } else {
+            " -c fsync=off -c synchronous_commit=off -c full_page_writes=off"
+        };
         let opts = format!(
-            "-c listen_addresses=127.0.0.1 -p {port} -k {} -c fsync=off -c synchronous_commit=off -c full_page_writes=off -c max_connections=200",
+            "-c listen_addresses=127.0.0.1 -p {port} -k {}{fast} -c max_connections=200",
             dir.display()
         );
         let log = dir.join("log");

@@ -92,6 +92,33 @@ impl Scheduler {
     fn run_shared_job(&self, c: Claimed) -> (Outcome, f64) {
         let em = self.emitter(&c.id);
         em.publish_all(vec![c.event.clone()]);
+        // claimed as the shutdown began: straight back, the attempt refunded
+        if self.is_shutting_down() {
+            let ev = r#"{"status":"queued","reason":"server shutting down; the job runs again on another instance or at the next start"}"#;
+            return match self.store.requeue(&c.id, ev, true) {
+                Ok(Some(e)) => {
+                    em.publish_all(vec![e]);
+                    (Outcome::Requeued, 0.0)
+                }
+                Ok(None) => (Outcome::Requeued, 0.0),
+                Err(e) => (Outcome::StoreFailed(e.message()), 0.0),
+            };
+        }
+        // an earlier run of this job here lost its lease, and the job came
+        // back: that run stops, writing nothing, before this one starts
+        let old = self.running().get(&c.id).cloned();
+        if let Some(old) = old {
+            old.lease_lost();
+            let t = std::time::Instant::now();
+            while self
+                .running()
+                .get(&c.id)
+                .is_some_and(|s| Arc::ptr_eq(s, &old))
+                && t.elapsed() < Duration::from_secs(10)
+            {
+                std::thread::sleep(Duration::from_millis(10));
+            }
+        }
         let plan = match job::admit(&c.spec, &self.config.limits) {
             Ok(p) => p,
             Err(e) => {
@@ -130,7 +157,8 @@ impl Scheduler {
             .iter()
             .map(|(id, s)| (id.clone(), s.clone()))
             .collect();
-        match self.store.heartbeat(now_ms()) {
+        let ids: Vec<String> = held.iter().map(|(id, _)| id.clone()).collect();
+        match self.store.heartbeat(&ids) {
             Ok(leases) => {
                 for (id, stop) in &held {
                     match leases.iter().find(|l| l.id == *id) {
@@ -138,21 +166,26 @@ impl Scheduler {
                         Some(_) => {}
                         None => {
                             // its run may just have ended; if not, it stops
-                            if self.running().contains_key(id) {
+                            // and writes nothing more
+                            if self.running().get(id).is_some_and(|s| Arc::ptr_eq(s, stop)) {
                                 tracing::warn!(job = %id, "lease lost: stopping");
-                                stop.shutdown();
+                                stop.lease_lost();
                             }
                         }
                     }
                 }
             }
-            Err(e) => tracing::warn!("heartbeat failed: {e}"),
+            Err(e) => {
+                // this instance may be the one in trouble: it takes nothing back
+                tracing::warn!("heartbeat failed: {e}");
+                return;
+            }
         }
         if let Err(e) = self.shared_queue_len() {
             tracing::warn!("cannot count the queue: {e}");
         }
         let now = now_ms();
-        let expired = match self.store.expired(now) {
+        let expired = match self.store.expired(&ids) {
             Ok(x) => x,
             Err(e) => {
                 tracing::warn!("cannot look for expired leases: {e}");

@@ -251,17 +251,21 @@ pub trait JobStore: Send + Sync {
     fn claim_next(&self, _now: i64) -> Result<Option<Claimed>> {
         Ok(None)
     }
-    /// Renew the leases of this instance's running jobs; returns them.
-    fn heartbeat(&self, _now: i64) -> Result<Vec<Lease>> {
+    /// Renew the leases of `held`, the jobs this instance runs (a job it
+    /// owns but no longer runs, e.g. whose end could not be stored, is left to
+    /// expire); returns those it still owns.
+    fn heartbeat(&self, _held: &[String]) -> Result<Vec<Lease>> {
         Ok(Vec::new())
     }
-    /// Running jobs whose lease ran out: their instance stopped.
-    fn expired(&self, _now: i64) -> Result<Vec<Interrupted>> {
+    /// Running jobs whose lease ran out (by the database's clock), but for
+    /// `held`, the ones this instance runs.
+    fn expired(&self, _held: &[String]) -> Result<Vec<Interrupted>> {
         Ok(Vec::new())
     }
     /// Take back a job whose lease ran out, if it still has: its partial
     /// events dropped, the attempt kept charged, queued again or failed (see
-    /// [`Reaping`]). Returns the events logged, or None if it was not expired.
+    /// [`Reaping`]); canceled instead if a cancel was asked for it. Returns
+    /// the events logged, or None if it was not expired.
     fn reap(&self, _id: &str, _now: i64, _how: &Reaping) -> Result<Option<Vec<EventRecord>>> {
         Ok(None)
     }

@@ -36,7 +36,13 @@ use super::*;
 use crate::error::Error;
 
 /// Connections in each instance's pool (besides its one listener).
-const POOL: usize = 8;
+const POOL: usize = 16;
+/// The longest one store call may take (a query on a dead connection must not
+/// hold its thread, least of all the heartbeat's).
+const CALL: Duration = Duration::from_secs(20);
+/// The database's clock in Unix ms: leases are set and judged by it, so the
+/// instances' clocks need not agree.
+const NOW_MS: &str = "(EXTRACT(EPOCH FROM clock_timestamp()) * 1000)::bigint";
 /// Notifications buffered for slow readers (who then poll the store).
 const WAKES: usize = 4096;
 /// The advisory lock migrations run under (any constant unique to msm).
@@ -239,7 +245,7 @@ impl PgStore {
             Pool::builder(manager)
                 .max_size(POOL)
                 .runtime(deadpool_postgres::Runtime::Tokio1)
-                .wait_timeout(Some(Duration::from_secs(30)))
+                .wait_timeout(Some(Duration::from_secs(10)))
                 .create_timeout(Some(Duration::from_secs(10)))
                 .build()
                 .map_err(db)?
@@ -282,7 +288,14 @@ impl PgStore {
         let (tx, rx) = std::sync::mpsc::sync_channel(1);
         let fut = f(self.pool.clone(), self.instance.clone());
         self.rt().spawn(async move {
-            let _ = tx.send(fut.await);
+            let r = match tokio::time::timeout(CALL, fut).await {
+                Ok(r) => r,
+                Err(_) => Err(Error::failed(
+                    "store",
+                    format!("the database did not answer within {} s", CALL.as_secs()),
+                )),
+            };
+            let _ = tx.send(r);
         });
         rx.recv()
             .map_err(|_| Error::failed("store", "the store's runtime stopped"))?
@@ -479,7 +492,7 @@ impl JobStore for PgStore {
             let tx = c.transaction().await.map_err(db)?;
             let row = tx
                 .query_opt(
-                    "UPDATE jobs SET status = 'running', started_at = $2, attempts = attempts + 1, stage = NULL, stage_fraction = 0, fraction = 0, owner = $3, lease_until = $2::bigint + $4::bigint, cancel_requested = FALSE WHERE id = $1 AND status = 'queued' RETURNING attempts",
+                    &format!("UPDATE jobs SET status = 'running', started_at = $2, attempts = attempts + 1, stage = NULL, stage_fraction = 0, fraction = 0, owner = $3, lease_until = {NOW_MS} + $4::bigint, cancel_requested = FALSE WHERE id = $1 AND status = 'queued' RETURNING attempts"),
                     &[&id, &now, &me, &lease],
                 )
                 .await
@@ -553,16 +566,37 @@ impl JobStore for PgStore {
         self.run(move |pool, me| async move {
             let mut c = pool.get().await.map_err(db)?;
             let tx = c.transaction().await.map_err(db)?;
-            let changed = tx
-                .execute(
-                    "UPDATE jobs SET status = 'queued', started_at = NULL, stage = NULL, stage_fraction = 0, fraction = 0, attempts = GREATEST(attempts - $2, 0), owner = NULL, lease_until = NULL WHERE id = $1 AND status = 'running' AND owner = $3",
-                    &[&id, &(refund as i64), &me],
+            let row = tx
+                .query_opt(
+                    "SELECT cancel_requested FROM jobs WHERE id = $1 AND status = 'running' AND owner = $2 FOR UPDATE",
+                    &[&id, &me],
                 )
                 .await
                 .map_err(db)?;
-            if changed == 0 {
-                return Ok(None);
+            let Some(row) = row else { return Ok(None) };
+            if row.get::<_, bool>(0) {
+                // a cancel asked on another instance, not yet seen here
+                tx.execute(
+                    "UPDATE jobs SET status = 'canceled', finished_at = $2, lease_until = NULL WHERE id = $1",
+                    &[&id, &crate::service::now_ms()],
+                )
+                .await
+                .map_err(db)?;
+                let data = serde_json::json!({"status": Status::Canceled}).to_string();
+                let seq = append_in(&tx, &id, EventKind::Status, &data).await?;
+                tx.commit().await.map_err(db)?;
+                return Ok(Some(EventRecord {
+                    seq,
+                    kind: EventKind::Status,
+                    data,
+                }));
             }
+            tx.execute(
+                "UPDATE jobs SET status = 'queued', started_at = NULL, stage = NULL, stage_fraction = 0, fraction = 0, attempts = GREATEST(attempts - $2, 0), owner = NULL, lease_until = NULL WHERE id = $1",
+                &[&id, &(refund as i64)],
+            )
+            .await
+            .map_err(db)?;
             tx.execute(
                 "DELETE FROM events WHERE job_id = $1 AND kind <> 'status'",
                 &[&id],
@@ -595,7 +629,7 @@ impl JobStore for PgStore {
                 .map_err(db)?;
             if owned.is_none() {
                 return Err(Error::failed(
-                    "store",
+                    crate::service::worker::LEASE_LOST,
                     "the job is no longer leased to this instance",
                 ));
             }
@@ -743,9 +777,9 @@ impl JobStore for PgStore {
             let tx = c.transaction().await.map_err(db)?;
             let row = tx
                 .query_opt(
-                    "UPDATE jobs SET status = 'running', started_at = $1, attempts = attempts + 1, stage = NULL, stage_fraction = 0, fraction = 0, owner = $2, lease_until = $1::bigint + $3::bigint, cancel_requested = FALSE
+                    &format!("UPDATE jobs SET status = 'running', started_at = $1, attempts = attempts + 1, stage = NULL, stage_fraction = 0, fraction = 0, owner = $2, lease_until = {NOW_MS} + $3::bigint, cancel_requested = FALSE
                      WHERE id = (SELECT id FROM jobs WHERE status = 'queued' ORDER BY created_at, id LIMIT 1 FOR UPDATE SKIP LOCKED)
-                     RETURNING id, spec, attempts",
+                     RETURNING id, spec, attempts"),
                     &[&now, &me, &lease],
                 )
                 .await
@@ -767,14 +801,14 @@ impl JobStore for PgStore {
         })
     }
 
-    fn heartbeat(&self, now: i64) -> Result<Vec<Lease>> {
-        let lease = self.lease_ms;
+    fn heartbeat(&self, held: &[String]) -> Result<Vec<Lease>> {
+        let (lease, held) = (self.lease_ms, held.to_vec());
         self.run(move |pool, me| async move {
             let c = pool.get().await.map_err(db)?;
             let rows = c
                 .query(
-                    "UPDATE jobs SET lease_until = $2::bigint + $3::bigint WHERE owner = $1 AND status = 'running' RETURNING id, cancel_requested",
-                    &[&me, &now, &lease],
+                    &format!("UPDATE jobs SET lease_until = {NOW_MS} + $2::bigint WHERE owner = $1 AND status = 'running' AND id = ANY($3) RETURNING id, cancel_requested"),
+                    &[&me, &lease, &held],
                 )
                 .await
                 .map_err(db)?;
@@ -788,13 +822,14 @@ impl JobStore for PgStore {
         })
     }
 
-    fn expired(&self, now: i64) -> Result<Vec<Interrupted>> {
+    fn expired(&self, held: &[String]) -> Result<Vec<Interrupted>> {
+        let held = held.to_vec();
         self.run(move |pool, _| async move {
             let c = pool.get().await.map_err(db)?;
             let rows = c
                 .query(
-                    "SELECT id, attempts FROM jobs WHERE status = 'running' AND lease_until < $1 ORDER BY created_at, id",
-                    &[&now],
+                    &format!("SELECT id, attempts FROM jobs WHERE status = 'running' AND lease_until < {NOW_MS} AND NOT (id = ANY($1)) ORDER BY created_at, id"),
+                    &[&held],
                 )
                 .await
                 .map_err(db)?;
@@ -817,16 +852,15 @@ impl JobStore for PgStore {
         self.run(move |pool, _| async move {
             let mut c = pool.get().await.map_err(db)?;
             let tx = c.transaction().await.map_err(db)?;
-            let changed = tx
-                .execute(
-                    "UPDATE jobs SET status = 'queued', started_at = NULL, stage = NULL, stage_fraction = 0, fraction = 0, owner = NULL, lease_until = NULL WHERE id = $1 AND status = 'running' AND lease_until < $2",
-                    &[&id, &now],
+            let row = tx
+                .query_opt(
+                    &format!("UPDATE jobs SET status = 'queued', started_at = NULL, stage = NULL, stage_fraction = 0, fraction = 0, owner = NULL, lease_until = NULL WHERE id = $1 AND status = 'running' AND lease_until < {NOW_MS} RETURNING cancel_requested"),
+                    &[&id],
                 )
                 .await
                 .map_err(db)?;
-            if changed == 0 {
-                return Ok(None);
-            }
+            let Some(row) = row else { return Ok(None) };
+            let cancel: bool = row.get(0);
             tx.execute(
                 "DELETE FROM events WHERE job_id = $1 AND kind <> 'status'",
                 &[&id],
@@ -835,6 +869,19 @@ impl JobStore for PgStore {
             .map_err(db)?;
             let mut events = vec![(EventKind::Status, queued)];
             match &fail {
+                // a cancel asked while its instance was dying is honoured
+                _ if cancel => {
+                    tx.execute(
+                        "UPDATE jobs SET status = 'canceled', finished_at = $2 WHERE id = $1",
+                        &[&id, &now],
+                    )
+                    .await
+                    .map_err(db)?;
+                    events.push((
+                        EventKind::Status,
+                        serde_json::json!({"status": Status::Canceled}).to_string(),
+                    ));
+                }
                 Some(body) => {
                     tx.execute(
                         "UPDATE jobs SET status = 'failed', error = $2, finished_at = $3 WHERE id = $1",
