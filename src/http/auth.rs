@@ -59,11 +59,13 @@ fn is_open(path: &str) -> bool {
     )
 }
 
-/// `GET /jobs/{id}/events`, the one endpoint that also takes `?token=`.
+/// `GET /jobs/{id}/events` and `GET /sweeps/{id}/events`, the endpoints that
+/// also take `?token=`.
 fn is_event_stream(method: &Method, path: &str) -> bool {
     method == Method::GET
         && path
             .strip_prefix("/jobs/")
+            .or_else(|| path.strip_prefix("/sweeps/"))
             .and_then(|rest| rest.strip_suffix("/events"))
             .is_some_and(|id| !id.is_empty() && !id.contains('/'))
 }

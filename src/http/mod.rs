@@ -15,6 +15,7 @@ pub mod model;
 pub mod openapi;
 pub mod server;
 pub mod sse;
+pub mod sweeps;
 
 use std::path::PathBuf;
 use std::sync::Arc;

@@ -253,3 +253,111 @@ impl utoipa::PartialSchema for Binary {
 }
 
 impl utoipa::ToSchema for Binary {}
+
+/// Where to follow a sweep.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct SweepLinks {
+    /// `/sweeps/{id}`
+    #[serde(rename = "self")]
+    pub self_: String,
+    /// `/sweeps/{id}/events`: the children's events in one stream
+    pub events: String,
+    /// `/sweeps/{id}/cancel`
+    pub cancel: String,
+    /// `/sweeps/{id}/table.csv`: the collected table
+    pub table: String,
+    /// `/sweeps/{id}/plot.svg`: a result against a swept parameter
+    pub plot: String,
+}
+
+impl SweepLinks {
+    pub fn of(id: &str) -> SweepLinks {
+        SweepLinks {
+            self_: format!("/sweeps/{id}"),
+            events: format!("/sweeps/{id}/events"),
+            cancel: format!("/sweeps/{id}/cancel"),
+            table: format!("/sweeps/{id}/table.csv"),
+            plot: format!("/sweeps/{id}/plot.svg"),
+        }
+    }
+}
+
+/// `202` to `POST /sweeps`: the sweep and its children are stored, the
+/// children queued.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct SweepAccepted {
+    pub id: String,
+    /// Always `queued`.
+    #[schema(schema_with = queued)]
+    pub status: &'static str,
+    /// The children's job ids, in the sweep's order.
+    pub jobs: Vec<String>,
+    pub links: SweepLinks,
+}
+
+/// Children of a sweep by status.
+#[derive(Debug, Default, Serialize, ToSchema)]
+pub struct SweepCounts {
+    pub queued: u64,
+    pub running: u64,
+    pub succeeded: u64,
+    pub failed: u64,
+    pub canceled: u64,
+}
+
+/// One child of a sweep: its job, the values of the swept parameters, and
+/// once it succeeded its scalar results.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct SweepChild {
+    /// Its place in the sweep, from 0.
+    #[schema(minimum = 0)]
+    pub index: usize,
+    /// The child's job id (`/jobs/{id}`).
+    pub id: String,
+    pub status: Status,
+    /// Fraction of the child done, in [0, 1].
+    #[schema(minimum = 0.0, maximum = 1.0)]
+    pub fraction: f64,
+    /// The swept fields' values, by field path.
+    #[schema(value_type = Object)]
+    pub parameters: Value,
+    /// Every number of its result by dotted path (scenes by index; long
+    /// lists such as profiles left out), once it succeeded.
+    #[schema(value_type = Object)]
+    pub results: Value,
+    /// Its error, once it failed.
+    #[schema(value_type = Option<Object>)]
+    pub error: Option<Value>,
+}
+
+/// A sweep as the service reports it.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct SweepView {
+    pub id: String,
+    pub name: Option<String>,
+    /// `queued` while every child waits, `running` while some run or wait;
+    /// once all ended: `succeeded` if all did, `failed` if any failed, else
+    /// `canceled`.
+    pub status: Status,
+    #[schema(format = DateTime)]
+    pub created_at: String,
+    /// The swept field paths, in order.
+    pub parameters: Vec<String>,
+    pub counts: SweepCounts,
+    /// Fraction of the children's work done, in [0, 1].
+    #[schema(minimum = 0.0, maximum = 1.0)]
+    pub fraction: f64,
+    /// The collected table, one row per child.
+    pub children: Vec<SweepChild>,
+    pub links: SweepLinks,
+}
+
+/// Answer to `POST /sweeps/{id}/cancel`.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct SweepCancelReply {
+    pub id: String,
+    /// The sweep's status after the request (children still running stop
+    /// within about a second).
+    pub status: Status,
+    pub message: String,
+}

@@ -73,6 +73,7 @@ states no security requirement.";
     security(("bearer" = [])),
     tags(
         (name = "jobs", description = "Submit, follow, read, cancel and delete jobs"),
+        (name = "sweeps", description = "A job template with fields varied: child jobs on the same queue, a collected table"),
         (name = "service", description = "Health, metrics and this document")
     )
 )]
@@ -195,12 +196,16 @@ impl<'r> ToResponse<'r> for Internal {
 /// layers it); the second times itself (POST /jobs its body only, the event
 /// stream not at all).
 pub fn routes() -> (OpenApiRouter<AppState>, OpenApiRouter<AppState>) {
-    use crate::http::{jobs, sse};
+    use crate::http::{jobs, sse, sweeps};
     use utoipa_axum::routes;
     let bounded = OpenApiRouter::new()
         .routes(routes!(jobs::list))
         .routes(routes!(jobs::get, jobs::delete))
         .routes(routes!(jobs::cancel))
+        .routes(routes!(sweeps::get, sweeps::delete))
+        .routes(routes!(sweeps::cancel))
+        .routes(routes!(sweeps::table))
+        .routes(routes!(sweeps::plot))
         .routes(routes!(crate::http::artifacts::artifact))
         .routes(routes!(crate::http::health))
         .routes(routes!(crate::http::metrics))
@@ -208,7 +213,9 @@ pub fn routes() -> (OpenApiRouter<AppState>, OpenApiRouter<AppState>) {
         .routes(routes!(openapi_yaml));
     let own_timing = OpenApiRouter::new()
         .routes(routes!(jobs::create))
-        .routes(routes!(sse::events));
+        .routes(routes!(sse::events))
+        .routes(routes!(sweeps::create))
+        .routes(routes!(sweeps::events));
     (bounded, own_timing)
 }
 

@@ -241,9 +241,17 @@ pub async fn events(
     let keep_alive = KeepAlive::new()
         .interval(Duration::from_secs(10))
         .text("keep-alive");
+    let s = job_stream(st, id, last).map(to_event);
+    Ok(Sse::new(s.boxed()).keep_alive(keep_alive))
+}
+
+/// A job's log after `last`, then its live events, to its terminal event:
+/// replayed from the store and followed through the hub, or on a shared store
+/// read again whenever a notification says it grew. Also the sweep stream's
+/// source, one per child.
+pub fn job_stream(st: AppState, id: String, last: u64) -> BoxStream<'static, EventRecord> {
     if st.scheduler.store.shared() {
-        let s = follow(st, id, last).flat_map(stream::iter).map(to_event);
-        return Ok(Sse::new(s.boxed()).keep_alive(keep_alive));
+        return follow(st, id, last).flat_map(stream::iter).boxed();
     }
     let live = st.scheduler.hub.subscribe(&id);
     // replay, remembering the last seq and whether the log ended
@@ -284,6 +292,5 @@ pub async fn events(
         }
     })
     .flatten();
-    let s = replayed.chain(live_stream).map(to_event);
-    Ok(Sse::new(s.boxed()).keep_alive(keep_alive))
+    replayed.chain(live_stream).boxed()
 }

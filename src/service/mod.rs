@@ -8,6 +8,7 @@ pub mod hub;
 pub mod scheduler;
 pub mod stop;
 pub mod store;
+pub mod sweep;
 pub mod worker;
 
 /// The error body of a job the service failed (not the library):

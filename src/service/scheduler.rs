@@ -576,5 +576,7 @@ async fn wait_for(flag: &AtomicBool) {
 }
 
 mod shared;
+mod sweeps;
+pub use sweeps::SweepDeleted;
 #[cfg(test)]
 mod tests;

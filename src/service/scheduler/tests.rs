@@ -156,6 +156,20 @@ impl JobStore for Breakable {
     fn count_by_status(&self) -> Result<Vec<(Status, u64)>> {
         self.inner.count_by_status()
     }
+    fn insert_sweep(
+        &self,
+        sweep: &crate::service::store::SweepRecord,
+        jobs: &[JobRecord],
+    ) -> Result<Vec<EventRecord>> {
+        self.check()?;
+        self.inner.insert_sweep(sweep, jobs)
+    }
+    fn get_sweep(&self, id: &str) -> Result<Option<crate::service::store::SweepRecord>> {
+        self.inner.get_sweep(id)
+    }
+    fn delete_sweep(&self, id: &str) -> Result<bool> {
+        self.inner.delete_sweep(id)
+    }
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

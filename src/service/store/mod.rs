@@ -145,6 +145,19 @@ pub struct Interrupted {
     pub attempts: i64,
 }
 
+/// A sweep as stored: the request, and its children in order, each a job
+/// with the values of the swept parameters (a JSON object).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepRecord {
+    pub id: String,
+    pub name: Option<String>,
+    pub created_at: i64,
+    /// The sweep as submitted (JSON).
+    pub spec: String,
+    /// (job id, parameter values), in the sweep's order.
+    pub children: Vec<(String, String)>,
+}
+
 /// A job claimed from a shared queue: its id, its spec (admitted again by the
 /// instance that runs it) and the `status` {running, attempt} event.
 #[derive(Debug, Clone, PartialEq)]
@@ -227,6 +240,14 @@ pub trait JobStore: Send + Sync {
     /// newest `keep_max`; returns their ids.
     fn prune(&self, finished_before: Option<i64>, keep_max: Option<usize>) -> Result<Vec<String>>;
     fn count_by_status(&self) -> Result<Vec<(Status, u64)>>;
+
+    /// Insert a sweep with its children (`jobs`, queued, each with its
+    /// `queued` event), all in one commit; returns the children's events.
+    fn insert_sweep(&self, sweep: &SweepRecord, jobs: &[JobRecord]) -> Result<Vec<EventRecord>>;
+    fn get_sweep(&self, id: &str) -> Result<Option<SweepRecord>>;
+    /// Remove a sweep's record (its children are deleted as jobs first);
+    /// false if there was none.
+    fn delete_sweep(&self, id: &str) -> Result<bool>;
     /// Jobs waiting in the queue.
     fn count_queued(&self) -> Result<u64> {
         Ok(self

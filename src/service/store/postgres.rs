@@ -49,7 +49,7 @@ const WAKES: usize = 4096;
 const MIGRATION_LOCK: i64 = 0x6d73_6d5f_6d69_6772;
 
 /// The versioned schema: each entry runs once, in order, in one transaction.
-const MIGRATIONS: [&str; 1] = ["
+const MIGRATIONS: [&str; 2] = ["
 CREATE TABLE jobs (
     id TEXT PRIMARY KEY,
     name TEXT,
@@ -80,6 +80,20 @@ CREATE TABLE events (
     kind TEXT NOT NULL,
     data TEXT NOT NULL,
     PRIMARY KEY (job_id, seq)
+);
+", "
+CREATE TABLE sweeps (
+    id TEXT PRIMARY KEY,
+    name TEXT,
+    created_at BIGINT NOT NULL,
+    spec TEXT NOT NULL
+);
+CREATE TABLE sweep_jobs (
+    sweep_id TEXT NOT NULL,
+    idx INTEGER NOT NULL,
+    job_id TEXT NOT NULL,
+    params TEXT NOT NULL,
+    PRIMARY KEY (sweep_id, idx)
 );
 "];
 
@@ -752,6 +766,90 @@ impl JobStore for PgStore {
                 (*s, n.unwrap_or(0) as u64)
             })
             .collect())
+    }
+
+    fn insert_sweep(&self, sw: &SweepRecord, jobs: &[JobRecord]) -> Result<Vec<EventRecord>> {
+        let (sw, jobs) = (sw.clone(), jobs.to_vec());
+        self.run(move |pool, _| async move {
+            let mut c = pool.get().await.map_err(db)?;
+            let tx = c.transaction().await.map_err(db)?;
+            tx.execute(
+                "INSERT INTO sweeps (id, name, created_at, spec) VALUES ($1, $2, $3, $4)",
+                &[&sw.id, &sw.name, &sw.created_at, &sw.spec],
+            )
+            .await
+            .map_err(db)?;
+            let data = r#"{"status":"queued"}"#;
+            let mut out = Vec::with_capacity(jobs.len());
+            for (i, (j, (_, p))) in jobs.iter().zip(&sw.children).enumerate() {
+                tx.execute(
+                    "INSERT INTO jobs (id, name, status, created_at, spec) VALUES ($1, $2, $3, $4, $5)",
+                    &[&j.id, &j.name, &j.status.as_str(), &j.created_at, &j.spec],
+                )
+                .await
+                .map_err(db)?;
+                tx.execute(
+                    "INSERT INTO sweep_jobs (sweep_id, idx, job_id, params) VALUES ($1, $2, $3, $4)",
+                    &[&sw.id, &(i as i32), &j.id, p],
+                )
+                .await
+                .map_err(db)?;
+                let seq = append_in(&tx, &j.id, EventKind::Status, data).await?;
+                out.push(EventRecord {
+                    seq,
+                    kind: EventKind::Status,
+                    data: data.into(),
+                });
+            }
+            notify_queue(&tx).await?;
+            tx.commit().await.map_err(db)?;
+            Ok(out)
+        })
+    }
+
+    fn get_sweep(&self, id: &str) -> Result<Option<SweepRecord>> {
+        let id = id.to_string();
+        self.run(move |pool, _| async move {
+            let c = pool.get().await.map_err(db)?;
+            let Some(head) = c
+                .query_opt("SELECT name, created_at, spec FROM sweeps WHERE id = $1", &[&id])
+                .await
+                .map_err(db)?
+            else {
+                return Ok(None);
+            };
+            let rows = c
+                .query(
+                    "SELECT job_id, params FROM sweep_jobs WHERE sweep_id = $1 ORDER BY idx",
+                    &[&id],
+                )
+                .await
+                .map_err(db)?;
+            Ok(Some(SweepRecord {
+                id,
+                name: head.get(0),
+                created_at: head.get(1),
+                spec: head.get(2),
+                children: rows.iter().map(|r| (r.get(0), r.get(1))).collect(),
+            }))
+        })
+    }
+
+    fn delete_sweep(&self, id: &str) -> Result<bool> {
+        let id = id.to_string();
+        self.run(move |pool, _| async move {
+            let mut c = pool.get().await.map_err(db)?;
+            let tx = c.transaction().await.map_err(db)?;
+            tx.execute("DELETE FROM sweep_jobs WHERE sweep_id = $1", &[&id])
+                .await
+                .map_err(db)?;
+            let n = tx
+                .execute("DELETE FROM sweeps WHERE id = $1", &[&id])
+                .await
+                .map_err(db)?;
+            tx.commit().await.map_err(db)?;
+            Ok(n > 0)
+        })
     }
 
     fn count_queued(&self) -> Result<u64> {

@@ -54,6 +54,19 @@ CREATE TABLE IF NOT EXISTS events (
     data TEXT NOT NULL,
     PRIMARY KEY (job_id, seq)
 );
+CREATE TABLE IF NOT EXISTS sweeps (
+    id TEXT PRIMARY KEY,
+    name TEXT,
+    created_at INTEGER NOT NULL,
+    spec TEXT NOT NULL
+);
+CREATE TABLE IF NOT EXISTS sweep_jobs (
+    sweep_id TEXT NOT NULL,
+    idx INTEGER NOT NULL,
+    job_id TEXT NOT NULL,
+    params TEXT NOT NULL,
+    PRIMARY KEY (sweep_id, idx)
+);
 ";
 
 /// Columns added after the first release, for stores made by older versions.
@@ -514,6 +527,80 @@ impl JobStore for SqliteStore {
         }
         tx.commit().map_err(db)?;
         Ok(ids)
+    }
+
+    fn insert_sweep(&self, sw: &SweepRecord, jobs: &[JobRecord]) -> Result<Vec<EventRecord>> {
+        let mut conn = self.writer();
+        let tx = conn.transaction().map_err(db)?;
+        tx.execute(
+            "INSERT INTO sweeps (id, name, created_at, spec) VALUES (?1, ?2, ?3, ?4)",
+            params![sw.id, sw.name, sw.created_at, sw.spec],
+        )
+        .map_err(db)?;
+        let data = r#"{"status":"queued"}"#;
+        let mut out = Vec::with_capacity(jobs.len());
+        for (i, (j, (_, p))) in jobs.iter().zip(&sw.children).enumerate() {
+            tx.execute(
+                "INSERT INTO jobs (id, name, status, created_at, spec) VALUES (?1, ?2, ?3, ?4, ?5)",
+                params![j.id, j.name, j.status.as_str(), j.created_at, j.spec],
+            )
+            .map_err(db)?;
+            tx.execute(
+                "INSERT INTO sweep_jobs (sweep_id, idx, job_id, params) VALUES (?1, ?2, ?3, ?4)",
+                params![sw.id, i as i64, j.id, p],
+            )
+            .map_err(db)?;
+            let seq = append_in(&tx, &j.id, EventKind::Status, data)?;
+            out.push(EventRecord {
+                seq,
+                kind: EventKind::Status,
+                data: data.into(),
+            });
+        }
+        tx.commit().map_err(db)?;
+        Ok(out)
+    }
+
+    fn get_sweep(&self, id: &str) -> Result<Option<SweepRecord>> {
+        let conn = self.reader();
+        let head = conn
+            .query_row(
+                "SELECT name, created_at, spec FROM sweeps WHERE id = ?1",
+                [id],
+                |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)),
+            )
+            .optional()
+            .map_err(db)?;
+        let Some((name, created_at, spec)) = head else {
+            return Ok(None);
+        };
+        let mut stmt = conn
+            .prepare_cached("SELECT job_id, params FROM sweep_jobs WHERE sweep_id = ?1 ORDER BY idx")
+            .map_err(db)?;
+        let children = stmt
+            .query_map([id], |r| Ok((r.get(0)?, r.get(1)?)))
+            .map_err(db)?
+            .collect::<rusqlite::Result<Vec<_>>>()
+            .map_err(db)?;
+        Ok(Some(SweepRecord {
+            id: id.to_string(),
+            name,
+            created_at,
+            spec,
+            children,
+        }))
+    }
+
+    fn delete_sweep(&self, id: &str) -> Result<bool> {
+        let mut conn = self.writer();
+        let tx = conn.transaction().map_err(db)?;
+        tx.execute("DELETE FROM sweep_jobs WHERE sweep_id = ?1", [id])
+            .map_err(db)?;
+        let n = tx
+            .execute("DELETE FROM sweeps WHERE id = ?1", [id])
+            .map_err(db)?;
+        tx.commit().map_err(db)?;
+        Ok(n > 0)
     }
 
     fn count_by_status(&self) -> Result<Vec<(Status, u64)>> {

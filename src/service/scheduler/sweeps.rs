@@ -1,0 +1,143 @@
+//! Sweeps on the scheduler: every child admitted before any is stored, the
+//! queue's room checked for all of them, the sweep and its children stored in
+//! one commit, then queued like any job. Cancel and delete apply to the
+//! children.
+
+use std::sync::atomic::Ordering;
+use std::sync::Arc;
+
+use serde_json::{Map, Value};
+
+use super::{Refusal, Scheduler};
+use crate::error::{Error, Result};
+use crate::job;
+use crate::service::now_ms;
+use crate::service::store::{Deleted, JobRecord, Status, SweepRecord};
+use crate::service::sweep::SweepSpec;
+
+/// What deleting a sweep did.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum SweepDeleted {
+    Gone,
+    NotFound,
+    /// A child has not finished: nothing was deleted.
+    NotFinished(Status),
+}
+
+/// A child's admission error, placed in the template and naming the child.
+fn in_child(e: Error, i: usize, params: &Map<String, Value>) -> Error {
+    let which = Value::Object(params.clone());
+    match e {
+        Error::Invalid { field, message } => Error::Invalid {
+            field: format!("template.{field}"),
+            message: format!("{message} (child {i}: {which})"),
+        },
+        Error::Malformed { field, message } => Error::Invalid {
+            field: format!("template.{field}"),
+            message: format!("{message} (child {i}: {which})"),
+        },
+        other => other,
+    }
+}
+
+impl Scheduler {
+    /// Admit, check room, persist and queue a sweep's children. Blocking.
+    pub fn submit_sweep(&self, body: &str) -> std::result::Result<SweepRecord, Refusal> {
+        if self.is_shutting_down() {
+            return Err(Refusal::ShuttingDown);
+        }
+        let spec = SweepSpec::parse(body).map_err(Refusal::Job)?;
+        let kids = spec.expand().map_err(Refusal::Job)?;
+        let mut plans = Vec::with_capacity(kids.len());
+        let mut jobs = Vec::with_capacity(kids.len());
+        let mut children = Vec::with_capacity(kids.len());
+        for (i, (params, child)) in kids.iter().enumerate() {
+            let text = child.to_string();
+            let plan = job::admit(&text, &self.config.limits)
+                .map_err(|e| Refusal::Job(in_child(e, i, params)))?;
+            let rec = JobRecord::queued(
+                uuid::Uuid::now_v7().to_string(),
+                plan.job.name.clone(),
+                text,
+                None,
+            );
+            children.push((rec.id.clone(), Value::Object(params.clone()).to_string()));
+            jobs.push(rec);
+            plans.push(plan);
+        }
+        let n = jobs.len();
+        let shared = self.store.shared();
+        if shared {
+            if self.shared_queue_len().map_err(Refusal::Store)? + n > self.config.queue {
+                return Err(Refusal::QueueFull);
+            }
+        } else {
+            let prev = self.queued.fetch_add(n, Ordering::SeqCst);
+            if prev + n > self.config.queue {
+                self.queued.fetch_sub(n, Ordering::SeqCst);
+                return Err(Refusal::QueueFull);
+            }
+        }
+        let sweep = SweepRecord {
+            id: uuid::Uuid::now_v7().to_string(),
+            name: spec.name.clone(),
+            created_at: now_ms(),
+            spec: body.to_string(),
+            children,
+        };
+        match self.store.insert_sweep(&sweep, &jobs) {
+            Err(e) => {
+                if !shared {
+                    self.queued.fetch_sub(n, Ordering::SeqCst);
+                }
+                Err(Refusal::Store(e))
+            }
+            Ok(events) => {
+                // a shared store announced them to every instance
+                if !shared {
+                    for ((rec, plan), ev) in jobs.iter().zip(plans).zip(events) {
+                        self.hub.open(&rec.id);
+                        self.hub.publish(&rec.id, ev);
+                        let _ = self.tx.send((rec.id.clone(), Arc::new(plan)));
+                    }
+                }
+                Ok(sweep)
+            }
+        }
+    }
+
+    /// Cancel every child that has not ended; None for an unknown sweep.
+    /// Blocking.
+    pub fn cancel_sweep(&self, id: &str) -> Result<Option<SweepRecord>> {
+        let Some(sweep) = self.store.get_sweep(id)? else {
+            return Ok(None);
+        };
+        for (child, _) in &sweep.children {
+            self.cancel(child)?;
+        }
+        Ok(Some(sweep))
+    }
+
+    /// Delete a sweep whose children have all ended, with them (their events
+    /// and artifacts). Blocking.
+    pub fn delete_sweep(&self, id: &str) -> Result<SweepDeleted> {
+        let Some(sweep) = self.store.get_sweep(id)? else {
+            return Ok(SweepDeleted::NotFound);
+        };
+        for (child, _) in &sweep.children {
+            if let Some(j) = self.store.get(child)? {
+                if !j.status.is_terminal() {
+                    return Ok(SweepDeleted::NotFinished(j.status));
+                }
+            }
+        }
+        for (child, _) in &sweep.children {
+            match self.delete(child)? {
+                Deleted::Gone | Deleted::NotFound => {}
+                Deleted::NotFinished(s) => return Ok(SweepDeleted::NotFinished(s)),
+            }
+        }
+        self.store.delete_sweep(id)?;
+        Ok(SweepDeleted::Gone)
+    }
+}
