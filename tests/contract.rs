@@ -90,6 +90,9 @@ fn every_example_follows_the_schema_and_is_admitted() {
     let mut n = 0;
     for entry in std::fs::read_dir(repo("api/examples")).unwrap() {
         let path = entry.unwrap().path();
+        if !path.is_file() {
+            continue; // sweeps/ holds sweeps, checked below
+        }
         let text = std::fs::read_to_string(&path).unwrap();
         let example: Value = serde_json::from_str(&text).unwrap();
         let errors: Vec<String> = v.iter_errors(&example).map(|e| e.to_string()).collect();
@@ -104,6 +107,34 @@ fn every_example_follows_the_schema_and_is_admitted() {
         n += 1;
     }
     assert!(n >= 10, "only {n} examples");
+}
+
+/// Every sweep in `api/examples/sweeps/` is read, and each of its children
+/// follows the job schema and is admitted.
+#[test]
+fn every_sweep_example_expands_into_admitted_jobs() {
+    let v = validator();
+    let mut n = 0;
+    for entry in std::fs::read_dir(repo("api/examples/sweeps")).unwrap() {
+        let path = entry.unwrap().path();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let spec = msm::service::sweep::SweepSpec::parse(&text)
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let kids = spec.expand().unwrap();
+        assert!(kids.len() >= 2, "{}", path.display());
+        for (params, child) in kids {
+            let errors: Vec<String> = v.iter_errors(&child).map(|e| e.to_string()).collect();
+            assert!(
+                errors.is_empty(),
+                "{} {params:?}: {errors:?}",
+                path.display()
+            );
+            job::admit(&child.to_string(), &Limits::default())
+                .unwrap_or_else(|e| panic!("{} {params:?}: {e}", path.display()));
+        }
+        n += 1;
+    }
+    assert!(n >= 1);
 }
 
 #[test]

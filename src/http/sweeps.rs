@@ -67,7 +67,10 @@ fn not_found(id: &str) -> ApiError {
 
 /// A sweep's children as stored now, in order (a child pruned by retention
 /// is left out).
-fn children(s: &Scheduler, sw: &SweepRecord) -> crate::error::Result<Vec<(usize, JobRecord, Value)>> {
+fn children(
+    s: &Scheduler,
+    sw: &SweepRecord,
+) -> crate::error::Result<Vec<(usize, JobRecord, Value)>> {
     let mut out = Vec::with_capacity(sw.children.len());
     for (i, (id, params)) in sw.children.iter().enumerate() {
         if let Some(j) = s.store.get(id)? {
@@ -111,7 +114,11 @@ fn view(sw: &SweepRecord, kids: &[(usize, JobRecord, Value)]) -> SweepView {
             index: *i,
             id: j.id.clone(),
             status: j.status,
-            fraction: if j.status == Status::Succeeded { 1.0 } else { j.fraction },
+            fraction: if j.status == Status::Succeeded {
+                1.0
+            } else {
+                j.fraction
+            },
             parameters: params.clone(),
             results,
             error,
@@ -120,12 +127,20 @@ fn view(sw: &SweepRecord, kids: &[(usize, JobRecord, Value)]) -> SweepView {
     let statuses: Vec<Status> = kids.iter().map(|(_, j, _)| j.status).collect();
     let parameters = serde_json::from_str::<Value>(&sw.spec)
         .ok()
-        .and_then(|v| v.get("parameters").and_then(Value::as_object).map(|m| m.keys().cloned().collect()))
+        .and_then(|v| {
+            v.get("parameters")
+                .and_then(Value::as_object)
+                .map(|m| m.keys().cloned().collect())
+        })
         .unwrap_or_default();
     SweepView {
         id: sw.id.clone(),
         name: sw.name.clone(),
-        status: if statuses.is_empty() { Status::Canceled } else { sweep::status(&statuses) },
+        status: if statuses.is_empty() {
+            Status::Canceled
+        } else {
+            sweep::status(&statuses)
+        },
         created_at: rfc3339(sw.created_at),
         parameters,
         fraction: if rows.is_empty() {
@@ -259,7 +274,12 @@ pub async fn table(
     let columns: BTreeSet<String> = v
         .children
         .iter()
-        .flat_map(|c| c.results.as_object().into_iter().flat_map(|m| m.keys().cloned()))
+        .flat_map(|c| {
+            c.results
+                .as_object()
+                .into_iter()
+                .flat_map(|m| m.keys().cloned())
+        })
         .collect();
     let mut out = String::from("index,job,status");
     for p in v.parameters.iter().chain(&columns) {
@@ -279,19 +299,16 @@ pub async fn table(
         }
         out.push('\n');
     }
-    Ok((
-        [(header::CONTENT_TYPE, "text/csv; charset=utf-8")],
-        out,
-    )
-        .into_response())
+    Ok(([(header::CONTENT_TYPE, "text/csv; charset=utf-8")], out).into_response())
 }
 
 #[derive(Deserialize, utoipa::IntoParams)]
 #[serde(deny_unknown_fields)]
 #[into_params(parameter_in = Query)]
 pub struct PlotQuery {
-    /// The swept parameter on the x axis (default: the first); its values
-    /// must be numbers.
+    /// The x axis: a swept parameter whose values are numbers (default: the
+    /// first swept one), or a result (a column of the table, e.g.
+    /// `network.mean_springs_per_node`).
     x: Option<String>,
     /// The result on the y axis, a column of the table (`results` of a
     /// child; default: the first whose path ends in `youngs_modulus`, else
@@ -299,13 +316,14 @@ pub struct PlotQuery {
     y: Option<String>,
 }
 
-/// An SVG plot of a result against a swept parameter: one line per
-/// combination of the other parameters, over the children that succeeded.
+/// An SVG plot of a result against a swept parameter (or another result):
+/// over the children that succeeded, one line per combination of the swept
+/// parameters other than x (other than the first, when x is a result).
 #[utoipa::path(get, path = "/sweeps/{id}/plot.svg", operation_id = "sweep_plot", tag = "sweeps",
     params(SweepId, PlotQuery),
     responses(
         (status = 200, description = "The plot", content_type = "image/svg+xml", body = String),
-        (status = 400, description = "`x` is not a swept parameter with numbers, or `y` not a result of the sweep (`bad_request`)", body = ErrorResponse),
+        (status = 400, description = "`x` is neither a swept parameter with numbers nor a result of the sweep, or `y` is not a result (`bad_request`)", body = ErrorResponse),
         (status = 401, response = crate::http::openapi::Unauthorized),
         (status = 404, response = crate::http::openapi::NotFound),
         (status = 408, response = crate::http::openapi::Timeout),
@@ -318,21 +336,33 @@ pub async fn plot(
 ) -> Result<Response, ApiError> {
     let Query(q) = q.map_err(|e| ApiError::BadRequest(e.body_text()))?;
     let v = load(&st, &id).await?;
+    let columns: BTreeSet<String> = v
+        .children
+        .iter()
+        .flat_map(|c| {
+            c.results
+                .as_object()
+                .into_iter()
+                .flat_map(|m| m.keys().cloned())
+        })
+        .collect();
     let x = match q.x {
-        Some(x) if v.parameters.contains(&x) => x,
+        Some(x) if v.parameters.contains(&x) || columns.contains(&x) => x,
         Some(x) => {
             return Err(ApiError::BadRequest(format!(
-                "x must be one of the swept parameters {:?}; got {x:?}",
+                "x must be a swept parameter {:?} or a result of the sweep's children (a column of /sweeps/{id}/table.csv); got {x:?}",
                 v.parameters
             )))
         }
         None => v.parameters.first().cloned().unwrap_or_default(),
     };
-    let columns: BTreeSet<String> = v
-        .children
-        .iter()
-        .flat_map(|c| c.results.as_object().into_iter().flat_map(|m| m.keys().cloned()))
-        .collect();
+    // the parameter that runs along each line: x, or the first swept one
+    // when x is a result; the others' combinations give the lines
+    let along = if v.parameters.contains(&x) {
+        x.clone()
+    } else {
+        v.parameters.first().cloned().unwrap_or_default()
+    };
     let y = match q.y {
         Some(y) if columns.contains(&y) => y,
         Some(y) => {
@@ -352,16 +382,29 @@ pub async fn plot(
         let Some(yv) = c.results.get(&y).and_then(Value::as_f64) else {
             continue;
         };
-        let Some(xv) = c.parameters.get(&x).and_then(Value::as_f64) else {
-            return Err(ApiError::BadRequest(format!(
-                "x = {x} takes values that are not numbers"
-            )));
+        let Some(xv) = c
+            .parameters
+            .get(&x)
+            .or_else(|| c.results.get(&x))
+            .and_then(Value::as_f64)
+        else {
+            if v.parameters.contains(&x) {
+                return Err(ApiError::BadRequest(format!(
+                    "x = {x} takes values that are not numbers"
+                )));
+            }
+            continue;
         };
         let others: Vec<String> = v
             .parameters
             .iter()
-            .filter(|p| **p != x)
-            .map(|p| format!("{p} = {}", cell(c.parameters.get(p).unwrap_or(&Value::Null))))
+            .filter(|p| **p != along)
+            .map(|p| {
+                format!(
+                    "{p} = {}",
+                    cell(c.parameters.get(p).unwrap_or(&Value::Null))
+                )
+            })
             .collect();
         lines.entry(others.join(", ")).or_default().push((xv, yv));
     }
@@ -377,7 +420,11 @@ pub async fn plot(
         })
         .collect();
     let title = v.name.clone().unwrap_or_else(|| format!("sweep {}", v.id));
-    let esc = |s: &str| s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;");
+    let esc = |s: &str| {
+        s.replace('&', "&amp;")
+            .replace('<', "&lt;")
+            .replace('>', "&gt;")
+    };
     let svg = crate::validation::svg::plot(&esc(&title), &esc(&x), &esc(&y), &series);
     Ok(([(header::CONTENT_TYPE, "image/svg+xml")], svg).into_response())
 }
@@ -411,19 +458,18 @@ pub async fn events(
         move |s| s.store.get_sweep(&id)?.ok_or_else(|| not_found(&id))
     })
     .await?;
-    let streams = sw.children.iter().enumerate().map(|(i, (job, _))| {
-        let job = job.clone();
-        crate::http::sse::job_stream(st.clone(), job.clone(), 0)
-            .map(move |e| {
-                let data: Value = serde_json::from_str(&e.data).unwrap_or(Value::Null);
-                Ok::<_, Infallible>(
-                    Event::default()
-                        .event(e.kind.as_str())
-                        .data(json!({"index": i, "job": job, "id": e.seq, "data": data}).to_string()),
-                )
-            })
-            .boxed()
-    });
+    let streams =
+        sw.children.iter().enumerate().map(|(i, (job, _))| {
+            let job = job.clone();
+            crate::http::sse::job_stream(st.clone(), job.clone(), 0)
+                .map(move |e| {
+                    let data: Value = serde_json::from_str(&e.data).unwrap_or(Value::Null);
+                    Ok::<_, Infallible>(Event::default().event(e.kind.as_str()).data(
+                        json!({"index": i, "job": job, "id": e.seq, "data": data}).to_string(),
+                    ))
+                })
+                .boxed()
+        });
     let all = stream::select_all(streams);
     let last = stream::once(async move {
         let status = load(&st, &sw.id)

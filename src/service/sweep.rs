@@ -100,7 +100,8 @@ fn range(field: &str, r: &Map<String, Value>) -> Result<Vec<Value>> {
     };
     // whole numbers stay integers (seeds, counts)
     let int = [from, to].iter().all(|v| v.fract() == 0.0)
-        && r.get("step").is_none_or(|s| s.as_f64().is_some_and(|s| s.fract() == 0.0))
+        && r.get("step")
+            .is_none_or(|s| s.as_f64().is_some_and(|s| s.fract() == 0.0))
         && r.get("count").is_none();
     Ok(values
         .into_iter()
@@ -108,7 +109,8 @@ fn range(field: &str, r: &Map<String, Value>) -> Result<Vec<Value>> {
             if int && v.abs() < 9.0e15 {
                 Value::from(v.round() as i64)
             } else {
-                Value::from(v)
+                // 12 significant digits: 1.3 + 0.1 * 2 is 1.5, not 1.5000000000000002
+                Value::from(format!("{v:.11e}").parse::<f64>().unwrap_or(v))
             }
         })
         .collect())
@@ -137,13 +139,13 @@ pub fn set_path(v: &mut Value, path: &str, value: Value) -> std::result::Result<
                     .ok_or_else(|| format!("the template has no {}", segs[..=i].join(".")))?
             }
             Value::Array(a) => {
-                let k: usize = seg
-                    .parse()
-                    .map_err(|_| format!("{} is a list: index it by number", segs[..i].join(".")))?;
-                let len = a.len();
-                let slot = a.get_mut(k).ok_or_else(|| {
-                    format!("{} has {len} entries", segs[..i].join("."))
+                let k: usize = seg.parse().map_err(|_| {
+                    format!("{} is a list: index it by number", segs[..i].join("."))
                 })?;
+                let len = a.len();
+                let slot = a
+                    .get_mut(k)
+                    .ok_or_else(|| format!("{} has {len} entries", segs[..i].join(".")))?;
                 if last {
                     *slot = value;
                     return Ok(());
@@ -164,13 +166,15 @@ pub fn set_path(v: &mut Value, path: &str, value: Value) -> std::result::Result<
 impl SweepSpec {
     /// Read a sweep: `{"name"?, "template", "parameters", "combine"?}`.
     pub fn parse(text: &str) -> Result<SweepSpec> {
-        let v: Value = serde_json::from_str(text)
-            .map_err(|e| Error::Malformed {
-                field: String::new(),
-                message: format!("the sweep is not JSON: {e}"),
-            })?;
+        let v: Value = serde_json::from_str(text).map_err(|e| Error::Malformed {
+            field: String::new(),
+            message: format!("the sweep is not JSON: {e}"),
+        })?;
         let Value::Object(m) = v else {
-            return Err(invalid("", "a sweep is an object with template and parameters"));
+            return Err(invalid(
+                "",
+                "a sweep is an object with template and parameters",
+            ));
         };
         for k in m.keys() {
             if !["name", "template", "parameters", "combine", "$schema"].contains(&k.as_str()) {
@@ -286,10 +290,12 @@ impl SweepSpec {
     /// template's) with its index.
     pub fn expand(&self) -> Result<Vec<(Map<String, Value>, Value)>> {
         let n = self.count()?;
-        let base = self
-            .name
-            .clone()
-            .or_else(|| self.template.get("name").and_then(Value::as_str).map(String::from));
+        let base = self.name.clone().or_else(|| {
+            self.template
+                .get("name")
+                .and_then(Value::as_str)
+                .map(String::from)
+        });
         let mut out = Vec::with_capacity(n);
         for i in 0..n {
             let mut params = Map::new();
@@ -403,6 +409,13 @@ mod tests {
         assert_eq!(kids.len(), 3);
         assert_eq!(kids[2].1["scenes"][0]["strain"], json!(0.003));
         assert_eq!(kids[2].1["network"]["seed"], json!(6));
+        let r = json!({"template": t, "parameters": {"network.max_distance": {"from": 1.3, "to": 1.8, "step": 0.1}}});
+        let kids = SweepSpec::parse(&r.to_string()).unwrap().expand().unwrap();
+        let v: Vec<f64> = kids
+            .iter()
+            .map(|k| k.0["network.max_distance"].as_f64().unwrap())
+            .collect();
+        assert_eq!(v, [1.3, 1.4, 1.5, 1.6, 1.7, 1.8]);
     }
 
     #[test]
@@ -410,14 +423,38 @@ mod tests {
         let t = json!({"network": {"seed": 1}, "scenes": [{}]});
         for (s, field) in [
             (json!({"template": t, "parameters": {}}), "parameters"),
-            (json!({"template": t, "parameters": {"network.x.y": [1]}}), "parameters.network.x.y"),
-            (json!({"template": t, "parameters": {"scenes.3.strain": [1]}}), "parameters.scenes.3.strain"),
-            (json!({"template": t, "parameters": {"network.seed": []}}), "parameters.network.seed"),
-            (json!({"template": t, "parameters": {"network.seed": {"from": 1, "to": 0, "step": 1}}}), "parameters.network.seed.to"),
-            (json!({"template": t, "parameters": {"network.seed": {"from": 0, "to": 1e9, "step": 1}}}), "parameters.network.seed"),
-            (json!({"template": t, "combine": "zip", "parameters": {"network.seed": [1, 2], "network.kind": [1]}}), "parameters.network.kind"),
-            (json!({"template": 3, "parameters": {"network.seed": [1]}}), "template"),
-            (json!({"template": t, "parameters": {"network.seed": [1]}, "extra": 1}), "extra"),
+            (
+                json!({"template": t, "parameters": {"network.x.y": [1]}}),
+                "parameters.network.x.y",
+            ),
+            (
+                json!({"template": t, "parameters": {"scenes.3.strain": [1]}}),
+                "parameters.scenes.3.strain",
+            ),
+            (
+                json!({"template": t, "parameters": {"network.seed": []}}),
+                "parameters.network.seed",
+            ),
+            (
+                json!({"template": t, "parameters": {"network.seed": {"from": 1, "to": 0, "step": 1}}}),
+                "parameters.network.seed.to",
+            ),
+            (
+                json!({"template": t, "parameters": {"network.seed": {"from": 0, "to": 1e9, "step": 1}}}),
+                "parameters.network.seed",
+            ),
+            (
+                json!({"template": t, "combine": "zip", "parameters": {"network.seed": [1, 2], "network.kind": [1]}}),
+                "parameters.network.kind",
+            ),
+            (
+                json!({"template": 3, "parameters": {"network.seed": [1]}}),
+                "template",
+            ),
+            (
+                json!({"template": t, "parameters": {"network.seed": [1]}, "extra": 1}),
+                "extra",
+            ),
         ] {
             let e = SweepSpec::parse(&s.to_string()).unwrap_err();
             assert_eq!(e.field(), Some(field), "{s}: {e}");
@@ -430,7 +467,10 @@ mod tests {
             "artifacts": [{"bytes": 3}]});
         assert_eq!(
             scalars(&r),
-            vec![("network.nodes".to_string(), 10.0), ("scenes.0.e".to_string(), 1.5)]
+            vec![
+                ("network.nodes".to_string(), 10.0),
+                ("scenes.0.e".to_string(), 1.5)
+            ]
         );
         use Status::*;
         assert_eq!(status(&[Queued, Queued]), Queued);

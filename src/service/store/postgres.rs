@@ -49,7 +49,8 @@ const WAKES: usize = 4096;
 const MIGRATION_LOCK: i64 = 0x6d73_6d5f_6d69_6772;
 
 /// The versioned schema: each entry runs once, in order, in one transaction.
-const MIGRATIONS: [&str; 2] = ["
+const MIGRATIONS: [&str; 2] = [
+    "
 CREATE TABLE jobs (
     id TEXT PRIMARY KEY,
     name TEXT,
@@ -81,7 +82,8 @@ CREATE TABLE events (
     data TEXT NOT NULL,
     PRIMARY KEY (job_id, seq)
 );
-", "
+",
+    "
 CREATE TABLE sweeps (
     id TEXT PRIMARY KEY,
     name TEXT,
@@ -95,7 +97,8 @@ CREATE TABLE sweep_jobs (
     params TEXT NOT NULL,
     PRIMARY KEY (sweep_id, idx)
 );
-"];
+",
+];
 
 /// A database error with its causes (tokio-postgres says only `db error`
 /// at the top, the server's message below).
@@ -812,7 +815,10 @@ impl JobStore for PgStore {
         self.run(move |pool, _| async move {
             let c = pool.get().await.map_err(db)?;
             let Some(head) = c
-                .query_opt("SELECT name, created_at, spec FROM sweeps WHERE id = $1", &[&id])
+                .query_opt(
+                    "SELECT name, created_at, spec FROM sweeps WHERE id = $1",
+                    &[&id],
+                )
                 .await
                 .map_err(db)?
             else {

@@ -575,7 +575,9 @@ impl JobStore for SqliteStore {
             return Ok(None);
         };
         let mut stmt = conn
-            .prepare_cached("SELECT job_id, params FROM sweep_jobs WHERE sweep_id = ?1 ORDER BY idx")
+            .prepare_cached(
+                "SELECT job_id, params FROM sweep_jobs WHERE sweep_id = ?1 ORDER BY idx",
+            )
             .map_err(db)?;
         let children = stmt
             .query_map([id], |r| Ok((r.get(0)?, r.get(1)?)))
