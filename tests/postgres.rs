@@ -1,7 +1,8 @@
 //! Several `msm serve` instances on one real PostgreSQL (`--store postgres://`):
 //! a shared queue of 60 jobs, an instance killed with SIGKILL mid-job, event
-//! streams across instances with resume, a cancel across instances, and
-//! migrations run by instances starting together. Each test starts its own
+//! streams across instances with resume, a cancel across instances,
+//! migrations run by instances starting together, and a sweep of twelve
+//! children spread over three instances. Each test starts its own
 //! database (tests/common/postgres.rs).
 
 mod common;
@@ -380,4 +381,87 @@ async fn instances_starting_together_migrate_the_schema_once() {
     let s = Server::start(&data_dir("migrate-again"), &args);
     let list: Value = get_json(&c, &s.url("/jobs")).await;
     assert_eq!(list["total"], 3, "{list}");
+}
+
+#[tokio::test]
+async fn a_sweep_of_twelve_children_spreads_over_the_instances() {
+    let pg = Postgres::start("sweep");
+    let servers = instances(&pg, "sweep", 3, &["--workers", "1"]);
+    let c = reqwest::Client::new();
+    let template: Value = serde_json::from_str(&mid_job(1)).unwrap();
+    let body = json!({"name": "spread", "template": template, "parameters": {
+        "network.max_distance": [1.3, 1.5, 1.7], "network.seed": {"from": 1, "to": 4, "step": 1}}});
+    let r = c
+        .post(servers[0].url("/sweeps"))
+        .header("content-type", "application/json")
+        .body(body.to_string())
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 202);
+    let acc: Value = r.json().await.unwrap();
+    let id = acc["id"].as_str().unwrap().to_string();
+    let jobs: Vec<String> = acc["jobs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|j| j.as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(jobs.len(), 12);
+    // one stream of all twelve, from an instance that did not take the POST
+    let events = follow(
+        &c,
+        &servers[1].url(&format!("/sweeps/{id}/events")),
+        None,
+        100_000,
+    )
+    .await;
+    let last = events.last().unwrap();
+    assert_eq!(
+        (last.event.as_str(), &last.data),
+        ("sweep", &json!({"status": "succeeded"}))
+    );
+    for job in &jobs {
+        let ends = events
+            .iter()
+            .filter(|e| {
+                e.data["job"] == job.as_str()
+                    && e.event == "status"
+                    && e.data["data"]["status"] == "succeeded"
+            })
+            .count();
+        assert_eq!(ends, 1, "{job}");
+    }
+    // the children ran on every instance, each once
+    let by = owners(&pg).await;
+    let ran: HashSet<&String> = jobs.iter().map(|id| &by[id]).collect();
+    assert_eq!(ran.len(), 3, "the children ran on {ran:?}");
+    // the table is the same from every instance, a row per child with its result
+    let mut tables = Vec::new();
+    for s in &servers {
+        let v = get_json(&c, &s.url(&format!("/sweeps/{id}"))).await;
+        assert_eq!(v["status"], "succeeded", "{v}");
+        assert_eq!(v["counts"]["succeeded"], 12, "{v}");
+        tables.push(v["children"].clone());
+    }
+    assert!(tables.iter().all(|t| *t == tables[0]));
+    for (i, k) in tables[0].as_array().unwrap().iter().enumerate() {
+        assert_eq!(k["id"], jobs[i].as_str());
+        assert_eq!(k["status"], "succeeded");
+        let j = get_json(&c, &servers[2].url(&format!("/jobs/{}", jobs[i]))).await;
+        assert_eq!(j["attempts"], 1, "{j}");
+        assert_eq!(
+            k["results"]["scenes.0.youngs_modulus"],
+            j["result"]["scenes"][0]["youngs_modulus"]
+        );
+    }
+    let csv = c
+        .get(servers[2].url(&format!("/sweeps/{id}/table.csv")))
+        .send()
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    assert_eq!(csv.lines().count(), 13, "{csv}");
 }

@@ -141,7 +141,7 @@ fn health_status() -> utoipa::openapi::schema::Object {
 }
 
 /// Every error code the service answers with or a failed job reports.
-pub const ERROR_CODES: [&str; 20] = [
+pub const ERROR_CODES: [&str; 21] = [
     "malformed_job",
     "invalid_job",
     "job_too_big",
@@ -157,6 +157,7 @@ pub const ERROR_CODES: [&str; 20] = [
     "attempts_exhausted",
     "store",
     "job_not_finished",
+    "sweep_not_finished",
     "idempotency_key_reused",
     "unauthorized",
     "unsupported_media_type",
@@ -235,6 +236,28 @@ fn event_kind() -> utoipa::openapi::schema::Object {
         &["status", "progress", "scene", "result", "error"],
         None,
         "the event's kind",
+    )
+}
+
+/// One server-sent event of `GET /sweeps/{id}/events`: a child's event, or
+/// the last one, `sweep`.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct SweepStreamEvent {
+    #[schema(schema_with = sweep_event_kind)]
+    pub event: String,
+    /// A child's event: `{"index", "job", "id", "data"}`, its place in the
+    /// sweep, its job id, the event's id in the job's log and the event's
+    /// data as in `GET /jobs/{id}/events`. The last event, `sweep`:
+    /// `{"status"}`, the sweep's status once every child has ended.
+    #[schema(content_media_type = "application/json")]
+    pub data: String,
+}
+
+fn sweep_event_kind() -> utoipa::openapi::schema::Object {
+    crate::job::schema::string_enum(
+        &["status", "progress", "scene", "result", "error", "sweep"],
+        None,
+        "the event's kind: a child's, or `sweep` last",
     )
 }
 

@@ -309,10 +309,12 @@ pub struct PlotQuery {
     /// The x axis: a swept parameter whose values are numbers (default: the
     /// first swept one), or a result (a column of the table, e.g.
     /// `network.mean_springs_per_node`).
+    #[param(min_length = 1, max_length = 200)]
     x: Option<String>,
     /// The result on the y axis, a column of the table (`results` of a
     /// child; default: the first whose path ends in `youngs_modulus`, else
     /// the first).
+    #[param(min_length = 1, max_length = 200)]
     y: Option<String>,
 }
 
@@ -444,7 +446,7 @@ pub async fn plot(
     security(("bearer" = []), ("query_token" = [])),
     responses(
         (status = 200, description = "The event stream (`event` and `data` lines; `data` is JSON), and keep-alive comments",
-            content_type = "text/event-stream", body = String),
+            content_type = "text/event-stream", body = crate::http::model::SweepStreamEvent),
         (status = 401, response = crate::http::openapi::Unauthorized),
         (status = 404, response = crate::http::openapi::NotFound),
         (status = 500, response = crate::http::openapi::Internal),

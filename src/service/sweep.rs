@@ -116,9 +116,11 @@ fn range(field: &str, r: &Map<String, Value>) -> Result<Vec<Value>> {
         .collect())
 }
 
-/// A dotted path's segments: object keys, or array indices.
-fn segments(path: &str) -> Option<Vec<&str>> {
-    let s: Vec<&str> = path.split('.').collect();
+/// A dotted path's segments: object keys, or array indices (`scenes.0.strain`,
+/// or `scenes[0].strain` as the job's error fields write it).
+fn segments(path: &str) -> Option<Vec<String>> {
+    let dotted = path.replace('[', ".").replace(']', "");
+    let s: Vec<String> = dotted.split('.').map(str::to_string).collect();
     (!path.is_empty() && s.iter().all(|x| !x.is_empty())).then_some(s)
 }
 
@@ -132,10 +134,10 @@ pub fn set_path(v: &mut Value, path: &str, value: Value) -> std::result::Result<
         cur = match cur {
             Value::Object(m) => {
                 if last {
-                    m.insert(seg.to_string(), value);
+                    m.insert(seg.clone(), value);
                     return Ok(());
                 }
-                m.get_mut(*seg)
+                m.get_mut(seg.as_str())
                     .ok_or_else(|| format!("the template has no {}", segs[..=i].join(".")))?
             }
             Value::Array(a) => {
@@ -161,6 +163,21 @@ pub fn set_path(v: &mut Value, path: &str, value: Value) -> std::result::Result<
         };
     }
     Ok(())
+}
+
+/// A job error placed in the sweep's template.
+fn in_template(e: Error) -> Error {
+    match e {
+        Error::Schema { field, message } => Error::Schema {
+            field: format!("template.{field}"),
+            message,
+        },
+        Error::Invalid { field, message } | Error::Malformed { field, message } => Error::Invalid {
+            field: format!("template.{field}"),
+            message,
+        },
+        other => other,
+    }
 }
 
 impl SweepSpec {
@@ -254,6 +271,15 @@ impl SweepSpec {
                 format!("the sweep has {n} children; at most {MAX_CHILDREN}"),
             ));
         }
+        // the template is a job: with the first values set it must follow the
+        // job's schema (a field no parameter sets, such as its name, is
+        // checked here and not only as each child's)
+        let mut probe = spec.template.clone();
+        for (path, values) in &spec.parameters {
+            set_path(&mut probe, path, values[0].clone())
+                .map_err(|m| invalid(&format!("parameters.{path}"), m))?;
+        }
+        crate::job::parse::parse(&probe.to_string()).map_err(in_template)?;
         Ok(spec)
     }
 
@@ -390,10 +416,16 @@ mod tests {
     use super::*;
     use serde_json::json;
 
+    /// A job: a small random network under uniaxial strain.
+    fn template() -> Value {
+        json!({"name": "t", "network": {"kind": "random", "min_distance": 0.8, "max_distance": 1.5,
+            "density": 1.29, "seed": 1}, "shape": {"kind": "box", "size": [6, 6, 6]},
+            "material": {"spring_constant": 1}, "scenes": [{"kind": "uniaxial", "strain": 0.001}]})
+    }
+
     #[test]
     fn a_product_and_a_zip_expand_in_order() {
-        let t = json!({"name": "t", "network": {"kind": "random", "max_distance": 1.5, "seed": 1},
-            "scenes": [{"kind": "uniaxial", "strain": 0.001}]});
+        let t = template();
         let s = json!({"template": t, "parameters": {"network.max_distance": [1.3, 1.5, 1.7],
             "network.seed": {"from": 1, "to": 2, "step": 1}}});
         let spec = SweepSpec::parse(&s.to_string()).unwrap();
@@ -416,11 +448,17 @@ mod tests {
             .map(|k| k.0["network.max_distance"].as_f64().unwrap())
             .collect();
         assert_eq!(v, [1.3, 1.4, 1.5, 1.6, 1.7, 1.8]);
+        // an index in brackets, as the job's error fields write it
+        let b = json!({"template": t, "parameters": {"scenes[0].strain": [0.002]}});
+        let kids = SweepSpec::parse(&b.to_string()).unwrap().expand().unwrap();
+        assert_eq!(kids[0].1["scenes"][0]["strain"], json!(0.002));
     }
 
     #[test]
     fn bad_sweeps_name_the_field() {
-        let t = json!({"network": {"seed": 1}, "scenes": [{}]});
+        let t = template();
+        let mut long = t.clone();
+        long["name"] = json!("n".repeat(201));
         for (s, field) in [
             (json!({"template": t, "parameters": {}}), "parameters"),
             (
@@ -454,6 +492,15 @@ mod tests {
             (
                 json!({"template": t, "parameters": {"network.seed": [1]}, "extra": 1}),
                 "extra",
+            ),
+            // the template is a job: what no parameter sets follows its schema
+            (
+                json!({"template": long, "parameters": {"network.seed": [1]}}),
+                "template.name",
+            ),
+            (
+                json!({"template": t, "parameters": {"network.seed": ["one"]}}),
+                "template.network.seed",
             ),
         ] {
             let e = SweepSpec::parse(&s.to_string()).unwrap_err();

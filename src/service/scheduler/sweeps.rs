@@ -27,15 +27,36 @@ pub enum SweepDeleted {
 /// A child's admission error, placed in the template and naming the child.
 fn in_child(e: Error, i: usize, params: &Map<String, Value>) -> Error {
     let which = Value::Object(params.clone());
+    let place = |field: String, message: String| {
+        (
+            format!("template.{field}"),
+            format!("{message} (child {i}: {which})"),
+        )
+    };
     match e {
-        Error::Invalid { field, message } => Error::Invalid {
-            field: format!("template.{field}"),
-            message: format!("{message} (child {i}: {which})"),
-        },
-        Error::Malformed { field, message } => Error::Invalid {
-            field: format!("template.{field}"),
-            message: format!("{message} (child {i}: {which})"),
-        },
+        Error::Schema { field, message } => {
+            let (field, message) = place(field, message);
+            Error::Schema { field, message }
+        }
+        // a malformed child is the template's fault, which parsed as JSON
+        Error::Invalid { field, message } | Error::Malformed { field, message } => {
+            let (field, message) = place(field, message);
+            Error::Invalid { field, message }
+        }
+        Error::TooBig {
+            field,
+            message,
+            estimate,
+            limit,
+        } => {
+            let (field, message) = place(field, message);
+            Error::TooBig {
+                field,
+                message,
+                estimate,
+                limit,
+            }
+        }
         other => other,
     }
 }
