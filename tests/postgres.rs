@@ -368,7 +368,8 @@ async fn instances_starting_together_migrate_the_schema_once() {
         .await
         .unwrap();
     let versions: Vec<i32> = rows.iter().map(|r| r.get(0)).collect();
-    assert_eq!(versions, vec![1]);
+    // each version once (1: jobs and events, 2: sweeps)
+    assert_eq!(versions, vec![1, 2]);
     // and the schema works from each
     let c = reqwest::Client::new();
     for s in &servers {
@@ -464,4 +465,56 @@ async fn a_sweep_of_twelve_children_spreads_over_the_instances() {
         .await
         .unwrap();
     assert_eq!(csv.lines().count(), 13, "{csv}");
+}
+
+#[tokio::test]
+async fn retention_takes_a_sweep_with_the_last_of_its_children() {
+    let pg = Postgres::start("sweep-retention");
+    let servers = instances(
+        &pg,
+        "sweep-retention",
+        1,
+        &["--workers", "1", "--keep-max", "2"],
+    );
+    let s = &servers[0];
+    let c = reqwest::Client::new();
+    let small = example("bar-s18.json");
+    let template: Value = serde_json::from_str(&small).unwrap();
+    let r = c
+        .post(s.url("/sweeps"))
+        .header("content-type", "application/json")
+        .body(json!({"template": template, "parameters": {"name": ["a", "b"]}}).to_string())
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 202);
+    let acc: Value = r.json().await.unwrap();
+    let id = acc["id"].as_str().unwrap().to_string();
+    for (j, name) in acc["jobs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(["a [0]", "b [1]"])
+    {
+        let done = wait_status(&c, s, j.as_str().unwrap(), "succeeded", 60).await;
+        assert_eq!(done["name"], name);
+    }
+    for _ in 0..2 {
+        let (code, j) = post(&c, s, &small).await;
+        assert_eq!(code, 202, "{j}");
+        wait_status(&c, s, j["id"].as_str().unwrap(), "succeeded", 60).await;
+    }
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while status(&c, &s.url(&format!("/sweeps/{id}"))).await != 404 {
+        assert!(Instant::now() < deadline, "the sweep outlived its children");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    let left: i64 = pg
+        .client()
+        .await
+        .query_one("SELECT COUNT(*) FROM sweep_jobs", &[])
+        .await
+        .unwrap()
+        .get(0);
+    assert_eq!(left, 0);
 }

@@ -1,8 +1,8 @@
 //! Sweeps against the real server on its embedded SQLite store: a product and
 //! a zip expanded in order, the collected table as JSON and CSV, the SVG plot,
-//! one event stream of every child, refusals naming the field, a full queue
-//! refusing the whole sweep, cancel and delete applied to the children, and a
-//! sweep kept across a restart.
+//! one event stream of every child, refusals naming the field, a sweep over
+//! the queue's size or its room refused whole, cancel and delete applied to the children, and a
+//! sweep kept across a restart and pruned with the last of its children.
 
 mod common;
 
@@ -121,6 +121,7 @@ async fn a_product_sweep_collects_its_table_csv_plot_and_events() {
         json!(["network.max_distance", "network.seed"])
     );
     assert_eq!(v["counts"]["succeeded"], 4);
+    assert_eq!(v["counts"]["deleted"], 0);
     assert_eq!(v["fraction"], 1.0);
     let expect = [(1.4, 1), (1.4, 2), (1.7, 1), (1.7, 2)];
     let kids = v["children"].as_array().unwrap();
@@ -304,17 +305,21 @@ async fn a_zip_pairs_values_and_bad_sweeps_name_their_field() {
         e["error"]["message"].as_str().unwrap().contains("child 1"),
         "{e}"
     );
-    // more children than the queue holds: the whole sweep is refused
-    let (code, h, e) = post_sweep(
+    // more children than the queue ever holds: refused with the count
+    let (code, _, e) = post_sweep(
         &c,
         &s,
         &json!({"template": template(),
         "parameters": {"network.seed": [1, 2, 3, 4]}}),
     )
     .await;
-    assert_eq!(code, 503, "{e}");
-    assert_eq!(e["error"]["code"], "queue_full");
-    assert!(h.contains_key("retry-after"));
+    assert_eq!(code, 422, "{e}");
+    assert_eq!(e["error"]["code"], "job_too_big");
+    assert_eq!(e["error"]["field"], "parameters");
+    assert!(e["error"]["message"]
+        .as_str()
+        .unwrap()
+        .contains("4 children"));
     // not JSON, not sent as JSON
     let r = c
         .post(s.url("/sweeps"))
@@ -338,7 +343,7 @@ async fn a_zip_pairs_values_and_bad_sweeps_name_their_field() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn canceling_a_sweep_cancels_its_children_and_delete_takes_them() {
     let dir = data_dir("sweep-cancel");
-    let s = Server::start(&dir, &["--workers", "1"]);
+    let s = Server::start(&dir, &["--workers", "1", "--queue", "3"]);
     let c = reqwest::Client::new();
     let long: Value = serde_json::from_str(&long_job()).unwrap();
     let (code, _, acc) = post_sweep(
@@ -361,6 +366,18 @@ async fn canceling_a_sweep_cancels_its_children_and_delete_takes_them() {
         wait_sweep(&c, &s, &id, "running", 5).await["counts"]["queued"],
         2
     );
+    // two more children fit the queue but not its room now: the whole sweep
+    // is refused for later, and nothing of it is stored
+    let (code, h, e) = post_sweep(
+        &c,
+        &s,
+        &json!({"template": template(), "parameters": {"network.seed": [1, 2]}}),
+    )
+    .await;
+    assert_eq!(code, 503, "{e}");
+    assert_eq!(e["error"]["code"], "queue_full");
+    assert!(h.contains_key("retry-after"));
+    assert_eq!(get_json(&c, &s.url("/jobs")).await["total"], 3);
 
     let r = c
         .delete(s.url(&format!("/sweeps/{id}")))
@@ -419,4 +436,44 @@ async fn canceling_a_sweep_cancels_its_children_and_delete_takes_them() {
         .await
         .unwrap();
     assert_eq!(r.status(), 404);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn retention_takes_a_sweep_with_the_last_of_its_children() {
+    let dir = data_dir("sweep-retention");
+    let s = Server::start(&dir, &["--workers", "1", "--keep-max", "2"]);
+    let c = reqwest::Client::new();
+    let (code, _, acc) = post_sweep(
+        &c,
+        &s,
+        &json!({"template": template(), "parameters": {"network.seed": [1, 2]}}),
+    )
+    .await;
+    assert_eq!(code, 202, "{acc}");
+    let id = acc["id"].as_str().unwrap().to_string();
+    wait_sweep(&c, &s, &id, "succeeded", 30).await;
+    // each newer job pushes a child out; the sweep says so, and goes with
+    // the last one
+    for k in 1..=2 {
+        let (code, j) = post(&c, &s, &template().to_string()).await;
+        assert_eq!(code, 202, "{j}");
+        wait_status(&c, &s, j["id"].as_str().unwrap(), "succeeded", 30).await;
+        let deadline = Instant::now() + Duration::from_secs(10);
+        loop {
+            let r = c.get(s.url(&format!("/sweeps/{id}"))).send().await.unwrap();
+            let code = r.status().as_u16();
+            let v: Value = r.json().await.unwrap();
+            if k == 1 && code == 200 && v["counts"]["deleted"] == 1 {
+                assert_eq!(v["status"], "succeeded", "{v}");
+                assert_eq!(v["children"].as_array().unwrap().len(), 1, "{v}");
+                break;
+            }
+            if k == 2 && code == 404 {
+                break;
+            }
+            assert!(Instant::now() < deadline, "after {k} jobs: {code} {v}");
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+    }
+    assert_eq!(get_json(&c, &s.url("/jobs")).await["total"], 2);
 }

@@ -326,6 +326,9 @@ pub struct SweepCounts {
     pub succeeded: u64,
     pub failed: u64,
     pub canceled: u64,
+    /// Children no longer stored (deleted with `DELETE /jobs/{id}`, or
+    /// pruned by retention): left out of the table and the status.
+    pub deleted: u64,
 }
 
 /// One child of a sweep: its job, the values of the swept parameters, and
@@ -360,7 +363,8 @@ pub struct SweepView {
     pub name: Option<String>,
     /// `queued` while every child waits, `running` while some run or wait;
     /// once all ended: `succeeded` if all did, `failed` if any failed, else
-    /// `canceled`.
+    /// `canceled`. Over the children still stored (`counts.deleted` says
+    /// how many are not); `canceled` if none is.
     pub status: Status,
     #[schema(format = DateTime)]
     pub created_at: String,

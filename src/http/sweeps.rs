@@ -124,6 +124,7 @@ fn view(sw: &SweepRecord, kids: &[(usize, JobRecord, Value)]) -> SweepView {
             error,
         });
     }
+    counts.deleted = (sw.children.len() - kids.len()) as u64;
     let statuses: Vec<Status> = kids.iter().map(|(_, j, _)| j.status).collect();
     let parameters = serde_json::from_str::<Value>(&sw.spec)
         .ok()
@@ -410,33 +411,44 @@ pub async fn plot(
             .collect();
         lines.entry(others.join(", ")).or_default().push((xv, yv));
     }
+    if lines.is_empty() {
+        return Err(ApiError::BadRequest(format!(
+            "no child that succeeded has numbers for both x = {x} and y = {y}: nothing to plot"
+        )));
+    }
+    // every text in the SVG comes from the user (names, values, paths)
+    let esc = |s: &str| {
+        s.replace('&', "&amp;")
+            .replace('<', "&lt;")
+            .replace('>', "&gt;")
+            .replace('"', "&quot;")
+    };
     let series: Vec<crate::validation::svg::Series> = lines
         .into_iter()
         .map(|(label, mut points)| {
             points.sort_by(|a, b| a.0.total_cmp(&b.0));
             crate::validation::svg::Series {
-                label: if label.is_empty() { y.clone() } else { label },
+                label: esc(if label.is_empty() { &y } else { &label }),
                 points,
                 dashed: false,
             }
         })
         .collect();
     let title = v.name.clone().unwrap_or_else(|| format!("sweep {}", v.id));
-    let esc = |s: &str| {
-        s.replace('&', "&amp;")
-            .replace('<', "&lt;")
-            .replace('>', "&gt;")
-    };
     let svg = crate::validation::svg::plot(&esc(&title), &esc(&x), &esc(&y), &series);
     Ok(([(header::CONTENT_TYPE, "image/svg+xml")], svg).into_response())
 }
+
+/// Children whose event streams one sweep stream follows at once.
+const FOLLOWED: usize = 32;
 
 /// The children's events as one stream of server-sent events.
 ///
 /// Each event of a child is sent with its own name (`status`, `progress`,
 /// `scene`, `result`, `error`) and the data `{"index", "job", "id", "data"}`:
 /// the child's place in the sweep, its job id, the event's id in the job's
-/// own log and the event's data. Once every child has ended, a last `sweep`
+/// own log and the event's data. At most 32 children are followed at once,
+/// in the sweep's order (the order they are queued in). Once every child has ended, a last `sweep`
 /// event `{"status"}` gives the sweep's status and the stream ends. The
 /// stream carries no event ids: after a dropped connection it starts again
 /// from the first events (a child's `index` and `id` tell repeats apart); a
@@ -460,10 +472,15 @@ pub async fn events(
         move |s| s.store.get_sweep(&id)?.ok_or_else(|| not_found(&id))
     })
     .await?;
-    let streams =
-        sw.children.iter().enumerate().map(|(i, (job, _))| {
-            let job = job.clone();
-            crate::http::sse::job_stream(st.clone(), job.clone(), 0)
+    // made lazily: a child's stream is opened when it is its turn
+    let st2 = st.clone();
+    let streams = sw
+        .children
+        .clone()
+        .into_iter()
+        .enumerate()
+        .map(move |(i, (job, _))| {
+            crate::http::sse::job_stream(st2.clone(), job.clone(), 0)
                 .map(move |e| {
                     let data: Value = serde_json::from_str(&e.data).unwrap_or(Value::Null);
                     Ok::<_, Infallible>(Event::default().event(e.kind.as_str()).data(
@@ -472,7 +489,10 @@ pub async fn events(
                 })
                 .boxed()
         });
-    let all = stream::select_all(streams);
+    // at most FOLLOWED children's streams at once, in the sweep's order: the
+    // children are queued in that order, so the ones followed are the ones
+    // running or next; a later child's events wait in its log, not lost
+    let all = stream::iter(streams).flatten_unordered(FOLLOWED);
     let last = stream::once(async move {
         let status = load(&st, &sw.id)
             .await

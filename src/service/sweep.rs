@@ -103,8 +103,11 @@ fn range(field: &str, r: &Map<String, Value>) -> Result<Vec<Value>> {
         && r.get("step")
             .is_none_or(|s| s.as_f64().is_some_and(|s| s.fract() == 0.0))
         && r.get("count").is_none();
+    // the round-off of a range through zero (-0.3 + 3 * 0.1) is zero
+    let scale = from.abs().max(to.abs());
     Ok(values
         .into_iter()
+        .map(|v| if v.abs() < 1e-12 * scale { 0.0 } else { v })
         .map(|v| {
             if int && v.abs() < 9.0e15 {
                 Value::from(v.round() as i64)
@@ -237,6 +240,12 @@ impl SweepSpec {
                     "a field path is dot-separated names or list indices, e.g. network.seed or scenes.0.strain",
                 ));
             }
+            if parameters
+                .iter()
+                .any(|(q, _): &(String, Vec<Value>)| segments(q) == segments(path))
+            {
+                return Err(invalid(&field, "names the same field as another parameter"));
+            }
             let values = match values {
                 Value::Array(a) if !a.is_empty() && a.len() <= MAX_VALUES => a.clone(),
                 Value::Array(_) => {
@@ -312,16 +321,10 @@ impl SweepSpec {
     }
 
     /// The children: each one's values of the parameters (in order) and its
-    /// job, the template with them set. A child's name is the sweep's (or the
-    /// template's) with its index.
+    /// job, the template with them set. A child's name is the sweep's (or
+    /// its own, from the template or a swept `name`) with its index.
     pub fn expand(&self) -> Result<Vec<(Map<String, Value>, Value)>> {
         let n = self.count()?;
-        let base = self.name.clone().or_else(|| {
-            self.template
-                .get("name")
-                .and_then(Value::as_str)
-                .map(String::from)
-        });
         let mut out = Vec::with_capacity(n);
         for i in 0..n {
             let mut params = Map::new();
@@ -344,8 +347,16 @@ impl SweepSpec {
                     .map_err(|m| invalid(&format!("parameters.{path}"), m))?;
                 params.insert(path.clone(), values[k].clone());
             }
+            // the sweep's name, else the child's own (a swept one included)
+            let base = self
+                .name
+                .clone()
+                .or_else(|| job.get("name").and_then(Value::as_str).map(String::from));
             if let (Some(b), Value::Object(m)) = (&base, &mut job) {
-                let name: String = format!("{b} [{i}]").chars().take(200).collect();
+                // a name holds 200 characters: the index is kept whole
+                let tag = format!(" [{i}]");
+                let keep = 200 - tag.chars().count();
+                let name: String = b.chars().take(keep).chain(tag.chars()).collect();
                 m.insert("name".into(), Value::String(name));
             }
             out.push((params, job));
@@ -448,6 +459,22 @@ mod tests {
             .map(|k| k.0["network.max_distance"].as_f64().unwrap())
             .collect();
         assert_eq!(v, [1.3, 1.4, 1.5, 1.6, 1.7, 1.8]);
+        // a range through zero meets it
+        let z = json!({"template": t, "parameters": {"scenes.0.strain": {"from": -0.03, "to": 0.03, "step": 0.01}}});
+        let kids = SweepSpec::parse(&z.to_string()).unwrap().expand().unwrap();
+        assert_eq!(kids[3].0["scenes.0.strain"], json!(0.0));
+        // a long name keeps the child's index
+        let long =
+            json!({"name": "n".repeat(200), "template": t, "parameters": {"network.seed": [1, 2]}});
+        let kids = SweepSpec::parse(&long.to_string())
+            .unwrap()
+            .expand()
+            .unwrap();
+        let name = kids[1].1["name"].as_str().unwrap();
+        assert!(
+            name.ends_with(" [1]") && name.chars().count() == 200,
+            "{name}"
+        );
         // an index in brackets, as the job's error fields write it
         let b = json!({"template": t, "parameters": {"scenes[0].strain": [0.002]}});
         let kids = SweepSpec::parse(&b.to_string()).unwrap().expand().unwrap();
@@ -492,6 +519,10 @@ mod tests {
             (
                 json!({"template": t, "parameters": {"network.seed": [1]}, "extra": 1}),
                 "extra",
+            ),
+            (
+                json!({"template": t, "parameters": {"scenes.0.strain": [0.1], "scenes[0].strain": [0.2]}}),
+                "parameters.scenes[0].strain",
             ),
             // the template is a job: what no parameter sets follows its schema
             (

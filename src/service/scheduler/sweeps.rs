@@ -69,6 +69,19 @@ impl Scheduler {
         }
         let spec = SweepSpec::parse(body).map_err(Refusal::Job)?;
         let kids = spec.expand().map_err(Refusal::Job)?;
+        // more children than the queue ever holds: no retry would help
+        if kids.len() > self.config.queue {
+            return Err(Refusal::Job(Error::TooBig {
+                field: "parameters".into(),
+                message: format!(
+                    "the sweep has {} children; the queue holds at most {} jobs (--queue)",
+                    kids.len(),
+                    self.config.queue
+                ),
+                estimate: kids.len() as f64,
+                limit: self.config.queue as f64,
+            }));
+        }
         let mut plans = Vec::with_capacity(kids.len());
         let mut jobs = Vec::with_capacity(kids.len());
         let mut children = Vec::with_capacity(kids.len());

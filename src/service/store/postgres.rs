@@ -745,6 +745,22 @@ impl JobStore for PgStore {
             tx.execute("DELETE FROM jobs WHERE id = ANY($1)", &[&ids])
                 .await
                 .map_err(db)?;
+            if !ids.is_empty() {
+                // a sweep goes with the last of its children
+                tx.execute(
+                    "DELETE FROM sweep_jobs WHERE sweep_id IN (SELECT sweep_id FROM sweep_jobs sj \
+                     GROUP BY sweep_id HAVING bool_and(NOT EXISTS (SELECT 1 FROM jobs j WHERE j.id = sj.job_id)))",
+                    &[],
+                )
+                .await
+                .map_err(db)?;
+                tx.execute(
+                    "DELETE FROM sweeps s WHERE NOT EXISTS (SELECT 1 FROM sweep_jobs sj WHERE sj.sweep_id = s.id)",
+                    &[],
+                )
+                .await
+                .map_err(db)?;
+            }
             tx.commit().await.map_err(db)?;
             Ok(ids)
         })

@@ -80,6 +80,13 @@ CREATE UNIQUE INDEX IF NOT EXISTS jobs_by_key ON jobs (idempotency_key) WHERE id
 CREATE INDEX IF NOT EXISTS jobs_by_finish ON jobs (finished_at) WHERE finished_at IS NOT NULL;
 ";
 
+/// Retention: the sweeps none of whose children are left.
+const PRUNE_SWEEPS: [&str; 2] = [
+    "DELETE FROM sweep_jobs WHERE sweep_id IN (SELECT sweep_id FROM sweep_jobs GROUP BY sweep_id \
+     HAVING SUM(job_id IN (SELECT id FROM jobs)) = 0)",
+    "DELETE FROM sweeps WHERE id NOT IN (SELECT sweep_id FROM sweep_jobs)",
+];
+
 impl SqliteStore {
     pub fn open(path: &Path) -> Result<Self> {
         if let Some(dir) = path.parent() {
@@ -524,6 +531,12 @@ impl JobStore for SqliteStore {
         }
         for id in &ids {
             delete_in(&tx, id)?;
+        }
+        if !ids.is_empty() {
+            // a sweep goes with the last of its children
+            for q in PRUNE_SWEEPS {
+                tx.execute(q, []).map_err(db)?;
+            }
         }
         tx.commit().map_err(db)?;
         Ok(ids)
