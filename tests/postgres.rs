@@ -392,15 +392,21 @@ async fn a_sweep_of_twelve_children_spreads_over_the_instances() {
     let template: Value = serde_json::from_str(&mid_job(1)).unwrap();
     let body = json!({"name": "spread", "template": template, "parameters": {
         "network.max_distance": [1.3, 1.5, 1.7], "network.seed": {"from": 1, "to": 4, "step": 1}}});
-    let r = c
-        .post(servers[0].url("/sweeps"))
-        .header("content-type", "application/json")
-        .body(body.to_string())
-        .send()
-        .await
-        .unwrap();
+    let submit = |s: &Server| {
+        c.post(s.url("/sweeps"))
+            .header("content-type", "application/json")
+            .header("idempotency-key", "spread-1")
+            .body(body.to_string())
+            .send()
+    };
+    let r = submit(&servers[0]).await.unwrap();
     assert_eq!(r.status().as_u16(), 202);
     let acc: Value = r.json().await.unwrap();
+    // the same key on another instance answers the same sweep
+    let again = submit(&servers[2]).await.unwrap();
+    assert_eq!(again.status().as_u16(), 202);
+    assert_eq!(again.headers()["idempotent-replayed"], "true");
+    assert_eq!(again.json::<Value>().await.unwrap(), acc);
     let id = acc["id"].as_str().unwrap().to_string();
     let jobs: Vec<String> = acc["jobs"]
         .as_array()
@@ -465,6 +471,8 @@ async fn a_sweep_of_twelve_children_spreads_over_the_instances() {
         .await
         .unwrap();
     assert_eq!(csv.lines().count(), 13, "{csv}");
+    let all = get_json(&c, &servers[1].url("/jobs?limit=100")).await;
+    assert_eq!(all["total"], 12, "{all}");
 }
 
 #[tokio::test]

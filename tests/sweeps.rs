@@ -260,6 +260,35 @@ async fn a_zip_pairs_values_and_bad_sweeps_name_their_field() {
         );
     }
 
+    // a repeated Idempotency-Key answers the first sweep; another body with
+    // it is refused
+    let keyed = |b: &Value| {
+        c.post(s.url("/sweeps"))
+            .header("content-type", "application/json")
+            .header("idempotency-key", "zip-1")
+            .body(b.to_string())
+            .send()
+    };
+    let r = keyed(&body).await.unwrap();
+    assert_eq!(r.status(), 202);
+    assert!(r.headers().get("idempotent-replayed").is_none());
+    let first: Value = r.json().await.unwrap();
+    wait_sweep(&c, &s, first["id"].as_str().unwrap(), "succeeded", 60).await;
+    let r = keyed(&body).await.unwrap();
+    assert_eq!(r.status(), 202);
+    assert_eq!(r.headers()["idempotent-replayed"], "true");
+    assert_eq!(r.json::<Value>().await.unwrap(), first);
+    let mut other = body.clone();
+    other["parameters"]["network.seed"] = json!([7, 8, 9]);
+    let r = keyed(&other).await.unwrap();
+    assert_eq!(r.status(), 422);
+    let e: Value = r.json().await.unwrap();
+    assert_eq!(e["error"]["code"], "idempotency_key_reused", "{e}");
+    assert!(e["error"]["message"]
+        .as_str()
+        .unwrap()
+        .contains(first["id"].as_str().unwrap()));
+
     let before = get_json(&c, &s.url("/jobs")).await;
     for (body, field) in [
         (

@@ -47,7 +47,22 @@ pub async fn require_job(st: &AppState, id: &str) -> Result<(), ApiError> {
 }
 
 /// A refusal with its own status and code.
-fn refuse(status: StatusCode, code: &str, message: String) -> Response {
+/// The request's `Idempotency-Key`, if it sent one: 1 to 255 visible ASCII
+/// characters.
+pub(crate) fn idempotency_key(h: &HeaderMap) -> Result<Option<String>, ApiError> {
+    let Some(v) = h.get("idempotency-key") else {
+        return Ok(None);
+    };
+    v.to_str()
+        .ok()
+        .filter(|k| (1..=255).contains(&k.len()) && k.bytes().all(|b| (b' '..=b'~').contains(&b)))
+        .map(|k| Some(k.to_string()))
+        .ok_or_else(|| {
+            ApiError::BadRequest("Idempotency-Key must be 1 to 255 visible ASCII characters".into())
+        })
+}
+
+pub(crate) fn refuse(status: StatusCode, code: &str, message: String) -> Response {
     (
         status,
         Json(json!({"error": {"code": code, "message": message}})),
@@ -142,22 +157,7 @@ pub async fn create(
     let bytes = body::read(body, &st).await?;
     let text = String::from_utf8(bytes)
         .map_err(|_| ApiError::BadRequest("the body is not UTF-8 text".into()))?;
-    let key = match req_headers.get("idempotency-key") {
-        None => None,
-        Some(v) => Some(
-            v.to_str()
-                .ok()
-                .filter(|k| {
-                    (1..=255).contains(&k.len()) && k.bytes().all(|b| (b' '..=b'~').contains(&b))
-                })
-                .ok_or_else(|| {
-                    ApiError::BadRequest(
-                        "Idempotency-Key must be 1 to 255 visible ASCII characters".into(),
-                    )
-                })?
-                .to_string(),
-        ),
-    };
+    let key = idempotency_key(&req_headers)?;
     let submitted = blocking(&st, move |s| match s.submit(&text, key.as_deref()) {
         Ok(x) => Ok(Ok(x)),
         Err(Refusal::KeyReused(first)) => Ok(Err(refuse(

@@ -26,7 +26,7 @@ use crate::http::model::{
 use crate::http::AppState;
 use crate::job::Job;
 use crate::service::rfc3339;
-use crate::service::scheduler::{Scheduler, SweepDeleted};
+use crate::service::scheduler::{Refusal, Scheduler, SweepDeleted};
 use crate::service::store::{JobRecord, Status, SweepRecord};
 use crate::service::sweep;
 
@@ -171,7 +171,10 @@ async fn load(st: &AppState, id: &str) -> Result<SweepView, ApiError> {
 /// checked as a job would be, against the schema, the rules tying fields
 /// together and the server's limits, before any is stored; the queue must
 /// have room for all of them. The sweep and its children are stored in one
-/// commit, then the children are queued like jobs.
+/// commit, then the children are queued like jobs. With an
+/// `Idempotency-Key`, a repeated key answers the first sweep's 202 (with
+/// `Idempotent-Replayed: true`); the same key with a different body is
+/// refused (422 `idempotency_key_reused`).
 #[utoipa::path(post, path = "/sweeps", operation_id = "submit_sweep", tag = "sweeps",
     request_body(content = SweepRequest, content_type = "application/json",
         example = json!({"name": "E against S", "template": {"network": {"kind": "random",
@@ -179,9 +182,12 @@ async fn load(st: &AppState, id: &str) -> Result<SweepView, ApiError> {
             "shape": {"kind": "box", "size": [8, 8, 8]}, "material": {"spring_constant": 1},
             "scenes": [{"kind": "moduli"}]},
             "parameters": {"network.max_distance": [1.3, 1.5, 1.7], "network.seed": [1, 2]}})),
+    params(("Idempotency-Key" = Option<String>, Header, max_length = 255, min_length = 1, pattern = "^[!-~]([ -~]*[!-~])?$",
+        description = "1 to 255 visible ASCII characters: a repeated key answers the first sweep")),
     responses(
         (status = 202, description = "Accepted: the sweep and its children are stored and queued", body = SweepAccepted,
-            headers(("Location" = String, description = "/sweeps/{id}")),
+            headers(("Location" = String, description = "/sweeps/{id}"),
+                ("Idempotent-Replayed" = String, description = "`true` when a repeated Idempotency-Key answered the first sweep")),
             links(
                 ("GetSweep" = (operation_id = "get_sweep", parameters(("id" = "$response.body#/id")))),
                 ("SweepEvents" = (operation_id = "sweep_events", parameters(("id" = "$response.body#/id")))),
@@ -192,7 +198,7 @@ async fn load(st: &AppState, id: &str) -> Result<SweepView, ApiError> {
         (status = 413, description = "The body is over the size limit (`body_too_large`)", body = ErrorResponse),
         (status = 415, description = "Not sent as `Content-Type: application/json` (`unsupported_media_type`)", body = ErrorResponse,
             headers(("Accept-Post" = String, description = "application/json"))),
-        (status = 422, description = "Refused (`invalid_job`, `job_too_big`): `field` names the sweep's field (`parameters.network.seed`), or the template's (`template.network.max_distance`) with the child's values in the message", body = ErrorResponse),
+        (status = 422, description = "Refused (`invalid_job`, `job_too_big`, or `idempotency_key_reused`): `field` names the sweep's field (`parameters.network.seed`), or the template's (`template.network.max_distance`) with the child's values in the message", body = ErrorResponse),
         (status = 500, response = crate::http::openapi::Internal),
         (status = 503, description = "The queue has no room for every child (`queue_full`) or the server is shutting down (`shutting_down`)", body = ErrorResponse,
             headers(("Retry-After" = u32, description = "seconds"))),
@@ -206,10 +212,27 @@ pub async fn create(
     let bytes = body::read(body, &st).await?;
     let text = String::from_utf8(bytes)
         .map_err(|_| ApiError::BadRequest("the body is not UTF-8 text".into()))?;
-    let sw = blocking(&st, move |s| Ok(s.submit_sweep(&text)?)).await?;
+    let key = crate::http::jobs::idempotency_key(&req_headers)?;
+    let submitted = blocking(&st, move |s| match s.submit_sweep(&text, key.as_deref()) {
+        Ok(x) => Ok(Ok(x)),
+        Err(Refusal::KeyReused(first)) => Ok(Err(crate::http::jobs::refuse(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "idempotency_key_reused",
+            format!("this Idempotency-Key was used for sweep {first} with a different body"),
+        ))),
+        Err(r) => Err(r.into()),
+    })
+    .await?;
+    let (sw, replayed) = match submitted {
+        Ok(sub) => (sub.sweep, sub.replayed),
+        Err(resp) => return Ok(resp),
+    };
     let mut headers = HeaderMap::new();
     if let Ok(v) = HeaderValue::from_str(&format!("/sweeps/{}", sw.id)) {
         headers.insert(header::LOCATION, v);
+    }
+    if replayed {
+        headers.insert("idempotent-replayed", HeaderValue::from_static("true"));
     }
     Ok((
         StatusCode::ACCEPTED,

@@ -577,6 +577,6 @@ async fn wait_for(flag: &AtomicBool) {
 
 mod shared;
 mod sweeps;
-pub use sweeps::SweepDeleted;
+pub use sweeps::{SweepDeleted, SweepSubmitted};
 #[cfg(test)]
 mod tests;

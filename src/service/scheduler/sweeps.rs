@@ -12,8 +12,16 @@ use super::{Refusal, Scheduler};
 use crate::error::{Error, Result};
 use crate::job;
 use crate::service::now_ms;
-use crate::service::store::{Deleted, JobRecord, Status, SweepRecord};
+use crate::service::store::{Deleted, JobRecord, Status, SweepInserted, SweepRecord};
 use crate::service::sweep::SweepSpec;
+
+/// A sweep accepted: the one stored now, or the first one stored with the
+/// same idempotency key (`replayed`).
+#[derive(Debug, Clone)]
+pub struct SweepSubmitted {
+    pub sweep: SweepRecord,
+    pub replayed: bool,
+}
 
 /// What deleting a sweep did.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -63,7 +71,11 @@ fn in_child(e: Error, i: usize, params: &Map<String, Value>) -> Error {
 
 impl Scheduler {
     /// Admit, check room, persist and queue a sweep's children. Blocking.
-    pub fn submit_sweep(&self, body: &str) -> std::result::Result<SweepRecord, Refusal> {
+    pub fn submit_sweep(
+        &self,
+        body: &str,
+        key: Option<&str>,
+    ) -> std::result::Result<SweepSubmitted, Refusal> {
         if self.is_shutting_down() {
             return Err(Refusal::ShuttingDown);
         }
@@ -118,6 +130,7 @@ impl Scheduler {
             created_at: now_ms(),
             spec: body.to_string(),
             children,
+            idempotency_key: key.map(str::to_string),
         };
         match self.store.insert_sweep(&sweep, &jobs) {
             Err(e) => {
@@ -126,7 +139,20 @@ impl Scheduler {
                 }
                 Err(Refusal::Store(e))
             }
-            Ok(events) => {
+            Ok(SweepInserted::Existing(first)) => {
+                if !shared {
+                    self.queued.fetch_sub(n, Ordering::SeqCst);
+                }
+                if first.spec == body {
+                    Ok(SweepSubmitted {
+                        sweep: first,
+                        replayed: true,
+                    })
+                } else {
+                    Err(Refusal::KeyReused(first.id))
+                }
+            }
+            Ok(SweepInserted::New(events)) => {
                 // a shared store announced them to every instance
                 if !shared {
                     for ((rec, plan), ev) in jobs.iter().zip(plans).zip(events) {
@@ -135,7 +161,10 @@ impl Scheduler {
                         let _ = self.tx.send((rec.id.clone(), Arc::new(plan)));
                     }
                 }
-                Ok(sweep)
+                Ok(SweepSubmitted {
+                    sweep,
+                    replayed: false,
+                })
             }
         }
     }

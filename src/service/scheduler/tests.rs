@@ -160,7 +160,7 @@ impl JobStore for Breakable {
         &self,
         sweep: &crate::service::store::SweepRecord,
         jobs: &[JobRecord],
-    ) -> Result<Vec<EventRecord>> {
+    ) -> Result<crate::service::store::SweepInserted> {
         self.check()?;
         self.inner.insert_sweep(sweep, jobs)
     }

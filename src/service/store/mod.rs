@@ -156,6 +156,18 @@ pub struct SweepRecord {
     pub spec: String,
     /// (job id, parameter values), in the sweep's order.
     pub children: Vec<(String, String)>,
+    /// The client's `Idempotency-Key`, if it sent one.
+    pub idempotency_key: Option<String>,
+}
+
+/// What `insert_sweep` did.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SweepInserted {
+    /// Stored, with the children's first events (`queued`).
+    New(Vec<EventRecord>),
+    /// A sweep with the same idempotency key was already stored: that one
+    /// (nothing of this one was).
+    Existing(SweepRecord),
 }
 
 /// A job claimed from a shared queue: its id, its spec (admitted again by the
@@ -242,8 +254,9 @@ pub trait JobStore: Send + Sync {
     fn count_by_status(&self) -> Result<Vec<(Status, u64)>>;
 
     /// Insert a sweep with its children (`jobs`, queued, each with its
-    /// `queued` event), all in one commit; returns the children's events.
-    fn insert_sweep(&self, sweep: &SweepRecord, jobs: &[JobRecord]) -> Result<Vec<EventRecord>>;
+    /// `queued` event), all in one commit; returns the children's events. A
+    /// sweep whose idempotency key is taken is not inserted.
+    fn insert_sweep(&self, sweep: &SweepRecord, jobs: &[JobRecord]) -> Result<SweepInserted>;
     fn get_sweep(&self, id: &str) -> Result<Option<SweepRecord>>;
     /// Remove a sweep's record (its children are deleted as jobs first);
     /// false if there was none.

@@ -88,7 +88,8 @@ CREATE TABLE sweeps (
     id TEXT PRIMARY KEY,
     name TEXT,
     created_at BIGINT NOT NULL,
-    spec TEXT NOT NULL
+    spec TEXT NOT NULL,
+    idempotency_key TEXT UNIQUE
 );
 CREATE TABLE sweep_jobs (
     sweep_id TEXT NOT NULL,
@@ -787,17 +788,30 @@ impl JobStore for PgStore {
             .collect())
     }
 
-    fn insert_sweep(&self, sw: &SweepRecord, jobs: &[JobRecord]) -> Result<Vec<EventRecord>> {
+    fn insert_sweep(&self, sw: &SweepRecord, jobs: &[JobRecord]) -> Result<SweepInserted> {
         let (sw, jobs) = (sw.clone(), jobs.to_vec());
-        self.run(move |pool, _| async move {
+        // Ok(Err(id)): the key was taken by sweep `id`
+        let done = self.run(move |pool, _| async move {
             let mut c = pool.get().await.map_err(db)?;
             let tx = c.transaction().await.map_err(db)?;
-            tx.execute(
-                "INSERT INTO sweeps (id, name, created_at, spec) VALUES ($1, $2, $3, $4)",
-                &[&sw.id, &sw.name, &sw.created_at, &sw.spec],
-            )
-            .await
-            .map_err(db)?;
+            // a concurrent insert of the same key waits for this one's end
+            let inserted = tx
+                .execute(
+                    "INSERT INTO sweeps (id, name, created_at, spec, idempotency_key) VALUES ($1, $2, $3, $4, $5) ON CONFLICT (idempotency_key) DO NOTHING",
+                    &[&sw.id, &sw.name, &sw.created_at, &sw.spec, &sw.idempotency_key],
+                )
+                .await
+                .map_err(db)?;
+            if inserted == 0 {
+                let row = tx
+                    .query_one(
+                        "SELECT id FROM sweeps WHERE idempotency_key = $1",
+                        &[&sw.idempotency_key],
+                    )
+                    .await
+                    .map_err(db)?;
+                return Ok(Err(row.get::<_, String>(0)));
+            }
             let data = r#"{"status":"queued"}"#;
             let mut out = Vec::with_capacity(jobs.len());
             for (i, (j, (_, p))) in jobs.iter().zip(&sw.children).enumerate() {
@@ -822,8 +836,15 @@ impl JobStore for PgStore {
             }
             notify_queue(&tx).await?;
             tx.commit().await.map_err(db)?;
-            Ok(out)
-        })
+            Ok(Ok(out))
+        })?;
+        match done {
+            Ok(events) => Ok(SweepInserted::New(events)),
+            Err(first) => self
+                .get_sweep(&first)?
+                .map(SweepInserted::Existing)
+                .ok_or_else(|| Error::failed("store", "a sweep vanished while read")),
+        }
     }
 
     fn get_sweep(&self, id: &str) -> Result<Option<SweepRecord>> {
@@ -832,7 +853,7 @@ impl JobStore for PgStore {
             let c = pool.get().await.map_err(db)?;
             let Some(head) = c
                 .query_opt(
-                    "SELECT name, created_at, spec FROM sweeps WHERE id = $1",
+                    "SELECT name, created_at, spec, idempotency_key FROM sweeps WHERE id = $1",
                     &[&id],
                 )
                 .await
@@ -853,6 +874,7 @@ impl JobStore for PgStore {
                 created_at: head.get(1),
                 spec: head.get(2),
                 children: rows.iter().map(|r| (r.get(0), r.get(1))).collect(),
+                idempotency_key: head.get(3),
             }))
         })
     }

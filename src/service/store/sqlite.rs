@@ -58,7 +58,8 @@ CREATE TABLE IF NOT EXISTS sweeps (
     id TEXT PRIMARY KEY,
     name TEXT,
     created_at INTEGER NOT NULL,
-    spec TEXT NOT NULL
+    spec TEXT NOT NULL,
+    idempotency_key TEXT UNIQUE
 );
 CREATE TABLE IF NOT EXISTS sweep_jobs (
     sweep_id TEXT NOT NULL,
@@ -542,12 +543,31 @@ impl JobStore for SqliteStore {
         Ok(ids)
     }
 
-    fn insert_sweep(&self, sw: &SweepRecord, jobs: &[JobRecord]) -> Result<Vec<EventRecord>> {
+    fn insert_sweep(&self, sw: &SweepRecord, jobs: &[JobRecord]) -> Result<SweepInserted> {
         let mut conn = self.writer();
         let tx = conn.transaction().map_err(db)?;
+        if let Some(key) = &sw.idempotency_key {
+            // the one writer holds the lock: no other insert races this
+            let first: Option<String> = tx
+                .query_row(
+                    "SELECT id FROM sweeps WHERE idempotency_key = ?1",
+                    [key],
+                    |r| r.get(0),
+                )
+                .optional()
+                .map_err(db)?;
+            if let Some(first) = first {
+                drop(tx);
+                drop(conn);
+                return self
+                    .get_sweep(&first)?
+                    .map(SweepInserted::Existing)
+                    .ok_or_else(|| Error::failed("store", "a sweep vanished while read"));
+            }
+        }
         tx.execute(
-            "INSERT INTO sweeps (id, name, created_at, spec) VALUES (?1, ?2, ?3, ?4)",
-            params![sw.id, sw.name, sw.created_at, sw.spec],
+            "INSERT INTO sweeps (id, name, created_at, spec, idempotency_key) VALUES (?1, ?2, ?3, ?4, ?5)",
+            params![sw.id, sw.name, sw.created_at, sw.spec, sw.idempotency_key],
         )
         .map_err(db)?;
         let data = r#"{"status":"queued"}"#;
@@ -571,20 +591,20 @@ impl JobStore for SqliteStore {
             });
         }
         tx.commit().map_err(db)?;
-        Ok(out)
+        Ok(SweepInserted::New(out))
     }
 
     fn get_sweep(&self, id: &str) -> Result<Option<SweepRecord>> {
         let conn = self.reader();
         let head = conn
             .query_row(
-                "SELECT name, created_at, spec FROM sweeps WHERE id = ?1",
+                "SELECT name, created_at, spec, idempotency_key FROM sweeps WHERE id = ?1",
                 [id],
-                |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)),
+                |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?)),
             )
             .optional()
             .map_err(db)?;
-        let Some((name, created_at, spec)) = head else {
+        let Some((name, created_at, spec, idempotency_key)) = head else {
             return Ok(None);
         };
         let mut stmt = conn
@@ -603,6 +623,7 @@ impl JobStore for SqliteStore {
             created_at,
             spec,
             children,
+            idempotency_key,
         }))
     }
 
