@@ -1,6 +1,6 @@
 //! The job store: jobs, their event logs and results, behind a small trait with
 //! two implementations: the embedded SQLite of one instance (`sqlite.rs`), and
-//! PostgreSQL (`postgres.rs`), whose queue several instances share (claims
+//! PostgreSQL (`postgres/`), whose queue several instances share (claims
 //! with `FOR UPDATE SKIP LOCKED`, leases renewed by heartbeats, events
 //! announced with LISTEN/NOTIFY). Knows nothing of physics or HTTP. All methods are short and synchronous
 //! (blocking): callers on the async runtime run them on blocking threads. Every

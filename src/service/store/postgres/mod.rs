@@ -26,14 +26,20 @@ use std::future::Future;
 use std::str::FromStr;
 use std::time::Duration;
 
-use deadpool_postgres::{Manager, ManagerConfig, Pool, RecyclingMethod, Transaction};
-use futures_util::StreamExt;
+use deadpool_postgres::{Manager, ManagerConfig, Pool, RecyclingMethod};
 use tokio::sync::broadcast;
-use tokio_postgres::types::ToSql;
-use tokio_postgres::{AsyncMessage, NoTls, Row};
+use tokio_postgres::NoTls;
 
 use super::*;
 use crate::error::Error;
+
+mod listen;
+mod schema;
+mod sql;
+
+use listen::listen;
+use schema::migrate;
+use sql::*;
 
 /// Connections in each instance's pool (besides its one listener).
 const POOL: usize = 16;
@@ -45,62 +51,6 @@ const CALL: Duration = Duration::from_secs(20);
 const NOW_MS: &str = "(EXTRACT(EPOCH FROM clock_timestamp()) * 1000)::bigint";
 /// Notifications buffered for slow readers (who then poll the store).
 const WAKES: usize = 4096;
-/// The advisory lock migrations run under (any constant unique to msm).
-const MIGRATION_LOCK: i64 = 0x6d73_6d5f_6d69_6772;
-
-/// The versioned schema: each entry runs once, in order, in one transaction.
-const MIGRATIONS: [&str; 2] = [
-    "
-CREATE TABLE jobs (
-    id TEXT PRIMARY KEY,
-    name TEXT,
-    status TEXT NOT NULL,
-    created_at BIGINT NOT NULL,
-    started_at BIGINT,
-    finished_at BIGINT,
-    spec TEXT NOT NULL,
-    stage TEXT,
-    stage_fraction DOUBLE PRECISION NOT NULL DEFAULT 0,
-    fraction DOUBLE PRECISION NOT NULL DEFAULT 0,
-    result TEXT,
-    error TEXT,
-    attempts BIGINT NOT NULL DEFAULT 0,
-    next_seq BIGINT NOT NULL DEFAULT 1,
-    idempotency_key TEXT UNIQUE,
-    owner TEXT,
-    lease_until BIGINT,
-    cancel_requested BOOLEAN NOT NULL DEFAULT FALSE
-);
-CREATE INDEX jobs_by_time ON jobs (created_at DESC, id DESC);
-CREATE INDEX jobs_by_status ON jobs (status, created_at, id);
-CREATE INDEX jobs_by_finish ON jobs (finished_at) WHERE finished_at IS NOT NULL;
-CREATE INDEX jobs_by_owner ON jobs (owner) WHERE status = 'running';
-CREATE TABLE events (
-    job_id TEXT NOT NULL,
-    seq BIGINT NOT NULL,
-    kind TEXT NOT NULL,
-    data TEXT NOT NULL,
-    PRIMARY KEY (job_id, seq)
-);
-",
-    "
-CREATE TABLE sweeps (
-    id TEXT PRIMARY KEY,
-    name TEXT,
-    created_at BIGINT NOT NULL,
-    spec TEXT NOT NULL,
-    idempotency_key TEXT UNIQUE
-);
-CREATE TABLE sweep_jobs (
-    sweep_id TEXT NOT NULL,
-    idx INTEGER NOT NULL,
-    job_id TEXT NOT NULL,
-    params TEXT NOT NULL,
-    PRIMARY KEY (sweep_id, idx)
-);
-",
-];
-
 /// A database error with its causes (tokio-postgres says only `db error`
 /// at the top, the server's message below).
 fn db(e: impl std::error::Error) -> Error {
@@ -131,111 +81,6 @@ impl Drop for PgStore {
             rt.shutdown_background();
         }
     }
-}
-
-const COLUMNS: &str = "id, name, status, created_at, started_at, finished_at, spec, stage, fraction, result, error, attempts, stage_fraction, idempotency_key";
-/// The same without the result and the spec, for lists (neither is shown).
-const LIST_COLUMNS: &str = "id, name, status, created_at, started_at, finished_at, '' AS spec, stage, fraction, NULL::text AS result, error, attempts, stage_fraction, idempotency_key";
-
-const TERMINAL: &str = "('succeeded', 'failed', 'canceled')";
-
-fn row_to_job(r: &Row) -> JobRecord {
-    let status: String = r.get(2);
-    JobRecord {
-        id: r.get(0),
-        name: r.get(1),
-        status: Status::parse(&status).unwrap_or(Status::Failed),
-        created_at: r.get(3),
-        started_at: r.get(4),
-        finished_at: r.get(5),
-        spec: r.get(6),
-        stage: r.get(7),
-        fraction: r.get(8),
-        result: r.get(9),
-        error: r.get(10),
-        attempts: r.get(11),
-        stage_fraction: r.get(12),
-        idempotency_key: r.get(13),
-    }
-}
-
-fn row_to_event(r: &Row) -> Result<EventRecord> {
-    let kind: String = r.get(1);
-    Ok(EventRecord {
-        seq: r.get::<_, i64>(0) as u64,
-        kind: EventKind::parse(&kind)
-            .ok_or_else(|| Error::failed("store", format!("unknown event kind {kind:?}")))?,
-        data: r.get(2),
-    })
-}
-
-/// Append one event (the job's row gives its seq) and announce it; the
-/// notification is delivered when the transaction commits.
-async fn append_in(tx: &Transaction<'_>, id: &str, kind: EventKind, data: &str) -> Result<u64> {
-    let row = tx
-        .query_one(
-            "WITH s AS (UPDATE jobs SET next_seq = next_seq + 1 WHERE id = $1 RETURNING next_seq - 1 AS seq),
-                  e AS (INSERT INTO events (job_id, seq, kind, data) SELECT $1, seq, $2, $3 FROM s RETURNING seq)
-             SELECT seq, pg_notify('msm_events', $1) FROM e",
-            &[&id, &kind.as_str(), &data],
-        )
-        .await
-        .map_err(db)?;
-    Ok(row.get::<_, i64>(0) as u64)
-}
-
-async fn append_all(
-    tx: &Transaction<'_>,
-    id: &str,
-    events: &[(EventKind, String)],
-) -> Result<Vec<EventRecord>> {
-    let mut out = Vec::with_capacity(events.len());
-    for (kind, data) in events {
-        let seq = append_in(tx, id, *kind, data).await?;
-        out.push(EventRecord {
-            seq,
-            kind: *kind,
-            data: data.clone(),
-        });
-    }
-    Ok(out)
-}
-
-async fn notify_queue(tx: &Transaction<'_>) -> Result<()> {
-    tx.execute("SELECT pg_notify('msm_queue', '')", &[])
-        .await
-        .map_err(db)?;
-    Ok(())
-}
-
-/// The WHERE clause of a filter (without the page cursor) and its arguments.
-fn filter_sql(f: &ListFilter) -> (String, Vec<Box<dyn ToSql + Sync + Send>>) {
-    let mut sql = String::from(" WHERE TRUE");
-    let mut args: Vec<Box<dyn ToSql + Sync + Send>> = Vec::new();
-    if !f.statuses.is_empty() {
-        let names: Vec<String> = f.statuses.iter().map(|s| s.as_str().into()).collect();
-        args.push(Box::new(names));
-        sql.push_str(&format!(" AND status = ANY(${})", args.len()));
-    }
-    if let Some(p) = &f.name_prefix {
-        args.push(Box::new(p.clone()));
-        sql.push_str(&format!(" AND starts_with(name, ${})", args.len()));
-    }
-    if let Some(t) = f.created_after {
-        args.push(Box::new(t));
-        sql.push_str(&format!(" AND created_at >= ${}", args.len()));
-    }
-    if let Some(t) = f.created_before {
-        args.push(Box::new(t));
-        sql.push_str(&format!(" AND created_at < ${}", args.len()));
-    }
-    (sql, args)
-}
-
-fn refs(args: &[Box<dyn ToSql + Sync + Send>]) -> Vec<&(dyn ToSql + Sync)> {
-    args.iter()
-        .map(|a| a.as_ref() as &(dyn ToSql + Sync))
-        .collect()
 }
 
 impl PgStore {
@@ -317,100 +162,6 @@ impl PgStore {
         });
         rx.recv()
             .map_err(|_| Error::failed("store", "the store's runtime stopped"))?
-    }
-}
-
-/// Apply the migrations this database has not seen, one transaction under an
-/// advisory lock (instances starting together wait for each other).
-async fn migrate(c: &mut deadpool_postgres::Object) -> Result<()> {
-    let tx = c.transaction().await.map_err(db)?;
-    tx.batch_execute("SET LOCAL client_min_messages = warning")
-        .await
-        .map_err(db)?;
-    tx.execute("SELECT pg_advisory_xact_lock($1)", &[&MIGRATION_LOCK])
-        .await
-        .map_err(db)?;
-    tx.batch_execute(
-        "CREATE TABLE IF NOT EXISTS msm_migrations (version INTEGER PRIMARY KEY, applied_at BIGINT NOT NULL)",
-    )
-    .await
-    .map_err(db)?;
-    let done: i32 = tx
-        .query_one("SELECT COALESCE(MAX(version), 0) FROM msm_migrations", &[])
-        .await
-        .map_err(db)?
-        .get(0);
-    if done as usize > MIGRATIONS.len() {
-        return Err(Error::failed(
-            "store",
-            format!(
-                "the database's schema (version {done}) is newer than this msm's ({}): upgrade msm",
-                MIGRATIONS.len()
-            ),
-        ));
-    }
-    for (i, m) in MIGRATIONS.iter().enumerate().skip(done as usize) {
-        tx.batch_execute(m).await.map_err(db)?;
-        tx.execute(
-            "INSERT INTO msm_migrations (version, applied_at) VALUES ($1, $2)",
-            &[&(i as i32 + 1), &crate::service::now_ms()],
-        )
-        .await
-        .map_err(db)?;
-        tracing::info!(version = i + 1, "store schema migrated");
-    }
-    tx.commit().await.map_err(db)
-}
-
-/// The listening connection: LISTEN, then turn notifications into wakes;
-/// reconnect after a second if the connection drops (readers poll the store
-/// meanwhile, so nothing is lost, only later).
-async fn listen(cfg: tokio_postgres::Config, wake: broadcast::Sender<Wake>) {
-    loop {
-        match cfg.connect(NoTls).await {
-            Ok((client, mut conn)) => {
-                let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel();
-                let driver = tokio::spawn(async move {
-                    let mut messages =
-                        futures_util::stream::poll_fn(move |cx| conn.poll_message(cx));
-                    while let Some(m) = messages.next().await {
-                        match m {
-                            Ok(m) => {
-                                if tx.send(m).is_err() {
-                                    break;
-                                }
-                            }
-                            Err(e) => {
-                                tracing::warn!("store notifications: {e}");
-                                break;
-                            }
-                        }
-                    }
-                });
-                match client
-                    .batch_execute("LISTEN msm_queue; LISTEN msm_events;")
-                    .await
-                {
-                    Ok(()) => {
-                        // anything missed while not listening
-                        let _ = wake.send(Wake::Queue);
-                        while let Some(m) = rx.recv().await {
-                            if let AsyncMessage::Notification(n) = m {
-                                let w = match n.channel() {
-                                    "msm_queue" => Wake::Queue,
-                                    _ => Wake::Events(n.payload().to_string()),
-                                };
-                                let _ = wake.send(w);
-                            }
-                        }
-                    }
-                    Err(e) => tracing::warn!("store notifications: LISTEN failed: {e}"),
-                }
-                driver.abort();
-            }
-            Err(e) => tracing::warn!("store notifications: cannot connect: {e}"),
-        }
-        tokio::time::sleep(Duration::from_secs(1)).await;
     }
 }
 
