@@ -392,28 +392,16 @@ async fn a_sweep_of_twelve_children_spreads_over_the_instances() {
     let template: Value = serde_json::from_str(&mid_job(1)).unwrap();
     let body = json!({"name": "spread", "template": template, "parameters": {
         "network.max_distance": [1.3, 1.5, 1.7], "network.seed": {"from": 1, "to": 4, "step": 1}}});
-    let submit = |s: &Server| {
-        c.post(s.url("/sweeps"))
-            .header("content-type", "application/json")
-            .header("idempotency-key", "spread-1")
-            .body(body.to_string())
-            .send()
-    };
-    let r = submit(&servers[0]).await.unwrap();
-    assert_eq!(r.status().as_u16(), 202);
-    let acc: Value = r.json().await.unwrap();
+    let key = Some("spread-1");
+    let (code, _, acc) = post_sweep(&c, &servers[0], &body, key).await;
+    assert_eq!(code, 202, "{acc}");
     // the same key on another instance answers the same sweep
-    let again = submit(&servers[2]).await.unwrap();
-    assert_eq!(again.status().as_u16(), 202);
-    assert_eq!(again.headers()["idempotent-replayed"], "true");
-    assert_eq!(again.json::<Value>().await.unwrap(), acc);
+    let (code, h, again) = post_sweep(&c, &servers[2], &body, key).await;
+    assert_eq!(code, 202);
+    assert_eq!(h["idempotent-replayed"], "true");
+    assert_eq!(again, acc);
     let id = acc["id"].as_str().unwrap().to_string();
-    let jobs: Vec<String> = acc["jobs"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|j| j.as_str().unwrap().to_string())
-        .collect();
+    let jobs = sweep_jobs(&acc);
     assert_eq!(jobs.len(), 12);
     // one stream of all twelve, from an instance that did not take the POST
     let events = follow(
@@ -462,14 +450,7 @@ async fn a_sweep_of_twelve_children_spreads_over_the_instances() {
             j["result"]["scenes"][0]["youngs_modulus"]
         );
     }
-    let csv = c
-        .get(servers[2].url(&format!("/sweeps/{id}/table.csv")))
-        .send()
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
+    let csv = get_text(&c, &servers[2].url(&format!("/sweeps/{id}/table.csv"))).await;
     assert_eq!(csv.lines().count(), 13, "{csv}");
     let all = get_json(&c, &servers[1].url("/jobs?limit=100")).await;
     assert_eq!(all["total"], 12, "{all}");
@@ -488,23 +469,12 @@ async fn retention_takes_a_sweep_with_the_last_of_its_children() {
     let c = reqwest::Client::new();
     let small = example("bar-s18.json");
     let template: Value = serde_json::from_str(&small).unwrap();
-    let r = c
-        .post(s.url("/sweeps"))
-        .header("content-type", "application/json")
-        .body(json!({"template": template, "parameters": {"name": ["a", "b"]}}).to_string())
-        .send()
-        .await
-        .unwrap();
-    assert_eq!(r.status().as_u16(), 202);
-    let acc: Value = r.json().await.unwrap();
+    let body = json!({"template": template, "parameters": {"name": ["a", "b"]}});
+    let (code, _, acc) = post_sweep(&c, s, &body, None).await;
+    assert_eq!(code, 202, "{acc}");
     let id = acc["id"].as_str().unwrap().to_string();
-    for (j, name) in acc["jobs"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .zip(["a [0]", "b [1]"])
-    {
-        let done = wait_status(&c, s, j.as_str().unwrap(), "succeeded", 60).await;
+    for (j, name) in sweep_jobs(&acc).iter().zip(["a [0]", "b [1]"]) {
+        let done = wait_status(&c, s, j, "succeeded", 60).await;
         assert_eq!(done["name"], name);
     }
     for _ in 0..2 {

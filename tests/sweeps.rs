@@ -6,7 +6,6 @@
 
 mod common;
 
-use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
 use common::*;
@@ -17,27 +16,6 @@ fn template() -> Value {
     json!({"name": "s", "network": {"kind": "random", "min_distance": 0.8, "max_distance": 1.5,
         "density": 1.29, "seed": 1}, "shape": {"kind": "box", "size": [6, 6, 6]},
         "material": {"spring_constant": 1}, "scenes": [{"kind": "moduli"}]})
-}
-
-async fn post_sweep(
-    c: &reqwest::Client,
-    s: &Server,
-    body: &Value,
-) -> (u16, HashMap<String, String>, Value) {
-    let r = c
-        .post(s.url("/sweeps"))
-        .header("content-type", "application/json")
-        .body(body.to_string())
-        .send()
-        .await
-        .unwrap();
-    let code = r.status().as_u16();
-    let headers = r
-        .headers()
-        .iter()
-        .map(|(k, v)| (k.to_string(), v.to_str().unwrap_or("").to_string()))
-        .collect();
-    (code, headers, r.json().await.unwrap_or(Value::Null))
 }
 
 async fn get(c: &reqwest::Client, s: &Server, path: &str) -> (u16, String, String) {
@@ -74,17 +52,12 @@ async fn a_product_sweep_collects_its_table_csv_plot_and_events() {
     let c = reqwest::Client::new();
     let body = json!({"name": "E against S", "template": template(), "parameters": {
         "network.max_distance": [1.4, 1.7], "network.seed": {"from": 1, "to": 2, "step": 1}}});
-    let (code, headers, acc) = post_sweep(&c, &s, &body).await;
+    let (code, headers, acc) = post_sweep(&c, &s, &body, None).await;
     assert_eq!(code, 202, "{acc}");
     let id = acc["id"].as_str().unwrap().to_string();
     assert_eq!(headers["location"], format!("/sweeps/{id}"));
     assert_eq!(acc["status"], "queued");
-    let jobs: Vec<String> = acc["jobs"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|j| j.as_str().unwrap().to_string())
-        .collect();
+    let jobs = sweep_jobs(&acc);
     assert_eq!(jobs.len(), 4);
 
     // one stream of every child's events, ending with the sweep's status
@@ -238,7 +211,7 @@ async fn a_zip_pairs_values_and_bad_sweeps_name_their_field() {
     t["scenes"] = json!([{"kind": "uniaxial"}]);
     let body = json!({"template": t, "combine": "zip", "parameters": {
         "scenes.0.strain": {"from": -0.001, "to": -0.003, "count": 3}, "network.seed": [4, 5, 6]}});
-    let (code, _, acc) = post_sweep(&c, &s, &body).await;
+    let (code, _, acc) = post_sweep(&c, &s, &body, None).await;
     assert_eq!(code, 202, "{acc}");
     let id = acc["id"].as_str().unwrap();
     let v = wait_sweep(&c, &s, id, "succeeded", 60).await;
@@ -262,27 +235,19 @@ async fn a_zip_pairs_values_and_bad_sweeps_name_their_field() {
 
     // a repeated Idempotency-Key answers the first sweep; another body with
     // it is refused
-    let keyed = |b: &Value| {
-        c.post(s.url("/sweeps"))
-            .header("content-type", "application/json")
-            .header("idempotency-key", "zip-1")
-            .body(b.to_string())
-            .send()
-    };
-    let r = keyed(&body).await.unwrap();
-    assert_eq!(r.status(), 202);
-    assert!(r.headers().get("idempotent-replayed").is_none());
-    let first: Value = r.json().await.unwrap();
+    let key = Some("zip-1");
+    let (code, h, first) = post_sweep(&c, &s, &body, key).await;
+    assert_eq!(code, 202);
+    assert!(!h.contains_key("idempotent-replayed"));
     wait_sweep(&c, &s, first["id"].as_str().unwrap(), "succeeded", 60).await;
-    let r = keyed(&body).await.unwrap();
-    assert_eq!(r.status(), 202);
-    assert_eq!(r.headers()["idempotent-replayed"], "true");
-    assert_eq!(r.json::<Value>().await.unwrap(), first);
+    let (code, h, again) = post_sweep(&c, &s, &body, key).await;
+    assert_eq!(code, 202);
+    assert_eq!(h["idempotent-replayed"], "true");
+    assert_eq!(again, first);
     let mut other = body.clone();
     other["parameters"]["network.seed"] = json!([7, 8, 9]);
-    let r = keyed(&other).await.unwrap();
-    assert_eq!(r.status(), 422);
-    let e: Value = r.json().await.unwrap();
+    let (code, _, e) = post_sweep(&c, &s, &other, key).await;
+    assert_eq!(code, 422);
     assert_eq!(e["error"]["code"], "idempotency_key_reused", "{e}");
     assert!(e["error"]["message"]
         .as_str()
@@ -317,7 +282,7 @@ async fn a_zip_pairs_values_and_bad_sweeps_name_their_field() {
             "parameters.network.seed",
         ),
     ] {
-        let (code, _, e) = post_sweep(&c, &s, &body).await;
+        let (code, _, e) = post_sweep(&c, &s, &body, None).await;
         assert_eq!(code, 422, "{body}: {e}");
         assert_eq!(e["error"]["field"], field, "{e}");
         assert!(!e["error"]["message"].as_str().unwrap().is_empty());
@@ -328,6 +293,7 @@ async fn a_zip_pairs_values_and_bad_sweeps_name_their_field() {
         &s,
         &json!({"template": template(),
         "parameters": {"network.max_distance": [1.5, -1]}}),
+        None,
     )
     .await;
     assert!(
@@ -340,6 +306,7 @@ async fn a_zip_pairs_values_and_bad_sweeps_name_their_field() {
         &s,
         &json!({"template": template(),
         "parameters": {"network.seed": [1, 2, 3, 4]}}),
+        None,
     )
     .await;
     assert_eq!(code, 422, "{e}");
@@ -380,16 +347,12 @@ async fn canceling_a_sweep_cancels_its_children_and_delete_takes_them() {
         &s,
         &json!({"template": long,
         "parameters": {"network.seed": [1, 2, 3]}}),
+        None,
     )
     .await;
     assert_eq!(code, 202, "{acc}");
     let id = acc["id"].as_str().unwrap().to_string();
-    let jobs: Vec<String> = acc["jobs"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|j| j.as_str().unwrap().into())
-        .collect();
+    let jobs = sweep_jobs(&acc);
     wait_status(&c, &s, &jobs[0], "running", 60).await;
     assert_eq!(
         wait_sweep(&c, &s, &id, "running", 5).await["counts"]["queued"],
@@ -401,6 +364,7 @@ async fn canceling_a_sweep_cancels_its_children_and_delete_takes_them() {
         &c,
         &s,
         &json!({"template": template(), "parameters": {"network.seed": [1, 2]}}),
+        None,
     )
     .await;
     assert_eq!(code, 503, "{e}");
@@ -476,6 +440,7 @@ async fn retention_takes_a_sweep_with_the_last_of_its_children() {
         &c,
         &s,
         &json!({"template": template(), "parameters": {"network.seed": [1, 2]}}),
+        None,
     )
     .await;
     assert_eq!(code, 202, "{acc}");

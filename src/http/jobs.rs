@@ -46,7 +46,6 @@ pub async fn require_job(st: &AppState, id: &str) -> Result<(), ApiError> {
     }
 }
 
-/// A refusal with its own status and code.
 /// The request's `Idempotency-Key`, if it sent one: 1 to 255 visible ASCII
 /// characters.
 pub(crate) fn idempotency_key(h: &HeaderMap) -> Result<Option<String>, ApiError> {
@@ -62,6 +61,7 @@ pub(crate) fn idempotency_key(h: &HeaderMap) -> Result<Option<String>, ApiError>
         })
 }
 
+/// A refusal with its own status and code.
 pub(crate) fn refuse(status: StatusCode, code: &str, message: String) -> Response {
     (
         status,

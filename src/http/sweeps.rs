@@ -503,12 +503,16 @@ pub async fn events(
         .into_iter()
         .enumerate()
         .map(move |(i, (job, _))| {
-            crate::http::sse::job_stream(st2.clone(), job.clone(), 0)
+            // the event's data is JSON as stored: wrapped as text, not parsed
+            // again (a result event holds the whole result)
+            let quoted = Value::String(job.clone()).to_string();
+            crate::http::sse::job_stream(st2.clone(), job, 0)
                 .map(move |e| {
-                    let data: Value = serde_json::from_str(&e.data).unwrap_or(Value::Null);
-                    Ok::<_, Infallible>(Event::default().event(e.kind.as_str()).data(
-                        json!({"index": i, "job": job, "id": e.seq, "data": data}).to_string(),
-                    ))
+                    let data = if e.data.is_empty() { "null" } else { &e.data };
+                    Ok::<_, Infallible>(Event::default().event(e.kind.as_str()).data(format!(
+                        r#"{{"index":{i},"job":{quoted},"id":{},"data":{data}}}"#,
+                        e.seq
+                    )))
                 })
                 .boxed()
         });

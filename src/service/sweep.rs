@@ -168,16 +168,41 @@ pub fn set_path(v: &mut Value, path: &str, value: Value) -> std::result::Result<
     Ok(())
 }
 
-/// A job error placed in the sweep's template.
-fn in_template(e: Error) -> Error {
+/// A job error placed in the sweep's template: its field under `template.`,
+/// `note` (which child) after its message. A malformed job is the
+/// template's fault, which parsed as JSON: invalid.
+pub fn in_template(e: Error, note: &str) -> Error {
+    let field = |f: String| format!("template.{f}");
+    let message = |m: String| format!("{m}{note}");
     match e {
-        Error::Schema { field, message } => Error::Schema {
-            field: format!("template.{field}"),
-            message,
+        Error::Schema {
+            field: f,
+            message: m,
+        } => Error::Schema {
+            field: field(f),
+            message: message(m),
         },
-        Error::Invalid { field, message } | Error::Malformed { field, message } => Error::Invalid {
-            field: format!("template.{field}"),
-            message,
+        Error::Invalid {
+            field: f,
+            message: m,
+        }
+        | Error::Malformed {
+            field: f,
+            message: m,
+        } => Error::Invalid {
+            field: field(f),
+            message: message(m),
+        },
+        Error::TooBig {
+            field: f,
+            message: m,
+            estimate,
+            limit,
+        } => Error::TooBig {
+            field: field(f),
+            message: message(m),
+            estimate,
+            limit,
         },
         other => other,
     }
@@ -288,7 +313,7 @@ impl SweepSpec {
             set_path(&mut probe, path, values[0].clone())
                 .map_err(|m| invalid(&format!("parameters.{path}"), m))?;
         }
-        crate::job::parse::parse(&probe.to_string()).map_err(in_template)?;
+        crate::job::parse::parse(&probe.to_string()).map_err(|e| in_template(e, ""))?;
         Ok(spec)
     }
 

@@ -183,6 +183,46 @@ pub async fn get_json(client: &reqwest::Client, url: &str) -> Value {
     client.get(url).send().await.unwrap().json().await.unwrap()
 }
 
+/// GET a text body (CSV, SVG, metrics).
+pub async fn get_text(client: &reqwest::Client, url: &str) -> String {
+    client.get(url).send().await.unwrap().text().await.unwrap()
+}
+
+/// POST a sweep, with an Idempotency-Key if given: the status, the headers
+/// (names in lower case) and the JSON answer.
+pub async fn post_sweep(
+    client: &reqwest::Client,
+    s: &Server,
+    body: &Value,
+    key: Option<&str>,
+) -> (u16, std::collections::HashMap<String, String>, Value) {
+    let mut req = client
+        .post(s.url("/sweeps"))
+        .header("content-type", "application/json")
+        .body(body.to_string());
+    if let Some(k) = key {
+        req = req.header("idempotency-key", k);
+    }
+    let r = req.send().await.unwrap();
+    let code = r.status().as_u16();
+    let headers = r
+        .headers()
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.to_str().unwrap_or("").to_string()))
+        .collect();
+    (code, headers, r.json().await.unwrap_or(Value::Null))
+}
+
+/// The child job ids of a sweep's 202 answer, in order.
+pub fn sweep_jobs(accepted: &Value) -> Vec<String> {
+    accepted["jobs"]
+        .as_array()
+        .expect("a sweep's jobs")
+        .iter()
+        .map(|j| j.as_str().unwrap().to_string())
+        .collect()
+}
+
 pub async fn status(client: &reqwest::Client, url: &str) -> u16 {
     client.get(url).send().await.unwrap().status().as_u16()
 }

@@ -6,14 +6,14 @@
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
 
-use serde_json::{Map, Value};
+use serde_json::Value;
 
 use super::{Refusal, Scheduler};
 use crate::error::{Error, Result};
 use crate::job;
 use crate::service::now_ms;
 use crate::service::store::{Deleted, JobRecord, Status, SweepInserted, SweepRecord};
-use crate::service::sweep::SweepSpec;
+use crate::service::sweep::{in_template, SweepSpec};
 
 /// A sweep accepted: the one stored now, or the first one stored with the
 /// same idempotency key (`replayed`).
@@ -30,43 +30,6 @@ pub enum SweepDeleted {
     NotFound,
     /// A child has not finished: nothing was deleted.
     NotFinished(Status),
-}
-
-/// A child's admission error, placed in the template and naming the child.
-fn in_child(e: Error, i: usize, params: &Map<String, Value>) -> Error {
-    let which = Value::Object(params.clone());
-    let place = |field: String, message: String| {
-        (
-            format!("template.{field}"),
-            format!("{message} (child {i}: {which})"),
-        )
-    };
-    match e {
-        Error::Schema { field, message } => {
-            let (field, message) = place(field, message);
-            Error::Schema { field, message }
-        }
-        // a malformed child is the template's fault, which parsed as JSON
-        Error::Invalid { field, message } | Error::Malformed { field, message } => {
-            let (field, message) = place(field, message);
-            Error::Invalid { field, message }
-        }
-        Error::TooBig {
-            field,
-            message,
-            estimate,
-            limit,
-        } => {
-            let (field, message) = place(field, message);
-            Error::TooBig {
-                field,
-                message,
-                estimate,
-                limit,
-            }
-        }
-        other => other,
-    }
 }
 
 impl Scheduler {
@@ -99,8 +62,10 @@ impl Scheduler {
         let mut children = Vec::with_capacity(kids.len());
         for (i, (params, child)) in kids.iter().enumerate() {
             let text = child.to_string();
-            let plan = job::admit(&text, &self.config.limits)
-                .map_err(|e| Refusal::Job(in_child(e, i, params)))?;
+            let plan = job::admit(&text, &self.config.limits).map_err(|e| {
+                let which = Value::Object(params.clone());
+                Refusal::Job(in_template(e, &format!(" (child {i}: {which})")))
+            })?;
             let rec = JobRecord::queued(
                 uuid::Uuid::now_v7().to_string(),
                 plan.job.name.clone(),
