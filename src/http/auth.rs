@@ -92,7 +92,9 @@ fn query_token(req: &Request) -> Option<Vec<u8>> {
 
 /// The middleware: passes the request on, or answers 401.
 pub async fn require(State(token): State<Token>, req: Request, next: Next) -> Response {
-    if is_open(req.uri().path()) {
+    if is_open(req.uri().path())
+        || (req.method() == Method::GET && crate::http::dashboard::is_open(req.uri().path()))
+    {
         return next.run(req).await;
     }
     let presented = bearer(&req).or_else(|| {

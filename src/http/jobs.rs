@@ -10,10 +10,10 @@ use axum::Json;
 use serde::Deserialize;
 use serde_json::{json, Value};
 
-use crate::http::body;
 use crate::http::error::ApiError;
 use crate::http::model::{Accepted, CancelReply, ErrorResponse, JobPage, JobView, Links, Progress};
 use crate::http::AppState;
+use crate::http::{body, cache};
 use crate::job::Job;
 use crate::service::scheduler::{Refusal, Scheduler};
 use crate::service::store::{Deleted, JobRecord, ListFilter, Status};
@@ -44,6 +44,16 @@ pub async fn require_job(st: &AppState, id: &str) -> Result<(), ApiError> {
     } else {
         Err(ApiError::NotFound(format!("no job with id {id}")))
     }
+}
+
+/// Job `id`'s record, or `404 not_found`.
+pub async fn record(st: &AppState, id: &str) -> Result<JobRecord, ApiError> {
+    blocking(st, {
+        let id = id.to_string();
+        move |s| Ok(s.store.get(&id)?)
+    })
+    .await?
+    .ok_or_else(|| ApiError::NotFound(format!("no job with id {id}")))
 }
 
 /// The request's `Idempotency-Key`, if it sent one: 1 to 255 visible ASCII
@@ -106,6 +116,7 @@ pub fn view(j: &JobRecord, full: bool) -> JobView {
         },
         links: Links::of(&j.id),
         result,
+        omitted: None,
         error,
     }
 }
@@ -192,34 +203,123 @@ pub async fn create(
         .into_response())
 }
 
+/// How much of a job `GET /jobs/{id}` answers with.
+#[derive(Deserialize, utoipa::IntoParams)]
+#[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
+pub struct GetQuery {
+    /// `full` (the default): the whole result. `summary`: the result without
+    /// the arrays that grow with the job (each scene's `profile`, `samples`,
+    /// `log` and `fragment_sizes`, also inside an ensemble's summaries);
+    /// `omitted` lists the paths left out.
+    #[param(inline, value_type = Option<View>)]
+    view: Option<String>,
+}
+
+/// `view` of `GET /jobs/{id}`.
+#[derive(utoipa::ToSchema)]
+#[allow(dead_code)] // the parameter's schema; the handler reads the text
+pub enum View {
+    #[schema(rename = "full")]
+    Full,
+    #[schema(rename = "summary")]
+    Summary,
+}
+
+/// The fields of a scene's result that `?view=summary` leaves out: arrays
+/// whose length grows with the job (profile points, samples along the ray,
+/// drying steps, fragment sizes).
+pub const SUMMARY_OMITS: [&str; 4] = ["profile", "samples", "log", "fragment_sizes"];
+
+/// Remove [`SUMMARY_OMITS`] from a result's scenes, wherever they nest;
+/// the paths removed (`scenes.0.profile`), in order.
+pub fn summarise(result: &mut Value) -> Vec<String> {
+    fn walk(v: &mut Value, path: &mut Vec<String>, out: &mut Vec<String>) {
+        match v {
+            Value::Object(m) => {
+                for k in SUMMARY_OMITS {
+                    if m.remove(k).is_some() {
+                        out.push(
+                            path.iter()
+                                .cloned()
+                                .chain([k.to_string()])
+                                .collect::<Vec<_>>()
+                                .join("."),
+                        );
+                    }
+                }
+                for (k, x) in m.iter_mut() {
+                    path.push(k.clone());
+                    walk(x, path, out);
+                    path.pop();
+                }
+            }
+            Value::Array(a) => {
+                for (i, x) in a.iter_mut().enumerate() {
+                    path.push(i.to_string());
+                    walk(x, path, out);
+                    path.pop();
+                }
+            }
+            _ => {}
+        }
+    }
+    let mut out = Vec::new();
+    if let Some(scenes) = result.get_mut("scenes") {
+        walk(scenes, &mut vec!["scenes".to_string()], &mut out);
+    }
+    out
+}
+
 /// A job: its status and progress, its result once it succeeded, its error
 /// once it failed.
+///
+/// The answer carries an `ETag`: a request whose `If-None-Match` names it is
+/// answered `304 Not Modified` without a body, so a dashboard can poll a job
+/// for the price of its headers. `?view=summary` leaves out the arrays that
+/// grow with the job.
 #[utoipa::path(get, path = "/jobs/{id}", operation_id = "get_job", tag = "jobs",
-    params(crate::http::openapi::JobId),
+    params(crate::http::openapi::JobId, GetQuery, crate::http::openapi::IfNoneMatch),
     responses(
         (status = 200, description = "The job", body = JobView,
+            headers(("ETag" = String, description = "A weak tag of this body: send it back as `If-None-Match`"),
+                ("Cache-Control" = String, description = "`no-cache`: keep it, but ask again with the tag")),
             links(
                 ("JobEvents" = (operation_id = "job_events", parameters(("id" = "$response.body#/id")))),
                 ("FirstArtifact" = (operation_id = "get_artifact", parameters(("id" = "$response.body#/id"),
                     ("name" = "$response.body#/result/artifacts/0/name")))),
             )),
+        (status = 304, response = crate::http::openapi::NotModified),
+        (status = 400, description = "A bad query parameter (`bad_request`)", body = ErrorResponse),
         (status = 401, response = crate::http::openapi::Unauthorized),
         (status = 404, response = crate::http::openapi::NotFound),
         (status = 408, response = crate::http::openapi::Timeout),
         (status = 500, response = crate::http::openapi::Internal),
     ))]
-
 pub async fn get(
     State(st): State<AppState>,
     Path(id): Path<String>,
-) -> Result<Json<JobView>, ApiError> {
-    let rec = blocking(&st, {
-        let id = id.clone();
-        move |s| Ok(s.store.get(&id)?)
-    })
-    .await?
-    .ok_or_else(|| ApiError::NotFound(format!("no job with id {id}")))?;
-    Ok(Json(view(&rec, true)))
+    q: std::result::Result<Query<GetQuery>, axum::extract::rejection::QueryRejection>,
+    req_headers: HeaderMap,
+) -> Result<Response, ApiError> {
+    let Query(q) = q.map_err(|e| ApiError::BadRequest(e.body_text()))?;
+    let summary = match q.view.as_deref() {
+        None | Some("full") => false,
+        Some("summary") => true,
+        Some(v) => {
+            return Err(ApiError::BadRequest(format!(
+                "view must be full or summary; got {v:?}"
+            )))
+        }
+    };
+    let rec = record(&st, &id).await?;
+    let mut v = view(&rec, true);
+    if summary {
+        if let Some(r) = v.result.as_mut() {
+            v.omitted = Some(summarise(r));
+        }
+    }
+    Ok(cache::json(&req_headers, &v))
 }
 
 #[derive(Deserialize, utoipa::IntoParams)]
@@ -258,10 +358,16 @@ fn time_param(name: &str, v: Option<&str>) -> Result<Option<i64>, ApiError> {
 }
 
 /// List jobs, newest first, filtered and paged.
+///
+/// Tagged like `GET /jobs/{id}`: a poll whose `If-None-Match` names the
+/// page's `ETag` is answered `304` while nothing on it changed.
 #[utoipa::path(get, path = "/jobs", operation_id = "list_jobs", tag = "jobs",
-    params(ListQuery),
+    params(ListQuery, crate::http::openapi::IfNoneMatch),
     responses(
-        (status = 200, description = "A page of jobs (without results)", body = JobPage),
+        (status = 200, description = "A page of jobs (without results)", body = JobPage,
+            headers(("ETag" = String, description = "A weak tag of this body: send it back as `If-None-Match`"),
+                ("Cache-Control" = String, description = "`no-cache`: keep it, but ask again with the tag"))),
+        (status = 304, response = crate::http::openapi::NotModified),
         (status = 400, description = "A bad query parameter (`bad_request`)", body = ErrorResponse),
         (status = 401, response = crate::http::openapi::Unauthorized),
         (status = 408, response = crate::http::openapi::Timeout),
@@ -270,7 +376,8 @@ fn time_param(name: &str, v: Option<&str>) -> Result<Option<i64>, ApiError> {
 pub async fn list(
     State(st): State<AppState>,
     q: std::result::Result<Query<ListQuery>, axum::extract::rejection::QueryRejection>,
-) -> Result<Json<JobPage>, ApiError> {
+    req_headers: HeaderMap,
+) -> Result<Response, ApiError> {
     let Query(q) = q.map_err(|e| ApiError::BadRequest(e.body_text()))?;
     let mut statuses = Vec::new();
     for s in q.status.iter().flat_map(|s| s.split(',')) {
@@ -301,11 +408,12 @@ pub async fn list(
     } else {
         None
     };
-    Ok(Json(JobPage {
+    let page = JobPage {
         jobs: page.jobs.iter().map(|j| view(j, false)).collect(),
         total: page.total as u64,
         next,
-    }))
+    };
+    Ok(cache::json(&req_headers, &page))
 }
 
 /// Cancel a job. A queued job ends at once; a running one stops within about

@@ -9,6 +9,8 @@
 pub mod artifacts;
 pub mod auth;
 pub mod body;
+pub mod cache;
+pub mod dashboard;
 pub mod error;
 pub mod jobs;
 pub mod model;
@@ -130,6 +132,12 @@ pub fn router(state: AppState, access: &Access) -> Router {
     let (app, doc) = routes(&state.scheduler.config.limits, state.request_timeout);
     let doc = openapi::for_server(doc, access.token.is_some());
     let mut app = app
+        .merge(
+            dashboard::routes().route_layer(middleware::from_fn_with_state(
+                state.request_timeout,
+                within,
+            )),
+        )
         .layer(axum::Extension(Arc::new(openapi::Documents::render(&doc))))
         .fallback(|| async { error::ApiError::NotFound("no such endpoint".into()) })
         .layer(CatchPanicLayer::custom(error::on_panic))
@@ -142,7 +150,8 @@ pub fn router(state: AppState, access: &Access) -> Router {
     if !access.cors_origins.is_empty() {
         app = app.layer(cors(&access.cors_origins));
     }
-    app.layer(TraceLayer::new_for_http().make_span_with(span))
+    app.layer(middleware::from_fn(cache::default_no_store))
+        .layer(TraceLayer::new_for_http().make_span_with(span))
         .layer(PropagateRequestIdLayer::x_request_id())
         .layer(SetRequestIdLayer::x_request_id(MakeRequestUuid))
         .with_state(state)

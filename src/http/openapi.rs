@@ -59,7 +59,9 @@ constants k0, moduli k0/a0 (3D) or k0 (2D). Every error is `{\"error\": {\"code\
 \"field\"?, ...}}`. When the server has a token (`--token` or `MSM_TOKEN`), every endpoint but \
 /health, /metrics and this document needs `Authorization: Bearer <token>` (the event stream \
 also takes `?token=`); without one, no endpoint needs it, and this document \
-states no security requirement.";
+states no security requirement. `GET /jobs/{id}`, `GET /jobs` and `GET /sweeps/{id}` carry \
+an `ETag`: send it back as `If-None-Match` to get `304` while nothing changed. The \
+dashboard's pages (`/`, `/ui/...`) are for browsers and not part of this document.";
 
 #[derive(OpenApi)]
 #[openapi(
@@ -67,7 +69,7 @@ states no security requirement.";
         license(name = "MIT", identifier = "MIT")),
     components(
         schemas(ErrorResponse),
-        responses(Unauthorized, NotFound, Timeout, Internal)
+        responses(Unauthorized, NotFound, NotModified, Timeout, Internal)
     ),
     modifiers(&Security),
     security(("bearer" = [])),
@@ -161,6 +163,38 @@ impl<'r> ToResponse<'r> for NotFound {
 pub struct JobId {
     /// The job's id
     id: String,
+}
+
+/// 304: the representation the request's `If-None-Match` names is current.
+pub struct NotModified;
+
+impl<'r> ToResponse<'r> for NotModified {
+    fn response() -> (&'r str, RefOr<Response>) {
+        let r = ResponseBuilder::new()
+            .description("Not modified: `If-None-Match` names the current `ETag`; no body")
+            .header(
+                "ETag",
+                utoipa::openapi::HeaderBuilder::new()
+                    .schema(Some(utoipa::openapi::schema::Object::with_type(
+                        utoipa::openapi::Type::String,
+                    )))
+                    .description(Some("The current tag"))
+                    .build(),
+            )
+            .build();
+        ("NotModified", r.into())
+    }
+}
+
+/// The conditional request header of the polled endpoints.
+#[derive(utoipa::IntoParams)]
+#[into_params(parameter_in = Header)]
+#[allow(dead_code)] // read from the headers; here for the document
+pub struct IfNoneMatch {
+    /// `ETag`s this client has (`W/"..."`, comma-separated, or `*`): the
+    /// answer is `304` without a body when one is current
+    #[param(rename = "If-None-Match")]
+    if_none_match: Option<String>,
 }
 
 /// 408: the request took longer than the request timeout.
@@ -305,7 +339,10 @@ fn without_security(doc: &mut Value) {
     ))]
 pub async fn openapi_json(Extension(docs): Extension<Arc<Documents>>) -> impl IntoResponse {
     (
-        [(header::CONTENT_TYPE, "application/json")],
+        [
+            (header::CONTENT_TYPE, "application/json"),
+            (header::CACHE_CONTROL, crate::http::cache::REVALIDATE),
+        ],
         docs.json.clone(),
     )
 }
@@ -320,7 +357,10 @@ pub async fn openapi_json(Extension(docs): Extension<Arc<Documents>>) -> impl In
     ))]
 pub async fn openapi_yaml(Extension(docs): Extension<Arc<Documents>>) -> impl IntoResponse {
     (
-        [(header::CONTENT_TYPE, "application/yaml")],
+        [
+            (header::CONTENT_TYPE, "application/yaml"),
+            (header::CACHE_CONTROL, crate::http::cache::REVALIDATE),
+        ],
         docs.yaml.clone(),
     )
 }

@@ -17,13 +17,13 @@ use futures_util::stream::{self, StreamExt};
 use serde::Deserialize;
 use serde_json::{json, Map, Value};
 
-use crate::http::body;
 use crate::http::error::ApiError;
 use crate::http::jobs::blocking;
 use crate::http::model::{
     ErrorResponse, SweepAccepted, SweepCancelReply, SweepChild, SweepCounts, SweepLinks, SweepView,
 };
 use crate::http::AppState;
+use crate::http::{body, cache};
 use crate::job::Job;
 use crate::service::rfc3339;
 use crate::service::scheduler::{Refusal, Scheduler, SweepDeleted};
@@ -250,9 +250,12 @@ pub async fn create(
 /// A sweep: its status, and the collected table (each child's parameters,
 /// status and scalar results).
 #[utoipa::path(get, path = "/sweeps/{id}", operation_id = "get_sweep", tag = "sweeps",
-    params(SweepId),
+    params(SweepId, crate::http::openapi::IfNoneMatch),
     responses(
-        (status = 200, description = "The sweep", body = SweepView),
+        (status = 200, description = "The sweep", body = SweepView,
+            headers(("ETag" = String, description = "A weak tag of this body: send it back as `If-None-Match`"),
+                ("Cache-Control" = String, description = "`no-cache`: keep it, but ask again with the tag"))),
+        (status = 304, response = crate::http::openapi::NotModified),
         (status = 401, response = crate::http::openapi::Unauthorized),
         (status = 404, response = crate::http::openapi::NotFound),
         (status = 408, response = crate::http::openapi::Timeout),
@@ -261,8 +264,9 @@ pub async fn create(
 pub async fn get(
     State(st): State<AppState>,
     Path(id): Path<String>,
-) -> Result<Json<SweepView>, ApiError> {
-    Ok(Json(load(&st, &id).await?))
+    req_headers: HeaderMap,
+) -> Result<Response, ApiError> {
+    Ok(cache::json(&req_headers, &load(&st, &id).await?))
 }
 
 /// A CSV cell: numbers as they are, text quoted when it needs to be.
@@ -282,9 +286,11 @@ fn cell(v: &Value) -> String {
 /// The collected table as CSV: `index, job, status`, the swept parameters,
 /// then every scalar result (the union over the children, by path).
 #[utoipa::path(get, path = "/sweeps/{id}/table.csv", operation_id = "sweep_table", tag = "sweeps",
-    params(SweepId),
+    params(SweepId, crate::http::openapi::IfNoneMatch),
     responses(
-        (status = 200, description = "One row per child", content_type = "text/csv", body = String),
+        (status = 200, description = "One row per child", content_type = "text/csv", body = String,
+            headers(("ETag" = String, description = "A weak tag of this body"))),
+        (status = 304, response = crate::http::openapi::NotModified),
         (status = 401, response = crate::http::openapi::Unauthorized),
         (status = 404, response = crate::http::openapi::NotFound),
         (status = 408, response = crate::http::openapi::Timeout),
@@ -293,6 +299,7 @@ fn cell(v: &Value) -> String {
 pub async fn table(
     State(st): State<AppState>,
     Path(id): Path<String>,
+    req_headers: HeaderMap,
 ) -> Result<Response, ApiError> {
     let v = load(&st, &id).await?;
     let columns: BTreeSet<String> = v
@@ -323,7 +330,11 @@ pub async fn table(
         }
         out.push('\n');
     }
-    Ok(([(header::CONTENT_TYPE, "text/csv; charset=utf-8")], out).into_response())
+    Ok(cache::tagged(
+        &req_headers,
+        out.into_bytes(),
+        "text/csv; charset=utf-8",
+    ))
 }
 
 #[derive(Deserialize, utoipa::IntoParams)]
@@ -346,9 +357,11 @@ pub struct PlotQuery {
 /// over the children that succeeded, one line per combination of the swept
 /// parameters other than x (other than the first, when x is a result).
 #[utoipa::path(get, path = "/sweeps/{id}/plot.svg", operation_id = "sweep_plot", tag = "sweeps",
-    params(SweepId, PlotQuery),
+    params(SweepId, PlotQuery, crate::http::openapi::IfNoneMatch),
     responses(
-        (status = 200, description = "The plot", content_type = "image/svg+xml", body = String),
+        (status = 200, description = "The plot", content_type = "image/svg+xml", body = String,
+            headers(("ETag" = String, description = "A weak tag of this body"))),
+        (status = 304, response = crate::http::openapi::NotModified),
         (status = 400, description = "`x` is neither a swept parameter with numbers nor a result of the sweep, or `y` is not a result (`bad_request`)", body = ErrorResponse),
         (status = 401, response = crate::http::openapi::Unauthorized),
         (status = 404, response = crate::http::openapi::NotFound),
@@ -359,6 +372,7 @@ pub async fn plot(
     State(st): State<AppState>,
     Path(id): Path<String>,
     q: std::result::Result<Query<PlotQuery>, axum::extract::rejection::QueryRejection>,
+    req_headers: HeaderMap,
 ) -> Result<Response, ApiError> {
     let Query(q) = q.map_err(|e| ApiError::BadRequest(e.body_text()))?;
     let v = load(&st, &id).await?;
@@ -459,7 +473,11 @@ pub async fn plot(
         .collect();
     let title = v.name.clone().unwrap_or_else(|| format!("sweep {}", v.id));
     let svg = crate::validation::svg::plot(&esc(&title), &esc(&x), &esc(&y), &series);
-    Ok(([(header::CONTENT_TYPE, "image/svg+xml")], svg).into_response())
+    Ok(cache::tagged(
+        &req_headers,
+        svg.into_bytes(),
+        "image/svg+xml",
+    ))
 }
 
 /// Children whose event streams one sweep stream follows at once.

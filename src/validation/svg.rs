@@ -14,6 +14,45 @@ const COLORS: [&str; 8] = [
     "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf", "#7f7f7f",
 ];
 
+/// The dash patterns of theory lines, in turn.
+const DASHES: [&str; 4] = ["6 4", "2 3", "10 3 2 3", "1 6"];
+/// Marker shapes of data series: circle, square, triangle, diamond.
+const MARKERS: usize = 4;
+
+/// One data marker of shape `m` at (x, y), with class `class`.
+fn mark(s: &mut String, m: usize, x: f64, y: f64, c: &str, class: &str) {
+    let _ = match m {
+        0 => write!(
+            s,
+            r#"<circle class="{class}" cx="{x:.1}" cy="{y:.1}" r="2.5" fill="{c}"/>"#
+        ),
+        1 => write!(
+            s,
+            r#"<rect class="{class}" x="{:.1}" y="{:.1}" width="5" height="5" fill="{c}"/>"#,
+            x - 2.5,
+            y - 2.5
+        ),
+        2 => write!(
+            s,
+            r#"<polygon class="{class}" points="{x:.1},{:.1} {:.1},{:.1} {:.1},{:.1}" fill="{c}"/>"#,
+            y - 3.5,
+            x - 3.2,
+            y + 2.5,
+            x + 3.2,
+            y + 2.5
+        ),
+        _ => write!(
+            s,
+            r#"<polygon class="{class}" points="{x:.1},{:.1} {:.1},{y:.1} {x:.1},{:.1} {:.1},{y:.1}" fill="none" stroke="{c}" stroke-width="1.4"/>"#,
+            y - 3.5,
+            x + 3.5,
+            y + 3.5,
+            x - 3.5
+        ),
+    };
+}
+
+/// A line plot: `title`, axis labels and series, all already escaped for XML.
 pub fn plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> String {
     let (w, h, ml, mr, mt, mb) = (720.0, 440.0, 70.0, 210.0, 40.0, 50.0);
     let all: Vec<(f64, f64)> = series
@@ -45,7 +84,7 @@ pub fn plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> Strin
     let mut s = String::new();
     let _ = write!(
         s,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="12">"#
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" role="img" font-family="sans-serif" font-size="12"><title>{title}</title>"#
     );
     let _ = write!(
         s,
@@ -95,6 +134,9 @@ pub fn plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> Strin
         (h - mb + mt) / 2.0,
         (h - mb + mt) / 2.0
     );
+    // Told apart without colour: each theory line its own dash pattern, each
+    // data series its own marker shape, both repeated in the legend.
+    let (mut lines, mut data) = (0, 0);
     for (k, se) in series.iter().enumerate() {
         let c = COLORS[k % COLORS.len()];
         let pts: Vec<String> = se
@@ -102,26 +144,31 @@ pub fn plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> Strin
             .iter()
             .map(|(x, y)| format!("{:.1},{:.1}", sx(*x), sy(*y)))
             .collect();
-        let dash = if se.dashed {
-            r#" stroke-dasharray="6 4""#
+        let (dash, marker) = if se.dashed {
+            lines += 1;
+            (
+                format!(
+                    r#" stroke-dasharray="{}""#,
+                    DASHES[(lines - 1) % DASHES.len()]
+                ),
+                None,
+            )
         } else {
-            ""
+            data += 1;
+            (String::new(), Some((data - 1) % MARKERS))
         };
         let _ = write!(
             s,
-            r#"<polyline points="{}" fill="none" stroke="{c}" stroke-width="1.6"{dash}/>"#,
+            r#"<g class="series" data-label="{}"><polyline points="{}" fill="none" stroke="{c}" stroke-width="1.6"{dash}/>"#,
+            se.label,
             pts.join(" ")
         );
-        if !se.dashed {
+        if let Some(m) = marker {
             for (x, y) in &se.points {
-                let _ = write!(
-                    s,
-                    r#"<circle cx="{:.1}" cy="{:.1}" r="2.5" fill="{c}"/>"#,
-                    sx(*x),
-                    sy(*y)
-                );
+                mark(&mut s, m, sx(*x), sy(*y), c, "point");
             }
         }
+        s.push_str("</g>");
         let ly = mt + 16.0 * k as f64 + 8.0;
         let _ = write!(
             s,
@@ -132,6 +179,9 @@ pub fn plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> Strin
             ly + 4.0,
             se.label
         );
+        if let Some(m) = marker {
+            mark(&mut s, m, w - mr + 22.0, ly, c, "key");
+        }
     }
     s.push_str("</svg>\n");
     s

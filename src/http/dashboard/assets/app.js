@@ -1,0 +1,496 @@
+// The msm dashboard: plain JavaScript, no build step, no outside requests.
+// Pages are empty shells; this script fills them from the JSON API (with the
+// server's token, when it has one, kept for this tab only) and from the
+// results fragment the server renders.
+"use strict";
+
+const TERMINAL = ["succeeded", "failed", "canceled"];
+const SYMBOL = { queued: "○", running: "◐", succeeded: "✓", failed: "✗", canceled: "⊘" };
+const $ = (sel, root = document) => root.querySelector(sel);
+
+// ---- access -------------------------------------------------------------
+const auth = {
+  get token() { return sessionStorage.getItem("msm-token") || ""; },
+  set token(t) { sessionStorage.setItem("msm-token", t); },
+  waiting: null,
+  // Ask for the token once, however many requests were refused.
+  ask() {
+    if (!this.waiting) {
+      this.waiting = new Promise((resolve) => {
+        const form = $("#token-form");
+        form.hidden = false;
+        $("#token").focus();
+        form.addEventListener("submit", (e) => {
+          e.preventDefault();
+          this.token = $("#token").value.trim();
+          form.hidden = true;
+          this.waiting = null;
+          resolve();
+        }, { once: true });
+      });
+    }
+    return this.waiting;
+  },
+};
+
+async function api(path, opts = {}) {
+  for (;;) {
+    const headers = Object.assign({}, opts.headers || {});
+    if (auth.token) headers["Authorization"] = "Bearer " + auth.token;
+    const resp = await fetch(path, Object.assign({}, opts, { headers }));
+    if (resp.status !== 401) return resp;
+    await auth.ask();
+  }
+}
+
+async function apiJSON(path, opts) {
+  const resp = await api(path, opts);
+  const body = resp.status === 204 || resp.status === 304 ? null : await resp.json().catch(() => null);
+  return { resp, body };
+}
+
+function withToken(path) {
+  return auth.token ? path + (path.includes("?") ? "&" : "?") + "token=" + encodeURIComponent(auth.token) : path;
+}
+
+// Downloads need the token too: fetch, then hand the browser the bytes.
+document.addEventListener("click", async (e) => {
+  const a = e.target.closest("a[data-download]");
+  if (!a) return;
+  e.preventDefault();
+  const resp = await api(a.getAttribute("href"));
+  if (!resp.ok) { say("Download failed: " + resp.status); return; }
+  const url = URL.createObjectURL(await resp.blob());
+  const tmp = document.createElement("a");
+  tmp.href = url;
+  tmp.download = a.dataset.download;
+  document.body.appendChild(tmp);
+  tmp.click();
+  tmp.remove();
+  setTimeout(() => URL.revokeObjectURL(url), 10000);
+});
+
+// ---- small helpers ------------------------------------------------------
+function el(tag, attrs = {}, ...children) {
+  const n = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs)) {
+    if (v === null || v === undefined || v === false) continue;
+    if (k === "class") n.className = v;
+    else if (k === "text") n.textContent = v;
+    else n.setAttribute(k, v === true ? "" : v);
+  }
+  for (const c of children) n.append(c instanceof Node ? c : document.createTextNode(String(c)));
+  return n;
+}
+
+function statusCell(status) {
+  return el("span", { class: "status status-" + status }, (SYMBOL[status] || "") + " " + status);
+}
+
+function seconds(s) {
+  if (s === null || s === undefined || !isFinite(s)) return "–";
+  if (s < 1) return (1000 * s).toFixed(0) + " ms";
+  if (s < 120) return s.toFixed(1) + " s";
+  if (s < 7200) return (s / 60).toFixed(1) + " min";
+  return (s / 3600).toFixed(1) + " h";
+}
+
+function age(iso) {
+  const s = (Date.now() - Date.parse(iso)) / 1000;
+  if (!isFinite(s)) return "–";
+  if (s < 60) return Math.max(0, Math.round(s)) + " s ago";
+  if (s < 3600) return Math.round(s / 60) + " min ago";
+  if (s < 172800) return Math.round(s / 3600) + " h ago";
+  return Math.round(s / 86400) + " d ago";
+}
+
+function duration(job) {
+  if (!job.started_at) return "–";
+  const end = job.finished_at ? Date.parse(job.finished_at) : Date.now();
+  return seconds((end - Date.parse(job.started_at)) / 1000);
+}
+
+function progressBar(fraction, label) {
+  const f = Math.max(0, Math.min(1, fraction || 0));
+  const pct = (100 * f).toFixed(0) + " %";
+  return el("span", {}, el("progress", { max: "1", value: String(f), "aria-label": label + ": " + pct }), " " + pct);
+}
+
+function say(text) {
+  const m = $("#message") || $("#list-status");
+  if (m) m.textContent = text;
+}
+
+// ---- the job list -------------------------------------------------------
+function jobsPage() {
+  const tbody = $("#jobs tbody");
+  let tag = null, query = "";
+  const filters = $("#filters");
+  const current = () => {
+    const statuses = [...filters.querySelectorAll("input[name=status]:checked")].map((i) => i.value);
+    const q = new URLSearchParams({ limit: "100" });
+    if (statuses.length < 5) q.set("status", statuses.join(","));
+    const prefix = $("#name-prefix").value;
+    if (prefix) q.set("name_prefix", prefix);
+    return q.toString();
+  };
+  async function refresh() {
+    const q = current();
+    if (q !== query) { query = q; tag = null; }
+    if (!filters.querySelectorAll("input[name=status]:checked").length) {
+      tbody.replaceChildren();
+      $("#list-status").textContent = "No status chosen.";
+      return;
+    }
+    const headers = tag ? { "If-None-Match": tag } : {};
+    const { resp, body } = await apiJSON("/jobs?" + q, { headers });
+    if (resp.status === 304) { refreshTimes(); return; }
+    if (!resp.ok) { $("#list-status").textContent = "The list failed: " + (body && body.error ? body.error.message : resp.status); return; }
+    tag = resp.headers.get("ETag");
+    render(body);
+  }
+  function render(page) {
+    tbody.replaceChildren(...page.jobs.map((j) => el("tr", { "data-id": j.id, "data-status": j.status },
+      el("td", {}, el("a", { href: "/ui/jobs/" + j.id }, j.name || j.id)),
+      el("td", {}, statusCell(j.status)),
+      el("td", { class: "age", "data-created": j.created_at }, age(j.created_at)),
+      el("td", { class: "progress" }, progressBar(j.status === "succeeded" ? 1 : j.progress.fraction, "progress of " + (j.name || j.id))),
+      el("td", { class: "duration" }, duration(j)),
+    )));
+    window.__jobs = page.jobs;
+    const shown = page.jobs.length, total = page.total;
+    $("#list-status").textContent = (total === 0 ? "No jobs" : shown < total ? `${shown} of ${total} jobs` : `${total} job${total === 1 ? "" : "s"}`) +
+      " · updated " + new Date().toLocaleTimeString();
+  }
+  function refreshTimes() {
+    for (const td of tbody.querySelectorAll("td.age")) td.textContent = age(td.dataset.created);
+  }
+  filters.addEventListener("change", refresh);
+  $("#name-prefix").addEventListener("input", refresh);
+  filters.addEventListener("submit", (e) => { e.preventDefault(); refresh(); });
+  $("#open-sweep").addEventListener("submit", (e) => {
+    e.preventDefault();
+    location.href = "/ui/sweeps/" + encodeURIComponent($("#sweep-id").value.trim());
+  });
+  refresh();
+  setInterval(refresh, 1500);
+}
+
+// ---- one job ------------------------------------------------------------
+function jobPage(id) {
+  const stages = new Map(); // stage -> {start, end, fraction}
+  let job = null, stream = null, resultsShown = false;
+
+  function facts(j) {
+    const dl = $("#facts");
+    const rows = [["name", j.name || "–"], ["status", statusCell(j.status)], ["created", j.created_at],
+      ["started", j.started_at || "–"], ["finished", j.finished_at || "–"], ["duration", duration(j)], ["attempts", j.attempts]];
+    dl.replaceChildren(...rows.map(([k, v]) => el("div", {}, el("dt", {}, k), el("dd", { "data-fact": k }, v))));
+    document.title = (j.name || "Job") + " · " + j.status + " · msm";
+    if (j.name) $("#title").replaceChildren(j.name + " ", el("code", {}, id));
+    $("#cancel").disabled = TERMINAL.includes(j.status);
+    $("#delete").disabled = !TERMINAL.includes(j.status);
+  }
+
+  function overall(fraction) {
+    const f = Math.max(0, Math.min(1, fraction));
+    $("#overall").value = f;
+    $("#overall").setAttribute("aria-valuetext", (100 * f).toFixed(0) + " %");
+    $("#overall-text").textContent = (100 * f).toFixed(0) + " %";
+  }
+
+  function stage(d) {
+    const now = performance.now();
+    if (d.stage && !stages.has(d.stage)) {
+      for (const s of stages.values()) if (s.end === null) s.end = now;
+      stages.set(d.stage, { start: now, end: null, fraction: 0 });
+    }
+    const s = stages.get(d.stage);
+    if (s) s.fraction = d.stage_fraction;
+    $("#stage-line").hidden = false;
+    $("#stage").textContent = d.stage || "–";
+    $("#eta").textContent = d.eta_seconds ? "(about " + seconds(d.eta_seconds) + " left)" : "";
+    overall(d.fraction);
+    drawStages();
+  }
+
+  function drawStages() {
+    const now = performance.now();
+    $("#stages").hidden = stages.size === 0;
+    $("#stages tbody").replaceChildren(...[...stages].map(([name, s]) => el("tr", {},
+      el("th", { scope: "row" }, name),
+      el("td", {}, seconds(((s.end ?? now) - s.start) / 1000)),
+      el("td", {}, s.end !== null || s.fraction >= 1 ? "✓ done" : (100 * s.fraction).toFixed(0) + " %"))));
+  }
+
+  async function load() {
+    const { resp, body } = await apiJSON(`/jobs/${id}?view=summary`);
+    if (resp.status === 404) { say("No job with id " + id + " (it may have been deleted)."); $("#cancel").disabled = $("#delete").disabled = true; return null; }
+    if (!resp.ok) { say("Could not read the job: " + resp.status); return null; }
+    job = body;
+    facts(job);
+    if (job.status === "succeeded") overall(1);
+    else if (!TERMINAL.includes(job.status)) overall(job.progress.fraction);
+    return job;
+  }
+
+  async function results() {
+    if (resultsShown) return;
+    const resp = await api(`/ui/fragments/jobs/${id}`);
+    if (!resp.ok) return;
+    $("#results").innerHTML = await resp.text();
+    resultsShown = true;
+    // the result's own timings replace the ones this page measured
+    for (const s of stages.values()) if (s.end === null) s.end = performance.now();
+    drawStages();
+  }
+
+  function follow() {
+    stream = new EventSource(withToken(`/jobs/${id}/events`));
+    stream.addEventListener("progress", (e) => stage(JSON.parse(e.data)));
+    stream.addEventListener("scene", (e) => say("Scene " + (JSON.parse(e.data).index + 1) + " done."));
+    stream.addEventListener("status", async (e) => {
+      const d = JSON.parse(e.data);
+      if (job) { job.status = d.status; facts(job); }
+      if (TERMINAL.includes(d.status)) {
+        stream.close();
+        if (d.status === "succeeded") overall(1);
+        say("The job " + d.status + ".");
+        await load();
+        await results();
+      }
+    });
+    // EventSource reconnects by itself with Last-Event-ID; when it gives up
+    // (the job was deleted, say), read the job once more.
+    stream.onerror = () => { if (stream.readyState === EventSource.CLOSED) load(); };
+  }
+
+  $("#cancel").addEventListener("click", async () => {
+    $("#cancel").disabled = true;
+    const { body } = await apiJSON(`/jobs/${id}/cancel`, { method: "POST" });
+    say(body && body.message ? "Cancel: " + body.message : "Cancel sent.");
+  });
+  $("#delete").addEventListener("click", async () => {
+    if (!confirm("Delete this job with its events and artifacts?")) return;
+    const { resp, body } = await apiJSON(`/jobs/${id}`, { method: "DELETE" });
+    if (resp.status === 204) { say("Deleted."); location.href = "/"; }
+    else say("Not deleted: " + (body && body.error ? body.error.message : resp.status));
+  });
+
+  load().then((j) => {
+    if (!j) return;
+    if (TERMINAL.includes(j.status)) results();
+    else follow();
+  });
+}
+
+// ---- the submit form ----------------------------------------------------
+// Each leaf of the example's JSON becomes an input named by its path, the
+// path the service's errors name (`scenes[0].force`), so an error lands on
+// its field.
+function submitPage() {
+  let examples = [], skeleton = {}, kind = "job";
+  const fields = $("#fields"), json = $("#json");
+
+  const child = (path, key) => typeof key === "number" ? `${path}[${key}]` : path ? `${path}.${key}` : key;
+  let serial = 0;
+
+  function leaf(path, value) {
+    const id = "f" + (serial++);
+    const err = el("div", { class: "field-error", id: id + "-error", "data-error-for": path });
+    let input;
+    if (typeof value === "boolean") {
+      input = el("input", { type: "checkbox", id, "data-path": path, "data-type": "boolean", "aria-describedby": err.id });
+      input.checked = value;
+    } else {
+      const type = typeof value === "number" ? "number" : value === null ? "null" : "string";
+      input = el("input", { type: "text", id, "data-path": path, "data-type": type, "aria-describedby": err.id,
+        inputmode: type === "number" ? "decimal" : null, autocomplete: "off" });
+      input.value = value === null ? "" : String(value);
+    }
+    return el("div", { class: "field" }, el("label", { for: id }, path), input, err);
+  }
+
+  function build(value, path) {
+    if (Array.isArray(value) || (value && typeof value === "object")) {
+      const set = el("fieldset", { "data-path": path });
+      set.append(el("legend", {}, path || "job"));
+      const entries = Array.isArray(value) ? value.map((v, i) => [i, v]) : Object.entries(value);
+      for (const [k, v] of entries) set.append(build(v, child(path, k)));
+      set.append(el("div", { class: "field-error", "data-error-for": path }));
+      return set;
+    }
+    return leaf(path, value);
+  }
+
+  function setAt(obj, path, value) {
+    const parts = path.match(/[^.[\]]+/g);
+    let o = obj;
+    for (let i = 0; i < parts.length - 1; i++) o = o[/^\d+$/.test(parts[i]) ? Number(parts[i]) : parts[i]];
+    const last = parts[parts.length - 1];
+    o[/^\d+$/.test(last) ? Number(last) : last] = value;
+  }
+
+  function collect() {
+    const body = structuredClone(skeleton);
+    for (const input of fields.querySelectorAll("input[data-path]")) {
+      const t = input.dataset.type, v = input.value.trim();
+      let value;
+      if (t === "boolean") value = input.checked;
+      else if (t === "number" || t === "null") value = v === "" ? (t === "null" ? null : "") : (isFinite(Number(v)) ? Number(v) : v);
+      else value = input.value;
+      setAt(body, input.dataset.path, value);
+    }
+    return body;
+  }
+
+  function show(body) {
+    skeleton = body;
+    serial = 0;
+    const legend = el("legend", {}, "Fields (" + (kind === "sweep" ? "a sweep: POST /sweeps" : "a job: POST /jobs") + ")");
+    const inner = build(body, "");
+    fields.replaceChildren(legend, ...[...inner.childNodes].slice(1)); // without its own legend
+    json.value = JSON.stringify(body, null, 2);
+    clearErrors();
+  }
+
+  function clearErrors() {
+    for (const e of document.querySelectorAll(".field-error")) e.textContent = "";
+    for (const i of document.querySelectorAll("[aria-invalid]")) i.removeAttribute("aria-invalid");
+    $("#form-error").hidden = true;
+    $("#form-error").replaceChildren();
+  }
+
+  // The error's field, or its nearest enclosing group that the form shows.
+  function place(field) {
+    let p = field;
+    while (p !== undefined && p !== null) {
+      const input = fields.querySelector(`input[data-path="${CSS.escape(p)}"]`);
+      if (input) return { input, slot: fields.querySelector(`[data-error-for="${CSS.escape(p)}"]`) };
+      const slot = fields.querySelector(`[data-error-for="${CSS.escape(p)}"]`);
+      if (slot && p !== "") return { input: null, slot };
+      if (p === "") break;
+      const cut = Math.max(p.lastIndexOf("."), p.lastIndexOf("["));
+      p = cut > 0 ? p.slice(0, cut) : "";
+    }
+    return null;
+  }
+
+  function showError(error, status) {
+    const box = $("#form-error");
+    box.hidden = false;
+    const where = error.field ? place(error.field) : null;
+    const msg = error.message + (error.estimate !== undefined ? ` (estimate ${JSON.stringify(error.estimate)}, limit ${JSON.stringify(error.limit)})` : "");
+    box.replaceChildren(el("p", {}, el("strong", {}, `Refused (${status} ${error.code})`),
+      error.field ? " at " : "", error.field ? el("code", {}, error.field) : "", ": " + msg));
+    if (where && where.slot) {
+      where.slot.textContent = msg;
+      if (where.input) { where.input.setAttribute("aria-invalid", "true"); where.input.focus(); }
+    } else if ($("#json-details").open) {
+      $("#json-error").textContent = (error.field ? error.field + ": " : "") + msg;
+    } else box.focus();
+  }
+
+  fields.addEventListener("input", () => { json.value = JSON.stringify(collect(), null, 2); });
+  json.addEventListener("change", () => {
+    try { const v = JSON.parse(json.value); $("#json-error").textContent = ""; kind = v && v.template ? "sweep" : "job"; show(v); }
+    catch (e) { $("#json-error").textContent = "Not JSON: " + e.message; }
+  });
+  $("#example").addEventListener("change", () => {
+    const ex = examples.find((x) => x.name === $("#example").value);
+    if (ex) { kind = ex.kind; show(ex.body); }
+  });
+  $("#job-form").addEventListener("submit", async (e) => {
+    e.preventDefault();
+    clearErrors();
+    let body;
+    if ($("#json-details").open) {
+      try { body = JSON.parse(json.value); } catch (err) { $("#json-error").textContent = "Not JSON: " + err.message; return; }
+    } else body = collect();
+    const target = body && body.template ? "sweeps" : "jobs";
+    $("#submit").disabled = true;
+    const { resp, body: answer } = await apiJSON("/" + target, {
+      method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(body) });
+    $("#submit").disabled = false;
+    if (resp.status === 202) { location.href = "/ui/" + target + "/" + answer.id; return; }
+    showError(answer && answer.error ? answer.error : { code: "error", message: "HTTP " + resp.status }, resp.status);
+  });
+
+  fetch("/ui/examples.json").then((r) => r.json()).then((list) => {
+    examples = list;
+    const select = $("#example");
+    select.replaceChildren(...list.map((x) => el("option", { value: x.name }, x.name + (x.kind === "sweep" ? " (sweep)" : ""))));
+    const wanted = new URLSearchParams(location.search).get("example");
+    const first = list.find((x) => x.name === wanted) || list[0];
+    select.value = first.name;
+    kind = first.kind;
+    show(first.body);
+  });
+}
+
+// ---- a sweep ------------------------------------------------------------
+function sweepPage(id) {
+  let sweep = null, tag = null, timer = null;
+  const columns = (s) => [...new Set(s.children.flatMap((c) => Object.keys(c.results || {})))];
+
+  async function plot() {
+    const x = $("#plot-x").value, y = $("#plot-y").value;
+    if (!x || !y) return;
+    const resp = await api(`/sweeps/${id}/plot.svg?x=${encodeURIComponent(x)}&y=${encodeURIComponent(y)}`);
+    const fig = $("#sweep-plot");
+    if (resp.ok) fig.innerHTML = await resp.text(); // escaped by the server
+    else fig.replaceChildren(el("p", { class: "muted" }, "No plot yet: " + ((await resp.json().catch(() => ({}))).error?.message || resp.status)));
+  }
+
+  function options(select, list, preferred) {
+    const keep = select.value;
+    select.replaceChildren(...list.map((c) => el("option", { value: c }, c)));
+    const first = preferred.map((re) => list.find((c) => re.test(c))).find((c) => c !== undefined);
+    select.value = list.includes(keep) ? keep : (first || list[0] || "");
+  }
+  const fmt = (v) => typeof v !== "number" ? "–" : Number.isInteger(v) ? String(v) : v.toPrecision(5);
+  // the scenes' results first, then the network's and the material's
+  const rank = (k) => k.startsWith("scenes.") ? 0 : k.startsWith("network.") ? 1 : 2;
+
+  async function load() {
+    const { resp, body } = await apiJSON(`/sweeps/${id}`, { headers: tag ? { "If-None-Match": tag } : {} });
+    if (resp.status === 304) return;
+    if (!resp.ok) { $("#sweep-status").textContent = resp.status === 404 ? "No sweep with id " + id + "." : "Could not read the sweep: " + resp.status; clearInterval(timer); return; }
+    tag = resp.headers.get("ETag");
+    sweep = body;
+    if (sweep.name) $("#title").replaceChildren(sweep.name + " ", el("code", {}, id));
+    const c = sweep.counts;
+    $("#sweep-status").replaceChildren(statusCell(sweep.status), " · ", progressBar(sweep.fraction, "sweep progress"),
+      ` · ${c.succeeded || 0} succeeded, ${c.running || 0} running, ${c.queued || 0} queued, ${c.failed || 0} failed, ${c.canceled || 0} canceled`);
+    const results = columns(sweep)
+      .filter((k) => typeof sweep.children.find((ch) => ch.results && k in ch.results).results[k] === "number")
+      .sort((a, b) => rank(a) - rank(b));
+    options($("#plot-x"), [...sweep.parameters, ...results], [/./]);
+    options($("#plot-y"), results, [/^scenes\.0\.error\./, /^scenes\.0\./, /./]);
+    const head = ["#", "job", "status", ...sweep.parameters, ...results.slice(0, 8)];
+    $("#sweep-table thead").replaceChildren(el("tr", {}, ...head.map((h) => el("th", { scope: "col" }, h))));
+    $("#sweep-table tbody").replaceChildren(...sweep.children.map((ch) => el("tr", {},
+      el("td", {}, ch.index), el("td", {}, el("a", { href: "/ui/jobs/" + ch.id }, ch.id.slice(0, 8) + "…")), el("td", {}, statusCell(ch.status)),
+      ...sweep.parameters.map((p) => el("td", {}, JSON.stringify(ch.parameters[p]))),
+      ...results.slice(0, 8).map((k) => el("td", {}, fmt(ch.results && ch.results[k]))))));
+    $("#cancel").disabled = TERMINAL.includes(sweep.status);
+    $("#csv").setAttribute("href", `/sweeps/${id}/table.csv`);
+    await plot();
+    if (TERMINAL.includes(sweep.status)) clearInterval(timer);
+  }
+  $("#plot-form").addEventListener("change", plot);
+  $("#cancel").addEventListener("click", async () => {
+    const { body } = await apiJSON(`/sweeps/${id}/cancel`, { method: "POST" });
+    $("#sweep-status").textContent = body && body.message ? body.message : "Cancel sent.";
+  });
+  load();
+  timer = setInterval(load, 2000);
+}
+
+document.addEventListener("DOMContentLoaded", () => {
+  const { page, id } = document.body.dataset;
+  if (page === "jobs") jobsPage();
+  else if (page === "job") jobPage(id);
+  else if (page === "submit") submitPage();
+  else if (page === "sweep") sweepPage(id);
+});

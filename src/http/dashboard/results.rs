@@ -1,0 +1,361 @@
+//! A job's results as an HTML fragment for the job page
+//! (`GET /ui/fragments/jobs/{id}`, behind the token like the API): the
+//! network and material, each scene's figures with its errors against theory
+//! and its plots, the timings and the artifacts. Rendered from the stored
+//! result JSON, so it shows exactly what `GET /jobs/{id}` returns.
+
+use axum::extract::{Path, State};
+use axum::response::{Html, IntoResponse, Response};
+use maud::{html, Markup, PreEscaped};
+use serde_json::Value;
+
+use crate::http::dashboard::plots::{self, short};
+use crate::http::error::ApiError;
+use crate::http::jobs::record;
+use crate::http::AppState;
+use crate::service::store::{JobRecord, Status};
+
+/// The drying top view is inlined up to this size (a download above it).
+const INLINE_SVG_BYTES: u64 = 4 << 20;
+
+pub async fn fragment(
+    State(st): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    let rec = record(&st, &id).await?;
+    let dir = st.artifacts.join(&rec.id);
+    let html = tokio::task::spawn_blocking(move || render(&rec, &dir))
+        .await
+        .map_err(|e| ApiError::Internal(format!("rendering the results failed: {e}")))?;
+    Ok((
+        [(
+            axum::http::header::CACHE_CONTROL,
+            crate::http::cache::REVALIDATE,
+        )],
+        Html(html.into_string()),
+    )
+        .into_response())
+}
+
+/// The fragment of a job in any state.
+pub fn render(rec: &JobRecord, artifacts: &std::path::Path) -> Markup {
+    let error = rec
+        .error
+        .as_deref()
+        .and_then(|e| serde_json::from_str::<Value>(e).ok())
+        .and_then(|e| e.get("error").cloned());
+    let result = rec
+        .result
+        .as_deref()
+        .and_then(|r| serde_json::from_str::<Value>(r).ok());
+    html! {
+        @if let Some(e) = &error {
+            section.error-box role="alert" {
+                h2 { "Job " (rec.status.as_str()) }
+                p { strong { (text(e, "code")) } ": " (text(e, "message")) }
+                @if let Some(f) = e.get("field").and_then(Value::as_str) { p { "Field: " code { (f) } } }
+            }
+        }
+        @if error.is_none() && rec.status == Status::Canceled {
+            section.error-box role="alert" {
+                h2 { "Job canceled" }
+                p { "It was stopped before it finished; nothing past the last stage it reached was kept." }
+            }
+        }
+        @if let Some(r) = &result {
+            (overview(r))
+            @if let Some(scenes) = r.get("scenes").and_then(Value::as_array) {
+                @for (i, s) in scenes.iter().enumerate() { (scene(i, s, r, artifacts)) }
+            }
+            (timings(r))
+            (artifact_list(&rec.id, r))
+        }
+        @if result.is_none() && error.is_none() {
+            @if rec.status == Status::Succeeded {
+                p { "No result stored." }
+            } @else {
+                p.muted { "Results appear here when the job has finished." }
+            }
+        }
+    }
+}
+
+fn text(v: &Value, key: &str) -> String {
+    match v.get(key) {
+        Some(Value::String(s)) => s.clone(),
+        Some(Value::Null) | None => String::new(),
+        Some(other) => other.to_string(),
+    }
+}
+
+/// A figure as the tables print it.
+fn figure(v: &Value) -> String {
+    match v {
+        Value::Number(n) => match n.as_f64() {
+            Some(x) if n.is_f64() => short(x),
+            _ => n.to_string(),
+        },
+        Value::String(s) => s.clone(),
+        Value::Bool(b) => if *b { "yes" } else { "no" }.into(),
+        Value::Null => "–".into(),
+        other => other.to_string(),
+    }
+}
+
+/// The numbers, text and flags of an object, nested objects as `a.b`; arrays
+/// of numbers up to 6 long inline, longer arrays and `skip`ped keys left out.
+fn scalars(v: &Value, prefix: &str, skip: &[&str], out: &mut Vec<(String, String)>) {
+    let Some(m) = v.as_object() else { return };
+    for (k, x) in m {
+        if prefix.is_empty() && skip.contains(&k.as_str()) {
+            continue;
+        }
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        match x {
+            Value::Object(_) => scalars(x, &key, skip, out),
+            Value::Array(a) if a.len() <= 6 && a.iter().all(|e| e.is_number()) => {
+                let parts: Vec<String> = a.iter().map(figure).collect();
+                out.push((key, format!("[{}]", parts.join(", "))));
+            }
+            Value::Array(_) => {}
+            _ => out.push((key, figure(x))),
+        }
+    }
+}
+
+fn table(caption: &str, rows: &[(String, String)], class: &str) -> Markup {
+    html! {
+        @if !rows.is_empty() {
+            table class=(class) {
+                caption { (caption) }
+                tbody {
+                    @for (k, v) in rows { tr { th scope="row" { (k) } td { (v) } } }
+                }
+            }
+        }
+    }
+}
+
+fn overview(r: &Value) -> Markup {
+    let pick = |v: Option<&Value>, keys: &[&str]| -> Vec<(String, String)> {
+        let Some(v) = v else { return vec![] };
+        keys.iter()
+            .filter_map(|k| v.get(*k).map(|x| (k.replace('_', " "), figure(x))))
+            .collect()
+    };
+    let network = pick(
+        r.get("network"),
+        &[
+            "dimension",
+            "nodes",
+            "springs",
+            "angular_springs",
+            "mean_springs_per_node",
+            "characteristic_length",
+            "mean_length",
+            "components",
+            "floppy_nodes",
+            "rigid",
+        ],
+    );
+    let mut material = pick(
+        r.get("material"),
+        &[
+            "youngs_modulus",
+            "poisson_ratio",
+            "spring_constant",
+            "angular_constant",
+        ],
+    );
+    if let Some(m) = r.pointer("/material/calibration/method") {
+        material.push(("calibration".into(), figure(m)));
+    }
+    if let Some(t) = r.pointer("/material/theory") {
+        for k in ["youngs_modulus", "poisson_ratio"] {
+            if let Some(x) = t.get(k) {
+                material.push((format!("theory {}", k.replace('_', " ")), figure(x)));
+            }
+        }
+    }
+    html! {
+        section.overview aria-label="Network and material" {
+            (table("Network", &network, "facts"))
+            (table("Material", &material, "facts"))
+        }
+    }
+}
+
+/// A scene's relative errors against theory, as signed percentages: its
+/// `error` object, or for the point force its deviations from Kelvin.
+fn error_rows(scene: &Value) -> Vec<(String, String, f64)> {
+    let mut rows: Vec<(String, f64)> = Vec::new();
+    fn walk(v: &Value, prefix: &str, rows: &mut Vec<(String, f64)>) {
+        let Some(m) = v.as_object() else { return };
+        for (k, x) in m {
+            let key = if prefix.is_empty() {
+                k.clone()
+            } else {
+                format!("{prefix} {k}")
+            };
+            if let Some(f) = x.as_f64().or_else(|| x.get("mean").and_then(Value::as_f64)) {
+                rows.push((key, f));
+            } else if x.is_object() {
+                walk(x, &key, rows);
+            }
+        }
+    }
+    if let Some(e) = scene.get("error") {
+        walk(e, "", &mut rows);
+    }
+    for (key, label) in [
+        ("deviation", "vs Kelvin"),
+        ("deviation_smoothed", "vs Kelvin smoothed"),
+    ] {
+        for q in ["strain_relative", "stress_relative"] {
+            if let Some(f) = scene
+                .get(key)
+                .and_then(|d| d.get(q))
+                .and_then(Value::as_f64)
+            {
+                rows.push((format!("{} {label}", q.trim_end_matches("_relative")), f));
+            }
+        }
+    }
+    rows.into_iter()
+        .map(|(k, v)| (k.replace('_', " "), format!("{:+.3} %", 100.0 * v), v))
+        .collect()
+}
+
+fn scene(i: usize, s: &Value, r: &Value, artifacts: &std::path::Path) -> Markup {
+    let kind = s.get("kind").and_then(Value::as_str).unwrap_or("scene");
+    let errors = error_rows(s);
+    let mut figures = Vec::new();
+    scalars(
+        s,
+        "",
+        &["kind", "error", "solver", "nonlinear_solver", "top"],
+        &mut figures,
+    );
+    let mut solver = Vec::new();
+    if let Some(sv) = s.get("solver").filter(|v| v.is_object()) {
+        scalars(sv, "", &[], &mut solver);
+        solver.retain(|(_, v)| v != "–");
+    }
+    let top = r
+        .get("artifacts")
+        .and_then(Value::as_array)
+        .into_iter()
+        .flatten()
+        .find(|a| {
+            a.get("scene").and_then(Value::as_u64) == Some(i as u64)
+                && a.get("name")
+                    .and_then(Value::as_str)
+                    .is_some_and(|n| n.ends_with("-top.svg"))
+        })
+        .and_then(|a| a.get("name").and_then(Value::as_str));
+    let top_svg = top.and_then(|name| {
+        let path = artifacts.join(name);
+        let size = std::fs::metadata(&path).ok()?.len();
+        (size <= INLINE_SVG_BYTES)
+            .then(|| std::fs::read_to_string(&path).ok())
+            .flatten()
+    });
+    html! {
+        section.scene id={ "scene-" (i) } data-kind=(kind) {
+            h2 { "Scene " (i + 1) ": " (kind.replace('_', " ")) }
+            @if !errors.is_empty() {
+                table.errors {
+                    caption { "Error against theory" }
+                    thead { tr { th scope="col" { "quantity" } th scope="col" { "relative error" } } }
+                    tbody {
+                        @for (k, v, x) in &errors {
+                            tr class=(if x.abs() <= 0.05 { "ok" } else { "off" }) {
+                                th scope="row" { (k) }
+                                td { (v) " " span.verdict { (if x.abs() <= 0.05 { "(within 5 %)" } else { "(over 5 %)" }) } }
+                            }
+                        }
+                    }
+                }
+            }
+            @for (caption, svg) in plots::scene(i, s) {
+                figure.plot data-scene=(i) {
+                    (PreEscaped(svg))
+                    figcaption { (caption) }
+                }
+            }
+            @if let Some(svg) = &top_svg {
+                figure.plot.top-view data-scene=(i) {
+                    (PreEscaped(svg))
+                    figcaption { "Top view of the dried layer: broken springs drawn over the intact network." }
+                }
+            }
+            details {
+                summary { "All figures of this scene" }
+                (table("Figures", &figures, "facts"))
+                (table("Solver", &solver, "facts"))
+            }
+        }
+    }
+}
+
+fn timings(r: &Value) -> Markup {
+    let Some(t) = r.get("timings") else {
+        return html! {};
+    };
+    let mut rows: Vec<(String, String)> = Vec::new();
+    for k in ["build", "stats", "calibrate"] {
+        if let Some(x) = t.get(k).and_then(Value::as_f64) {
+            rows.push((k.into(), format!("{} s", short(x))));
+        }
+    }
+    if let Some(scenes) = t.get("scenes").and_then(Value::as_array) {
+        for (i, x) in scenes.iter().enumerate() {
+            if let Some(x) = x.as_f64() {
+                rows.push((format!("scene {}", i + 1), format!("{} s", short(x))));
+            }
+        }
+    }
+    if let Some(x) = t.get("total").and_then(Value::as_f64) {
+        rows.push(("total".into(), format!("{} s", short(x))));
+    }
+    html! { section.timings { (table("Stage timings", &rows, "facts")) } }
+}
+
+fn artifact_list(id: &str, r: &Value) -> Markup {
+    let list: Vec<&Value> = r
+        .get("artifacts")
+        .and_then(Value::as_array)
+        .map(|a| a.iter().collect())
+        .unwrap_or_default();
+    html! {
+        section.artifacts {
+            h2 { "Artifacts" }
+            @if list.is_empty() {
+                p.muted { "This job asked for no files." }
+            } @else {
+                ul {
+                    @for a in list {
+                        @let name = text(a, "name");
+                        li {
+                            a href={ "/jobs/" (id) "/artifacts/" (name) } data-download=(name) { (name) }
+                            " (" (bytes(a.get("bytes").and_then(Value::as_u64).unwrap_or(0))) ", scene " (a.get("scene").and_then(Value::as_u64).map_or(0, |s| s + 1)) ")"
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn bytes(n: u64) -> String {
+    match n {
+        n if n >= 1 << 30 => format!("{:.1} GiB", n as f64 / (1u64 << 30) as f64),
+        n if n >= 1 << 20 => format!("{:.1} MiB", n as f64 / (1u64 << 20) as f64),
+        n if n >= 1 << 10 => format!("{:.1} KiB", n as f64 / 1024.0),
+        n => format!("{n} B"),
+    }
+}
