@@ -85,8 +85,14 @@ impl Browser {
         }
     }
 
+    /// Open `url`, and collect the page's script errors from then on (a
+    /// failed wait prints them).
     async fn goto(&self, url: &str) {
         self.client.goto(url).await.unwrap();
+        let collect = "window.__errors = []; \
+            window.addEventListener('error', e => window.__errors.push(e.message)); \
+            window.addEventListener('unhandledrejection', e => window.__errors.push(String(e.reason)));";
+        self.client.execute(collect, vec![]).await.unwrap();
     }
 
     /// Evaluate `script` (a function body that returns a value) until `ok`
@@ -111,7 +117,12 @@ impl Browser {
             if Instant::now() > deadline {
                 self.shot(&format!("failed-{}", what.replace(' ', "-")))
                     .await;
-                panic!("{what}: still {v} after {secs} s");
+                let said = self
+                    .client
+                    .execute("return [...document.querySelectorAll('[role=alert], [role=status]')].map(e => e.textContent).join(' | ') + ' errors: ' + (window.__errors || []).join(' | ')", vec![])
+                    .await
+                    .unwrap_or(Value::Null);
+                panic!("{what}: still {v} after {secs} s; the page says {said}");
             }
             tokio::time::sleep(Duration::from_millis(100)).await;
         }
@@ -446,5 +457,90 @@ async fn the_dashboard_works_behind_a_token() {
     b.until_present("the list", &format!("tr[data-id=\"{id}\"]"), true, 10)
         .await;
     b.shot("behind-token").await;
+    b.close().await;
+}
+
+#[tokio::test]
+async fn a_sweep_from_the_json_editor_and_its_plot() {
+    let s = Server::start(&data_dir("browser-sweep"), &[]);
+    let b = Browser::start("sweep").await;
+    // the shipped sweep in the form: its parameter names hold dots, and an
+    // edited field lands in the right place of the JSON
+    b.goto(&s.url("/ui/submit?example=sweeps/e-against-s.json"))
+        .await;
+    let seed = "input[data-path=\"parameters.network.seed[2]\"]";
+    b.until_present("the sweep's fields", seed, true, 10).await;
+    let input = b.client.find(Locator::Css(seed)).await.unwrap();
+    input.clear().await.unwrap();
+    input.send_keys("4").await.unwrap();
+    let text = b
+        .until(
+            "the JSON follows the form",
+            "return document.querySelector('#json').value",
+            10,
+            |v| v.as_str().is_some_and(|t| t.contains('4')),
+        )
+        .await;
+    let edited: Value = serde_json::from_str(text.as_str().unwrap()).unwrap();
+    assert_eq!(edited["parameters"]["network.seed"], json!([1, 2, 4]));
+    assert_eq!(
+        edited["parameters"]["network.max_distance"]["step"],
+        json!(0.1)
+    );
+    // a smaller sweep typed into the JSON editor
+    let sweep = json!({"name": "three moduli",
+        "template": {"network": {"kind": "cubic", "spacing": 1}, "shape": {"kind": "box", "size": [3, 3, 6]},
+            "material": {"youngs_modulus": 100}, "scenes": [{"kind": "uniaxial", "axis": "z"}]},
+        "parameters": {"material.youngs_modulus": [100, 200, 300]}});
+    b.click("#json-details summary").await;
+    let area = b.client.find(Locator::Css("#json")).await.unwrap();
+    area.clear().await.unwrap();
+    area.send_keys(&sweep.to_string()).await.unwrap();
+    b.click("#submit").await;
+    let url = b
+        .until("the sweep page", "return location.pathname", 20, |v| {
+            v.as_str().is_some_and(|p| p.starts_with("/ui/sweeps/"))
+        })
+        .await;
+    let id = url
+        .as_str()
+        .unwrap()
+        .trim_start_matches("/ui/sweeps/")
+        .to_string();
+    b.until(
+        "the sweep done",
+        "return document.querySelector('#sweep-status').textContent",
+        60,
+        |v| v.as_str().is_some_and(|t| t.contains("3 succeeded")),
+    )
+    .await;
+    // the plot: a result against the swept modulus, one marker per child
+    b.until(
+        "the plot",
+        "return document.querySelectorAll('#sweep-plot .point').length",
+        20,
+        |v| v == 3,
+    )
+    .await;
+    let axes = b
+        .client
+        .execute("return [document.querySelector('#plot-x').value, document.querySelector('#plot-y').value]", vec![])
+        .await
+        .unwrap();
+    assert_eq!(axes[0], "material.youngs_modulus");
+    assert!(axes[1].as_str().unwrap().starts_with("scenes.0."), "{axes}");
+    let c = reqwest::Client::new();
+    let api = get_json(&c, &s.url(&format!("/sweeps/{id}"))).await;
+    assert_eq!(api["counts"]["succeeded"], 3);
+    let rows = b
+        .client
+        .execute(
+            "return document.querySelectorAll('#sweep-table tbody tr').length",
+            vec![],
+        )
+        .await
+        .unwrap();
+    assert_eq!(rows, json!(3));
+    b.shot("sweep").await;
     b.close().await;
 }

@@ -295,40 +295,40 @@ function submitPage() {
   const child = (path, key) => typeof key === "number" ? `${path}[${key}]` : path ? `${path}.${key}` : key;
   let serial = 0;
 
-  function leaf(path, value) {
+  function leaf(path, keys, value) {
     const id = "f" + (serial++);
     const err = el("div", { class: "field-error", id: id + "-error", "data-error-for": path });
     let input;
     if (typeof value === "boolean") {
-      input = el("input", { type: "checkbox", id, "data-path": path, "data-type": "boolean", "aria-describedby": err.id });
+      input = el("input", { type: "checkbox", id, "data-path": path, "data-keys": JSON.stringify(keys), "data-type": "boolean", "aria-describedby": err.id });
       input.checked = value;
     } else {
       const type = typeof value === "number" ? "number" : value === null ? "null" : "string";
-      input = el("input", { type: "text", id, "data-path": path, "data-type": type, "aria-describedby": err.id,
+      input = el("input", { type: "text", id, "data-path": path, "data-keys": JSON.stringify(keys), "data-type": type, "aria-describedby": err.id,
         inputmode: type === "number" ? "decimal" : null, autocomplete: "off" });
       input.value = value === null ? "" : String(value);
     }
     return el("div", { class: "field" }, el("label", { for: id }, path), input, err);
   }
 
-  function build(value, path) {
+  // `keys`: the path as a list (a key may hold a dot, as a sweep's
+  // parameter names do); `path` as the service writes it.
+  function build(value, path, keys) {
     if (Array.isArray(value) || (value && typeof value === "object")) {
       const set = el("fieldset", { "data-path": path });
       set.append(el("legend", {}, path || "job"));
       const entries = Array.isArray(value) ? value.map((v, i) => [i, v]) : Object.entries(value);
-      for (const [k, v] of entries) set.append(build(v, child(path, k)));
+      for (const [k, v] of entries) set.append(build(v, child(path, k), [...keys, k]));
       set.append(el("div", { class: "field-error", "data-error-for": path }));
       return set;
     }
-    return leaf(path, value);
+    return leaf(path, keys, value);
   }
 
-  function setAt(obj, path, value) {
-    const parts = path.match(/[^.[\]]+/g);
+  function setAt(obj, keys, value) {
     let o = obj;
-    for (let i = 0; i < parts.length - 1; i++) o = o[/^\d+$/.test(parts[i]) ? Number(parts[i]) : parts[i]];
-    const last = parts[parts.length - 1];
-    o[/^\d+$/.test(last) ? Number(last) : last] = value;
+    for (const k of keys.slice(0, -1)) o = o[k];
+    o[keys[keys.length - 1]] = value;
   }
 
   function collect() {
@@ -339,7 +339,7 @@ function submitPage() {
       if (t === "boolean") value = input.checked;
       else if (t === "number" || t === "null") value = v === "" ? (t === "null" ? null : "") : (isFinite(Number(v)) ? Number(v) : v);
       else value = input.value;
-      setAt(body, input.dataset.path, value);
+      setAt(body, JSON.parse(input.dataset.keys), value);
     }
     return body;
   }
@@ -348,7 +348,7 @@ function submitPage() {
     skeleton = body;
     serial = 0;
     const legend = el("legend", {}, "Fields (" + (kind === "sweep" ? "a sweep: POST /sweeps" : "a job: POST /jobs") + ")");
-    const inner = build(body, "");
+    const inner = build(body, "", []);
     fields.replaceChildren(legend, ...[...inner.childNodes].slice(1)); // without its own legend
     json.value = JSON.stringify(body, null, 2);
     clearErrors();
@@ -392,9 +392,17 @@ function submitPage() {
   }
 
   fields.addEventListener("input", () => { json.value = JSON.stringify(collect(), null, 2); });
+  // While the editor is open its text is the job; closing it rebuilds the
+  // fields from the text (not on each change: the page would shift under a
+  // click on Submit).
   json.addEventListener("change", () => {
-    try { const v = JSON.parse(json.value); $("#json-error").textContent = ""; kind = v && v.template ? "sweep" : "job"; show(v); }
+    try { JSON.parse(json.value); $("#json-error").textContent = ""; }
     catch (e) { $("#json-error").textContent = "Not JSON: " + e.message; }
+  });
+  $("#json-details").addEventListener("toggle", () => {
+    if ($("#json-details").open) return;
+    try { const v = JSON.parse(json.value); kind = v && v.template ? "sweep" : "job"; show(v); }
+    catch (e) { $("#json-details").open = true; $("#json-error").textContent = "Not JSON: " + e.message; }
   });
   $("#example").addEventListener("change", () => {
     const ex = examples.find((x) => x.name === $("#example").value);
