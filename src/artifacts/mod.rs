@@ -19,7 +19,7 @@ pub mod vtk_xml;
 use std::io::{BufWriter, Seek, Write};
 use std::path::Path;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 pub use format::{Artifacts, Format};
 
@@ -44,7 +44,7 @@ pub struct Fields {
 }
 
 /// One file written for a scene, as the job's result lists it.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct Artifact {
     /// Index of the scene in `scenes`.
     pub scene: usize,

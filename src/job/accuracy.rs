@@ -15,7 +15,9 @@
 //! point it is not used. Its provenance: the rows of
 //! `cargo bench --bench accuracy` (docs/accuracy.md), which regenerates them.
 
-use serde::Serialize;
+use std::borrow::Cow;
+
+use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::job::spec::{
@@ -279,12 +281,12 @@ pub const MODEL: &[Curve] = &[
 ];
 
 /// What the accuracy target chose, as the result reports it.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct AccuracyReport {
     /// The target (`accuracy.relative_error`).
     pub relative_error: f64,
     /// The model's kind of network.
-    pub network: &'static str,
+    pub network: Cow<'static, str>,
     /// The chosen lattice spacing, or for a random network the chosen
     /// density with the distances it implies.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -300,10 +302,10 @@ pub struct AccuracyReport {
     pub predicted: Vec<Predicted>,
 }
 
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct Predicted {
     pub scene: usize,
-    pub kind: &'static str,
+    pub kind: Cow<'static, str>,
     /// Nodes across the scene's length scale.
     pub nodes_across: f64,
     pub relative_error: f64,
@@ -533,7 +535,7 @@ pub fn choose(job: &Job, admissible: &dyn Fn(&Job) -> Result<()>) -> Result<(Job
             .map(|(i, kind, scale, curve)| {
                 Some(Predicted {
                     scene: *i,
-                    kind,
+                    kind: (*kind).into(),
                     nodes_across: scale * per_length,
                     relative_error: predict(curve.points, scale * per_length)?,
                 })
@@ -621,7 +623,7 @@ fn report(
 ) -> AccuracyReport {
     let mut r = AccuracyReport {
         relative_error: target,
-        network: class,
+        network: class.into(),
         spacing: None,
         density: None,
         min_distance: None,

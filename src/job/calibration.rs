@@ -6,7 +6,9 @@
 //! the bulk material has the target E. E is linear in k, so one rescale is
 //! exact.
 
-use serde::Serialize;
+use std::borrow::Cow;
+
+use serde::{Deserialize, Serialize};
 
 use crate::control::Control;
 use crate::error::{Error, Result};
@@ -17,13 +19,13 @@ use crate::scenes::homogenize::{self, Cell};
 use crate::theory::closed_form;
 
 /// How k was chosen, as the result reports it.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct CalibrationReport {
     /// `eq20`, `homogenized`, or `given` (`material.spring_constant`).
-    pub method: &'static str,
+    pub method: Cow<'static, str>,
     /// Homogenized: `closed_form` (lattices) or `periodic_cells` (random).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub source: Option<&'static str>,
+    pub source: Option<Cow<'static, str>>,
     /// Homogenized: the k Eq. 20 would have chosen on this network.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub eq20_spring_constant: Option<f64>,
@@ -43,11 +45,11 @@ pub struct CalibrationReport {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub relative_uncertainty: Option<f64>,
     /// Periodic cells: each cell measured.
-    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub cells: Vec<CellReport>,
 }
 
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct CellReport {
     pub seed: u64,
     pub side: f64,
@@ -117,7 +119,7 @@ impl CalibrationReport {
     /// Eq. 20 or a given k: nothing measured.
     pub fn plain(method: &'static str) -> Self {
         CalibrationReport {
-            method,
+            method: method.into(),
             source: None,
             eq20_spring_constant: None,
             bulk_youngs_modulus_per_k: None,
@@ -176,7 +178,7 @@ pub fn bulk_eq20(net: &mut Network, shape: &Shape, target: f64) -> Result<Calibr
     net.scale_constants(target / bulk);
     Ok(CalibrationReport {
         eq20_spring_constant: Some(k),
-        source: Some("bulk"),
+        source: Some("bulk".into()),
         bulk_youngs_modulus_per_k: Some(bulk / k),
         bulk_poisson_ratio: Some(0.25),
         ..CalibrationReport::plain("eq20")
@@ -197,7 +199,7 @@ pub fn material(
         return Ok(Material {
             youngs_modulus: per_k * net.spring_constant,
             poisson_ratio: report.bulk_poisson_ratio.unwrap_or(0.25),
-            source: "homogenized",
+            source: "homogenized".into(),
         });
     }
     if !surface {
@@ -207,12 +209,12 @@ pub fn material(
         Some(iso) => Material {
             youngs_modulus: iso.youngs_modulus,
             poisson_ratio: iso.poisson_ratio,
-            source: "closed_form",
+            source: "closed_form".into(),
         },
         None => Material {
             youngs_modulus: bulk_eq20_youngs(net, shape)?,
             poisson_ratio: 0.25,
-            source: "bulk_eq20",
+            source: "bulk_eq20".into(),
         },
     })
 }
@@ -269,11 +271,11 @@ pub fn homogenized(
                 "this network has no closed form and no calibration cells",
             )
         })?;
-        report.source = Some("closed_form");
+        report.source = Some("closed_form".into());
         report.bulk_poisson_ratio = Some(iso.poisson_ratio);
         iso.youngs_modulus
     } else {
-        report.source = Some("periodic_cells");
+        report.source = Some("periodic_cells".into());
         let mut values = Vec::with_capacity(cells.len());
         let mut nus = 0.0;
         for (i, cell) in cells.iter().enumerate() {

@@ -5,7 +5,7 @@
 //! job's main result (its files are the ones written); `ensemble` holds the
 //! summary.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use serde_json::{json, Map, Value};
 
 use crate::control::{Control, Progress};
@@ -21,7 +21,7 @@ use crate::scenes::SceneResult;
 /// is a property of the statistics, and its own uncertainty is reported with
 /// it; the spread here is the networks'. Scene seeds (a drying scene's
 /// thresholds) are the job's; each member's springs draw their own.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct EnsembleReport {
     /// The members' seeds, in the order they ran.
     pub seeds: Vec<u64>,

@@ -6,7 +6,7 @@
 
 use std::time::Instant;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::artifacts::Artifact;
 use crate::control::Control;
@@ -23,7 +23,7 @@ use crate::scenes::{cantilever, drying, homogenize, moduli, point_force, uniaxia
 use crate::theory::calibrate::calibrate;
 
 /// The whole result of a job.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct JobResult {
     pub name: Option<String>,
     /// Statistics of the built, calibrated network.
@@ -46,7 +46,7 @@ pub struct JobResult {
     pub ensemble: Option<crate::job::ensemble::EnsembleReport>,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct MaterialReport {
     /// Calibrated (or given) reference spring constant k (k0).
     pub spring_constant: f64,
@@ -69,7 +69,7 @@ pub struct MaterialReport {
 }
 
 /// Wall-clock seconds per stage (rapier-style stage counters).
-#[derive(Debug, Clone, Serialize, Default)]
+#[derive(Debug, Clone, Serialize, Deserialize, Default)]
 pub struct Timings {
     /// Generating nodes and springs.
     pub build: f64,

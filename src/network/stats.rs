@@ -3,7 +3,7 @@
 //! than 3 non-coplanar springs in 3D, 2 non-collinear in 2D), connected components,
 //! and Maxwell counting (S > 2d).
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::control::Control;
 use crate::error::Result;
@@ -13,7 +13,7 @@ use crate::network::Network;
 /// How many floppy node ids a report lists.
 const LISTED: usize = 20;
 
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct NetworkStats {
     /// Dimension, 2 or 3.
     pub dimension: usize,

@@ -19,14 +19,16 @@
 //!   the mean of its two nodes' factors (docs/physics.md 3.6 gives the fit
 //!   and what it reaches).
 
+use std::borrow::Cow;
+
 use crate::geometry::{Shape, Vec3};
 use crate::network::{Lattice, Network};
 
 /// What the correction did, as the result reports it.
-#[derive(Debug, Clone, serde::Serialize, PartialEq, utoipa::ToSchema)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize, PartialEq, utoipa::ToSchema)]
 pub struct SurfaceReport {
     /// `lattice_faces` (node-centred lattices) or `surface_layer` (random).
-    pub method: &'static str,
+    pub method: Cow<'static, str>,
     /// Springs whose constant was changed.
     pub springs_scaled: usize,
     /// Node-centred lattices: the factors on face and edge springs.
@@ -159,7 +161,7 @@ pub fn correct_lattice(net: &mut Network, f: LatticeFactors) -> SurfaceReport {
         scaled += 1;
     }
     SurfaceReport {
-        method: "lattice_faces",
+        method: "lattice_faces".into(),
         springs_scaled: scaled,
         face_factor: Some(f.face_nearest),
         edge_factor: Some(f.edge),
@@ -201,7 +203,7 @@ pub fn correct_random(net: &mut Network, shape: &Shape) -> SurfaceReport {
         }
     }
     SurfaceReport {
-        method: "surface_layer",
+        method: "surface_layer".into(),
         springs_scaled: scaled,
         face_factor: None,
         edge_factor: None,

@@ -7,6 +7,8 @@
 //! `nonlinear` the geometrically exact equilibrium is solved (large loads), where
 //! the linear theories are shown for reference only.
 
+use std::borrow::Cow;
+
 use serde::{Deserialize, Serialize};
 
 use crate::artifacts::Fields;
@@ -62,7 +64,7 @@ fn default_direction() -> String {
     "-y".into()
 }
 
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct ProfilePoint {
     /// Distance from the middle of the frozen region (a0).
     pub x: f64,
@@ -72,7 +74,7 @@ pub struct ProfilePoint {
     pub timoshenko: f64,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct CantileverErrors {
     /// (tip - theory) / theory at the loaded end.
     pub tip_vs_euler_bernoulli: f64,
@@ -82,7 +84,7 @@ pub struct CantileverErrors {
     pub profile_max_vs_timoshenko: f64,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct CantileverResult {
     pub profile: Vec<ProfilePoint>,
     /// Mean deflection of the loaded nodes along the force (a0).
@@ -105,7 +107,7 @@ pub struct CantileverResult {
     /// I = h^3/12, A = h, G2 = E2 / (2 (1 + nu2)) (a plane-strain body, E2 =
     /// E / (1 - nu^2) and nu2 = nu / (1 - nu), gives the same deflections in
     /// E2 and nu2).
-    pub convention: Option<&'static str>,
+    pub convention: Option<Cow<'static, str>>,
     pub frozen_nodes: usize,
     pub loaded_nodes: usize,
     pub nonlinear: bool,
@@ -235,7 +237,7 @@ pub fn run(
             poisson_ratio: nu,
             second_moment: inertia,
             area,
-            convention: (d == 2).then_some("plane_stress"),
+            convention: (d == 2).then_some("plane_stress".into()),
             frozen_nodes: frozen.len(),
             loaded_nodes: loaded.len(),
             nonlinear: spec.nonlinear,

@@ -3,6 +3,7 @@
 //! linear-system cache that lets scenes with the same constraints share one
 //! factorisation or hierarchy.
 
+use std::borrow::Cow;
 use std::collections::HashMap;
 
 use crate::control::Control;
@@ -17,14 +18,14 @@ use crate::solve::{LinearSystem, SolveReport, SolverOptions};
 /// The continuum material a network stands for, which the scenes' theories
 /// use: the target E when the network was calibrated for its bulk (with the
 /// bulk's Poisson ratio), else the network's own Eq. 20 (Born) moduli.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, utoipa::ToSchema)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
 pub struct Material {
     pub youngs_modulus: f64,
     pub poisson_ratio: f64,
     /// `eq20` (the network's Born moduli), `closed_form` (a lattice's bulk),
     /// `bulk_eq20` (a corrected random network's bulk), `homogenized` (the
     /// periodic cells' mean).
-    pub source: &'static str,
+    pub source: Cow<'static, str>,
 }
 
 impl Material {
@@ -37,7 +38,7 @@ impl Material {
         Material {
             youngs_modulus: iso.youngs_modulus,
             poisson_ratio: iso.poisson_ratio,
-            source: "eq20",
+            source: "eq20".into(),
         }
     }
 }

@@ -36,7 +36,7 @@ pub struct HomogenizeSpec {
     pub size: Option<f64>,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct HomogenizeResult {
     /// Exact (relaxed) elastic tensor, Voigt xx yy zz yz xz xy (k0/a0); 2D
     /// xx yy xy (k0).
@@ -61,7 +61,7 @@ pub struct HomogenizeResult {
     pub relative_residual: f64,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct EstimateError {
     pub youngs_modulus: f64,
     pub poisson_ratio: f64,
@@ -69,7 +69,7 @@ pub struct EstimateError {
     pub shear_modulus: f64,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct CellStats {
     /// Side along x (a0).
     pub side: f64,

@@ -10,10 +10,10 @@ pub mod moduli;
 pub mod point_force;
 pub mod uniaxial;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// The result of one scene; serialised with its `kind`.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum SceneResult {
     Moduli(moduli::ModuliResult),

@@ -3,7 +3,9 @@
 //! measure, and for lattices the closed forms of physics.md 3 side by side. Pure
 //! sums over springs: no stiffness matrix, no solve.
 
-use serde::Serialize;
+use std::borrow::Cow;
+
+use serde::{Deserialize, Serialize};
 
 use crate::network::Network;
 use crate::scenes::common::rel;
@@ -11,7 +13,7 @@ use crate::theory::born::{self, born_parts, isotropic_projection, isotropy, sum_
 use crate::theory::closed_form;
 use crate::theory::isotropic::Isotropic;
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ModuliResult {
     /// Young's modulus of the network's isotropic Born projection (k0/a0; k0 in
     /// 2D). Equals Eq. 20 for central springs.
@@ -22,7 +24,7 @@ pub struct ModuliResult {
     pub lame_lambda: f64,
     /// Born elastic tensor of the actual network in Voigt form (order in `voigt`).
     pub elastic_tensor: Vec<Vec<f64>>,
-    pub voigt: Vec<&'static str>,
+    pub voigt: Vec<Cow<'static, str>>,
     /// Anisotropy of the Born tensor.
     pub isotropy: IsotropyReport,
     /// Eq. 19/20 from the central springs alone: (1/V) sum k L^2 and the moduli.
@@ -32,10 +34,10 @@ pub struct ModuliResult {
     /// Relative errors: network moduli against the closed form (the surface
     /// deficit of a finite lattice) and against the job's target material.
     pub error: ModuliError,
-    pub units: &'static str,
+    pub units: Cow<'static, str>,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct IsotropyReport {
     /// ||C - C_iso|| / ||C|| (tensor Frobenius norm): 0 for an isotropic tensor.
     pub relative_deviation: f64,
@@ -43,7 +45,7 @@ pub struct IsotropyReport {
     pub zener_ratio: f64,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Eq20 {
     /// (1/V) sum_springs k L^2.
     pub sum_k_l2_per_volume: f64,
@@ -52,16 +54,16 @@ pub struct Eq20 {
     pub poisson_ratio: f64,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ClosedForm {
     #[serde(flatten)]
     pub moduli: Isotropic,
     pub elastic_tensor: Vec<Vec<f64>>,
     /// Which formula: "s18: lambda = mu = k/a" ...
-    pub formula: &'static str,
+    pub formula: Cow<'static, str>,
 }
 
-#[derive(Debug, Clone, Serialize, Default)]
+#[derive(Debug, Clone, Serialize, Deserialize, Default)]
 pub struct ModuliError {
     /// (network - closed form) / closed form, per modulus.
     pub vs_closed_form: Option<RelativeErrors>,
@@ -69,7 +71,7 @@ pub struct ModuliError {
     pub vs_target: Option<RelativeErrors>,
 }
 
-#[derive(Debug, Clone, Serialize, Default)]
+#[derive(Debug, Clone, Serialize, Deserialize, Default)]
 pub struct RelativeErrors {
     pub youngs_modulus: Option<f64>,
     pub poisson_ratio: Option<f64>,
@@ -115,7 +117,8 @@ pub fn run(net: &Network, target: &TargetMaterial) -> ModuliResult {
             }
             _ if net.angles.is_empty() => "triangular: lambda = mu = sqrt3 k/4",
             _ => "Kirkwood: K2 = sqrt3 k/2, mu = sqrt3 k/4 + 3 sqrt3 beta/(2a^2), beta = angular/4",
-        },
+        }
+        .into(),
     });
     let error = ModuliError {
         vs_closed_form: closed.as_ref().map(|cf| RelativeErrors {
@@ -141,7 +144,10 @@ pub fn run(net: &Network, target: &TargetMaterial) -> ModuliResult {
         shear_modulus: iso.shear_modulus,
         lame_lambda: iso.lame_lambda,
         elastic_tensor: to_rows(&c),
-        voigt: born::voigt_labels(dim),
+        voigt: born::voigt_labels(dim)
+            .into_iter()
+            .map(Cow::Borrowed)
+            .collect(),
         isotropy: IsotropyReport {
             relative_deviation: dev,
             zener_ratio: zener,
@@ -153,6 +159,7 @@ pub fn run(net: &Network, target: &TargetMaterial) -> ModuliResult {
             "moduli in k0/a0"
         } else {
             "moduli in k0 (2D, per unit thickness)"
-        },
+        }
+        .into(),
     }
 }

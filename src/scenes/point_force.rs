@@ -116,7 +116,7 @@ impl PointForceSpec {
     }
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Sample {
     /// Distance from the centre (a0).
     pub r: f64,
@@ -135,7 +135,7 @@ pub struct Sample {
     pub nodes: usize,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Deviation {
     /// Mean |measured - Kelvin| per Voigt component over the window.
     pub strain: [f64; 6],
@@ -145,7 +145,7 @@ pub struct Deviation {
     pub stress_relative: f64,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct PointForceResult {
     pub samples: Vec<Sample>,
     pub window: [usize; 2],

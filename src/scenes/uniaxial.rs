@@ -72,13 +72,13 @@ fn default_strain() -> f64 {
     -0.001
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Moduli2 {
     pub youngs_modulus: f64,
     pub poisson_ratio: f64,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct UniaxialErrors {
     /// (measured - material) / material: against the continuum the network
     /// stands for (`material`).
@@ -92,7 +92,7 @@ pub struct UniaxialErrors {
     pub poisson_ratio_vs_closed_form: Option<f64>,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct UniaxialResult {
     /// The loading axis (`x`, `y` or `z`).
     pub axis: String,
@@ -217,7 +217,7 @@ pub fn run(
             imposed_strain: spec.strain,
             reaction_force: force,
             area,
-            material: *material,
+            material: material.clone(),
             estimate: Moduli2 {
                 youngs_modulus: iso.youngs_modulus,
                 poisson_ratio: iso.poisson_ratio,

@@ -40,7 +40,7 @@
 
 use std::time::Instant;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::control::{Control, Progress};
 use crate::error::{Error, Result};
@@ -237,7 +237,7 @@ impl<'a> Fracture<'a> {
             removed: Vec::new(),
             local: None,
         };
-        f.report.path = if fopts.fast { "fast" } else { "exact" };
+        f.report.path = if fopts.fast { "fast" } else { "exact" }.into();
         // pieces that no boundary condition holds are islands from the start
         let anchored = &f.anchored;
         let loose: Vec<Vec<u32>> = pieces_of(net, &|_| true)

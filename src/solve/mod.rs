@@ -30,6 +30,7 @@ pub mod operator;
 pub mod ordering;
 pub mod row_groups;
 
+use std::borrow::Cow;
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
@@ -84,10 +85,10 @@ impl Default for SolverOptions {
 }
 
 /// What a solve did.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SolveReport {
     /// The method that ran (`direct`, `cg`, `multigrid`).
-    pub method: &'static str,
+    pub method: Cow<'static, str>,
     /// Free unknowns.
     pub unknowns: usize,
     /// Nonzeros of the stiffness matrix.
@@ -306,7 +307,7 @@ impl LinearSystem {
         }
         let u = self.dofs.full(&x, &bc.value);
         let report = SolveReport {
-            method: self.prepared.name(),
+            method: self.prepared.name().into(),
             unknowns: self.dofs.len(),
             nonzeros: self.nonzeros(),
             iterations,

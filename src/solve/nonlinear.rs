@@ -8,9 +8,10 @@
 //! preconditioned by the solver prepared for the small-strain stiffness, which
 //! stays a good preconditioner.
 
+use std::borrow::Cow;
 use std::time::Instant;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::control::{Control, Progress};
 use crate::error::{Error, Result};
@@ -44,10 +45,10 @@ impl Default for NonlinearOptions {
     }
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct NonlinearReport {
     /// Linear solver used in the Newton steps.
-    pub method: &'static str,
+    pub method: Cow<'static, str>,
     pub load_steps: usize,
     pub newton_iterations: usize,
     pub cutbacks: usize,
@@ -109,7 +110,7 @@ pub fn solve(
     let mut lambda = 0.0f64;
     let mut dl = 1.0 / opts.steps.max(1) as f64;
     let mut report = NonlinearReport {
-        method: sys.prepared.name(),
+        method: sys.prepared.name().into(),
         load_steps: 0,
         newton_iterations: 0,
         cutbacks: 0,

@@ -1,9 +1,9 @@
 //! Isotropic elastic constants and the relations between them (physics.md 1).
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Every isotropic constant, in k0/a0 (3D) or k0 (2D, per unit thickness).
-#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
 pub struct Isotropic {
     /// Young's modulus E (E2 in 2D).
     pub youngs_modulus: f64,

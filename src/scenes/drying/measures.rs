@@ -35,7 +35,7 @@
 //!   cracks it is noisy (0.1 to 0.3 for both kinds of network on a 10 a0
 //!   cylinder), so it is reported but not the index.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::geometry::Vec3;
 use crate::network::cells::CellList;
@@ -48,7 +48,7 @@ pub const MIN_FRAGMENT: usize = 4;
 pub const PATH_RADIUS: f64 = 2.5;
 const BINS: usize = 18;
 
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct Orientation {
     /// Bin width (degrees); bin b covers [b w, (b + 1) w) from the x axis.
     pub bin_degrees: f64,
@@ -61,7 +61,7 @@ pub struct Orientation {
     pub fourfold_direction_degrees: f64,
 }
 
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct TopLayer {
     /// Layer thickness below the top face (a0).
     pub thickness: f64,

@@ -144,7 +144,7 @@ fn default_max_breaks() -> usize {
 }
 
 /// The laterally constrained film check on the intact network at t = 1.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct FilmCheck {
     /// Horizontal top-layer springs in the central region compared.
     pub springs: usize,
@@ -155,7 +155,7 @@ pub struct FilmCheck {
 }
 
 /// When the first spring broke, against the film theory.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct Onset {
     /// Drying time t in [0, 1] of the first break (None: nothing broke).
     pub measured_time: Option<f64>,
@@ -164,7 +164,7 @@ pub struct Onset {
     pub film_time: f64,
 }
 
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct DryingErrors {
     /// measured / theory - 1 of the film check.
     pub central_strain_vs_film: f64,
@@ -172,7 +172,7 @@ pub struct DryingErrors {
     pub onset_vs_film: Option<f64>,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct DryingResult {
     pub shrinkage: f64,
     pub depth: f64,

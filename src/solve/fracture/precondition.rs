@@ -45,7 +45,7 @@ impl Fracture<'_> {
         };
         self.report.setup_seconds += t.elapsed().as_secs_f64();
         self.report.refreshes += 1;
-        self.report.method = prepared.name();
+        self.report.method = prepared.name().into();
         let n = self.dofs.len().max(1) as f64;
         self.refresh_cost = match prepared {
             Prepared::Direct(d) => {

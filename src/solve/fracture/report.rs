@@ -1,9 +1,11 @@
 //! What the breaking reports: each break, each step, the whole run.
 
+use std::borrow::Cow;
+
 use super::*;
 
 /// One broken spring.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Break {
     pub spring: u32,
     pub i: u32,
@@ -29,14 +31,14 @@ impl Break {
 }
 
 /// What the breaking solver did.
-#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 pub struct FractureReport {
     /// `exact` (every break re-solves the whole network) or `fast` (a break
     /// relaxes its neighbourhood; the whole network when the residual says so).
-    pub path: &'static str,
+    pub path: Cow<'static, str>,
     /// The preconditioner's method (`direct`, `cg`, `multigrid`); every solve
     /// is CG on the exact stiffness.
-    pub method: &'static str,
+    pub method: Cow<'static, str>,
     pub unknowns: usize,
     pub nonzeros: usize,
     pub factor_nonzeros: Option<usize>,
@@ -70,7 +72,7 @@ pub struct FractureReport {
 }
 
 /// Per step: what the step did.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StepReport {
     pub step: usize,
     /// Springs broken so far.
