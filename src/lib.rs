@@ -5,11 +5,18 @@
 //! progress callback and a cancel flag. See `ARCHITECTURE.md` for the map; the
 //! physics is that of Kot, Nagahashi and Szymczak, *Elastic moduli of simple
 //! mass spring models* (2015), whose equations the modules cite.
+//!
+//! Feature `service` (default): the job service (`http`, `service`) and
+//! `testing::Server`, a real `msm serve` for integration tests. Feature
+//! `client` (default): `client::Client`, an async client of the service's
+//! HTTP API.
 
 // Index loops mirror the formulas of physics.md; iterator chains would hide them.
 #![allow(clippy::needless_range_loop)]
 
 pub mod artifacts;
+#[cfg(feature = "client")]
+pub mod client;
 pub mod control;
 pub mod error;
 pub mod geometry;
@@ -21,6 +28,8 @@ pub mod scenes;
 #[cfg(feature = "service")]
 pub mod service;
 pub mod solve;
+#[cfg(feature = "service")]
+pub mod testing;
 pub mod theory;
 pub mod validation;
 

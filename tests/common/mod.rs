@@ -1,21 +1,37 @@
 //! What the service tests share: the real `msm serve` binary on a free 127.0.0.1
-//! port with its own data directory, driven over HTTP with reqwest.
+//! port with its own data directory (`msm::testing::Server`), driven over HTTP
+//! with reqwest.
 #![allow(dead_code)]
 
 pub mod postgres;
 
-use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::Child;
 use std::time::{Duration, Instant};
 
 use futures_util::StreamExt;
 use serde_json::{json, Value};
 
+/// `msm::testing::Server` on a data directory the test names (kept, so a
+/// test can restart a server on it), with this crate's own binary.
 pub struct Server {
-    pub child: Child,
+    /// The process, by its id (`s.child.id()`).
+    pub child: Process,
     pub base: String,
+    inner: msm::testing::Server,
 }
+
+/// The server's process id.
+pub struct Process(u32);
+
+impl Process {
+    pub fn id(&self) -> u32 {
+        self.0
+    }
+}
+
+/// A server process started and not yet listening.
+pub type Spawned = msm::testing::Starting;
 
 impl Server {
     pub fn start(data: &Path, extra: &[&str]) -> Server {
@@ -29,72 +45,45 @@ impl Server {
 
     /// Start the process without waiting for it to listen (several servers
     /// starting together): then [`Server::listening`].
-    pub fn spawn(data: &Path, extra: &[&str], env: &[(&str, &str)]) -> Child {
-        Command::new(env!("CARGO_BIN_EXE_msm"))
-            .args(["serve", "--port", "0", "--data"])
-            .arg(data)
-            .args(extra)
-            .env("RUST_LOG", "warn")
-            .envs(env.iter().copied())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("msm serve starts")
+    pub fn spawn(data: &Path, extra: &[&str], env: &[(&str, &str)]) -> Spawned {
+        let mut b = msm::testing::Server::with_binary(env!("CARGO_BIN_EXE_msm"))
+            .data_dir(data)
+            .args(extra);
+        for (k, v) in env {
+            b = b.env(k, v);
+        }
+        b.spawn().expect("msm serve starts")
     }
 
     /// A spawned server once it listens.
-    pub fn listening(mut child: Child) -> Server {
-        let base = listening_base(&mut child);
-        Server { child, base }
-    }
-
-    pub fn url(&self, path: &str) -> String {
-        format!("{}{}", self.base, path)
-    }
-
-    /// A graceful stop: SIGTERM, then wait (at most 20 s) for the process to end.
-    pub async fn terminate(&mut self) -> std::process::ExitStatus {
-        let pid = self.child.id().to_string();
-        assert!(Command::new("kill")
-            .args(["-TERM", &pid])
-            .status()
-            .unwrap()
-            .success());
-        let t = Instant::now();
-        loop {
-            if let Some(st) = self.child.try_wait().unwrap() {
-                return st;
-            }
-            assert!(t.elapsed() < Duration::from_secs(20), "server did not stop");
-            tokio::time::sleep(Duration::from_millis(50)).await;
+    pub fn listening(spawned: Spawned) -> Server {
+        let inner = spawned.listening().expect("msm serve listens");
+        Server {
+            child: Process(inner.pid()),
+            base: inner.base().to_string(),
+            inner,
         }
     }
 
-    /// A real kill (SIGKILL), not a graceful stop.
-    pub fn kill(mut self) {
-        self.child.kill().unwrap();
-        self.child.wait().unwrap();
+    pub fn url(&self, path: &str) -> String {
+        self.inner.url(path)
     }
-}
 
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
+    /// A graceful stop: SIGTERM, then wait for the process to end.
+    pub async fn terminate(&mut self) -> std::process::ExitStatus {
+        self.inner.terminate().await.expect("server stops")
+    }
+
+    /// A real kill (SIGKILL), not a graceful stop.
+    pub fn kill(self) {
+        self.inner.kill().expect("server killed");
     }
 }
 
 /// The base URL a starting `msm serve` prints on its first line of standard
 /// output (`msm listening on http://127.0.0.1:PORT`).
 pub fn listening_base(child: &mut Child) -> String {
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    line.trim()
-        .strip_prefix("msm listening on ")
-        .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
-        .to_string()
+    msm::testing::base_url_of(child).expect("msm serve listens")
 }
 
 pub fn data_dir(name: &str) -> PathBuf {
