@@ -1,8 +1,10 @@
 //! The `msm` command line: `msm run JOB.json` runs a job in-process and prints the
 //! result JSON on standard output, progress on standard error. Exit codes: 0 on
-//! success, 2 on an invalid job, 1 when the computation fails.
+//! success, 2 on an invalid job, 1 when the computation fails. `msm submit`
+//! sends a job to a running service (`src/cli/submit.rs`).
 
-use std::io::Read;
+mod cli;
+
 use std::process::ExitCode;
 use std::sync::atomic::AtomicBool;
 
@@ -10,6 +12,8 @@ use clap::{Args, Parser, Subcommand};
 
 use msm::job::{self, Limits};
 use msm::{Control, Error, Progress};
+
+use cli::progress::{Bars, Report};
 
 #[derive(Parser)]
 #[command(
@@ -29,6 +33,10 @@ enum Command {
     /// Serve the HTTP job API on an embedded store.
     #[cfg(feature = "service")]
     Serve(ServeArgs),
+    /// Submit a job to a running service and print its id; with --follow,
+    /// show its progress and print its result JSON.
+    #[cfg(feature = "client")]
+    Submit(cli::submit::SubmitArgs),
     /// Print the service's OpenAPI 3.1 document (`api/openapi.json` is its
     /// output with the default limits).
     #[cfg(feature = "service")]
@@ -232,6 +240,8 @@ fn main() -> ExitCode {
         Command::Run(args) => run(args),
         #[cfg(feature = "service")]
         Command::Serve(args) => serve(args),
+        #[cfg(feature = "client")]
+        Command::Submit(args) => cli::submit::submit(args),
         #[cfg(feature = "service")]
         Command::Openapi {
             format,
@@ -409,16 +419,6 @@ fn serve(args: ServeArgs) -> ExitCode {
     })
 }
 
-fn read_job(path: &str) -> std::io::Result<String> {
-    if path == "-" {
-        let mut s = String::new();
-        std::io::stdin().read_to_string(&mut s)?;
-        Ok(s)
-    } else {
-        std::fs::read_to_string(path)
-    }
-}
-
 fn fail(e: &Error) -> ExitCode {
     eprintln!("error: {e}");
     println!("{}", serde_json::to_string_pretty(&e.to_json()).unwrap());
@@ -430,7 +430,7 @@ fn fail(e: &Error) -> ExitCode {
 }
 
 fn run(args: RunArgs) -> ExitCode {
-    let text = match read_job(&args.job) {
+    let text = match cli::read_job(&args.job) {
         Ok(t) => t,
         Err(e) => {
             eprintln!("error: cannot read {}: {e}", args.job);
@@ -451,33 +451,23 @@ fn run(args: RunArgs) -> ExitCode {
         Ok(p) => p,
         Err(e) => return fail(&e),
     };
-    let quiet = args.quiet;
-    let report = move |p: &Progress| {
-        if quiet {
-            return;
-        }
-        if !p.detail.is_empty() {
-            let figures: Vec<String> = p.detail.iter().map(|(k, v)| format!("{k} {v}")).collect();
-            eprintln!(
-                "[{}] {:5.1}%  {}",
-                p.stage,
-                100.0 * p.fraction,
-                figures.join("  ")
-            );
-            return;
-        }
-        match (p.iteration, p.residual) {
-            (Some(it), Some(r)) => eprintln!(
-                "[{}] {:5.1}%  iteration {it}  residual {r:.3e}",
-                p.stage,
-                100.0 * p.fraction
-            ),
-            _ => eprintln!("[{}] {:5.1}%", p.stage, 100.0 * p.fraction),
-        }
+    let bars = Bars::new(args.quiet);
+    let report = |p: &Progress| {
+        bars.report(&Report {
+            stage: p.stage,
+            fraction: p.fraction,
+            iteration: p.iteration.map(|i| i as u64),
+            residual: p.residual,
+            figures: p.detail,
+            overall: None,
+            eta_seconds: None,
+        })
     };
     let cancel = AtomicBool::new(false);
     let ctl = Control::new(&report, &cancel);
-    match job::run(&plan, &ctl, &mut |_, _| {}, args.out.as_deref()) {
+    let ran = job::run(&plan, &ctl, &mut |_, _| {}, args.out.as_deref());
+    bars.finish();
+    match ran {
         Ok(result) => {
             let out = if args.compact {
                 serde_json::to_string(&result)
