@@ -391,6 +391,13 @@ fn serve(args: ServeArgs) -> ExitCode {
             }
         };
         let addr = listener.local_addr().expect("bound address");
+        let stop = match http::stop_signals() {
+            Ok(s) => s,
+            Err(e) => {
+                eprintln!("error: cannot install the signal handlers: {e}");
+                return ExitCode::from(1);
+            }
+        };
         println!("msm listening on http://{addr}");
         let _ = std::io::stdout().flush();
         let state = AppState {
@@ -409,7 +416,7 @@ fn serve(args: ServeArgs) -> ExitCode {
             drain: Duration::from_secs(5),
         };
         let grace = Duration::from_secs(args.grace_seconds);
-        match http::serve(listener, state, &access, conns, grace).await {
+        match http::serve(listener, state, &access, conns, grace, stop).await {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => {
                 eprintln!("error: {e}");

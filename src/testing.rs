@@ -236,10 +236,9 @@ impl Server {
 
     /// A graceful stop: SIGTERM (running jobs get `--grace-seconds`), then
     /// wait for the process to end (at most 30 s, then an error). Elsewhere
-    /// than on Unix, a kill. `msm serve` installs its SIGTERM handler once
-    /// its accept loop runs: a SIGTERM within the first moments after the
-    /// listening line may end it by the signal (an unsuccessful status)
-    /// rather than gracefully.
+    /// than on Unix, a kill. `msm serve` installs its handler before it
+    /// prints the listening line, so a SIGTERM at any moment after
+    /// [`Server::start`] returns is a graceful stop.
     pub async fn terminate(&mut self) -> io::Result<ExitStatus> {
         if let Some(st) = self.child.try_wait()? {
             return Ok(st);

@@ -574,10 +574,7 @@ fn the_testing_server_finds_the_binary_and_cleans_up() {
             .unwrap()
     });
     assert_eq!(health["status"], "ok");
-    // a job through its client, then a graceful stop (once the server has
-    // served a while: a SIGTERM in its first moments, before its accept
-    // loop has first polled its shutdown future, which installs the
-    // handler, would kill it outright)
+    // a job through its client, then a graceful stop
     let outcome = rt.block_on(async {
         let c = s.client();
         let id = c.submit(small_job("testing")).await.unwrap();

@@ -425,3 +425,14 @@ async fn a_drying_job_streams_one_progress_event_per_step_and_serves_its_image()
     assert_eq!(code, 422, "{body}");
     assert_eq!(body["error"]["field"], "scenes[0].threshold_spread");
 }
+
+#[tokio::test]
+async fn a_sigterm_right_after_the_listening_line_is_a_graceful_stop() {
+    // the handler is installed before the line is printed: no moment after
+    // it where SIGTERM's default action would kill the server
+    for i in 0..8 {
+        let mut s = Server::start(&data_dir(&format!("early-term-{i}")), &[]);
+        let status = s.terminate().await;
+        assert!(status.success(), "round {i}: {status:?}");
+    }
+}

@@ -267,5 +267,10 @@ impl State {
 
 /// The job's status says it has ended (a failed look says no).
 async fn job_has_ended(client: &Client, id: &str) -> bool {
-    client.get(id).await.is_ok_and(|j| j.status.is_terminal())
+    client.summary(id).await.is_ok_and(|j| {
+        matches!(
+            j.get("status").and_then(serde_json::Value::as_str),
+            Some("succeeded" | "failed" | "canceled")
+        )
+    })
 }

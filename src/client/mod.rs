@@ -282,6 +282,18 @@ impl Client {
         json(checked(resp).await?).await
     }
 
+    /// A job without the arrays of its result that grow with the job
+    /// (`?view=summary`: profiles, samples, drying logs; `omitted` names
+    /// them): its status and progress for the price of a few hundred bytes.
+    pub async fn summary(&self, id: &str) -> Result<Value> {
+        let resp = self
+            .call(Method::GET, &["jobs", id])?
+            .query(&[("view", "summary")])
+            .send()
+            .await?;
+        json(checked(resp).await?).await
+    }
+
     /// The result of a job that succeeded; [`Error::Job`] if it failed or
     /// was canceled, [`Error::Unfinished`] while it is queued or running.
     pub async fn result(&self, id: &str) -> Result<JobResult> {

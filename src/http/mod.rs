@@ -278,7 +278,32 @@ fn disk_usage(dir: &std::path::Path) -> (u64, u64) {
     (bytes, files)
 }
 
-/// Serve until SIGTERM or SIGINT, then shut down gracefully: refuse new jobs, let
+/// The signals that stop the server (SIGTERM, SIGINT), installed when this
+/// is called: before the listening line is printed, so that a SIGTERM sent
+/// as soon as a client reads it stops the server gracefully instead of
+/// killing it by the signal's default action.
+pub fn stop_signals() -> std::io::Result<impl std::future::Future<Output = ()> + Send + 'static> {
+    #[cfg(unix)]
+    {
+        use tokio::signal::unix::{signal, SignalKind};
+        let mut term = signal(SignalKind::terminate())?;
+        let mut int = signal(SignalKind::interrupt())?;
+        Ok(async move {
+            tokio::select! {
+                _ = term.recv() => {},
+                _ = int.recv() => {},
+            }
+        })
+    }
+    #[cfg(not(unix))]
+    {
+        Ok(async {
+            let _ = tokio::signal::ctrl_c().await;
+        })
+    }
+}
+
+/// Serve until `stop` ([`stop_signals`]), then shut down gracefully: refuse new jobs, let
 /// running ones finish within `grace`, requeue the rest, close the streams, and
 /// let the open requests finish.
 pub async fn serve(
@@ -287,35 +312,17 @@ pub async fn serve(
     access: &Access,
     conns: server::Connections,
     grace: Duration,
+    stop: impl std::future::Future<Output = ()> + Send + 'static,
 ) -> std::io::Result<()> {
     let scheduler = state.scheduler.clone();
     let dispatcher = tokio::spawn(scheduler.clone().run());
     let app = router(state, access);
     let shutdown = async move {
-        wait_for_signal().await;
+        stop.await;
         tracing::info!("shutting down: refusing new jobs, waiting for running ones");
         scheduler.shutdown(grace).await;
     };
     server::run(listener, app, conns, shutdown).await?;
     dispatcher.abort();
     Ok(())
-}
-
-async fn wait_for_signal() {
-    let ctrl_c = async {
-        let _ = tokio::signal::ctrl_c().await;
-    };
-    #[cfg(unix)]
-    let term = async {
-        if let Ok(mut s) = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
-        {
-            s.recv().await;
-        }
-    };
-    #[cfg(not(unix))]
-    let term = std::future::pending::<()>();
-    tokio::select! {
-        _ = ctrl_c => {},
-        _ = term => {},
-    }
 }
