@@ -434,6 +434,23 @@ async fn the_dashboard_works_behind_a_token() {
         status(&c, &s.url(&format!("/ui/fragments/jobs/{id}"))).await,
         401
     );
+    // a shell only for a plain id: a crafted one cannot aim the page's
+    // script (and its token) at another endpoint
+    assert_eq!(status(&c, &s.url("/ui/jobs/..%2Fsweeps%2Fx")).await, 404);
+    assert_eq!(status(&c, &s.url("/ui/sweeps/a%3Cb")).await, 404);
+    let page = c.get(s.url("/")).send().await.unwrap();
+    let csp = page.headers()["content-security-policy"]
+        .to_str()
+        .unwrap()
+        .to_string();
+    for rule in [
+        "script-src 'self'",
+        "form-action 'self'",
+        "frame-ancestors 'none'",
+        "base-uri 'none'",
+    ] {
+        assert!(csp.contains(rule), "{csp}");
+    }
     let b = Browser::start("token").await;
     b.goto(&s.url(&format!("/ui/jobs/{id}"))).await;
     b.until(

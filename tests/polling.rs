@@ -143,16 +143,36 @@ async fn an_artifact_is_kept_a_while_and_a_running_job_changes_its_tag() {
     assert_eq!(r.status(), 200);
     assert_eq!(header(&r, "cache-control"), "private, max-age=300");
 
-    // a running job's tag follows its progress
+    // a running job's tag follows its progress, not its ETA (recomputed at
+    // every read): polls between two progress updates are answered 304
     let (code, body) = post(&c, &s, &long_job()).await;
     assert_eq!(code, 202);
     let id = body["id"].as_str().unwrap().to_string();
     let url = s.url(&format!("/jobs/{id}"));
     wait_status(&c, &s, &id, "running", 60).await;
-    let t1 = header(&get(&c, &url, None).await, "etag");
-    tokio::time::sleep(std::time::Duration::from_millis(600)).await;
-    let r = get(&c, &url, Some(&t1)).await;
-    assert_eq!(r.status(), 200, "a running job's progress or ETA moved on");
+    let mut tag = header(&get(&c, &url, None).await, "etag");
+    let (mut unchanged, mut moved) = (0, 0);
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while unchanged == 0 || moved == 0 {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "{unchanged} polls unchanged, {moved} moved"
+        );
+        let r = get(&c, &url, Some(&tag)).await;
+        match r.status().as_u16() {
+            304 => unchanged += 1,
+            200 => {
+                let t = header(&r, "etag");
+                assert_ne!(t, tag, "a 200 to a matching tag");
+                let job: Value = r.json().await.unwrap();
+                assert!(job["progress"]["fraction"].is_number());
+                tag = t;
+                moved += 1;
+            }
+            other => panic!("GET {url}: {other}"),
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(40)).await;
+    }
     c.post(s.url(&format!("/jobs/{id}/cancel")))
         .send()
         .await

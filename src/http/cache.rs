@@ -56,9 +56,25 @@ pub fn json(req: &HeaderMap, value: &impl Serialize) -> Response {
     tagged(req, body, "application/json")
 }
 
+/// [`json`] with the tag computed from `tagged` rather than the body: the
+/// body less what changes without changing its meaning (a weak tag).
+pub fn json_tagged_by(
+    req: &HeaderMap,
+    value: &impl Serialize,
+    tagged: &impl Serialize,
+) -> Response {
+    let body = serde_json::to_vec(value).expect("response bodies serialise");
+    let tag = etag(&serde_json::to_vec(tagged).expect("response bodies serialise"));
+    respond(req, body, "application/json", tag)
+}
+
 /// [`json`] for a body already rendered, of any type.
 pub fn tagged(req: &HeaderMap, body: Vec<u8>, content_type: &'static str) -> Response {
     let tag = etag(&body);
+    respond(req, body, content_type, tag)
+}
+
+fn respond(req: &HeaderMap, body: Vec<u8>, content_type: &'static str, tag: String) -> Response {
     let mut headers = HeaderMap::new();
     headers.insert(header::CACHE_CONTROL, HeaderValue::from_static(REVALIDATE));
     headers.insert(

@@ -238,7 +238,7 @@ pub fn summarise(result: &mut Value) -> Vec<String> {
         match v {
             Value::Object(m) => {
                 for k in SUMMARY_OMITS {
-                    if m.remove(k).is_some() {
+                    if m.shift_remove(k).is_some() {
                         out.push(
                             path.iter()
                                 .cloned()
@@ -282,7 +282,7 @@ pub fn summarise(result: &mut Value) -> Vec<String> {
     params(crate::http::openapi::JobId, GetQuery, crate::http::openapi::IfNoneMatch),
     responses(
         (status = 200, description = "The job", body = JobView,
-            headers(("ETag" = String, description = "A weak tag of this body: send it back as `If-None-Match`"),
+            headers(("ETag" = String, description = "A weak tag of this body, its `eta_seconds` aside (a running job's tag changes with its progress): send it back as `If-None-Match`"),
                 ("Cache-Control" = String, description = "`no-cache`: keep it, but ask again with the tag")),
             links(
                 ("JobEvents" = (operation_id = "job_events", parameters(("id" = "$response.body#/id")))),
@@ -319,7 +319,19 @@ pub async fn get(
             v.omitted = Some(summarise(r));
         }
     }
-    Ok(cache::json(&req_headers, &v))
+    Ok(cache::json_tagged_by(&req_headers, &v, &without_eta(&v)))
+}
+
+/// A view's tagged content: the ETA, recomputed from the clock on every
+/// read, left out, so that a running job's tag changes with its progress,
+/// not with each request (a weak tag: the ETA alone is an insignificant
+/// change).
+fn without_eta(v: &JobView) -> Value {
+    let mut t = serde_json::to_value(v).expect("views serialise");
+    if let Some(p) = t.get_mut("progress").and_then(Value::as_object_mut) {
+        p.shift_remove("eta_seconds");
+    }
+    t
 }
 
 #[derive(Deserialize, utoipa::IntoParams)]
@@ -365,7 +377,7 @@ fn time_param(name: &str, v: Option<&str>) -> Result<Option<i64>, ApiError> {
     params(ListQuery, crate::http::openapi::IfNoneMatch),
     responses(
         (status = 200, description = "A page of jobs (without results)", body = JobPage,
-            headers(("ETag" = String, description = "A weak tag of this body: send it back as `If-None-Match`"),
+            headers(("ETag" = String, description = "A weak tag of this body, its `eta_seconds` aside (a running job's tag changes with its progress): send it back as `If-None-Match`"),
                 ("Cache-Control" = String, description = "`no-cache`: keep it, but ask again with the tag"))),
         (status = 304, response = crate::http::openapi::NotModified),
         (status = 400, description = "A bad query parameter (`bad_request`)", body = ErrorResponse),
@@ -413,7 +425,12 @@ pub async fn list(
         total: page.total as u64,
         next,
     };
-    Ok(cache::json(&req_headers, &page))
+    let tagged: Vec<Value> = page.jobs.iter().map(without_eta).collect();
+    Ok(cache::json_tagged_by(
+        &req_headers,
+        &page,
+        &(&tagged, page.total, &page.next),
+    ))
 }
 
 /// Cancel a job. A queued job ends at once; a running one stops within about

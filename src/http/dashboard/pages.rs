@@ -110,10 +110,30 @@ pub async fn examples() -> Response {
         })
         .collect();
     (
-        [(header::CACHE_CONTROL, crate::http::cache::ASSET)],
+        [(header::CACHE_CONTROL, crate::http::cache::REVALIDATE)],
         axum::Json(list),
     )
         .into_response()
+}
+
+/// The pages' content security policy: nothing from elsewhere, no inline
+/// script, no framing, forms posted nowhere else.
+const CSP: &str =
+    "default-src 'self'; img-src 'self' data: blob:; style-src 'self'; script-src 'self'; \
+object-src 'none'; base-uri 'none'; form-action 'self'; frame-ancestors 'none'";
+
+/// Whether `id` can be a job's or sweep's id (the characters the service's
+/// ids and the artifact paths use): the shells echo nothing else, so a
+/// crafted path cannot make the page's script call another endpoint.
+fn plain_id(id: &str) -> bool {
+    (1..=64).contains(&id.len())
+        && id
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_')
+}
+
+fn no_such(what: &str, id: &str) -> Response {
+    crate::http::error::ApiError::NotFound(format!("no {what} with id {id}")).into_response()
 }
 
 fn layout(title: &str, page: &str, id: Option<&str>, main: Markup) -> Response {
@@ -149,10 +169,7 @@ fn layout(title: &str, page: &str, id: Option<&str>, main: Markup) -> Response {
     (
         [
             (header::CACHE_CONTROL, "no-cache"),
-            (
-                header::CONTENT_SECURITY_POLICY,
-                "default-src 'self'; img-src 'self' data: blob:; style-src 'self'; script-src 'self'; frame-ancestors 'none'",
-            ),
+            (header::CONTENT_SECURITY_POLICY, CSP),
         ],
         Html(doc.into_string()),
     )
@@ -210,6 +227,9 @@ pub async fn jobs() -> Response {
 
 /// `GET /ui/jobs/{id}`: one job, live.
 pub async fn job(Path(id): Path<String>) -> Response {
+    if !plain_id(&id) {
+        return no_such("job", &id);
+    }
     layout(
         "Job",
         "job",
@@ -244,6 +264,9 @@ pub async fn job(Path(id): Path<String>) -> Response {
 
 /// `GET /ui/sweeps/{id}`: a sweep's table and plot.
 pub async fn sweep(Path(id): Path<String>) -> Response {
+    if !plain_id(&id) {
+        return no_such("sweep", &id);
+    }
     layout(
         "Sweep",
         "sweep",
@@ -258,7 +281,7 @@ pub async fn sweep(Path(id): Path<String>) -> Response {
                 select #plot-x {}
             }
             figure #sweep-plot.plot {}
-            p.actions { button #cancel type="button" { "Cancel sweep" } " " a #csv href="#" data-download="table.csv" { "Download the table (CSV)" } }
+            p.actions { button #cancel type="button" { "Cancel sweep" } " " a #csv href={ "/sweeps/" (id) "/table.csv" } data-download="table.csv" { "Download the table (CSV)" } }
             table #sweep-table { caption { "Children" } thead {} tbody {} }
         },
     )
@@ -278,7 +301,7 @@ pub async fn submit() -> Response {
                     " "
                     select #example {}
                 }
-                div #form-error.error-box role="alert" hidden {}
+                div #form-error.error-box role="alert" tabindex="-1" hidden {}
                 fieldset #fields { legend { "Fields" } }
                 details #json-details {
                     summary { "Edit as JSON (every field the format has)" }

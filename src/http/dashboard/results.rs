@@ -27,11 +27,17 @@ pub async fn fragment(
     let html = tokio::task::spawn_blocking(move || render(&rec, &dir))
         .await
         .map_err(|e| ApiError::Internal(format!("rendering the results failed: {e}")))?;
+    use axum::http::header;
     Ok((
-        [(
-            axum::http::header::CACHE_CONTROL,
-            crate::http::cache::REVALIDATE,
-        )],
+        [
+            (header::CACHE_CONTROL, crate::http::cache::REVALIDATE),
+            // a fragment for the job page's script, inert when opened alone
+            (
+                header::CONTENT_SECURITY_POLICY,
+                "default-src 'none'; style-src 'self'; img-src data:; frame-ancestors 'none'",
+            ),
+            (header::X_CONTENT_TYPE_OPTIONS, "nosniff"),
+        ],
         Html(html.into_string()),
     )
         .into_response())

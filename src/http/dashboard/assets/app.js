@@ -56,7 +56,8 @@ function withToken(path) {
 // Downloads need the token too: fetch, then hand the browser the bytes.
 document.addEventListener("click", async (e) => {
   const a = e.target.closest("a[data-download]");
-  if (!a) return;
+  // without a token the plain link works, streamed by the browser itself
+  if (!a || !auth.token) return;
   e.preventDefault();
   const resp = await api(a.getAttribute("href"));
   if (!resp.ok) { say("Download failed: " + resp.status); return; }
@@ -117,7 +118,7 @@ function progressBar(fraction, label) {
 }
 
 function say(text) {
-  const m = $("#message") || $("#list-status");
+  const m = $("#message") || $("#sweep-status") || $("#list-status");
   if (m) m.textContent = text;
 }
 
@@ -149,7 +150,11 @@ function jobsPage() {
     tag = resp.headers.get("ETag");
     render(body);
   }
+  let said = "";
   function render(page) {
+    // a keyboard user on a row's link keeps the focus across a refresh
+    const focused = document.activeElement && document.activeElement.closest("#jobs tr[data-id]");
+    const focusId = focused ? focused.dataset.id : null;
     tbody.replaceChildren(...page.jobs.map((j) => el("tr", { "data-id": j.id, "data-status": j.status },
       el("td", {}, el("a", { href: "/ui/jobs/" + j.id }, j.name || j.id)),
       el("td", {}, statusCell(j.status)),
@@ -157,10 +162,17 @@ function jobsPage() {
       el("td", { class: "progress" }, progressBar(j.status === "succeeded" ? 1 : j.progress.fraction, "progress of " + (j.name || j.id))),
       el("td", { class: "duration" }, duration(j)),
     )));
-    window.__jobs = page.jobs;
+    if (focusId) {
+      const link = tbody.querySelector(`tr[data-id="${CSS.escape(focusId)}"] a`);
+      if (link) link.focus();
+    }
     const shown = page.jobs.length, total = page.total;
-    $("#list-status").textContent = (total === 0 ? "No jobs" : shown < total ? `${shown} of ${total} jobs` : `${total} job${total === 1 ? "" : "s"}`) +
-      " · updated " + new Date().toLocaleTimeString();
+    const counts = {};
+    for (const j of page.jobs) counts[j.status] = (counts[j.status] || 0) + 1;
+    const text = (total === 0 ? "No jobs" : shown < total ? `${shown} of ${total} jobs` : `${total} job${total === 1 ? "" : "s"}`) +
+      (total ? " (" + Object.entries(counts).map(([k, n]) => `${n} ${k}`).join(", ") + ")" : "");
+    // the live region speaks when the counts change, not at every poll
+    if (text !== said) { $("#list-status").textContent = text; said = text; }
   }
   function refreshTimes() {
     for (const td of tbody.querySelectorAll("td.age")) td.textContent = age(td.dataset.created);
@@ -178,8 +190,9 @@ function jobsPage() {
 
 // ---- one job ------------------------------------------------------------
 function jobPage(id) {
+  const eid = encodeURIComponent(id);
   const stages = new Map(); // stage -> {start, end, fraction}
-  let job = null, stream = null, resultsShown = false;
+  let job = null, stream = null, resultsShown = false, retry = 500;
 
   function facts(j) {
     const dl = $("#facts");
@@ -224,7 +237,7 @@ function jobPage(id) {
   }
 
   async function load() {
-    const { resp, body } = await apiJSON(`/jobs/${id}?view=summary`);
+    const { resp, body } = await apiJSON(`/jobs/${eid}?view=summary`);
     if (resp.status === 404) { say("No job with id " + id + " (it may have been deleted)."); $("#cancel").disabled = $("#delete").disabled = true; return null; }
     if (!resp.ok) { say("Could not read the job: " + resp.status); return null; }
     job = body;
@@ -236,7 +249,7 @@ function jobPage(id) {
 
   async function results() {
     if (resultsShown) return;
-    const resp = await api(`/ui/fragments/jobs/${id}`);
+    const resp = await api(`/ui/fragments/jobs/${eid}`);
     if (!resp.ok) return;
     $("#results").innerHTML = await resp.text();
     resultsShown = true;
@@ -246,7 +259,7 @@ function jobPage(id) {
   }
 
   function follow() {
-    stream = new EventSource(withToken(`/jobs/${id}/events`));
+    stream = new EventSource(withToken(`/jobs/${eid}/events`));
     stream.addEventListener("progress", (e) => stage(JSON.parse(e.data)));
     stream.addEventListener("scene", (e) => say("Scene " + (JSON.parse(e.data).index + 1) + " done."));
     stream.addEventListener("status", async (e) => {
@@ -262,17 +275,26 @@ function jobPage(id) {
     });
     // EventSource reconnects by itself with Last-Event-ID; when it gives up
     // (the job was deleted, say), read the job once more.
-    stream.onerror = () => { if (stream.readyState === EventSource.CLOSED) load(); };
+    stream.onerror = () => {
+      if (stream.readyState !== EventSource.CLOSED) return;
+      retry = Math.min(2 * retry, 30000);
+      setTimeout(() => load().then((j) => {
+        if (!j) return;
+        if (TERMINAL.includes(j.status)) results();
+        else follow();
+      }), retry);
+    };
+    stream.onopen = () => { retry = 500; };
   }
 
   $("#cancel").addEventListener("click", async () => {
     $("#cancel").disabled = true;
-    const { body } = await apiJSON(`/jobs/${id}/cancel`, { method: "POST" });
+    const { body } = await apiJSON(`/jobs/${eid}/cancel`, { method: "POST" });
     say(body && body.message ? "Cancel: " + body.message : "Cancel sent.");
   });
   $("#delete").addEventListener("click", async () => {
     if (!confirm("Delete this job with its events and artifacts?")) return;
-    const { resp, body } = await apiJSON(`/jobs/${id}`, { method: "DELETE" });
+    const { resp, body } = await apiJSON(`/jobs/${eid}`, { method: "DELETE" });
     if (resp.status === 204) { say("Deleted."); location.href = "/"; }
     else say("Not deleted: " + (body && body.error ? body.error.message : resp.status));
   });
@@ -319,7 +341,7 @@ function submitPage() {
       set.append(el("legend", {}, path || "job"));
       const entries = Array.isArray(value) ? value.map((v, i) => [i, v]) : Object.entries(value);
       for (const [k, v] of entries) set.append(build(v, child(path, k), [...keys, k]));
-      set.append(el("div", { class: "field-error", "data-error-for": path }));
+      set.append(el("div", { class: "field-error", id: "g" + (serial++) + "-error", "data-error-for": path }));
       return set;
     }
     return leaf(path, keys, value);
@@ -385,13 +407,22 @@ function submitPage() {
       error.field ? " at " : "", error.field ? el("code", {}, error.field) : "", ": " + msg));
     if (where && where.slot) {
       where.slot.textContent = msg;
-      if (where.input) { where.input.setAttribute("aria-invalid", "true"); where.input.focus(); }
+      // a group's error: its first field takes the focus, described by it
+      const input = where.input || where.slot.closest("fieldset")?.querySelector("input");
+      if (input) {
+        input.setAttribute("aria-invalid", "true");
+        if (!where.input) input.setAttribute("aria-describedby", [input.getAttribute("aria-describedby"), where.slot.id].filter(Boolean).join(" "));
+        input.focus();
+      } else box.focus();
     } else if ($("#json-details").open) {
       $("#json-error").textContent = (error.field ? error.field + ": " : "") + msg;
     } else box.focus();
   }
 
-  fields.addEventListener("input", () => { json.value = JSON.stringify(collect(), null, 2); });
+  fields.addEventListener("input", () => {
+    // while the editor is open its text is the job: keep what was typed there
+    if (!$("#json-details").open) json.value = JSON.stringify(collect(), null, 2);
+  });
   // While the editor is open its text is the job; closing it rebuilds the
   // fields from the text (not on each change: the page would shift under a
   // click on Submit).
@@ -438,13 +469,16 @@ function submitPage() {
 
 // ---- a sweep ------------------------------------------------------------
 function sweepPage(id) {
-  let sweep = null, tag = null, timer = null;
+  const eid = encodeURIComponent(id);
+  let sweep = null, tag = null, timer = null, asked = 0;
   const columns = (s) => [...new Set(s.children.flatMap((c) => Object.keys(c.results || {})))];
 
   async function plot() {
     const x = $("#plot-x").value, y = $("#plot-y").value;
     if (!x || !y) return;
-    const resp = await api(`/sweeps/${id}/plot.svg?x=${encodeURIComponent(x)}&y=${encodeURIComponent(y)}`);
+    const ask = ++asked;
+    const resp = await api(`/sweeps/${eid}/plot.svg?x=${encodeURIComponent(x)}&y=${encodeURIComponent(y)}`);
+    if (ask !== asked) return; // a later choice's plot is on its way
     const fig = $("#sweep-plot");
     if (resp.ok) fig.innerHTML = await resp.text(); // escaped by the server
     else fig.replaceChildren(el("p", { class: "muted" }, "No plot yet: " + ((await resp.json().catch(() => ({}))).error?.message || resp.status)));
@@ -452,6 +486,8 @@ function sweepPage(id) {
 
   function options(select, list, preferred) {
     const keep = select.value;
+    const now = [...select.options].map((o) => o.value);
+    if (now.length && now.join("\n") === list.join("\n")) return; // unchanged: an open list stays open
     select.replaceChildren(...list.map((c) => el("option", { value: c }, c)));
     const first = preferred.map((re) => list.find((c) => re.test(c))).find((c) => c !== undefined);
     select.value = list.includes(keep) ? keep : (first || list[0] || "");
@@ -461,9 +497,10 @@ function sweepPage(id) {
   const rank = (k) => k.startsWith("scenes.") ? 0 : k.startsWith("network.") ? 1 : 2;
 
   async function load() {
-    const { resp, body } = await apiJSON(`/sweeps/${id}`, { headers: tag ? { "If-None-Match": tag } : {} });
+    const { resp, body } = await apiJSON(`/sweeps/${eid}`, { headers: tag ? { "If-None-Match": tag } : {} });
     if (resp.status === 304) return;
-    if (!resp.ok) { $("#sweep-status").textContent = resp.status === 404 ? "No sweep with id " + id + "." : "Could not read the sweep: " + resp.status; clearInterval(timer); return; }
+    if (resp.status === 404) { $("#sweep-status").textContent = "No sweep with id " + id + "."; clearInterval(timer); return; }
+    if (!resp.ok) { $("#sweep-status").textContent = "Could not read the sweep (" + resp.status + "); trying again."; return; }
     tag = resp.headers.get("ETag");
     sweep = body;
     if (sweep.name) $("#title").replaceChildren(sweep.name + " ", el("code", {}, id));
@@ -482,13 +519,12 @@ function sweepPage(id) {
       ...sweep.parameters.map((p) => el("td", {}, JSON.stringify(ch.parameters[p]))),
       ...results.slice(0, 8).map((k) => el("td", {}, fmt(ch.results && ch.results[k]))))));
     $("#cancel").disabled = TERMINAL.includes(sweep.status);
-    $("#csv").setAttribute("href", `/sweeps/${id}/table.csv`);
     await plot();
     if (TERMINAL.includes(sweep.status)) clearInterval(timer);
   }
   $("#plot-form").addEventListener("change", plot);
   $("#cancel").addEventListener("click", async () => {
-    const { body } = await apiJSON(`/sweeps/${id}/cancel`, { method: "POST" });
+    const { body } = await apiJSON(`/sweeps/${eid}/cancel`, { method: "POST" });
     $("#sweep-status").textContent = body && body.message ? body.message : "Cancel sent.";
   });
   load();
