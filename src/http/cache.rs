@@ -56,25 +56,30 @@ pub fn json(req: &HeaderMap, value: &impl Serialize) -> Response {
     tagged(req, body, "application/json")
 }
 
-/// [`json`] with the tag computed from `tagged` rather than the body: the
-/// body less what changes without changing its meaning (a weak tag).
+/// [`json`] tagged by `tagged`, the body's JSON less what changes without
+/// changing its meaning (a weak tag). `body` turns those bytes into the
+/// answer (or hands them back as they are), and runs only for a `200`.
 pub fn json_tagged_by(
     req: &HeaderMap,
-    value: &impl Serialize,
-    tagged: &impl Serialize,
+    tagged: Vec<u8>,
+    body: impl FnOnce(Vec<u8>) -> Vec<u8>,
 ) -> Response {
-    let body = serde_json::to_vec(value).expect("response bodies serialise");
-    let tag = etag(&serde_json::to_vec(tagged).expect("response bodies serialise"));
-    respond(req, body, "application/json", tag)
+    let tag = etag(&tagged);
+    respond(req, tag, "application/json", || body(tagged))
 }
 
 /// [`json`] for a body already rendered, of any type.
 pub fn tagged(req: &HeaderMap, body: Vec<u8>, content_type: &'static str) -> Response {
     let tag = etag(&body);
-    respond(req, body, content_type, tag)
+    respond(req, tag, content_type, || body)
 }
 
-fn respond(req: &HeaderMap, body: Vec<u8>, content_type: &'static str, tag: String) -> Response {
+fn respond(
+    req: &HeaderMap,
+    tag: String,
+    content_type: &'static str,
+    body: impl FnOnce() -> Vec<u8>,
+) -> Response {
     let mut headers = HeaderMap::new();
     headers.insert(header::CACHE_CONTROL, HeaderValue::from_static(REVALIDATE));
     headers.insert(
@@ -85,7 +90,7 @@ fn respond(req: &HeaderMap, body: Vec<u8>, content_type: &'static str, tag: Stri
         return (StatusCode::NOT_MODIFIED, headers).into_response();
     }
     headers.insert(header::CONTENT_TYPE, HeaderValue::from_static(content_type));
-    (StatusCode::OK, headers, body).into_response()
+    (StatusCode::OK, headers, body()).into_response()
 }
 
 /// Give every response that set no `Cache-Control` `no-store`: an error, a

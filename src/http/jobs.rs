@@ -7,7 +7,7 @@ use axum::extract::{Path, Query, State};
 use axum::http::{header, HeaderMap, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
 use crate::http::error::ApiError;
@@ -319,19 +319,33 @@ pub async fn get(
             v.omitted = Some(summarise(r));
         }
     }
-    Ok(cache::json_tagged_by(&req_headers, &v, &without_eta(&v)))
+    Ok(without_eta(&req_headers, v, |v| vec![&mut v.progress]))
 }
 
-/// A view's tagged content: the ETA, recomputed from the clock on every
-/// read, left out, so that a running job's tag changes with its progress,
-/// not with each request (a weak tag: the ETA alone is an insignificant
-/// change).
-fn without_eta(v: &JobView) -> Value {
-    let mut t = serde_json::to_value(v).expect("views serialise");
-    if let Some(p) = t.get_mut("progress").and_then(Value::as_object_mut) {
-        p.shift_remove("eta_seconds");
-    }
-    t
+/// The answer's tag leaves out the ETA, recomputed from the clock on every
+/// read, so that a running job's tag changes with its progress, not with
+/// each request (a weak tag: the ETA alone is an insignificant change). The
+/// body is serialised once for the tag, and again only for a `200` that
+/// holds an ETA (a running job: no result).
+fn without_eta<T: Serialize>(
+    req: &HeaderMap,
+    mut value: T,
+    progress: impl Fn(&mut T) -> Vec<&mut Progress>,
+) -> Response {
+    let etas: Vec<Option<f64>> = progress(&mut value)
+        .into_iter()
+        .map(|p| p.eta_seconds.take())
+        .collect();
+    let tagged = serde_json::to_vec(&value).expect("response bodies serialise");
+    cache::json_tagged_by(req, tagged, move |bytes| {
+        if etas.iter().all(Option::is_none) {
+            return bytes;
+        }
+        for (p, eta) in progress(&mut value).into_iter().zip(etas) {
+            p.eta_seconds = eta;
+        }
+        serde_json::to_vec(&value).expect("response bodies serialise")
+    })
 }
 
 #[derive(Deserialize, utoipa::IntoParams)]
@@ -425,12 +439,9 @@ pub async fn list(
         total: page.total as u64,
         next,
     };
-    let tagged: Vec<Value> = page.jobs.iter().map(without_eta).collect();
-    Ok(cache::json_tagged_by(
-        &req_headers,
-        &page,
-        &(&tagged, page.total, &page.next),
-    ))
+    Ok(without_eta(&req_headers, page, |p| {
+        p.jobs.iter_mut().map(|j| &mut j.progress).collect()
+    }))
 }
 
 /// Cancel a job. A queued job ends at once; a running one stops within about

@@ -454,12 +454,7 @@ pub async fn plot(
         )));
     }
     // every text in the SVG comes from the user (names, values, paths)
-    let esc = |s: &str| {
-        s.replace('&', "&amp;")
-            .replace('<', "&lt;")
-            .replace('>', "&gt;")
-            .replace('"', "&quot;")
-    };
+    let esc = crate::validation::svg::escape;
     let series: Vec<crate::validation::svg::Series> = lines
         .into_iter()
         .map(|(label, mut points)| {

@@ -14,6 +14,15 @@ const COLORS: [&str; 8] = [
     "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf", "#7f7f7f",
 ];
 
+/// Text for XML (element text and attribute values): every label a caller
+/// passes to [`plot`] goes through this when it did not write it itself.
+pub fn escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
 /// The dash patterns of theory lines, in turn.
 const DASHES: [&str; 4] = ["6 4", "2 3", "10 3 2 3", "1 6"];
 /// Marker shapes of data series: circle, square, triangle, diamond.

@@ -6,15 +6,7 @@
 
 use serde_json::Value;
 
-use crate::validation::svg::{plot, Series};
-
-/// Text for XML.
-pub fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
+use crate::validation::svg::{escape as esc, plot, Series};
 
 fn num(v: &Value, key: &str) -> Option<f64> {
     v.get(key).and_then(Value::as_f64).filter(|x| x.is_finite())
