@@ -61,15 +61,13 @@ impl Shape {
         }
         match *self {
             Shape::Box { size } => {
-                let d: Vec<f64> = (0..3)
-                    .map(|i| (p[i] - size[i] / 2.0).abs() - size[i] / 2.0)
-                    .collect();
+                let d: [f64; 3] =
+                    std::array::from_fn(|i| (p[i] - size[i] / 2.0).abs() - size[i] / 2.0);
                 box_sd(&d)
             }
             Shape::Rectangle { size } => {
-                let d: Vec<f64> = (0..2)
-                    .map(|i| (p[i] - size[i] / 2.0).abs() - size[i] / 2.0)
-                    .collect();
+                let d: [f64; 2] =
+                    std::array::from_fn(|i| (p[i] - size[i] / 2.0).abs() - size[i] / 2.0);
                 box_sd(&d)
             }
             Shape::Sphere { radius } => norm(p) - radius,

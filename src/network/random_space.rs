@@ -146,24 +146,33 @@ fn rsa_with<E: Entry + Send + Sync>(
     // by key (the lists stay sorted, so a stretch of a list is a patch of the
     // grid)
     let half_diag = 0.5 * side * 3f64.sqrt();
-    let cand: Vec<E> = (0..grid.keys())
+    // tile by tile (a tile's keys are consecutive), skipping the tiles and
+    // rows past the grid's end
+    let tile = 1usize << Grid::TILE_BITS;
+    let cand: Vec<E> = (0..grid.keys() / tile.pow(3))
         .into_par_iter()
-        .with_min_len(4096)
-        .filter(|&key| {
-            let [x, y, z] = grid.coords(key as u64);
-            if [x, y, z]
-                .iter()
-                .zip(&dims)
-                .any(|(&i, &n)| i < pad || i >= n - pad)
-            {
-                return false;
-            }
-            let c = (z * dims[1] + y) * dims[0] + x;
-            let l = grid.cell_lo(c);
-            let centre = [l[0] + 0.5 * side, l[1] + 0.5 * side, l[2] + 0.5 * side];
-            shape.signed_distance(&centre) <= margin - half_diag
+        .flat_map_iter(|t| {
+            let first = (t * tile.pow(3)) as u64;
+            let [x0, y0, z0] = grid.coords(first);
+            let span = |i0: usize, n: usize| i0.max(pad)..(i0 + tile).min(n - pad);
+            let (xs, ys, zs) = (span(x0, dims[0]), span(y0, dims[1]), span(z0, dims[2]));
+            zs.flat_map(move |z| ys.clone().map(move |y| (y, z)))
+                .flat_map(move |(y, z)| xs.clone().map(move |x| [x, y, z]))
+                .filter(|&[x, y, z]| {
+                    let centre = [x, y, z].map(|i| i as f64 * side);
+                    let centre = [0, 1, 2].map(|d| grid.lo[d] + centre[d] + 0.5 * side);
+                    shape.signed_distance(&centre) <= margin - half_diag
+                })
+                .map(move |[x, y, z]| {
+                    let m = tile - 1;
+                    E::pack(
+                        first
+                            | (((z & m) << (2 * Grid::TILE_BITS))
+                                | ((y & m) << Grid::TILE_BITS)
+                                | (x & m)) as u64,
+                    )
+                })
         })
-        .map(|key| E::pack(key as u64))
         .collect();
     let mut space = Space {
         grid,

@@ -36,7 +36,7 @@ impl Grid {
     /// patch of the grid whose neighbourhood stays in cache. A key holds a
     /// cell's tile coordinates and its place in the tile as bit fields, so it
     /// is decoded with shifts.
-    const TILE_BITS: u32 = 4;
+    pub(super) const TILE_BITS: u32 = 4;
 
     /// The bits of each tile coordinate.
     fn tile_bits(&self) -> [u32; 3] {
