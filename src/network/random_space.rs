@@ -28,6 +28,7 @@
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use std::sync::atomic::{AtomicU16, Ordering::Relaxed};
 
 use crate::control::Control;
 use crate::error::{Error, Result};
@@ -137,7 +138,6 @@ fn rsa_with<E: Entry + Send + Sync>(
 ) -> Result<Vec<Vec3>> {
     use rand::seq::SliceRandom;
     use rayon::prelude::*;
-    use std::sync::atomic::{AtomicU16, Ordering::Relaxed};
     let min_d = p.min_distance;
     let margin = 2.0 * min_d;
     let (side, dims) = (grid.side, grid.dims);
@@ -193,8 +193,12 @@ fn rsa_with<E: Entry + Send + Sync>(
     let mut inside = 0usize;
     let base = ChaCha8Rng::seed_from_u64(p.seed);
     let mut since_placed = 0usize;
+    // each candidate's fate in a batch, and the rebuild's spare list: kept
+    // from batch to batch (fresh ones cost a page fault per 4 KiB each time)
+    let mut fate: [Vec<AtomicU16>; 2] = [Vec::new(), Vec::new()];
+    let (mut spare, mut children) = (Vec::new(), Vec::new());
     let mut nbatch = 0u64;
-    'batches: while inside < target {
+    while inside < target {
         ctl.check()?;
         ctl.stage("build", 0.5 * inside as f64 / target as f64);
         let total: usize = (0..2).map(|l| WEIGHT[l] * levels[l].len()).sum();
@@ -218,11 +222,11 @@ fn rsa_with<E: Entry + Send + Sync>(
         let k = (entries / 2).clamp(4096, 4 * pts.len() + 65536) as f64;
         let seg_len = ((SEGMENT * total as f64 / k).ceil() as usize).max(1);
         let nseg = total.div_ceil(seg_len);
-        let fate: [Vec<AtomicU16>; 2] = [0, 1].map(|l| {
-            let mut v = Vec::with_capacity(levels[l].len());
-            v.resize_with(levels[l].len(), || AtomicU16::new(KEEP));
-            v
-        });
+        for (f, l) in fate.iter_mut().zip(&levels) {
+            f.truncate(l.len());
+            f.iter_mut().for_each(|a| *a.get_mut() = KEEP);
+            f.resize_with(l.len(), || AtomicU16::new(KEEP));
+        }
         let (sp, lv, fa) = (&space, &levels, &fate);
         let parts: Vec<(Vec<Survivor>, usize)> = (0..nseg)
             .into_par_iter()
@@ -293,66 +297,104 @@ fn rsa_with<E: Entry + Send + Sync>(
         rng.set_stream(2 * nbatch + 1);
         survivors.shuffle(&mut rng);
         nbatch += 1;
-        let mut placed = 0;
-        for (i, q) in survivors.iter().enumerate() {
-            if let Some(next) = survivors.get(i + 4) {
-                space.prefetch_around(next.cell as usize);
-            }
-            let c = q.cell as usize;
-            if space
-                .first_blocker(c, &space.grid.cell_lo(c), &q.x)
-                .is_some()
-            {
-                continue;
-            }
-            space.place(c, q.x);
-            pts.push(q.x);
-            placed += 1;
-            fate[q.level as usize][q.slot as usize].store(REMOVE, Relaxed);
-            if shape.contains(&q.x) {
-                inside += 1;
-                if inside == target {
-                    break 'batches;
-                }
-            }
+        let (placed, placed_inside) = place(
+            &mut space,
+            &survivors,
+            shape,
+            &mut pts,
+            target - inside,
+            &fate,
+        );
+        inside += placed_inside;
+        if inside == target {
+            break;
         }
+        rebuild(&mut levels, &fate, &mut spare, &mut children);
         since_placed = if placed == 0 {
             since_placed + proposed
         } else {
             0
         };
-        // the lists after the batch, still by key
-        let mut children: Vec<E> = Vec::new();
-        let mut f0 = fate[0].iter();
-        levels[0].retain(|e| {
-            let f = f0.next().unwrap().load(Relaxed);
-            if f & 0xff00 == REFINE {
-                for b in 0..8u64 {
-                    if f & (1 << b) != 0 {
-                        children.push(E::pack((e.index() << 3) | b));
-                    }
-                }
-            }
-            f == KEEP
-        });
-        let mut f1 = fate[1].iter();
-        let mut old = std::mem::take(&mut levels[1]);
-        old.retain_mut(|e| match f1.next().unwrap().load(Relaxed) {
-            KEEP => true,
-            MARK => {
-                e.mark();
-                true
-            }
-            _ => false,
-        });
-        levels[1] = merge(&old, &children);
     }
     Ok(pts)
 }
 
-/// Two lists sorted by index, merged.
-fn merge<E: Entry>(a: &[E], b: &[E]) -> Vec<E> {
-    let mut out = Vec::with_capacity(a.len() + b.len());
+/// The survivors placed in their order, each unless a point placed before it
+/// (in this batch: the others were tested) is in the way, until `wanted` of them
+/// are inside the object: how many are placed, and how many inside.
+fn place(
+    space: &mut Space,
+    survivors: &[Survivor],
+    shape: &Shape,
+    pts: &mut Vec<Vec3>,
+    wanted: usize,
+    fate: &[Vec<AtomicU16>; 2],
+) -> (usize, usize) {
+    let (mut placed, mut inside) = (0, 0);
+    for (i, q) in survivors.iter().enumerate() {
+        if let Some(next) = survivors.get(i + 4) {
+            space.prefetch_around(next.cell as usize);
+        }
+        let c = q.cell as usize;
+        if space
+            .first_blocker(c, &space.grid.cell_lo(c), &q.x)
+            .is_some()
+        {
+            continue;
+        }
+        space.place(c, q.x);
+        pts.push(q.x);
+        placed += 1;
+        fate[q.level as usize][q.slot as usize].store(REMOVE, Relaxed);
+        if shape.contains(&q.x) {
+            inside += 1;
+            if inside == wanted {
+                break;
+            }
+        }
+    }
+    (placed, inside)
+}
+
+/// The candidate lists after a batch, still by key: cells kept, split into
+/// their subcells not proven covered, or dropped; subcells kept, flagged as
+/// tested, or dropped.
+fn rebuild<E: Entry>(
+    levels: &mut [Vec<E>; 2],
+    fate: &[Vec<AtomicU16>; 2],
+    spare: &mut Vec<E>,
+    children: &mut Vec<E>,
+) {
+    children.clear();
+    let mut f0 = fate[0].iter();
+    levels[0].retain(|e| {
+        let f = f0.next().unwrap().load(Relaxed);
+        if f & 0xff00 == REFINE {
+            for b in 0..8u64 {
+                if f & (1 << b) != 0 {
+                    children.push(E::pack((e.index() << 3) | b));
+                }
+            }
+        }
+        f == KEEP
+    });
+    let mut f1 = fate[1].iter();
+    levels[1].retain_mut(|e| match f1.next().unwrap().load(Relaxed) {
+        KEEP => true,
+        MARK => {
+            e.mark();
+            true
+        }
+        _ => false,
+    });
+    merge(&levels[1], children, spare);
+    std::mem::swap(&mut levels[1], spare);
+}
+
+/// Two lists sorted by index, merged into `out`.
+fn merge<E: Entry>(a: &[E], b: &[E], out: &mut Vec<E>) {
+    out.clear();
+    out.reserve(a.len() + b.len());
     let (mut i, mut j) = (0, 0);
     while i < a.len() && j < b.len() {
         // branch-free: which list gives the next entry is a coin toss
@@ -363,5 +405,4 @@ fn merge<E: Entry>(a: &[E], b: &[E]) -> Vec<E> {
     }
     out.extend_from_slice(&a[i..]);
     out.extend_from_slice(&b[j..]);
-    out
 }

@@ -247,6 +247,26 @@ impl Space<'_> {
         n
     }
 
+    /// The points of the cells around cell `c` that a point within minL of
+    /// its octant `oct` can lie in, into `out`; their number.
+    #[inline]
+    fn around_octant(&self, c: usize, oct: usize, out: &mut [Vec3; 125]) -> usize {
+        let mut n = 0;
+        for &(o, mask) in &self.octant_rows[oct] {
+            let first = (c as isize + o) as usize;
+            let (w, sh) = (first >> 6, first & 63);
+            let pair = self.occupied[w] as u128 | (self.occupied[w + 1] as u128) << 64;
+            let mut bits = (pair >> sh) as u32 & mask;
+            while bits != 0 {
+                let j = bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                out[n] = self.cellpos[first + j];
+                n += 1;
+            }
+        }
+        n
+    }
+
     /// A point placed closer than minL to `x` in cell `c` (the cell itself
     /// included), found scanning the rows of cells that can hold one, nearest
     /// first, for the octant of the cell `x` lies in.
@@ -300,7 +320,16 @@ impl Space<'_> {
         if (level == 1 && tested) || known {
             return Some(KEEP);
         }
-        let n = self.around(c, near);
+        let n = if level == 0 {
+            self.around(c, near)
+        } else {
+            // a subcell is an octant of its cell: only the rows its points
+            // reach
+            let oct = (lo[0] > cell_lo[0]) as usize
+                | ((lo[1] > cell_lo[1]) as usize) << 1
+                | ((lo[2] > cell_lo[2]) as usize) << 2;
+            self.around_octant(c, oct, near)
+        };
         // the spheres reaching into the box (nearest point closer than minL, with
         // a margin far above rounding): the others cannot hold any part of it, so
         // leaving them out changes no answer
