@@ -106,11 +106,11 @@ pub(super) const REMOVE: u16 = 3 << 8;
 /// The cells a point within minL of a point of a cell can lie in: the 5^3
 /// block around it, as 25 rows of 5 cells (the offset of each row's first
 /// cell in the grid's cell array).
-pub(super) fn rows(dims: [usize; 3]) -> [isize; 25] {
-    let mut rows = [0isize; 25];
+pub(super) fn rows(dims: [usize; 3]) -> [(isize, u32); 25] {
+    let mut rows = [(0isize, 31u32); 25];
     for dz in -2isize..=2 {
         for dy in -2isize..=2 {
-            rows[((dz + 2) * 5 + dy + 2) as usize] =
+            rows[((dz + 2) * 5 + dy + 2) as usize].0 =
                 -2 + dims[0] as isize * (dy + dims[1] as isize * dz);
         }
     }
@@ -161,7 +161,9 @@ pub(super) struct Space<'a> {
     pub(super) cellpos: Vec<Vec3>,
     /// One bit per cell: does it hold a point?
     pub(super) occupied: Vec<u64>,
-    pub(super) rows: [isize; 25],
+    /// The 25 rows with the mask of all five cells, in the same form as
+    /// `octant_rows`.
+    pub(super) rows: [(isize, u32); 25],
     /// For each octant of a cell, the rows of five cells a point within minL
     /// of a point of the octant can lie in, nearest first, with the mask of
     /// the row's cells that can.
@@ -214,7 +216,7 @@ impl Space<'_> {
     /// Ask the memory for all the 5^3 cells around cell `c` (a hint).
     #[inline]
     pub(super) fn prefetch_block(&self, c: usize) {
-        for &o in &self.rows {
+        for &(o, _) in &self.rows {
             let first = (c as isize + o) as usize;
             prefetch(&self.cellpos[first]);
             prefetch(&self.cellpos[first + 4]);
@@ -226,37 +228,24 @@ impl Space<'_> {
         self.occupied[c >> 6] |= 1 << (c & 63);
     }
 
-    /// The points of the 5^3 cells around cell `c` (itself included), into
-    /// `out`; their number. Reads one bitmap word pair per row of five and
-    /// only the occupied cells' coordinates.
+    /// The occupied cells among those of `mask` in the row of five that
+    /// starts at cell `first`, as bits: one bitmap word pair read.
     #[inline]
-    fn around(&self, c: usize, out: &mut [Vec3; 125]) -> usize {
-        let mut n = 0;
-        for &o in &self.rows {
-            let first = (c as isize + o) as usize;
-            let (w, sh) = (first >> 6, first & 63);
-            let pair = self.occupied[w] as u128 | (self.occupied[w + 1] as u128) << 64;
-            let mut bits = (pair >> sh) as u32 & 31;
-            while bits != 0 {
-                let j = bits.trailing_zeros() as usize;
-                bits &= bits - 1;
-                out[n] = self.cellpos[first + j];
-                n += 1;
-            }
-        }
-        n
+    fn row_bits(&self, first: usize, mask: u32) -> u32 {
+        let (w, sh) = (first >> 6, first & 63);
+        let pair = self.occupied[w] as u128 | (self.occupied[w + 1] as u128) << 64;
+        (pair >> sh) as u32 & mask
     }
 
-    /// The points of the cells around cell `c` that a point within minL of
-    /// its octant `oct` can lie in, into `out`; their number.
+    /// The points of the given rows' cells around cell `c` (offsets and
+    /// masks, as `rows` and `octant_rows` hold them), into `out`; their
+    /// number. Reads only the occupied cells' coordinates.
     #[inline]
-    fn around_octant(&self, c: usize, oct: usize, out: &mut [Vec3; 125]) -> usize {
+    fn gather(&self, c: usize, rows: &[(isize, u32)], out: &mut [Vec3; 125]) -> usize {
         let mut n = 0;
-        for &(o, mask) in &self.octant_rows[oct] {
+        for &(o, mask) in rows {
             let first = (c as isize + o) as usize;
-            let (w, sh) = (first >> 6, first & 63);
-            let pair = self.occupied[w] as u128 | (self.occupied[w + 1] as u128) << 64;
-            let mut bits = (pair >> sh) as u32 & mask;
+            let mut bits = self.row_bits(first, mask);
             while bits != 0 {
                 let j = bits.trailing_zeros() as usize;
                 bits &= bits - 1;
@@ -278,9 +267,7 @@ impl Space<'_> {
             | ((x[2] - lo[2] >= h) as usize) << 2;
         for &(o, mask) in &self.octant_rows[oct] {
             let first = (c as isize + o) as usize;
-            let (w, sh) = (first >> 6, first & 63);
-            let pair = self.occupied[w] as u128 | (self.occupied[w + 1] as u128) << 64;
-            let mut bits = (pair >> sh) as u32 & mask;
+            let mut bits = self.row_bits(first, mask);
             while bits != 0 {
                 let j = bits.trailing_zeros() as usize;
                 bits &= bits - 1;
@@ -320,15 +307,15 @@ impl Space<'_> {
         if (level == 1 && tested) || known {
             return Some(KEEP);
         }
+        // the 5^3 block around a cell; a subcell is an octant of its cell:
+        // only the rows its points reach
         let n = if level == 0 {
-            self.around(c, near)
+            self.gather(c, &self.rows, near)
         } else {
-            // a subcell is an octant of its cell: only the rows its points
-            // reach
             let oct = (lo[0] > cell_lo[0]) as usize
                 | ((lo[1] > cell_lo[1]) as usize) << 1
                 | ((lo[2] > cell_lo[2]) as usize) << 2;
-            self.around_octant(c, oct, near)
+            self.gather(c, &self.octant_rows[oct], near)
         };
         // the spheres reaching into the box (nearest point closer than minL, with
         // a margin far above rounding): the others cannot hold any part of it, so
