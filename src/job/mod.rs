@@ -21,7 +21,7 @@ pub mod tagged;
 pub mod validate;
 
 pub use estimate::Estimate;
-pub use limits::Limits;
+pub use limits::{Limits, Needs};
 pub use plan::{admit, admit_with, Plan};
 pub use run::{run, JobResult, Timings};
 pub use spec::Job;

@@ -11,7 +11,7 @@ use crate::artifacts::{Artifacts, Format};
 use crate::error::{Error, Result};
 use crate::geometry::Shape;
 use crate::job::estimate::{self, Estimate};
-use crate::job::limits::Limits;
+use crate::job::limits::{Limits, Needs};
 use crate::job::spec::*;
 use crate::network::cubic::CubicParams;
 use crate::network::random::{Count, RandomParams};
@@ -54,6 +54,9 @@ pub struct Plan {
     pub accuracy: Option<crate::job::accuracy::AccuracyReport>,
     /// What admission estimated; the figures the limits were checked against.
     pub estimate: Estimate,
+    /// The smallest limits this plan needs (its work and its estimate): an
+    /// instance runs it only when they fit its own.
+    pub needs: Needs,
 }
 
 /// The artifact formats of one scene and the field that asked for them.
@@ -169,6 +172,7 @@ fn admit_resolved(job: Job, limits: &Limits, artifacts: Option<&Artifacts>) -> R
     plan.estimate.artifact_bytes = bytes;
     plan.estimate.artifact_field = field;
     limits.check(&plan.estimate)?;
+    plan.needs = Needs::of(&plan.job, &plan.estimate);
     Ok(plan)
 }
 
@@ -309,6 +313,7 @@ fn resolve(job: Job, artifacts: Option<&Artifacts>) -> Result<Plan> {
         density,
         scenes,
         estimate: Estimate::default(),
+        needs: Needs::default(),
         job,
     })
 }
