@@ -121,6 +121,19 @@ impl Error {
         serde_json::json!({ "error": e })
     }
 
+    /// A scene's own field, named bare by the scene (`base_depth`), gets the
+    /// scene's path `at` (`scenes[2].base_depth`); fields of the job
+    /// (`shape.kind`) and other errors stay as they are.
+    pub fn within(self, at: &str) -> Error {
+        match self {
+            Error::Invalid { field, message } if !field.contains(['.', '[']) => Error::Invalid {
+                field: format!("{at}.{field}"),
+                message,
+            },
+            other => other,
+        }
+    }
+
     pub fn message(&self) -> String {
         match self {
             Error::Invalid { message, .. }

@@ -8,7 +8,8 @@
 /// A 3D point; 2D networks use z = 0.
 pub type Vec3 = [f64; 3];
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Shape {
     Box { size: Vec3 },
     Sphere { radius: f64 },

@@ -7,7 +7,8 @@
 //!   contract`.
 //! - Every file in `api/examples/` validates against `api/job.schema.json`,
 //!   checked by an independent JSON Schema validator (the `jsonschema` crate),
-//!   and is admitted by the server's own admission.
+//!   and is admitted by the server's own admission, into a plan whose stored
+//!   form reads back equal (the sweeps' children too).
 //! - The document's operations are exactly the router's routes.
 //!
 //! The checks against the running server (openapi-spec-validator,
@@ -103,7 +104,11 @@ fn every_example_follows_the_schema_and_is_admitted() {
             "{}: names its schema for editors",
             path.display()
         );
-        job::admit(&text, &Limits::default()).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let plan = job::admit(&text, &Limits::default())
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        // its stored form reads back as the same plan
+        let stored = job::Plan::from_stored(&plan.to_stored());
+        assert_eq!(stored.as_ref(), Ok(&plan), "{}", path.display());
         n += 1;
     }
     assert!(n >= 10, "only {n} examples");
@@ -129,8 +134,10 @@ fn every_sweep_example_expands_into_admitted_jobs() {
                 "{} {params:?}: {errors:?}",
                 path.display()
             );
-            job::admit(&child.to_string(), &Limits::default())
+            let plan = job::admit(&child.to_string(), &Limits::default())
                 .unwrap_or_else(|e| panic!("{} {params:?}: {e}", path.display()));
+            let stored = job::Plan::from_stored(&plan.to_stored());
+            assert_eq!(stored.as_ref(), Ok(&plan), "{} {params:?}", path.display());
         }
         n += 1;
     }

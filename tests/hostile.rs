@@ -129,7 +129,7 @@ fn cases() -> Vec<(&'static str, String, Want)> {
         ("drying: u64::MAX breaks", j(drying(json!({"max_breaks": u64::MAX}))), Refused("scenes[0].max_breaks")),
         ("drying: shrinkage 1e300", j(drying(json!({"shrinkage": 1e300}))), Refused("scenes[0].shrinkage")),
         ("drying: batch 0", j(drying(json!({"batch": 0}))), Refused("scenes[0].batch")),
-        ("drying: base deeper than the block", j(drying(json!({"base_depth": 1e300}))), Fails),
+        ("drying: base deeper than the block", j(drying(json!({"base_depth": 1e300}))), Refused("scenes[0].base_depth")),
         // point force
         ("point_force: 1e6 samples", j(sphere(json!([{"kind": "point_force", "samples": 1_000_000}]))), Refused("scenes[0].samples")),
         (
@@ -145,6 +145,7 @@ fn cases() -> Vec<(&'static str, String, Want)> {
         ("cantilever: zero force", j(scene(json!({"kind": "cantilever", "force": 0.0}))), Refused("scenes[0].force")),
         ("uniaxial: strain 1e300", j(scene(json!({"kind": "uniaxial", "strain": 1e300}))), Refused("scenes[0].strain")),
         ("uniaxial: negative grip", j(scene(json!({"kind": "uniaxial", "grip_depth": -1}))), Refused("scenes[0].grip_depth")),
+        ("uniaxial: grips deeper than the bar", j(scene(json!({"kind": "uniaxial", "grip_depth": 3}))), Refused("scenes[0].grip_depth")),
         // homogenize
         ("homogenize: 1e6 cells", j(scene(json!({"kind": "homogenize", "cells": 1_000_000}))), Refused("scenes[0].cells")),
         ("homogenize: 2 cells", j(scene(json!({"kind": "homogenize", "cells": 2}))), Refused("scenes[0].cells")),

@@ -21,7 +21,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::job::spec::{
-    Calibration, Connectivity, Job, NetworkSpec, OrAuto, Placement, SceneSpec, ShapeSpec, Surface,
+    axis, Calibration, Connectivity, Job, NetworkSpec, OrAuto, Placement, SceneSpec, ShapeSpec,
+    Surface,
 };
 
 /// One curve of the model: a kind of network, a scene, and the measured
@@ -435,7 +436,7 @@ fn scene_scale(job: &Job, scene: &SceneSpec, index: usize) -> Result<Option<(&'s
         SceneSpec::Moduli(_) | SceneSpec::Homogenize(_) => None,
         SceneSpec::Uniaxial(u) => Some((
             "uniaxial",
-            across(crate::scenes::common::axis_index(&u.axis)),
+            across(axis(&u.axis, &format!("scenes[{index}].axis"))?.index()),
         )),
         SceneSpec::Cantilever(c) if c.nonlinear => Some(("cantilever_large", cross)),
         SceneSpec::Cantilever(_) => Some(("cantilever", cross)),

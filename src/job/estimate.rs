@@ -15,7 +15,7 @@ use crate::scenes::homogenize::Cell;
 use crate::solve::{Method, DIRECT_LIMIT};
 
 /// Estimated size of a job, each figure with the field it is charged to.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct Estimate {
     /// Nodes of the network (or of a homogenize cell, if larger).
     pub nodes: f64,

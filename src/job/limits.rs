@@ -318,7 +318,7 @@ mod tests {
         let text = r#"{"network": {"kind": "cubic", "spacing": 0.5},
             "shape": {"kind": "box", "size": [4, 2, 2]},
             "material": {"youngs_modulus": 1},
-            "scenes": [{"kind": "moduli"}, {"kind": "point_force", "force": 0.1, "samples": 40}]}"#;
+            "scenes": [{"kind": "moduli"}, {"kind": "cantilever", "force": 0.1, "samples": 40}]}"#;
         let limits = Limits::default();
         let plan = crate::job::admit(text, &limits).unwrap();
         let n = &plan.needs;

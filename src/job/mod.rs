@@ -17,6 +17,7 @@ pub mod plan;
 pub mod run;
 pub mod schema;
 pub mod spec;
+pub mod stored;
 pub mod tagged;
 pub mod validate;
 
@@ -25,3 +26,4 @@ pub use limits::{Limits, Needs};
 pub use plan::{admit, admit_with, Plan};
 pub use run::{run, JobResult, Timings};
 pub use spec::Job;
+pub use stored::PLAN_VERSION;

@@ -4,7 +4,7 @@
 //! recovery, and `msm run` all go through [`admit`]; the runner takes the plan
 //! and never validates or checks a limit again.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::artifacts::format::JSON_MAX_NODES;
 use crate::artifacts::{Artifacts, Format};
@@ -16,26 +16,32 @@ use crate::job::spec::*;
 use crate::network::cubic::CubicParams;
 use crate::network::random::{Count, RandomParams};
 use crate::network::triangular::TriangularParams;
-use crate::scenes::cantilever::CantileverSpec;
-use crate::scenes::drying::DryingSpec;
+use crate::scenes::cantilever::CantileverParams;
+use crate::scenes::drying::DryingParams;
 use crate::scenes::homogenize::Cell;
-use crate::scenes::point_force::PointForceSpec;
-use crate::scenes::uniaxial::UniaxialSpec;
+use crate::scenes::point_force::PointForceParams;
+use crate::scenes::uniaxial::UniaxialParams;
 use crate::solve::SolverOptions;
 use crate::theory::calibrate::Target;
 
-/// A job that passed admission: valid, resolved, and within the limits by its
-/// estimate.
-#[derive(Debug, Clone)]
+/// A job that passed admission: valid, resolved into the library's types, and
+/// within the limits by its estimate. It holds everything the run needs and
+/// nothing of the job's text (clients are echoed the text the service
+/// stores). Its stored form ([`Plan::to_stored`]) is what the service keeps
+/// with the job, so that the plan admitted at POST is what runs, on any
+/// instance and after any restart.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Plan {
-    /// The job as parsed, defaults filled in (echoed back to clients).
-    pub job: Job,
+    /// The job's `name`, echoed in its result.
+    pub name: Option<String>,
     /// The object the network fills.
     pub shape: Shape,
     /// The generator and its parameters.
     pub network: NetworkPlan,
     /// What calibration aims at.
     pub target: Target,
+    /// How k is chosen for a target E (`material.calibration`).
+    pub calibration: Calibration,
     /// Mass density of the nodes.
     pub density: f64,
     /// The scenes, in order, with what they need resolved.
@@ -60,7 +66,7 @@ pub struct Plan {
 }
 
 /// The artifact formats of one scene and the field that asked for them.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct SceneArtifacts {
     pub formats: Vec<Format>,
     /// `scenes[2].artifacts`, `artifacts`, or empty for the default.
@@ -71,7 +77,8 @@ pub struct SceneArtifacts {
 }
 
 /// Which generator builds the network, with its parameters.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
 pub enum NetworkPlan {
     Cubic(CubicParams),
     Random {
@@ -85,13 +92,14 @@ pub enum NetworkPlan {
 }
 
 /// One scene, resolved.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", content = "params", rename_all = "snake_case")]
 pub enum ScenePlan {
     Moduli,
-    Uniaxial(UniaxialSpec),
-    Cantilever(CantileverSpec),
-    PointForce(PointForceSpec),
-    Drying(DryingSpec),
+    Uniaxial(UniaxialParams),
+    Cantilever(CantileverParams),
+    PointForce(PointForceParams),
+    Drying(DryingParams),
     /// The periodic cell to homogenise.
     Homogenize(Cell),
 }
@@ -157,7 +165,6 @@ pub fn admit_with(text: &str, limits: &Limits, artifacts: Option<&Artifacts>) ->
         admit_resolved(candidate.clone(), limits, artifacts).map(|_| ())
     })?;
     let mut plan = admit_resolved(chosen, limits, artifacts)?;
-    plan.job = job;
     plan.accuracy = Some(report);
     Ok(plan)
 }
@@ -165,14 +172,14 @@ pub fn admit_with(text: &str, limits: &Limits, artifacts: Option<&Artifacts>) ->
 /// Admission of a job whose resolutions are all given: resolve, estimate,
 /// check against the limits.
 fn admit_resolved(job: Job, limits: &Limits, artifacts: Option<&Artifacts>) -> Result<Plan> {
-    let mut plan = resolve(job, artifacts)?;
+    let mut plan = resolve(&job, artifacts)?;
     plan.estimate = estimate::estimate(&plan, limits.max_nodes)?;
     settle_json(&mut plan)?;
     let (bytes, field) = estimate::artifact_bytes(&plan);
     plan.estimate.artifact_bytes = bytes;
     plan.estimate.artifact_field = field;
     limits.check(&plan.estimate)?;
-    plan.needs = Needs::of(&plan.job, &plan.estimate);
+    plan.needs = Needs::of(&job, &plan.estimate);
     Ok(plan)
 }
 
@@ -233,7 +240,7 @@ fn scene_artifacts(job: &Job, over: Option<&Artifacts>) -> Vec<SceneArtifacts> {
 }
 
 /// The library's types for a validated job, defaults applied.
-fn resolve(job: Job, artifacts: Option<&Artifacts>) -> Result<Plan> {
+fn resolve(job: &Job, artifacts: Option<&Artifacts>) -> Result<Plan> {
     let shape = shape_of(&job.shape);
     let density = job.material.density.unwrap_or(1.0);
     let network = match &job.network {
@@ -275,12 +282,13 @@ fn resolve(job: Job, artifacts: Option<&Artifacts>) -> Result<Plan> {
         .iter()
         .enumerate()
         .map(|(i, s)| {
+            let at = format!("scenes[{i}]");
             Ok(match s {
                 SceneSpec::Moduli(_) => ScenePlan::Moduli,
-                SceneSpec::Uniaxial(u) => ScenePlan::Uniaxial(u.clone()),
-                SceneSpec::Cantilever(c) => ScenePlan::Cantilever(c.clone()),
-                SceneSpec::PointForce(p) => ScenePlan::PointForce(p.clone()),
-                SceneSpec::Drying(d) => ScenePlan::Drying(d.clone()),
+                SceneSpec::Uniaxial(u) => ScenePlan::Uniaxial(u.params(&at)?),
+                SceneSpec::Cantilever(c) => ScenePlan::Cantilever(c.params(&at)?),
+                SceneSpec::PointForce(p) => ScenePlan::PointForce(p.params()),
+                SceneSpec::Drying(d) => ScenePlan::Drying(d.params()),
                 SceneSpec::Homogenize(h) => ScenePlan::Homogenize(cell_of(&network, &shape, h, i)?),
             })
         })
@@ -301,11 +309,13 @@ fn resolve(job: Job, artifacts: Option<&Artifacts>) -> Result<Plan> {
         _ => Vec::new(),
     };
     Ok(Plan {
+        name: job.name.clone(),
+        calibration: job.material.calibration,
         accuracy: None,
         seeds,
         surface,
         calibration_cells,
-        artifacts: scene_artifacts(&job, artifacts),
+        artifacts: scene_artifacts(job, artifacts),
         solver: job.solver,
         shape,
         network,
@@ -314,7 +324,6 @@ fn resolve(job: Job, artifacts: Option<&Artifacts>) -> Result<Plan> {
         scenes,
         estimate: Estimate::default(),
         needs: Needs::default(),
-        job,
     })
 }
 
@@ -378,12 +387,7 @@ fn calibration_cells(params: &RandomParams, shape: &Shape) -> Vec<Cell> {
 /// 3000 nodes) at the network's node density.
 // `!(side >= ...)` on purpose: a NaN side is refused too
 #[allow(clippy::neg_cmp_op_on_partial_ord)]
-fn cell_of(
-    network: &NetworkPlan,
-    shape: &Shape,
-    h: &crate::scenes::homogenize::HomogenizeSpec,
-    index: usize,
-) -> Result<Cell> {
+fn cell_of(network: &NetworkPlan, shape: &Shape, h: &HomogenizeSpec, index: usize) -> Result<Cell> {
     // each kind of cell takes its own size field: refuse the other's
     match (network, h.cells, h.size) {
         (NetworkPlan::Random { .. }, Some(_), _) => return Err(Error::invalid(

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::artifacts::Artifact;
 use crate::control::Control;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::job::calibration::{self, CalibrationReport, CellCache};
 use crate::job::finite;
 use crate::job::plan::{NetworkPlan, Plan, ScenePlan};
@@ -144,7 +144,6 @@ pub fn run_one(
     cells: Option<&CellCache>,
 ) -> Result<JobResult> {
     let t0 = Instant::now();
-    let job = &plan.job;
     let mut timings = Timings::default();
 
     ctl.stage("build", 0.0);
@@ -161,7 +160,7 @@ pub fn run_one(
         None
     };
     calibrate(&mut net, &plan.target)?;
-    let calibration = match (job.material.calibration, job.material.youngs_modulus) {
+    let calibration = match (plan.calibration, plan.target.youngs_modulus) {
         (Calibration::Homogenized, Some(e)) => {
             calibration::homogenized(&mut net, e, &plan.calibration_cells, ctl, cells)?
         }
@@ -194,8 +193,8 @@ pub fn run_one(
                 ScenePlan::Moduli => SceneResult::Moduli(moduli::run(
                     &net,
                     &moduli::TargetMaterial {
-                        youngs_modulus: job.material.youngs_modulus,
-                        poisson_ratio: job.material.poisson_ratio,
+                        youngs_modulus: plan.target.youngs_modulus,
+                        poisson_ratio: plan.target.poisson_ratio,
                     },
                 )),
                 ScenePlan::Uniaxial(u) => {
@@ -236,7 +235,7 @@ pub fn run_one(
                 )?),
             })
         })()
-        .map_err(|e| at_scene(i, e))?;
+        .map_err(|e| e.within(&format!("scenes[{i}]")))?;
         // before it is streamed (`on_scene`) or written anywhere
         finite::check(&result, &format!("scenes[{i}]"), &stage)?;
         timings.scenes.push(t.elapsed().as_secs_f64());
@@ -254,13 +253,13 @@ pub fn run_one(
     }
     timings.total = t0.elapsed().as_secs_f64();
     Ok(JobResult {
-        name: job.name.clone(),
+        name: plan.name.clone(),
         network,
         material: MaterialReport {
             spring_constant: net.spring_constant,
             angular_constant: net.angular_constant,
-            youngs_modulus: job.material.youngs_modulus,
-            poisson_ratio: job.material.poisson_ratio,
+            youngs_modulus: plan.target.youngs_modulus,
+            poisson_ratio: plan.target.poisson_ratio,
             density: plan.density,
             calibration,
             theory: material,
@@ -274,18 +273,6 @@ pub fn run_one(
     })
 }
 
-/// A scene's own field named at run time (`base_depth`) gets the scene's
-/// path (`scenes[2].base_depth`); fields of the job (`shape.kind`) stay.
-fn at_scene(i: usize, e: Error) -> Error {
-    match e {
-        Error::Invalid { field, message } if !field.contains(['.', '[']) => Error::Invalid {
-            field: format!("scenes[{i}].{field}"),
-            message,
-        },
-        other => other,
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -297,10 +284,42 @@ mod tests {
             "shape": {"kind": "cylinder", "radius": 3, "height": 2},
             "material": {"spring_constant": 1},
             "scenes": [{"kind": "moduli"}, {"kind": "drying", "shrinkage": 0.05,
-                        "threshold": 0.01, "base_depth": 100}]}"#;
+                        "threshold": 0.01, "base_depth": 1.5}]}"#;
+        // the nodes lie at z = 0.5 and 1.5: a base 1.5 deep above the lowest
+        // holds them all, which only the built network shows
         let plan = admit(text, &Limits::default()).unwrap();
         let e = run(&plan, &Control::silent(), &mut |_, _| {}, None).unwrap_err();
         assert_eq!(e.field(), Some("scenes[1].base_depth"), "{e}");
+        assert!(e.message().contains("some but not all nodes"), "{e}");
+    }
+
+    /// A result without its clock readings (timings, `*_seconds`).
+    fn untimed(v: &mut serde_json::Value) {
+        match v {
+            serde_json::Value::Object(o) => {
+                o.retain(|k, _| k != "timings" && !k.contains("seconds"));
+                o.values_mut().for_each(untimed);
+            }
+            serde_json::Value::Array(a) => a.iter_mut().for_each(untimed),
+            _ => {}
+        }
+    }
+
+    #[test]
+    fn a_stored_plan_runs_to_the_same_result() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("api/examples");
+        for name in ["cantilever-random.json", "drying-cubic.json"] {
+            let text = std::fs::read_to_string(dir.join(name)).unwrap();
+            let plan = admit(&text, &Limits::default()).unwrap();
+            let stored = Plan::from_stored(&plan.to_stored()).unwrap();
+            let result = |p: &Plan| {
+                let r = run(p, &Control::silent(), &mut |_, _| {}, None).unwrap();
+                let mut v = serde_json::to_value(r).unwrap();
+                untimed(&mut v);
+                v
+            };
+            assert_eq!(result(&stored), result(&plan), "{name}");
+        }
     }
 
     #[test]

@@ -14,6 +14,10 @@ use utoipa::ToSchema;
 
 use crate::job::tagged::tagged_enum;
 
+mod scenes;
+
+pub use scenes::{axis, CantileverSpec, DryingSpec, HomogenizeSpec, PointForceSpec, UniaxialSpec};
+
 /// One job: a network filling a shape, a material to match, scenes to run.
 /// Besides the rules each field states, a job is refused (422 `invalid_job`)
 /// when its network and shape differ in dimension (cubic fills box, sphere or
@@ -443,15 +447,15 @@ pub enum SceneSpec {
     /// Theoretical moduli: Eq. 19/20, the Born tensor, closed forms.
     Moduli(ModuliSpec),
     /// Uniaxial compression: measured E and nu (physics.md 4.1).
-    Uniaxial(crate::scenes::uniaxial::UniaxialSpec),
+    Uniaxial(UniaxialSpec),
     /// Cantilever deflection against beam theory (physics.md 4.3).
-    Cantilever(crate::scenes::cantilever::CantileverSpec),
+    Cantilever(CantileverSpec),
     /// Exact elastic tensor of a periodic cell against Eq. 20 (physics.md 4.5).
-    Homogenize(crate::scenes::homogenize::HomogenizeSpec),
+    Homogenize(HomogenizeSpec),
     /// Point force in a sphere against Kelvin's solution (physics.md 4.2).
-    PointForce(crate::scenes::point_force::PointForceSpec),
+    PointForce(PointForceSpec),
     /// Drying cracks on the top face of a bonded block (physics.md 4.4).
-    Drying(crate::scenes::drying::DryingSpec),
+    Drying(DryingSpec),
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default, ToSchema)]
@@ -497,11 +501,11 @@ tagged_enum!(ShapeSpec {
 
 tagged_enum!(SceneSpec {
     "moduli" => Moduli(ModuliSpec),
-    "uniaxial" => Uniaxial(crate::scenes::uniaxial::UniaxialSpec),
-    "cantilever" => Cantilever(crate::scenes::cantilever::CantileverSpec),
-    "homogenize" => Homogenize(crate::scenes::homogenize::HomogenizeSpec),
-    "point_force" => PointForce(crate::scenes::point_force::PointForceSpec),
-    "drying" => Drying(crate::scenes::drying::DryingSpec),
+    "uniaxial" => Uniaxial(UniaxialSpec),
+    "cantilever" => Cantilever(CantileverSpec),
+    "homogenize" => Homogenize(HomogenizeSpec),
+    "point_force" => PointForce(PointForceSpec),
+    "drying" => Drying(DryingSpec),
 });
 
 impl SceneSpec {

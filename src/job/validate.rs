@@ -4,11 +4,16 @@
 //! material reachable (the Cauchy relation), and for random networks a density
 //! below RSA's jamming limit. The single-field rules (ranges, enums, lengths)
 //! are the schema's ([`crate::job::schema`]), checked when the job is read.
+//! The scenes' refusals that need only the job's numbers are here too (a
+//! grip deeper than the bar, a base as thick as the block, a bar's section);
+//! the ones that need the built network stay with the scenes.
 //! Each error names the offending field by its dotted path.
 
 use crate::error::{Error, Result};
 use crate::job::plan::{random_params, shape_of};
 use crate::job::spec::*;
+use crate::scenes::common::section;
+use crate::scenes::{drying, uniaxial};
 use crate::theory::calibrate::cauchy_error;
 use crate::theory::isotropic::Isotropic;
 
@@ -173,6 +178,13 @@ pub fn validate(job: &Job) -> Result<()> {
                         "uniaxial in 2D loads a strip: the shape must be a rectangle",
                     ));
                 }
+                let a = axis(&u.axis, &format!("{at}.axis"))?.index();
+                if let Some(grip) = u.grip_depth {
+                    let (lo, hi) = shape.bounds();
+                    uniaxial::check_grip(grip, hi[a] - lo[a]).map_err(|e| e.within(&at))?;
+                }
+                // a bar along the axis: its cross-section
+                section(&shape, a, (a + 1) % net_dim)?;
             }
             SceneSpec::PointForce(pf) => {
                 pf.validate(&at)?;
@@ -184,7 +196,7 @@ pub fn validate(job: &Job) -> Result<()> {
                 }
             }
             SceneSpec::Homogenize(_) => {}
-            SceneSpec::Drying(_) => {
+            SceneSpec::Drying(d) => {
                 if net_dim != 3 {
                     return Err(Error::invalid(
                         format!("{at}.kind"),
@@ -196,6 +208,14 @@ pub fn validate(job: &Job) -> Result<()> {
                         format!("{at}.kind"),
                         "drying needs a flat top face: the shape must be a cylinder or a box",
                     ));
+                }
+                // a base as thick as the object holds every node
+                let (lo, hi) = shape.bounds();
+                match d.base_depth {
+                    Some(b) if b >= hi[2] - lo[2] => {
+                        return Err(drying::base_refused(b).within(&at))
+                    }
+                    _ => {}
                 }
             }
             SceneSpec::Cantilever(c) => {

@@ -30,7 +30,7 @@ const BODY: [[i64; 3]; 4] = [[1, 1, 1], [1, 1, -1], [1, -1, 1], [1, -1, -1]];
 /// Ratio k_C / k_A of the s14 lattice that makes it isotropic.
 pub const S14_DIAGONAL_RATIO: f64 = 3.0 / 8.0;
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CubicParams {
     /// Lattice spacing a (a0).
     pub spacing: f64,

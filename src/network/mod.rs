@@ -225,7 +225,7 @@ impl Network {
 }
 
 /// Sizes of a network, known before building it (for the job limits).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct Counts {
     pub nodes: f64,
     pub springs: f64,

@@ -16,7 +16,8 @@ use crate::network::{Angles, Counts, Lattice, Network, Springs};
 pub const JAMMING_N_D3: f64 = 0.3841 * 6.0 / std::f64::consts::PI;
 
 /// How many nodes to place.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Count {
     /// Exactly this many nodes inside the object.
     Nodes(usize),
@@ -24,7 +25,7 @@ pub enum Count {
     Density(f64),
 }
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RandomParams {
     pub min_distance: f64,
     pub max_distance: f64,

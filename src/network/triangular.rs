@@ -16,7 +16,7 @@ use crate::geometry::{Shape, Vec3};
 use crate::network::cells::CellList;
 use crate::network::{Angles, Counts, Lattice, Network, Springs};
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TriangularParams {
     pub spacing: f64,
     /// beta_p of the paper's convention (0: no angular springs).

@@ -16,52 +16,47 @@ use crate::control::Control;
 use crate::error::{Error, Result};
 use crate::geometry::Shape;
 use crate::network::{Lattice, Network};
-use crate::scenes::common::{end_layer, extent, rel, section, Material, SystemCache};
+use crate::scenes::common::{end_layer, extent, rel, section, Axis, Material, SystemCache};
 use crate::solve::bc::BoundaryConditions;
 use crate::solve::nonlinear::{self, NonlinearReport};
 use crate::solve::{SolveReport, SolverOptions};
 
-#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, utoipa::ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct CantileverSpec {
-    /// Total end force (k0 a0), default 0.1.
-    #[serde(default = "default_force")]
-    #[schema(default = 0.1)]
+/// The scene's parameters, resolved at admission (`scenes[i]` of a job).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CantileverParams {
+    /// Total end force (k0 a0).
     pub force: f64,
-    /// Force direction: `-y` (default), `+y`, `-z`, `+z` (2D: `-y` or `+y`).
-    #[serde(default = "default_direction")]
-    #[schema(schema_with = direction_schema)]
-    pub direction: String,
-    /// Geometrically exact (large-load) solve, default false.
-    #[serde(default)]
-    #[schema(default = false)]
+    pub direction: Direction,
+    /// Geometrically exact (large-load) solve.
     pub nonlinear: bool,
-    /// Points of the deflection profile (default: one per lattice layer, 16 for
+    /// Points of the deflection profile (None: one per lattice layer, 16 for
     /// random networks).
-    #[serde(default)]
-    #[schema(minimum = 2)]
     pub samples: Option<usize>,
-    /// Files to write for this scene, replacing the job's `artifacts`:
-    /// `"all"` or a list of formats.
-    #[serde(default)]
-    #[schema(schema_with = crate::artifacts::format::schema)]
-    pub artifacts: Option<crate::artifacts::Artifacts>,
 }
 
-fn direction_schema() -> utoipa::openapi::schema::Object {
-    crate::job::schema::string_enum(
-        &["-y", "+y", "y", "-z", "+z", "z"],
-        Some("-y"),
-        "force direction, perpendicular to the bar (which lies along x); `y` is `+y`",
-    )
+/// The direction of the end force, perpendicular to the bar (along x).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Direction {
+    #[serde(rename = "-y")]
+    MinusY,
+    #[serde(rename = "+y")]
+    PlusY,
+    #[serde(rename = "-z")]
+    MinusZ,
+    #[serde(rename = "+z")]
+    PlusZ,
 }
 
-fn default_force() -> f64 {
-    0.1
-}
-
-fn default_direction() -> String {
-    "-y".into()
+impl Direction {
+    /// The axis the force is along, and its sign.
+    pub fn axis_sign(self) -> (Axis, f64) {
+        match self {
+            Direction::MinusY => (Axis::Y, -1.0),
+            Direction::PlusY => (Axis::Y, 1.0),
+            Direction::MinusZ => (Axis::Z, -1.0),
+            Direction::PlusZ => (Axis::Z, 1.0),
+        }
+    }
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -119,18 +114,14 @@ pub struct CantileverResult {
 pub fn run(
     net: &Network,
     shape: &Shape,
-    spec: &CantileverSpec,
+    spec: &CantileverParams,
     material: &Material,
     opts: &SolverOptions,
     cache: &mut SystemCache,
     ctl: &Control,
 ) -> Result<(CantileverResult, Fields)> {
-    let (bend, sign) = match spec.direction.as_str() {
-        "-y" => (1, -1.0),
-        "+y" | "y" => (1, 1.0),
-        "-z" => (2, -1.0),
-        _ => (2, 1.0),
-    };
+    let (axis, sign) = spec.direction.axis_sign();
+    let bend = axis.index();
     let d = net.dim;
     let (area, inertia) = section(shape, 0, bend)?;
     let (lo, hi) = extent(net, 0);

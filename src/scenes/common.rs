@@ -146,11 +146,32 @@ pub fn section(shape: &Shape, axis: usize, bend: usize) -> Result<(f64, f64)> {
     }
 }
 
-pub fn axis_index(axis: &str) -> usize {
-    match axis {
-        "y" => 1,
-        "z" => 2,
-        _ => 0,
+/// A coordinate axis: a scene's loading axis, the direction of a force.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Axis {
+    X,
+    Y,
+    Z,
+}
+
+impl Axis {
+    /// 0, 1 or 2: the coordinate's index.
+    pub fn index(self) -> usize {
+        match self {
+            Axis::X => 0,
+            Axis::Y => 1,
+            Axis::Z => 2,
+        }
+    }
+
+    /// `x`, `y` or `z`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Axis::X => "x",
+            Axis::Y => "y",
+            Axis::Z => "z",
+        }
     }
 }
 

@@ -21,21 +21,6 @@ use crate::solve::csr::Csr;
 use crate::theory::born::{isotropic_projection, isotropy, to_rows, voigt_pairs};
 use crate::theory::isotropic::Isotropic;
 
-#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default, utoipa::ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct HomogenizeSpec {
-    /// Lattices: cells per side of the periodic cell (default 4; triangular:
-    /// columns, with an even number of rows about as tall).
-    #[serde(default)]
-    #[schema(minimum = 3)]
-    pub cells: Option<usize>,
-    /// Random networks: side of the periodic box (square in 2D) (a0);
-    /// default: about 3000 nodes.
-    #[serde(default)]
-    #[schema(exclusive_minimum = 0.0)]
-    pub size: Option<f64>,
-}
-
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct HomogenizeResult {
     /// Exact (relaxed) elastic tensor, Voigt xx yy zz yz xz xy (k0/a0); 2D
@@ -83,7 +68,8 @@ pub struct CellStats {
 }
 
 /// The periodic cell of a homogenize scene, resolved at admission.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Cell {
     /// `cells`^3 cubic cells of the lattice's spacing and connectivity.
     Cubic {

@@ -30,90 +30,19 @@ pub enum Outer {
     Kelvin,
 }
 
-#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, utoipa::ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct PointForceSpec {
-    /// Force on the central node (k0 a0), default [0, 10, 0].
-    #[serde(default = "default_force")]
-    #[schema(schema_with = force_schema)]
+/// The scene's parameters, resolved at admission (`scenes[i]` of a job).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PointForceParams {
+    /// Force on the central node (k0 a0).
     pub force: [f64; 3],
-    /// Outer shell: `fixed` (default, the paper) or `kelvin` (exact displacement).
-    #[serde(default)]
-    #[schema(default = "fixed")]
     pub outer: Outer,
-    /// Sample points on the ray, default 100.
-    #[serde(default = "default_samples")]
-    #[schema(minimum = 2, default = 100)]
+    /// Sample points on the ray.
     pub samples: usize,
-    /// Sample indices [first, last] compared with Kelvin, default [15, 80];
-    /// first <= last < samples.
-    #[serde(default = "default_window")]
-    #[schema(schema_with = window_schema)]
+    /// Sample indices [first, last] compared with Kelvin, first <= last <
+    /// samples.
     pub window: [usize; 2],
-    /// Averaging radius h (a0); default 2 x the characteristic length.
-    #[serde(default)]
-    #[schema(exclusive_minimum = 0.0)]
+    /// Averaging radius h (a0); None: 2 x the characteristic length.
     pub radius: Option<f64>,
-    /// Files to write for this scene, replacing the job's `artifacts`:
-    /// `"all"` or a list of formats.
-    #[serde(default)]
-    #[schema(schema_with = crate::artifacts::format::schema)]
-    pub artifacts: Option<crate::artifacts::Artifacts>,
-}
-
-fn force_schema() -> utoipa::openapi::schema::Array {
-    use utoipa::openapi::schema::{ArrayBuilder, ObjectBuilder, Type};
-    ArrayBuilder::new()
-        .items(ObjectBuilder::new().schema_type(Type::Number))
-        .min_items(Some(3))
-        .max_items(Some(3))
-        .default(Some(serde_json::json!([0.0, 10.0, 0.0])))
-        .description(Some(
-            "force on the central node [Fx, Fy, Fz] (k0 a0), not all zero; default [0, 10, 0]",
-        ))
-        .build()
-}
-
-fn window_schema() -> utoipa::openapi::schema::Array {
-    use utoipa::openapi::schema::{ArrayBuilder, ObjectBuilder, Type};
-    ArrayBuilder::new()
-        .items(ObjectBuilder::new().schema_type(Type::Integer).minimum(Some(0)))
-        .min_items(Some(2))
-        .max_items(Some(2))
-        .default(Some(serde_json::json!([15, 80])))
-        .description(Some(
-            "sample indices [first, last] compared with Kelvin, first <= last < samples; default [15, 80]",
-        ))
-        .build()
-}
-
-fn default_force() -> [f64; 3] {
-    [0.0, 10.0, 0.0]
-}
-
-fn default_samples() -> usize {
-    100
-}
-
-fn default_window() -> [usize; 2] {
-    [15, 80]
-}
-
-impl PointForceSpec {
-    pub fn validate(&self, at: &str) -> Result<()> {
-        // single-field rules (a non-zero force, the samples' bounds): the
-        // schema and the job limit on samples; here the window against samples
-        if self.window[0] > self.window[1] || self.window[1] >= self.samples {
-            return Err(Error::invalid(
-                format!("{at}.window"),
-                format!(
-                    "must be [first, last] with first <= last < samples ({})",
-                    self.samples
-                ),
-            ));
-        }
-        Ok(())
-    }
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -319,7 +248,7 @@ fn estimate(
 pub fn run(
     net: &Network,
     shape: &Shape,
-    spec: &PointForceSpec,
+    spec: &PointForceParams,
     material: &Material,
     opts: &SolverOptions,
     cache: &mut SystemCache,

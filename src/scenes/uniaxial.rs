@@ -15,7 +15,7 @@ use crate::error::{Error, Result};
 use crate::geometry::Shape;
 use crate::network::Network;
 use crate::scenes::common::{
-    axis_index, connection_range, fit_line, plane_force, rel, section, Material, SystemCache,
+    connection_range, fit_line, plane_force, rel, section, Axis, Material, SystemCache,
 };
 use crate::solve::bc::BoundaryConditions;
 use crate::solve::{SolveReport, SolverOptions};
@@ -32,44 +32,16 @@ pub enum Ends {
     Clamped,
 }
 
-#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, utoipa::ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct UniaxialSpec {
-    /// Loading axis: `x` (default), `y` or `z` (2D: `x` or `y`).
-    #[serde(default = "default_axis")]
-    #[schema(schema_with = axis_schema)]
-    pub axis: String,
-    /// Imposed engineering strain, default -0.001 (compression); non-zero, of
-    /// magnitude at most 0.1 (the scene is linear).
-    #[serde(default = "default_strain")]
-    #[schema(minimum = -0.1, maximum = 0.1, default = -0.001)]
+/// The scene's parameters, resolved at admission (`scenes[i]` of a job).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct UniaxialParams {
+    pub axis: Axis,
+    /// Imposed engineering strain.
     pub strain: f64,
-    /// `free` (default) or `clamped` lateral motion of the grips.
-    #[serde(default)]
-    #[schema(default = "free")]
     pub ends: Ends,
-    /// Depth of each grip from the object's end (a0); default 1.5 x the
-    /// connection range.
-    #[serde(default)]
-    #[schema(exclusive_minimum = 0.0)]
+    /// Depth of each grip from the object's end (a0); None: 1.5 x the
+    /// network's connection range.
     pub grip_depth: Option<f64>,
-    /// Files to write for this scene, replacing the job's `artifacts`:
-    /// `"all"` or a list of formats.
-    #[serde(default)]
-    #[schema(schema_with = crate::artifacts::format::schema)]
-    pub artifacts: Option<crate::artifacts::Artifacts>,
-}
-
-fn axis_schema() -> utoipa::openapi::schema::Object {
-    crate::job::schema::string_enum(&["x", "y", "z"], Some("x"), "loading axis")
-}
-
-fn default_axis() -> String {
-    "x".into()
-}
-
-fn default_strain() -> f64 {
-    -0.001
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -128,29 +100,44 @@ pub struct UniaxialResult {
     pub solver: SolveReport,
 }
 
-pub fn run(
-    net: &Network,
-    shape: &Shape,
-    spec: &UniaxialSpec,
-    material: &Material,
-    opts: &SolverOptions,
-    cache: &mut SystemCache,
-    ctl: &Control,
-) -> Result<(UniaxialResult, Fields)> {
-    let a = axis_index(&spec.axis);
-    let d = net.dim;
-    let trans: Vec<usize> = (1..d).map(|k| (a + k) % d).collect();
-    let (blo, bhi) = shape.bounds();
-    let (lo, hi) = (blo[a], bhi[a]);
-    let len = hi - lo;
-    let mid = 0.5 * (lo + hi);
-    let grip = spec.grip_depth.unwrap_or(1.5 * connection_range(net));
+/// Grips of depth `grip` at both ends of a length `len` must leave a free
+/// central region (of at least a fifth of the length).
+pub fn check_grip(grip: f64, len: f64) -> Result<()> {
     if 2.0 * grip >= 0.8 * len {
         return Err(Error::invalid(
             "grip_depth",
             format!("grips of depth {grip:.3} leave no free central region in a length of {len:.3}; use a longer block"),
         ));
     }
+    Ok(())
+}
+
+pub fn run(
+    net: &Network,
+    shape: &Shape,
+    spec: &UniaxialParams,
+    material: &Material,
+    opts: &SolverOptions,
+    cache: &mut SystemCache,
+    ctl: &Control,
+) -> Result<(UniaxialResult, Fields)> {
+    let a = spec.axis.index();
+    let d = net.dim;
+    let trans: Vec<usize> = (1..d).map(|k| (a + k) % d).collect();
+    let (blo, bhi) = shape.bounds();
+    let (lo, hi) = (blo[a], bhi[a]);
+    let len = hi - lo;
+    let mid = 0.5 * (lo + hi);
+    // a given depth was checked at admission; the default one depends on the
+    // network's longest spring
+    let grip = match spec.grip_depth {
+        Some(grip) => grip,
+        None => {
+            let grip = 1.5 * connection_range(net);
+            check_grip(grip, len)?;
+            grip
+        }
+    };
     let (area, _) = section(shape, a, trans[0])?;
     let mut bc = BoundaryConditions::new(net);
     let mut grips = 0;
@@ -208,7 +195,7 @@ pub fn run(
     };
     Ok((
         UniaxialResult {
-            axis: spec.axis.clone(),
+            axis: spec.axis.name().into(),
             youngs_modulus: youngs,
             poisson_ratio: nu,
             poisson_ratios: nus,

@@ -300,7 +300,7 @@ impl Scheduler {
         };
         let rec = JobRecord::queued(
             uuid::Uuid::now_v7().to_string(),
-            plan.job.name.clone(),
+            plan.name.clone(),
             body.to_string(),
             key.map(str::to_string),
         );

@@ -193,7 +193,7 @@ pub fn run(j: &Job) -> Result<RunEnd> {
     let stage = Mutex::new(String::from("build"));
     let store_error: Mutex<Option<Error>> = Mutex::new(None);
     let overall = Mutex::new(Overall {
-        units: 2.0 + j.plan.job.scenes.len() as f64,
+        units: 2.0 + j.plan.scenes.len() as f64,
         scenes_done: 0,
         last: 0.0,
         started: Instant::now(),

@@ -13,7 +13,7 @@ use crate::theory::closed_form::triangular_shear_parts;
 use crate::theory::isotropic::Isotropic;
 
 /// What to calibrate to.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Target {
     /// Either E (`youngs_modulus`) or k (`spring_constant`) is given.
     pub youngs_modulus: Option<f64>,

@@ -41,67 +41,27 @@ use crate::solve::fracture::{
 use crate::solve::SolverOptions;
 use measures::TopLayer;
 
-#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, utoipa::ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct DryingSpec {
-    /// Final eigenstrain (rest-length shrink) at the top face, default 0.05.
-    #[serde(default = "default_shrinkage")]
-    #[schema(exclusive_minimum = 0.0, maximum = 0.5, default = 0.05)]
+/// The scene's parameters, resolved at admission (`scenes[i]` of a job).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DryingParams {
+    /// Final eigenstrain (rest-length shrink) at the top face.
     pub shrinkage: f64,
-    /// Decay length of the shrinkage below the top face (a0); default a
-    /// quarter of the block's height.
-    #[serde(default)]
-    #[schema(exclusive_minimum = 0.0)]
+    /// Decay length of the shrinkage below the top face (a0); None: a
+    /// quarter of the network's height.
     pub depth: Option<f64>,
-    /// Drying steps (progress events and the `step` of each break), default 10.
-    #[serde(default = "default_steps")]
-    #[schema(minimum = 1, default = 10)]
     pub steps: usize,
-    /// Breaking strain, default 0.01.
-    #[serde(default = "default_threshold")]
-    #[schema(exclusive_minimum = 0.0, exclusive_maximum = 1.0, default = 0.01)]
+    /// Breaking strain, and the relative spread of the thresholds with its
+    /// seed.
     pub threshold: f64,
-    /// Relative spread of the thresholds, in [0, 1), default 0.
-    #[serde(default)]
-    #[schema(minimum = 0.0, exclusive_maximum = 1.0, default = 0.0)]
     pub threshold_spread: f64,
-    /// Seed of the thresholds' spread, default 1.
-    #[serde(default = "default_seed")]
-    #[schema(default = 1)]
     pub seed: u64,
-    /// Springs broken at once in an avalanche, default 1.
-    #[serde(default = "default_batch")]
-    #[schema(minimum = 1, maximum = 100000, default = 1)]
+    /// Springs broken at once in an avalanche.
     pub batch: usize,
-    /// Stop after this many breaks, default 100000.
-    #[serde(default = "default_max_breaks")]
-    #[schema(minimum = 1, default = 100000)]
     pub max_breaks: usize,
-    /// Thickness of the bonded base layer (a0); default one node layer
-    /// (half a spacing; 1.1 minL for random networks).
-    #[serde(default)]
-    #[schema(exclusive_minimum = 0.0)]
+    /// Thickness of the bonded base layer (a0); None: one node layer.
     pub base_depth: Option<f64>,
-    /// `update` (default): keep the factorisation or hierarchy across breaks
-    /// and rebuild it when that pays; `rebuild`: rebuild it after every break
-    /// (for measurement: the same physics to the solver tolerance, slower).
-    #[serde(default)]
-    #[schema(default = "update")]
     pub refactor: Refactor,
-    /// `auto` (default): `fast` above 5000 nodes, `exact` below; `exact`:
-    /// every break re-solves the whole network; `fast`: a break relaxes its
-    /// neighbourhood (the nodes within two springs, then every dof whose
-    /// residual is over 5e-3 of the largest spring tension), breaking one
-    /// spring at a time, and the whole network is re-solved at each step's
-    /// start and end (docs/benchmarks.md compares the two).
-    #[serde(default)]
-    #[schema(default = "auto")]
     pub path: BreakPath,
-    /// Files to write for this scene, replacing the job's `artifacts`:
-    /// `"all"` or a list of formats.
-    #[serde(default)]
-    #[schema(schema_with = crate::artifacts::format::schema)]
-    pub artifacts: Option<crate::artifacts::Artifacts>,
 }
 
 #[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default, utoipa::ToSchema)]
@@ -123,25 +83,6 @@ pub enum BreakPath {
 
 /// Nodes above which `path: auto` takes the fast path.
 pub const FAST_NODES: usize = 5000;
-
-fn default_shrinkage() -> f64 {
-    0.05
-}
-fn default_steps() -> usize {
-    10
-}
-fn default_threshold() -> f64 {
-    0.01
-}
-fn default_seed() -> u64 {
-    1
-}
-fn default_batch() -> usize {
-    1
-}
-fn default_max_breaks() -> usize {
-    100_000
-}
 
 /// The laterally constrained film check on the intact network at t = 1.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -232,12 +173,22 @@ fn central(shape: &Shape, p: &[f64; 3]) -> bool {
     }
 }
 
+/// The refusal of a base layer that holds every node (or none): at
+/// admission when it is as thick as the object, else when the network shows
+/// it.
+pub fn base_refused(base_depth: f64) -> Error {
+    Error::invalid(
+        "base_depth",
+        format!("the base layer {base_depth} must hold some but not all nodes"),
+    )
+}
+
 /// Run the drying scene. The top view (SVG) and the list of breaks (CSV) are
 /// rendered only when `files` asks for them (the job's summary artifacts).
 pub fn run(
     net: &Network,
     shape: &Shape,
-    spec: &DryingSpec,
+    spec: &DryingParams,
     opts: &SolverOptions,
     files: bool,
     ctl: &Control,
@@ -256,10 +207,7 @@ pub fn run(
         }
     }
     if base_nodes == 0 || base_nodes == net.nodes() {
-        return Err(Error::invalid(
-            "base_depth",
-            format!("the base layer {base_depth} must hold some but not all nodes"),
-        ));
+        return Err(base_refused(base_depth));
     }
     // the eigenstrain of the whole drying (t = 1) and one step of it
     let sp = &net.springs;

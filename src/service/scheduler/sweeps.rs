@@ -68,7 +68,7 @@ impl Scheduler {
             })?;
             let rec = JobRecord::queued(
                 uuid::Uuid::now_v7().to_string(),
-                plan.job.name.clone(),
+                plan.name.clone(),
                 text,
                 None,
             );

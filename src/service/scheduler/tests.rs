@@ -23,7 +23,7 @@ async fn a_panicking_run_fails_internal_and_frees_its_worker() {
     let store = Arc::new(SqliteStore::open(&dir.join("msm.db")).unwrap());
     // panics in the build stage for a job named "boom", runs the rest
     let runner: Arc<Runner> = Arc::new(|plan, ctl, on_scene, out| {
-        if plan.job.name.as_deref() == Some("boom") {
+        if plan.name.as_deref() == Some("boom") {
             ctl.stage("build", 0.5);
             panic!("injected failure");
         }
