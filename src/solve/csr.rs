@@ -5,7 +5,7 @@
 
 use rayon::prelude::*;
 
-use crate::solve::grouped::Rows;
+use crate::solve::amg::grouped::Rows;
 
 /// Values are f64 by default; the multigrid hierarchy keeps its prolongators
 /// and coarse operators as `Csr<f32>` (half the value storage), applied to f64
@@ -66,7 +66,7 @@ impl Csr {
     }
 
     pub fn transpose(&self) -> Csr {
-        crate::solve::grouped::transpose(self)
+        crate::solve::amg::grouped::transpose(self)
     }
 
     /// C = A B (Gustavson, rows of C in parallel, sorted columns). Two passes:

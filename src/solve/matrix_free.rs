@@ -15,10 +15,10 @@ use rayon::prelude::*;
 use rustc_hash::FxHashMap;
 
 use crate::network::Network;
+use crate::solve::amg::row_groups::{RowGroups, RowView};
 use crate::solve::assemble::{DofMap, NONE};
 use crate::solve::csr::{chunk_ranges, split_lengths};
 use crate::solve::operator::Operator;
-use crate::solve::row_groups::{RowGroups, RowView};
 
 /// The free-dof stiffness of a network without angular springs, matrix-free.
 pub struct SpringOperator {

@@ -1,34 +1,29 @@
 //! Static equilibrium of a spring network under boundary conditions.
 //!
 //! `bc.rs` boundary conditions and node sets; `assemble.rs` the stiffness of the
-//! free dofs straight into CSR (`csr.rs`); the linear solvers `direct.rs` (faer
-//! Cholesky, `ordering.rs` nested dissection), `cg.rs` (block-Jacobi PCG) and
-//! `amg.rs` (smoothed-aggregation multigrid PCG, on the matrix-free stiffness of
-//! `matrix_free.rs` for networks of springs alone); `nonlinear.rs` Newton with line
-//! search and load stepping; `checks.rs` refuses singular systems up front.
+//! free dofs straight into CSR (`csr.rs`; `angle.rs` the angular springs'
+//! terms), or applied without a matrix (`matrix_free.rs`, networks of springs
+//! alone), both an `operator.rs` to the solvers; the linear solvers
+//! `direct.rs` (faer Cholesky, `ordering.rs` nested dissection), `cg.rs`
+//! (block-Jacobi PCG) and `amg/` (smoothed-aggregation multigrid as the PCG
+//! preconditioner: its hierarchy, storage and smoother); `nonlinear.rs` Newton
+//! with line search and load stepping; `fracture/` quasi-static breaking of
+//! springs (with its own helpers: islands cut off, low-rank corrections of a
+//! factor); `checks.rs` refuses singular systems up front.
 
-pub mod aggregation;
 pub mod amg;
 pub mod angle;
 pub mod assemble;
 pub mod bc;
 pub mod cg;
-pub mod chebyshev;
 pub mod checks;
 pub mod csr;
 pub mod direct;
 pub mod fracture;
-pub mod galerkin;
-pub mod grouped;
-pub mod heap;
-pub mod islands;
-pub mod lattice_blocks;
-pub mod lowrank;
 pub mod matrix_free;
 pub mod nonlinear;
 pub mod operator;
 pub mod ordering;
-pub mod row_groups;
 
 use std::borrow::Cow;
 use std::time::Instant;

@@ -1,8 +1,8 @@
 //! A linear operator on the free dofs: what conjugate gradients and the
 //! multigrid smoother apply. A stored matrix (`Csr`, `Grouped`) is one; the
-//! matrix-free spring stiffness (`springs_op::SpringOperator`) is another.
+//! matrix-free spring stiffness (`matrix_free::SpringOperator`) is another.
 
-use crate::solve::grouped::Rows;
+use crate::solve::amg::grouped::Rows;
 
 /// y = A x on vectors of the free dofs.
 pub trait Operator: Sync {

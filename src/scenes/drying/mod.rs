@@ -7,7 +7,7 @@
 //! The eigenstrain grows linearly within each step, and springs break when
 //! their strain passes their threshold (`threshold` (1 + spread u), u uniform
 //! in [-1, 1], seeded), quasi-statically and at exactly their threshold
-//! (`solve/fracture.rs`). The bottom layer of nodes (`base_depth`) is fixed.
+//! (`solve/fracture/`). The bottom layer of nodes (`base_depth`) is fixed.
 //!
 //! Theory, for the error every result carries: far from the rim of a wide
 //! block the layer is laterally constrained (a film on a substrate), so a

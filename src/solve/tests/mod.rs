@@ -6,8 +6,8 @@
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use super::amg::row_groups::RowGroups;
 use super::bc::{BoundaryConditions, Region};
-use super::row_groups::RowGroups;
 use super::*;
 use crate::control::Control;
 use crate::geometry::Shape;

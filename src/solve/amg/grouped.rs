@@ -147,7 +147,7 @@ impl Grouped {
             // the result are not both resident whole (freed pieces of this
             // size stay in the allocator's arenas otherwise)
             if k % 256 == 255 {
-                crate::solve::heap::release_free_pages();
+                crate::solve::amg::release_pages::release_free_pages();
             }
         }
         debug_assert_eq!(g.group.len(), nrows);
@@ -421,7 +421,7 @@ fn dot_f32(a: &[f32], x: &[f64]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::solve::galerkin::galerkin;
+    use crate::solve::amg::galerkin::galerkin;
 
     fn random_csr(nrows: usize, ncols: usize, per_row: usize, seed: u64, block: usize) -> Csr {
         // rows in blocks of `block` sharing columns, deterministic values

@@ -2,12 +2,12 @@
 //! sharing one column list (the free components of a node, the modes of an
 //! aggregate) taken together, borrowed from a stored matrix or computed on
 //! demand into the reader's buffer, so the finest matrix of a matrix-free
-//! system is never stored whole (`matrix_free.rs`).
+//! system is never stored whole (`solve/matrix_free.rs`).
 
 use rayon::prelude::*;
 
+use crate::solve::amg::grouped::{Grouped, Rows, MAX_GROUP};
 use crate::solve::csr::Csr;
-use crate::solve::grouped::{Grouped, Rows, MAX_GROUP};
 
 /// Rows `first..first + count` of a matrix, which share the columns `cols`.
 pub struct RowView<'a, V> {

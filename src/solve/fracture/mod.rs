@@ -37,6 +37,13 @@
 //! from every anchor are found after each break (`islands.rs`): their springs
 //! are detached (not counted as broken) and their nodes pinned where they are,
 //! so no solve ever sees a free rigid piece.
+//!
+//! The folder is fracture alone: `load.rs` the load that grows with lambda
+//! and the seeded thresholds, `cracks.rs` what a break does to the network,
+//! `local.rs` the fast path's local relaxation, `precondition.rs` the solves
+//! and the rebuild rule of their preconditioner, `lowrank.rs` the Woodbury
+//! correction of a factor, `islands.rs` the pieces cut loose, `report.rs`
+//! what a run reports; here the stepping.
 
 use std::time::Instant;
 
@@ -51,16 +58,18 @@ use crate::solve::assemble::{DofMap, Stiffness, NONE};
 use crate::solve::bc::BoundaryConditions;
 use crate::solve::cg::{pcg_from, Preconditioner};
 use crate::solve::csr::Csr;
-use crate::solve::islands::IslandFinder;
-use crate::solve::lowrank::{Corrected, LowRank};
+use crate::solve::fracture::islands::IslandFinder;
+use crate::solve::fracture::lowrank::{Corrected, LowRank};
 use crate::solve::{assemble_linear, prepare, Prepared, SolverOptions};
 
 /// Relative diagonal shift of the matrix the preconditioner is built from.
 const SHIFT: f64 = 1e-8;
 
 mod cracks;
+pub mod islands;
 mod load;
 mod local;
+pub mod lowrank;
 mod precondition;
 mod report;
 

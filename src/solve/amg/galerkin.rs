@@ -6,9 +6,9 @@
 
 use rayon::prelude::*;
 
+use crate::solve::amg::grouped::{GroupParts, Grouped, Rows, MAX_GROUP};
+use crate::solve::amg::row_groups::RowGroups;
 use crate::solve::csr::Csr;
-use crate::solve::grouped::{GroupParts, Grouped, Rows, MAX_GROUP};
-use crate::solve::row_groups::RowGroups;
 
 /// The rows of R, a group at a time (the modes of one aggregate share their
 /// columns).

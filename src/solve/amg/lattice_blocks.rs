@@ -3,7 +3,7 @@
 //! extent is no multiple of 3), found from the node coordinates (not from the
 //! springs: a block may straddle a notch or a crack, which costs convergence,
 //! not correctness). Against the
-//! greedy aggregation of a general graph (`amg.rs`), blocks tile the lattice
+//! greedy aggregation of a general graph (`amg/mod.rs`), blocks tile the lattice
 //! without stragglers, so each coarse node couples to its 26 block
 //! neighbours only: the first coarse operator holds about half the entries,
 //! and its Galerkin product costs about half as much. 3 a side rather than
@@ -11,7 +11,7 @@
 //! first coarse level a quarter of the fine one, too big to pay.
 
 use crate::network::{Lattice, Network};
-use crate::solve::row_groups::RowGroups;
+use crate::solve::amg::row_groups::RowGroups;
 
 /// Blocks with fewer nodes (cut by the object's surface) join the
 /// neighbouring aggregate they couple to most.

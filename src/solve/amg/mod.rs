@@ -11,19 +11,35 @@
 //! stored. The coarsest level
 //! is solved by dense Cholesky. Hand-written: no maintained Rust crate offers SA-AMG
 //! for systems with a near-null space.
+//!
+//! The folder is the multigrid and nothing else: `aggregation.rs` the
+//! aggregates and prolongators, `lattice_blocks.rs` a cubic lattice's block
+//! aggregates, `galerkin.rs` the coarse operators, `grouped.rs` the
+//! hierarchy's storage (rows sharing one column list), `row_groups.rs` the
+//! finest matrix read a node's rows at a time, `chebyshev.rs` the smoother,
+//! `release_pages.rs` the freed memory handed back between the set-up's
+//! phases; here the hierarchy, its set-up and its V-cycle.
+
+pub mod aggregation;
+pub mod chebyshev;
+pub mod galerkin;
+pub mod grouped;
+pub mod lattice_blocks;
+pub mod release_pages;
+pub mod row_groups;
 
 use crate::control::Control;
 use crate::error::{Error, Result};
 use crate::network::Network;
-use crate::solve::aggregation::{aggregate, group_rows, smooth_prolongator, tentative};
+use crate::solve::amg::aggregation::{aggregate, group_rows, smooth_prolongator, tentative};
+use crate::solve::amg::chebyshev::{chebyshev, spectral_radius, LMAX_SAFETY};
+use crate::solve::amg::galerkin::{galerkin, Smoothed};
+use crate::solve::amg::grouped::{Grouped, Rows};
+use crate::solve::amg::lattice_blocks::lattice_aggregates;
+use crate::solve::amg::row_groups::RowGroups;
 use crate::solve::assemble::DofMap;
 use crate::solve::cg::Preconditioner;
-use crate::solve::chebyshev::{chebyshev, spectral_radius, LMAX_SAFETY};
-use crate::solve::galerkin::{galerkin, Smoothed};
-use crate::solve::grouped::{Grouped, Rows};
-use crate::solve::lattice_blocks::lattice_aggregates;
 use crate::solve::operator::Operator;
-use crate::solve::row_groups::RowGroups;
 
 const COARSEST: usize = 800;
 const MAX_LEVELS: usize = 12;
@@ -90,13 +106,13 @@ fn level<A: RowGroups>(
     }
     let w = 4.0 / (3.0 * lmax);
     let p = smooth_prolongator(a, &inv_diag, w, &p_tent);
-    crate::solve::heap::release_free_pages();
+    crate::solve::amg::release_pages::release_free_pages();
     // R = P^T computed an aggregate at a time as the product needs it
     let r = Smoothed::new(a, &p_tent, &agg, agg_ptr, agg_rows, &inv_diag, w);
     let coarse = galerkin(&r, a, &p);
     drop(r);
     drop(p_tent);
-    crate::solve::heap::release_free_pages();
+    crate::solve::amg::release_pages::release_free_pages();
     Ok(Some(Built {
         p,
         inv_diag,

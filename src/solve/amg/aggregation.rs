@@ -1,12 +1,12 @@
-//! Aggregation for the multigrid set-up (`amg.rs`): greedy aggregation of
+//! Aggregation for the multigrid set-up (`amg/mod.rs`): greedy aggregation of
 //! the node graph, the tentative prolongator from the near-null space, and
 //! its damped-Jacobi smoothing into the stored prolongator P.
 
 use rayon::prelude::*;
 
+use crate::solve::amg::grouped::Grouped;
+use crate::solve::amg::row_groups::RowGroups;
 use crate::solve::csr::Csr;
-use crate::solve::grouped::Grouped;
-use crate::solve::row_groups::RowGroups;
 
 const NONE: u32 = u32::MAX;
 
@@ -213,7 +213,7 @@ pub fn tentative(
 /// values accumulate side by side (each summed in the order of a row-by-row
 /// product).
 pub fn smooth_prolongator<A: RowGroups>(a: &A, inv_diag: &[f64], w: f64, p_tent: &Csr) -> Grouped {
-    use crate::solve::grouped::{GroupParts, MAX_GROUP};
+    use crate::solve::amg::grouped::{GroupParts, MAX_GROUP};
     let n = a.nrows();
     let mut groups: Vec<(usize, usize)> = Vec::new();
     let mut i = 0;

@@ -1,4 +1,4 @@
-//! The multigrid smoother (`amg.rs`): Chebyshev polynomial smoothing on
+//! The multigrid smoother (`amg/mod.rs`): Chebyshev polynomial smoothing on
 //! [lmax/30, lmax] of D^-1 A, and the Lanczos estimate of lmax it needs.
 
 use rayon::prelude::*;
