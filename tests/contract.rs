@@ -359,7 +359,7 @@ fn the_documented_error_codes_are_the_ones_the_code_produces() {
     ] {
         produced.insert(e.code().to_string());
     }
-    let documented: std::collections::BTreeSet<String> = msm::http::model::ERROR_CODES
+    let documented: std::collections::BTreeSet<String> = msm::http::responses::ERROR_CODES
         .iter()
         .map(|c| c.to_string())
         .collect();

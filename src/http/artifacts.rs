@@ -12,7 +12,7 @@ use tower_http::services::ServeFile;
 
 use crate::http::error::ApiError;
 use crate::http::jobs::require_job;
-use crate::http::model::{Binary, ErrorResponse};
+use crate::http::responses::{Binary, ErrorResponse};
 use crate::http::AppState;
 
 /// A file a scene wrote, in a format the job asked for (`artifacts`), with

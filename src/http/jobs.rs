@@ -11,7 +11,9 @@ use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
 use crate::http::error::ApiError;
-use crate::http::model::{Accepted, CancelReply, ErrorResponse, JobPage, JobView, Links, Progress};
+use crate::http::responses::{
+    Accepted, CancelReply, ErrorResponse, JobPage, JobView, Links, Progress,
+};
 use crate::http::AppState;
 use crate::http::{body, cache};
 use crate::job::Job;

@@ -1,7 +1,7 @@
 //! The HTTP service: a thin axum shell around the scheduler. `jobs.rs` the job
 //! endpoints, `sse.rs` the event streams, `auth.rs` the bearer token, `body.rs`
 //! the job body's media type and timed read, `error.rs`
-//! the error type, `model.rs` the response bodies, `openapi.rs` the routes with
+//! the error type, `responses.rs` the response bodies, `openapi.rs` the routes with
 //! their OpenAPI operations and the document, `server.rs` the accept loop;
 //! here the router with its middleware, health, metrics and the serve entry
 //! point.
@@ -13,8 +13,8 @@ pub mod cache;
 pub mod dashboard;
 pub mod error;
 pub mod jobs;
-pub mod model;
 pub mod openapi;
+pub mod responses;
 pub mod server;
 pub mod sse;
 pub mod sweeps;
@@ -34,7 +34,7 @@ use tower_http::cors::{AllowOrigin, CorsLayer};
 use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
 use tower_http::trace::TraceLayer;
 
-use crate::http::model::Health;
+use crate::http::responses::Health;
 use crate::service::scheduler::Scheduler;
 
 #[derive(Clone)]

@@ -1,7 +1,7 @@
 //! The service's OpenAPI 3.1 document, generated from the code: the operations
 //! from the handlers' `#[utoipa::path]` annotations, registered together with
 //! their routes (`utoipa_axum::routes!`, so no route is left out of the
-//! document), the bodies from `model.rs`, the job from its types
+//! document), the bodies from `responses.rs`, the job from its types
 //! (`crate::job::schema`, with the server's limits as maxima). `msm openapi`
 //! prints it; the server serves it at `/openapi.json` and `/openapi.yaml`.
 
@@ -16,7 +16,7 @@ use utoipa::openapi::{RefOr, Response, ResponseBuilder};
 use utoipa::{Modify, OpenApi, ToResponse};
 use utoipa_axum::router::OpenApiRouter;
 
-use crate::http::model::ErrorResponse;
+use crate::http::responses::ErrorResponse;
 use crate::http::AppState;
 use crate::job::Limits;
 

@@ -211,8 +211,8 @@ fn store_error(after: u64) -> EventRecord {
     security(("bearer" = []), ("query_token" = [])),
     responses(
         (status = 200, description = "The event stream: one `StreamEvent` per event (`id`, `event` and `data` lines; `data` is JSON), and keep-alive comments",
-            content_type = "text/event-stream", body = crate::http::model::StreamEvent),
-        (status = 400, description = "Last-Event-ID is not a non-negative integer (`bad_request`)", body = crate::http::model::ErrorResponse),
+            content_type = "text/event-stream", body = crate::http::responses::StreamEvent),
+        (status = 400, description = "Last-Event-ID is not a non-negative integer (`bad_request`)", body = crate::http::responses::ErrorResponse),
         (status = 401, response = crate::http::openapi::Unauthorized),
         (status = 404, response = crate::http::openapi::NotFound),
         (status = 500, response = crate::http::openapi::Internal),

@@ -19,7 +19,7 @@ use serde_json::{json, Map, Value};
 
 use crate::http::error::ApiError;
 use crate::http::jobs::blocking;
-use crate::http::model::{
+use crate::http::responses::{
     ErrorResponse, SweepAccepted, SweepCancelReply, SweepChild, SweepCounts, SweepLinks, SweepView,
 };
 use crate::http::AppState;
@@ -494,7 +494,7 @@ const FOLLOWED: usize = 32;
     security(("bearer" = []), ("query_token" = [])),
     responses(
         (status = 200, description = "The event stream (`event` and `data` lines; `data` is JSON), and keep-alive comments",
-            content_type = "text/event-stream", body = crate::http::model::SweepStreamEvent),
+            content_type = "text/event-stream", body = crate::http::responses::SweepStreamEvent),
         (status = 401, response = crate::http::openapi::Unauthorized),
         (status = 404, response = crate::http::openapi::NotFound),
         (status = 500, response = crate::http::openapi::Internal),
