@@ -45,8 +45,10 @@ fn network(kind: &str, nodes: usize) -> (Network, usize) {
     }
     // a random network can have a node with too few spring directions
     // (the solver bench's 3 x 10^4-node block has one): remove it, as a
-    // job's `"prune_floppy": true` does, rather than hand over a singular K
-    let pruned = stats::prune_floppy(&mut net, &Control::silent()).unwrap();
+    // job does by default (`prune_floppy`), rather than hand over a singular K
+    let pruned = stats::prune_floppy(&mut net, &Control::silent())
+        .unwrap()
+        .nodes;
     (net, pruned)
 }
 

@@ -47,6 +47,25 @@ fn refused(job: Value) -> Value {
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
+/// `msm run` on a job: its exit code and its output (the result or the error).
+fn outcome(job: &Value) -> (Option<i32>, Value) {
+    let path = std::env::temp_dir().join(format!(
+        "msm-outcome-{}-{}.json",
+        std::process::id(),
+        rand_suffix(job)
+    ));
+    std::fs::write(&path, job.to_string()).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_msm"))
+        .args(["run", "-q", "--compact"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    (
+        out.status.code(),
+        serde_json::from_slice(&out.stdout).unwrap(),
+    )
+}
+
 fn rand_suffix(v: &Value) -> u64 {
     use std::hash::{Hash, Hasher};
     let mut h = std::collections::hash_map::DefaultHasher::new();
@@ -1017,4 +1036,69 @@ fn corrected_random_blocks_meet_their_target_from_six_node_spacings_wide() {
         .as_f64()
         .unwrap();
     assert!(mean < 90.0, "{mean}");
+}
+
+#[test]
+fn random_networks_prune_their_floppy_nodes_by_default_and_count_them() {
+    // set A (minL 0.8, maxL 1.5, n 1.29) in a 16 x 6 x 6 box: some seeds leave
+    // floppy nodes at the surface, which a solve refuses when they are kept
+    let job = |seed: u64, prune: Option<bool>, scene: Value| {
+        let mut network = json!({"kind": "random", "min_distance": 0.8, "max_distance": 1.5,
+            "density": 1.29, "seed": seed});
+        if let Some(p) = prune {
+            network["prune_floppy"] = json!(p);
+        }
+        json!({"network": network, "shape": {"kind": "box", "size": [16, 6, 6]},
+            "material": {"spring_constant": 1}, "scenes": [scene]})
+    };
+    let count = |v: &Value, k: &str| v["network"][k].as_u64().unwrap();
+    let (mut with_floppy, mut refused) = (0, vec![]);
+    for seed in 0..24 {
+        // kept: the network as built, its floppy nodes counted (no solve)
+        let kept = run(&job(seed, Some(false), json!({"kind": "moduli"})), None);
+        let floppy = count(&kept, "floppy_nodes");
+        assert_eq!(count(&kept, "pruned_nodes"), 0, "seed {seed}");
+        // the default: pruned, and the solve succeeds
+        let r = run(
+            &job(seed, None, json!({"kind": "uniaxial", "strain": 0.001})),
+            None,
+        );
+        let pruned = count(&r, "pruned_nodes");
+        assert_eq!(
+            pruned, floppy,
+            "seed {seed}: pruned nodes against floppy ones"
+        );
+        assert_eq!(count(&r, "floppy_nodes"), 0, "seed {seed}");
+        assert_eq!(
+            count(&kept, "nodes") - count(&r, "nodes"),
+            pruned,
+            "seed {seed}"
+        );
+        assert_eq!(
+            count(&kept, "springs") - count(&r, "springs"),
+            count(&r, "pruned_springs"),
+            "seed {seed}"
+        );
+        assert!(r["scenes"][0]["youngs_modulus"].as_f64().unwrap() > 0.0);
+        if floppy > 0 {
+            with_floppy += 1;
+            assert!(count(&r, "pruned_springs") > 0, "seed {seed}");
+            // kept, the solve refuses them, named, unless every one of
+            // them is held by a grip (whose fixed dofs count as springs)
+            let (code, e) = outcome(&job(
+                seed,
+                Some(false),
+                json!({"kind": "uniaxial", "strain": 0.001}),
+            ));
+            if code != Some(0) {
+                assert_eq!(code, Some(1), "seed {seed}: {e}");
+                let m = e["error"]["message"].as_str().unwrap();
+                assert!(m.contains("floppy node(s)"), "seed {seed}: {m}");
+                refused.push(seed);
+            }
+        }
+    }
+    assert!(with_floppy > 0, "no seed of 0..24 has a floppy node");
+    // the seeds that failed before pruning was the default
+    assert_eq!(refused, [10, 12]);
 }

@@ -15,7 +15,7 @@ use crate::job::calibration::{self, CalibrationReport, CellCache};
 use crate::job::finite;
 use crate::job::plan::{NetworkPlan, Plan, ScenePlan};
 use crate::job::spec::Calibration;
-use crate::network::stats::{self, NetworkStats};
+use crate::network::stats::{self, NetworkStats, Pruned};
 use crate::network::surface::{self, SurfaceReport};
 use crate::network::{cubic, random, triangular, Network};
 use crate::scenes::common::{Material, SystemCache};
@@ -88,20 +88,28 @@ pub struct Timings {
 
 /// Build the (uncalibrated, k = 1) network of a plan.
 pub fn build_network(plan: &Plan, ctl: &Control) -> Result<Network> {
+    build_pruned(plan, ctl).map(|(net, _)| net)
+}
+
+/// [`build_network`], with what pruning its floppy nodes removed (a random
+/// network's `prune_floppy`; nothing otherwise).
+pub fn build_pruned(plan: &Plan, ctl: &Control) -> Result<(Network, Pruned)> {
     let shape = &plan.shape;
     match &plan.network {
-        NetworkPlan::Cubic(p) => cubic::build(shape, p, ctl),
+        NetworkPlan::Cubic(p) => Ok((cubic::build(shape, p, ctl)?, Pruned::default())),
         NetworkPlan::Random {
             params,
             prune_floppy,
         } => {
             let mut net = random::build(shape, params, ctl)?;
-            if *prune_floppy {
-                stats::prune_floppy(&mut net, ctl)?;
-            }
-            Ok(net)
+            let pruned = if *prune_floppy {
+                stats::prune_floppy(&mut net, ctl)?
+            } else {
+                Pruned::default()
+            };
+            Ok((net, pruned))
         }
-        NetworkPlan::Triangular(p) => triangular::build(shape, p, ctl),
+        NetworkPlan::Triangular(p) => Ok((triangular::build(shape, p, ctl)?, Pruned::default())),
     }
 }
 
@@ -149,7 +157,7 @@ pub fn run_one(
 
     ctl.stage("build", 0.0);
     let t = Instant::now();
-    let mut net = build_network(plan, ctl)?;
+    let (mut net, pruned) = build_pruned(plan, ctl)?;
     timings.build = t.elapsed().as_secs_f64();
     ctl.stage("build", 1.0);
     ctl.check()?;
@@ -174,7 +182,11 @@ pub fn run_one(
     ctl.check()?;
 
     let t = Instant::now();
-    let network = stats::compute(&net, ctl)?;
+    let network = NetworkStats {
+        pruned_nodes: pruned.nodes,
+        pruned_springs: pruned.springs,
+        ..stats::compute(&net, ctl)?
+    };
     timings.stats = t.elapsed().as_secs_f64();
     ctl.stage("stats", 1.0);
 

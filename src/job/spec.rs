@@ -165,10 +165,11 @@ pub struct RandomSpec {
     #[schema(min_items = 2)]
     pub seeds: Option<Vec<u64>>,
     /// Remove floppy nodes (fewer than 3 non-coplanar springs, the "floppy tails"
-    /// of low-S networks) before calibration; default false (they are reported
-    /// and a solve refuses them).
-    #[serde(default)]
-    #[schema(default = false)]
+    /// of low-S networks) before calibration, repeatedly, and count them in the
+    /// result's `network.pruned_nodes` (default true). False keeps them: they
+    /// are reported, and a solve refuses them naming them.
+    #[serde(default = "prune_floppy_default")]
+    #[schema(default = true)]
     pub prune_floppy: bool,
     /// `none` (default) or `corrected`: scale the springs of the nodes within
     /// one node spacing of a face by a fitted 1.44 per face, so that the
@@ -178,6 +179,11 @@ pub struct RandomSpec {
     #[serde(default)]
     #[schema(default = "none")]
     pub surface: Surface,
+}
+
+/// Random networks drop their floppy nodes unless told to keep them.
+fn prune_floppy_default() -> bool {
+    true
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq, ToSchema)]

@@ -358,7 +358,7 @@ mod tests {
         )
         .unwrap();
         let pruned = crate::network::stats::prune_floppy(&mut cyl, &Control::silent()).unwrap();
-        let got = [fingerprint(&sphere), fingerprint(&cyl), pruned as u64];
+        let got = [fingerprint(&sphere), fingerprint(&cyl), pruned.nodes as u64];
         assert_eq!(
             got,
             [0xf78d_e543_ed2e_77d4, 0xd1f6_2f87_f879_5324, 14],

@@ -49,6 +49,13 @@ pub struct NetworkStats {
     pub floppy_nodes: usize,
     /// The first floppy node ids (at most 20).
     pub floppy_node_ids: Vec<u32>,
+    /// Floppy nodes removed before these statistics were taken (a random
+    /// network's `prune_floppy`), and the springs that went with them: 0
+    /// when nothing was pruned. `nodes` and `springs` count what is left.
+    #[serde(default)]
+    pub pruned_nodes: usize,
+    #[serde(default)]
+    pub pruned_springs: usize,
     /// Connected components of the spring graph (1 for a connected network).
     pub components: usize,
     /// Necessary conditions for rigidity hold: connected, no floppy node, and
@@ -103,6 +110,8 @@ pub fn compute(net: &Network, ctl: &Control) -> Result<NetworkStats> {
         surface_nodes: net.surface.iter().filter(|&&s| s).count(),
         floppy_nodes: floppy.len(),
         floppy_node_ids: floppy.iter().take(LISTED).cloned().collect(),
+        pruned_nodes: 0,
+        pruned_springs: 0,
         components,
         rigid: n > 0 && components == 1 && floppy.is_empty() && s > 2.0 * d as f64,
     })
@@ -166,15 +175,26 @@ pub fn floppy_nodes_given(net: &Network, fixed: &dyn Fn(usize, usize) -> bool) -
     out
 }
 
+/// What pruning floppy nodes removed.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Pruned {
+    pub nodes: usize,
+    pub springs: usize,
+}
+
 /// Remove floppy nodes until none is left (removing one can make a neighbour
-/// floppy: the "floppy tails" of low-S random networks). Returns the count removed.
-pub fn prune_floppy(net: &mut Network, ctl: &Control) -> Result<usize> {
+/// floppy: the "floppy tails" of low-S random networks). Returns what was removed.
+pub fn prune_floppy(net: &mut Network, ctl: &Control) -> Result<Pruned> {
+    let springs = net.springs.len();
     let mut removed = 0;
     loop {
         ctl.check()?;
         let floppy = floppy_nodes(net);
         if floppy.is_empty() || floppy.len() == net.nodes() {
-            return Ok(removed);
+            return Ok(Pruned {
+                nodes: removed,
+                springs: springs - net.springs.len(),
+            });
         }
         let mut keep = vec![true; net.nodes()];
         for v in floppy {
@@ -285,7 +305,14 @@ mod tests {
             net.springs
                 .push(if k == 0 { 1 } else { 8 }, 8 + k as u32, 1.0, 1.0);
         }
-        assert_eq!(prune_floppy(&mut net, &Control::silent()).unwrap(), 2);
+        let pruned = prune_floppy(&mut net, &Control::silent()).unwrap();
+        assert_eq!(
+            pruned,
+            Pruned {
+                nodes: 2,
+                springs: 2
+            }
+        );
         assert_eq!(net.nodes(), 8);
         assert_eq!(compute(&net, &Control::silent()).unwrap().floppy_nodes, 0);
         assert_eq!(net.springs.len(), 24);
