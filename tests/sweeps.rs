@@ -334,6 +334,19 @@ async fn a_zip_pairs_values_and_bad_sweeps_name_their_field() {
     assert_eq!(r.status(), 415);
     // nothing refused was stored
     assert_eq!(get_json(&c, &s.url("/jobs")).await["jobs"], before["jobs"]);
+
+    // a null combine is the default: a product (a zip of these lists is refused)
+    let (code, _, acc) = post_sweep(
+        &c,
+        &s,
+        &json!({"template": template(), "combine": null,
+        "parameters": {"network.seed": [1, 2], "network.max_distance": [1.5]}}),
+        None,
+    )
+    .await;
+    assert_eq!(code, 202, "{acc}");
+    assert_eq!(acc["jobs"].as_array().unwrap().len(), 2, "{acc}");
+    wait_sweep(&c, &s, acc["id"].as_str().unwrap(), "succeeded", 60).await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

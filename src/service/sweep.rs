@@ -238,11 +238,12 @@ impl SweepSpec {
             Some(t @ Value::Object(_)) => t.clone(),
             _ => return Err(invalid("template", "must be a job (an object)")),
         };
-        let combine = match m.get("combine").and_then(Value::as_str) {
-            None if m.get("combine").is_none() => Combine::Product,
-            Some("product") => Combine::Product,
-            Some("zip") => Combine::Zip,
-            _ => return Err(invalid("combine", "must be product or zip")),
+        // absent or null: the default
+        let combine = match m.get("combine") {
+            None | Some(Value::Null) => Combine::Product,
+            Some(Value::String(s)) if s == "product" => Combine::Product,
+            Some(Value::String(s)) if s == "zip" => Combine::Zip,
+            Some(_) => return Err(invalid("combine", "must be product or zip")),
         };
         let Some(Value::Object(p)) = m.get("parameters") else {
             return Err(invalid(
@@ -504,6 +505,28 @@ mod tests {
         let b = json!({"template": t, "parameters": {"scenes[0].strain": [0.002]}});
         let kids = SweepSpec::parse(&b.to_string()).unwrap().expand().unwrap();
         assert_eq!(kids[0].1["scenes"][0]["strain"], json!(0.002));
+    }
+
+    #[test]
+    fn a_null_combine_is_the_default_product() {
+        let t = template();
+        let parameters = json!({"network.max_distance": [1.3, 1.5], "network.seed": [1, 2]});
+        let null = json!({"template": t, "parameters": parameters, "combine": null});
+        let absent = json!({"template": t, "parameters": parameters});
+        let spec = SweepSpec::parse(&null.to_string()).unwrap();
+        assert_eq!(spec.combine, Combine::Product);
+        assert_eq!(
+            spec.expand().unwrap(),
+            SweepSpec::parse(&absent.to_string())
+                .unwrap()
+                .expand()
+                .unwrap()
+        );
+        for bad in [json!("Zip"), json!(1), json!(["zip"])] {
+            let s = json!({"template": t, "parameters": parameters, "combine": bad});
+            let e = SweepSpec::parse(&s.to_string()).unwrap_err();
+            assert_eq!(e.field(), Some("combine"), "{e}");
+        }
     }
 
     #[test]
