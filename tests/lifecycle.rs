@@ -272,7 +272,12 @@ async fn an_idempotency_key_returns_the_first_job() {
     assert_eq!(again, first);
     let (code, _, other) = send("k-1", small("another")).await;
     assert_eq!(code, 422, "{other}");
-    assert_eq!(other["error"]["code"], "idempotency_key_reused");
+    assert_eq!(
+        other,
+        json!({"error": {"code": "idempotency_key_reused", "message": format!(
+            "this Idempotency-Key was used for job {id} with a different body"
+        )}})
+    );
     assert_eq!(get(&c, &s, "/jobs").await.1["total"], 1);
     // another key, another job
     let (code, _, b) = send("k-2", small("once")).await;

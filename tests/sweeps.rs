@@ -248,11 +248,13 @@ async fn a_zip_pairs_values_and_bad_sweeps_name_their_field() {
     other["parameters"]["network.seed"] = json!([7, 8, 9]);
     let (code, _, e) = post_sweep(&c, &s, &other, key).await;
     assert_eq!(code, 422);
-    assert_eq!(e["error"]["code"], "idempotency_key_reused", "{e}");
-    assert!(e["error"]["message"]
-        .as_str()
-        .unwrap()
-        .contains(first["id"].as_str().unwrap()));
+    assert_eq!(
+        e,
+        json!({"error": {"code": "idempotency_key_reused", "message": format!(
+            "this Idempotency-Key was used for sweep {} with a different body",
+            first["id"].as_str().unwrap()
+        )}})
+    );
 
     let before = get_json(&c, &s.url("/jobs")).await;
     for (body, field) in [

@@ -30,6 +30,12 @@ pub enum ApiError {
     UnsupportedMediaType(Option<String>),
     /// The request (or its body) did not arrive in time.
     Timeout(String),
+    /// An `Idempotency-Key` used before with another body: `first` is the
+    /// id of the job or sweep (`submitted`) it was used for.
+    KeyReused {
+        submitted: &'static str,
+        first: String,
+    },
     /// A `Range` that is not one byte range within a file of `size` bytes.
     RangeNotSatisfiable {
         size: u64,
@@ -44,18 +50,24 @@ struct InternalDetail(String);
 
 const INTERNAL_MESSAGE: &str = "internal error; the server log has the details";
 
-impl From<Refusal> for ApiError {
-    fn from(r: Refusal) -> Self {
+impl ApiError {
+    /// The refusal of a submitted `submitted` (`job` or `sweep`, which a
+    /// reused key's answer names).
+    pub fn refused(r: Refusal, submitted: &'static str) -> Self {
         match r {
             Refusal::Job(e) => ApiError::Job(e),
             Refusal::QueueFull => ApiError::QueueFull,
             Refusal::ShuttingDown => ApiError::ShuttingDown,
             Refusal::Store(e) => ApiError::Internal(e.to_string()),
-            // answered by http::jobs::create itself (422 idempotency_key_reused)
-            Refusal::KeyReused(first) => ApiError::BadRequest(format!(
-                "this Idempotency-Key was used for job {first} with a different body"
-            )),
+            Refusal::KeyReused(first) => ApiError::KeyReused { submitted, first },
         }
+    }
+}
+
+impl From<Refusal> for ApiError {
+    /// A job's refusal (a sweep's is [`ApiError::refused`] with `sweep`).
+    fn from(r: Refusal) -> Self {
+        ApiError::refused(r, "job")
     }
 }
 
@@ -118,6 +130,12 @@ impl IntoResponse for ApiError {
             ApiError::Timeout(m) => (
                 StatusCode::REQUEST_TIMEOUT,
                 json!({"error": {"code": "request_timeout", "message": m}}),
+            ),
+            ApiError::KeyReused { submitted, first } => (
+                StatusCode::UNPROCESSABLE_ENTITY,
+                json!({"error": {"code": "idempotency_key_reused", "message": format!(
+                    "this Idempotency-Key was used for {submitted} {first} with a different body"
+                )}}),
             ),
             ApiError::RangeNotSatisfiable { size } => (
                 StatusCode::RANGE_NOT_SATISFIABLE,

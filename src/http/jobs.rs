@@ -17,7 +17,7 @@ use crate::http::responses::{
 use crate::http::AppState;
 use crate::http::{body, cache};
 use crate::job::Job;
-use crate::service::scheduler::{Refusal, Scheduler};
+use crate::service::scheduler::Scheduler;
 use crate::service::store::{Deleted, JobRecord, ListFilter, Status};
 use crate::service::worker::eta_seconds;
 use crate::service::{now_ms, rfc3339};
@@ -171,20 +171,7 @@ pub async fn create(
     let text = String::from_utf8(bytes)
         .map_err(|_| ApiError::BadRequest("the body is not UTF-8 text".into()))?;
     let key = idempotency_key(&req_headers)?;
-    let submitted = blocking(&st, move |s| match s.submit(&text, key.as_deref()) {
-        Ok(x) => Ok(Ok(x)),
-        Err(Refusal::KeyReused(first)) => Ok(Err(refuse(
-            StatusCode::UNPROCESSABLE_ENTITY,
-            "idempotency_key_reused",
-            format!("this Idempotency-Key was used for job {first} with a different body"),
-        ))),
-        Err(r) => Err(r.into()),
-    })
-    .await?;
-    let sub = match submitted {
-        Ok(sub) => sub,
-        Err(resp) => return Ok(resp),
-    };
+    let sub = blocking(&st, move |s| Ok(s.submit(&text, key.as_deref())?)).await?;
     let id = &sub.job.id;
     let mut headers = HeaderMap::new();
     if let Ok(v) = HeaderValue::from_str(&format!("/jobs/{id}")) {

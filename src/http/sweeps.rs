@@ -26,7 +26,7 @@ use crate::http::AppState;
 use crate::http::{body, cache};
 use crate::job::Job;
 use crate::service::rfc3339;
-use crate::service::scheduler::{Refusal, Scheduler, SweepDeleted};
+use crate::service::scheduler::{Scheduler, SweepDeleted};
 use crate::service::store::{JobRecord, Status, SweepRecord};
 use crate::service::sweep;
 
@@ -213,20 +213,12 @@ pub async fn create(
     let text = String::from_utf8(bytes)
         .map_err(|_| ApiError::BadRequest("the body is not UTF-8 text".into()))?;
     let key = crate::http::jobs::idempotency_key(&req_headers)?;
-    let submitted = blocking(&st, move |s| match s.submit_sweep(&text, key.as_deref()) {
-        Ok(x) => Ok(Ok(x)),
-        Err(Refusal::KeyReused(first)) => Ok(Err(crate::http::jobs::refuse(
-            StatusCode::UNPROCESSABLE_ENTITY,
-            "idempotency_key_reused",
-            format!("this Idempotency-Key was used for sweep {first} with a different body"),
-        ))),
-        Err(r) => Err(r.into()),
+    let sub = blocking(&st, move |s| {
+        s.submit_sweep(&text, key.as_deref())
+            .map_err(|r| ApiError::refused(r, "sweep"))
     })
     .await?;
-    let (sw, replayed) = match submitted {
-        Ok(sub) => (sub.sweep, sub.replayed),
-        Err(resp) => return Ok(resp),
-    };
+    let (sw, replayed) = (sub.sweep, sub.replayed);
     let mut headers = HeaderMap::new();
     if let Ok(v) = HeaderValue::from_str(&format!("/sweeps/{}", sw.id)) {
         headers.insert(header::LOCATION, v);
