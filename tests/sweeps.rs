@@ -248,11 +248,13 @@ async fn a_zip_pairs_values_and_bad_sweeps_name_their_field() {
     other["parameters"]["network.seed"] = json!([7, 8, 9]);
     let (code, _, e) = post_sweep(&c, &s, &other, key).await;
     assert_eq!(code, 422);
-    assert_eq!(e["error"]["code"], "idempotency_key_reused", "{e}");
-    assert!(e["error"]["message"]
-        .as_str()
-        .unwrap()
-        .contains(first["id"].as_str().unwrap()));
+    assert_eq!(
+        e,
+        json!({"error": {"code": "idempotency_key_reused", "message": format!(
+            "this Idempotency-Key was used for sweep {} with a different body",
+            first["id"].as_str().unwrap()
+        )}})
+    );
 
     let before = get_json(&c, &s.url("/jobs")).await;
     for (body, field) in [
@@ -334,6 +336,19 @@ async fn a_zip_pairs_values_and_bad_sweeps_name_their_field() {
     assert_eq!(r.status(), 415);
     // nothing refused was stored
     assert_eq!(get_json(&c, &s.url("/jobs")).await["jobs"], before["jobs"]);
+
+    // a null combine is the default: a product (a zip of these lists is refused)
+    let (code, _, acc) = post_sweep(
+        &c,
+        &s,
+        &json!({"template": template(), "combine": null,
+        "parameters": {"network.seed": [1, 2], "network.max_distance": [1.5]}}),
+        None,
+    )
+    .await;
+    assert_eq!(code, 202, "{acc}");
+    assert_eq!(acc["jobs"].as_array().unwrap().len(), 2, "{acc}");
+    wait_sweep(&c, &s, acc["id"].as_str().unwrap(), "succeeded", 60).await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
