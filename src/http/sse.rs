@@ -101,15 +101,18 @@ const POLL: Duration = Duration::from_secs(1);
 /// On a shared store a job may run on another instance: its log is read
 /// from the store in pages, and again whenever a notification says it grew
 /// (or after `POLL` at most), until the terminal event.
-fn follow(st: AppState, id: String, after: u64) -> impl Stream<Item = Vec<EventRecord>> {
-    // subscribed before the first read: no notification falls in between
-    let wakes = st.scheduler.store.wakes();
+fn follow(
+    st: AppState,
+    id: String,
+    after: u64,
+    wakes: broadcast::Receiver<Wake>,
+) -> impl Stream<Item = Vec<EventRecord>> {
     stream::unfold(
         Follow {
             st,
             id,
             after,
-            wakes,
+            wakes: Some(wakes),
             done: false,
             last_look: false,
         },
@@ -246,12 +249,14 @@ pub async fn events(
 }
 
 /// A job's log after `last`, then its live events, to its terminal event:
-/// replayed from the store and followed through the hub, or on a shared store
-/// read again whenever a notification says it grew. Also the sweep stream's
+/// replayed from the store and followed through the hub, or, on a store that
+/// announces its events (`wakes`: a shared one, whose jobs may run on other
+/// instances), read again whenever a notification says it grew. Also the sweep stream's
 /// source, one per child.
 pub fn job_stream(st: AppState, id: String, last: u64) -> BoxStream<'static, EventRecord> {
-    if st.scheduler.store.shared() {
-        return follow(st, id, last).flat_map(stream::iter).boxed();
+    // subscribed before the first read: no notification falls in between
+    if let Some(wakes) = st.scheduler.store.wakes() {
+        return follow(st, id, last, wakes).flat_map(stream::iter).boxed();
     }
     let live = st.scheduler.hub.subscribe(&id);
     // replay, remembering the last seq and whether the log ended

@@ -20,7 +20,7 @@ use crate::error::{Error, Result};
 use crate::job::{self, Limits, Plan};
 use crate::service::hub::Hub;
 use crate::service::stop::Stop;
-use crate::service::store::{Deleted, Inserted, JobRecord, JobStore, Status};
+use crate::service::store::{Deleted, Dispatch, Inserted, JobRecord, JobStore, Status};
 use crate::service::worker::{self, Emitter, Outcome, Runner};
 use crate::service::{failure, now_ms};
 
@@ -97,6 +97,8 @@ type Queued = (String, Arc<Plan>);
 
 pub struct Scheduler {
     pub store: Arc<dyn JobStore>,
+    /// How the store's jobs reach the workers (`queue.rs`).
+    dispatch: Dispatch,
     pub hub: Arc<Hub>,
     pub config: Config,
     runner: Arc<Runner>,
@@ -141,6 +143,7 @@ impl Scheduler {
     ) -> Result<Arc<Self>> {
         let (tx, rx) = mpsc::unbounded_channel();
         let s = Arc::new(Scheduler {
+            dispatch: store.dispatch(),
             store,
             hub: Arc::new(Hub::default()),
             config,
@@ -155,10 +158,7 @@ impl Scheduler {
             run_micros: AtomicU64::new(0),
             runs: AtomicU64::new(0),
         });
-        // a shared store's interrupted jobs are found by their leases
-        if !s.store.shared() {
-            s.recover()?;
-        }
+        s.take_over()?;
         Ok(s)
     }
 
@@ -279,25 +279,7 @@ impl Scheduler {
             return Err(Refusal::ShuttingDown);
         }
         let plan = job::admit(body, &self.config.limits).map_err(Refusal::Job)?;
-        let shared = self.store.shared();
-        if shared {
-            // the shared queue's length, whoever queued its jobs
-            if self.shared_queue_len().map_err(Refusal::Store)? >= self.config.queue {
-                return Err(Refusal::QueueFull);
-            }
-        } else {
-            // reserve a queue slot
-            let prev = self.queued.fetch_add(1, Ordering::SeqCst);
-            if prev >= self.config.queue {
-                self.queued.fetch_sub(1, Ordering::SeqCst);
-                return Err(Refusal::QueueFull);
-            }
-        }
-        let unreserve = || {
-            if !shared {
-                self.queued.fetch_sub(1, Ordering::SeqCst);
-            }
-        };
+        let room = self.room(1)?;
         let rec = JobRecord::queued(
             uuid::Uuid::now_v7().to_string(),
             plan.job.name.clone(),
@@ -305,12 +287,8 @@ impl Scheduler {
             key.map(str::to_string),
         );
         match self.store.insert(&rec) {
-            Err(e) => {
-                unreserve();
-                Err(Refusal::Store(e))
-            }
+            Err(e) => Err(Refusal::Store(e)),
             Ok(Inserted::Existing(first)) => {
-                unreserve();
                 if first.spec == body {
                     Ok(Submitted {
                         job: first,
@@ -321,12 +299,7 @@ impl Scheduler {
                 }
             }
             Ok(Inserted::New(ev)) => {
-                // a shared store announces the job to every instance
-                if !shared {
-                    self.hub.open(&rec.id);
-                    self.hub.publish(&rec.id, ev);
-                    let _ = self.tx.send((rec.id.clone(), Arc::new(plan)));
-                }
+                room.queue(vec![(rec.id.clone(), plan, ev)]);
                 Ok(Submitted {
                     job: rec,
                     replayed: false,
@@ -355,7 +328,7 @@ impl Scheduler {
             self.hub.close(id);
         }
         // running on another instance: its heartbeat sees the request
-        if status == Some(Status::Running) && self.store.shared() {
+        if status == Some(Status::Running) {
             self.store.request_cancel(id)?;
         }
         Ok(status)
@@ -455,34 +428,12 @@ impl Scheduler {
         (outcome, t0.elapsed().as_secs_f64())
     }
 
-    /// The dispatch loop: runs until shutdown, at most `workers` jobs at a time.
-    /// On a shared store jobs are claimed from it instead ([`shared`]).
+    /// The dispatch loop: runs until shutdown, at most `workers` jobs at a
+    /// time, as the store dispatches ([`queue`]).
     pub async fn run(self: Arc<Self>) {
         let permits = Arc::new(Semaphore::new(self.config.workers.max(1)));
         let pruner = tokio::spawn(self.clone().retention());
-        if self.store.shared() {
-            self.clone().run_shared(permits).await;
-            pruner.abort();
-            return;
-        }
-        let mut rx = self
-            .rx
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
-            .take()
-            .expect("run is called once");
-        loop {
-            let permit = tokio::select! {
-                p = permits.clone().acquire_owned() => p.expect("semaphore open"),
-                _ = wait_for(&self.shutdown) => break,
-            };
-            let (id, plan) = tokio::select! {
-                q = rx.recv() => match q { Some(q) => q, None => break },
-                _ = wait_for(&self.shutdown) => break,
-            };
-            self.queued.fetch_sub(1, Ordering::SeqCst);
-            self.launch(permit, id, move |me, id| me.execute(id, &plan));
-        }
+        self.clone().dispatch_loop(permits).await;
         pruner.abort();
     }
 
@@ -575,6 +526,7 @@ async fn wait_for(flag: &AtomicBool) {
     }
 }
 
+mod queue;
 mod shared;
 mod sweeps;
 pub use sweeps::{SweepDeleted, SweepSubmitted};

@@ -3,9 +3,6 @@
 //! one commit, then queued like any job. Cancel and delete apply to the
 //! children.
 
-use std::sync::atomic::Ordering;
-use std::sync::Arc;
-
 use serde_json::Value;
 
 use super::{Refusal, Scheduler};
@@ -76,19 +73,7 @@ impl Scheduler {
             jobs.push(rec);
             plans.push(plan);
         }
-        let n = jobs.len();
-        let shared = self.store.shared();
-        if shared {
-            if self.shared_queue_len().map_err(Refusal::Store)? + n > self.config.queue {
-                return Err(Refusal::QueueFull);
-            }
-        } else {
-            let prev = self.queued.fetch_add(n, Ordering::SeqCst);
-            if prev + n > self.config.queue {
-                self.queued.fetch_sub(n, Ordering::SeqCst);
-                return Err(Refusal::QueueFull);
-            }
-        }
+        let room = self.room(jobs.len())?;
         let sweep = SweepRecord {
             id: uuid::Uuid::now_v7().to_string(),
             name: spec.name.clone(),
@@ -98,16 +83,8 @@ impl Scheduler {
             idempotency_key: key.map(str::to_string),
         };
         match self.store.insert_sweep(&sweep, &jobs) {
-            Err(e) => {
-                if !shared {
-                    self.queued.fetch_sub(n, Ordering::SeqCst);
-                }
-                Err(Refusal::Store(e))
-            }
+            Err(e) => Err(Refusal::Store(e)),
             Ok(SweepInserted::Existing(first)) => {
-                if !shared {
-                    self.queued.fetch_sub(n, Ordering::SeqCst);
-                }
                 if first.spec == body {
                     Ok(SweepSubmitted {
                         sweep: first,
@@ -118,14 +95,13 @@ impl Scheduler {
                 }
             }
             Ok(SweepInserted::New(events)) => {
-                // a shared store announced them to every instance
-                if !shared {
-                    for ((rec, plan), ev) in jobs.iter().zip(plans).zip(events) {
-                        self.hub.open(&rec.id);
-                        self.hub.publish(&rec.id, ev);
-                        let _ = self.tx.send((rec.id.clone(), Arc::new(plan)));
-                    }
-                }
+                room.queue(
+                    jobs.into_iter()
+                        .zip(plans)
+                        .zip(events)
+                        .map(|((rec, plan), ev)| (rec.id, plan, ev))
+                        .collect(),
+                );
                 Ok(SweepSubmitted {
                     sweep,
                     replayed: false,

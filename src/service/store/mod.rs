@@ -2,7 +2,10 @@
 //! two implementations: the embedded SQLite of one instance (`sqlite.rs`), and
 //! PostgreSQL (`postgres/`), whose queue several instances share (claims
 //! with `FOR UPDATE SKIP LOCKED`, leases renewed by heartbeats, events
-//! announced with LISTEN/NOTIFY). Knows nothing of physics or HTTP. All methods are short and synchronous
+//! announced with LISTEN/NOTIFY). The SQL both speak is written once
+//! (`sql/`); how a store's jobs reach the workers is its [`Dispatch`], and
+//! tests/store.rs holds both to one conformance suite. Knows nothing of
+//! physics or HTTP. All methods are short and synchronous
 //! (blocking): callers on the async runtime run them on blocking threads. Every
 //! state change is conditional on the state it leaves, so two racing changes
 //! cannot both apply.
@@ -206,6 +209,21 @@ pub struct Reaping<'a> {
     pub fail: Option<&'a str>,
 }
 
+/// How a store's queued jobs reach a worker: what the scheduler does at
+/// start, where it counts and keeps the queue, and how its workers take jobs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Dispatch {
+    /// The store is one instance's: the scheduler recovers the jobs a
+    /// previous process left ([`JobStore::interrupted`], [`JobStore::queued`])
+    /// and queues admitted jobs in memory, where it counts them.
+    Memory,
+    /// Several instances share the store: the queue is the store's queued
+    /// jobs, counted there; a free worker claims the oldest
+    /// ([`JobStore::claim_next`]), leased and renewed by the heartbeat;
+    /// expired leases are reaped.
+    Claim,
+}
+
 pub trait JobStore: Send + Sync {
     /// Insert a new queued job with its `queued` status event; durable when this
     /// returns. A job whose idempotency key is taken is not inserted.
@@ -222,7 +240,8 @@ pub trait JobStore: Send + Sync {
     /// `from -> to` (a terminal status) if the job is still `from`, with its
     /// result or error, appending `events` (ending with the terminal status
     /// event) in the same transaction. Returns the stored events, or None if the
-    /// job was not `from` (nothing changed).
+    /// job was not `from`, or `from` is itself an end (nothing changed: a job
+    /// ends once).
     #[allow(clippy::too_many_arguments)]
     fn finish(
         &self,
@@ -274,14 +293,14 @@ pub trait JobStore: Send + Sync {
     // is one instance's: it keeps the defaults, and its scheduler queues in
     // memory and recovers at start instead.
 
-    /// Whether several instances share this store: jobs are then claimed
-    /// from it ([`JobStore::claim_next`]) and leased, not queued in memory.
-    fn shared(&self) -> bool {
-        false
+    /// How this store's queued jobs reach a worker (see [`Dispatch`]).
+    fn dispatch(&self) -> Dispatch {
+        Dispatch::Memory
     }
-    /// Claim the oldest queued job for this instance, leased until a heartbeat
-    /// renews it (charging the attempt, with its `running` event, in one
-    /// commit); None when nothing is queued.
+    /// Claim the oldest queued job for this instance (charging the attempt,
+    /// with its `running` event, in one commit), on a shared store leased
+    /// until a heartbeat renews it; None when nothing is queued. Two
+    /// claimers never both get one job.
     fn claim_next(&self, _now: i64) -> Result<Option<Claimed>> {
         Ok(None)
     }
@@ -304,17 +323,21 @@ pub trait JobStore: Send + Sync {
         Ok(None)
     }
     /// Ask whichever instance runs the job to cancel it; false if it is not
-    /// running.
+    /// running, or if every running job is this process's (its stop flag
+    /// carries the cancel).
     fn request_cancel(&self, _id: &str) -> Result<bool> {
         Ok(false)
     }
-    /// The store's notifications, from every instance.
+    /// The store's notifications, from every instance: queued work, and
+    /// grown event logs, which followers then read again. None when every
+    /// event of the store's jobs is published in this process's hub.
     fn wakes(&self) -> Option<tokio::sync::broadcast::Receiver<Wake>> {
         None
     }
 }
 
 mod postgres;
+mod sql;
 mod sqlite;
 
 pub use postgres::PgStore;

@@ -30,6 +30,7 @@ use deadpool_postgres::{Manager, ManagerConfig, Pool, RecyclingMethod};
 use tokio::sync::broadcast;
 use tokio_postgres::NoTls;
 
+use super::sql::{query, row, transition, Row as _};
 use super::*;
 use crate::error::Error;
 
@@ -173,30 +174,35 @@ impl JobStore for PgStore {
             let tx = c.transaction().await.map_err(db)?;
             let inserted = tx
                 .execute(
-                    "INSERT INTO jobs (id, name, status, created_at, spec, idempotency_key) VALUES ($1, $2, $3, $4, $5, $6) ON CONFLICT (idempotency_key) DO NOTHING",
-                    &[&j.id, &j.name, &j.status.as_str(), &j.created_at, &j.spec, &j.idempotency_key],
+                    &format!(
+                        "{} ON CONFLICT (idempotency_key) DO NOTHING",
+                        D.mark(query::INSERT_JOB, 1)
+                    ),
+                    &[
+                        &j.id,
+                        &j.name,
+                        &j.status.as_str(),
+                        &j.created_at,
+                        &j.spec,
+                        &j.idempotency_key,
+                    ],
                 )
                 .await
                 .map_err(db)?;
             if inserted == 0 {
                 let row = tx
-                    .query_one(
-                        &format!("SELECT {COLUMNS} FROM jobs WHERE idempotency_key = $1"),
-                        &[&j.idempotency_key],
-                    )
+                    .query_one(&D.mark(&query::job_by_key(), 1), &[&j.idempotency_key])
                     .await
                     .map_err(db)?;
-                return Ok(Inserted::Existing(row_to_job(&row)));
+                return Ok(Inserted::Existing(row::job(&row)?));
             }
-            let data = r#"{"status":"queued"}"#;
-            let seq = append_in(&tx, &j.id, EventKind::Status, data).await?;
+            let seq = append_in(&tx, &j.id, EventKind::Status, transition::QUEUED).await?;
             notify_queue(&tx).await?;
             tx.commit().await.map_err(db)?;
-            Ok(Inserted::New(EventRecord {
+            Ok(Inserted::New(transition::status_event(
                 seq,
-                kind: EventKind::Status,
-                data: data.into(),
-            }))
+                transition::QUEUED,
+            )))
         })
     }
 
@@ -205,10 +211,10 @@ impl JobStore for PgStore {
         self.run(|pool, _| async move {
             let c = pool.get().await.map_err(db)?;
             let row = c
-                .query_opt(&format!("SELECT {COLUMNS} FROM jobs WHERE id = $1"), &[&id])
+                .query_opt(&D.mark(&query::get_job(), 1), &[&id])
                 .await
                 .map_err(db)?;
-            Ok(row.as_ref().map(row_to_job))
+            row.as_ref().map(row::job).transpose()
         })
     }
 
@@ -216,37 +222,27 @@ impl JobStore for PgStore {
         let f = f.clone();
         self.run(|pool, _| async move {
             let c = pool.get().await.map_err(db)?;
-            let (wh, mut args) = filter_sql(&f);
+            let count = query::count(D, &f);
             let total: i64 = c
-                .query_one(&format!("SELECT COUNT(*) FROM jobs{wh}"), &refs(&args))
+                .query_one(&count.sql, &refs(&pg_args(&count.args)))
                 .await
                 .map_err(db)?
                 .get(0);
-            let mut sql = format!("SELECT {LIST_COLUMNS} FROM jobs{wh}");
-            if let Some(a) = &f.after {
-                let cursor = c
-                    .query_opt("SELECT created_at, id FROM jobs WHERE id = $1", &[a])
+            let cursor = match &f.after {
+                Some(a) => c
+                    .query_opt(&D.mark(query::CURSOR, 1), &[a])
                     .await
-                    .map_err(db)?;
-                if let Some(r) = cursor {
-                    let (t, id): (i64, String) = (r.get(0), r.get(1));
-                    args.push(Box::new(t));
-                    let n = args.len();
-                    args.push(Box::new(id));
-                    sql.push_str(&format!(
-                        " AND (created_at < ${n} OR (created_at = ${n} AND id < ${}))",
-                        n + 1
-                    ));
-                }
-            }
-            args.push(Box::new(f.limit as i64));
-            sql.push_str(&format!(
-                " ORDER BY created_at DESC, id DESC LIMIT ${}",
-                args.len()
-            ));
-            let rows = c.query(&sql, &refs(&args)).await.map_err(db)?;
+                    .map_err(db)?
+                    .map(|r| (r.get::<_, i64>(0), r.get::<_, String>(1))),
+                None => None,
+            };
+            let page = query::page(D, &f, cursor);
+            let rows = c
+                .query(&page.sql, &refs(&pg_args(&page.args)))
+                .await
+                .map_err(db)?;
             Ok(JobPage {
-                jobs: rows.iter().map(row_to_job).collect(),
+                jobs: decode(&rows, row::job)?,
                 total: total as u64,
             })
         })
@@ -261,21 +257,16 @@ impl JobStore for PgStore {
             let tx = c.transaction().await.map_err(db)?;
             let row = tx
                 .query_opt(
-                    &format!("UPDATE jobs SET status = 'running', started_at = $2, attempts = attempts + 1, stage = NULL, stage_fraction = 0, fraction = 0, owner = $3, lease_until = {NOW_MS} + $4::bigint, cancel_requested = FALSE WHERE id = $1 AND status = 'queued' RETURNING attempts"),
-                    &[&id, &now, &me, &lease],
+                    &format!("UPDATE jobs SET {}, owner = $2, lease_until = {NOW_MS} + $3::bigint, cancel_requested = FALSE WHERE id = $4 AND status = 'queued' RETURNING attempts", D.mark(transition::CLAIM_SET, 1)),
+                    &[&now, &me, &lease, &id],
                 )
                 .await
                 .map_err(db)?;
             let Some(row) = row else { return Ok(None) };
-            let attempt: i64 = row.get(0);
-            let data = serde_json::json!({"status": "running", "attempt": attempt}).to_string();
+            let data = transition::running(row.get(0));
             let seq = append_in(&tx, &id, EventKind::Status, &data).await?;
             tx.commit().await.map_err(db)?;
-            Ok(Some(EventRecord {
-                seq,
-                kind: EventKind::Status,
-                data,
-            }))
+            Ok(Some(transition::status_event(seq, data)))
         })
     }
 
@@ -304,6 +295,10 @@ impl JobStore for PgStore {
         events: &[(EventKind, String)],
     ) -> Result<Option<Vec<EventRecord>>> {
         debug_assert!(to.is_terminal());
+        // a job ends once
+        if from.is_terminal() {
+            return Ok(None);
+        }
         let (id, result, error) = (
             id.to_string(),
             result.map(str::to_string),
@@ -316,8 +311,8 @@ impl JobStore for PgStore {
             // a running job is ended only by the instance that owns it
             let changed = tx
                 .execute(
-                    "UPDATE jobs SET status = $3, result = $4, error = $5, finished_at = $6, lease_until = NULL WHERE id = $1 AND status = $2 AND (status <> 'running' OR owner = $7)",
-                    &[&id, &from.as_str(), &to.as_str(), &result, &error, &now, &me],
+                    &format!("UPDATE jobs SET {}, lease_until = NULL WHERE id = $5 AND status = $6 AND (status <> 'running' OR owner = $7)", D.mark(transition::FINISH_SET, 1)),
+                    &[&to.as_str(), &result, &error, &now, &id, &from.as_str(), &me],
                 )
                 .await
                 .map_err(db)?;
@@ -351,35 +346,24 @@ impl JobStore for PgStore {
                 )
                 .await
                 .map_err(db)?;
-                let data = serde_json::json!({"status": Status::Canceled}).to_string();
+                let data = transition::ended(Status::Canceled);
                 let seq = append_in(&tx, &id, EventKind::Status, &data).await?;
                 tx.commit().await.map_err(db)?;
-                return Ok(Some(EventRecord {
-                    seq,
-                    kind: EventKind::Status,
-                    data,
-                }));
+                return Ok(Some(transition::status_event(seq, data)));
             }
             tx.execute(
-                "UPDATE jobs SET status = 'queued', started_at = NULL, stage = NULL, stage_fraction = 0, fraction = 0, attempts = GREATEST(attempts - $2, 0), owner = NULL, lease_until = NULL WHERE id = $1",
+                &format!("UPDATE jobs SET {}, attempts = GREATEST(attempts - $2, 0), owner = NULL, lease_until = NULL WHERE id = $1", transition::REQUEUE_SET),
                 &[&id, &(refund as i64)],
             )
             .await
             .map_err(db)?;
-            tx.execute(
-                "DELETE FROM events WHERE job_id = $1 AND kind <> 'status'",
-                &[&id],
-            )
-            .await
-            .map_err(db)?;
+            tx.execute(&D.mark(transition::DROP_PARTIAL, 1), &[&id])
+                .await
+                .map_err(db)?;
             let seq = append_in(&tx, &id, EventKind::Status, &event).await?;
             notify_queue(&tx).await?;
             tx.commit().await.map_err(db)?;
-            Ok(Some(EventRecord {
-                seq,
-                kind: EventKind::Status,
-                data: event,
-            }))
+            Ok(Some(transition::status_event(seq, event)))
         })
     }
 
@@ -414,12 +398,12 @@ impl JobStore for PgStore {
             let c = pool.get().await.map_err(db)?;
             let rows = c
                 .query(
-                    "SELECT seq, kind, data FROM events WHERE job_id = $1 AND seq > $2 ORDER BY seq LIMIT $3",
+                    &D.mark(&query::events_after(), 1),
                     &[&id, &(after.min(i64::MAX as u64) as i64), &(limit as i64)],
                 )
                 .await
                 .map_err(db)?;
-            rows.iter().map(row_to_event).collect()
+            decode(&rows, row::event)
         })
     }
 
@@ -446,7 +430,7 @@ impl JobStore for PgStore {
             let Some(row) = row else {
                 return Ok(Deleted::NotFound);
             };
-            let status = Status::parse(row.get(0)).unwrap_or(Status::Failed);
+            let status = row::status(row.get(0));
             if !status.is_terminal() {
                 return Ok(Deleted::NotFinished(status));
             }
@@ -465,32 +449,30 @@ impl JobStore for PgStore {
         self.run(move |pool, _| async move {
             let mut c = pool.get().await.map_err(db)?;
             let tx = c.transaction().await.map_err(db)?;
-            let mut ids: Vec<String> = Vec::new();
+            let terminal = transition::TERMINAL;
+            let mut by_age: Vec<String> = Vec::new();
             if let Some(t) = finished_before {
                 let rows = tx
                     .query(
-                        &format!("SELECT id FROM jobs WHERE status IN {TERMINAL} AND finished_at < $1 ORDER BY finished_at, id FOR UPDATE SKIP LOCKED"),
+                        &format!("SELECT id FROM jobs WHERE status IN {terminal} AND finished_at < $1 ORDER BY finished_at, id FOR UPDATE SKIP LOCKED"),
                         &[&t],
                     )
                     .await
                     .map_err(db)?;
-                ids.extend(rows.iter().map(|r| r.get::<_, String>(0)));
+                by_age.extend(rows.iter().map(|r| r.get::<_, String>(0)));
             }
+            let mut beyond: Vec<String> = Vec::new();
             if let Some(keep) = keep_max {
                 let rows = tx
                     .query(
-                        &format!("SELECT id FROM jobs WHERE status IN {TERMINAL} ORDER BY finished_at DESC, id DESC OFFSET $1 FOR UPDATE SKIP LOCKED"),
+                        &format!("SELECT id FROM jobs WHERE status IN {terminal} ORDER BY finished_at DESC, id DESC OFFSET $1 FOR UPDATE SKIP LOCKED"),
                         &[&(keep as i64)],
                     )
                     .await
                     .map_err(db)?;
-                for r in rows.iter().rev() {
-                    let id: String = r.get(0);
-                    if !ids.contains(&id) {
-                        ids.push(id);
-                    }
-                }
+                beyond.extend(rows.iter().map(|r| r.get::<_, String>(0)));
             }
+            let ids = transition::keep_max(by_age, beyond);
             tx.execute("DELETE FROM events WHERE job_id = ANY($1)", &[&ids])
                 .await
                 .map_err(db)?;
@@ -498,20 +480,9 @@ impl JobStore for PgStore {
                 .await
                 .map_err(db)?;
             if !ids.is_empty() {
-                // a sweep goes with the last of its children
-                tx.execute(
-                    "DELETE FROM sweep_jobs WHERE sweep_id IN (SELECT sweep_id FROM sweep_jobs sj \
-                     GROUP BY sweep_id HAVING bool_and(NOT EXISTS (SELECT 1 FROM jobs j WHERE j.id = sj.job_id)))",
-                    &[],
-                )
-                .await
-                .map_err(db)?;
-                tx.execute(
-                    "DELETE FROM sweeps s WHERE NOT EXISTS (SELECT 1 FROM sweep_jobs sj WHERE sj.sweep_id = s.id)",
-                    &[],
-                )
-                .await
-                .map_err(db)?;
+                for q in transition::PRUNE_SWEEPS {
+                    tx.execute(q, &[]).await.map_err(db)?;
+                }
             }
             tx.commit().await.map_err(db)?;
             Ok(ids)
@@ -521,22 +492,10 @@ impl JobStore for PgStore {
     fn count_by_status(&self) -> Result<Vec<(Status, u64)>> {
         let rows = self.run(|pool, _| async move {
             let c = pool.get().await.map_err(db)?;
-            let rows = c
-                .query("SELECT status, COUNT(*) FROM jobs GROUP BY status", &[])
-                .await
-                .map_err(db)?;
-            Ok(rows
-                .iter()
-                .map(|r| (r.get::<_, String>(0), r.get::<_, i64>(1)))
-                .collect::<Vec<_>>())
+            let rows = c.query(query::COUNT_BY_STATUS, &[]).await.map_err(db)?;
+            decode(&rows, |r| Ok((r.text(0)?, r.int(1)?)))
         })?;
-        Ok(Status::ALL
-            .iter()
-            .map(|s| {
-                let n = rows.iter().find(|(n, _)| n == s.as_str()).map(|r| r.1);
-                (*s, n.unwrap_or(0) as u64)
-            })
-            .collect())
+        Ok(transition::counts(&rows))
     }
 
     fn insert_sweep(&self, sw: &SweepRecord, jobs: &[JobRecord]) -> Result<SweepInserted> {
@@ -548,42 +507,51 @@ impl JobStore for PgStore {
             // a concurrent insert of the same key waits for this one's end
             let inserted = tx
                 .execute(
-                    "INSERT INTO sweeps (id, name, created_at, spec, idempotency_key) VALUES ($1, $2, $3, $4, $5) ON CONFLICT (idempotency_key) DO NOTHING",
-                    &[&sw.id, &sw.name, &sw.created_at, &sw.spec, &sw.idempotency_key],
+                    &format!(
+                        "{} ON CONFLICT (idempotency_key) DO NOTHING",
+                        D.mark(query::INSERT_SWEEP, 1)
+                    ),
+                    &[
+                        &sw.id,
+                        &sw.name,
+                        &sw.created_at,
+                        &sw.spec,
+                        &sw.idempotency_key,
+                    ],
                 )
                 .await
                 .map_err(db)?;
             if inserted == 0 {
                 let row = tx
-                    .query_one(
-                        "SELECT id FROM sweeps WHERE idempotency_key = $1",
-                        &[&sw.idempotency_key],
-                    )
+                    .query_one(&D.mark(query::SWEEP_BY_KEY, 1), &[&sw.idempotency_key])
                     .await
                     .map_err(db)?;
                 return Ok(Err(row.get::<_, String>(0)));
             }
-            let data = r#"{"status":"queued"}"#;
             let mut out = Vec::with_capacity(jobs.len());
+            let (insert_job, insert_child) = (
+                D.mark(query::INSERT_JOB, 1),
+                D.mark(query::INSERT_SWEEP_JOB, 1),
+            );
             for (i, (j, (_, p))) in jobs.iter().zip(&sw.children).enumerate() {
                 tx.execute(
-                    "INSERT INTO jobs (id, name, status, created_at, spec) VALUES ($1, $2, $3, $4, $5)",
-                    &[&j.id, &j.name, &j.status.as_str(), &j.created_at, &j.spec],
+                    &insert_job,
+                    &[
+                        &j.id,
+                        &j.name,
+                        &j.status.as_str(),
+                        &j.created_at,
+                        &j.spec,
+                        &None::<String>,
+                    ],
                 )
                 .await
                 .map_err(db)?;
-                tx.execute(
-                    "INSERT INTO sweep_jobs (sweep_id, idx, job_id, params) VALUES ($1, $2, $3, $4)",
-                    &[&sw.id, &(i as i32), &j.id, p],
-                )
-                .await
-                .map_err(db)?;
-                let seq = append_in(&tx, &j.id, EventKind::Status, data).await?;
-                out.push(EventRecord {
-                    seq,
-                    kind: EventKind::Status,
-                    data: data.into(),
-                });
+                tx.execute(&insert_child, &[&sw.id, &(i as i32), &j.id, p])
+                    .await
+                    .map_err(db)?;
+                let seq = append_in(&tx, &j.id, EventKind::Status, transition::QUEUED).await?;
+                out.push(transition::status_event(seq, transition::QUEUED));
             }
             notify_queue(&tx).await?;
             tx.commit().await.map_err(db)?;
@@ -603,29 +571,23 @@ impl JobStore for PgStore {
         self.run(move |pool, _| async move {
             let c = pool.get().await.map_err(db)?;
             let Some(head) = c
-                .query_opt(
-                    "SELECT name, created_at, spec, idempotency_key FROM sweeps WHERE id = $1",
-                    &[&id],
-                )
+                .query_opt(&D.mark(query::GET_SWEEP, 1), &[&id])
                 .await
                 .map_err(db)?
             else {
                 return Ok(None);
             };
             let rows = c
-                .query(
-                    "SELECT job_id, params FROM sweep_jobs WHERE sweep_id = $1 ORDER BY idx",
-                    &[&id],
-                )
+                .query(&D.mark(query::SWEEP_CHILDREN, 1), &[&id])
                 .await
                 .map_err(db)?;
             Ok(Some(SweepRecord {
                 id,
-                name: head.get(0),
-                created_at: head.get(1),
-                spec: head.get(2),
-                children: rows.iter().map(|r| (r.get(0), r.get(1))).collect(),
-                idempotency_key: head.get(3),
+                name: head.opt_text(0)?,
+                created_at: head.int(1)?,
+                spec: head.text(2)?,
+                children: decode(&rows, |r| Ok((r.text(0)?, r.text(1)?)))?,
+                idempotency_key: head.opt_text(3)?,
             }))
         })
     }
@@ -635,13 +597,9 @@ impl JobStore for PgStore {
         self.run(move |pool, _| async move {
             let mut c = pool.get().await.map_err(db)?;
             let tx = c.transaction().await.map_err(db)?;
-            tx.execute("DELETE FROM sweep_jobs WHERE sweep_id = $1", &[&id])
-                .await
-                .map_err(db)?;
-            let n = tx
-                .execute("DELETE FROM sweeps WHERE id = $1", &[&id])
-                .await
-                .map_err(db)?;
+            let [children, head] = query::DELETE_SWEEP;
+            tx.execute(&D.mark(children, 1), &[&id]).await.map_err(db)?;
+            let n = tx.execute(&D.mark(head, 1), &[&id]).await.map_err(db)?;
             tx.commit().await.map_err(db)?;
             Ok(n > 0)
         })
@@ -659,8 +617,8 @@ impl JobStore for PgStore {
         })
     }
 
-    fn shared(&self) -> bool {
-        true
+    fn dispatch(&self) -> Dispatch {
+        Dispatch::Claim
     }
 
     fn claim_next(&self, now: i64) -> Result<Option<Claimed>> {
@@ -670,26 +628,22 @@ impl JobStore for PgStore {
             let tx = c.transaction().await.map_err(db)?;
             let row = tx
                 .query_opt(
-                    &format!("UPDATE jobs SET status = 'running', started_at = $1, attempts = attempts + 1, stage = NULL, stage_fraction = 0, fraction = 0, owner = $2, lease_until = {NOW_MS} + $3::bigint, cancel_requested = FALSE
+                    &format!("UPDATE jobs SET {}, owner = $2, lease_until = {NOW_MS} + $3::bigint, cancel_requested = FALSE
                      WHERE id = (SELECT id FROM jobs WHERE status = 'queued' ORDER BY created_at, id LIMIT 1 FOR UPDATE SKIP LOCKED)
-                     RETURNING id, spec, attempts"),
+                     RETURNING id, spec, attempts", D.mark(transition::CLAIM_SET, 1)),
                     &[&now, &me, &lease],
                 )
                 .await
                 .map_err(db)?;
             let Some(row) = row else { return Ok(None) };
             let (id, spec, attempt): (String, String, i64) = (row.get(0), row.get(1), row.get(2));
-            let data = serde_json::json!({"status": "running", "attempt": attempt}).to_string();
+            let data = transition::running(attempt);
             let seq = append_in(&tx, &id, EventKind::Status, &data).await?;
             tx.commit().await.map_err(db)?;
             Ok(Some(Claimed {
                 id,
                 spec,
-                event: EventRecord {
-                    seq,
-                    kind: EventKind::Status,
-                    data,
-                },
+                event: transition::status_event(seq, data),
             }))
         })
     }
@@ -747,19 +701,16 @@ impl JobStore for PgStore {
             let tx = c.transaction().await.map_err(db)?;
             let row = tx
                 .query_opt(
-                    &format!("UPDATE jobs SET status = 'queued', started_at = NULL, stage = NULL, stage_fraction = 0, fraction = 0, owner = NULL, lease_until = NULL WHERE id = $1 AND status = 'running' AND lease_until < {NOW_MS} RETURNING cancel_requested"),
+                    &format!("UPDATE jobs SET {}, owner = NULL, lease_until = NULL WHERE id = $1 AND status = 'running' AND lease_until < {NOW_MS} RETURNING cancel_requested", transition::REQUEUE_SET),
                     &[&id],
                 )
                 .await
                 .map_err(db)?;
             let Some(row) = row else { return Ok(None) };
             let cancel: bool = row.get(0);
-            tx.execute(
-                "DELETE FROM events WHERE job_id = $1 AND kind <> 'status'",
-                &[&id],
-            )
-            .await
-            .map_err(db)?;
+            tx.execute(&D.mark(transition::DROP_PARTIAL, 1), &[&id])
+                .await
+                .map_err(db)?;
             let mut events = vec![(EventKind::Status, queued)];
             match &fail {
                 // a cancel asked while its instance was dying is honoured
@@ -770,10 +721,7 @@ impl JobStore for PgStore {
                     )
                     .await
                     .map_err(db)?;
-                    events.push((
-                        EventKind::Status,
-                        serde_json::json!({"status": Status::Canceled}).to_string(),
-                    ));
+                    events.push((EventKind::Status, transition::ended(Status::Canceled)));
                 }
                 Some(body) => {
                     tx.execute(
@@ -783,10 +731,7 @@ impl JobStore for PgStore {
                     .await
                     .map_err(db)?;
                     events.push((EventKind::Error, body.clone()));
-                    events.push((
-                        EventKind::Status,
-                        serde_json::json!({"status": Status::Failed}).to_string(),
-                    ));
+                    events.push((EventKind::Status, transition::ended(Status::Failed)));
                 }
                 None => notify_queue(&tx).await?,
             }

@@ -1,49 +1,34 @@
-//! The shared store's SQL pieces: column lists, rows to records, event
-//! appends and their notifications, list filters.
+//! The shared store's own SQL pieces (the rest is `store/sql/`): rows and
+//! arguments for the driver, event appends and their notifications.
 
 use deadpool_postgres::Transaction;
 use tokio_postgres::types::ToSql;
 use tokio_postgres::Row;
 
 use super::db;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::service::event::EventKind;
+use crate::service::store::sql::{self, Arg, Placeholders};
 use crate::service::store::*;
 
-pub(super) const COLUMNS: &str = "id, name, status, created_at, started_at, finished_at, spec, stage, fraction, result, error, attempts, stage_fraction, idempotency_key";
-/// The same without the result and the spec, for lists (neither is shown).
-pub(super) const LIST_COLUMNS: &str = "id, name, status, created_at, started_at, finished_at, '' AS spec, stage, fraction, NULL::text AS result, error, attempts, stage_fraction, idempotency_key";
+/// The dialect's argument marks.
+pub(super) const D: Placeholders = Placeholders::Dollar;
 
-pub(super) const TERMINAL: &str = "('succeeded', 'failed', 'canceled')";
-
-pub(super) fn row_to_job(r: &Row) -> JobRecord {
-    let status: String = r.get(2);
-    JobRecord {
-        id: r.get(0),
-        name: r.get(1),
-        status: Status::parse(&status).unwrap_or(Status::Failed),
-        created_at: r.get(3),
-        started_at: r.get(4),
-        finished_at: r.get(5),
-        spec: r.get(6),
-        stage: r.get(7),
-        fraction: r.get(8),
-        result: r.get(9),
-        error: r.get(10),
-        attempts: r.get(11),
-        stage_fraction: r.get(12),
-        idempotency_key: r.get(13),
+impl sql::Row for Row {
+    fn opt_text(&self, i: usize) -> Result<Option<String>> {
+        self.try_get(i).map_err(db)
+    }
+    fn opt_int(&self, i: usize) -> Result<Option<i64>> {
+        self.try_get(i).map_err(db)
+    }
+    fn real(&self, i: usize) -> Result<f64> {
+        self.try_get(i).map_err(db)
     }
 }
 
-pub(super) fn row_to_event(r: &Row) -> Result<EventRecord> {
-    let kind: String = r.get(1);
-    Ok(EventRecord {
-        seq: r.get::<_, i64>(0) as u64,
-        kind: EventKind::parse(&kind)
-            .ok_or_else(|| Error::failed("store", format!("unknown event kind {kind:?}")))?,
-        data: r.get(2),
-    })
+/// Every row decoded by `f`.
+pub(super) fn decode<T>(rows: &[Row], f: impl Fn(&Row) -> Result<T>) -> Result<Vec<T>> {
+    rows.iter().map(f).collect()
 }
 
 /// Append one event (the job's row gives its seq) and announce it; the
@@ -90,28 +75,16 @@ pub(super) async fn notify_queue(tx: &Transaction<'_>) -> Result<()> {
     Ok(())
 }
 
-/// The WHERE clause of a filter (without the page cursor) and its arguments.
-pub(super) fn filter_sql(f: &ListFilter) -> (String, Vec<Box<dyn ToSql + Sync + Send>>) {
-    let mut sql = String::from(" WHERE TRUE");
-    let mut args: Vec<Box<dyn ToSql + Sync + Send>> = Vec::new();
-    if !f.statuses.is_empty() {
-        let names: Vec<String> = f.statuses.iter().map(|s| s.as_str().into()).collect();
-        args.push(Box::new(names));
-        sql.push_str(&format!(" AND status = ANY(${})", args.len()));
-    }
-    if let Some(p) = &f.name_prefix {
-        args.push(Box::new(p.clone()));
-        sql.push_str(&format!(" AND starts_with(name, ${})", args.len()));
-    }
-    if let Some(t) = f.created_after {
-        args.push(Box::new(t));
-        sql.push_str(&format!(" AND created_at >= ${}", args.len()));
-    }
-    if let Some(t) = f.created_before {
-        args.push(Box::new(t));
-        sql.push_str(&format!(" AND created_at < ${}", args.len()));
-    }
-    (sql, args)
+/// A built statement's arguments as the driver takes them.
+pub(super) fn pg_args(args: &[Arg]) -> Vec<Box<dyn ToSql + Sync + Send>> {
+    args.iter()
+        .map(|a| -> Box<dyn ToSql + Sync + Send> {
+            match a {
+                Arg::Text(s) => Box::new(s.clone()),
+                Arg::Int(i) => Box::new(*i),
+            }
+        })
+        .collect()
 }
 
 pub(super) fn refs(args: &[Box<dyn ToSql + Sync + Send>]) -> Vec<&(dyn ToSql + Sync)> {
