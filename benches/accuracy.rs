@@ -7,6 +7,8 @@
 //!
 //! `cargo bench --bench accuracy` (`-- --quick`: up to 4 nodes per unit
 //! length). One process per row, so each row's peak memory is its own.
+//! `-- --plots`: only redraw the plots from the tables in docs/accuracy.md
+//! (seconds; the full run draws them from the same tables).
 
 mod common;
 
@@ -233,6 +235,12 @@ fn main() {
         case(&args[i + 1]);
         return;
     }
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs");
+    if args.iter().any(|a| a == "--plots") {
+        let md = std::fs::read_to_string(dir.join("accuracy.md")).unwrap();
+        draw(&dir, &md);
+        return;
+    }
     let quick = args.iter().any(|a| a == "--quick");
     let resolutions: &[f64] = if quick {
         &[1.0, 2.0, 4.0]
@@ -288,12 +296,52 @@ fn main() {
     print!("{md}");
     print!("{}", model(&rows));
     if !quick {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs");
         std::fs::write(dir.join("accuracy.md"), &md).unwrap();
-        for q in 0..QUANTITIES.len() {
-            std::fs::write(dir.join(svg_name(q)), svg(&rows, q)).unwrap();
-        }
+        draw(&dir, &md);
     }
+}
+
+/// The plots of docs/accuracy.md, from its tables.
+fn draw(dir: &std::path::Path, md: &str) {
+    let rows = table_rows(md);
+    for q in 0..QUANTITIES.len() {
+        std::fs::write(dir.join(svg_name(q)), svg(&rows, q)).unwrap();
+    }
+}
+
+/// The rows of the tables `report` writes (seconds to 0.01, errors to
+/// 0.001%), read back: the one source of the plots.
+fn table_rows(md: &str) -> Vec<Row> {
+    let mut rows = Vec::new();
+    let mut quantity = None;
+    for line in md.lines() {
+        if let Some(h) = line.strip_prefix("## ") {
+            quantity = QUANTITIES.iter().position(|q| *q == h);
+            continue;
+        }
+        let c: Vec<&str> = line.split('|').map(str::trim).collect();
+        let (Some(q), 9) = (quantity, c.len()) else {
+            continue;
+        };
+        let Some(variant) = VARIANTS.iter().position(|(name, _)| *name == c[1]) else {
+            continue;
+        };
+        let percent = |s: &str| s.trim_end_matches('%').parse::<f64>().map(|x| x / 100.0);
+        let (Ok(n), Ok(seconds), Ok(mean)) = (c[2].parse(), c[4].parse(), percent(c[6])) else {
+            continue;
+        };
+        rows.push(Row {
+            variant,
+            quantity: q,
+            n,
+            nodes: c[3].parse().unwrap_or(f64::NAN),
+            seconds,
+            peak: c[5].parse().unwrap_or(f64::NAN),
+            mean,
+            std: percent(c[7]).unwrap_or(0.0),
+        });
+    }
+    rows
 }
 
 fn report(rows: &[Row], skipped: &[String], reference: f64, quick: bool) -> String {
@@ -406,39 +454,52 @@ fn model(rows: &[Row]) -> String {
 }
 
 /// Log-log error against time for one quantity: each network's rows from
-/// coarse to fine, and the Pareto front (the rows no other row beats in both
-/// time and error).
+/// coarse to fine (random networks: |mean| with a band of +- std over the
+/// seeds, down to the axis where the std exceeds the mean), and the Pareto
+/// front (the rows no other row beats in both time and error). What the
+/// tables round to zero is drawn at half their last digit: 0.005 s, an
+/// error of 5e-6.
 fn svg(rows: &[Row], q: usize) -> String {
-    use msm::validation::svg::{plot, Series};
-    let point = |r: &&Row| (r.seconds.log10(), r.mean.abs().max(1e-7).log10());
+    use msm::plot::{plot, Axis, Series};
+    const SECONDS_FLOOR: f64 = 0.005;
+    const ERROR_FLOOR: f64 = 5e-6;
+    let x = |r: &Row| r.seconds.max(SECONDS_FLOOR);
+    let point = |r: &&Row| (x(r), r.mean.abs().max(ERROR_FLOOR));
     let of_q: Vec<&Row> = rows.iter().filter(|r| r.quantity == q).collect();
     let mut series: Vec<Series> = VARIANTS
         .iter()
         .enumerate()
-        .map(|(v, (name, _))| Series {
-            label: name.to_string(),
-            points: of_q.iter().filter(|r| r.variant == v).map(point).collect(),
-            dashed: false,
+        .map(|(v, (name, random))| {
+            let mine: Vec<&Row> = of_q.iter().copied().filter(|r| r.variant == v).collect();
+            let points = mine.iter().map(point).collect();
+            if *random {
+                Series::data(format!("{name} (|mean| \u{b1} std)"), points).band(
+                    mine.iter()
+                        .map(|r| {
+                            let m = r.mean.abs();
+                            (x(r), m - r.std, (m + r.std).max(ERROR_FLOOR))
+                        })
+                        .collect(),
+                )
+            } else {
+                Series::data(*name, points)
+            }
         })
         .filter(|s| !s.points.is_empty())
         .collect();
     let mut front: Vec<(f64, f64)> = of_q.iter().map(point).collect();
-    front.sort_by(|a, b| a.0.total_cmp(&b.0));
+    front.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
     let mut best = f64::INFINITY;
     front.retain(|p| {
         let keep = p.1 < best;
         best = best.min(p.1);
         keep
     });
-    series.push(Series {
-        label: "Pareto front".into(),
-        points: front,
-        dashed: true,
-    });
+    series.push(Series::theory("Pareto front", front));
     plot(
-        QUANTITIES[q],
-        "log10 seconds",
-        "log10 |error| (floor 1e-7)",
+        &format!("{}: error against wall time", QUANTITIES[q]),
+        &Axis::log("wall time (s, floor 0.005)"),
+        &Axis::log("|error| (relative, floor 5e-6)"),
         &series,
     )
 }

@@ -24,6 +24,7 @@ pub mod geometry;
 pub mod http;
 pub mod job;
 pub mod network;
+pub mod plot;
 pub mod scenes;
 #[cfg(feature = "service")]
 pub mod service;
@@ -31,7 +32,6 @@ pub mod solve;
 #[cfg(feature = "service")]
 pub mod testing;
 pub mod theory;
-pub mod validation;
 
 pub use control::{Control, Progress};
 pub use error::{Error, Result};

@@ -62,11 +62,17 @@ enum Command {
         #[command(flatten)]
         limits: LimitArgs,
     },
-    /// Run the paper's experiments and write validation.md and its plots.
+    /// Run the paper's experiments and write validation.md and its plots
+    /// (the report writer: feature `report`, on by default).
     Validate {
         /// Output directory.
         #[arg(long, default_value = "docs")]
         out: std::path::PathBuf,
+        /// Only redraw the figures: E against S from OUT/validation.md's
+        /// table, the cantilever profiles from their small-load jobs (seconds);
+        /// validation.md stays as it is.
+        #[arg(long)]
+        figures: bool,
     },
 }
 
@@ -267,18 +273,37 @@ fn main() -> ExitCode {
             }
             ExitCode::SUCCESS
         }
-        Command::Validate { out } => {
+        #[cfg(feature = "report")]
+        Command::Validate { out, figures } => {
             let log = |name: &str| eprintln!("[validate] {name}");
-            match msm::validation::write(&out, &log) {
+            let done = if figures {
+                cli::validate::figures(&out, &log)
+            } else {
+                cli::validate::write(&out, &log)
+            };
+            match done {
                 Ok(()) => {
-                    eprintln!("wrote {}", out.join("validation.md").display());
+                    eprintln!(
+                        "wrote {}",
+                        out.join(if figures { "" } else { "validation.md" })
+                            .display()
+                    );
                     ExitCode::SUCCESS
                 }
                 Err(e) => fail(&e),
             }
         }
+        #[cfg(not(feature = "report"))]
+        Command::Validate { .. } => {
+            eprintln!("{NO_REPORT}");
+            ExitCode::from(2)
+        }
     }
 }
+
+/// What `msm validate` says in a build without the report writer.
+#[cfg(not(feature = "report"))]
+const NO_REPORT: &str = "msm validate: this msm was built without the report writer (feature `report`, on by default); build it with `cargo build --release --features report`, or run `cargo run --release --features report -- validate --out docs`";
 
 /// Lock `<data>/msm.lock` (advisory, exclusive, released when the process
 /// ends, also on kill -9), or say which lock is taken.

@@ -209,3 +209,33 @@ fn jobs_over_the_limits_are_refused_with_the_estimate() {
     assert!(m.contains("nodes"), "{m}");
     assert!(t.elapsed().as_secs() < 5);
 }
+
+/// The report writer (`msm validate`) is the binary's own module behind the
+/// feature `report`: with it, `msm validate` is there; without it
+/// (`cargo test --no-default-features --test cli`), it refuses at once,
+/// writes nothing and says how to build it.
+#[test]
+fn msm_validate_exists_exactly_with_the_report_feature() {
+    if cfg!(feature = "report") {
+        let (code, _, _) = msm(&["validate", "--help"], None);
+        assert_eq!(code, 0);
+        let out = Command::new(env!("CARGO_BIN_EXE_msm"))
+            .args(["validate", "--help"])
+            .output()
+            .unwrap();
+        let help = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            help.contains("--figures") && help.contains("validation.md"),
+            "{help}"
+        );
+    } else {
+        let dir = std::env::temp_dir().join(format!("msm-no-report-{}", std::process::id()));
+        let (code, _, err) = msm(&["validate", "--out", dir.to_str().unwrap()], None);
+        assert_eq!(code, 2, "{err}");
+        assert!(
+            err.contains("without the report writer") && err.contains("--features report"),
+            "{err}"
+        );
+        assert!(!dir.exists(), "nothing written");
+    }
+}

@@ -176,6 +176,8 @@ async fn a_product_sweep_collects_its_table_csv_plot_and_events() {
             && svg.contains("network.seed = 2")
     );
     assert_eq!(svg.matches(r#"class="point""#).count(), 4, "{svg}");
+    // nice ticks, units in the labels (msm::plot::audit, as tests/figures.rs)
+    msm::plot::audit::check(&svg).unwrap_or_else(|e| panic!("{e}\n{svg}"));
     // against a result (E against S), the lines run along the first parameter
     let (code, _, svg) = get(
         &c,
@@ -185,6 +187,7 @@ async fn a_product_sweep_collects_its_table_csv_plot_and_events() {
     .await;
     assert_eq!(code, 200, "{svg}");
     assert_eq!(svg.matches(r#"class="point""#).count(), 4);
+    msm::plot::audit::check(&svg).unwrap_or_else(|e| panic!("{e}\n{svg}"));
     for bad in ["x=network.nodes.x", "y=nope", "x=network.seed&z=1"] {
         let (code, _, b) = get(&c, &s, &format!("/sweeps/{id}/plot.svg?{bad}")).await;
         assert_eq!(code, 400, "{bad}: {b}");

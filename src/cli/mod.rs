@@ -1,9 +1,12 @@
 //! The `msm` binary's own modules (not the library's: `src/main.rs` declares
-//! them): progress display and `msm submit`.
+//! them): progress display, `msm submit` and the report writer (`msm
+//! validate`, feature `report`).
 
 pub mod progress;
 #[cfg(feature = "client")]
 pub mod submit;
+#[cfg(feature = "report")]
+pub mod validate;
 
 use std::io::Read;
 

@@ -149,20 +149,10 @@ impl Live {
             });
             bar.set_position(position(f));
             bar.set_message(match r.eta_seconds {
-                Some(s) if s.is_finite() => format!("about {} left", duration(s)),
+                Some(s) if s.is_finite() => format!("about {} left", msm::plot::duration(s)),
                 _ => String::new(),
             });
         }
-    }
-}
-
-/// `12 s`, `3 min 20 s`, `1 h 05 min`.
-fn duration(seconds: f64) -> String {
-    let s = seconds.max(0.0).round() as u64;
-    match s {
-        0..=59 => format!("{s} s"),
-        60..=3599 => format!("{} min {:02} s", s / 60, s % 60),
-        _ => format!("{} h {:02} min", s / 3600, (s % 3600) / 60),
     }
 }
 
@@ -232,8 +222,8 @@ mod tests {
 
     #[test]
     fn durations() {
-        assert_eq!(duration(9.4), "9 s");
-        assert_eq!(duration(200.0), "3 min 20 s");
-        assert_eq!(duration(3900.0), "1 h 05 min");
+        assert_eq!(msm::plot::duration(9.4), "9.40 s");
+        assert_eq!(msm::plot::duration(200.0), "3.33 min");
+        assert_eq!(msm::plot::duration(3900.0), "65.0 min");
     }
 }

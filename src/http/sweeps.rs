@@ -453,21 +453,29 @@ pub async fn plot(
             "no child that succeeded has numbers for both x = {x} and y = {y}: nothing to plot"
         )));
     }
-    // every text in the SVG comes from the user (names, values, paths)
-    let esc = crate::validation::svg::escape;
-    let series: Vec<crate::validation::svg::Series> = lines
+    // every text in the SVG comes from the user (names, values, paths); the
+    // plotter escapes it. Units are the job format's own for each field.
+    let integral =
+        |pick: fn(&(f64, f64)) -> f64| lines.values().flatten().all(|p| pick(p).fract() == 0.0);
+    let axis = |name: &str, integer: bool| {
+        let label = format!("{name} (job units)");
+        if integer {
+            crate::plot::Axis::integer(label)
+        } else {
+            crate::plot::Axis::linear(label)
+        }
+    };
+    let x_axis = axis(&x, integral(|p| p.0));
+    let y_axis = axis(&y, integral(|p| p.1));
+    let series: Vec<crate::plot::Series> = lines
         .into_iter()
         .map(|(label, mut points)| {
             points.sort_by(|a, b| a.0.total_cmp(&b.0));
-            crate::validation::svg::Series {
-                label: esc(if label.is_empty() { &y } else { &label }),
-                points,
-                dashed: false,
-            }
+            crate::plot::Series::data(if label.is_empty() { y.clone() } else { label }, points)
         })
         .collect();
     let title = v.name.clone().unwrap_or_else(|| format!("sweep {}", v.id));
-    let svg = crate::validation::svg::plot(&esc(&title), &esc(&x), &esc(&y), &series);
+    let svg = crate::plot::plot(&title, &x_axis, &y_axis, &series);
     Ok(cache::tagged(
         &req_headers,
         svg.into_bytes(),

@@ -2,27 +2,26 @@
 //! cantilever's profile against Euler-Bernoulli and Timoshenko, uniaxial
 //! stress against strain with the fitted and the material E, the point
 //! force's strain along the ray against Kelvin, the drying's broken springs
-//! step by step. Drawn by `validation::svg`; every text is escaped here.
+//! step by step. Drawn by `plot` (which escapes every text).
 
 use serde_json::Value;
 
-use crate::validation::svg::{escape as esc, plot, Series};
+use crate::plot::{plot, Axis, Series};
 
 fn num(v: &Value, key: &str) -> Option<f64> {
     v.get(key).and_then(Value::as_f64).filter(|x| x.is_finite())
 }
 
 fn series(label: &str, points: Vec<(f64, f64)>, dashed: bool) -> Series {
-    Series {
-        label: esc(label),
-        points,
-        dashed,
+    match dashed {
+        true => Series::theory(label, points),
+        false => Series::data(label, points),
     }
 }
 
 /// The plots of scene `index` (kind, result), each with a caption.
 pub fn scene(index: usize, scene: &Value) -> Vec<(String, String)> {
-    let title = |t: &str| esc(&format!("Scene {}: {t}", index + 1));
+    let title = |t: &str| format!("Scene {}: {t}", index + 1);
     let kind = scene.get("kind").and_then(Value::as_str).unwrap_or("");
     let mut out = Vec::new();
     match kind {
@@ -69,8 +68,8 @@ pub fn cantilever(title: &str, scene: &Value) -> Option<String> {
     }
     Some(plot(
         title,
-        "x (a0)",
-        "deflection (a0)",
+        &Axis::linear("x (a0)"),
+        &Axis::linear("deflection (a0)"),
         &[
             series("network", measured, false),
             series("Euler-Bernoulli", pick("euler_bernoulli"), true),
@@ -103,7 +102,12 @@ pub fn uniaxial(title: &str, scene: &Value) -> Option<String> {
             s.push(series(&format!("{label} E = {}", short(e)), line(e), true));
         }
     }
-    Some(plot(title, "axial strain", "axial stress (k0/a0)", &s))
+    Some(plot(
+        title,
+        &Axis::linear("axial strain (1)"),
+        &Axis::linear("axial stress (k0/a0)"),
+        &s,
+    ))
 }
 
 /// The Voigt component with the largest Kelvin strain over the window: the
@@ -150,11 +154,11 @@ pub fn kelvin(title: &str, scene: &Value) -> Option<String> {
     if measured.is_empty() {
         return None;
     }
-    let name = format!("strain {}", VOIGT[c]);
+    let name = format!("strain {} (1)", VOIGT[c]);
     Some(plot(
         title,
-        "r (a0)",
-        &esc(&name),
+        &Axis::linear("r (a0)"),
+        &Axis::linear(name),
         &[
             series("network", measured, false),
             series("Kelvin", pick("kelvin_strain"), true),
@@ -175,8 +179,8 @@ pub fn drying(title: &str, scene: &Value) -> Option<String> {
     }
     Some(plot(
         title,
-        "drying step",
-        "broken springs",
+        &Axis::integer("drying step (count)"),
+        &Axis::integer("broken springs (count)"),
         &[series("broken springs", points, false)],
     ))
 }
@@ -215,7 +219,8 @@ mod tests {
 
     #[test]
     fn labels_are_escaped_and_numbers_short() {
-        assert_eq!(esc("a<b&\"c\""), "a&lt;b&amp;&quot;c&quot;");
+        let svg = drying("a<b", &json!({"log": [{"step": 1, "broken": 0}]})).unwrap();
+        assert!(svg.contains("<title>a&lt;b</title>"));
         assert_eq!(short(249.99999), "250.0");
         assert_eq!(short(0.0123456), "0.01235");
         assert_eq!(short(-1.5e-7), "-1.500e-7");

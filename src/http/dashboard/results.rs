@@ -13,6 +13,7 @@ use crate::http::dashboard::plots::{self, short};
 use crate::http::error::ApiError;
 use crate::http::jobs::record;
 use crate::http::AppState;
+use crate::plot::duration;
 use crate::service::store::{JobRecord, Status};
 
 /// The drying top view is inlined up to this size (a download above it).
@@ -315,18 +316,18 @@ fn timings(r: &Value) -> Markup {
     let mut rows: Vec<(String, String)> = Vec::new();
     for k in ["build", "stats", "calibrate"] {
         if let Some(x) = t.get(k).and_then(Value::as_f64) {
-            rows.push((k.into(), format!("{} s", short(x))));
+            rows.push((k.into(), duration(x)));
         }
     }
     if let Some(scenes) = t.get("scenes").and_then(Value::as_array) {
         for (i, x) in scenes.iter().enumerate() {
             if let Some(x) = x.as_f64() {
-                rows.push((format!("scene {}", i + 1), format!("{} s", short(x))));
+                rows.push((format!("scene {}", i + 1), duration(x)));
             }
         }
     }
     if let Some(x) = t.get("total").and_then(Value::as_f64) {
-        rows.push(("total".into(), format!("{} s", short(x))));
+        rows.push(("total".into(), duration(x)));
     }
     html! { section.timings { (table("Stage timings", &rows, "facts")) } }
 }

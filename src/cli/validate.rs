@@ -2,17 +2,15 @@
 //! the job pipeline, written as `validation.md` with tables of measured against
 //! theory, a verdict on each of the paper's claims, and SVG plots.
 
-pub mod svg;
-
 use std::fmt::Write as _;
 use std::path::Path;
 
 use serde_json::{json, Value};
 
-use crate::control::Control;
-use crate::error::{Error, Result};
-use crate::job::{self, Limits};
-use svg::{plot, Series};
+use msm::control::Control;
+use msm::job::{self, Limits};
+use msm::plot::{plot, Axis, Series};
+use msm::{Error, Result};
 
 fn run_job(job: Value, log: &dyn Fn(&str)) -> Result<Value> {
     run_job_into(job, log, None)
@@ -44,42 +42,95 @@ fn pct(x: f64) -> String {
 
 /// Run every case and write `validation.md` and its plots into `out`.
 pub fn write(out: &Path, log: &dyn Fn(&str)) -> Result<()> {
-    std::fs::create_dir_all(out).map_err(|e| Error::failed("validate", e.to_string()))?;
+    std::fs::create_dir_all(out).map_err(io)?;
     let mut md = String::new();
     md.push_str("# Validation against the paper and against theory\n\n");
     md.push_str("Regenerate with `cargo run --release -- validate --out docs` (a few minutes on 2 cores).\n");
     md.push_str("Every number below comes from a job run through the same pipeline as `msm run` and the service.\n");
     md.push_str("Units: a0, k0, k0/a0. Springs calibrated by Eq. 20 on the actual network unless stated.\n\n");
     uniaxial_lattices(&mut md, log)?;
-    let sweep = random_sweep(&mut md, log)?;
-    std::fs::write(
-        out.join("validation-e-vs-s.svg"),
-        plot(
-            "Random networks: measured E / Eq. 20 against S",
-            "S (springs per node)",
-            "E / E_Eq.20",
-            &sweep,
-        ),
-    )
-    .map_err(|e| Error::failed("validate", e.to_string()))?;
+    random_sweep(&mut md, log)?;
     md.push_str("![E against S](validation-e-vs-s.svg)\n\n");
     point_force(&mut md, log)?;
-    let profiles = cantilever(&mut md, log)?;
-    std::fs::write(
-        out.join("validation-cantilever.svg"),
-        plot(
-            "Cantilever, F = 0.1: centre-line deflection",
-            "x from the frozen region (a0)",
-            "deflection (a0)",
-            &profiles,
-        ),
-    )
-    .map_err(|e| Error::failed("validate", e.to_string()))?;
+    let profiles = cantilever(&mut md, log, true)?;
     md.push_str("![Cantilever profiles](validation-cantilever.svg)\n\n");
     drying(&mut md, out, log)?;
-    std::fs::write(out.join("validation.md"), md)
-        .map_err(|e| Error::failed("validate", e.to_string()))?;
+    draw(out, &md, &profiles)?;
+    std::fs::write(out.join("validation.md"), md).map_err(io)?;
     Ok(())
+}
+
+/// Only the figures, from what `write` left in `out`: E against S from
+/// `validation.md`'s table (its means and standard deviations), the
+/// cantilever profiles from their small-load jobs run again (seconds; the
+/// same numbers, the jobs being deterministic). `validation.md` and the
+/// drying top views (artifacts of the drying jobs) stay as they are.
+pub fn figures(out: &Path, log: &dyn Fn(&str)) -> Result<()> {
+    let md = std::fs::read_to_string(out.join("validation.md")).map_err(io)?;
+    let profiles = cantilever(&mut String::new(), log, false)?;
+    draw(out, &md, &profiles)
+}
+
+fn io(e: std::io::Error) -> Error {
+    Error::failed("validate", e.to_string())
+}
+
+/// The two plots: E against S from the report's table, the profiles.
+fn draw(out: &Path, md: &str, profiles: &[Series]) -> Result<()> {
+    let sweep = plot(
+        "Random networks: measured E / Eq. 20 against S",
+        &Axis::linear("S (springs per node)"),
+        &Axis::linear("E / E_Eq.20 (ratio)"),
+        &e_vs_s(md),
+    );
+    std::fs::write(out.join("validation-e-vs-s.svg"), sweep).map_err(io)?;
+    let profiles = plot(
+        "Cantilever, F = 0.1: centre-line deflection",
+        &Axis::linear("x from the frozen region (a0)"),
+        &Axis::linear("deflection (a0)"),
+        profiles,
+    );
+    std::fs::write(out.join("validation-cantilever.svg"), profiles).map_err(io)?;
+    Ok(())
+}
+
+/// The random networks' table as plot series: each set's uniaxial and exact
+/// E / Eq. 20 against S, mean with a band of +- one standard deviation over
+/// the ensemble's seeds, and Eq. 20 itself (ratio 1).
+fn e_vs_s(md: &str) -> Vec<Series> {
+    // `0.912 +- 0.012`
+    let pm = |c: &str| -> Option<(f64, f64)> {
+        let (m, s) = c.split_once("+-")?;
+        Some((m.trim().parse().ok()?, s.trim().parse().ok()?))
+    };
+    let mut out = Vec::new();
+    let mut span = (f64::INFINITY, f64::NEG_INFINITY);
+    for (col_s, col_e, kind) in [(3, 7, "uniaxial"), (4, 9, "exact (periodic, bulk S)")] {
+        for set in ["A", "B"] {
+            let rows: Vec<(f64, (f64, f64))> = md
+                .lines()
+                .filter(|l| l.starts_with(&format!("| {set} | ")))
+                .filter_map(|l| {
+                    let c: Vec<&str> = l.split('|').map(str::trim).collect();
+                    Some((c.get(col_s)?.parse().ok()?, pm(c.get(col_e)?)?))
+                })
+                .collect();
+            for (x, _) in &rows {
+                span = (span.0.min(*x), span.1.max(*x));
+            }
+            out.push(
+                Series::data(
+                    format!("set {set} {kind}, mean \u{b1} std"),
+                    rows.iter().map(|(x, (m, _))| (*x, *m)).collect(),
+                )
+                .band(rows.iter().map(|(x, (m, s))| (*x, m - s, m + s)).collect()),
+            );
+        }
+    }
+    if span.0 < span.1 {
+        out.push(Series::theory("Eq. 20", vec![(span.0, 1.0), (span.1, 1.0)]));
+    }
+    out
 }
 
 fn uniaxial_lattices(md: &mut String, log: &dyn Fn(&str)) -> Result<()> {
@@ -182,34 +233,12 @@ fn uniaxial_lattices(md: &mut String, log: &dyn Fn(&str)) -> Result<()> {
     Ok(())
 }
 
-fn random_sweep(md: &mut String, log: &dyn Fn(&str)) -> Result<Vec<Series>> {
+fn random_sweep(md: &mut String, log: &dyn Fn(&str)) -> Result<()> {
     md.push_str(
         "## Random networks: E and nu against S (physics.md 4.1, 4.5; paper Figs. 3-5)\n\n",
     );
     md.push_str("Uniaxial block 36 x 9 x 9 (floppy nodes pruned), and `homogenize` on a periodic RSA cell (about 1200 nodes) of the same statistics: the exact tensor of the network material. Ratios are against the Eq. 20 estimate of the same network. Each row is an ensemble of 5 seeds (`network.seeds`), mean +- standard deviation; `S` is the block's, `bulk S` the periodic cell's (no surface).\n\n");
     md.push_str("| set | maxL | S | bulk S | <L>/l | dL/l | E uniaxial / Eq. 20 | nu uniaxial | E exact / Eq. 20 | nu exact | isotropy dev. |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
-    let mut series = vec![
-        Series {
-            label: "set A uniaxial".into(),
-            points: vec![],
-            dashed: false,
-        },
-        Series {
-            label: "set B uniaxial".into(),
-            points: vec![],
-            dashed: false,
-        },
-        Series {
-            label: "set A exact (periodic)".into(),
-            points: vec![],
-            dashed: false,
-        },
-        Series {
-            label: "set B exact (periodic)".into(),
-            points: vec![],
-            dashed: false,
-        },
-    ];
     let mut claim: Vec<(f64, f64, f64)> = Vec::new();
     for (set, min_d, n, side) in [("A", 0.8, 1.29, 10.0), ("B", 0.9, 0.85, 11.0)] {
         for max_l in [1.1, 1.2, 1.35, 1.5, 1.7, 1.9] {
@@ -245,9 +274,6 @@ fn random_sweep(md: &mut String, log: &dyn Fn(&str)) -> Result<Vec<Series>> {
             let l = m(&net["characteristic_length"]);
             let eu = ratio(&u["youngs_modulus"], &u["estimate"]["youngs_modulus"]);
             let eh = ratio(&h["youngs_modulus"], &h["estimate"]["youngs_modulus"]);
-            let k = if set == "A" { 0 } else { 1 };
-            series[k].points.push((s_, eu.0));
-            series[k + 2].points.push((bulk_s, eh.0));
             if (15.0..=25.0).contains(&s_) {
                 claim.push((s_, m(&u["poisson_ratio"]), eu.0));
             }
@@ -282,7 +308,7 @@ fn random_sweep(md: &mut String, log: &dyn Fn(&str)) -> Result<Vec<Series>> {
     }
     md.push_str("\nThe exact (periodic, non-affine) moduli show how far Eq. 20 is from the material itself: Eq. 20 assumes every spring follows the macroscopic strain, disordered networks relax and come out softer, much more so at low S, and their Poisson ratio rises above the Cauchy 1/4 as S drops. The uniaxial blocks add their surface layer and their finite size to that.\n\n");
     md.push_str("The paper's E within 5% of Eq. 20 near S = 21 is two errors cancelling, not a material at its target: the bulk material is about 7% softer than Eq. 20 (`E exact / Eq. 20`, its bulk S higher than the block's), while Eq. 20 on the finite block also counts the springs its surface lacks and raises k by about as much. The homogenized calibration removes the first error and the surface correction the second (physics.md 2 and 3.6).\n\n");
-    Ok(series)
+    Ok(())
 }
 
 /// Mean and standard deviation over an ensemble's members of a / b, from the
@@ -385,7 +411,9 @@ fn point_force(md: &mut String, log: &dyn Fn(&str)) -> Result<()> {
 /// Points of one curve.
 type Curve = Vec<(f64, f64)>;
 
-fn cantilever(md: &mut String, log: &dyn Fn(&str)) -> Result<Vec<Series>> {
+/// The cantilever rows, and the small load's profiles as plot series; with
+/// `nonlinear` false the large-load jobs are not run (figures only).
+fn cantilever(md: &mut String, log: &dyn Fn(&str), nonlinear: bool) -> Result<Vec<Series>> {
     md.push_str("## Cantilever deflection (physics.md 4.3; paper Figs. 13-14)\n\n");
     md.push_str("Bar 4 x 1 x 1, E = 250, first layer frozen (random: within 1.1 minL), end force shared by the end nodes. Random networks: ensembles of 5 seeds, mean +- std (nodes and springs of the first seed; the profile plotted is the first seed's).\n\n");
     md.push_str("| network | nodes | springs | F = 0.1 tip | vs Euler-Bernoulli | vs Timoshenko | F = 4.1 tip (nonlinear) | Newton iterations |\n|---|---|---|---|---|---|---|---|\n");
@@ -466,10 +494,14 @@ fn cantilever(md: &mut String, log: &dyn Fn(&str)) -> Result<Vec<Series>> {
                 }
             }
         };
-        let (big, newton) = match run_job(
-            job(json!({"kind": "cantilever", "force": 4.1, "nonlinear": true})),
-            log,
-        ) {
+        let big = match nonlinear {
+            true => run_job(
+                job(json!({"kind": "cantilever", "force": 4.1, "nonlinear": true})),
+                log,
+            ),
+            false => Err(Error::failed("validate", "not run")),
+        };
+        let (big, newton) = match big {
             Ok(b) => (
                 stat(&b, "/tip_deflection", 3, false),
                 match b.get("ensemble") {
@@ -495,14 +527,12 @@ fn cantilever(md: &mut String, log: &dyn Fn(&str)) -> Result<Vec<Series>> {
             stat(&r, "/error/tip_vs_timoshenko", 2, true),
         );
         let prof = a["profile"].as_array().cloned().unwrap_or_default();
-        series.push(Series {
-            label: label.clone(),
-            points: prof
-                .iter()
+        series.push(Series::data(
+            label.clone(),
+            prof.iter()
                 .map(|p| (f(&p["x"]), f(&p["deflection"])))
                 .collect(),
-            dashed: false,
-        });
+        ));
         if theory.is_none() && label == "cubic a = 0.25" {
             theory = Some((
                 prof.iter()
@@ -515,16 +545,8 @@ fn cantilever(md: &mut String, log: &dyn Fn(&str)) -> Result<Vec<Series>> {
         }
     }
     if let Some((eb, ti)) = theory {
-        series.push(Series {
-            label: "Euler-Bernoulli".into(),
-            points: eb,
-            dashed: true,
-        });
-        series.push(Series {
-            label: "Timoshenko".into(),
-            points: ti,
-            dashed: true,
-        });
+        series.push(Series::theory("Euler-Bernoulli", eb));
+        series.push(Series::theory("Timoshenko", ti));
     }
     md.push_str("\nSmall load: the lattices approach Timoshenko as a shrinks (2 nodes across the section are too few); Euler-Bernoulli misses the shear deflection (about 5% at L/h = 4). The surface correction makes the bar exact in tension but not in bending, where a lattice's rows hold its moment of inertia short of E I by about (a/h)^2 (physics.md 3.6): it converges in second order from the soft side, where Eq. 20's stiffer k happens to offset the deficit at 2 and 4 nodes across. The small random networks are much softer than Eq. 20 promises (low S, non-affine). Large load: the bent bar carries the load partly in tension, the tip deflects far less than the linear 3.6, and the lattices agree with each other within a few percent, as the paper shows; the low-S random networks stay softer.\n\n");
     Ok(series)
