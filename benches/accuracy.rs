@@ -159,7 +159,7 @@ fn run_job(job: &Value) -> Value {
     let plan = job::admit(&job.to_string(), &limits).unwrap();
     let cancel = AtomicBool::new(false);
     let ctl = Control::new(&|_| {}, &cancel);
-    serde_json::to_value(job::run(&plan, &ctl, &mut |_, _| {}, None).unwrap()).unwrap()
+    serde_json::to_value(msm::pipeline::run(&plan, &ctl, &mut |_, _| {}, None).unwrap()).unwrap()
 }
 
 /// One row, in this process: `ROW variant quantity n nodes seconds peak

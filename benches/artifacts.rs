@@ -10,8 +10,8 @@ mod common;
 
 use std::sync::atomic::AtomicBool;
 
-use msm::artifacts::Artifacts;
 use msm::control::Control;
+use msm::job::spec::Artifacts;
 use msm::job::{self, Limits};
 
 fn block(length: u32, side: u32) -> String {
@@ -42,7 +42,7 @@ fn one(size: &str, formats: &str) {
     let cancel = AtomicBool::new(false);
     let ctl = Control::new(&|_| {}, &cancel);
     let out = (formats != "none").then_some(dir.as_path());
-    let r = job::run(&plan, &ctl, &mut |_, _| {}, out).unwrap();
+    let r = msm::pipeline::run(&plan, &ctl, &mut |_, _| {}, out).unwrap();
     let bytes: u64 = r.artifacts.iter().map(|a| a.bytes).sum();
     let names: Vec<&str> = r.artifacts.iter().map(|a| a.name.as_str()).collect();
     println!(

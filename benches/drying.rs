@@ -103,7 +103,7 @@ fn one(kind: &str, radius: f64, refactor: &str, path: &str) {
                 flag.store(true, Ordering::Relaxed);
             }
         });
-        let r = job::run(&plan, &ctl, &mut |_, _| {}, None);
+        let r = msm::pipeline::run(&plan, &ctl, &mut |_, _| {}, None);
         drop(tx);
         r
     });

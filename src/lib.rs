@@ -1,6 +1,7 @@
 //! `msm`: physically calibrated mass-spring models of elastic solids.
 //!
-//! The physics core (networks, theory, scenes) is a plain library: no async, no
+//! The physics core (networks, theory, scenes, the pipeline that runs a job's
+//! plan) is a plain library: no async, no
 //! HTTP, no global state. Long computations take a [`control::Control`] carrying a
 //! progress callback and a cancel flag. See `ARCHITECTURE.md` for the map; the
 //! physics is that of Kot, Nagahashi and Szymczak, *Elastic moduli of simple
@@ -24,6 +25,7 @@ pub mod geometry;
 pub mod http;
 pub mod job;
 pub mod network;
+pub mod pipeline;
 pub mod scenes;
 #[cfg(feature = "service")]
 pub mod service;

@@ -228,8 +228,8 @@ struct RunArgs {
     /// Artifact formats for every scene, replacing the job's: `all`, `none`,
     /// or a comma-separated list (summary, vtu, vtp, vtk, npz, json, lammps,
     /// lammps.gz).
-    #[arg(long, value_parser = msm::artifacts::Artifacts::from_arg)]
-    artifacts: Option<msm::artifacts::Artifacts>,
+    #[arg(long, value_parser = msm::job::spec::Artifacts::from_arg)]
+    artifacts: Option<msm::job::spec::Artifacts>,
     #[command(flatten)]
     limits: LimitArgs,
 }
@@ -445,7 +445,7 @@ fn run(args: RunArgs) -> ExitCode {
         }
     };
     // without --out nothing is written, and nothing is budgeted
-    let none = msm::artifacts::Artifacts::List(Vec::new());
+    let none = msm::job::spec::Artifacts::List(Vec::new());
     let artifacts = match (&args.out, &args.artifacts) {
         (Some(_), a) => a.as_ref(),
         (None, None) => Some(&none),
@@ -472,7 +472,7 @@ fn run(args: RunArgs) -> ExitCode {
     };
     let cancel = AtomicBool::new(false);
     let ctl = Control::new(&report, &cancel);
-    let ran = job::run(&plan, &ctl, &mut |_, _| {}, args.out.as_deref());
+    let ran = msm::pipeline::run(&plan, &ctl, &mut |_, _| {}, args.out.as_deref());
     bars.finish();
     match ran {
         Ok(result) => {

@@ -8,7 +8,8 @@
 
 use msm::control::Control;
 use msm::job::plan::ScenePlan;
-use msm::job::{self, run::build_network, Limits};
+use msm::job::{self, Limits};
+use msm::pipeline::build_network;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use proptest::prelude::*;

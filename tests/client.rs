@@ -795,10 +795,11 @@ fn result_jobs() -> Vec<(String, String)> {
 
 #[test]
 fn results_read_back_as_the_library_types() {
-    use msm::job::{self, JobResult, Limits};
+    use msm::job::{self, Limits};
+    use msm::pipeline::JobResult;
     for (name, text) in result_jobs() {
         let plan = job::admit(&text, &Limits::default()).unwrap_or_else(|e| panic!("{name}: {e}"));
-        let result = job::run(&plan, &msm::Control::silent(), &mut |_, _| {}, None)
+        let result = msm::pipeline::run(&plan, &msm::Control::silent(), &mut |_, _| {}, None)
             .unwrap_or_else(|e| panic!("{name}: {e}"));
         let json = serde_json::to_value(&result).unwrap();
         let back: JobResult =

@@ -1,7 +1,7 @@
 //! Numerical stability under stress (docs/stability.md): scale invariance,
 //! stiffness and strain ranges, conditioning, near-floppy and damaged networks,
 //! round-off at 10^5-10^6 nodes (`#[ignore]`: `cargo test --release --test
-//! stability -- --ignored`). Every case runs through the library (`msm::job`,
+//! stability -- --ignored`). Every case runs through the library (`msm::job`, `msm::pipeline`,
 //! `msm::solve`), with fixed seeds; the figures each one measured are in
 //! docs/stability.md (run with `-- --nocapture` to see them printed).
 
@@ -23,7 +23,7 @@ fn run(job: &Value) -> Result<Value, Error> {
 }
 
 fn run_plan(plan: &msm::job::Plan) -> Result<Value, Error> {
-    let r = msm::job::run(plan, &Control::silent(), &mut |_, _| {}, None)?;
+    let r = msm::pipeline::run(plan, &Control::silent(), &mut |_, _| {}, None)?;
     Ok(serde_json::to_value(&r).unwrap())
 }
 
@@ -79,7 +79,7 @@ const METHODS: [(&str, Method); 3] = [
 /// The (k = 1) network a job would build.
 fn network(job: &Value) -> Network {
     let plan = admit(&job.to_string(), &Limits::default()).unwrap();
-    msm::job::run::build_network(&plan, &Control::silent()).unwrap()
+    msm::pipeline::build_network(&plan, &Control::silent()).unwrap()
 }
 
 fn extent(net: &Network, axis: usize) -> (f64, f64) {

@@ -21,7 +21,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-pub use format::{Artifacts, Format};
+pub use format::Format;
 
 use crate::control::Control;
 use crate::error::{Error, Result};
@@ -215,12 +215,44 @@ pub fn write_scene(
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use crate::job::{admit, Limits};
+    use crate::geometry::Shape;
+    use crate::network::cubic::{self, CubicParams};
+    use crate::network::random::{self, Count, RandomParams};
+    use crate::network::triangular::{self, TriangularParams};
 
-    /// The (uncalibrated) network of a job text.
-    pub fn network(job: &str) -> Network {
-        let plan = admit(job, &Limits::default()).unwrap();
-        crate::job::run::build_network(&plan, &Control::silent()).unwrap()
+    /// An (uncalibrated) s18 cubic lattice of spacing `a` filling a box.
+    pub fn cubic_box(size: [f64; 3], a: f64) -> Network {
+        let params = CubicParams {
+            spacing: a,
+            s14: false,
+            corner: false,
+            density: 1.0,
+        };
+        cubic::build(&Shape::Box { size }, &params, &Control::silent()).unwrap()
+    }
+
+    /// An (uncalibrated) random network of `nodes` nodes in a sphere of
+    /// radius 4 (minL 0.8, maxL 1.5).
+    pub fn random_sphere(nodes: usize, seed: u64) -> Network {
+        let params = RandomParams {
+            min_distance: 0.8,
+            max_distance: 1.5,
+            count: Count::Nodes(nodes),
+            seed,
+            mass_density: 1.0,
+        };
+        random::build(&Shape::Sphere { radius: 4.0 }, &params, &Control::silent()).unwrap()
+    }
+
+    /// An (uncalibrated) triangular lattice of side 1 in a disk of radius 6,
+    /// with angular springs of beta `angular` (0: none).
+    fn triangular_disk(angular: f64) -> Network {
+        let params = TriangularParams {
+            spacing: 1.0,
+            angular,
+            density: 1.0,
+        };
+        triangular::build(&Shape::Disk { radius: 6.0 }, &params, &Control::silent()).unwrap()
     }
 
     /// The widest number `{:e}` prints (negative, 17 digits, a 3-digit
@@ -234,24 +266,14 @@ pub(crate) mod tests {
     /// bond type per spring in LAMMPS.
     #[test]
     fn every_file_is_within_the_bound_admission_counts() {
-        let material = r#""material": {"spring_constant": 1}, "scenes": []"#;
-        let jobs = [
-            format!(
-                r#"{{"network": {{"kind": "cubic", "spacing": 1}}, "shape": {{"kind": "box", "size": [6, 3, 3]}}, {material}}}"#
-            ),
-            format!(
-                r#"{{"network": {{"kind": "random", "min_distance": 0.8, "max_distance": 1.5, "nodes": 300, "seed": 1}}, "shape": {{"kind": "sphere", "radius": 4}}, {material}}}"#
-            ),
-            format!(
-                r#"{{"network": {{"kind": "triangular", "spacing": 1}}, "shape": {{"kind": "disk", "radius": 6}}, {material}}}"#
-            ),
-            format!(
-                r#"{{"network": {{"kind": "triangular", "spacing": 1, "angular": 0.5}}, "shape": {{"kind": "disk", "radius": 6}}, {material}}}"#
-            ),
+        let networks = [
+            cubic_box([6.0, 3.0, 3.0], 1.0),
+            random_sphere(300, 1),
+            triangular_disk(0.0),
+            triangular_disk(0.5),
         ];
         let dir = std::env::temp_dir().join(format!("msm-bounds-{}", std::process::id()));
-        for job in &jobs {
-            let mut net = network(job);
+        for mut net in networks {
             let (n, m, d) = (net.nodes(), net.springs.len(), net.dim);
             for (v, p) in net.pos.iter_mut().enumerate() {
                 for (c, x) in p.iter_mut().enumerate().take(d) {
@@ -297,10 +319,7 @@ pub(crate) mod tests {
 
     #[test]
     fn a_canceled_write_stops_and_leaves_no_file() {
-        let net = network(
-            r#"{"network": {"kind": "cubic", "spacing": 0.25}, "shape": {"kind": "box", "size": [8, 4, 4]},
-                "material": {"spring_constant": 1}, "scenes": []}"#,
-        );
+        let net = cubic_box([8.0, 4.0, 4.0], 0.25);
         let fields = Fields {
             displacement: vec![0.0; 3 * net.nodes()],
             ..Fields::default()

@@ -345,7 +345,7 @@ mod tests {
     use std::io::Read;
 
     use super::*;
-    use crate::artifacts::tests::network;
+    use crate::artifacts::tests::cubic_box;
 
     /// The arrays of a file this module wrote, decoded as a VTK reader does:
     /// each DataArray's offset into the appended section, its UInt64 block
@@ -398,10 +398,7 @@ mod tests {
     #[test]
     fn the_arrays_decode_to_the_network_and_its_displacements() {
         // big enough for several blocks per array
-        let net = network(
-            r#"{"network": {"kind": "cubic", "spacing": 0.5}, "shape": {"kind": "box", "size": [20, 10, 10]},
-                "material": {"spring_constant": 1}, "scenes": []}"#,
-        );
+        let net = cubic_box([20.0, 10.0, 10.0], 0.5);
         let (n, m) = (net.nodes(), net.springs.len());
         let u: Vec<f64> = (0..3 * n).map(|i| 1e-3 * (i as f64).sin()).collect();
         let fixed: Vec<bool> = (0..3 * n).map(|i| i % 5 == 0).collect();
@@ -447,10 +444,7 @@ mod tests {
 
     #[test]
     fn a_network_with_every_spring_removed_still_decodes() {
-        let net = network(
-            r#"{"network": {"kind": "cubic", "spacing": 1}, "shape": {"kind": "box", "size": [3, 3, 3]},
-                "material": {"spring_constant": 1}, "scenes": []}"#,
-        );
+        let net = cubic_box([3.0, 3.0, 3.0], 1.0);
         let u = vec![0.0; 3 * net.nodes()];
         let removed = vec![true; net.springs.len()];
         let mut file = std::io::Cursor::new(Vec::new());

@@ -50,7 +50,7 @@ pub use types::{
     Outcome, ProgressEvent, SceneEvent, StatusEvent, Submitted,
 };
 
-pub use crate::job::JobResult;
+pub use crate::pipeline::JobResult;
 pub use crate::scenes::SceneResult;
 
 use types::ErrorEnvelope;

@@ -7,7 +7,7 @@ use std::fmt;
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
-use crate::job::JobResult;
+use crate::pipeline::JobResult;
 use crate::scenes::SceneResult;
 
 /// A job's status.

@@ -7,7 +7,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::artifacts::format::JSON_MAX_NODES;
-use crate::artifacts::{Artifacts, Format};
+use crate::artifacts::Format;
 use crate::error::{Error, Result};
 use crate::geometry::Shape;
 use crate::job::estimate::{self, Estimate};
@@ -22,7 +22,7 @@ use crate::scenes::homogenize::Cell;
 use crate::scenes::point_force::PointForceParams;
 use crate::scenes::uniaxial::UniaxialParams;
 use crate::solve::SolverOptions;
-use crate::theory::calibrate::Target;
+use crate::theory::target::Target;
 
 /// A job that passed admission: valid, resolved into the library's types, and
 /// within the limits by its estimate. It holds everything the run needs and

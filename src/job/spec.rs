@@ -14,8 +14,10 @@ use utoipa::ToSchema;
 
 use crate::job::tagged::tagged_enum;
 
+mod artifacts;
 mod scenes;
 
+pub use artifacts::{AllFormats, Artifacts};
 pub use scenes::{axis, CantileverSpec, DryingSpec, HomogenizeSpec, PointForceSpec, UniaxialSpec};
 
 /// One job: a network filling a shape, a material to match, scenes to run.
@@ -65,8 +67,8 @@ pub struct Job {
     /// api/artifacts.md); absent: `["summary"]`, the small files only. A
     /// scene's own `artifacts` replaces this for that scene.
     #[serde(default)]
-    #[schema(schema_with = crate::artifacts::format::schema)]
-    pub artifacts: Option<crate::artifacts::Artifacts>,
+    #[schema(schema_with = artifacts::schema)]
+    pub artifacts: Option<Artifacts>,
 }
 
 #[derive(Debug, Clone, Serialize, PartialEq)]

@@ -14,8 +14,8 @@ use crate::job::plan::{random_params, shape_of};
 use crate::job::spec::*;
 use crate::scenes::common::section;
 use crate::scenes::{drying, uniaxial};
-use crate::theory::calibrate::cauchy_error;
 use crate::theory::isotropic::Isotropic;
+use crate::theory::target::cauchy_error;
 
 pub fn validate(job: &Job) -> Result<()> {
     let shape = shape_of(&job.shape);

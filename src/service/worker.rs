@@ -1,6 +1,6 @@
 //! Running one admitted job: the bridge from the library's progress callback and
 //! scene results to the store's event log and the hub. Runs on a blocking
-//! thread. The run itself is a [`Runner`] (the library's `job::run` in service,
+//! thread. The run itself is a [`Runner`] (the library's `pipeline::run` in service,
 //! anything in tests) called inside `catch_unwind`: a panic becomes a `failed`
 //! job with code `internal` and the stage it was in.
 
@@ -13,7 +13,8 @@ use serde_json::{json, Value};
 
 use crate::control::{Control, Progress};
 use crate::error::{Error, Result};
-use crate::job::{self, JobResult, Plan};
+use crate::job::Plan;
+use crate::pipeline::{self, JobResult};
 use crate::scenes::SceneResult;
 use crate::service::event::{EventKind, EventRecord};
 use crate::service::hub::Hub;
@@ -21,18 +22,18 @@ use crate::service::stop::{Reason, Stop};
 use crate::service::store::{JobStore, Status};
 use crate::service::{failure, now_ms};
 
-/// What runs a plan: `job::run`'s signature. Its scenes and result are
-/// finite (the library's runner checks them, `job::finite`).
+/// What runs a plan: `pipeline::run`'s signature. Its scenes and result are
+/// finite (the library's runner checks them, `pipeline::finite`).
 pub type Runner = dyn Fn(&Plan, &Control, &mut dyn FnMut(usize, &SceneResult), Option<&Path>) -> Result<JobResult>
     + Send
     + Sync;
 
 /// The library's runner; the homogenized calibration's cells are measured
-/// once per server and statistics (`job::calibration::CellCache`).
+/// once per server and statistics (`pipeline::calibrate::CellCache`).
 pub fn library() -> Arc<Runner> {
-    let cells = job::calibration::CellCache::default();
+    let cells = pipeline::calibrate::CellCache::default();
     Arc::new(move |plan, ctl, on_scene, dir| {
-        job::run::run_with(plan, ctl, on_scene, dir, Some(&cells))
+        pipeline::run_with(plan, ctl, on_scene, dir, Some(&cells))
     })
 }
 
@@ -230,7 +231,7 @@ pub fn run(j: &Job) -> Result<RunEnd> {
                     .unwrap_or_else(|e| e.into_inner())
                     .scenes_done = i + 1;
                 // finite: the library checks each scene before this callback
-                // (job::run_with) and the whole result before it returns
+                // (pipeline::run_with) and the whole result before it returns
                 note(
                     em.emit(EventKind::Scene, &json!({"index": i, "result": scene}))
                         .map(|_| ()),

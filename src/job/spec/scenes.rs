@@ -38,8 +38,8 @@ pub struct UniaxialSpec {
     /// Files to write for this scene, replacing the job's `artifacts`:
     /// `"all"` or a list of formats.
     #[serde(default)]
-    #[schema(schema_with = crate::artifacts::format::schema)]
-    pub artifacts: Option<crate::artifacts::Artifacts>,
+    #[schema(schema_with = super::artifacts::schema)]
+    pub artifacts: Option<super::Artifacts>,
 }
 
 fn axis_schema() -> utoipa::openapi::schema::Object {
@@ -102,8 +102,8 @@ pub struct CantileverSpec {
     /// Files to write for this scene, replacing the job's `artifacts`:
     /// `"all"` or a list of formats.
     #[serde(default)]
-    #[schema(schema_with = crate::artifacts::format::schema)]
-    pub artifacts: Option<crate::artifacts::Artifacts>,
+    #[schema(schema_with = super::artifacts::schema)]
+    pub artifacts: Option<super::Artifacts>,
 }
 
 fn direction_schema() -> utoipa::openapi::schema::Object {
@@ -173,8 +173,8 @@ pub struct PointForceSpec {
     /// Files to write for this scene, replacing the job's `artifacts`:
     /// `"all"` or a list of formats.
     #[serde(default)]
-    #[schema(schema_with = crate::artifacts::format::schema)]
-    pub artifacts: Option<crate::artifacts::Artifacts>,
+    #[schema(schema_with = super::artifacts::schema)]
+    pub artifacts: Option<super::Artifacts>,
 }
 
 fn force_schema() -> utoipa::openapi::schema::Array {
@@ -302,8 +302,8 @@ pub struct DryingSpec {
     /// Files to write for this scene, replacing the job's `artifacts`:
     /// `"all"` or a list of formats.
     #[serde(default)]
-    #[schema(schema_with = crate::artifacts::format::schema)]
-    pub artifacts: Option<crate::artifacts::Artifacts>,
+    #[schema(schema_with = super::artifacts::schema)]
+    pub artifacts: Option<super::Artifacts>,
 }
 
 fn default_shrinkage() -> f64 {

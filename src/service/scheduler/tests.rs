@@ -27,7 +27,7 @@ async fn a_panicking_run_fails_internal_and_frees_its_worker() {
             ctl.stage("build", 0.5);
             panic!("injected failure");
         }
-        job::run(plan, ctl, on_scene, out)
+        crate::pipeline::run(plan, ctl, on_scene, out)
     });
     let config = Config::new(dir.join("artifacts"), 1, 8, Limits::default());
     let s = Scheduler::with_runner(store, config, runner).unwrap();

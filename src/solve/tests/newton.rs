@@ -12,9 +12,9 @@ fn tip_deflection(net: &Network, u: &[f64]) -> f64 {
 
 fn calibrated_bar(a: f64) -> Network {
     let mut net = bar(a);
-    crate::theory::calibrate::calibrate(
+    crate::theory::target::set_constants(
         &mut net,
-        &crate::theory::calibrate::Target {
+        &crate::theory::target::Target {
             youngs_modulus: Some(250.0),
             spring_constant: None,
             poisson_ratio: None,

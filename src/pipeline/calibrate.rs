@@ -1,3 +1,8 @@
+//! Calibration, the stage of a run that sets the spring constants
+//! ([`calibrate`]): the surface correction when asked for, Eq. 20 or the
+//! given k (`theory::target`), then for a bulk target the bulk's Eq. 20 or
+//! the homogenized calibration, and the material the scenes' theories use.
+//!
 //! The homogenized calibration (`material.calibration: "homogenized"`,
 //! docs/physics.md 2): after Eq. 20 has set k, measure the bulk Young's
 //! modulus the network's material has at that k, without its surface (the
@@ -13,10 +18,41 @@ use serde::{Deserialize, Serialize};
 use crate::control::Control;
 use crate::error::{Error, Result};
 use crate::geometry::Shape;
+use crate::job::plan::Plan;
+use crate::job::spec::Calibration;
+use crate::network::surface::{self, SurfaceReport};
 use crate::network::Network;
 use crate::scenes::common::Material;
 use crate::scenes::homogenize::{self, Cell};
 use crate::theory::closed_form;
+use crate::theory::target::set_constants;
+
+/// Calibrate a plan's built network in place (k = 1 before): what the
+/// surface correction changed (if asked for), how k was chosen, and the
+/// material the scenes' theories use.
+pub fn calibrate(
+    net: &mut Network,
+    plan: &Plan,
+    ctl: &Control,
+    cells: Option<&CellCache>,
+) -> Result<(Option<SurfaceReport>, CalibrationReport, Material)> {
+    let surface = if plan.surface {
+        surface::correct(net, &plan.shape)
+    } else {
+        None
+    };
+    set_constants(net, &plan.target)?;
+    let report = match (plan.calibration, plan.target.youngs_modulus) {
+        (Calibration::Homogenized, Some(e)) => {
+            homogenized(net, e, &plan.calibration_cells, ctl, cells)?
+        }
+        (_, Some(e)) if plan.surface => bulk_eq20(net, &plan.shape, e)?,
+        (_, Some(_)) => CalibrationReport::plain("eq20"),
+        (_, None) => CalibrationReport::plain("given"),
+    };
+    let material = material(net, &plan.shape, plan.surface, &report)?;
+    Ok((surface, report, material))
+}
 
 /// How k was chosen, as the result reports it.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -323,10 +359,7 @@ mod tests {
 
     #[test]
     fn a_cached_cell_gives_the_same_calibration_to_the_bit() {
-        let net = crate::artifacts::tests::network(
-            r#"{"network": {"kind": "random", "min_distance": 0.8, "max_distance": 1.5, "nodes": 300, "seed": 1},
-                "shape": {"kind": "sphere", "radius": 4}, "material": {"spring_constant": 3}, "scenes": []}"#,
-        );
+        let net = crate::artifacts::tests::random_sphere(300, 1);
         let cells: Vec<Cell> = (1..=2)
             .map(|seed| Cell::Random {
                 dim: 3,

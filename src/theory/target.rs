@@ -1,4 +1,5 @@
-//! Calibration of the spring constants to a target material (physics.md 2):
+//! The spring constants that give a target material (physics.md 2), the
+//! formulas of the calibration (`crate::pipeline::calibrate`):
 //! `youngs_modulus` sets the uniform k by Eq. 20 on the actual network (its Born
 //! isotropic projection, which is Eq. 20 for central springs and adds the angular
 //! springs' share in 2D); `spring_constant` takes k as given. A Poisson ratio other
@@ -61,7 +62,7 @@ fn bulk_parts(net: &Network) -> Parts {
 }
 
 /// Scale the network's constants in place to the target.
-pub fn calibrate(net: &mut Network, t: &Target) -> Result<()> {
+pub fn set_constants(net: &mut Network, t: &Target) -> Result<()> {
     let dim = net.dim;
     let cauchy = Isotropic::cauchy_poisson_ratio(dim);
     if net.springs.is_empty() {
@@ -207,7 +208,7 @@ mod tests {
                 &Control::silent(),
             )
             .unwrap();
-            calibrate(&mut net, &by_e(250.0)).unwrap();
+            set_constants(&mut net, &by_e(250.0)).unwrap();
             let eq20 = sum_k_l2(&net) / (6.0 * net.volume);
             assert!((eq20 / 250.0 - 1.0).abs() < 1e-12, "{eq20}");
         }
@@ -223,7 +224,7 @@ mod tests {
             &Control::silent(),
         )
         .unwrap();
-        calibrate(&mut net, &by_e(100.0)).unwrap();
+        set_constants(&mut net, &by_e(100.0)).unwrap();
         let eq20 = sum_k_l2(&net) / (6.0 * net.volume);
         assert!((eq20 / 100.0 - 1.0).abs() < 1e-12);
         // the closed form of calibration: k = 6 V E / sum L^2
@@ -248,7 +249,7 @@ mod tests {
     fn kirkwood_calibration_hits_e_and_nu() {
         // fixed beta: E is met, nu follows
         let mut net = disk(0.2);
-        calibrate(&mut net, &by_e(10.0)).unwrap();
+        set_constants(&mut net, &by_e(10.0)).unwrap();
         assert!((e_of(&net).youngs_modulus / 10.0 - 1.0).abs() < 1e-12);
         assert!((net.angular_constant - 0.2).abs() < 1e-15);
         // auto: E met by the network's Eq. 20, nu by the bulk (the closed
@@ -260,7 +261,7 @@ mod tests {
             auto_angular: true,
         };
         let mut net = disk(1.0);
-        calibrate(&mut net, &t).unwrap();
+        set_constants(&mut net, &t).unwrap();
         let m = e_of(&net);
         assert!((m.youngs_modulus / 10.0 - 1.0).abs() < 1e-12);
         let bulk = crate::theory::closed_form::isotropic(&net).unwrap();
@@ -280,7 +281,7 @@ mod tests {
             &Control::silent(),
         )
         .unwrap();
-        calibrate(&mut big, &t).unwrap();
+        set_constants(&mut big, &t).unwrap();
         let far = e_of(&big).poisson_ratio - 0.2;
         assert!(far.abs() < (m.poisson_ratio - 0.2).abs() / 4.0, "{far}");
     }
@@ -292,7 +293,7 @@ mod tests {
             poisson_ratio: Some(0.3),
             ..by_e(1.0)
         };
-        let e = calibrate(&mut net, &t).unwrap_err();
+        let e = set_constants(&mut net, &t).unwrap_err();
         assert_eq!(e.field(), Some("material.poisson_ratio"));
         assert!(e.message().contains("Cauchy"));
     }

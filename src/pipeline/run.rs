@@ -1,7 +1,7 @@
 //! Running an admitted plan in-process: build the network, calibrate it,
 //! measure it, run the scenes it asks for (and nothing else), with a timer per
 //! stage. Nothing here validates or checks a limit: admission did. Every scene
-//! result, and the whole result, is checked finite (`job::finite`) before it
+//! result, and the whole result, is checked finite (`finite.rs`) before it
 //! is handed on: a NaN fails the job naming its JSON path.
 
 use std::time::Instant;
@@ -11,16 +11,14 @@ use serde::{Deserialize, Serialize};
 use crate::artifacts::Artifact;
 use crate::control::Control;
 use crate::error::Result;
-use crate::job::calibration::{self, CalibrationReport, CellCache};
-use crate::job::finite;
 use crate::job::plan::{NetworkPlan, Plan, ScenePlan};
-use crate::job::spec::Calibration;
 use crate::network::stats::{self, NetworkStats};
-use crate::network::surface::{self, SurfaceReport};
+use crate::network::surface::SurfaceReport;
 use crate::network::{cubic, random, triangular, Network};
-use crate::scenes::common::{Material, SystemCache};
+use crate::pipeline::calibrate::{self, CalibrationReport, CellCache};
+use crate::pipeline::finite;
+use crate::scenes::common::SystemCache;
 use crate::scenes::{cantilever, drying, homogenize, moduli, point_force, uniaxial, SceneResult};
-use crate::theory::calibrate::calibrate;
 
 /// The whole result of a job.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -43,7 +41,7 @@ pub struct JobResult {
     /// An ensemble (`network.seeds`): the members' statistics. The fields
     /// above are then the first member's.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub ensemble: Option<crate::job::ensemble::EnsembleReport>,
+    pub ensemble: Option<crate::pipeline::ensemble::EnsembleReport>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -62,7 +60,7 @@ pub struct MaterialReport {
     /// bulk modulus it measured and its uncertainty.
     pub calibration: CalibrationReport,
     /// The continuum the network stands for, which the scenes' theories use.
-    pub theory: Material,
+    pub theory: crate::scenes::common::Material,
     /// What `network.surface: "corrected"` changed (absent without it).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub surface: Option<SurfaceReport>,
@@ -117,7 +115,7 @@ pub fn run(
 
 /// [`run`], reusing the homogenized calibration's cells measured by earlier
 /// jobs (`cells`; the service keeps one for its lifetime). An ensemble runs
-/// each member in turn (`job::ensemble`).
+/// each member in turn (`ensemble.rs`).
 pub fn run_with(
     plan: &Plan,
     ctl: &Control,
@@ -128,7 +126,7 @@ pub fn run_with(
     let result = if plan.seeds.is_empty() {
         run_one(plan, ctl, on_scene, artifacts, cells)
     } else {
-        crate::job::ensemble::run(plan, ctl, on_scene, artifacts, cells)
+        crate::pipeline::ensemble::run(plan, ctl, on_scene, artifacts, cells)
     }?;
     // serde_json would write a NaN as null: refuse it, naming where it is
     finite::check(&result, "", "result")?;
@@ -154,21 +152,7 @@ pub fn run_one(
     ctl.check()?;
 
     let t = Instant::now();
-    let surface = if plan.surface {
-        surface::correct(&mut net, &plan.shape)
-    } else {
-        None
-    };
-    calibrate(&mut net, &plan.target)?;
-    let calibration = match (plan.calibration, plan.target.youngs_modulus) {
-        (Calibration::Homogenized, Some(e)) => {
-            calibration::homogenized(&mut net, e, &plan.calibration_cells, ctl, cells)?
-        }
-        (_, Some(e)) if plan.surface => calibration::bulk_eq20(&mut net, &plan.shape, e)?,
-        (_, Some(_)) => CalibrationReport::plain("eq20"),
-        (_, None) => CalibrationReport::plain("given"),
-    };
-    let material = calibration::material(&net, &plan.shape, plan.surface, &calibration)?;
+    let (surface, calibration, material) = calibrate::calibrate(&mut net, plan, ctl, cells)?;
     timings.calibrate = t.elapsed().as_secs_f64();
     ctl.check()?;
 
@@ -277,6 +261,7 @@ pub fn run_one(
 mod tests {
     use super::*;
     use crate::job::{admit, Limits};
+    use crate::scenes::SceneResult;
 
     #[test]
     fn a_scene_field_refused_at_run_time_is_named_by_its_path() {

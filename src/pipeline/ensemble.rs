@@ -10,9 +10,9 @@ use serde_json::{json, Map, Value};
 
 use crate::control::{Control, Progress};
 use crate::error::{Error, Result};
-use crate::job::calibration::CellCache;
 use crate::job::plan::Plan;
-use crate::job::run::{run_one, JobResult};
+use crate::pipeline::calibrate::CellCache;
+use crate::pipeline::run::{run_one, JobResult};
 use crate::scenes::SceneResult;
 
 /// The ensemble's summary, as the result reports it. Members with
