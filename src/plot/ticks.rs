@@ -120,7 +120,7 @@ pub fn linear(values: impl IntoIterator<Item = f64>, integer: bool) -> Ticks {
     let last = (max / step - 1e-9).ceil() as i64;
     let values: Vec<f64> = (first..=last).map(|i| i as f64 * step).collect();
     let big = values.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-    let sci = big >= 1e5 || big < 1e-3;
+    let sci = !(1e-3..1e5).contains(&big);
     let extra = usize::from(m == 2.5);
     let major = values
         .iter()
