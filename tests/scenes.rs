@@ -1018,3 +1018,295 @@ fn corrected_random_blocks_meet_their_target_from_six_node_spacings_wide() {
         .unwrap();
     assert!(mean < 90.0, "{mean}");
 }
+
+/// The condition of `scene`'s validity that governs `error`, with the
+/// given measure.
+fn condition<'a>(scene: &'a Value, error: &str, measure: &str) -> &'a Value {
+    scene["validity"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| {
+            c["measure"] == measure && c["errors"].as_array().unwrap().iter().any(|e| e == error)
+        })
+        .unwrap_or_else(|| panic!("no {measure} for {error}: {}", scene["validity"]))
+}
+
+/// Whether the condition applies, after checking its measured value.
+fn applies_at(c: &Value, value: f64) -> bool {
+    let got = c["value"].as_f64().unwrap();
+    assert!(
+        (got - value).abs() < 1e-9 * value.abs().max(1.0),
+        "{c}: want {value}"
+    );
+    c["applies"].as_bool().unwrap()
+}
+
+#[test]
+fn moduli_say_where_the_born_moduli_and_the_closed_form_apply() {
+    let moduli = |net: Value, size: [f64; 3]| {
+        let job = json!({"network": net, "shape": {"kind": "box", "size": size},
+            "material": {"youngs_modulus": 100}, "scenes": [{"kind": "moduli"}]});
+        run(&job, None)["scenes"][0].clone()
+    };
+    // a node-centred bar 4 nodes thick is not the bulk; a cube 36 nodes
+    // across is, within 5% (its surface deficit; 24 across: 7.4%)
+    let bar = moduli(json!({"kind": "cubic", "spacing": 0.25}), [4.0, 1.0, 1.0]);
+    let across = "nodes across the thinnest side";
+    let c = condition(&bar, "vs_closed_form.youngs_modulus", across);
+    assert!(!applies_at(c, 4.0));
+    assert_eq!(c["at_least"], 36.0);
+    let born = condition(&bar, "vs_target.youngs_modulus", "network");
+    assert!(born["applies"].as_bool().unwrap() && born["value"].is_null());
+    let deficit = |s: &Value| {
+        s["error"]["vs_closed_form"]["youngs_modulus"]
+            .as_f64()
+            .unwrap()
+    };
+    let cube = moduli(json!({"kind": "cubic", "spacing": 0.25}), [6.0, 6.0, 6.0]);
+    assert!(!applies_at(
+        condition(&cube, "vs_closed_form.shear_modulus", across),
+        24.0
+    ));
+    assert!(deficit(&cube) < -0.05, "{}", deficit(&cube));
+    let cube = moduli(json!({"kind": "cubic", "spacing": 0.25}), [9.0, 9.0, 9.0]);
+    assert!(applies_at(
+        condition(&cube, "vs_closed_form.shear_modulus", across),
+        36.0
+    ));
+    assert!(deficit(&cube).abs() < 0.05, "{}", deficit(&cube));
+    // a triangular lattice counts its rows, a sqrt3/2 apart: 12 rows in 10
+    let sheet = json!({"network": {"kind": "triangular", "spacing": 1.0},
+        "shape": {"kind": "rectangle", "size": [20, 10]},
+        "material": {"spring_constant": 1.0}, "scenes": [{"kind": "moduli"}]});
+    let sheet = run(&sheet, None)["scenes"][0].clone();
+    let rows = sheet["validity"][1]["value"].as_f64().unwrap();
+    assert!((10.0..=12.0).contains(&rows), "{rows}");
+    // element superposition is the bulk at any size
+    let corner = moduli(
+        json!({"kind": "cubic", "spacing": 0.25, "placement": "corner"}),
+        [4.0, 1.0, 1.0],
+    );
+    let c = condition(&corner, "vs_closed_form.youngs_modulus", across);
+    assert!(applies_at(c, 5.0) && c["at_least"].is_null());
+    // a random network relaxes: its Born moduli are not the material's
+    let random = moduli(
+        json!({"kind": "random", "min_distance": 0.8, "max_distance": 1.5, "density": 1.29, "seed": 1}),
+        [5.0, 5.0, 5.0],
+    );
+    let born = condition(&random, "vs_target.youngs_modulus", "network");
+    assert!(!born["applies"].as_bool().unwrap());
+    assert_eq!(random["validity"].as_array().unwrap().len(), 1);
+}
+
+#[test]
+fn uniaxial_says_when_clamped_grips_are_too_near_the_measured_half() {
+    let bar = |length: f64, ends: &str| {
+        let job = json!({"network": {"kind": "cubic", "spacing": 0.5},
+            "shape": {"kind": "box", "size": [length, 2, 2]},
+            "material": {"youngs_modulus": 100},
+            "scenes": [{"kind": "uniaxial", "ends": ends}]});
+        run(&job, None)["scenes"][0].clone()
+    };
+    // grips 1.5 x the connection range (0.5 sqrt2) deep; the gap from a grip
+    // to the fitted half, L/4 - grip, in section widths (2)
+    let grip = 1.5 * 0.5 * 2f64.sqrt();
+    let measure = "gap from the grips to the fitted half / section width";
+    for key in ["youngs_modulus_vs_material", "poisson_ratio_vs_closed_form"] {
+        let short = bar(8.0, "clamped");
+        assert!(!applies_at(
+            condition(&short, key, measure),
+            (2.0 - grip) / 2.0
+        ));
+        let long = bar(16.0, "clamped");
+        assert!(applies_at(
+            condition(&long, key, measure),
+            (4.0 - grip) / 2.0
+        ));
+    }
+    // free grips meet the uniform state exactly: no bound
+    let free = bar(8.0, "free");
+    let c = condition(&free, "youngs_modulus_vs_material", measure);
+    assert!(applies_at(c, (2.0 - grip) / 2.0) && c["at_least"].is_null());
+}
+
+#[test]
+fn cantilevers_say_which_beam_theory_applies() {
+    let beam = |length: f64, a: f64, force: f64, nonlinear: bool| {
+        let job = json!({"network": {"kind": "cubic", "spacing": a},
+            "shape": {"kind": "box", "size": [length, 1, 1]},
+            "material": {"youngs_modulus": 250},
+            "scenes": [{"kind": "cantilever", "force": force, "nonlinear": nonlinear}]});
+        run(&job, None)["scenes"][0].clone()
+    };
+    // the paper's bar, L = 4 - a/2 - a/2 from the frozen layer's middle to the
+    // loaded layer: Timoshenko applies, Euler-Bernoulli (L/h >= 10) does not
+    let s = beam(4.0, 0.5, 0.1, false);
+    let l = s["length"].as_f64().unwrap();
+    assert!((l - 3.5).abs() < 1e-12, "{l}");
+    assert!(!applies_at(
+        condition(&s, "tip_vs_euler_bernoulli", "L/h"),
+        3.5
+    ));
+    assert!(applies_at(condition(&s, "tip_vs_timoshenko", "L/h"), 3.5));
+    assert!(applies_at(
+        condition(&s, "profile_max_vs_timoshenko", "L/h"),
+        3.5
+    ));
+    // a linear solve has no small-deflection condition
+    assert_eq!(s["validity"].as_array().unwrap().len(), 2);
+    // a slender bar: both
+    let s = beam(12.0, 0.5, 0.1, false);
+    assert!(applies_at(
+        condition(&s, "tip_vs_euler_bernoulli", "L/h"),
+        11.5
+    ));
+    // the paper's large load bends it far beyond small deflections; a small
+    // load solved exactly stays within them
+    let tip_over_l = |s: &Value| (s["tip_deflection"].as_f64().unwrap() / 3.5).abs();
+    let large = beam(4.0, 0.5, 4.1, true);
+    let c = condition(&large, "tip_vs_timoshenko", "|tip| / L");
+    assert!(tip_over_l(&large) > 0.3 && !applies_at(c, tip_over_l(&large)));
+    let small = beam(4.0, 0.5, 0.1, true);
+    let c = condition(&small, "tip_vs_euler_bernoulli", "|tip| / L");
+    assert!(applies_at(c, tip_over_l(&small)));
+}
+
+#[test]
+fn point_forces_say_whether_the_window_sees_kelvins_infinite_solid() {
+    let sphere = |outer: &str, window: [usize; 2]| {
+        let job = json!({"network": {"kind": "cubic", "spacing": 0.5},
+            "shape": {"kind": "sphere", "radius": 3},
+            "material": {"youngs_modulus": 100, "poisson_ratio": 0.25},
+            "scenes": [{"kind": "point_force", "outer": outer, "samples": 20, "window": window}]});
+        run(&job, None)["scenes"][0].clone()
+    };
+    let near = "nearest sample's distance from the load / h";
+    let shell = "farthest sample's distance inside the held shell / h";
+    let image = "image field / Kelvin over the window";
+    let key = "deviation_smoothed.strain_relative";
+    let r = |s: &Value, k: usize| s["samples"][k]["r"].as_f64().unwrap();
+    // samples at r = 3 (k + 1/2) / 20; h = 2 l (about 1): the window's first
+    // sample 0.375 from the load has the loaded node in its sphere
+    let s = sphere("kelvin", [2, 15]);
+    let h = s["radius"].as_f64().unwrap();
+    assert!(!applies_at(condition(&s, key, near), r(&s, 2) / h));
+    // its last, at 2.325 (+ h), reaches into the shell held beyond 3 - 0.5 sqrt2
+    let c = condition(&s, key, shell);
+    let v = c["value"].as_f64().unwrap();
+    assert!(v < 1.0 && !c["applies"].as_bool().unwrap(), "{c}");
+    // a Kelvin shell adds no image field
+    assert!(applies_at(condition(&s, key, image), 0.0));
+    // a window at r = 1.125 only: its sphere clears both
+    let s = sphere("kelvin", [7, 7]);
+    assert!(applies_at(
+        condition(&s, "deviation.stress_relative", near),
+        r(&s, 7) / h
+    ));
+    let c = condition(&s, "deviation.stress_relative", shell);
+    assert!(
+        c["applies"].as_bool().unwrap() && c["value"].as_f64().unwrap() >= 1.0,
+        "{c}"
+    );
+    // a fixed shell: the image field's share is what it is, above 1% here
+    let s = sphere("fixed", [7, 7]);
+    let c = condition(&s, key, image);
+    let share = c["value"].as_f64().unwrap();
+    assert!(
+        share > 0.01 && share < 0.2 && !c["applies"].as_bool().unwrap(),
+        "{c}"
+    );
+}
+
+#[test]
+fn drying_says_whether_the_block_is_wide_enough_for_the_film_theory() {
+    // intact blocks (a threshold nothing reaches)
+    let block = |radius: f64, height: f64| {
+        let job = json!({"network": {"kind": "cubic", "spacing": 1.0},
+            "shape": {"kind": "cylinder", "radius": radius, "height": height},
+            "material": {"spring_constant": 1.0},
+            "scenes": [{"kind": "drying", "shrinkage": 0.05, "depth": 1.0, "steps": 1,
+                        "threshold": 0.9}]});
+        run(&job, None)["scenes"][0].clone()
+    };
+    let narrow = block(8.0, 4.0);
+    for key in ["central_strain_vs_film", "onset_vs_film"] {
+        assert!(!applies_at(condition(&narrow, key, "radius / height"), 2.0));
+    }
+    let wide = block(18.0, 3.0);
+    assert!(applies_at(
+        condition(&wide, "central_strain_vs_film", "radius / height"),
+        6.0
+    ));
+    // and where it applies, the lattice follows it
+    let e = |s: &Value| s["error"]["central_strain_vs_film"].as_f64().unwrap();
+    assert!(
+        e(&wide).abs() < 0.02 && e(&narrow) < -0.1,
+        "{} {}",
+        e(&wide),
+        e(&narrow)
+    );
+    let kind = |s: &Value, key: &str, measure: &str| {
+        condition(s, key, measure)["applies"].as_bool().unwrap()
+    };
+    assert!(kind(&wide, "central_strain_vs_film", "network"));
+    // a random network's springs relax below the film's strain
+    let random = json!({"network": {"kind": "random", "min_distance": 0.8, "max_distance": 1.5,
+            "density": 1.29, "seed": 7},
+        "shape": {"kind": "cylinder", "radius": 12, "height": 2},
+        "material": {"spring_constant": 1.0},
+        "scenes": [{"kind": "drying", "shrinkage": 0.05, "depth": 1.5, "steps": 1, "threshold": 0.9}]});
+    let random = run(&random, None)["scenes"][0].clone();
+    assert!(applies_at(
+        condition(&random, "onset_vs_film", "radius / height"),
+        6.0
+    ));
+    assert!(!kind(&random, "central_strain_vs_film", "network"));
+    assert!(e(&random) < -0.1, "{}", e(&random));
+    // the shipped lattice example: within the film theory, and on time
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/api/examples/drying-cubic.json"
+    );
+    let job: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let cubic = run(&job, None)["scenes"][0].clone();
+    assert!(
+        kind(&cubic, "onset_vs_film", "radius / height")
+            && kind(&cubic, "onset_vs_film", "network")
+    );
+    let onset = cubic["error"]["onset_vs_film"].as_f64().unwrap();
+    assert!(onset.abs() < 0.02, "{onset}");
+}
+
+#[test]
+fn homogenize_says_whether_a_random_cell_is_representative() {
+    let cell = |size: f64| {
+        homogenize_sized(
+            json!({"kind": "random", "min_distance": 0.8, "max_distance": 1.5, "density": 1.29, "seed": 2}),
+            size,
+        )
+    };
+    let measure = "cell side / max_distance";
+    assert!(!applies_at(
+        condition(&cell(6.0), "youngs_modulus", measure),
+        4.0
+    ));
+    assert!(applies_at(
+        condition(&cell(7.5), "shear_modulus", measure),
+        5.0
+    ));
+    // a lattice's periodic cell is exact at any size
+    let s = homogenize(json!({"kind": "cubic", "spacing": 0.5}));
+    let c = condition(&s, "bulk_modulus", "cells per side");
+    assert!(applies_at(c, 4.0) && c["at_least"].is_null());
+}
+
+fn homogenize_sized(net: Value, size: f64) -> Value {
+    let job = json!({
+        "network": net,
+        "shape": {"kind": "box", "size": [6, 6, 6]},
+        "material": {"spring_constant": 2.0},
+        "scenes": [{"kind": "homogenize", "size": size}]
+    });
+    run(&job, None)["scenes"][0].clone()
+}

@@ -17,6 +17,9 @@ use crate::error::{Error, Result};
 use crate::geometry::Shape;
 use crate::network::{Lattice, Network};
 use crate::scenes::common::{end_layer, extent, rel, section, Material, SystemCache};
+use crate::scenes::validity::{
+    Validity, SLENDER_EULER_BERNOULLI, SLENDER_TIMOSHENKO, SMALL_DEFLECTION,
+};
 use crate::solve::bc::BoundaryConditions;
 use crate::solve::nonlinear::{self, NonlinearReport};
 use crate::solve::{SolveReport, SolverOptions};
@@ -112,8 +115,59 @@ pub struct CantileverResult {
     pub loaded_nodes: usize,
     pub nonlinear: bool,
     pub error: CantileverErrors,
+    /// When the beam theories of `error` hold, and whether this bar meets it.
+    pub validity: Vec<Validity>,
     pub solver: SolveReport,
     pub nonlinear_solver: Option<NonlinearReport>,
+}
+
+/// The beam theories' conditions: slenderness `l_over_h` (effective length
+/// over the section's height along the force) for each, and with a
+/// nonlinear solve a small `tip_over_l`.
+fn beam_validity(l_over_h: f64, tip_over_l: f64, nonlinear: bool) -> Vec<Validity> {
+    let mut out = vec![
+        Validity::bounded(
+            &["tip_vs_euler_bernoulli"],
+            format!(
+                "Euler-Bernoulli leaves out shear, which adds about 0.75 (h/L)^2 of the tip \
+                 (physics.md 4.3): a slender beam, L/h >= {SLENDER_EULER_BERNOULLI}"
+            ),
+            "L/h",
+            l_over_h,
+            Some(SLENDER_EULER_BERNOULLI),
+            None,
+        ),
+        Validity::bounded(
+            &["tip_vs_timoshenko", "profile_max_vs_timoshenko"],
+            format!(
+                "Timoshenko beam: the clamp and the load disturb about a section height each \
+                 (St-Venant), so the span needs L/h >= {SLENDER_TIMOSHENKO}"
+            ),
+            "L/h",
+            l_over_h,
+            Some(SLENDER_TIMOSHENKO),
+            None,
+        ),
+    ];
+    if nonlinear {
+        out.push(Validity::bounded(
+            &[
+                "tip_vs_euler_bernoulli",
+                "tip_vs_timoshenko",
+                "profile_max_vs_timoshenko",
+            ],
+            format!(
+                "linear beam theory against the geometrically exact solve: small deflection, \
+                 |tip| / L <= {SMALL_DEFLECTION} (the elastica's tip is then within 1% of the \
+                 linear one)"
+            ),
+            "|tip| / L",
+            tip_over_l.abs(),
+            None,
+            Some(SMALL_DEFLECTION),
+        ));
+    }
+    out
 }
 
 pub fn run(
@@ -246,6 +300,11 @@ pub fn run(
                 tip_vs_timoshenko: rel(tip, tip_t),
                 profile_max_vs_timoshenko: profile_max,
             },
+            validity: beam_validity(
+                length / (bhi[bend] - blo[bend]),
+                tip / length,
+                spec.nonlinear,
+            ),
             profile,
             solver: report,
             nonlinear_solver: nl_report,

@@ -14,6 +14,7 @@ use crate::control::Control;
 use crate::error::Result;
 use crate::network::periodic::{self, PeriodicNetwork};
 use crate::scenes::common::rel;
+use crate::scenes::validity::{Validity, CELL_RANGES};
 use crate::solve::assemble::DofMap;
 use crate::solve::bc::BoundaryConditions;
 use crate::solve::cg::{pcg, BlockJacobi};
@@ -54,6 +55,9 @@ pub struct HomogenizeResult {
     pub estimate: Isotropic,
     /// (Eq. 20 - exact) / exact: how far the affine estimate is from the truth.
     pub error: EstimateError,
+    /// When the exact tensor of `error` is the material's, and whether this
+    /// cell meets it.
+    pub validity: Vec<Validity>,
     /// The periodic cell.
     pub cell: CellStats,
     /// CG iterations per strain case and the largest final residual.
@@ -111,6 +115,41 @@ pub enum Cell {
 }
 
 impl Cell {
+    /// A lattice's periodic cell is its bulk at any size; a random one
+    /// stands for the material when it spans many connection ranges.
+    pub fn validity(&self) -> Validity {
+        let errors = [
+            "youngs_modulus",
+            "poisson_ratio",
+            "bulk_modulus",
+            "shear_modulus",
+        ];
+        match *self {
+            Cell::Random {
+                side, max_distance, ..
+            } => Validity::bounded(
+                &errors,
+                format!(
+                    "the exact tensor of a random material: a representative periodic cell, \
+                     {CELL_RANGES} or more connection ranges on a side"
+                ),
+                "cell side / max_distance",
+                side / max_distance,
+                Some(CELL_RANGES),
+                None,
+            ),
+            Cell::Cubic { cells, .. } | Cell::Triangular { cells, .. } => Validity::bounded(
+                &errors,
+                "the exact tensor of a lattice: its periodic cell is the infinite lattice at \
+                 any number of cells",
+                "cells per side",
+                cells as f64,
+                None,
+                None,
+            ),
+        }
+    }
+
     /// Build the cell (uncalibrated).
     pub fn build(&self, ctl: &Control) -> Result<PeriodicNetwork> {
         match *self {
@@ -338,6 +377,7 @@ pub fn run(
             shear_modulus: rel(estimate.shear_modulus, exact.shear_modulus),
         },
         estimate,
+        validity: vec![cell.validity()],
         cell: CellStats {
             side: cellnet.side(),
             sides: cellnet.sides[..d].to_vec(),

@@ -9,6 +9,7 @@ pub mod homogenize;
 pub mod moduli;
 pub mod point_force;
 pub mod uniaxial;
+pub mod validity;
 
 use serde::{Deserialize, Serialize};
 

@@ -7,8 +7,10 @@ use std::borrow::Cow;
 
 use serde::{Deserialize, Serialize};
 
+use crate::network::Lattice;
 use crate::network::Network;
-use crate::scenes::common::rel;
+use crate::scenes::common::{extent, rel};
+use crate::scenes::validity::{Validity, BULK_NODES_ACROSS};
 use crate::theory::born::{self, born_parts, isotropic_projection, isotropy, sum_k_l2, to_rows};
 use crate::theory::closed_form;
 use crate::theory::isotropic::Isotropic;
@@ -34,6 +36,8 @@ pub struct ModuliResult {
     /// Relative errors: network moduli against the closed form (the surface
     /// deficit of a finite lattice) and against the job's target material.
     pub error: ModuliError,
+    /// When the theories of `error` hold, and whether this network meets it.
+    pub validity: Vec<Validity>,
     pub units: Cow<'static, str>,
 }
 
@@ -84,6 +88,69 @@ pub struct RelativeErrors {
 pub struct TargetMaterial {
     pub youngs_modulus: Option<f64>,
     pub poisson_ratio: Option<f64>,
+}
+
+/// The Born moduli are the material's only where the network deforms
+/// affinely (physics.md 2), and the closed form is the infinite lattice's
+/// (physics.md 3.3, 3.6).
+fn validity(net: &Network) -> Vec<Validity> {
+    let mut out = vec![Validity::of_kind(
+        &["vs_target.youngs_modulus", "vs_target.poisson_ratio"],
+        "Born (Eq. 19/20) moduli are affine: exact for a lattice, which does not relax \
+         (physics.md 3.5, 4.5); a disordered network relaxes and is softer (physics.md 2, \
+         the homogenize scene measures by how much)",
+        "network",
+        !matches!(net.lattice, Lattice::Random { .. }),
+    )];
+    let errors = [
+        "vs_closed_form.youngs_modulus",
+        "vs_closed_form.poisson_ratio",
+        "vs_closed_form.bulk_modulus",
+        "vs_closed_form.shear_modulus",
+    ];
+    match net.lattice {
+        Lattice::Random { .. } => {}
+        Lattice::Cubic {
+            corner: true, a, ..
+        } => out.push(Validity::bounded(
+            &errors,
+            "closed form of the infinite lattice: element superposition (corner) is its bulk \
+             at any size (physics.md 3.3)",
+            "nodes across the thinnest side",
+            nodes_across(net, a),
+            None,
+            None,
+        )),
+        Lattice::Cubic { a, .. } | Lattice::Triangular { a } => out.push(Validity::bounded(
+            &errors,
+            format!(
+                "closed form of the infinite lattice: the bulk; a node-centred object's surface \
+                 layer lacks springs (physics.md 3.3, 3.6), so it needs {BULK_NODES_ACROSS} or \
+                 more nodes across its thinnest side"
+            ),
+            "nodes across the thinnest side",
+            nodes_across(net, a),
+            Some(BULK_NODES_ACROSS),
+            None,
+        )),
+    }
+    out
+}
+
+/// Node layers across the network's thinnest extent: spacing `a` along
+/// every axis of a cubic lattice, a triangular lattice's rows a sqrt3/2
+/// apart along y.
+fn nodes_across(net: &Network, a: f64) -> f64 {
+    (0..net.dim)
+        .map(|c| {
+            let (lo, hi) = extent(net, c);
+            let step = match net.lattice {
+                Lattice::Triangular { .. } if c == 1 => a * 3f64.sqrt() / 2.0,
+                _ => a,
+            };
+            ((hi - lo) / step).round() + 1.0
+        })
+        .fold(f64::INFINITY, f64::min)
 }
 
 pub fn run(net: &Network, target: &TargetMaterial) -> ModuliResult {
@@ -155,6 +222,7 @@ pub fn run(net: &Network, target: &TargetMaterial) -> ModuliResult {
         eq20,
         closed_form: closed,
         error,
+        validity: validity(net),
         units: if dim == 3 {
             "moduli in k0/a0"
         } else {

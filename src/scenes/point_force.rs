@@ -17,6 +17,9 @@ use crate::geometry::{norm, Shape, Vec3};
 use crate::network::cells::CellList;
 use crate::network::Network;
 use crate::scenes::common::{connection_range, Material, SystemCache};
+use crate::scenes::validity::{
+    kelvin_image_strain, Validity, IMAGE_SHARE, POINT_CLEARANCE, SHELL_CLEARANCE,
+};
 use crate::solve::assemble::linear_tension;
 use crate::solve::bc::{BoundaryConditions, Region};
 use crate::solve::{SolveReport, SolverOptions};
@@ -155,6 +158,8 @@ pub struct PointForceResult {
     /// Against Kelvin through the same estimators (the smoothing corrected:
     /// what an exact network would read).
     pub deviation_smoothed: Deviation,
+    /// When Kelvin's solution holds for the window, and whether it does here.
+    pub validity: Vec<Validity>,
     pub outer: Outer,
     pub radius: f64,
     pub loaded_node: u32,
@@ -246,6 +251,78 @@ fn deviation_of(
     dev.strain_relative = if ke > 0.0 { se / ke } else { 0.0 };
     dev.stress_relative = if ks > 0.0 { ss / ks } else { 0.0 };
     dev
+}
+
+/// Kelvin's conditions over the window: its nearest sample `near` averaging
+/// radii from the load, its farthest `inside` radii clear of the held shell,
+/// and the share `image` the held shell's image field makes of Kelvin's.
+fn kelvin_validity(near: f64, inside: f64, image: f64) -> Vec<Validity> {
+    let errors = [
+        "deviation.strain_relative",
+        "deviation.stress_relative",
+        "deviation_smoothed.strain_relative",
+        "deviation_smoothed.stress_relative",
+    ];
+    vec![
+        Validity::bounded(
+            &errors,
+            format!(
+                "Kelvin's field away from the point: no averaging sphere of the window holds the \
+                 loaded node, the nearest sample {POINT_CLEARANCE} averaging radius h or more from it"
+            ),
+            "nearest sample's distance from the load / h",
+            near,
+            Some(POINT_CLEARANCE),
+            None,
+        ),
+        Validity::bounded(
+            &errors,
+            format!(
+                "Kelvin's field inside the solid: the farthest sample {SHELL_CLEARANCE} \
+                 averaging radius h or more inside the held shell, so that no averaging sphere \
+                 reaches it"
+            ),
+            "farthest sample's distance inside the held shell / h",
+            inside,
+            Some(SHELL_CLEARANCE),
+            None,
+        ),
+        Validity::bounded(
+            &errors,
+            format!(
+                "Kelvin's infinite solid: a shell held fixed adds the sphere's image field, \
+                 which may make at most {IMAGE_SHARE} of the window's strain and stress (a \
+                 Kelvin shell adds none)"
+            ),
+            "image field / Kelvin over the window",
+            image,
+            None,
+            Some(IMAGE_SHARE),
+        ),
+    ]
+}
+
+/// The share of the window's Kelvin strain and stress (the larger) that the
+/// image field of a sphere of radius `big_r` held fixed adds, summed over
+/// the window and the Voigt components as [`deviation_of`] sums.
+fn image_share(win: &[Sample], dir: f64, f: &Vec3, e: f64, nu: f64, big_r: f64) -> f64 {
+    let (mu, lambda) = (
+        e / (2.0 * (1.0 + nu)),
+        e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)),
+    );
+    let (mut we, mut ws, mut ke, mut ks) = (0.0, 0.0, 0.0, 0.0);
+    for s in win {
+        let w = kelvin_image_strain(&[s.r * dir; 3], f, e, nu, big_r);
+        let tr = w[0][0] + w[1][1] + w[2][2];
+        let sig: [[f64; 3]; 3] = std::array::from_fn(|i| {
+            std::array::from_fn(|j| 2.0 * mu * w[i][j] + if i == j { lambda * tr } else { 0.0 })
+        });
+        we += voigt(&w).iter().map(|v| v.abs()).sum::<f64>();
+        ws += voigt(&sig).iter().map(|v| v.abs()).sum::<f64>();
+        ke += s.kelvin_strain.iter().map(|v| v.abs()).sum::<f64>();
+        ks += s.kelvin_stress.iter().map(|v| v.abs()).sum::<f64>();
+    }
+    (we / ke).max(ws / ks)
 }
 
 /// Strain (least-squares displacement gradient over the nodes within h of
@@ -420,6 +497,16 @@ pub fn run(
         ));
     }
     let deviation = deviation_of(win, |s| (&s.kelvin_strain, &s.kelvin_stress));
+    let last = win[win.len() - 1].r;
+    let far = norm(&[0, 1, 2].map(|c| c0[c] + last * dir));
+    let validity = kelvin_validity(
+        win[0].r / h,
+        (big_r - range - far) / h,
+        match spec.outer {
+            Outer::Fixed => image_share(win, dir, &spec.force, e, nu, big_r),
+            Outer::Kelvin => 0.0,
+        },
+    );
     let deviation_smoothed = deviation_of(win, |s| {
         (&s.kelvin_strain_smoothed, &s.kelvin_stress_smoothed)
     });
@@ -454,6 +541,7 @@ pub fn run(
             window: spec.window,
             deviation,
             deviation_smoothed,
+            validity,
             outer: spec.outer,
             radius: h,
             loaded_node: centre,

@@ -17,6 +17,7 @@ use crate::network::Network;
 use crate::scenes::common::{
     axis_index, connection_range, fit_line, plane_force, rel, section, Material, SystemCache,
 };
+use crate::scenes::validity::{Validity, CLAMP_WIDTHS};
 use crate::solve::bc::BoundaryConditions;
 use crate::solve::{SolveReport, SolverOptions};
 use crate::theory::born::{born_parts, isotropic_projection};
@@ -123,9 +124,47 @@ pub struct UniaxialResult {
     pub estimate: Moduli2,
     pub closed_form: Option<Moduli2>,
     pub error: UniaxialErrors,
+    /// When the theory of `error` holds, and whether this bar meets it.
+    pub validity: Vec<Validity>,
     pub grip_nodes: usize,
     pub measured_nodes: usize,
     pub solver: SolveReport,
+}
+
+/// Clamped grips disturb the uniform state over about a section width
+/// (St-Venant); free grips meet it exactly. `gap` is the distance from a
+/// grip to the fitted central half, in section widths.
+fn st_venant(ends: Ends, gap: f64) -> Validity {
+    let errors = [
+        "youngs_modulus_vs_material",
+        "poisson_ratio_vs_material",
+        "youngs_modulus_vs_estimate",
+        "poisson_ratio_vs_estimate",
+        "youngs_modulus_vs_closed_form",
+        "poisson_ratio_vs_closed_form",
+    ];
+    match ends {
+        Ends::Free => Validity::bounded(
+            &errors,
+            "uniform uniaxial stress: free grips impose it exactly, so it holds at any length",
+            "gap from the grips to the fitted half / section width",
+            gap,
+            None,
+            None,
+        ),
+        Ends::Clamped => Validity::bounded(
+            &errors,
+            format!(
+                "uniform uniaxial stress away from the grips (St-Venant): clamped grips hold the \
+                 lateral contraction, a disturbance that decays over about a section width, so \
+                 the fitted central half must lie {CLAMP_WIDTHS} width or more from each grip"
+            ),
+            "gap from the grips to the fitted half / section width",
+            gap,
+            Some(CLAMP_WIDTHS),
+            None,
+        ),
+    }
 }
 
 pub fn run(
@@ -152,6 +191,8 @@ pub fn run(
         ));
     }
     let (area, _) = section(shape, a, trans[0])?;
+    // the section's widest transverse extent
+    let width = trans.iter().map(|&t| bhi[t] - blo[t]).fold(0.0, f64::max);
     let mut bc = BoundaryConditions::new(net);
     let mut grips = 0;
     for v in 0..net.nodes() {
@@ -234,6 +275,7 @@ pub fn run(
                 youngs_modulus_vs_closed_form: cf.map(|m| rel(youngs, m.youngs_modulus)),
                 poisson_ratio_vs_closed_form: cf.map(|m| rel(nu, m.poisson_ratio)),
             },
+            validity: vec![st_venant(spec.ends, (0.25 * len - grip) / width)],
             grip_nodes: grips,
             measured_nodes: central.len(),
             solver: report,

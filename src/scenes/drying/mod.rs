@@ -34,6 +34,7 @@ use crate::error::{Error, Result};
 use crate::geometry::Shape;
 use crate::network::Network;
 use crate::scenes::common::{connection_range, end_layer, extent, rel};
+use crate::scenes::validity::{Validity, FILM_RADIUS_HEIGHTS};
 use crate::solve::bc::BoundaryConditions;
 use crate::solve::fracture::{
     self, Break, Fracture, FractureOptions, FractureReport, Load, StepReport,
@@ -192,6 +193,8 @@ pub struct DryingResult {
     pub film: FilmCheck,
     pub onset: Onset,
     pub error: DryingErrors,
+    /// When the film theory of `error` holds, and whether this block meets it.
+    pub validity: Vec<Validity>,
     /// One entry per drying step. Every broken spring, in breaking order, is
     /// in the `broken.csv` artifact only: the list grows with the network.
     pub log: Vec<StepReport>,
@@ -230,6 +233,40 @@ fn central(shape: &Shape, p: &[f64; 3]) -> bool {
         Shape::Box { size } => (0..2).all(|c| (p[c] - 0.5 * size[c]).abs() <= size[c] / 6.0),
         _ => false,
     }
+}
+
+/// The film theory's conditions: far from the rim of a wide block (the
+/// top face's half-width, a cylinder's radius, over the block's height), a
+/// network whose springs follow the continuum strain (a lattice).
+fn film_validity(shape: &Shape, lattice: bool) -> Vec<Validity> {
+    let (lo, hi) = shape.bounds();
+    let half = match *shape {
+        Shape::Cylinder { radius, .. } => radius,
+        _ => 0.5 * (hi[0] - lo[0]).min(hi[1] - lo[1]),
+    };
+    let both = ["central_strain_vs_film", "onset_vs_film"];
+    vec![
+        Validity::bounded(
+            &both,
+            format!(
+                "laterally constrained film: far from the rim, which relaxes over about the \
+                 block's height, so the top's radius (a box's half-width) needs \
+                 {FILM_RADIUS_HEIGHTS} heights or more"
+            ),
+            "radius / height",
+            half / (hi[2] - lo[2]),
+            Some(FILM_RADIUS_HEIGHTS),
+            None,
+        ),
+        Validity::of_kind(
+            &both,
+            "a spring's film strain is the continuum's along it: exact for a lattice, whose \
+             central top springs are held by symmetry; a random network's springs relax \
+             non-affinely (15-17% below it, docs/accuracy.md)",
+            "network",
+            lattice,
+        ),
+    ]
 }
 
 /// Run the drying scene. The top view (SVG) and the list of breaks (CSV) are
@@ -428,6 +465,10 @@ pub fn run(
                 central_strain_vs_film: rel(film.measured_strain, film.theory_strain),
                 onset_vs_film: onset_time.map(|t| rel(t, film_time)),
             },
+            validity: film_validity(
+                shape,
+                !matches!(net.lattice, crate::network::Lattice::Random { .. }),
+            ),
             top,
             film,
             onset: Onset {
