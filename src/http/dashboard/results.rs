@@ -195,27 +195,37 @@ fn overview(r: &Value) -> Markup {
     }
 }
 
+/// One comparison of a scene with theory, as the errors table shows it.
+struct ErrorRow {
+    /// Its key in the result, dotted (`vs_target.youngs_modulus`), as the
+    /// scene's `validity` names it.
+    path: String,
+    label: String,
+    percent: String,
+    value: f64,
+}
+
 /// A scene's relative errors against theory, as signed percentages: its
 /// `error` object, or for the point force its deviations from Kelvin.
-fn error_rows(scene: &Value) -> Vec<(String, String, f64)> {
-    let mut rows: Vec<(String, f64)> = Vec::new();
-    fn walk(v: &Value, prefix: &str, rows: &mut Vec<(String, f64)>) {
+fn error_rows(scene: &Value) -> Vec<ErrorRow> {
+    let mut rows: Vec<(String, String, f64)> = Vec::new();
+    fn walk(v: &Value, prefix: &str, label: &str, rows: &mut Vec<(String, String, f64)>) {
         let Some(m) = v.as_object() else { return };
         for (k, x) in m {
-            let key = if prefix.is_empty() {
-                k.clone()
+            let (path, key) = if prefix.is_empty() {
+                (k.clone(), k.clone())
             } else {
-                format!("{prefix} {k}")
+                (format!("{prefix}.{k}"), format!("{label} {k}"))
             };
             if let Some(f) = x.as_f64().or_else(|| x.get("mean").and_then(Value::as_f64)) {
-                rows.push((key, f));
+                rows.push((path, key, f));
             } else if x.is_object() {
-                walk(x, &key, rows);
+                walk(x, &path, &key, rows);
             }
         }
     }
     if let Some(e) = scene.get("error") {
-        walk(e, "", &mut rows);
+        walk(e, "", "", &mut rows);
     }
     for (key, label) in [
         ("deviation", "vs Kelvin"),
@@ -227,13 +237,127 @@ fn error_rows(scene: &Value) -> Vec<(String, String, f64)> {
                 .and_then(|d| d.get(q))
                 .and_then(Value::as_f64)
             {
-                rows.push((format!("{} {label}", q.trim_end_matches("_relative")), f));
+                rows.push((
+                    format!("{key}.{q}"),
+                    format!("{} {label}", q.trim_end_matches("_relative")),
+                    f,
+                ));
             }
         }
     }
     rows.into_iter()
-        .map(|(k, v)| (k.replace('_', " "), format!("{:+.3} %", 100.0 * v), v))
+        .map(|(path, k, v)| ErrorRow {
+            path,
+            label: k.replace('_', " "),
+            percent: format!("{:+.3} %", 100.0 * v),
+            value: v,
+        })
         .collect()
+}
+
+/// The scene's conditions of validity (`validity`), as stored.
+fn conditions(scene: &Value) -> Vec<&Value> {
+    scene
+        .get("validity")
+        .and_then(Value::as_array)
+        .map(|a| a.iter().collect())
+        .unwrap_or_default()
+}
+
+fn applies(c: &Value) -> bool {
+    c.get("applies").and_then(Value::as_bool).unwrap_or(true)
+}
+
+/// What a condition measured and what it needs: `radius / height = 2, needs
+/// >= 6`; a condition on the job's kind (no value) says it in words.
+fn measured(c: &Value) -> String {
+    let name = text(c, "measure");
+    let Some(value) = c.get("value").and_then(Value::as_f64) else {
+        return text(c, "condition");
+    };
+    let bound = |key: &str, sign: &str| {
+        c.get(key)
+            .and_then(Value::as_f64)
+            .map(|b| format!("{sign} {}", digits3(b)))
+    };
+    let needs: Vec<String> = [bound("at_least", ">="), bound("at_most", "<=")]
+        .into_iter()
+        .flatten()
+        .collect();
+    if needs.is_empty() {
+        format!("{name} = {}", digits3(value))
+    } else {
+        format!("{name} = {}, needs {}", digits3(value), needs.join(" and "))
+    }
+}
+
+/// A number with three significant digits and no trailing zeros: `4`,
+/// `3.75`, `0.0531`.
+fn digits3(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let decimals = (2 - x.abs().log10().floor() as i32).max(0) as usize;
+    let s = format!("{x:.decimals$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
+
+/// The first condition a comparison does not meet, if any.
+fn unmet<'a>(path: &str, conditions: &[&'a Value]) -> Option<&'a Value> {
+    conditions.iter().copied().find(|c| {
+        !applies(c)
+            && c.get("errors")
+                .and_then(Value::as_array)
+                .is_some_and(|e| e.iter().any(|k| k.as_str() == Some(path)))
+    })
+}
+
+/// The errors table: a comparison whose theory does not apply here is shown
+/// muted and says why, not as a failure.
+fn errors_table(errors: &[ErrorRow], conditions: &[&Value]) -> Markup {
+    html! {
+        table.errors {
+            caption { "Error against theory" }
+            thead { tr { th scope="col" { "quantity" } th scope="col" { "relative error" } } }
+            tbody {
+                @for row in errors {
+                    @let outside = unmet(&row.path, conditions);
+                    @let within = row.value.abs() <= 0.05;
+                    tr class=(if outside.is_some() { "outside" } else if within { "ok" } else { "off" }) {
+                        th scope="row" { (row.label) }
+                        td {
+                            (row.percent) " "
+                            @if let Some(c) = outside {
+                                span.verdict title=(text(c, "condition")) {
+                                    "(theory does not apply here: " (measured(c)) ")"
+                                }
+                            } @else {
+                                span.verdict { (if within { "(within 5 %)" } else { "(over 5 %)" }) }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        @if !conditions.is_empty() {
+            details.conditions {
+                summary { "When the theories apply" }
+                ul {
+                    @for c in conditions {
+                        li class=(if applies(c) { "applies" } else { "outside" }) {
+                            strong { (if applies(c) { "Applies" } else { "Does not apply" }) } ": "
+                            (text(c, "condition"))
+                            @if c.get("value").is_some_and(Value::is_number) { " (" (measured(c)) ")" }
+                        }
+                    }
+                }
+            }
+        }
+    }
 }
 
 fn scene(i: usize, s: &Value, r: &Value, artifacts: &std::path::Path) -> Markup {
@@ -243,7 +367,14 @@ fn scene(i: usize, s: &Value, r: &Value, artifacts: &std::path::Path) -> Markup 
     scalars(
         s,
         "",
-        &["kind", "error", "solver", "nonlinear_solver", "top"],
+        &[
+            "kind",
+            "error",
+            "validity",
+            "solver",
+            "nonlinear_solver",
+            "top",
+        ],
         &mut figures,
     );
     let mut solver = Vec::new();
@@ -273,20 +404,7 @@ fn scene(i: usize, s: &Value, r: &Value, artifacts: &std::path::Path) -> Markup 
     html! {
         section.scene id={ "scene-" (i) } data-kind=(kind) {
             h2 { "Scene " (i + 1) ": " (kind.replace('_', " ")) }
-            @if !errors.is_empty() {
-                table.errors {
-                    caption { "Error against theory" }
-                    thead { tr { th scope="col" { "quantity" } th scope="col" { "relative error" } } }
-                    tbody {
-                        @for (k, v, x) in &errors {
-                            tr class=(if x.abs() <= 0.05 { "ok" } else { "off" }) {
-                                th scope="row" { (k) }
-                                td { (v) " " span.verdict { (if x.abs() <= 0.05 { "(within 5 %)" } else { "(over 5 %)" }) } }
-                            }
-                        }
-                    }
-                }
-            }
+            @if !errors.is_empty() { (errors_table(&errors, &conditions(s))) }
             @for (caption, svg) in plots::scene(i, s) {
                 figure.plot data-scene=(i) {
                     (PreEscaped(svg))
@@ -363,5 +481,90 @@ fn bytes(n: u64) -> String {
         n if n >= 1 << 20 => format!("{:.1} MiB", n as f64 / (1u64 << 20) as f64),
         n if n >= 1 << 10 => format!("{:.1} KiB", n as f64 / 1024.0),
         n => format!("{n} B"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    fn drying(radius_over_height: f64, applies: bool) -> Value {
+        json!({
+            "kind": "drying",
+            "error": {"central_strain_vs_film": -0.369, "onset_vs_film": 0.01},
+            "validity": [{
+                "errors": ["central_strain_vs_film", "onset_vs_film"],
+                "condition": "laterally constrained film: far from the rim",
+                "measure": "radius / height",
+                "value": radius_over_height,
+                "at_least": 6.0,
+                "at_most": null,
+                "applies": applies
+            }]
+        })
+    }
+
+    fn rendered(s: &Value) -> String {
+        scene(0, s, &json!({}), std::path::Path::new("/nonexistent")).into_string()
+    }
+
+    #[test]
+    fn a_comparison_outside_its_theory_is_muted_and_says_why() {
+        let html = rendered(&drying(2.0, false));
+        assert!(html.contains(r#"<tr class="outside">"#), "{html}");
+        assert!(!html.contains(r#"<tr class="off">"#), "{html}");
+        assert!(!html.contains("(over 5 %)"), "{html}");
+        assert!(
+            html.contains("(theory does not apply here: radius / height = 2, needs &gt;= 6)"),
+            "{html}"
+        );
+        assert!(html.contains("Does not apply"), "{html}");
+    }
+
+    #[test]
+    fn a_comparison_inside_its_theory_is_judged_as_before() {
+        let html = rendered(&drying(8.0, true));
+        assert!(html.contains(r#"<tr class="off">"#), "{html}");
+        assert!(
+            html.contains("(over 5 %)") && html.contains("(within 5 %)"),
+            "{html}"
+        );
+        assert!(!html.contains("does not apply here"), "{html}");
+        assert!(html.contains("<strong>Applies</strong>"), "{html}");
+    }
+
+    #[test]
+    fn nested_errors_are_matched_by_their_dotted_path() {
+        let s = json!({
+            "kind": "moduli",
+            "error": {"vs_target": {"youngs_modulus": 0.2, "poisson_ratio": null},
+                      "vs_closed_form": {"youngs_modulus": -0.3}},
+            "validity": [{
+                "errors": ["vs_target.youngs_modulus"],
+                "condition": "Born moduli are affine",
+                "measure": "network",
+                "value": null, "at_least": null, "at_most": null,
+                "applies": false
+            }]
+        });
+        let html = rendered(&s);
+        assert_eq!(html.matches(r#"<tr class="outside">"#).count(), 1, "{html}");
+        assert_eq!(html.matches(r#"<tr class="off">"#).count(), 1, "{html}");
+        assert!(
+            html.contains("(theory does not apply here: Born moduli are affine)"),
+            "{html}"
+        );
+    }
+
+    #[test]
+    fn measures_read_with_three_significant_digits() {
+        assert_eq!(digits3(2.0), "2");
+        assert_eq!(digits3(3.75), "3.75");
+        assert_eq!(digits3(0.053125), "0.0531");
+        assert_eq!(digits3(11.54), "11.5");
+        assert_eq!(digits3(1234.6), "1235");
+        assert_eq!(digits3(-0.5), "-0.5");
+        assert_eq!(digits3(0.0), "0");
     }
 }
