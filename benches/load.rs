@@ -298,7 +298,14 @@ fn event_throughput(address: &str) -> (f64, f64) {
                     msm::service::now_ms()
                 );
                 store
-                    .insert(&JobRecord::queued(id.clone(), None, JOB.into(), None))
+                    .insert(&JobRecord::queued(
+                        id.clone(),
+                        None,
+                        JOB.into(),
+                        None,
+                        None,
+                        None,
+                    ))
                     .unwrap();
                 store.claim(&id, msm::service::now_ms()).unwrap().unwrap();
                 id

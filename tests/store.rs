@@ -29,7 +29,7 @@ impl Db {
 
 type Case = (&'static str, fn(&Db));
 
-const CASES: [Case; 9] = [
+const CASES: [Case; 11] = [
     ("transitions", transitions),
     ("attempts", attempts),
     ("events", events),
@@ -39,7 +39,24 @@ const CASES: [Case; 9] = [
     ("idempotency", idempotency),
     ("concurrent_claimers", concurrent_claimers),
     ("leases", leases),
+    ("plans_and_needs", plans_and_needs),
+    ("instances", instances),
 ];
+
+/// The limits of an instance that takes anything the tests queue.
+const ANY: Limits = Limits {
+    max_nodes: u64::MAX,
+    max_springs: u64::MAX,
+    max_memory_bytes: u64::MAX,
+    max_artifact_bytes: u64::MAX,
+    max_scenes: u64::MAX,
+    max_steps: u64::MAX,
+    max_breaks: u64::MAX,
+    max_samples: u64::MAX,
+    max_cells: u64::MAX,
+    max_iterations: u64::MAX,
+    max_seeds: u64::MAX,
+};
 
 #[test]
 fn sqlite() {
@@ -78,6 +95,8 @@ fn job(id: &str, t: i64, name: &str) -> JobRecord {
             id.into(),
             Some(name.into()),
             format!(r#"{{"job":"{id}"}}"#),
+            None,
+            None,
             None,
         )
     }
@@ -610,7 +629,7 @@ fn concurrent_claimers(db: &Db) {
                         let mut mine = Vec::new();
                         // one by claim_next, then one by id, from opposite ends
                         for k in 0..JOBS {
-                            if let Some(c) = s.claim_next(100).unwrap() {
+                            if let Some(c) = s.claim_next(100, &ANY).unwrap() {
                                 assert_eq!(c.spec, format!(r#"{{"job":"{}"}}"#, c.id));
                                 assert_eq!(data(&c.event)["attempt"], 1);
                                 mine.push(c.id);
@@ -652,7 +671,7 @@ fn concurrent_claimers(db: &Db) {
             assert_eq!(runs, 1, "{id}");
         }
     }
-    assert_eq!(handles[0].claim_next(200).unwrap(), None);
+    assert_eq!(handles[0].claim_next(200, &ANY).unwrap(), None);
 }
 
 /// What a shared store adds (leases renewed by a heartbeat, expired ones
@@ -684,7 +703,7 @@ fn leases(db: &Db) {
                     attempts: 1
                 }]
             );
-            let queued: Vec<String> = s.queued().unwrap().into_iter().map(|q| q.0).collect();
+            let queued: Vec<String> = s.queued().unwrap().into_iter().map(|q| q.id).collect();
             assert_eq!(queued, ["l1", "l2", "l3"]);
         }
         Dispatch::Claim => shared_leases(db, s),
@@ -699,7 +718,7 @@ fn shared_leases(db: &Db, s: Arc<dyn JobStore>) {
         (s.interrupted().unwrap(), s.queued().unwrap()),
         (vec![], vec![])
     );
-    let c = s.claim_next(1).unwrap().unwrap();
+    let c = s.claim_next(1, &ANY).unwrap().unwrap();
     assert_eq!(c.id, "l0");
     // a heartbeat renews what this instance holds and still owns
     let beat = s.heartbeat(&["l0".into(), "l1".into()]).unwrap();
@@ -744,7 +763,7 @@ fn shared_leases(db: &Db, s: Arc<dyn JobStore>) {
     // a lease that runs out: taken back by another instance, the attempt
     // kept and the partial events dropped
     let short = (db.open)(Duration::from_millis(300));
-    let c = short.claim_next(3).unwrap().unwrap();
+    let c = short.claim_next(3, &ANY).unwrap().unwrap();
     assert_eq!(c.id, "l1");
     short.append_event("l1", EventKind::Progress, "{}").unwrap();
     assert_eq!(other.expired(&[]).unwrap(), []);
@@ -769,7 +788,7 @@ fn shared_leases(db: &Db, s: Arc<dyn JobStore>) {
     assert!(short.append_event("l1", EventKind::Progress, "{}").is_err());
     assert_eq!(short.heartbeat(&["l1".into()]).unwrap(), []);
     // reaped with its attempts used up: failed, its error then its status last
-    let c = short.claim_next(5).unwrap().unwrap();
+    let c = short.claim_next(5, &ANY).unwrap().unwrap();
     assert_eq!(
         (c.id.as_str(), data(&c.event)["attempt"].as_i64()),
         ("l1", Some(2))
@@ -789,7 +808,7 @@ fn shared_leases(db: &Db, s: Arc<dyn JobStore>) {
     let l1 = s.get("l1").unwrap().unwrap();
     assert_eq!((l1.status, l1.error.as_deref()), (Status::Failed, how.fail));
     // a cancel asked while its instance died is honoured by the reaper
-    let c = short.claim_next(7).unwrap().unwrap();
+    let c = short.claim_next(7, &ANY).unwrap().unwrap();
     assert!(s.request_cancel(&c.id).unwrap());
     std::thread::sleep(Duration::from_millis(700));
     let evs = other
@@ -807,4 +826,155 @@ fn shared_leases(db: &Db, s: Arc<dyn JobStore>) {
         }
     }
     assert_eq!(seen, (true, true));
+}
+
+fn needing(nodes: f64, steps: u64) -> Needs {
+    Needs {
+        max_nodes: nodes,
+        max_steps: steps,
+        max_scenes: 1,
+        ..Needs::default()
+    }
+}
+
+fn limited(nodes: u64) -> Limits {
+    Limits {
+        max_nodes: nodes,
+        ..Limits::default()
+    }
+}
+
+/// A job keeps the plan admitted at submission and its needs; a claimer
+/// takes the oldest job whose needs fit its limits, passing over the
+/// others, and a job stored without needs fits any.
+fn plans_and_needs(db: &Db) {
+    let s = db.handle();
+    let with = |id: &str, t: i64, needs: Option<Needs>| JobRecord {
+        plan: needs.as_ref().map(|_| format!("plan of {id}")),
+        needs,
+        ..job(id, t, "p")
+    };
+    let big = needing(50_000.0, 10);
+    let small = needing(100.0, 10);
+    s.insert(&with("big", 1, Some(big.clone()))).unwrap();
+    s.insert(&with("old", 2, None)).unwrap();
+    s.insert(&with("small", 3, Some(small.clone()))).unwrap();
+    s.insert(&with("big2", 4, Some(big.clone()))).unwrap();
+    let sw = [with("kid", 5, Some(small.clone()))];
+    s.insert_sweep(&sweep("sw", &sw, None), &sw).unwrap();
+    let got = s.get("big").unwrap().unwrap();
+    assert_eq!(
+        (got.plan.as_deref(), got.needs.as_ref()),
+        (Some("plan of big"), Some(&big))
+    );
+    assert_eq!(s.get("kid").unwrap().unwrap().needs, Some(small.clone()));
+    // lists show the needs, not the plan
+    let page = s
+        .list(&ListFilter {
+            limit: 10,
+            ..Default::default()
+        })
+        .unwrap();
+    assert!(page.jobs.iter().all(|j| j.plan.is_none()));
+    assert!(page.jobs.iter().any(|j| j.needs == Some(big.clone())));
+    if s.dispatch() == Dispatch::Memory {
+        let q = s.queued().unwrap();
+        assert_eq!(q.len(), 5);
+        assert_eq!(
+            (q[0].id.as_str(), q[0].plan.as_deref(), q[0].needs.as_ref()),
+            ("big", Some("plan of big"), Some(&big))
+        );
+        assert_eq!((q[1].plan.as_ref(), q[1].needs.as_ref()), (None, None));
+    }
+    // an instance of 10 000 nodes: the old job, then the small ones
+    let b = db.handle();
+    let mut order = Vec::new();
+    while let Some(c) = b.claim_next(10, &limited(10_000)).unwrap() {
+        if c.id == "small" {
+            assert_eq!(
+                (c.plan.as_deref(), c.needs.as_ref()),
+                (Some("plan of small"), Some(&small))
+            );
+        }
+        order.push(c.id);
+    }
+    assert_eq!(order, ["old", "small", "kid"]);
+    // every limit counts, not only the nodes
+    let few_steps = Limits {
+        max_steps: 5,
+        ..ANY
+    };
+    assert_eq!(b.claim_next(11, &few_steps).unwrap(), None);
+    assert_eq!(
+        (status(s.as_ref(), "big"), status(s.as_ref(), "big2")),
+        (Status::Queued, Status::Queued)
+    );
+    // an instance they fit takes them, oldest first
+    let a = db.handle();
+    let c = a.claim_next(12, &limited(1_000_000)).unwrap().unwrap();
+    assert_eq!(
+        (c.id.as_str(), c.plan.as_deref(), c.needs),
+        ("big", Some("plan of big"), Some(big.clone()))
+    );
+    // a limit exactly at the need fits
+    let c = a.claim_next(13, &limited(50_000)).unwrap().unwrap();
+    assert_eq!(c.id, "big2");
+    assert_eq!(a.claim_next(14, &ANY).unwrap(), None);
+}
+
+/// The running instances, with their limits: which could take a job with
+/// given needs, and none once they retired (or, on a shared store, once
+/// their lease passed without a heartbeat).
+fn instances(db: &Db) {
+    let a = db.handle();
+    assert_eq!(a.instances().unwrap(), []);
+    a.register(&limited(1_000_000)).unwrap();
+    let seen = a.instances().unwrap();
+    assert_eq!(seen.len(), 1);
+    assert_eq!(seen[0].limits, limited(1_000_000));
+    let big = needing(50_000.0, 10);
+    assert_eq!(a.admitting(&big).unwrap(), seen);
+    // registering again renews, the same instance
+    a.register(&limited(1_000_000)).unwrap();
+    let again = a.instances().unwrap();
+    assert_eq!((again.len(), &again[0].id), (1, &seen[0].id));
+    assert!(again[0].seen_at >= seen[0].seen_at);
+    match a.dispatch() {
+        Dispatch::Memory => {
+            // the one instance: it admits only what fits its limits
+            a.register(&limited(10_000)).unwrap();
+            assert_eq!(a.admitting(&big).unwrap(), []);
+            assert_eq!(a.admitting(&needing(100.0, 1)).unwrap().len(), 1);
+        }
+        Dispatch::Claim => {
+            let b = db.handle();
+            b.register(&limited(10_000)).unwrap();
+            let all = b.instances().unwrap();
+            assert_eq!(all.len(), 2);
+            let ids: Vec<&str> = all.iter().map(|i| i.id.as_str()).collect();
+            assert!(ids.contains(&seen[0].id.as_str()));
+            // only A takes the large job; either takes a small one
+            let takers = b.admitting(&big).unwrap();
+            assert_eq!(
+                takers.iter().map(|i| &i.id).collect::<Vec<_>>(),
+                [&seen[0].id]
+            );
+            assert_eq!(b.admitting(&needing(100.0, 1)).unwrap().len(), 2);
+            // A stops: nobody takes the large job, and that is the answer
+            a.retire().unwrap();
+            assert_eq!(b.admitting(&big).unwrap(), []);
+            assert_eq!(b.instances().unwrap().len(), 1);
+            // an instance whose heartbeat stopped is gone after a lease
+            let short = (db.open)(Duration::from_millis(300));
+            a.register(&limited(1_000_000)).unwrap();
+            assert_eq!(short.admitting(&big).unwrap().len(), 1);
+            std::thread::sleep(Duration::from_millis(700));
+            assert_eq!(short.admitting(&big).unwrap(), []);
+            b.register(&limited(10_000)).unwrap();
+            assert_eq!(short.instances().unwrap().len(), 1);
+        }
+    }
+    a.retire().unwrap();
+    a.retire().unwrap();
+    assert!(a.instances().unwrap().iter().all(|i| i.id != seen[0].id));
 }

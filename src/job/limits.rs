@@ -9,7 +9,7 @@ use crate::error::{Error, Result};
 use crate::job::estimate::Estimate;
 use crate::job::spec::{Job, SceneSpec};
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Limits {
     /// Most nodes a job may build (its network, or a homogenize cell).
     pub max_nodes: u64,

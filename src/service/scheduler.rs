@@ -194,8 +194,9 @@ impl Scheduler {
                 self.requeue_interrupted(&job.id, &ev.to_string())?;
             }
         }
-        for (id, spec) in self.store.queued()? {
-            match job::admit(&spec, &self.config.limits) {
+        for q in self.store.queued()? {
+            let id = q.id;
+            match job::admit(&q.spec, &self.config.limits) {
                 Ok(plan) => {
                     self.hub.open(&id);
                     self.queued.fetch_add(1, Ordering::SeqCst);
@@ -285,13 +286,16 @@ impl Scheduler {
             plan.job.name.clone(),
             body.to_string(),
             key.map(str::to_string),
+            // the stored plan and its needs: wired with the stored plan form
+            None,
+            None,
         );
         match self.store.insert(&rec) {
             Err(e) => Err(Refusal::Store(e)),
             Ok(Inserted::Existing(first)) => {
                 if first.spec == body {
                     Ok(Submitted {
-                        job: first,
+                        job: *first,
                         replayed: true,
                     })
                 } else {

@@ -54,7 +54,10 @@ impl Scheduler {
                 _ = wait_for(&self.shutdown) => break,
             };
             let me = self.clone();
-            let claimed = tokio::task::spawn_blocking(move || me.store.claim_next(now_ms())).await;
+            let claimed = tokio::task::spawn_blocking(move || {
+                me.store.claim_next(now_ms(), &me.config.limits)
+            })
+            .await;
             match claimed {
                 Ok(Ok(Some(c))) => {
                     self.launch(permit, c.id.clone(), move |me, _| {

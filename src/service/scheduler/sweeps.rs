@@ -68,6 +68,8 @@ impl Scheduler {
                 plan.job.name.clone(),
                 text,
                 None,
+                None,
+                None,
             );
             children.push((rec.id.clone(), Value::Object(params.clone()).to_string()));
             jobs.push(rec);

@@ -142,7 +142,7 @@ impl JobStore for Breakable {
     fn interrupted(&self) -> Result<Vec<Interrupted>> {
         self.inner.interrupted()
     }
-    fn queued(&self) -> Result<Vec<(String, String)>> {
+    fn queued(&self) -> Result<Vec<crate::service::store::QueuedJob>> {
         self.inner.queued()
     }
     fn delete(&self, id: &str) -> Result<Deleted> {

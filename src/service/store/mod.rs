@@ -13,6 +13,7 @@
 use serde::Serialize;
 
 use crate::error::Result;
+pub use crate::job::limits::{Limits, Needs};
 pub use crate::service::event::{EventKind, EventRecord};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Hash, utoipa::ToSchema)]
@@ -77,11 +78,24 @@ pub struct JobRecord {
     pub attempts: i64,
     /// The client's `Idempotency-Key`, if it sent one.
     pub idempotency_key: Option<String>,
+    /// The plan admitted at submission, in its stored form (None for jobs
+    /// stored before plans were; not loaded by `list`).
+    pub plan: Option<String>,
+    /// The smallest limits the job needs: an instance claims it only if they
+    /// fit its own (None: any instance may, as for jobs stored before).
+    pub needs: Option<Needs>,
 }
 
 impl JobRecord {
     /// A new queued job.
-    pub fn queued(id: String, name: Option<String>, spec: String, key: Option<String>) -> Self {
+    pub fn queued(
+        id: String,
+        name: Option<String>,
+        spec: String,
+        key: Option<String>,
+        plan: Option<String>,
+        needs: Option<Needs>,
+    ) -> Self {
         JobRecord {
             id,
             name,
@@ -97,6 +111,8 @@ impl JobRecord {
             error: None,
             attempts: 0,
             idempotency_key: key,
+            plan,
+            needs,
         }
     }
 }
@@ -129,7 +145,7 @@ pub enum Inserted {
     /// Stored, with its first event (`queued`).
     New(EventRecord),
     /// A job with the same idempotency key was already stored: that one.
-    Existing(JobRecord),
+    Existing(Box<JobRecord>),
 }
 
 /// What `delete` did.
@@ -173,13 +189,35 @@ pub enum SweepInserted {
     Existing(SweepRecord),
 }
 
-/// A job claimed from a shared queue: its id, its spec (admitted again by the
-/// instance that runs it) and the `status` {running, attempt} event.
+/// A job claimed from a shared queue: its id, its spec, stored plan and
+/// needs, and the `status` {running, attempt} event.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Claimed {
     pub id: String,
     pub spec: String,
+    pub plan: Option<String>,
+    pub needs: Option<Needs>,
     pub event: EventRecord,
+}
+
+/// A queued job as [`JobStore::queued`] hands it back at recovery.
+#[derive(Debug, Clone, PartialEq)]
+pub struct QueuedJob {
+    pub id: String,
+    pub spec: String,
+    pub plan: Option<String>,
+    pub needs: Option<Needs>,
+}
+
+/// A running instance of the service, as the store last saw it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Instance {
+    /// Its name (a shared store's `owner` of the jobs it runs).
+    pub id: String,
+    /// What it admits and claims.
+    pub limits: Limits,
+    /// When it last registered (Unix ms, by the store's clock).
+    pub seen_at: i64,
 }
 
 /// One of this instance's running jobs after a heartbeat renewed its lease,
@@ -263,8 +301,8 @@ pub trait JobStore: Send + Sync {
     fn events_after(&self, id: &str, after: u64, limit: usize) -> Result<Vec<EventRecord>>;
     /// Jobs left running by a previous process.
     fn interrupted(&self) -> Result<Vec<Interrupted>>;
-    /// Queued jobs (id, spec), oldest first.
-    fn queued(&self) -> Result<Vec<(String, String)>>;
+    /// Queued jobs with their stored plans and needs, oldest first.
+    fn queued(&self) -> Result<Vec<QueuedJob>>;
     /// Remove a finished job and its events.
     fn delete(&self, id: &str) -> Result<Deleted>;
     /// Remove finished jobs that finished before `finished_before` or beyond the
@@ -300,8 +338,10 @@ pub trait JobStore: Send + Sync {
     /// Claim the oldest queued job for this instance (charging the attempt,
     /// with its `running` event, in one commit), on a shared store leased
     /// until a heartbeat renews it; None when nothing is queued. Two
-    /// claimers never both get one job.
-    fn claim_next(&self, _now: i64) -> Result<Option<Claimed>> {
+    /// claimers never both get one job. Only a job whose needs fit `limits`
+    /// (this instance's) is taken; the others are passed over, and a job
+    /// without needs fits any.
+    fn claim_next(&self, _now: i64, _limits: &Limits) -> Result<Option<Claimed>> {
         Ok(None)
     }
     /// Renew the leases of `held`, the jobs this instance runs (a job it
@@ -327,6 +367,30 @@ pub trait JobStore: Send + Sync {
     /// carries the cancel).
     fn request_cancel(&self, _id: &str) -> Result<bool> {
         Ok(false)
+    }
+    /// Record this instance as running, with the limits it admits and claims
+    /// by: at start and on every heartbeat. On a shared store the others see
+    /// it for a lease after.
+    fn register(&self, _limits: &Limits) -> Result<()> {
+        Ok(())
+    }
+    /// This instance stops: it is no longer listed.
+    fn retire(&self) -> Result<()> {
+        Ok(())
+    }
+    /// The running instances: those registered within a lease (an embedded
+    /// store's one instance once it registered), by id.
+    fn instances(&self) -> Result<Vec<Instance>> {
+        Ok(Vec::new())
+    }
+    /// The running instances whose limits fit `needs`: none means a job
+    /// with these needs waits, and `needs` says why.
+    fn admitting(&self, needs: &Needs) -> Result<Vec<Instance>> {
+        Ok(self
+            .instances()?
+            .into_iter()
+            .filter(|i| i.limits.fits(needs).is_ok())
+            .collect())
     }
     /// The store's notifications, from every instance: queued work, and
     /// grown event logs, which followers then read again. None when every

@@ -19,6 +19,9 @@ pub struct SqliteStore {
     writer: Mutex<Connection>,
     readers: Vec<Mutex<Connection>>,
     next_reader: AtomicUsize,
+    /// The store's one instance, once it registered: its name and limits
+    /// (kept in memory: it runs while this process does).
+    instance: Mutex<Option<Instance>>,
 }
 
 const READERS: usize = 4;
@@ -59,6 +62,7 @@ impl SqliteStore {
             writer: Mutex::new(conn),
             readers,
             next_reader: AtomicUsize::new(0),
+            instance: Mutex::new(None),
         })
     }
 
@@ -79,6 +83,19 @@ impl SqliteStore {
 }
 
 const Q: Placeholders = Placeholders::Question;
+
+/// The queued jobs, oldest first, as [`queued_job`] reads them.
+const QUEUED: &str =
+    "SELECT id, spec, plan, needs FROM jobs WHERE status = 'queued' ORDER BY created_at, id";
+
+fn queued_job(r: &rusqlite::Row) -> Result<QueuedJob> {
+    Ok(QueuedJob {
+        id: r.text(0)?,
+        spec: r.text(1)?,
+        plan: r.opt_text(2)?,
+        needs: row::needs(r.opt_text(3)?.as_deref()),
+    })
+}
 
 impl sql::Row for rusqlite::Row<'_> {
     fn opt_text(&self, i: usize) -> Result<Option<String>> {
@@ -196,7 +213,7 @@ impl JobStore for SqliteStore {
         let tx = conn.transaction().map_err(db)?;
         if let Some(key) = &j.idempotency_key {
             if let Some(e) = first(&tx, &query::job_by_key(), [key], |r| row::job(r))? {
-                return Ok(Inserted::Existing(e));
+                return Ok(Inserted::Existing(Box::new(e)));
             }
         }
         tx.execute(
@@ -207,7 +224,9 @@ impl JobStore for SqliteStore {
                 j.status.as_str(),
                 j.created_at,
                 j.spec,
-                j.idempotency_key
+                j.idempotency_key,
+                j.plan,
+                row::needs_text(j.needs.as_ref())
             ],
         )
         .map_err(db)?;
@@ -362,13 +381,8 @@ impl JobStore for SqliteStore {
         )
     }
 
-    fn queued(&self) -> Result<Vec<(String, String)>> {
-        all(
-            &self.writer(),
-            "SELECT id, spec FROM jobs WHERE status = 'queued' ORDER BY created_at, id",
-            [],
-            |r| Ok((r.text(0)?, r.text(1)?)),
-        )
+    fn queued(&self) -> Result<Vec<QueuedJob>> {
+        all(&self.writer(), QUEUED, [], queued_job)
     }
 
     fn delete(&self, id: &str) -> Result<Deleted> {
@@ -453,7 +467,9 @@ impl JobStore for SqliteStore {
                     j.status.as_str(),
                     j.created_at,
                     j.spec,
-                    None::<String>
+                    None::<String>,
+                    j.plan,
+                    row::needs_text(j.needs.as_ref())
                 ],
             )
             .map_err(db)?;
@@ -504,28 +520,57 @@ impl JobStore for SqliteStore {
         Ok(transition::counts(&rows))
     }
 
-    /// The oldest queued job, claimed as by id (the store's one instance
-    /// holds no leases).
-    fn claim_next(&self, now: i64) -> Result<Option<Claimed>> {
+    /// The oldest queued job that fits, claimed as by id (the store's one
+    /// instance holds no leases).
+    fn claim_next(&self, now: i64, limits: &Limits) -> Result<Option<Claimed>> {
         let mut conn = self.writer();
         // a write from the start: a read first could not become one while
         // another connection writes
         let tx = conn
             .transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)
             .map_err(db)?;
-        let next = first(
-            &tx,
-            "SELECT id, spec FROM jobs WHERE status = 'queued' ORDER BY created_at, id LIMIT 1",
-            [],
-            |r| Ok((r.text(0)?, r.text(1)?)),
-        )?;
-        let Some((id, spec)) = next else {
+        // the needs are read here, not in SQL: the queue of one instance
+        // is short, and `Limits::fits` is the one rule
+        let next = all(&tx, QUEUED, [], queued_job)?
+            .into_iter()
+            .find(|q| q.needs.as_ref().is_none_or(|n| limits.fits(n).is_ok()));
+        let Some(q) = next else {
             return Ok(None);
         };
-        let event = claim_in(&tx, &id, now)?
+        let event = claim_in(&tx, &q.id, now)?
             .ok_or_else(|| Error::failed("store", "a queued job vanished under the writer"))?;
         tx.commit().map_err(db)?;
-        Ok(Some(Claimed { id, spec, event }))
+        Ok(Some(Claimed {
+            id: q.id,
+            spec: q.spec,
+            plan: q.plan,
+            needs: q.needs,
+            event,
+        }))
+    }
+
+    fn register(&self, limits: &Limits) -> Result<()> {
+        let mut me = self.instance.lock().unwrap_or_else(|p| p.into_inner());
+        let id = me.as_ref().map_or_else(
+            || format!("{}-{}", std::process::id(), uuid::Uuid::now_v7().simple()),
+            |i| i.id.clone(),
+        );
+        *me = Some(Instance {
+            id,
+            limits: *limits,
+            seen_at: crate::service::now_ms(),
+        });
+        Ok(())
+    }
+
+    fn retire(&self) -> Result<()> {
+        *self.instance.lock().unwrap_or_else(|p| p.into_inner()) = None;
+        Ok(())
+    }
+
+    fn instances(&self) -> Result<Vec<Instance>> {
+        let me = self.instance.lock().unwrap_or_else(|p| p.into_inner());
+        Ok(me.iter().cloned().collect())
     }
 }
 

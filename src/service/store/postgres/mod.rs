@@ -185,6 +185,8 @@ impl JobStore for PgStore {
                         &j.created_at,
                         &j.spec,
                         &j.idempotency_key,
+                        &j.plan,
+                        &row::needs_text(j.needs.as_ref()),
                     ],
                 )
                 .await
@@ -194,7 +196,7 @@ impl JobStore for PgStore {
                     .query_one(&D.mark(&query::job_by_key(), 1), &[&j.idempotency_key])
                     .await
                     .map_err(db)?;
-                return Ok(Inserted::Existing(row::job(&row)?));
+                return Ok(Inserted::Existing(Box::new(row::job(&row)?)));
             }
             let seq = append_in(&tx, &j.id, EventKind::Status, transition::QUEUED).await?;
             notify_queue(&tx).await?;
@@ -414,7 +416,7 @@ impl JobStore for PgStore {
     }
 
     /// Queued jobs are claimed from the store, not queued in memory.
-    fn queued(&self) -> Result<Vec<(String, String)>> {
+    fn queued(&self) -> Result<Vec<QueuedJob>> {
         Ok(Vec::new())
     }
 
@@ -543,6 +545,8 @@ impl JobStore for PgStore {
                         &j.created_at,
                         &j.spec,
                         &None::<String>,
+                        &j.plan,
+                        &row::needs_text(j.needs.as_ref()),
                     ],
                 )
                 .await
@@ -621,28 +625,37 @@ impl JobStore for PgStore {
         Dispatch::Claim
     }
 
-    fn claim_next(&self, now: i64) -> Result<Option<Claimed>> {
-        let lease = self.lease_ms;
+    /// The needs are compared in SQL, each named need with the limit of its
+    /// name (a need without a limit of its name, or null, holds nothing
+    /// back, as `Limits::fits` reads them).
+    fn claim_next(&self, now: i64, limits: &Limits) -> Result<Option<Claimed>> {
+        let (lease, limits) = (self.lease_ms, row::limits_text(limits));
         self.run(move |pool, me| async move {
             let mut c = pool.get().await.map_err(db)?;
             let tx = c.transaction().await.map_err(db)?;
             let row = tx
                 .query_opt(
                     &format!("UPDATE jobs SET {}, owner = $2, lease_until = {NOW_MS} + $3::bigint, cancel_requested = FALSE
-                     WHERE id = (SELECT id FROM jobs WHERE status = 'queued' ORDER BY created_at, id LIMIT 1 FOR UPDATE SKIP LOCKED)
-                     RETURNING id, spec, attempts", D.mark(transition::CLAIM_SET, 1)),
-                    &[&now, &me, &lease],
+                     WHERE id = (SELECT id FROM jobs WHERE status = 'queued' AND (needs IS NULL OR NOT EXISTS (
+                         SELECT 1 FROM jsonb_each_text(needs::jsonb) n
+                         WHERE n.value::float8 > COALESCE(($4::text::jsonb ->> n.key)::float8, 'Infinity')))
+                       ORDER BY created_at, id LIMIT 1 FOR UPDATE SKIP LOCKED)
+                     RETURNING id, spec, attempts, plan, needs", D.mark(transition::CLAIM_SET, 1)),
+                    &[&now, &me, &lease, &limits],
                 )
                 .await
                 .map_err(db)?;
             let Some(row) = row else { return Ok(None) };
             let (id, spec, attempt): (String, String, i64) = (row.get(0), row.get(1), row.get(2));
+            let (plan, needs) = (row.opt_text(3)?, row::needs(row.opt_text(4)?.as_deref()));
             let data = transition::running(attempt);
             let seq = append_in(&tx, &id, EventKind::Status, &data).await?;
             tx.commit().await.map_err(db)?;
             Ok(Some(Claimed {
                 id,
                 spec,
+                plan,
+                needs,
                 event: transition::status_event(seq, data),
             }))
         })
@@ -753,6 +766,59 @@ impl JobStore for PgStore {
                 .await
                 .map_err(db)?;
             Ok(n > 0)
+        })
+    }
+
+    /// Also forgets instances unseen for an hour (long stopped).
+    fn register(&self, limits: &Limits) -> Result<()> {
+        let limits = row::limits_text(limits);
+        self.run(move |pool, me| async move {
+            let c = pool.get().await.map_err(db)?;
+            c.execute(
+                &format!("INSERT INTO instances (id, limits, seen_at) VALUES ($1, $2, {NOW_MS}) ON CONFLICT (id) DO UPDATE SET limits = EXCLUDED.limits, seen_at = EXCLUDED.seen_at"),
+                &[&me, &limits],
+            )
+            .await
+            .map_err(db)?;
+            c.execute(
+                &format!("DELETE FROM instances WHERE seen_at < {NOW_MS} - 3600000"),
+                &[],
+            )
+            .await
+            .map_err(db)?;
+            Ok(())
+        })
+    }
+
+    fn retire(&self) -> Result<()> {
+        self.run(move |pool, me| async move {
+            let c = pool.get().await.map_err(db)?;
+            c.execute("DELETE FROM instances WHERE id = $1", &[&me])
+                .await
+                .map_err(db)?;
+            Ok(())
+        })
+    }
+
+    /// Seen within this instance's lease (by the database's clock).
+    fn instances(&self) -> Result<Vec<Instance>> {
+        let lease = self.lease_ms;
+        self.run(move |pool, _| async move {
+            let c = pool.get().await.map_err(db)?;
+            let rows = c
+                .query(
+                    &format!("SELECT id, limits, seen_at FROM instances WHERE seen_at >= {NOW_MS} - $1::bigint ORDER BY id"),
+                    &[&lease],
+                )
+                .await
+                .map_err(db)?;
+            decode(&rows, |r| {
+                Ok(Instance {
+                    id: r.text(0)?,
+                    limits: row::limits(&r.text(1)?)?,
+                    seen_at: r.int(2)?,
+                })
+            })
         })
     }
 

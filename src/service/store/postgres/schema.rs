@@ -8,7 +8,7 @@ use crate::error::{Error, Result};
 pub(super) const MIGRATION_LOCK: i64 = 0x6d73_6d5f_6d69_6772;
 
 /// The versioned schema: each entry runs once, in order, in one transaction.
-pub(super) const MIGRATIONS: [&str; 2] = [
+pub(super) const MIGRATIONS: [&str; 3] = [
     "
 CREATE TABLE jobs (
     id TEXT PRIMARY KEY,
@@ -56,6 +56,16 @@ CREATE TABLE sweep_jobs (
     job_id TEXT NOT NULL,
     params TEXT NOT NULL,
     PRIMARY KEY (sweep_id, idx)
+);
+",
+    // the plan admitted at submission and the limits it needs (JSON, NULL
+    // for jobs stored before); the running instances and their limits
+    "
+ALTER TABLE jobs ADD COLUMN plan TEXT, ADD COLUMN needs TEXT;
+CREATE TABLE instances (
+    id TEXT PRIMARY KEY,
+    limits TEXT NOT NULL,
+    seen_at BIGINT NOT NULL
 );
 ",
 ];

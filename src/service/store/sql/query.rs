@@ -143,8 +143,9 @@ pub fn events_after() -> String {
     format!("SELECT {EVENT_COLUMNS} FROM events WHERE job_id = ? AND seq > ? ORDER BY seq LIMIT ?")
 }
 
-/// A new job: id, name, status, created_at, spec, idempotency_key.
-pub const INSERT_JOB: &str = "INSERT INTO jobs (id, name, status, created_at, spec, idempotency_key) VALUES (?, ?, ?, ?, ?, ?)";
+/// A new job: id, name, status, created_at, spec, idempotency_key, plan,
+/// needs.
+pub const INSERT_JOB: &str = "INSERT INTO jobs (id, name, status, created_at, spec, idempotency_key, plan, needs) VALUES (?, ?, ?, ?, ?, ?, ?, ?)";
 /// A sweep's head: id, name, created_at, spec, idempotency_key.
 pub const INSERT_SWEEP: &str =
     "INSERT INTO sweeps (id, name, created_at, spec, idempotency_key) VALUES (?, ?, ?, ?, ?)";

@@ -3,12 +3,13 @@
 
 use crate::error::{Error, Result};
 use crate::service::event::{EventKind, EventRecord};
-use crate::service::store::{JobRecord, Status};
+use crate::service::store::{JobRecord, Limits, Needs, Status};
 
 /// A job's columns, in the order [`job`] reads them.
-pub const COLUMNS: &str = "id, name, status, created_at, started_at, finished_at, spec, stage, fraction, result, error, attempts, stage_fraction, idempotency_key";
-/// The same without the result and the spec, for lists (neither is shown).
-pub const LIST_COLUMNS: &str = "id, name, status, created_at, started_at, finished_at, '' AS spec, stage, fraction, CAST(NULL AS TEXT) AS result, error, attempts, stage_fraction, idempotency_key";
+pub const COLUMNS: &str = "id, name, status, created_at, started_at, finished_at, spec, stage, fraction, result, error, attempts, stage_fraction, idempotency_key, plan, needs";
+/// The same without the result, the spec and the plan, for lists (none is
+/// shown).
+pub const LIST_COLUMNS: &str = "id, name, status, created_at, started_at, finished_at, '' AS spec, stage, fraction, CAST(NULL AS TEXT) AS result, error, attempts, stage_fraction, idempotency_key, CAST(NULL AS TEXT) AS plan, needs";
 /// An event's columns, in the order [`event`] reads them.
 pub const EVENT_COLUMNS: &str = "seq, kind, data";
 
@@ -55,7 +56,30 @@ pub fn job(r: &impl Row) -> Result<JobRecord> {
         attempts: r.int(11)?,
         stage_fraction: r.real(12)?,
         idempotency_key: r.opt_text(13)?,
+        plan: r.opt_text(14)?,
+        needs: needs(r.opt_text(15)?.as_deref()),
     })
+}
+
+/// Needs as stored: JSON text, None for none.
+pub fn needs_text(n: Option<&Needs>) -> Option<String> {
+    n.map(|n| serde_json::to_string(n).expect("needs are plain numbers"))
+}
+
+/// Stored needs; needs this msm cannot read count as none (any instance
+/// may take the job, and admits it again), so no job waits for ever.
+pub fn needs(text: Option<&str>) -> Option<Needs> {
+    text.and_then(|t| serde_json::from_str(t).ok())
+}
+
+/// Limits as stored (JSON text, the fields named as [`Needs`]'s).
+pub fn limits_text(l: &Limits) -> String {
+    serde_json::to_string(l).expect("limits are plain numbers")
+}
+
+pub fn limits(text: &str) -> Result<Limits> {
+    serde_json::from_str(text)
+        .map_err(|e| Error::failed("store", format!("unreadable instance limits: {e}")))
 }
 
 /// A row of [`EVENT_COLUMNS`].

@@ -74,12 +74,22 @@ CREATE UNIQUE INDEX IF NOT EXISTS jobs_by_key ON jobs (idempotency_key) WHERE id
 CREATE INDEX IF NOT EXISTS jobs_by_finish ON jobs (finished_at) WHERE finished_at IS NOT NULL;
 ";
 
+/// The plan admitted at submission and the limits it needs (JSON), NULL
+/// for jobs stored before.
+const V2_PLANS: &str = "
+ALTER TABLE jobs ADD COLUMN plan TEXT;
+ALTER TABLE jobs ADD COLUMN needs TEXT;
+";
+
 /// The versioned schema: version `i + 1` is `MIGRATIONS[i]`.
-const MIGRATIONS: &[&[Step]] = &[&[
-    Step::Sql(V1_TABLES),
-    Step::AddMissing(&V1_ADDED),
-    Step::Sql(V1_INDEXES),
-]];
+const MIGRATIONS: &[&[Step]] = &[
+    &[
+        Step::Sql(V1_TABLES),
+        Step::AddMissing(&V1_ADDED),
+        Step::Sql(V1_INDEXES),
+    ],
+    &[Step::Sql(V2_PLANS)],
+];
 
 /// The schema version this msm writes.
 pub(super) const VERSION: usize = MIGRATIONS.len();

@@ -106,6 +106,8 @@ fn migrates_from(name: &str, ddl: &[&str]) {
         (done.status, done.result.as_deref(), done.stage_fraction),
         (Status::Succeeded, Some(r#"{"r":2}"#), 0.0)
     );
+    // stored before plans were: none, and claimable by any instance
+    assert_eq!((done.plan, done.needs), (None, None));
     assert_eq!(s.events_after("old-done", 0, 10).unwrap().len(), 3);
     // its event ids go on from where they were
     let q = s.claim("old-queued", 10).unwrap().unwrap();
@@ -113,7 +115,14 @@ fn migrates_from(name: &str, ddl: &[&str]) {
     // the new columns work: idempotency keys, unique
     let key = (ddl.len() > 1).then(|| "k-old".to_string());
     assert_eq!(s.get("old-queued").unwrap().unwrap().idempotency_key, key);
-    let mut j = JobRecord::queued("new".into(), None, "{}".into(), Some("k-new".into()));
+    let mut j = JobRecord::queued(
+        "new".into(),
+        None,
+        "{}".into(),
+        Some("k-new".into()),
+        Some("plan".into()),
+        Some(Needs::default()),
+    );
     j.created_at = 3;
     assert!(matches!(s.insert(&j).unwrap(), Inserted::New(_)));
     j.id = "new-again".into();
@@ -156,7 +165,8 @@ fn a_newer_schema_is_refused() {
 fn a_reopened_store_hands_back_the_interrupted_and_the_queued() {
     let (dir, s) = open("reopen");
     for (i, id) in ["a", "b", "c"].iter().enumerate() {
-        let mut j = JobRecord::queued(id.to_string(), None, format!("{{\"{id}\":1}}"), None);
+        let spec = format!("{{\"{id}\":1}}");
+        let mut j = JobRecord::queued(id.to_string(), None, spec, None, None, None);
         j.created_at = i as i64;
         s.insert(&j).unwrap();
     }
@@ -179,7 +189,12 @@ fn a_reopened_store_hands_back_the_interrupted_and_the_queued() {
     assert_eq!(ev.seq, 4);
     assert_eq!(s.events_after("b", 0, 10).unwrap().len(), 3);
     assert_eq!(s.get("b").unwrap().unwrap().attempts, 1);
-    let queued = s.queued().unwrap();
+    let queued: Vec<(String, String)> = s
+        .queued()
+        .unwrap()
+        .into_iter()
+        .map(|q| (q.id, q.spec))
+        .collect();
     assert_eq!(
         queued,
         [
