@@ -208,7 +208,7 @@ async fn cancel_then_sigterm_ends_canceled_not_requeued() {
 }
 
 #[tokio::test]
-async fn a_restart_with_tighter_limits_fails_the_jobs_it_no_longer_admits() {
+async fn a_restart_with_tighter_limits_keeps_the_jobs_it_cannot_take_queued_and_says_why() {
     let dir = data_dir("readmit");
     let c = reqwest::Client::new();
     let s = Server::start(&dir, &["--workers", "1"]);
@@ -218,21 +218,28 @@ async fn a_restart_with_tighter_limits_fails_the_jobs_it_no_longer_admits() {
     let queued_id = queued["id"].as_str().unwrap().to_string();
     wait_status(&c, &s, &long_id, "running", 60).await;
     s.kill();
+    // admitted once, by the first server's limits: a server whose limits are
+    // lower keeps them queued, never fails them, and says what they need
     let s = Server::start(&dir, &["--workers", "1", "--max-nodes", "100"]);
-    for id in [&long_id, &queued_id] {
-        let j = wait_status(&c, &s, id, "failed", 10).await;
-        assert_eq!(error_code(&j), "job_too_big", "{j}");
-        let events = follow(&c, &s.url(&format!("/jobs/{id}/events")), None, usize::MAX).await;
-        assert_eq!(
-            ending(&events, "failed").data["error"]["code"],
-            "job_too_big"
-        );
-    }
     let tiny = serde_json::json!({"network": {"kind": "cubic", "connectivity": "s18", "spacing": 0.5},
         "shape": {"kind": "box", "size": [2, 1, 1]}, "material": {"youngs_modulus": 10},
         "scenes": [{"kind": "moduli"}]});
     let (code, b) = post(&c, &s, &tiny.to_string()).await;
     assert_eq!(code, 202, "{b}");
     wait_status(&c, &s, b["id"].as_str().unwrap(), "succeeded", 30).await;
+    for id in [&long_id, &queued_id] {
+        let j = get_json(&c, &s.url(&format!("/jobs/{id}"))).await;
+        assert_eq!(j["status"], "queued", "{j}");
+        let w = &j["waiting"];
+        assert!(w["needs"]["max_nodes"].as_f64().unwrap() > 100.0, "{j}");
+        assert!(w["reason"].as_str().unwrap().contains("max_nodes"), "{j}");
+    }
     assert_eq!(status(&c, &s.url("/health")).await, 200);
+    s.kill();
+    // limits that fit: both run, the plans admitted at their POST
+    let s = Server::start(&dir, &["--workers", "1"]);
+    for id in [&long_id, &queued_id] {
+        let j = wait_status(&c, &s, id, "succeeded", 300).await;
+        assert!(j.get("waiting").is_none(), "{j}");
+    }
 }

@@ -496,3 +496,103 @@ async fn retention_takes_a_sweep_with_the_last_of_its_children() {
         .get(0);
     assert_eq!(left, 0);
 }
+
+/// A cubic block of 37^3 = 50 653 nodes (over 10^4) and one of 5^3 = 125.
+fn block(side: u32, name: &str) -> String {
+    json!({"name": name, "network": {"kind": "cubic", "spacing": 1},
+        "shape": {"kind": "box", "size": [side, side, side]},
+        "material": {"youngs_modulus": 100}, "scenes": [{"kind": "moduli"}]})
+    .to_string()
+}
+
+#[tokio::test]
+async fn each_instance_claims_only_the_jobs_its_limits_admit_and_a_job_none_admits_waits() {
+    let pg = Postgres::start("limits");
+    let shared = data_dir("limits-artifacts");
+    let start = |name: &str, max_nodes: &str, workers: &str| {
+        Server::start(
+            &data_dir(name),
+            &[
+                "--store",
+                &pg.url(),
+                "--artifacts-dir",
+                shared.to_str().unwrap(),
+                "--workers",
+                workers,
+                "--queue",
+                "100",
+                "--grace-seconds",
+                "1",
+                "--max-nodes",
+                max_nodes,
+            ],
+        )
+    };
+    let mut a = start("limits-a", "1000000", "2");
+    let b = start("limits-b", "10000", "2");
+    let c = reqwest::Client::new();
+    // B refuses a large job itself: its limits decide what it admits
+    let (code, j) = post(&c, &b, &block(36, "large")).await;
+    assert_eq!(code, 422, "{j}");
+    let (mut large, mut small) = (Vec::new(), Vec::new());
+    for i in 0..20 {
+        let (code, j) = post(&c, &a, &block(36, &format!("large-{i}"))).await;
+        assert_eq!(code, 202, "{j}");
+        large.push(j["id"].as_str().unwrap().to_string());
+        let s = if i % 2 == 0 { &a } else { &b };
+        let (code, j) = post(&c, s, &block(4, &format!("small-{i}"))).await;
+        assert_eq!(code, 202, "{j}");
+        small.push(j["id"].as_str().unwrap().to_string());
+    }
+    // every job succeeds once: none fails on B for a limit
+    for id in large.iter().chain(&small) {
+        let j = wait_status(&c, &b, id, "succeeded", 300).await;
+        assert_eq!(j["attempts"], 1, "{j}");
+    }
+    let by = owners(&pg).await;
+    let a_prefix = format!("{}-", a.child.id());
+    for id in &large {
+        assert!(by[id].starts_with(&a_prefix), "{id} ran on {}", by[id]);
+    }
+    // A stops: what it alone admits waits, and says why; B goes on
+    let st = a.terminate().await;
+    assert!(st.success(), "{st:?}");
+    // A back with one worker: a long job, then three large ones behind it,
+    // and A stopped again at once (the long one goes back to the queue)
+    let mut a2 = start("limits-a", "1000000", "1");
+    let (code, j) = post(&c, &a2, &long_job()).await;
+    assert_eq!(code, 202, "{j}");
+    let long = j["id"].as_str().unwrap().to_string();
+    let mut late = Vec::new();
+    for i in 0..3 {
+        let (code, j) = post(&c, &a2, &block(36, &format!("late-{i}"))).await;
+        assert_eq!(code, 202, "{j}");
+        late.push(j["id"].as_str().unwrap().to_string());
+    }
+    let st = a2.terminate().await;
+    assert!(st.success(), "{st:?}");
+    for id in &late {
+        let j = get_json(&c, &b.url(&format!("/jobs/{id}"))).await;
+        assert_eq!(j["status"], "queued", "{j}");
+        let w = &j["waiting"];
+        assert_eq!(w["needs"]["max_nodes"], 50653.0, "{j}");
+        let reason = w["reason"].as_str().unwrap();
+        assert!(reason.contains("max_nodes"), "{j}");
+    }
+    for i in 0..4 {
+        let (code, j) = post(&c, &b, &block(4, &format!("meanwhile-{i}"))).await;
+        assert_eq!(code, 202, "{j}");
+        wait_status(&c, &b, j["id"].as_str().unwrap(), "succeeded", 60).await;
+    }
+    for id in late.iter().chain([&long]) {
+        let j = get_json(&c, &b.url(&format!("/jobs/{id}"))).await;
+        assert_eq!(j["status"], "queued", "B must not take it: {j}");
+    }
+    // A returns: they run there
+    let a3 = start("limits-a", "1000000", "2");
+    for id in late.iter().chain([&long]) {
+        let j = wait_status(&c, &b, id, "succeeded", 300).await;
+        assert!(j.get("waiting").is_none(), "{j}");
+    }
+    drop(a3);
+}

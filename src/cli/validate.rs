@@ -28,7 +28,7 @@ fn run_job_into(job: Value, log: &dyn Fn(&str), artifacts: Option<&Path>) -> Res
         ..Limits::default()
     };
     let plan = job::admit(&job.to_string(), &limits)?;
-    let r = crate::pipeline::run(&plan, &Control::silent(), &mut |_, _| {}, artifacts)?;
+    let r = msm::pipeline::run(&plan, &Control::silent(), &mut |_, _| {}, artifacts)?;
     serde_json::to_value(r).map_err(|e| Error::failed("validate", e.to_string()))
 }
 
@@ -325,7 +325,7 @@ fn ratio(a: &Value, b: &Value) -> (f64, f64) {
         .zip(values(b))
         .map(|(x, y)| x / y)
         .collect();
-    let (mean, std, _) = crate::pipeline::ensemble::statistics(&r);
+    let (mean, std, _) = msm::pipeline::ensemble::statistics(&r);
     (mean, std)
 }
 

@@ -12,7 +12,7 @@ use serde_json::{json, Value};
 
 use crate::http::error::ApiError;
 use crate::http::responses::{
-    Accepted, CancelReply, ErrorResponse, JobPage, JobView, Links, Progress,
+    Accepted, CancelReply, ErrorResponse, JobPage, JobView, Links, Progress, Waiting,
 };
 use crate::http::AppState;
 use crate::http::{body, cache};
@@ -120,7 +120,39 @@ pub fn view(j: &JobRecord, full: bool) -> JobView {
         result,
         omitted: None,
         error,
+        waiting: None,
     }
+}
+
+/// Why a queued job waits, when no running instance's limits admit it
+/// (None for every other job).
+async fn waiting(st: &AppState, j: &JobRecord) -> Result<Option<Waiting>, ApiError> {
+    let (Status::Queued, Some(needs)) = (j.status, j.needs.clone()) else {
+        return Ok(None);
+    };
+    blocking(st, move |s| {
+        if !s.store.admitting(&needs)?.is_empty() {
+            return Ok(None);
+        }
+        let running = s.store.instances()?;
+        let reason = match running.first() {
+            None => "no instance is running".to_string(),
+            Some(i) => match i.limits.fits(&needs) {
+                Err(crate::error::Error::TooBig {
+                    field,
+                    estimate,
+                    limit,
+                    ..
+                }) => format!(
+                    "no running instance's limits admit it: it needs {field} of at least {estimate}, and instance {} has {limit}",
+                    i.id
+                ),
+                _ => "no running instance's limits admit it".to_string(),
+            },
+        };
+        Ok(Some(Waiting { reason, needs }))
+    })
+    .await
 }
 
 /// Submit a job.
@@ -303,6 +335,7 @@ pub async fn get(
     };
     let rec = record(&st, &id).await?;
     let mut v = view(&rec, true);
+    v.waiting = waiting(&st, &rec).await?;
     if summary {
         if let Some(r) = v.result.as_mut() {
             v.omitted = Some(summarise(r));

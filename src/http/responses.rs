@@ -95,6 +95,22 @@ pub struct JobView {
     #[serde(skip_serializing_if = "Option::is_none")]
     #[schema(value_type = Option<ErrorBody>)]
     pub error: Option<Value>,
+    /// A queued job that no running instance's limits admit (`GET
+    /// /jobs/{id}` only): it stays queued until one does.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub waiting: Option<Waiting>,
+}
+
+/// Why a queued job waits: the smallest limits it needs, which no running
+/// instance has.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct Waiting {
+    /// In words: no instance is running, or the first limit the running
+    /// instances lack.
+    pub reason: String,
+    /// The smallest limits the job needs, by the limits' names
+    /// (`max_nodes`, ...): an instance whose limits are at least these runs it.
+    pub needs: crate::job::Needs,
 }
 
 /// A page of jobs, newest first.

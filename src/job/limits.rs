@@ -67,7 +67,7 @@ fn too_big(field: &str, est: f64, limit: u64, what: &str, hint: &str) -> Error {
 /// instance claims only the jobs that fit its own limits ([`Limits::fits`])
 /// and never fails an admitted job for a limit; a job that no instance can
 /// take reports these.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct Needs {
     pub max_nodes: f64,
     pub max_springs: f64,

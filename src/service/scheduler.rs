@@ -159,6 +159,9 @@ impl Scheduler {
             runs: AtomicU64::new(0),
         });
         s.take_over()?;
+        // listed with the limits it claims by, so that a job no running
+        // instance admits can say so
+        s.store.register(&s.config.limits)?;
         Ok(s)
     }
 
@@ -195,8 +198,17 @@ impl Scheduler {
             }
         }
         for q in self.store.queued()? {
-            let id = q.id;
-            match job::admit(&q.spec, &self.config.limits) {
+            let id = q.id.clone();
+            // a job this instance's limits do not admit waits, stored, for
+            // one that does (a restart with higher limits; GET says so); it
+            // is never failed for a limit
+            if let Some(needs) = &q.needs {
+                if let Err(e) = self.config.limits.fits(needs) {
+                    tracing::warn!(job = %id, "waits for an instance with higher limits: {e}");
+                    continue;
+                }
+            }
+            match self.stored_plan(&id, &q.spec, q.plan.as_deref()) {
                 Ok(plan) => {
                     self.hub.open(&id);
                     self.queued.fetch_add(1, Ordering::SeqCst);
@@ -218,6 +230,19 @@ impl Scheduler {
             }
         }
         Ok(())
+    }
+
+    /// The plan a stored job runs: the one admitted at its POST. A job stored
+    /// before plans were, or whose plan another version of msm wrote, is
+    /// admitted again from its spec (the one case of a second admission).
+    fn stored_plan(&self, id: &str, spec: &str, stored: Option<&str>) -> Result<Plan> {
+        if let Some(text) = stored {
+            match Plan::from_stored(text) {
+                Ok(plan) => return Ok(plan),
+                Err(e) => tracing::warn!(job = %id, "admitted again from its spec: {e}"),
+            }
+        }
+        job::admit(spec, &self.config.limits)
     }
 
     /// Back to queued after an interrupted run. Unlike a graceful requeue, the
@@ -286,9 +311,8 @@ impl Scheduler {
             plan.name.clone(),
             body.to_string(),
             key.map(str::to_string),
-            // the stored plan and its needs: wired with the stored plan form
-            None,
-            None,
+            Some(plan.to_stored()),
+            Some(plan.needs.clone()),
         );
         match self.store.insert(&rec) {
             Err(e) => Err(Refusal::Store(e)),
@@ -518,6 +542,13 @@ impl Scheduler {
         let hard = tokio::time::Instant::now() + Duration::from_secs(10);
         while self.busy_workers() > 0 && tokio::time::Instant::now() < hard {
             tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+        // no longer listed among the instances that take jobs
+        let store = self.store.clone();
+        match tokio::task::spawn_blocking(move || store.retire()).await {
+            Ok(Err(e)) => tracing::warn!("cannot retire this instance: {e}"),
+            Err(e) => tracing::warn!("retiring panicked: {e}"),
+            Ok(Ok(())) => {}
         }
         // end the event streams of jobs that stay queued
         self.hub.close_all();

@@ -2,9 +2,9 @@
 //! claimed from the store when a worker is free, leases are renewed by a
 //! heartbeat, and jobs whose instance stopped are taken back by a reaper.
 //!
-//! - **Dispatch.** A free worker claims the oldest queued job
-//!   (`claim_next`), admits its spec again under this instance's limits (a
-//!   job it no longer admits fails with that error) and runs it. With
+//! - **Dispatch.** A free worker claims the oldest queued job whose needs
+//!   fit this instance's limits (`claim_next`) and runs the plan stored with
+//!   it at its POST; a job no running instance's limits fit stays queued. With
 //!   nothing queued it waits for the store's `Queue` notification, or a
 //!   second at most (a notification lost on a dropped connection costs a
 //!   second, no more).
@@ -26,7 +26,6 @@ use tokio::sync::{broadcast, Semaphore};
 
 use super::{wait_for, Scheduler};
 use crate::error::Result;
-use crate::job;
 use crate::service::stop::Stop;
 use crate::service::store::{Claimed, Reaping, Status, Wake};
 use crate::service::worker::{self, Outcome};
@@ -122,7 +121,9 @@ impl Scheduler {
                 std::thread::sleep(Duration::from_millis(10));
             }
         }
-        let plan = match job::admit(&c.spec, &self.config.limits) {
+        // claimed because its needs fit this instance's limits: the plan
+        // admitted at its POST runs
+        let plan = match self.stored_plan(&c.id, &c.spec, c.plan.as_deref()) {
             Ok(p) => p,
             Err(e) => {
                 tracing::warn!(job = %c.id, "not admitted by this instance: {e}");
@@ -161,6 +162,9 @@ impl Scheduler {
             .map(|(id, s)| (id.clone(), s.clone()))
             .collect();
         let ids: Vec<String> = held.iter().map(|(id, _)| id.clone()).collect();
+        if let Err(e) = self.store.register(&self.config.limits) {
+            tracing::warn!("cannot renew this instance's listing: {e}");
+        }
         match self.store.heartbeat(&ids) {
             Ok(leases) => {
                 for (id, stop) in &held {

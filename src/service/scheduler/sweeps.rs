@@ -68,8 +68,8 @@ impl Scheduler {
                 plan.name.clone(),
                 text,
                 None,
-                None,
-                None,
+                Some(plan.to_stored()),
+                Some(plan.needs.clone()),
             );
             children.push((rec.id.clone(), Value::Object(params.clone()).to_string()));
             jobs.push(rec);
