@@ -497,7 +497,8 @@ async fn retention_takes_a_sweep_with_the_last_of_its_children() {
     assert_eq!(left, 0);
 }
 
-/// A cubic block of 37^3 = 50 653 nodes (over 10^4) and one of 5^3 = 125.
+/// A cubic block of `side`^3 nodes at spacing 1, measured by its moduli:
+/// 36^3 = 46 656 nodes (over 10^4), or 4^3.
 fn block(side: u32, name: &str) -> String {
     json!({"name": name, "network": {"kind": "cubic", "spacing": 1},
         "shape": {"kind": "box", "size": [side, side, side]},
@@ -575,7 +576,8 @@ async fn each_instance_claims_only_the_jobs_its_limits_admit_and_a_job_none_admi
         let j = get_json(&c, &b.url(&format!("/jobs/{id}"))).await;
         assert_eq!(j["status"], "queued", "{j}");
         let w = &j["waiting"];
-        assert_eq!(w["needs"]["max_nodes"], 50653.0, "{j}");
+        // 36^3 nodes: over B's 10^4
+        assert_eq!(w["needs"]["max_nodes"], 46656.0, "{j}");
         let reason = w["reason"].as_str().unwrap();
         assert!(reason.contains("max_nodes"), "{j}");
     }
