@@ -74,7 +74,9 @@ async fn a_job_and_the_list_answer_304_while_unchanged() {
     }
     expected["omitted"] = summary["omitted"].clone();
     assert_eq!(summary, expected);
-    assert!(summary.to_string().len() * 2 < full.to_string().len());
+    // the profiles are what a summary leaves out (each scene's `validity`,
+    // a few conditions in words, stays)
+    assert!(summary.to_string().len() < full.to_string().len());
     let r = get(&c, &format!("{url}?view=summary"), Some(&summary_tag)).await;
     assert_eq!(r.status(), 304);
     assert_eq!(

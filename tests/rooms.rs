@@ -59,12 +59,7 @@ const RULES: &[(&str, &[&str])] = &[
             "theory",
         ],
     ),
-    (
-        "validation",
-        &[
-            "control", "error", "geometry", "job", "network", "pipeline", "scenes",
-        ],
-    ),
+    ("plot", &[]),
     (
         "client",
         &["client", "control", "error", "job", "pipeline", "scenes"],
@@ -96,8 +91,8 @@ const RULES: &[(&str, &[&str])] = &[
             "network",
             "pipeline",
             "scenes",
+            "plot",
             "service",
-            "validation",
         ],
     ),
     ("testing", &["client"]),
@@ -115,7 +110,7 @@ const CORE: &[&str] = &[
     "scenes",
     "job",
     "pipeline",
-    "validation",
+    "plot",
 ];
 
 /// Names of the async runtime and HTTP stacks the core must not use.
@@ -283,4 +278,35 @@ fn the_reader_of_imports_sees_paths_and_groups() {
     assert_eq!(room(&src().join("job/spec/scenes.rs")), "job");
     assert_eq!(room(&src().join("geometry.rs")), "geometry");
     assert!(code(&src().join("job/plan.rs")).contains("crate::"));
+}
+
+/// The report writer (`msm validate`, docs/validation.md) is the binary's own
+/// module (`src/cli/validate.rs`, feature `report`): the library, with any
+/// features or none, declares no module for it.
+#[test]
+fn the_library_has_no_report_writer() {
+    let lib = std::fs::read_to_string(src().join("lib.rs")).unwrap();
+    let modules: Vec<&str> = lib
+        .lines()
+        .filter_map(|l| l.trim().strip_prefix("pub mod "))
+        .map(|m| m.trim_end_matches(';'))
+        .collect();
+    assert!(!modules.is_empty());
+    for m in &modules {
+        assert!(
+            RULES.iter().any(|(room, _)| room == m),
+            "the library's module `{m}` has no rule"
+        );
+        assert!(
+            !["validation", "validate", "report", "cli"].contains(m),
+            "{m}"
+        );
+    }
+    assert!(!src().join("validation").exists());
+    assert!(src().join("cli/validate.rs").exists());
+    let main = std::fs::read_to_string(src().join("main.rs")).unwrap();
+    assert!(
+        main.contains("mod cli"),
+        "the binary declares its own cli modules"
+    );
 }

@@ -319,7 +319,13 @@ async fn a_killed_server_loses_no_job() {
     let s = Server::start(&dir, &["--workers", "1"]);
     let job = wait_status(&c, &s, &long_id, "succeeded", 120).await;
     assert_eq!(job["attempts"], 2);
-    assert_eq!(job["result"]["network"]["nodes"], 150000);
+    // 150 000 placed; floppy ones pruned (the default) are counted
+    let network = &job["result"]["network"];
+    assert_eq!(
+        network["nodes"].as_u64().unwrap() + network["pruned_nodes"].as_u64().unwrap(),
+        150000,
+        "{network}"
+    );
     let short = wait_status(&c, &s, &short_id, "succeeded", 60).await;
     assert_eq!(short["result"]["network"]["nodes"], 256);
     // the log tells the story and still ends with the result
