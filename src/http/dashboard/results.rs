@@ -166,6 +166,8 @@ fn overview(r: &Value) -> Markup {
             "mean_length",
             "components",
             "floppy_nodes",
+            "pruned_nodes",
+            "pruned_springs",
             "rigid",
         ],
     );
