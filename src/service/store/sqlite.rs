@@ -178,6 +178,25 @@ fn append_in(tx: &Connection, id: &str, kind: EventKind, data: &str) -> Result<u
     Ok(seq as u64)
 }
 
+/// Store a new job row, with `key` as its idempotency key.
+fn insert_in(tx: &Connection, j: &JobRecord, key: Option<&str>) -> Result<()> {
+    tx.execute(
+        query::INSERT_JOB,
+        params![
+            j.id,
+            j.name,
+            j.status.as_str(),
+            j.created_at,
+            j.spec,
+            key,
+            j.plan,
+            row::needs_text(j.needs.as_ref())
+        ],
+    )
+    .map_err(db)?;
+    Ok(())
+}
+
 fn delete_in(tx: &Connection, id: &str) -> Result<()> {
     tx.execute("DELETE FROM events WHERE job_id = ?1", [id])
         .map_err(db)?;
@@ -216,20 +235,7 @@ impl JobStore for SqliteStore {
                 return Ok(Inserted::Existing(Box::new(e)));
             }
         }
-        tx.execute(
-            query::INSERT_JOB,
-            params![
-                j.id,
-                j.name,
-                j.status.as_str(),
-                j.created_at,
-                j.spec,
-                j.idempotency_key,
-                j.plan,
-                row::needs_text(j.needs.as_ref())
-            ],
-        )
-        .map_err(db)?;
+        insert_in(&tx, j, j.idempotency_key.as_deref())?;
         let seq = append_in(&tx, &j.id, EventKind::Status, transition::QUEUED)?;
         tx.commit().map_err(db)?;
         Ok(Inserted::New(transition::status_event(
@@ -459,20 +465,8 @@ impl JobStore for SqliteStore {
         .map_err(db)?;
         let mut out = Vec::with_capacity(jobs.len());
         for (i, (j, (_, p))) in jobs.iter().zip(&sw.children).enumerate() {
-            tx.execute(
-                query::INSERT_JOB,
-                params![
-                    j.id,
-                    j.name,
-                    j.status.as_str(),
-                    j.created_at,
-                    j.spec,
-                    None::<String>,
-                    j.plan,
-                    row::needs_text(j.needs.as_ref())
-                ],
-            )
-            .map_err(db)?;
+            // a sweep's child has no key of its own: the sweep's answers for it
+            insert_in(&tx, j, None)?;
             tx.execute(query::INSERT_SWEEP_JOB, params![sw.id, i as i64, j.id, p])
                 .map_err(db)?;
             let seq = append_in(&tx, &j.id, EventKind::Status, transition::QUEUED)?;

@@ -172,25 +172,11 @@ impl JobStore for PgStore {
         self.run(|pool, _| async move {
             let mut c = pool.get().await.map_err(db)?;
             let tx = c.transaction().await.map_err(db)?;
-            let inserted = tx
-                .execute(
-                    &format!(
-                        "{} ON CONFLICT (idempotency_key) DO NOTHING",
-                        D.mark(query::INSERT_JOB, 1)
-                    ),
-                    &[
-                        &j.id,
-                        &j.name,
-                        &j.status.as_str(),
-                        &j.created_at,
-                        &j.spec,
-                        &j.idempotency_key,
-                        &j.plan,
-                        &row::needs_text(j.needs.as_ref()),
-                    ],
-                )
-                .await
-                .map_err(db)?;
+            let stmt = format!(
+                "{} ON CONFLICT (idempotency_key) DO NOTHING",
+                D.mark(query::INSERT_JOB, 1)
+            );
+            let inserted = insert_job_in(&tx, &stmt, &j, &j.idempotency_key).await?;
             if inserted == 0 {
                 let row = tx
                     .query_one(&D.mark(&query::job_by_key(), 1), &[&j.idempotency_key])
@@ -536,21 +522,8 @@ impl JobStore for PgStore {
                 D.mark(query::INSERT_SWEEP_JOB, 1),
             );
             for (i, (j, (_, p))) in jobs.iter().zip(&sw.children).enumerate() {
-                tx.execute(
-                    &insert_job,
-                    &[
-                        &j.id,
-                        &j.name,
-                        &j.status.as_str(),
-                        &j.created_at,
-                        &j.spec,
-                        &None::<String>,
-                        &j.plan,
-                        &row::needs_text(j.needs.as_ref()),
-                    ],
-                )
-                .await
-                .map_err(db)?;
+                // a sweep's child has no key of its own
+                insert_job_in(&tx, &insert_job, j, &None).await?;
                 tx.execute(&insert_child, &[&sw.id, &(i as i32), &j.id, p])
                     .await
                     .map_err(db)?;

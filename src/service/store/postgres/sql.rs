@@ -33,6 +33,32 @@ pub(super) fn decode<T>(rows: &[Row], f: impl Fn(&Row) -> Result<T>) -> Result<V
 
 /// Append one event (the job's row gives its seq) and announce it; the
 /// notification is delivered when the transaction commits.
+/// Store a new job row by `stmt` (the dialect's INSERT_JOB, perhaps with an
+/// ON CONFLICT clause), with `key` as its idempotency key; the rows written.
+pub(super) async fn insert_job_in(
+    tx: &Transaction<'_>,
+    stmt: &str,
+    j: &JobRecord,
+    key: &Option<String>,
+) -> Result<u64> {
+    let needs = crate::service::store::sql::row::needs_text(j.needs.as_ref());
+    tx.execute(
+        stmt,
+        &[
+            &j.id,
+            &j.name,
+            &j.status.as_str(),
+            &j.created_at,
+            &j.spec,
+            key,
+            &j.plan,
+            &needs,
+        ],
+    )
+    .await
+    .map_err(db)
+}
+
 pub(super) async fn append_in(
     tx: &Transaction<'_>,
     id: &str,
