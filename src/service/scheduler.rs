@@ -111,6 +111,9 @@ pub struct Scheduler {
     shutdown: Arc<AtomicBool>,
     /// The last store failure that could not be reported through a job.
     unhealthy: Mutex<Option<String>>,
+    /// Held while this instance is listed or retired in the store, so that
+    /// a heartbeat's listing never lands after shutdown's retirement.
+    listing: Arc<Mutex<()>>,
     /// Total seconds and count of finished runs, for /metrics.
     run_micros: AtomicU64,
     runs: AtomicU64,
@@ -155,6 +158,7 @@ impl Scheduler {
             running: Mutex::new(HashMap::new()),
             shutdown: Arc::new(AtomicBool::new(false)),
             unhealthy: Mutex::new(None),
+            listing: Arc::new(Mutex::new(())),
             run_micros: AtomicU64::new(0),
             runs: AtomicU64::new(0),
         });
@@ -288,6 +292,18 @@ impl Scheduler {
         match &*self.unhealthy.lock().unwrap_or_else(|p| p.into_inner()) {
             None => Ok(()),
             Some(m) => Err(m.clone()),
+        }
+    }
+
+    /// List this instance with its limits (a heartbeat), unless it is
+    /// shutting down.
+    fn list_instance(&self) {
+        let _listing = self.listing.lock().unwrap_or_else(|p| p.into_inner());
+        if self.is_shutting_down() {
+            return;
+        }
+        if let Err(e) = self.store.register(&self.config.limits) {
+            tracing::warn!("cannot renew this instance's listing: {e}");
         }
     }
 
@@ -543,9 +559,14 @@ impl Scheduler {
         while self.busy_workers() > 0 && tokio::time::Instant::now() < hard {
             tokio::time::sleep(Duration::from_millis(50)).await;
         }
-        // no longer listed among the instances that take jobs
-        let store = self.store.clone();
-        match tokio::task::spawn_blocking(move || store.retire()).await {
+        // no longer listed among the instances that take jobs: the flag is
+        // set, so no heartbeat lists it again after this
+        let (store, listing) = (self.store.clone(), self.listing.clone());
+        let retired = tokio::task::spawn_blocking(move || {
+            let _listing = listing.lock().unwrap_or_else(|p| p.into_inner());
+            store.retire()
+        });
+        match retired.await {
             Ok(Err(e)) => tracing::warn!("cannot retire this instance: {e}"),
             Err(e) => tracing::warn!("retiring panicked: {e}"),
             Ok(Ok(())) => {}

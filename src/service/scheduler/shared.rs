@@ -162,9 +162,7 @@ impl Scheduler {
             .map(|(id, s)| (id.clone(), s.clone()))
             .collect();
         let ids: Vec<String> = held.iter().map(|(id, _)| id.clone()).collect();
-        if let Err(e) = self.store.register(&self.config.limits) {
-            tracing::warn!("cannot renew this instance's listing: {e}");
-        }
+        self.list_instance();
         match self.store.heartbeat(&ids) {
             Ok(leases) => {
                 for (id, stop) in &held {
