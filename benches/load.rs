@@ -5,6 +5,9 @@
 //! all). Every answer other than 200 / 202 counts as an error. The server's
 //! resident memory is read from /proc before and after each phase.
 //!
+//! Before them, `GET /health` every 20 ms while 100 SSE clients replay a
+//! finished job's log and a job runs (phase `health`).
+//!
 //! Then, per store, a third and fourth phase: the claim latency (200 jobs one
 //! after another on an idle server: the time from a job's creation to its
 //! claim by a worker, `started_at - created_at`), and the event throughput of
@@ -12,8 +15,8 @@
 //! appended back to back by one writer, and by four writers on four jobs).
 //!
 //! `cargo bench --bench load` (options after `--`: `--seconds N`,
-//! `--concurrency C`, `--bin PATH` to load another build of `msm`, `--only get`,
-//! `post`, `claim` or `events`, `--stores sqlite,postgres`: the stores to
+//! `--concurrency C`, `--bin PATH` to load another build of `msm`, `--only health`,
+//! `get`, `post`, `claim` or `events`, `--stores sqlite,postgres`: the stores to
 //! measure, side by side; PostgreSQL is started for the bench with the
 //! machine's initdb and pg_ctl, as the tests do).
 
@@ -32,6 +35,15 @@ use serde_json::Value;
 const JOB: &str = r#"{"name": "load", "network": {"kind": "cubic", "connectivity": "s18", "spacing": 0.25},
   "shape": {"kind": "box", "size": [4, 1, 1]}, "material": {"youngs_modulus": 250},
   "scenes": [{"kind": "moduli"}]}"#;
+
+/// A finished job with a long log, replayed in the health phase (one
+/// progress event per step), and a job that runs meanwhile.
+const REPLAYED: &str = r#"{"name": "log", "network": {"kind": "cubic", "spacing": 1.0},
+  "shape": {"kind": "cylinder", "radius": 5, "height": 3}, "material": {"spring_constant": 1.0},
+  "scenes": [{"kind": "drying", "steps": 40, "depth": 1.0, "threshold_spread": 0.2}]}"#;
+const RUNNING: &str = r#"{"name": "meanwhile", "network": {"kind": "cubic", "spacing": 0.05},
+  "shape": {"kind": "box", "size": [4, 1, 1]}, "material": {"youngs_modulus": 250},
+  "scenes": [{"kind": "uniaxial", "strain": 0.001}]}"#;
 
 struct Options {
     seconds: u64,
@@ -161,13 +173,13 @@ where
     (all, t0.elapsed().as_secs_f64())
 }
 
-fn row(store: &str, what: &str, o: &Options, t: &mut Tally, secs: f64, rss: (f64, f64)) {
+fn row(store: &str, what: &str, clients: usize, t: &mut Tally, secs: f64, rss: (f64, f64)) {
     t.latencies_us.sort_unstable();
     let n = t.latencies_us.len();
     let q = |p: f64| t.latencies_us[((n as f64 * p) as usize).min(n - 1)] as f64 / 1000.0;
     println!(
         "| {store} | {what} | {secs:.0} | {} | {n} | {} | {:.0} | {:.2} | {:.2} | {:.1} | {:.1} | {:.1} |",
-        o.concurrency,
+        clients,
         t.errors,
         n as f64 / secs,
         q(0.5),
@@ -237,6 +249,86 @@ async fn main() {
             println!("| {store} | {one:.0} | {four:.0} |");
         }
     }
+}
+
+/// `GET /health` probed every 20 ms for `--seconds` while 100 SSE clients
+/// replay a finished job's long log back to back and a job runs: the
+/// service's promise that health answers in tens of milliseconds under
+/// streaming load (target: p99 under 50 ms). Replays that come back short
+/// count as errors.
+async fn health_under_replay(o: &Options, store: &str, s: &Server) {
+    let c = reqwest::Client::new();
+    let submit = |body: &'static str| {
+        let c = c.clone();
+        let url = format!("{}/jobs", s.base);
+        async move {
+            let r = c
+                .post(url)
+                .header("content-type", "application/json")
+                .body(body)
+                .send()
+                .await
+                .unwrap();
+            r.json::<Value>().await.unwrap()["id"]
+                .as_str()
+                .unwrap()
+                .to_string()
+        }
+    };
+    // one progress event per drying step
+    let id = submit(REPLAYED).await;
+    let url = format!("{}/jobs/{id}/events", s.base);
+    let n_events = served::follow(&c, &url, None, usize::MAX).await.len();
+    let _running = submit(RUNNING).await;
+    let end = Instant::now() + Duration::from_secs(o.seconds);
+    let short = Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let mut clients = Vec::new();
+    for _ in 0..100 {
+        let (c, url, short) = (reqwest::Client::new(), url.clone(), short.clone());
+        clients.push(tokio::spawn(async move {
+            while Instant::now() < end {
+                if served::follow(&c, &url, None, usize::MAX).await.len() != n_events {
+                    short.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                }
+            }
+        }));
+    }
+    let before = s.rss_mib();
+    // the probe on its own thread and runtime: the replayers' parsing in this
+    // process does not delay it
+    let health = format!("{}/health", s.base);
+    let t0 = Instant::now();
+    let mut tally = std::thread::spawn(move || {
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .unwrap();
+        rt.block_on(async move {
+            let probe = reqwest::Client::new();
+            let mut t = Tally {
+                latencies_us: Vec::new(),
+                errors: 0,
+            };
+            while Instant::now() < end {
+                let start = Instant::now();
+                let ok = matches!(probe.get(&health).send().await, Ok(r) if r.status() == 200);
+                t.latencies_us.push(start.elapsed().as_micros() as u32);
+                t.errors += u64::from(!ok);
+                tokio::time::sleep(Duration::from_millis(20)).await;
+            }
+            t
+        })
+    })
+    .join()
+    .unwrap();
+    let secs = t0.elapsed().as_secs_f64();
+    for client in clients {
+        client.await.unwrap();
+    }
+    tally.errors += short.load(std::sync::atomic::Ordering::Relaxed);
+    let after = s.rss_mib();
+    let what = format!("GET /health while 100 clients replay {n_events} events");
+    row(store, &what, 1, &mut tally, secs, (before, after));
 }
 
 /// 200 small jobs one after another on the idle server: for each, the time
@@ -345,6 +437,9 @@ async fn http_phases(o: &Options, store: &str, s: &Server) -> Option<Vec<i64>> {
         .build()
         .unwrap();
     let run = |phase: &str| o.only.as_deref().is_none_or(|x| x == phase);
+    if run("health") {
+        health_under_replay(o, store, s).await;
+    }
     if run("get") {
         let r = c
             .post(format!("{}/jobs", s.base))
@@ -379,7 +474,7 @@ async fn http_phases(o: &Options, store: &str, s: &Server) -> Option<Vec<i64>> {
         row(
             store,
             "GET /jobs/{id}",
-            o,
+            o.concurrency,
             &mut t,
             secs,
             (before, s.rss_mib()),
@@ -403,7 +498,14 @@ async fn http_phases(o: &Options, store: &str, s: &Server) -> Option<Vec<i64>> {
         })
         .await;
         let after = s.rss_mib();
-        row(store, "POST /jobs", o, &mut t, secs, (before, after));
+        row(
+            store,
+            "POST /jobs",
+            o.concurrency,
+            &mut t,
+            secs,
+            (before, after),
+        );
         let h = health(&c, s).await;
         println!(
             "\nAfter the POST phase: {} jobs still queued (one worker runs them).",
