@@ -170,5 +170,8 @@ fn cancellation_stops_a_long_solve() {
         let e = sys.solve(&net, &bc, &ctl).err().unwrap();
         assert_eq!(e, crate::error::Error::Canceled);
     });
-    assert!(t.elapsed().as_secs_f64() < 1.5);
+    // uncanceled, this solve (tolerance 1e-300, no iteration cap) would
+    // never end: any bound proves the flag is read, and a wide one never
+    // trips on a loaded machine
+    assert!(t.elapsed().as_secs_f64() < 10.0);
 }
