@@ -4,6 +4,9 @@
 
 use std::fmt;
 
+mod storage;
+pub use storage::Storage;
+
 /// Everything that can go wrong with a job.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Error {
@@ -29,6 +32,13 @@ pub enum Error {
     Canceled,
     /// The computation itself failed (singular system, no convergence...).
     Failed { stage: String, message: String },
+    /// The disk refused a write (`storage.rs`): no space left, or a directory
+    /// that cannot be written; `stage` as for `Failed`.
+    Storage {
+        storage: Storage,
+        stage: String,
+        message: String,
+    },
 }
 
 impl Error {
@@ -36,6 +46,28 @@ impl Error {
         Error::Invalid {
             field: field.into(),
             message: message.into(),
+        }
+    }
+
+    /// An I/O error at `stage`, described by `message`: the disk's
+    /// ([`Error::Storage`]) when its errno says so, else `Failed`.
+    pub fn io(stage: impl Into<String>, message: impl Into<String>, e: &std::io::Error) -> Self {
+        let (stage, message) = (stage.into(), message.into());
+        match Storage::of(e) {
+            Some(storage) => Error::Storage {
+                storage,
+                stage,
+                message,
+            },
+            None => Error::Failed { stage, message },
+        }
+    }
+
+    /// How the disk refused a write, if this is the disk's error.
+    pub fn storage(&self) -> Option<Storage> {
+        match self {
+            Error::Storage { storage, .. } => Some(*storage),
+            _ => None,
         }
     }
 
@@ -72,6 +104,7 @@ impl Error {
             Error::Malformed { .. } => "malformed_job",
             Error::Canceled => "canceled",
             Error::Failed { .. } => "failed",
+            Error::Storage { storage, .. } => storage.code(),
         }
     }
 
@@ -115,7 +148,9 @@ impl Error {
                 e["estimate"] = (*estimate).into();
                 e["limit"] = (*limit).into();
             }
-            Error::Failed { stage, .. } => e["stage"] = stage.as_str().into(),
+            Error::Failed { stage, .. } | Error::Storage { stage, .. } => {
+                e["stage"] = stage.as_str().into()
+            }
             _ => {}
         }
         serde_json::json!({ "error": e })
@@ -140,7 +175,8 @@ impl Error {
             | Error::Schema { message, .. }
             | Error::TooBig { message, .. }
             | Error::Malformed { message, .. }
-            | Error::Failed { message, .. } => message.clone(),
+            | Error::Failed { message, .. }
+            | Error::Storage { message, .. } => message.clone(),
             Error::Canceled => "the job was canceled".into(),
         }
     }
@@ -151,7 +187,9 @@ impl fmt::Display for Error {
         match self.field() {
             Some(field) => write!(f, "{}: {}", field, self.message()),
             None => match self {
-                Error::Failed { stage, message } => write!(f, "{stage} failed: {message}"),
+                Error::Failed { stage, message } | Error::Storage { stage, message, .. } => {
+                    write!(f, "{stage} failed: {message}")
+                }
                 _ => write!(f, "{}", self.message()),
             },
         }

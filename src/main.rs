@@ -102,6 +102,11 @@ struct ServeArgs {
     /// in the data directory). Instances sharing a store share this directory.
     #[arg(long)]
     artifacts_dir: Option<std::path::PathBuf>,
+    /// MiB kept free on the disk of the artifacts directory: a job whose
+    /// artifact estimate does not fit in the free space minus this is refused
+    /// (507 `storage_full`), and below it /health says `degraded`.
+    #[arg(long, default_value_t = msm::service::disk::DEFAULT_RESERVE_MIB)]
+    min_free_mib: u64,
     /// On a shared store: seconds a claimed job stays this instance's without
     /// a heartbeat (heartbeats come every third of it, at least once a
     /// second). An instance that stops has its running jobs queued again
@@ -391,7 +396,13 @@ fn serve(args: ServeArgs) -> ExitCode {
             .map(|n| n.get())
             .unwrap_or(2)
     });
+    let mut disk = msm::service::disk::Disk::new(artifacts.clone())
+        .with_reserve(args.min_free_mib.saturating_mul(1 << 20));
+    if args.store == "sqlite" {
+        disk = disk.with_data(args.data.clone());
+    }
     let config = Config {
+        disk,
         max_attempts: args.max_attempts,
         max_job: std::time::Duration::from_secs(args.max_job_seconds),
         keep_finished: args.keep_finished,

@@ -363,6 +363,8 @@ fn the_documented_error_codes_are_the_ones_the_code_produces() {
         },
         msm::Error::Canceled,
         msm::Error::failed("s", "m"),
+        msm::Error::io("s", "m", &std::io::ErrorKind::StorageFull.into()),
+        msm::Error::io("s", "m", &std::io::ErrorKind::ReadOnlyFilesystem.into()),
     ] {
         produced.insert(e.code().to_string());
     }

@@ -1,8 +1,11 @@
 //! Faults against the real server process: kill -9 during a job until its
 //! attempts are used up, a second server on the same data directory, a job
-//! past `--max-job-seconds`, and /health while many SSE clients replay.
+//! past `--max-job-seconds`, and /health while many SSE clients replay; a
+//! full or read-only disk (`faults/disk.rs`).
 
 mod common;
+#[path = "faults/disk.rs"]
+mod disk;
 
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};

@@ -57,8 +57,10 @@ pub struct Artifact {
 
 /// A write error names the file, not its directory: the message reaches service
 /// clients, who must not learn the server's paths (the CLI user knows `--out`).
+/// A full or read-only disk is the disk's error (`storage_full`,
+/// `storage_unavailable`), any other a failed stage.
 fn io(name: &str, e: std::io::Error) -> Error {
-    Error::failed("artifacts", format!("cannot write {name}: {e}"))
+    Error::io("artifacts", format!("cannot write {name}: {e}"), &e)
 }
 
 /// An artifact file being written: checks the job's cancel flag every

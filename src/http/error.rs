@@ -11,7 +11,8 @@ use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 use serde_json::json;
 
-use crate::error::Error;
+use crate::error::{Error, Storage};
+use crate::service::disk::{Refused, Shortfall};
 use crate::service::scheduler::Refusal;
 
 #[derive(Debug)]
@@ -40,6 +41,11 @@ pub enum ApiError {
     RangeNotSatisfiable {
         size: u64,
     },
+    /// The job's artifacts would not fit on the disk (507 `storage_full`).
+    NoSpace(Shortfall),
+    /// The disk refused a write: full (507 `storage_full`) or not writable
+    /// (503 `storage_unavailable`).
+    Storage(Storage),
     /// A server-side failure: the detail is logged, never sent.
     Internal(String),
 }
@@ -58,7 +64,10 @@ impl ApiError {
             Refusal::Job(e) => ApiError::Job(e),
             Refusal::QueueFull => ApiError::QueueFull,
             Refusal::ShuttingDown => ApiError::ShuttingDown,
+            Refusal::Store(e @ Error::Storage { .. }) => ApiError::from(e),
             Refusal::Store(e) => ApiError::Internal(e.to_string()),
+            Refusal::Disk(Refused::Short(s)) => ApiError::NoSpace(s),
+            Refusal::Disk(Refused::Unwritable(why)) => ApiError::Storage(why),
             Refusal::KeyReused(first) => ApiError::KeyReused { submitted, first },
         }
     }
@@ -75,6 +84,10 @@ impl From<Error> for ApiError {
     fn from(e: Error) -> Self {
         match e {
             Error::Failed { .. } => ApiError::Internal(e.to_string()),
+            Error::Storage { storage, .. } => {
+                tracing::error!("the disk refused a write: {e}");
+                ApiError::Storage(storage)
+            }
             other => ApiError::Job(other),
         }
     }
@@ -142,6 +155,22 @@ impl IntoResponse for ApiError {
                 json!({"error": {"code": "range_not_satisfiable", "field": "range",
                     "message": format!("the Range header must ask for one byte range within the file's {size} bytes (bytes=START-END, bytes=START- or bytes=-LAST)")}}),
             ),
+            ApiError::NoSpace(s) => (
+                StatusCode::INSUFFICIENT_STORAGE,
+                json!({"error": {"code": Storage::Full.code(), "message": s.message(),
+                    "needed_bytes": s.needed_bytes, "free_bytes": s.free_bytes,
+                    "reserve_bytes": s.reserve_bytes}}),
+            ),
+            ApiError::Storage(Storage::Full) => (
+                StatusCode::INSUFFICIENT_STORAGE,
+                json!({"error": {"code": Storage::Full.code(),
+                    "message": "the server's disk is full: nothing could be stored; retry once space is freed"}}),
+            ),
+            ApiError::Storage(Storage::Unavailable) => (
+                StatusCode::SERVICE_UNAVAILABLE,
+                json!({"error": {"code": Storage::Unavailable.code(),
+                    "message": "the server's data or artifacts directory cannot be written (read-only or not permitted); retry later"}}),
+            ),
             ApiError::Internal(_) => (
                 StatusCode::INTERNAL_SERVER_ERROR,
                 json!({"error": {"code": "internal", "message": INTERNAL_MESSAGE}}),
@@ -150,7 +179,9 @@ impl IntoResponse for ApiError {
         let mut resp = (status, axum::Json(body)).into_response();
         let headers = resp.headers_mut();
         match &self {
-            ApiError::QueueFull | ApiError::ShuttingDown => {
+            ApiError::QueueFull
+            | ApiError::ShuttingDown
+            | ApiError::Storage(Storage::Unavailable) => {
                 headers.insert(header::RETRY_AFTER, HeaderValue::from_static("5"));
             }
             ApiError::Unauthorized { presented } => {

@@ -190,8 +190,9 @@ async fn waiting(st: &AppState, j: &JobRecord) -> Result<Option<Waiting>, ApiErr
             headers(("Accept-Post" = String, description = "application/json"))),
         (status = 422, description = "Refused: a rule of the job's schema (`invalid_job`, constraint `schema`), a rule tying fields together (`invalid_job`, constraint `semantic`), the server's limits (`job_too_big`, with `estimate` and `limit`), or an Idempotency-Key reused with another body (`idempotency_key_reused`); `field` names the offending field", body = ErrorResponse),
         (status = 500, response = crate::http::openapi::Internal),
-        (status = 503, description = "The queue is full (`queue_full`) or the server is shutting down (`shutting_down`)", body = ErrorResponse,
+        (status = 503, description = "The queue is full (`queue_full`), the server is shutting down (`shutting_down`), or its data or artifacts directory cannot be written (`storage_unavailable`: read-only or not permitted; nothing was stored)", body = ErrorResponse,
             headers(("Retry-After" = u32, description = "seconds"))),
+        (status = 507, description = "Not enough disk (`storage_full`): the job's artifact estimate exceeds the free space under the artifacts directory minus the reserve (`--min-free-mib`), with `needed_bytes`, `free_bytes` and `reserve_bytes`; or the disk was full when the job was stored (no sizes). Nothing was stored", body = ErrorResponse),
     ))]
 pub async fn create(
     State(st): State<AppState>,

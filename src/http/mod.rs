@@ -176,14 +176,18 @@ fn compression() -> CompressionLayer<impl tower_http::compression::Predicate> {
 #[utoipa::path(get, path = "/health", operation_id = "health", tag = "service",
     security(()),
     responses(
-        (status = 200, description = "Healthy (or shutting down)", body = Health),
+        (status = 200, description = "Healthy, degraded (the disk is below its reserve: it still serves) or shutting down", body = Health),
         (status = 408, response = crate::http::openapi::Timeout),
         (status = 500, response = crate::http::openapi::Internal),
-        (status = 503, description = "Unhealthy: the job store failed where no job could report it", body = Health),
+        (status = 503, description = "Unhealthy: the job store failed where no job could report it, or the disk is full or cannot be written", body = Health),
     ))]
 pub async fn health(State(st): State<AppState>) -> impl IntoResponse {
     let s = &st.scheduler;
-    let health = s.health();
+    let disk = disk_component(&st).await;
+    let health = s.health().and_then(|()| match disk.status {
+        "unhealthy" => Err(disk.problem.clone().unwrap_or_default()),
+        _ => Ok(()),
+    });
     let code = if health.is_ok() {
         axum::http::StatusCode::OK
     } else {
@@ -192,24 +196,41 @@ pub async fn health(State(st): State<AppState>) -> impl IntoResponse {
     let status = match &health {
         Err(_) => "unhealthy",
         Ok(()) if s.is_shutting_down() => "shutting_down",
+        Ok(()) if disk.status == "degraded" => "degraded",
         Ok(()) => "ok",
     };
     (
         code,
         Json(Health {
             status,
-            problem: health.err(),
+            problem: health.err().or_else(|| disk.problem.clone()),
             queue_depth: s.queue_depth() as u64,
             queue_capacity: s.config.queue as u64,
             workers: s.config.workers as u64,
             workers_busy: s.busy_workers() as u64,
+            disk,
         }),
     )
 }
 
+/// The disk's component of /health, probed on a blocking thread (a hung
+/// mount must not hold up the runtime).
+pub async fn disk_component(st: &AppState) -> crate::service::disk::Component {
+    let disk = st.scheduler.config.disk.clone();
+    tokio::task::spawn_blocking(move || disk.component())
+        .await
+        .unwrap_or_else(|e| crate::service::disk::Component {
+            status: "unhealthy",
+            free_bytes: None,
+            reserve_bytes: st.scheduler.config.disk.reserve(),
+            problem: Some(format!("the disk probe failed: {e}")),
+        })
+}
+
 /// Prometheus metrics: `msm_jobs` by status, `msm_queue_depth`,
-/// `msm_workers_busy`, `msm_workers`, `msm_job_seconds`, and the artifact
-/// directory's `msm_artifact_bytes` and `msm_artifact_files`.
+/// `msm_workers_busy`, `msm_workers`, `msm_job_seconds`, the artifact
+/// directory's `msm_artifact_bytes` and `msm_artifact_files`, and the disks'
+/// `msm_disk_free_bytes` (by directory) and `msm_disk_reserve_bytes`.
 #[utoipa::path(get, path = "/metrics", operation_id = "metrics", tag = "service",
     security(()),
     responses(
@@ -253,6 +274,10 @@ pub async fn metrics(State(st): State<AppState>) -> impl IntoResponse {
             "# HELP msm_artifact_files Artifact files on disk.\n# TYPE msm_artifact_files gauge\n",
         );
         out.push_str(&format!("msm_artifact_files {files}\n"));
+    }
+    let disk = st.scheduler.config.disk.clone();
+    if let Ok(lines) = tokio::task::spawn_blocking(move || disk.metrics()).await {
+        out.push_str(&lines);
     }
     ([(header::CONTENT_TYPE, "text/plain; version=0.0.4")], out)
 }

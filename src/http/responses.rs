@@ -139,7 +139,7 @@ pub struct CancelReply {
 pub struct Health {
     #[schema(schema_with = health_status)]
     pub status: &'static str,
-    /// What failed, when unhealthy.
+    /// What failed, when unhealthy; what is wrong, when degraded.
     pub problem: Option<String>,
     #[schema(minimum = 0)]
     pub queue_depth: u64,
@@ -149,18 +149,20 @@ pub struct Health {
     pub workers: u64,
     #[schema(minimum = 0)]
     pub workers_busy: u64,
+    /// The disks of the data and artifacts directories, probed now.
+    pub disk: crate::service::disk::Component,
 }
 
 fn health_status() -> utoipa::openapi::schema::Object {
     crate::job::schema::string_enum(
-        &["ok", "shutting_down", "unhealthy"],
+        &["ok", "degraded", "shutting_down", "unhealthy"],
         None,
-        "`unhealthy` (with 503) when the job store failed where no job could report it",
+        "`unhealthy` (with 503) when the job store failed where no job could report it, or the disk is full or cannot be written; `degraded` (with 200: it still serves) when the disk's free space is below the reserve",
     )
 }
 
 /// Every error code the service answers with or a failed job reports.
-pub const ERROR_CODES: [&str; 21] = [
+pub const ERROR_CODES: [&str; 23] = [
     "malformed_job",
     "invalid_job",
     "job_too_big",
@@ -182,6 +184,8 @@ pub const ERROR_CODES: [&str; 21] = [
     "unsupported_media_type",
     "request_timeout",
     "range_not_satisfiable",
+    "storage_full",
+    "storage_unavailable",
 ];
 
 /// What went wrong.
@@ -206,6 +210,19 @@ pub struct ErrorBody {
     /// `job_too_big`, `body_too_large`: the limit.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub limit: Option<f64>,
+    /// `storage_full` at admission: the bytes the artifacts may take.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    #[schema(minimum = 0)]
+    pub needed_bytes: Option<u64>,
+    /// `storage_full` at admission: the bytes free under the artifacts
+    /// directory.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    #[schema(minimum = 0)]
+    pub free_bytes: Option<u64>,
+    /// `storage_full` at admission: the bytes kept free (`--min-free-mib`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    #[schema(minimum = 0)]
+    pub reserve_bytes: Option<u64>,
     /// A failed job: the stage it was in.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub stage: Option<String>,

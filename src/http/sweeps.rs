@@ -200,8 +200,9 @@ async fn load(st: &AppState, id: &str) -> Result<SweepView, ApiError> {
             headers(("Accept-Post" = String, description = "application/json"))),
         (status = 422, description = "Refused (`invalid_job`, `job_too_big`, or `idempotency_key_reused`): `field` names the sweep's field (`parameters.network.seed`), or the template's (`template.network.max_distance`) with the child's values in the message", body = ErrorResponse),
         (status = 500, response = crate::http::openapi::Internal),
-        (status = 503, description = "The queue has no room for every child (`queue_full`) or the server is shutting down (`shutting_down`)", body = ErrorResponse,
+        (status = 503, description = "The queue has no room for every child (`queue_full`), the server is shutting down (`shutting_down`), or its data or artifacts directory cannot be written (`storage_unavailable`; nothing was stored)", body = ErrorResponse,
             headers(("Retry-After" = u32, description = "seconds"))),
+        (status = 507, description = "Not enough disk (`storage_full`): the children's artifact estimates together exceed the free space under the artifacts directory minus the reserve (`--min-free-mib`), with `needed_bytes`, `free_bytes` and `reserve_bytes`; or the disk was full when the sweep was stored. Nothing was stored", body = ErrorResponse),
     ))]
 pub async fn create(
     State(st): State<AppState>,

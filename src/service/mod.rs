@@ -3,6 +3,7 @@
 //! pool (`scheduler.rs`) that runs jobs through the physics library on blocking
 //! threads (`worker.rs`).
 
+pub mod disk;
 pub mod event;
 pub mod hub;
 pub mod scheduler;
@@ -13,7 +14,8 @@ pub mod worker;
 
 /// The error body of a job the service failed (not the library):
 /// `{"error": {"code", "stage"?, "message"}}`. Codes: `internal` (a panic),
-/// `timeout`, `attempts_exhausted`, `store`.
+/// `timeout`, `attempts_exhausted`, `store`; a job the disk stopped has the
+/// disk's code (`storage_full`, `storage_unavailable`: `crate::error::Storage`).
 pub fn failure(code: &str, stage: &str, message: &str) -> serde_json::Value {
     let mut e = serde_json::json!({"code": code, "message": message});
     if !stage.is_empty() {

@@ -18,6 +18,7 @@ use tokio::sync::{mpsc, Semaphore};
 
 use crate::error::{Error, Result};
 use crate::job::{self, Limits, Plan};
+use crate::service::disk::{self, Disk};
 use crate::service::hub::Hub;
 use crate::service::stop::Stop;
 use crate::service::store::{Deleted, Dispatch, Inserted, JobRecord, JobStore, Status};
@@ -46,6 +47,9 @@ pub struct Config {
     /// without a heartbeat (`--lease-seconds`); past it another instance
     /// takes it back.
     pub lease: Duration,
+    /// The disks written to and the reserve admission keeps free on the
+    /// artifacts directory's (`disk.rs`, `--min-free-mib`).
+    pub disk: Disk,
 }
 
 impl Config {
@@ -56,6 +60,7 @@ impl Config {
         limits: Limits,
     ) -> Self {
         Config {
+            disk: Disk::new(artifacts.clone()),
             artifacts,
             workers,
             queue,
@@ -81,8 +86,10 @@ pub enum Refusal {
     ShuttingDown,
     /// The idempotency key was used before with another body (422).
     KeyReused(String),
-    /// The store failed (500).
+    /// The store failed (500; 507 or 503 when it was the disk's fault).
     Store(Error),
+    /// The job's artifacts cannot be written on this disk (507 or 503).
+    Disk(disk::Refused),
 }
 
 /// An accepted submission.
@@ -321,6 +328,7 @@ impl Scheduler {
             return Err(Refusal::ShuttingDown);
         }
         let plan = job::admit(body, &self.config.limits).map_err(Refusal::Job)?;
+        self.fits_disk(&[&plan])?;
         let room = self.room(1)?;
         let rec = JobRecord::queued(
             uuid::Uuid::now_v7().to_string(),
@@ -350,6 +358,13 @@ impl Scheduler {
                 })
             }
         }
+    }
+
+    /// Whether the artifacts of `plans` (a job, a sweep's children) fit
+    /// on the disk together, with the reserve kept free.
+    fn fits_disk(&self, plans: &[&Plan]) -> std::result::Result<(), Refusal> {
+        let needed = plans.iter().map(|p| p.estimate.artifact_bytes).sum();
+        self.config.disk.admit(needed).map_err(Refusal::Disk)
     }
 
     /// Cancel a job: a queued one ends at once, a running one within about a

@@ -310,11 +310,12 @@ pub fn finish(j: &Job, end: Result<RunEnd>) -> Outcome {
             j.hub.close(j.id);
             return Outcome::Requeued;
         }
+        // a full or read-only disk under the store has the disk's code
         (Some(e), _, _) => (
             Status::Failed,
             None,
             Some(failure(
-                "store",
+                e.storage().map_or("store", |s| s.code()),
                 "store",
                 &format!("the job could not be recorded: {}", e.message()),
             )),

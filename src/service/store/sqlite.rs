@@ -26,8 +26,23 @@ pub struct SqliteStore {
 
 const READERS: usize = 4;
 
+/// A database error at stage `store`; a full disk (SQLITE_FULL) or a
+/// database that cannot be written (SQLITE_READONLY, SQLITE_PERM) is the
+/// disk's ([`crate::error::Storage`]).
 fn db(e: rusqlite::Error) -> Error {
-    Error::failed("store", format!("database error: {e}"))
+    use crate::error::Storage;
+    use rusqlite::ErrorCode;
+    let message = format!("database error: {e}");
+    let storage = match e.sqlite_error_code() {
+        Some(ErrorCode::DiskFull) => Storage::Full,
+        Some(ErrorCode::ReadOnly | ErrorCode::PermissionDenied) => Storage::Unavailable,
+        _ => return Error::failed("store", message),
+    };
+    Error::Storage {
+        storage,
+        stage: "store".into(),
+        message,
+    }
 }
 
 /// Per-connection settings (the journal mode is the file's).

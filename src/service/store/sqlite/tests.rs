@@ -206,3 +206,20 @@ fn a_reopened_store_hands_back_the_interrupted_and_the_queued() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_full_or_read_only_database_is_the_disks_error() {
+    use crate::error::Storage;
+    use rusqlite::ffi;
+    let of = |code| db(rusqlite::Error::SqliteFailure(ffi::Error::new(code), None));
+    let full = of(ffi::SQLITE_FULL);
+    assert_eq!(full.storage(), Some(Storage::Full));
+    assert_eq!(full.code(), "storage_full");
+    assert_eq!(full.to_json()["error"]["stage"], "store");
+    for code in [ffi::SQLITE_READONLY, ffi::SQLITE_PERM] {
+        assert_eq!(of(code).code(), "storage_unavailable", "{code}");
+    }
+    for code in [ffi::SQLITE_BUSY, ffi::SQLITE_CORRUPT, ffi::SQLITE_IOERR] {
+        assert_eq!(of(code).code(), "failed", "{code}");
+    }
+}
