@@ -77,16 +77,18 @@ async fn a_panicking_run_fails_internal_and_frees_its_worker() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// A store that starts failing every write once `broken` is set.
+/// A store that starts failing every write with `injected` once `broken`
+/// is set.
 struct Breakable {
     inner: SqliteStore,
     broken: AtomicBool,
+    injected: Error,
 }
 
 impl Breakable {
     fn check(&self) -> Result<()> {
         if self.broken.load(Ordering::SeqCst) {
-            Err(Error::failed("store", "disk I/O error (injected)"))
+            Err(self.injected.clone())
         } else {
             Ok(())
         }
@@ -179,6 +181,7 @@ async fn a_store_failure_mid_job_reaches_health_and_subscribers() {
     let store = Arc::new(Breakable {
         inner: SqliteStore::open(&dir.join("msm.db")).unwrap(),
         broken: AtomicBool::new(false),
+        injected: Error::failed("store", "disk I/O error (injected)"),
     });
     let gate = Arc::new(AtomicBool::new(false));
     let (st, g) = (store.clone(), gate.clone());
@@ -221,5 +224,57 @@ async fn a_store_failure_mid_job_reaches_health_and_subscribers() {
     }
     assert!(s.health().unwrap_err().contains("store"));
     assert_eq!(s.busy_workers(), 0);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A disk that fills under the store while a job runs, and has room again
+/// by the job's end: the job ends `storage_full` at stage `store`, not with
+/// the generic `store` code.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_full_disk_under_the_store_ends_the_job_storage_full() {
+    let dir = std::env::temp_dir().join(format!("msm-sched-full-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let store = Arc::new(Breakable {
+        inner: SqliteStore::open(&dir.join("msm.db")).unwrap(),
+        broken: AtomicBool::new(false),
+        injected: Error::io(
+            "store",
+            "database error: database or disk is full (injected)",
+            &std::io::ErrorKind::StorageFull.into(),
+        ),
+    });
+    let st = store.clone();
+    // the disk fills at the run's first progress report, which stops the
+    // run; space is freed before it returns
+    let runner: Arc<Runner> = Arc::new(move |_plan, ctl, _on_scene, _out| {
+        st.broken.store(true, Ordering::SeqCst);
+        ctl.stage("build", 0.5);
+        let stopped = ctl.check();
+        st.broken.store(false, Ordering::SeqCst);
+        stopped?;
+        Err(Error::failed("build", "was not stopped"))
+    });
+    let config = Config::new(dir.join("artifacts"), 1, 8, Limits::default());
+    let s = Scheduler::with_runner(store.clone(), config, runner).unwrap();
+    tokio::spawn(s.clone().run());
+    let body = JOB.replace("NAME", "x");
+    let id = {
+        let s = s.clone();
+        tokio::task::spawn_blocking(move || s.submit(&body, None).unwrap().job.id)
+            .await
+            .unwrap()
+    };
+    let j = wait_end(&s, &id).await;
+    assert_eq!(j.status, Status::Failed);
+    let e: serde_json::Value = serde_json::from_str(j.error.as_deref().unwrap()).unwrap();
+    assert_eq!(e["error"]["code"], "storage_full", "{e}");
+    assert_eq!(e["error"]["stage"], "store", "{e}");
+    assert!(
+        e["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("disk is full"),
+        "{e}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
