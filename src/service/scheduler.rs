@@ -328,7 +328,7 @@ impl Scheduler {
             return Err(Refusal::ShuttingDown);
         }
         let plan = job::admit(body, &self.config.limits).map_err(Refusal::Job)?;
-        self.fits_disk(&[&plan])?;
+        self.fits_disk([&plan])?;
         let room = self.room(1)?;
         let rec = JobRecord::queued(
             uuid::Uuid::now_v7().to_string(),
@@ -362,8 +362,11 @@ impl Scheduler {
 
     /// Whether the artifacts of `plans` (a job, a sweep's children) fit
     /// on the disk together, with the reserve kept free.
-    fn fits_disk(&self, plans: &[&Plan]) -> std::result::Result<(), Refusal> {
-        let needed = plans.iter().map(|p| p.estimate.artifact_bytes).sum();
+    fn fits_disk<'p>(
+        &self,
+        plans: impl IntoIterator<Item = &'p Plan>,
+    ) -> std::result::Result<(), Refusal> {
+        let needed = plans.into_iter().map(|p| p.estimate.artifact_bytes).sum();
         self.config.disk.admit(needed).map_err(Refusal::Disk)
     }
 

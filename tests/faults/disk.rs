@@ -184,6 +184,18 @@ async fn a_disk_that_fills_up_fails_jobs_storage_full_refuses_what_cannot_fit_an
     // and not stored
     let (code, e) = post(&c, &s, &fill_job(8)).await;
     refused_for_space(code, &e, reserve);
+    // and so is a sweep whose children's artifacts fit one by one (6.2 MB
+    // each) but not together
+    let mut template: Value = serde_json::from_str(&fill_job(4)).unwrap();
+    template.as_object_mut().unwrap().remove("name");
+    let sweep = json!({"name": "fills", "template": template,
+        "parameters": {"material.youngs_modulus": [100, 200, 300, 400]}});
+    let (code, _, e) = post_sweep(&c, &s, &sweep, None).await;
+    refused_for_space(code, &e, reserve);
+    assert!(
+        e["error"]["needed_bytes"].as_u64().unwrap() > 20 * MIB,
+        "{e}"
+    );
     assert_eq!(get_json(&c, &s.url("/jobs")).await["total"], 0);
 
     // two jobs admitted, then the disk fills (to 2 MiB free: below the

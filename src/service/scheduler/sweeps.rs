@@ -75,7 +75,7 @@ impl Scheduler {
             jobs.push(rec);
             plans.push(plan);
         }
-        self.fits_disk(&plans.iter().collect::<Vec<_>>())?;
+        self.fits_disk(&plans)?;
         let room = self.room(jobs.len())?;
         let sweep = SweepRecord {
             id: uuid::Uuid::now_v7().to_string(),
