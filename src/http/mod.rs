@@ -183,7 +183,9 @@ fn compression() -> CompressionLayer<impl tower_http::compression::Predicate> {
     ))]
 pub async fn health(State(st): State<AppState>) -> impl IntoResponse {
     let s = &st.scheduler;
-    let disk = disk_component(&st).await;
+    // probed here, not on a blocking thread: a statvfs and an access per
+    // directory take microseconds, less than the hop would under load
+    let disk = s.config.disk.component();
     let health = s.health().and_then(|()| match disk.status {
         "unhealthy" => Err(disk.problem.clone().unwrap_or_default()),
         _ => Ok(()),
@@ -211,20 +213,6 @@ pub async fn health(State(st): State<AppState>) -> impl IntoResponse {
             disk,
         }),
     )
-}
-
-/// The disk's component of /health, probed on a blocking thread (a hung
-/// mount must not hold up the runtime).
-pub async fn disk_component(st: &AppState) -> crate::service::disk::Component {
-    let disk = st.scheduler.config.disk.clone();
-    tokio::task::spawn_blocking(move || disk.component())
-        .await
-        .unwrap_or_else(|e| crate::service::disk::Component {
-            status: "unhealthy",
-            free_bytes: None,
-            reserve_bytes: st.scheduler.config.disk.reserve(),
-            problem: Some(format!("the disk probe failed: {e}")),
-        })
 }
 
 /// Prometheus metrics: `msm_jobs` by status, `msm_queue_depth`,

@@ -53,9 +53,11 @@ impl Tmpfs {
         );
     }
 
-    /// Fill it with a file until `leave` bytes are free (as /health counts).
-    fn fill(&self, name: &str, free: u64, leave: u64) {
+    /// Fill it with a file until `leave` bytes are free (as the server
+    /// counts them).
+    fn fill(&self, name: &str, leave: u64) {
         use std::io::Write;
+        let free = msm::service::disk::probe(&self.0).unwrap().free;
         let mut f = std::fs::File::create(self.0.join(name)).unwrap();
         let chunk = vec![0u8; MIB as usize];
         let mut left = free.saturating_sub(leave);
@@ -100,6 +102,23 @@ fn free_bytes(h: &Value) -> u64 {
     h["disk"]["free_bytes"]
         .as_u64()
         .unwrap_or_else(|| panic!("{h}"))
+}
+
+/// `msm serve` on one core (`RAYON_NUM_THREADS=1`): these tests run beside
+/// the timing test of /health, and their jobs need no more.
+fn start(root: &Path, args: &[&str]) -> Server {
+    Server::start_env(root, args, &[("RAYON_NUM_THREADS", "1")])
+}
+
+/// Jobs admitted and not yet run when the disk changes under them: the
+/// server is killed (SIGKILL: a job it had started cannot finish; the next
+/// start queues it again) and started again once `change` ran. No job has
+/// to keep the worker busy meanwhile, so the test costs little CPU beside
+/// the others.
+fn while_stopped(s: Server, root: &Path, args: &[&str], change: impl FnOnce()) -> Server {
+    s.kill();
+    change();
+    start(root, args)
 }
 
 async fn submit(c: &reqwest::Client, s: &Server, body: &str) -> String {
@@ -167,7 +186,8 @@ async fn a_disk_that_fills_up_fails_jobs_storage_full_refuses_what_cannot_fit_an
     let artifacts = root.join("artifacts");
     let reserve = 4 * MIB;
     let c = reqwest::Client::new();
-    let s = Server::start(&root, &["--workers", "1", "--min-free-mib", "4"]);
+    let args = ["--workers", "1", "--min-free-mib", "4"];
+    let s = start(&root, &args);
     let (code, h) = health(&c, &s).await;
     assert_eq!((code, h["status"].as_str()), (200, Some("ok")), "{h}");
     assert_eq!(h["disk"]["reserve_bytes"], reserve);
@@ -198,16 +218,13 @@ async fn a_disk_that_fills_up_fails_jobs_storage_full_refuses_what_cannot_fit_an
     );
     assert_eq!(get_json(&c, &s.url("/jobs")).await["total"], 0);
 
-    // two jobs admitted, then the disk fills (to 2 MiB free: below the
-    // reserve) before they run
-    let long = submit(&c, &s, &long_job()).await;
-    wait_status(&c, &s, &long, "running", 60).await;
+    // two jobs admitted; the disk fills (to 3 MiB free: below the reserve,
+    // and less than either job writes) before they run
     let jobs = [
         submit(&c, &s, &fill_job(4)).await,
         submit(&c, &s, &fill_job(4)).await,
     ];
-    let (_, h) = health(&c, &s).await;
-    fs.fill("ballast", free_bytes(&h), 2 * MIB);
+    let s = while_stopped(s, &root, &args, || fs.fill("ballast", 3 * MIB));
     let (code, h) = health(&c, &s).await;
     assert_eq!((code, h["status"].as_str()), (200, Some("degraded")), "{h}");
     assert_eq!(h["disk"]["status"], "degraded", "{h}");
@@ -221,7 +238,6 @@ async fn a_disk_that_fills_up_fails_jobs_storage_full_refuses_what_cannot_fit_an
     // nothing that writes artifacts fits now
     let (code, e) = post(&c, &s, &fill_job(4)).await;
     refused_for_space(code, &e, reserve);
-    cancel(&c, &s, &long).await;
     for id in &jobs {
         let job = wait_status(&c, &s, id, "failed", 60).await;
         stopped_by_the_disk(&job, "storage_full", &artifacts);
@@ -243,7 +259,7 @@ async fn a_disk_that_fills_up_fails_jobs_storage_full_refuses_what_cannot_fit_an
     assert_eq!((code, h["status"].as_str()), (200, Some("degraded")), "{h}");
 
     // full (under 1 MiB free): unhealthy, and admission still refuses
-    fs.fill("ballast-2", free_bytes(&h), 64 << 10);
+    fs.fill("ballast-2", 64 << 10);
     let (code, h) = health(&c, &s).await;
     assert_eq!(
         (code, h["status"].as_str()),
@@ -287,25 +303,21 @@ async fn a_read_only_artifacts_directory_gives_storage_unavailable_and_unhealthy
     let fs = Tmpfs::mount(&artifacts, 24);
     let c = reqwest::Client::new();
     let dir = artifacts.to_str().unwrap();
-    let s = Server::start(
-        &root,
-        &[
-            "--workers",
-            "1",
-            "--min-free-mib",
-            "1",
-            "--artifacts-dir",
-            dir,
-        ],
-    );
+    let args = [
+        "--workers",
+        "1",
+        "--min-free-mib",
+        "1",
+        "--artifacts-dir",
+        dir,
+    ];
+    let s = start(&root, &args);
     let (code, h) = health(&c, &s).await;
     assert_eq!((code, h["status"].as_str()), (200, Some("ok")), "{h}");
 
-    // a job admitted, then the artifacts directory turns read-only
-    let long = submit(&c, &s, &long_job()).await;
-    wait_status(&c, &s, &long, "running", 60).await;
+    // a job admitted; the artifacts directory turns read-only before it runs
     let waiting = submit(&c, &s, &fill_job(4)).await;
-    fs.remount("ro");
+    let s = while_stopped(s, &root, &args, || fs.remount("ro"));
     let (code, h) = health(&c, &s).await;
     assert_eq!(
         (code, h["status"].as_str()),
@@ -331,7 +343,6 @@ async fn a_read_only_artifacts_directory_gives_storage_unavailable_and_unhealthy
     let e: Value = r.json().await.unwrap();
     assert_eq!(e["error"]["code"], "storage_unavailable", "{e}");
     // the admitted one runs and is stopped by the disk
-    cancel(&c, &s, &long).await;
     let job = wait_status(&c, &s, &waiting, "failed", 60).await;
     stopped_by_the_disk(&job, "storage_unavailable", &artifacts);
     assert!(
