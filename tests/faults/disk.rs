@@ -127,15 +127,6 @@ async fn submit(c: &reqwest::Client, s: &Server, body: &str) -> String {
     j["id"].as_str().unwrap().to_string()
 }
 
-async fn cancel(c: &reqwest::Client, s: &Server, id: &str) {
-    let r = c
-        .post(s.url(&format!("/jobs/{id}/cancel")))
-        .send()
-        .await
-        .unwrap();
-    assert!(r.status().is_success(), "{}", r.status());
-}
-
 /// Every file under `dir`, recursively.
 fn files_under(dir: &Path) -> Vec<PathBuf> {
     let mut out = Vec::new();
