@@ -377,6 +377,15 @@ fn serve(args: ServeArgs) -> ExitCode {
     };
     let store = match opened {
         Ok(s) => s,
+        // an unreachable database at start: exit non-zero without serving
+        // (an orchestrator's restart policy, or the operator, starts it again)
+        Err(e) if msm::service::store::is_unavailable(&e) => {
+            eprintln!(
+                "error: cannot reach the job store at start ({}); msm serve exits without serving: start it again once the database answers",
+                e.message()
+            );
+            return ExitCode::from(1);
+        }
         Err(e) => {
             eprintln!("error: {e}");
             return ExitCode::from(1);

@@ -56,11 +56,16 @@ pub use crate::scenes::SceneResult;
 use types::ErrorEnvelope;
 
 /// How an event stream is resumed when its connection drops before the
-/// job's last event.
+/// job's last event, and how a call is sent again after a `503` (a full
+/// queue, a stopping server, a job store that cannot be reached now: its
+/// `Retry-After` is waited, up to [`MAX_RETRY_AFTER`]) or a connection that
+/// could not be made. A submission is sent with an `Idempotency-Key` (one of
+/// its own unless given), so that a retry never makes a second job.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Retry {
     /// Attempts to reconnect in a row without an event in between; past
-    /// them the stream ends with [`Error::StreamLost`].
+    /// them the stream ends with [`Error::StreamLost`]. Also the tries a
+    /// call gets after its first; past them its last error is returned.
     pub max_retries: u32,
     /// The wait before the first reconnection, doubled for each next one
     /// up to `max_backoff` (a `Retry-After` of a 503 is waited too).
@@ -81,6 +86,9 @@ impl Default for Retry {
         }
     }
 }
+
+/// The longest `Retry-After` a call waits before it is sent again.
+pub const MAX_RETRY_AFTER: Duration = Duration::from_secs(30);
 
 impl Retry {
     /// The wait before reconnection attempt `n` (from 1).
@@ -256,14 +264,21 @@ impl Client {
     }
 
     async fn submit_inner(&self, job: JobBody, key: Option<&str>) -> Result<Submitted> {
-        let mut req = self
+        // a key of its own, so that a retry never makes a second job
+        let own;
+        let key = match key {
+            Some(k) => k,
+            None => {
+                own = uuid::Uuid::now_v7().to_string();
+                &own
+            }
+        };
+        let req = self
             .call(Method::POST, &["jobs"])?
             .header(CONTENT_TYPE, "application/json")
+            .header("idempotency-key", key)
             .body(job.0);
-        if let Some(k) = key {
-            req = req.header("idempotency-key", k);
-        }
-        let resp = checked(req.send().await?).await?;
+        let resp = checked(self.send(req).await?).await?;
         let replayed = resp
             .headers()
             .get("idempotent-replayed")
@@ -278,7 +293,7 @@ impl Client {
 
     /// A job: its status, progress, and its result once it succeeded.
     pub async fn get(&self, id: &str) -> Result<JobView> {
-        let resp = self.call(Method::GET, &["jobs", id])?.send().await?;
+        let resp = self.send(self.call(Method::GET, &["jobs", id])?).await?;
         json(checked(resp).await?).await
     }
 
@@ -287,9 +302,10 @@ impl Client {
     /// them): its status and progress for the price of a few hundred bytes.
     pub async fn summary(&self, id: &str) -> Result<Value> {
         let resp = self
-            .call(Method::GET, &["jobs", id])?
-            .query(&[("view", "summary")])
-            .send()
+            .send(
+                self.call(Method::GET, &["jobs", id])?
+                    .query(&[("view", "summary")]),
+            )
             .await?;
         json(checked(resp).await?).await
     }
@@ -318,9 +334,7 @@ impl Client {
     /// A page of jobs, newest first.
     pub async fn list(&self, query: &ListQuery) -> Result<JobPage> {
         let resp = self
-            .call(Method::GET, &["jobs"])?
-            .query(&query.pairs())
-            .send()
+            .send(self.call(Method::GET, &["jobs"])?.query(&query.pairs()))
             .await?;
         json(checked(resp).await?).await
     }
@@ -330,8 +344,7 @@ impl Client {
     /// server's 409) rather than an error.
     pub async fn cancel(&self, id: &str) -> Result<CancelReply> {
         let resp = self
-            .call(Method::POST, &["jobs", id, "cancel"])?
-            .send()
+            .send(self.call(Method::POST, &["jobs", id, "cancel"])?)
             .await?;
         if resp.status() == StatusCode::CONFLICT {
             return json(resp).await;
@@ -342,7 +355,7 @@ impl Client {
     /// Delete a finished job with its events and artifacts (a queued or
     /// running one is refused: 409 `job_not_finished`).
     pub async fn delete(&self, id: &str) -> Result<()> {
-        let resp = self.call(Method::DELETE, &["jobs", id])?.send().await?;
+        let resp = self.send(self.call(Method::DELETE, &["jobs", id])?).await?;
         checked(resp).await?;
         Ok(())
     }
@@ -440,6 +453,36 @@ impl Client {
             req = req.header("last-event-id", l.to_string());
         }
         checked(req.send().await?).await
+    }
+}
+
+impl Client {
+    /// Send `req`, and again after a 503 or a connection that could not be
+    /// made, at most `retry.max_retries` more times, waiting the backoff or
+    /// the answer's `Retry-After` (the longer, at most [`MAX_RETRY_AFTER`]):
+    /// the last answer, whatever it is.
+    async fn send(&self, req: RequestBuilder) -> Result<Response> {
+        let mut tries = 0;
+        loop {
+            // a body that cannot be sent twice (none here) is sent once
+            let Some(this) = req.try_clone() else {
+                return Ok(req.send().await?);
+            };
+            let last = tries >= self.retry.max_retries;
+            let asked = match this.send().await {
+                Ok(resp) if resp.status() == StatusCode::SERVICE_UNAVAILABLE && !last => {
+                    retry_after(resp.headers())
+                }
+                Err(e) if e.is_connect() && !last => None,
+                other => return Ok(other?),
+            };
+            tries += 1;
+            let wait = self
+                .retry
+                .backoff(tries)
+                .max(asked.unwrap_or_default().min(MAX_RETRY_AFTER));
+            tokio::time::sleep(wait).await;
+        }
     }
 }
 

@@ -46,6 +46,7 @@ use crate::http::AppState;
             several ranges (`range_not_satisfiable`)",
             headers(("Content-Range" = String, description = "`bytes */SIZE`")), body = ErrorResponse),
         (status = 500, response = crate::http::openapi::Internal),
+        (status = 503, response = crate::http::openapi::StoreUnavailable),
     ))]
 pub async fn artifact(
     State(st): State<AppState>,

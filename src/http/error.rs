@@ -40,6 +40,9 @@ pub enum ApiError {
     RangeNotSatisfiable {
         size: u64,
     },
+    /// The store cannot be reached now (503 `store_unavailable` with
+    /// `Retry-After`): the detail is logged, never sent.
+    StoreUnavailable(String),
     /// A server-side failure: the detail is logged, never sent.
     Internal(String),
 }
@@ -50,6 +53,9 @@ struct InternalDetail(String);
 
 const INTERNAL_MESSAGE: &str = "internal error; the server log has the details";
 
+/// The seconds a client is asked to wait when the store cannot be reached.
+pub const STORE_RETRY_AFTER: u64 = 2;
+
 impl ApiError {
     /// The refusal of a submitted `submitted` (`job` or `sweep`, which a
     /// reused key's answer names).
@@ -58,7 +64,7 @@ impl ApiError {
             Refusal::Job(e) => ApiError::Job(e),
             Refusal::QueueFull => ApiError::QueueFull,
             Refusal::ShuttingDown => ApiError::ShuttingDown,
-            Refusal::Store(e) => ApiError::Internal(e.to_string()),
+            Refusal::Store(e) => e.into(),
             Refusal::KeyReused(first) => ApiError::KeyReused { submitted, first },
         }
     }
@@ -74,6 +80,9 @@ impl From<Refusal> for ApiError {
 impl From<Error> for ApiError {
     fn from(e: Error) -> Self {
         match e {
+            e if crate::service::store::is_unavailable(&e) => {
+                ApiError::StoreUnavailable(e.message())
+            }
             Error::Failed { .. } => ApiError::Internal(e.to_string()),
             other => ApiError::Job(other),
         }
@@ -142,6 +151,12 @@ impl IntoResponse for ApiError {
                 json!({"error": {"code": "range_not_satisfiable", "field": "range",
                     "message": format!("the Range header must ask for one byte range within the file's {size} bytes (bytes=START-END, bytes=START- or bytes=-LAST)")}}),
             ),
+            ApiError::StoreUnavailable(_) => (
+                StatusCode::SERVICE_UNAVAILABLE,
+                json!({"error": {"code": "store_unavailable", "message": format!(
+                    "the job store cannot be reached now; retry after {STORE_RETRY_AFTER} s"
+                )}}),
+            ),
             ApiError::Internal(_) => (
                 StatusCode::INTERNAL_SERVER_ERROR,
                 json!({"error": {"code": "internal", "message": INTERNAL_MESSAGE}}),
@@ -152,6 +167,10 @@ impl IntoResponse for ApiError {
         match &self {
             ApiError::QueueFull | ApiError::ShuttingDown => {
                 headers.insert(header::RETRY_AFTER, HeaderValue::from_static("5"));
+            }
+            ApiError::StoreUnavailable(detail) => {
+                tracing::warn!("answered 503: the store cannot be reached: {detail}");
+                headers.insert(header::RETRY_AFTER, HeaderValue::from(STORE_RETRY_AFTER));
             }
             ApiError::Unauthorized { presented } => {
                 headers.insert(

@@ -190,7 +190,7 @@ async fn waiting(st: &AppState, j: &JobRecord) -> Result<Option<Waiting>, ApiErr
             headers(("Accept-Post" = String, description = "application/json"))),
         (status = 422, description = "Refused: a rule of the job's schema (`invalid_job`, constraint `schema`), a rule tying fields together (`invalid_job`, constraint `semantic`), the server's limits (`job_too_big`, with `estimate` and `limit`), or an Idempotency-Key reused with another body (`idempotency_key_reused`); `field` names the offending field", body = ErrorResponse),
         (status = 500, response = crate::http::openapi::Internal),
-        (status = 503, description = "The queue is full (`queue_full`) or the server is shutting down (`shutting_down`)", body = ErrorResponse,
+        (status = 503, description = "The queue is full (`queue_full`), the server is shutting down (`shutting_down`), or the job store cannot be reached now (`store_unavailable`; nothing was stored, or the job was: retry with the same Idempotency-Key)", body = ErrorResponse,
             headers(("Retry-After" = u32, description = "seconds"))),
     ))]
 pub async fn create(
@@ -316,6 +316,7 @@ pub fn summarise(result: &mut Value) -> Vec<String> {
         (status = 404, response = crate::http::openapi::NotFound),
         (status = 408, response = crate::http::openapi::Timeout),
         (status = 500, response = crate::http::openapi::Internal),
+        (status = 503, response = crate::http::openapi::StoreUnavailable),
     ))]
 pub async fn get(
     State(st): State<AppState>,
@@ -420,6 +421,7 @@ fn time_param(name: &str, v: Option<&str>) -> Result<Option<i64>, ApiError> {
         (status = 401, response = crate::http::openapi::Unauthorized),
         (status = 408, response = crate::http::openapi::Timeout),
         (status = 500, response = crate::http::openapi::Internal),
+        (status = 503, response = crate::http::openapi::StoreUnavailable),
     ))]
 pub async fn list(
     State(st): State<AppState>,
@@ -478,6 +480,7 @@ pub async fn list(
         (status = 408, response = crate::http::openapi::Timeout),
         (status = 409, description = "The job already succeeded or failed", body = CancelReply),
         (status = 500, response = crate::http::openapi::Internal),
+        (status = 503, response = crate::http::openapi::StoreUnavailable),
     ))]
 pub async fn cancel(
     State(st): State<AppState>,
@@ -523,6 +526,7 @@ pub async fn cancel(
         (status = 408, response = crate::http::openapi::Timeout),
         (status = 409, description = "The job is queued or running (`job_not_finished`): cancel it first", body = ErrorResponse),
         (status = 500, response = crate::http::openapi::Internal),
+        (status = 503, response = crate::http::openapi::StoreUnavailable),
     ))]
 pub async fn delete(
     State(st): State<AppState>,

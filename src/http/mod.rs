@@ -1,9 +1,9 @@
 //! The HTTP service: a thin axum shell around the scheduler. `jobs.rs` the job
 //! endpoints, `sse.rs` the event streams, `auth.rs` the bearer token, `body.rs`
 //! the job body's media type and timed read, `error.rs`
-//! the error type, `responses.rs` the response bodies, `openapi.rs` the routes with
+//! the error type, `health.rs` the health check, `responses.rs` the response bodies, `openapi.rs` the routes with
 //! their OpenAPI operations and the document, `server.rs` the accept loop;
-//! here the router with its middleware, health, metrics and the serve entry
+//! here the router with its middleware, metrics and the serve entry
 //! point.
 
 pub mod artifacts;
@@ -12,6 +12,7 @@ pub mod body;
 pub mod cache;
 pub mod dashboard;
 pub mod error;
+pub mod health;
 pub mod jobs;
 pub mod openapi;
 pub mod responses;
@@ -27,14 +28,13 @@ use axum::extract::{DefaultBodyLimit, Request, State};
 use axum::http::{header, HeaderName, HeaderValue, Method};
 use axum::middleware::{self, Next};
 use axum::response::{IntoResponse, Response};
-use axum::{Json, Router};
+use axum::Router;
 use tower_http::catch_panic::CatchPanicLayer;
 use tower_http::compression::CompressionLayer;
 use tower_http::cors::{AllowOrigin, CorsLayer};
 use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
 use tower_http::trace::TraceLayer;
 
-use crate::http::responses::Health;
 use crate::service::scheduler::Scheduler;
 
 #[derive(Clone)]
@@ -172,43 +172,9 @@ fn compression() -> CompressionLayer<impl tower_http::compression::Predicate> {
         .compress_when(predicate)
 }
 
-/// Liveness, queue depth and busy workers.
-#[utoipa::path(get, path = "/health", operation_id = "health", tag = "service",
-    security(()),
-    responses(
-        (status = 200, description = "Healthy (or shutting down)", body = Health),
-        (status = 408, response = crate::http::openapi::Timeout),
-        (status = 500, response = crate::http::openapi::Internal),
-        (status = 503, description = "Unhealthy: the job store failed where no job could report it", body = Health),
-    ))]
-pub async fn health(State(st): State<AppState>) -> impl IntoResponse {
-    let s = &st.scheduler;
-    let health = s.health();
-    let code = if health.is_ok() {
-        axum::http::StatusCode::OK
-    } else {
-        axum::http::StatusCode::SERVICE_UNAVAILABLE
-    };
-    let status = match &health {
-        Err(_) => "unhealthy",
-        Ok(()) if s.is_shutting_down() => "shutting_down",
-        Ok(()) => "ok",
-    };
-    (
-        code,
-        Json(Health {
-            status,
-            problem: health.err(),
-            queue_depth: s.queue_depth() as u64,
-            queue_capacity: s.config.queue as u64,
-            workers: s.config.workers as u64,
-            workers_busy: s.busy_workers() as u64,
-        }),
-    )
-}
-
 /// Prometheus metrics: `msm_jobs` by status, `msm_queue_depth`,
-/// `msm_workers_busy`, `msm_workers`, `msm_job_seconds`, and the artifact
+/// `msm_workers_busy`, `msm_workers`, `msm_store_failures_total` by
+/// operation, `msm_job_seconds`, and the artifact
 /// directory's `msm_artifact_bytes` and `msm_artifact_files`.
 #[utoipa::path(get, path = "/metrics", operation_id = "metrics", tag = "service",
     security(()),
@@ -235,6 +201,14 @@ pub async fn metrics(State(st): State<AppState>) -> impl IntoResponse {
     out.push_str(&format!("msm_workers_busy {}\n", s.busy_workers()));
     out.push_str("# HELP msm_workers Worker pool size.\n# TYPE msm_workers gauge\n");
     out.push_str(&format!("msm_workers {}\n", s.config.workers));
+    out.push_str(
+        "# HELP msm_store_failures_total Failed calls to the job store since start, by operation.\n# TYPE msm_store_failures_total counter\n",
+    );
+    for (op, n) in s.watched.failures() {
+        out.push_str(&format!(
+            "msm_store_failures_total{{operation=\"{op}\"}} {n}\n"
+        ));
+    }
     let (secs, runs) = s.run_stats();
     out.push_str(
         "# HELP msm_job_seconds Wall time of finished job runs.\n# TYPE msm_job_seconds summary\n",

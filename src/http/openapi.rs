@@ -69,7 +69,7 @@ dashboard's pages (`/`, `/ui/...`) are for browsers and not part of this documen
         license(name = "MIT", identifier = "MIT")),
     components(
         schemas(ErrorResponse),
-        responses(Unauthorized, NotFound, NotModified, Timeout, Internal)
+        responses(Unauthorized, NotFound, NotModified, Timeout, StoreUnavailable, Internal)
     ),
     modifiers(&Security),
     security(("bearer" = [])),
@@ -211,6 +211,30 @@ impl<'r> ToResponse<'r> for Timeout {
     }
 }
 
+/// 503: the job store cannot be reached now.
+pub struct StoreUnavailable;
+
+impl<'r> ToResponse<'r> for StoreUnavailable {
+    fn response() -> (&'r str, RefOr<Response>) {
+        let RefOr::T(mut r) = error_response(
+            "The job store cannot be reached now (`store_unavailable`): retry after `Retry-After` seconds",
+        ) else {
+            unreachable!()
+        };
+        r.headers.insert(
+            "Retry-After".into(),
+            utoipa::openapi::HeaderBuilder::new()
+                .schema(Some(utoipa::openapi::schema::Object::with_type(
+                    utoipa::openapi::Type::Integer,
+                )))
+                .description(Some("Seconds to wait before retrying"))
+                .build()
+                .into(),
+        );
+        ("StoreUnavailable", r.into())
+    }
+}
+
 /// 500: a server-side failure, logged under the request id.
 pub struct Internal;
 
@@ -241,7 +265,7 @@ pub fn routes() -> (OpenApiRouter<AppState>, OpenApiRouter<AppState>) {
         .routes(routes!(sweeps::table))
         .routes(routes!(sweeps::plot))
         .routes(routes!(crate::http::artifacts::artifact))
-        .routes(routes!(crate::http::health))
+        .routes(routes!(crate::http::health::health))
         .routes(routes!(crate::http::metrics))
         .routes(routes!(openapi_json))
         .routes(routes!(openapi_yaml));

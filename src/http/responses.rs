@@ -134,13 +134,15 @@ pub struct CancelReply {
     pub message: String,
 }
 
-/// Liveness and load.
+/// Liveness and load: the service's health now, as its worst component's.
 #[derive(Debug, Serialize, ToSchema)]
 pub struct Health {
     #[schema(schema_with = health_status)]
     pub status: &'static str,
-    /// What failed, when unhealthy.
+    /// Why, when not `ok`: the first component's problem that is not.
     pub problem: Option<String>,
+    /// Each component's check, now.
+    pub checks: Vec<HealthCheck>,
     #[schema(minimum = 0)]
     pub queue_depth: u64,
     #[schema(minimum = 0)]
@@ -151,16 +153,31 @@ pub struct Health {
     pub workers_busy: u64,
 }
 
+/// One component's health (`store`: a ping and its calls of the last 5 s).
+#[derive(Debug, Serialize, ToSchema)]
+pub struct HealthCheck {
+    pub component: &'static str,
+    #[schema(schema_with = check_status)]
+    pub status: &'static str,
+    /// Why, when not `ok`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub problem: Option<String>,
+}
+
 fn health_status() -> utoipa::openapi::schema::Object {
     crate::job::schema::string_enum(
-        &["ok", "shutting_down", "unhealthy"],
+        &["ok", "degraded", "unhealthy", "shutting_down"],
         None,
-        "`unhealthy` (with 503) when the job store failed where no job could report it",
+        "`unhealthy` (with 503) when a component cannot accept jobs now (the job store does not answer); `degraded` (200) when it serves but slowly or near a limit; `shutting_down` (200) while the server stops. A load balancer takes an instance out on 503 only",
     )
 }
 
+fn check_status() -> utoipa::openapi::schema::Object {
+    crate::job::schema::string_enum(&["ok", "degraded", "unhealthy"], None, "The component now")
+}
+
 /// Every error code the service answers with or a failed job reports.
-pub const ERROR_CODES: [&str; 21] = [
+pub const ERROR_CODES: [&str; 22] = [
     "malformed_job",
     "invalid_job",
     "job_too_big",
@@ -182,6 +199,7 @@ pub const ERROR_CODES: [&str; 21] = [
     "unsupported_media_type",
     "request_timeout",
     "range_not_satisfiable",
+    "store_unavailable",
 ];
 
 /// What went wrong.

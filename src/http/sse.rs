@@ -57,7 +57,7 @@ fn replay(st: AppState, id: String, after: u64) -> impl Stream<Item = Vec<EventR
                 return None;
             }
             let (id, after) = (r.id.clone(), r.after);
-            match blocking(&r.st, move |s| {
+            match read_through_outage(&r.st, move |s| {
                 Ok(s.store.events_after(&id, after, PAGE)?)
             })
             .await
@@ -122,7 +122,7 @@ fn follow(
             }
             loop {
                 let (id, after) = (f.id.clone(), f.after);
-                let read = blocking(&f.st, move |s| {
+                let read = read_through_outage(&f.st, move |s| {
                     Ok(s.store.events_after(&id, after, PAGE)?)
                 })
                 .await;
@@ -142,7 +142,7 @@ fn follow(
                             return None;
                         }
                         let id = f.id.clone();
-                        let ended = blocking(&f.st, move |s| Ok(s.store.get(&id)?))
+                        let ended = read_through_outage(&f.st, move |s| Ok(s.store.get(&id)?))
                             .await
                             .map(|j| j.is_none_or(|j| j.status.is_terminal()))
                             .unwrap_or(true);
@@ -160,6 +160,27 @@ fn follow(
             }
         },
     )
+}
+
+/// A read of the store for a stream: while the store cannot be reached, it
+/// is read again every `POLL` (the stream stays open, with its keep-alives,
+/// and goes on from the last event sent when the store answers); a server
+/// that stops, or another error, ends the stream.
+async fn read_through_outage<T, F>(st: &AppState, f: F) -> Result<T, ApiError>
+where
+    T: Send + 'static,
+    F: Fn(&crate::service::scheduler::Scheduler) -> Result<T, ApiError> + Send + Sync + 'static,
+{
+    let f = std::sync::Arc::new(f);
+    loop {
+        let g = f.clone();
+        match blocking(st, move |s| g(s)).await {
+            Err(ApiError::StoreUnavailable(_)) if !st.scheduler.is_shutting_down() => {
+                tokio::time::sleep(POLL).await
+            }
+            other => return other,
+        }
+    }
 }
 
 /// Wait for a notification of new events of job `id`, or `POLL` at most.
@@ -219,6 +240,7 @@ fn store_error(after: u64) -> EventRecord {
         (status = 401, response = crate::http::openapi::Unauthorized),
         (status = 404, response = crate::http::openapi::NotFound),
         (status = 500, response = crate::http::openapi::Internal),
+        (status = 503, response = crate::http::openapi::StoreUnavailable),
     ))]
 pub async fn events(
     State(st): State<AppState>,

@@ -200,7 +200,7 @@ async fn load(st: &AppState, id: &str) -> Result<SweepView, ApiError> {
             headers(("Accept-Post" = String, description = "application/json"))),
         (status = 422, description = "Refused (`invalid_job`, `job_too_big`, or `idempotency_key_reused`): `field` names the sweep's field (`parameters.network.seed`), or the template's (`template.network.max_distance`) with the child's values in the message", body = ErrorResponse),
         (status = 500, response = crate::http::openapi::Internal),
-        (status = 503, description = "The queue has no room for every child (`queue_full`) or the server is shutting down (`shutting_down`)", body = ErrorResponse,
+        (status = 503, description = "The queue has no room for every child (`queue_full`), the server is shutting down (`shutting_down`), or the job store cannot be reached now (`store_unavailable`)", body = ErrorResponse,
             headers(("Retry-After" = u32, description = "seconds"))),
     ))]
 pub async fn create(
@@ -252,6 +252,7 @@ pub async fn create(
         (status = 404, response = crate::http::openapi::NotFound),
         (status = 408, response = crate::http::openapi::Timeout),
         (status = 500, response = crate::http::openapi::Internal),
+        (status = 503, response = crate::http::openapi::StoreUnavailable),
     ))]
 pub async fn get(
     State(st): State<AppState>,
@@ -287,6 +288,7 @@ fn cell(v: &Value) -> String {
         (status = 404, response = crate::http::openapi::NotFound),
         (status = 408, response = crate::http::openapi::Timeout),
         (status = 500, response = crate::http::openapi::Internal),
+        (status = 503, response = crate::http::openapi::StoreUnavailable),
     ))]
 pub async fn table(
     State(st): State<AppState>,
@@ -359,6 +361,7 @@ pub struct PlotQuery {
         (status = 404, response = crate::http::openapi::NotFound),
         (status = 408, response = crate::http::openapi::Timeout),
         (status = 500, response = crate::http::openapi::Internal),
+        (status = 503, response = crate::http::openapi::StoreUnavailable),
     ))]
 pub async fn plot(
     State(st): State<AppState>,
@@ -498,6 +501,7 @@ const FOLLOWED: usize = 32;
         (status = 401, response = crate::http::openapi::Unauthorized),
         (status = 404, response = crate::http::openapi::NotFound),
         (status = 500, response = crate::http::openapi::Internal),
+        (status = 503, response = crate::http::openapi::StoreUnavailable),
     ))]
 pub async fn events(
     State(st): State<AppState>,
@@ -564,6 +568,7 @@ pub async fn events(
         (status = 404, response = crate::http::openapi::NotFound),
         (status = 408, response = crate::http::openapi::Timeout),
         (status = 500, response = crate::http::openapi::Internal),
+        (status = 503, response = crate::http::openapi::StoreUnavailable),
     ))]
 pub async fn cancel(
     State(st): State<AppState>,
@@ -605,6 +610,7 @@ pub async fn cancel(
         (status = 408, response = crate::http::openapi::Timeout),
         (status = 409, description = "A child is queued or running (`sweep_not_finished`): cancel the sweep first", body = ErrorResponse),
         (status = 500, response = crate::http::openapi::Internal),
+        (status = 503, response = crate::http::openapi::StoreUnavailable),
     ))]
 pub async fn delete(
     State(st): State<AppState>,

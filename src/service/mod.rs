@@ -4,7 +4,9 @@
 //! threads (`worker.rs`).
 
 pub mod event;
+pub mod health;
 pub mod hub;
+pub mod outage;
 pub mod scheduler;
 pub mod stop;
 pub mod store;

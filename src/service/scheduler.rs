@@ -19,9 +19,10 @@ use tokio::sync::{mpsc, Semaphore};
 use crate::error::{Error, Result};
 use crate::job::{self, Limits, Plan};
 use crate::service::hub::Hub;
-use crate::service::stop::Stop;
-use crate::service::store::{Deleted, Dispatch, Inserted, JobRecord, JobStore, Status};
-use crate::service::worker::{self, Emitter, Outcome, Runner};
+use crate::service::outage::Backoff;
+use crate::service::stop::{Reason, Stop};
+use crate::service::store::{Deleted, Dispatch, Inserted, JobRecord, JobStore, Status, Watched};
+use crate::service::worker::{self, Emitter, Outcome, Recorded, Runner};
 use crate::service::{failure, now_ms};
 
 #[derive(Debug, Clone)]
@@ -81,7 +82,8 @@ pub enum Refusal {
     ShuttingDown,
     /// The idempotency key was used before with another body (422).
     KeyReused(String),
-    /// The store failed (500).
+    /// The store failed: 503 `store_unavailable` when it cannot be reached
+    /// now ([`crate::service::store::is_unavailable`]), else 500.
     Store(Error),
 }
 
@@ -96,7 +98,10 @@ pub struct Submitted {
 type Queued = (String, Arc<Plan>);
 
 pub struct Scheduler {
+    /// The store, through [`Watched`]: every call is counted and timed.
     pub store: Arc<dyn JobStore>,
+    /// The same store's record of its calls (health, metrics).
+    pub watched: Arc<Watched>,
     /// How the store's jobs reach the workers (`queue.rs`).
     dispatch: Dispatch,
     pub hub: Arc<Hub>,
@@ -109,8 +114,6 @@ pub struct Scheduler {
     /// Running jobs' stop flags. Held while a job is claimed, canceled or ended.
     running: Mutex<HashMap<String, Arc<Stop>>>,
     shutdown: Arc<AtomicBool>,
-    /// The last store failure that could not be reported through a job.
-    unhealthy: Mutex<Option<String>>,
     /// Held while this instance is listed or retired in the store, so that
     /// a heartbeat's listing never lands after shutdown's retirement.
     listing: Arc<Mutex<()>>,
@@ -145,9 +148,11 @@ impl Scheduler {
         runner: Arc<Runner>,
     ) -> Result<Arc<Self>> {
         let (tx, rx) = mpsc::unbounded_channel();
+        let watched = Arc::new(Watched::new(store));
         let s = Arc::new(Scheduler {
-            dispatch: store.dispatch(),
-            store,
+            dispatch: watched.dispatch(),
+            store: watched.clone(),
+            watched,
             hub: Arc::new(Hub::default()),
             config,
             runner,
@@ -157,7 +162,6 @@ impl Scheduler {
             busy: AtomicUsize::new(0),
             running: Mutex::new(HashMap::new()),
             shutdown: Arc::new(AtomicBool::new(false)),
-            unhealthy: Mutex::new(None),
             listing: Arc::new(Mutex::new(())),
             run_micros: AtomicU64::new(0),
             runs: AtomicU64::new(0),
@@ -287,14 +291,6 @@ impl Scheduler {
         self.shutdown.load(Ordering::SeqCst)
     }
 
-    /// Ok, or why the service is unhealthy (a store failure no job could report).
-    pub fn health(&self) -> std::result::Result<(), String> {
-        match &*self.unhealthy.lock().unwrap_or_else(|p| p.into_inner()) {
-            None => Ok(()),
-            Some(m) => Err(m.clone()),
-        }
-    }
-
     /// List this instance with its limits (a heartbeat), unless it is
     /// shutting down.
     fn list_instance(&self) {
@@ -307,10 +303,10 @@ impl Scheduler {
         }
     }
 
+    /// A store failure no job reports: logged (the store's record counts
+    /// it for /metrics, and /health sees it for a few seconds).
     fn store_failed(&self, what: &str, e: &str) {
         tracing::error!("store failure ({what}): {e}");
-        *self.unhealthy.lock().unwrap_or_else(|p| p.into_inner()) =
-            Some(format!("the job store failed ({what})"));
     }
 
     /// Admit, check queue room, persist, enqueue. With an idempotency key, a
@@ -459,16 +455,53 @@ impl Scheduler {
             stop: &stop,
         };
         let end = worker::run(&j);
-        let outcome = {
-            let mut running = self.running();
-            let o = worker::finish(&j, end);
-            // this run's entry only (on a shared store a later claim of the
-            // same job may hold the slot)
+        // this run's entry only (on a shared store a later claim of the
+        // same job may hold the slot), in the lock that records its end
+        let release = |running: &mut HashMap<String, Arc<Stop>>| {
             if running.get(id).is_some_and(|s| Arc::ptr_eq(s, &stop)) {
                 running.remove(id);
             }
-            o
         };
+        let mut recorded = {
+            let mut running = self.running();
+            let r = worker::finish(&j, end);
+            if let Recorded::Done(_) = r {
+                release(&mut running);
+            }
+            r
+        };
+        // the store is away: the end, with its result, is stored when it
+        // answers (the job stays held, its lease renewed by the heartbeat
+        // meanwhile), unless its lease is lost, the server stops, or the
+        // bound runs out (outage.rs)
+        let mut backoff = Backoff::default();
+        let outcome = loop {
+            let end = match recorded {
+                Recorded::Done(o) => break o,
+                Recorded::Later(end) => end,
+            };
+            match stop.reason() {
+                Some(Reason::LeaseLost) => {
+                    tracing::warn!(job = %id, "lease lost while its end waited for the store");
+                    self.hub.close(id);
+                    break Outcome::Requeued;
+                }
+                Some(Reason::ShuttingDown) => break worker::give_up(&j, end),
+                _ => {}
+            }
+            let Some(wait) = backoff.wait() else {
+                break worker::give_up(&j, end);
+            };
+            tracing::warn!(job = %id, "the job store is away; its end is stored again in {:.2} s: {}",
+                wait.as_secs_f64(), end.why);
+            std::thread::sleep(wait);
+            let mut running = self.running();
+            recorded = worker::record(&j, end);
+            if let Recorded::Done(_) = recorded {
+                release(&mut running);
+            }
+        };
+        release(&mut self.running());
         (outcome, t0.elapsed().as_secs_f64())
     }
 

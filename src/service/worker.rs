@@ -18,8 +18,9 @@ use crate::pipeline::{self, JobResult};
 use crate::scenes::SceneResult;
 use crate::service::event::{EventKind, EventRecord};
 use crate::service::hub::Hub;
+use crate::service::outage::Held;
 use crate::service::stop::{Reason, Stop};
-use crate::service::store::{JobStore, Status};
+use crate::service::store::{is_unavailable, JobStore, Status};
 use crate::service::{failure, now_ms};
 
 /// What runs a plan: `pipeline::run`'s signature. Its scenes and result are
@@ -72,6 +73,20 @@ impl Emitter<'_> {
             },
         );
         Ok(seq)
+    }
+
+    /// Store an event's text, then publish it.
+    pub fn append(&self, kind: EventKind, data: &str) -> Result<()> {
+        let seq = self.store.append_event(self.id, kind, data)?;
+        self.hub.publish(
+            self.id,
+            EventRecord {
+                seq,
+                kind,
+                data: data.to_string(),
+            },
+        );
+        Ok(())
     }
 
     pub fn publish_all(&self, events: Vec<EventRecord>) {
@@ -193,14 +208,17 @@ pub fn run(j: &Job) -> Result<RunEnd> {
     j.hub.publish(j.id, j.started.clone());
     let stage = Mutex::new(String::from("build"));
     let store_error: Mutex<Option<Error>> = Mutex::new(None);
+    // events the store could not take while it was away (outage.rs)
+    let held = Held::default();
     let overall = Mutex::new(Overall {
         units: 2.0 + j.plan.scenes.len() as f64,
         scenes_done: 0,
         last: 0.0,
         started: Instant::now(),
     });
+    // an outage of the store is waited out; any other store error ends the job
     let note = |r: Result<()>| {
-        if let Err(e) = r {
+        if let Err(e) = r.or_else(|e| if is_unavailable(&e) { Ok(()) } else { Err(e) }) {
             let mut slot = store_error.lock().unwrap_or_else(|p| p.into_inner());
             if slot.is_none() {
                 *slot = Some(e);
@@ -217,7 +235,7 @@ pub fn run(j: &Job) -> Result<RunEnd> {
         };
         note(j.store.progress(j.id, p.stage, unit(p.fraction), fraction));
         let d = progress_data(p, fraction, eta);
-        note(em.emit(EventKind::Progress, &d).map(|_| ()));
+        note(held.emit(&em, EventKind::Progress, d.to_string(), false));
     };
     let ctl = Control::new(&on_progress, j.stop.flag());
     let dir = j.artifacts.join(j.id);
@@ -232,10 +250,8 @@ pub fn run(j: &Job) -> Result<RunEnd> {
                     .scenes_done = i + 1;
                 // finite: the library checks each scene before this callback
                 // (pipeline::run_with) and the whole result before it returns
-                note(
-                    em.emit(EventKind::Scene, &json!({"index": i, "result": scene}))
-                        .map(|_| ()),
-                );
+                let d = json!({"index": i, "result": scene}).to_string();
+                note(held.emit(&em, EventKind::Scene, d, true));
             },
             Some(&dir),
         )
@@ -249,7 +265,11 @@ pub fn run(j: &Job) -> Result<RunEnd> {
         },
     };
     let store_error = store_error.into_inner().unwrap_or_else(|e| e.into_inner());
-    Ok(RunEnd { ran, store_error })
+    Ok(RunEnd {
+        ran,
+        store_error,
+        held: held.take(),
+    })
 }
 
 /// Remove the files of a job that did not succeed: no result lists them.
@@ -269,6 +289,28 @@ fn drop_files(j: &Job) {
 pub struct RunEnd {
     ran: Ran,
     store_error: Option<Error>,
+    /// Events not stored during the run (the store was away): stored with
+    /// the end, before it.
+    held: Vec<(EventKind, String)>,
+}
+
+/// A job's end, decided and not yet stored (the store was away): kept, with
+/// its result, to be stored when the store answers ([`record`]).
+pub struct Ending {
+    to: Status,
+    result: Option<String>,
+    error: Option<String>,
+    held: Vec<(EventKind, String)>,
+    /// Why it was not stored, the last time.
+    pub why: String,
+}
+
+/// What recording a job's end did.
+pub enum Recorded {
+    Done(Outcome),
+    /// The store cannot be reached now: try again later ([`record`]), or
+    /// give up ([`give_up`]).
+    Later(Ending),
 }
 
 fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
@@ -279,9 +321,11 @@ fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
 }
 
 /// Record how the run ended: one transaction moves the job out of `running`
-/// and appends its last events (the result or error, then the terminal status),
-/// then they are published and the job's stream closed.
-pub fn finish(j: &Job, end: Result<RunEnd>) -> Outcome {
+/// and appends its last events (any held back, the result or error, then the
+/// terminal status), then they are published and the job's stream closed.
+/// While the store cannot be reached the end is kept for later
+/// ([`Recorded::Later`]).
+pub fn finish(j: &Job, end: Result<RunEnd>) -> Recorded {
     let em = Emitter {
         store: j.store,
         hub: j.hub,
@@ -292,8 +336,10 @@ pub fn finish(j: &Job, end: Result<RunEnd>) -> Outcome {
         Err(e) => RunEnd {
             ran: Ran::Err(e.clone()),
             store_error: Some(e),
+            held: Vec::new(),
         },
     };
+    let held = end.held;
     let reason = j.stop.reason();
     let (status, result, error): (Status, Option<Value>, Option<Value>) = match (
         &end.store_error,
@@ -304,11 +350,11 @@ pub fn finish(j: &Job, end: Result<RunEnd>) -> Outcome {
         // lease ran out): its files and its log are not this run's to touch
         (Some(Error::Failed { stage, .. }), _, _) if stage == LEASE_LOST => {
             j.hub.close(j.id);
-            return Outcome::Requeued;
+            return Recorded::Done(Outcome::Requeued);
         }
         (_, Some(Reason::LeaseLost), _) => {
             j.hub.close(j.id);
-            return Outcome::Requeued;
+            return Recorded::Done(Outcome::Requeued);
         }
         (Some(e), _, _) => (
             Status::Failed,
@@ -346,7 +392,7 @@ pub fn finish(j: &Job, end: Result<RunEnd>) -> Outcome {
                 Err(e) => Outcome::StoreFailed(e.message()),
             };
             j.hub.close(j.id);
-            return out;
+            return Recorded::Done(out);
         }
         (None, _, Ran::Err(Error::Canceled)) => (Status::Canceled, None, None),
         (None, _, Ran::Err(e)) => (Status::Failed, None, Some(e.to_json())),
@@ -363,17 +409,85 @@ pub fn finish(j: &Job, end: Result<RunEnd>) -> Outcome {
     if status != Status::Succeeded {
         drop_files(j);
     }
-    let result_text = result.as_ref().map(|v| v.to_string());
-    let error_text = error.as_ref().map(|v| v.to_string());
-    let out = record_end(
-        &em,
+    record(
+        j,
+        Ending {
+            to: status,
+            result: result.as_ref().map(|v| v.to_string()),
+            error: error.as_ref().map(|v| v.to_string()),
+            held,
+            why: String::new(),
+        },
+    )
+}
+
+/// Store a job's end (again): its held events, its result or error and its
+/// terminal status in one transaction, then publish them and close its
+/// stream; kept for later while the store cannot be reached.
+pub fn record(j: &Job, mut end: Ending) -> Recorded {
+    let em = Emitter {
+        store: j.store,
+        hub: j.hub,
+        id: j.id,
+    };
+    let mut events = end.held.clone();
+    events.extend(end_events(
+        end.to,
+        end.result.as_deref(),
+        end.error.as_deref(),
+    ));
+    match em.store.finish(
+        em.id,
         Status::Running,
-        status,
-        result_text.as_deref(),
-        error_text.as_deref(),
-    );
+        end.to,
+        end.result.as_deref(),
+        end.error.as_deref(),
+        now_ms(),
+        &events,
+    ) {
+        Ok(stored) => {
+            em.publish_all(stored.unwrap_or_default());
+            j.hub.close(j.id);
+            Recorded::Done(Outcome::Finished(end.to))
+        }
+        Err(e) if is_unavailable(&e) => {
+            end.why = e.message();
+            Recorded::Later(end)
+        }
+        Err(e) => {
+            let out = store_failed(&em, e.message());
+            j.hub.close(j.id);
+            Recorded::Done(out)
+        }
+    }
+}
+
+/// Stop trying to store a job's end (the bound ran out, or the server
+/// stops): as for a store failure. On a shared store the job, still
+/// `running`, is taken back when its lease runs out and runs again.
+pub fn give_up(j: &Job, end: Ending) -> Outcome {
+    let em = Emitter {
+        store: j.store,
+        hub: j.hub,
+        id: j.id,
+    };
+    let out = store_failed(&em, end.why);
     j.hub.close(j.id);
     out
+}
+
+/// The last events of a job ending `to`: its result or error, then its
+/// terminal status.
+fn end_events(to: Status, result: Option<&str>, error: Option<&str>) -> Vec<(EventKind, String)> {
+    let mut events = Vec::new();
+    if let Some(r) = result {
+        events.push((EventKind::Result, r.to_string()));
+    }
+    if let Some(e) = error {
+        events.push((EventKind::Error, e.to_string()));
+    }
+    events.push((EventKind::Status, json!({"status": to}).to_string()));
+    events
 }
 
 /// Move a job from `from` to a terminal status with its last events; publish
@@ -385,14 +499,7 @@ pub fn record_end(
     result: Option<&str>,
     error: Option<&str>,
 ) -> Outcome {
-    let mut events = Vec::new();
-    if let Some(r) = result {
-        events.push((EventKind::Result, r.to_string()));
-    }
-    if let Some(e) = error {
-        events.push((EventKind::Error, e.to_string()));
-    }
-    events.push((EventKind::Status, json!({"status": to}).to_string()));
+    let events = end_events(to, result, error);
     match em
         .store
         .finish(em.id, from, to, result, error, now_ms(), &events)
@@ -403,25 +510,28 @@ pub fn record_end(
         }
         // someone else ended it (cannot happen for a claimed job)
         Ok(None) => Outcome::Finished(to),
-        Err(e) => {
-            let message = e.message();
-            tracing::error!(job = em.id, "cannot record the end of the job: {message}");
-            let body = failure("store", "store", "the job could not be recorded");
-            em.publish_all(vec![
-                EventRecord {
-                    seq: u64::MAX - 1,
-                    kind: EventKind::Error,
-                    data: body.to_string(),
-                },
-                EventRecord {
-                    seq: u64::MAX,
-                    kind: EventKind::Status,
-                    data: json!({"status": Status::Failed}).to_string(),
-                },
-            ]);
-            Outcome::StoreFailed(message)
-        }
+        Err(e) => store_failed(em, e.message()),
     }
+}
+
+/// The end of a job could not be stored: logged, and its subscribers get a
+/// terminal event (not stored).
+fn store_failed(em: &Emitter, message: String) -> Outcome {
+    tracing::error!(job = em.id, "cannot record the end of the job: {message}");
+    let body = failure("store", "store", "the job could not be recorded");
+    em.publish_all(vec![
+        EventRecord {
+            seq: u64::MAX - 1,
+            kind: EventKind::Error,
+            data: body.to_string(),
+        },
+        EventRecord {
+            seq: u64::MAX,
+            kind: EventKind::Status,
+            data: json!({"status": Status::Failed}).to_string(),
+        },
+    ]);
+    Outcome::StoreFailed(message)
 }
 
 #[cfg(test)]

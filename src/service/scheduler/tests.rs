@@ -77,15 +77,19 @@ async fn a_panicking_run_fails_internal_and_frees_its_worker() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// A store that starts failing every write once `broken` is set.
+/// A store that starts failing every write once `broken` is set, and
+/// cannot be reached for writes while `away` is.
 struct Breakable {
     inner: SqliteStore,
     broken: AtomicBool,
+    away: AtomicBool,
 }
 
 impl Breakable {
     fn check(&self) -> Result<()> {
-        if self.broken.load(Ordering::SeqCst) {
+        if self.away.load(Ordering::SeqCst) {
+            Err(crate::service::store::unavailable("injected outage"))
+        } else if self.broken.load(Ordering::SeqCst) {
             Err(Error::failed("store", "disk I/O error (injected)"))
         } else {
             Ok(())
@@ -179,6 +183,7 @@ async fn a_store_failure_mid_job_reaches_health_and_subscribers() {
     let store = Arc::new(Breakable {
         inner: SqliteStore::open(&dir.join("msm.db")).unwrap(),
         broken: AtomicBool::new(false),
+        away: AtomicBool::new(false),
     });
     let gate = Arc::new(AtomicBool::new(false));
     let (st, g) = (store.clone(), gate.clone());
@@ -203,7 +208,8 @@ async fn a_store_failure_mid_job_reaches_health_and_subscribers() {
             .unwrap()
     };
     let mut rx = s.hub.subscribe(&id).unwrap();
-    assert!(s.health().is_ok());
+    let health = || crate::service::health::store(&s.watched);
+    assert_eq!(health().level, crate::service::health::Level::Ok);
     tokio::spawn(s.clone().run());
     let mut last = None;
     while let Ok(Ok(e)) = tokio::time::timeout(Duration::from_secs(10), rx.recv()).await {
@@ -214,12 +220,105 @@ async fn a_store_failure_mid_job_reaches_health_and_subscribers() {
     assert_eq!(last.status(), Some(Status::Failed), "{last:?}");
     // the worker is freed just after the end is recorded
     for _ in 0..100 {
-        if s.health().is_err() && s.busy_workers() == 0 {
+        if s.busy_workers() == 0 {
             break;
         }
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
-    assert!(s.health().unwrap_err().contains("store"));
+    // the failure is the present state for a few seconds (the store still
+    // answers its ping: degraded), and counted for /metrics for good
+    let h = health();
+    assert_eq!(h.level, crate::service::health::Level::Degraded, "{h:?}");
+    assert!(h.problem.unwrap().contains("store"));
+    let failed: u64 = s.watched.failures().iter().map(|(_, n)| n).sum();
+    assert!(failed >= 1);
     assert_eq!(s.busy_workers(), 0);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_ending_while_the_store_is_away_stores_its_result_once_it_is_back() {
+    let dir = std::env::temp_dir().join(format!("msm-sched-away-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let store = Arc::new(Breakable {
+        inner: SqliteStore::open(&dir.join("msm.db")).unwrap(),
+        broken: AtomicBool::new(false),
+        away: AtomicBool::new(false),
+    });
+    // the store goes away as the run starts: its progress, its scene and its
+    // end cannot be stored
+    let st = store.clone();
+    let runner: Arc<Runner> = Arc::new(move |plan, ctl, on_scene, out| {
+        st.away.store(true, Ordering::SeqCst);
+        crate::pipeline::run(plan, ctl, on_scene, out)
+    });
+    let config = Config::new(dir.join("artifacts"), 1, 8, Limits::default());
+    let s = Scheduler::with_runner(store.clone(), config, runner).unwrap();
+    let body = JOB.replace("NAME", "away");
+    let id = {
+        let s = s.clone();
+        tokio::task::spawn_blocking(move || s.submit(&body, None).unwrap().job.id)
+            .await
+            .unwrap()
+    };
+    let mut rx = s.hub.subscribe(&id).unwrap();
+    tokio::spawn(s.clone().run());
+    // the end was tried and kept: the job is still running in the store
+    let finish_failures = || {
+        s.watched
+            .failures()
+            .iter()
+            .find(|(op, _)| *op == "finish")
+            .unwrap()
+            .1
+    };
+    for _ in 0..400 {
+        if finish_failures() > 0 {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(25)).await;
+    }
+    assert!(finish_failures() > 0, "the end was never tried");
+    assert_eq!(s.store.get(&id).unwrap().unwrap().status, Status::Running);
+    assert_eq!(s.busy_workers(), 1, "the worker holds the result");
+    // the store comes back: the end is stored, with the scene held back
+    store.away.store(false, Ordering::SeqCst);
+    let mut job = None;
+    for _ in 0..800 {
+        let j = s.store.get(&id).unwrap().unwrap();
+        if j.status.is_terminal() {
+            job = Some(j);
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(25)).await;
+    }
+    let job = job.expect("the job ended once the store was back");
+    assert_eq!(job.status, Status::Succeeded);
+    assert!(job.result.is_some());
+    assert_eq!(job.attempts, 1);
+    let log = s.store.events_after(&id, 0, 100).unwrap();
+    let kinds: Vec<EventKind> = log.iter().map(|e| e.kind).collect();
+    assert_eq!(
+        kinds,
+        [
+            EventKind::Status,
+            EventKind::Status,
+            EventKind::Scene,
+            EventKind::Result,
+            EventKind::Status
+        ],
+        "{log:?}"
+    );
+    assert!(log.windows(2).all(|w| w[0].seq < w[1].seq));
+    // a subscriber saw each stored event once, and no unstored failure
+    let mut seen = Vec::new();
+    while let Ok(Ok(e)) = tokio::time::timeout(Duration::from_secs(5), rx.recv()).await {
+        seen.push(e);
+    }
+    assert_eq!(seen.last().and_then(|e| e.status()), Some(Status::Succeeded));
+    assert!(seen.iter().all(|e| e.seq < u64::MAX - 1), "{seen:?}");
+    let mut seqs: Vec<u64> = seen.iter().map(|e| e.seq).collect();
+    seqs.dedup();
+    assert_eq!(seqs.len(), seen.len(), "an event twice: {seen:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -392,6 +392,11 @@ pub trait JobStore: Send + Sync {
             .filter(|i| i.limits.fits(needs).is_ok())
             .collect())
     }
+    /// Whether the store answers now, within `timeout` (the health check).
+    /// By default: the queue's length is read.
+    fn ping(&self, _timeout: std::time::Duration) -> Result<()> {
+        self.count_queued().map(drop)
+    }
     /// The store's notifications, from every instance: queued work, and
     /// grown event logs, which followers then read again. None when every
     /// event of the store's jobs is published in this process's hub.
@@ -403,6 +408,10 @@ pub trait JobStore: Send + Sync {
 mod postgres;
 mod sql;
 mod sqlite;
+mod unavailable;
+mod watched;
 
 pub use postgres::PgStore;
 pub use sqlite::SqliteStore;
+pub use unavailable::{is_unavailable, unavailable, UNAVAILABLE};
+pub use watched::{Recently, Watched, OPERATIONS, SLOW, WINDOW};

@@ -33,6 +33,7 @@ use tokio_postgres::NoTls;
 use super::sql::{query, row, transition, Row as _};
 use super::*;
 use crate::error::Error;
+use crate::service::store::unavailable;
 
 mod listen;
 mod schema;
@@ -47,21 +48,70 @@ const POOL: usize = 16;
 /// The longest one store call may take (a query on a dead connection must not
 /// hold its thread, least of all the heartbeat's).
 const CALL: Duration = Duration::from_secs(20);
+/// The longest a call waits for a connection of the pool (all of them busy,
+/// or the database refusing new ones): then it fails as an outage.
+const POOL_WAIT: Duration = Duration::from_secs(5);
+/// The server ends a statement waiting this long for a lock, and one
+/// running this long, so that a connection is never held past [`CALL`] by a
+/// statement still waiting on the server (a call dropped at its timeout
+/// would leave it there).
+const LOCK_TIMEOUT_MS: u64 = 5_000;
+const STATEMENT_TIMEOUT_MS: u64 = 15_000;
 /// The database's clock in Unix ms: leases are set and judged by it, so the
 /// instances' clocks need not agree.
 const NOW_MS: &str = "(EXTRACT(EPOCH FROM clock_timestamp()) * 1000)::bigint";
 /// Notifications buffered for slow readers (who then poll the store).
 const WAKES: usize = 4096;
 /// A database error with its causes (tokio-postgres says only `db error`
-/// at the top, the server's message below).
-fn db(e: impl std::error::Error) -> Error {
+/// at the top, the server's message below), classified: an outage (the
+/// server cannot be reached, is shutting down or restarting, has no room, a
+/// statement or lock wait ran out, the pool had no connection in time) is
+/// [`unavailable`]; any other error is a fault.
+fn db<E: std::error::Error + 'static>(e: E) -> Error {
     let mut m = e.to_string();
-    let mut source = e.source();
-    while let Some(s) = source {
-        m.push_str(&format!(": {s}"));
-        source = s.source();
+    let mut outage = false;
+    let mut cur: Option<&(dyn std::error::Error + 'static)> = Some(&e);
+    let mut first = true;
+    while let Some(s) = cur {
+        if !first {
+            m.push_str(&format!(": {s}"));
+        }
+        first = false;
+        if let Some(d) = s.downcast_ref::<tokio_postgres::error::DbError>() {
+            outage = transient(d.code().code());
+            // the server's answer decides, whatever its causes
+            cur = None;
+            continue;
+        }
+        if let Some(p) = s.downcast_ref::<deadpool_postgres::PoolError>() {
+            outage |= matches!(
+                p,
+                deadpool_postgres::PoolError::Timeout(_) | deadpool_postgres::PoolError::Closed
+            );
+        }
+        if let Some(t) = s.downcast_ref::<tokio_postgres::Error>() {
+            outage |= t.is_closed();
+        }
+        outage |= s.is::<std::io::Error>();
+        cur = s.source();
     }
-    Error::failed("store", format!("database error: {m}"))
+    if outage {
+        unavailable(format!("the database cannot be reached: {m}"))
+    } else {
+        Error::failed("store", format!("database error: {m}"))
+    }
+}
+
+/// SQLSTATEs of a server that cannot serve now: connection exceptions
+/// (08), insufficient resources (53: too many connections, disk full),
+/// operator intervention (57: shutdown, crash recovery, a statement
+/// canceled by `statement_timeout`), a lock not granted in `lock_timeout`
+/// (55P03), and a serialization failure or deadlock (40001, 40P01).
+fn transient(code: &str) -> bool {
+    code.starts_with("08")
+        || code.starts_with("53")
+        || code.starts_with("57")
+        || matches!(code, "55P03" | "40001" | "40P01")
 }
 
 pub struct PgStore {
@@ -89,8 +139,14 @@ impl PgStore {
     /// migrations not yet applied, and start listening. Jobs this instance
     /// claims are leased for `lease` at a time.
     pub fn open(url: &str, lease: Duration) -> Result<Self> {
-        let cfg = tokio_postgres::Config::from_str(url)
+        let mut cfg = tokio_postgres::Config::from_str(url)
             .map_err(|e| Error::failed("store", format!("bad --store address: {e}")))?;
+        // bounded waits on the server too, after any options of the address
+        let options = format!(
+            "{} -c lock_timeout={LOCK_TIMEOUT_MS} -c statement_timeout={STATEMENT_TIMEOUT_MS}",
+            cfg.get_options().unwrap_or("")
+        );
+        cfg.options(options.trim_start());
         let rt = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(2)
             .thread_name("msm-postgres")
@@ -109,7 +165,7 @@ impl PgStore {
             Pool::builder(manager)
                 .max_size(POOL)
                 .runtime(deadpool_postgres::Runtime::Tokio1)
-                .wait_timeout(Some(Duration::from_secs(10)))
+                .wait_timeout(Some(POOL_WAIT))
                 .create_timeout(Some(Duration::from_secs(10)))
                 .build()
                 .map_err(db)?
@@ -149,15 +205,26 @@ impl PgStore {
         F: FnOnce(Pool, String) -> Fut,
         Fut: Future<Output = Result<T>> + Send + 'static,
     {
+        self.run_within(CALL, f)
+    }
+
+    /// [`PgStore::run`] bounded by `limit`: past it the call fails as an
+    /// outage.
+    fn run_within<T, F, Fut>(&self, limit: Duration, f: F) -> Result<T>
+    where
+        T: Send + 'static,
+        F: FnOnce(Pool, String) -> Fut,
+        Fut: Future<Output = Result<T>> + Send + 'static,
+    {
         let (tx, rx) = std::sync::mpsc::sync_channel(1);
         let fut = f(self.pool.clone(), self.instance.clone());
         self.rt().spawn(async move {
-            let r = match tokio::time::timeout(CALL, fut).await {
+            let r = match tokio::time::timeout(limit, fut).await {
                 Ok(r) => r,
-                Err(_) => Err(Error::failed(
-                    "store",
-                    format!("the database did not answer within {} s", CALL.as_secs()),
-                )),
+                Err(_) => Err(unavailable(format!(
+                    "the database did not answer within {:.1} s",
+                    limit.as_secs_f64()
+                ))),
             };
             let _ = tx.send(r);
         });
@@ -792,6 +859,16 @@ impl JobStore for PgStore {
                     seen_at: r.int(2)?,
                 })
             })
+        })
+    }
+
+    /// `SELECT 1` on a connection of the pool: an exhausted pool does not
+    /// answer either.
+    fn ping(&self, timeout: Duration) -> Result<()> {
+        self.run_within(timeout, |pool, _| async move {
+            let c = pool.get().await.map_err(db)?;
+            c.simple_query("SELECT 1").await.map_err(db)?;
+            Ok(())
         })
     }
 

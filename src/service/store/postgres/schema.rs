@@ -74,7 +74,8 @@ CREATE TABLE instances (
 /// advisory lock (instances starting together wait for each other).
 pub(super) async fn migrate(c: &mut deadpool_postgres::Object) -> Result<()> {
     let tx = c.transaction().await.map_err(db)?;
-    tx.batch_execute("SET LOCAL client_min_messages = warning")
+    // instances starting together wait for the one migrating, however long
+    tx.batch_execute("SET LOCAL client_min_messages = warning; SET LOCAL lock_timeout = 0")
         .await
         .map_err(db)?;
     tx.execute("SELECT pg_advisory_xact_lock($1)", &[&MIGRATION_LOCK])
