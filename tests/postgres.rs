@@ -598,3 +598,301 @@ async fn each_instance_claims_only_the_jobs_its_limits_admit_and_a_job_none_admi
     }
     drop(a3);
 }
+
+/// How the database goes away in an outage test.
+#[derive(Clone, Copy, PartialEq)]
+enum Outage {
+    /// `pg_ctl stop -m fast`, as an operator would.
+    Stop,
+    /// SIGKILL to the postmaster and its processes; the start recovers.
+    Kill,
+}
+
+/// The answer to a POST of `body`: its status, its `Retry-After`, its body.
+async fn post_with_headers(
+    c: &reqwest::Client,
+    s: &Server,
+    body: &str,
+) -> (u16, Option<String>, Value) {
+    let r = c
+        .post(s.url("/jobs"))
+        .header("content-type", "application/json")
+        .body(body.to_string())
+        .send()
+        .await
+        .unwrap();
+    let retry = r
+        .headers()
+        .get("retry-after")
+        .map(|v| v.to_str().unwrap().to_string());
+    (
+        r.status().as_u16(),
+        retry,
+        r.json().await.unwrap_or(Value::Null),
+    )
+}
+
+/// Wait until every server's /health answers `want`: the seconds it took.
+async fn health_becomes(c: &reqwest::Client, servers: &[Server], want: u16, secs: u64) -> f64 {
+    let t = Instant::now();
+    loop {
+        let mut all = true;
+        for s in servers {
+            all &= status(c, &s.url("/health")).await == want;
+        }
+        if all {
+            return t.elapsed().as_secs_f64();
+        }
+        assert!(
+            t.elapsed() < Duration::from_secs(secs),
+            "/health did not answer {want} within {secs} s"
+        );
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+}
+
+/// The database goes away for 10 s while jobs run on two instances, then
+/// comes back: every job succeeds exactly once, /health is 503 during the
+/// outage and 200 within 5 s after, POSTs are 503 with Retry-After during it
+/// and 202 after (a client retrying through it makes one job), and an event
+/// stream followed across it is the job's whole log, in order.
+async fn jobs_survive_an_outage(name: &str, how: Outage) {
+    // a crash keeps what was committed only with PostgreSQL's durability
+    // (the tests' fast settings commit before the log is written)
+    let pg = match how {
+        Outage::Stop => Postgres::start(name),
+        Outage::Kill => Postgres::start_durable(name),
+    };
+    let servers = instances(&pg, name, 2, &["--workers", "1"]);
+    // a connection per request: none idles through the outage into the
+    // server's keep-alive timeout
+    let c = reqwest::Client::builder()
+        .pool_max_idle_per_host(0)
+        .build()
+        .unwrap();
+    let mut ids = Vec::new();
+    for i in 0..6 {
+        let body = if i == 0 { long_job() } else { mid_job(i) };
+        let (code, j) = post(&c, &servers[i as usize % 2], &body).await;
+        assert_eq!(code, 202, "{j}");
+        ids.push(j["id"].as_str().unwrap().to_string());
+    }
+    // the long job is followed from the instance that may not run it
+    let db = pg.client().await;
+    let t = Instant::now();
+    let running = "SELECT 1 FROM jobs WHERE id = $1 AND status = 'running'";
+    while db.query(running, &[&ids[0]]).await.unwrap().is_empty() {
+        assert!(
+            t.elapsed() < Duration::from_secs(120),
+            "the long job never ran"
+        );
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    drop(db);
+    let url = servers[1].url(&format!("/jobs/{}/events", ids[0]));
+    let followed = {
+        let c = c.clone();
+        tokio::spawn(async move { follow(&c, &url, None, usize::MAX).await })
+    };
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    let down = Instant::now();
+    match how {
+        Outage::Stop => pg.stop(),
+        Outage::Kill => pg.kill(),
+    }
+    // during the outage: unhealthy, and writes refused with a retry
+    let took = health_becomes(&c, &servers, 503, 5).await;
+    eprintln!("{name}: /health 503 {took:.2} s after the database went away");
+    for s in &servers {
+        let (code, retry, body) = post_with_headers(&c, s, &mid_job(99)).await;
+        assert_eq!(code, 503, "{body}");
+        assert_eq!(body["error"]["code"], "store_unavailable", "{body}");
+        assert!(retry.is_some_and(|r| r.parse::<u64>().unwrap() >= 1));
+        let (code, _, body) = {
+            let r = c
+                .get(s.url(&format!("/jobs/{}", ids[1])))
+                .send()
+                .await
+                .unwrap();
+            (r.status().as_u16(), (), r.json::<Value>().await.unwrap())
+        };
+        assert_eq!(code, 503, "a read needs the store: {body}");
+    }
+    // a client submitting now retries through the outage: one job
+    let retried = {
+        let client =
+            msm::client::Client::new(servers[0].base.clone()).with_retry(msm::client::Retry {
+                max_retries: 20,
+                ..msm::client::Retry::default()
+            });
+        tokio::spawn(async move { client.submit(mid_job(7)).await })
+    };
+    tokio::time::sleep(Duration::from_secs(10).saturating_sub(down.elapsed())).await;
+    pg.start_again();
+    let back = health_becomes(&c, &servers, 200, 5).await;
+    eprintln!("{name}: /health 200 {back:.2} s after the database was back");
+    for s in &servers {
+        let (code, j) = post(&c, s, &mid_job(100)).await;
+        assert_eq!(code, 202, "{j}");
+        ids.push(j["id"].as_str().unwrap().to_string());
+    }
+    let id = retried
+        .await
+        .unwrap()
+        .expect("the retried submission is accepted");
+    ids.push(id);
+    // every job succeeds, once, on its first attempt (the outage was
+    // shorter than a lease)
+    for id in &ids {
+        let j = wait_status(&c, &servers[0], id, "succeeded", 300).await;
+        assert_eq!(j["attempts"], 1, "{j}");
+        let events = follow(
+            &c,
+            &servers[1].url(&format!("/jobs/{id}/events")),
+            None,
+            usize::MAX,
+        )
+        .await;
+        one_run_at_a_time(&events);
+        assert_eq!(ending(&events, "succeeded").event, "result");
+    }
+    let db = pg.client().await;
+    let n: i64 = db
+        .query_one("SELECT COUNT(*) FROM jobs", &[])
+        .await
+        .unwrap()
+        .get(0);
+    assert_eq!(n as usize, ids.len(), "a retry made a second job");
+    // the stream followed across the outage is the whole log, in order
+    let streamed = followed.await.unwrap();
+    let stored = follow(
+        &c,
+        &servers[0].url(&format!("/jobs/{}/events", ids[0])),
+        None,
+        usize::MAX,
+    )
+    .await;
+    assert_eq!(streamed, stored);
+    // the failures are history: counted, not a state
+    let metrics = get_text(&c, &servers[0].url("/metrics")).await;
+    let failed: f64 = metrics
+        .lines()
+        .filter(|l| l.starts_with("msm_store_failures_total{"))
+        .map(|l| l.rsplit(' ').next().unwrap().parse::<f64>().unwrap())
+        .sum();
+    assert!(failed > 0.0, "{metrics}");
+    for s in &servers {
+        let h = get_json(&c, &s.url("/health")).await;
+        assert_ne!(h["status"], "unhealthy", "{h}");
+    }
+}
+
+#[tokio::test]
+async fn a_stopped_database_is_an_outage_every_instance_recovers_from() {
+    jobs_survive_an_outage("stopped", Outage::Stop).await;
+}
+
+#[tokio::test]
+async fn a_killed_database_recovers_and_so_does_every_instance() {
+    jobs_survive_an_outage("crashed", Outage::Kill).await;
+}
+
+#[tokio::test]
+async fn an_instance_whose_database_is_unreachable_at_start_exits_non_zero() {
+    // a port nothing listens on
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let data = data_dir("unreachable");
+    let t = Instant::now();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_msm"))
+        .args(["serve", "--port", "0", "--data"])
+        .arg(&data)
+        .args([
+            "--store",
+            &format!("postgres://msm@127.0.0.1:{port}/postgres"),
+        ])
+        .env("RUST_LOG", "warn")
+        .output()
+        .unwrap();
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert_eq!(out.status.code(), Some(1), "{stdout}{stderr}");
+    assert!(!stdout.contains("listening"), "it served: {stdout}");
+    assert!(
+        stderr.contains("cannot reach the job store at start"),
+        "{stderr}"
+    );
+    assert!(t.elapsed() < Duration::from_secs(30), "{:?}", t.elapsed());
+    let _ = std::fs::remove_dir_all(&data);
+}
+
+#[tokio::test]
+async fn a_pool_exhausted_by_a_held_lock_answers_503_in_time_never_hangs() {
+    let pg = Postgres::start("pool");
+    let servers = instances(&pg, "pool", 1, &["--workers", "1"]);
+    let c = reqwest::Client::new();
+    let (code, j) = post(&c, &servers[0], &example("cantilever.json")).await;
+    assert_eq!(code, 202, "{j}");
+    let id = j["id"].as_str().unwrap().to_string();
+    wait_status(&c, &servers[0], &id, "succeeded", 120).await;
+    // another connection holds a lock every query of the jobs waits for
+    let mut holder = pg.client().await;
+    let tx = holder.transaction().await.unwrap();
+    tx.batch_execute("LOCK TABLE jobs IN ACCESS EXCLUSIVE MODE")
+        .await
+        .unwrap();
+    // more requests at once than the pool has connections (16)
+    let t = Instant::now();
+    let mut calls = Vec::new();
+    for i in 0..24 {
+        let (c, post_url) = (c.clone(), servers[0].url("/jobs"));
+        let (get, body) = (
+            servers[0].url(&format!("/jobs/{id}")),
+            example("cantilever.json"),
+        );
+        calls.push(tokio::spawn(async move {
+            let t = Instant::now();
+            let r = if i % 2 == 0 {
+                c.get(get).send().await.unwrap()
+            } else {
+                c.post(post_url)
+                    .header("content-type", "application/json")
+                    .body(body)
+                    .send()
+                    .await
+                    .unwrap()
+            };
+            let code = r.status().as_u16();
+            let retry = r.headers().contains_key("retry-after");
+            let body: Value = r.json().await.unwrap_or(Value::Null);
+            (code, retry, body, t.elapsed())
+        }));
+    }
+    // the requests hold every connection: the ping finds none in time
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let health = get_json(&c, &servers[0].url("/health")).await;
+    let mut slowest = Duration::ZERO;
+    for call in calls {
+        let (code, retry, body, took) = call.await.unwrap();
+        assert_eq!(code, 503, "{body}");
+        assert_eq!(body["error"]["code"], "store_unavailable", "{body}");
+        assert!(retry, "{body}");
+        slowest = slowest.max(took);
+    }
+    eprintln!("pool: 24 requests answered 503 within {slowest:?}; /health {health}");
+    assert!(slowest < Duration::from_secs(20), "{slowest:?}");
+    assert_eq!(health["status"], "unhealthy", "{health}");
+    // the lock released, it serves again
+    tx.rollback().await.unwrap();
+    drop(holder);
+    let back = health_becomes(&c, &servers, 200, 10).await;
+    eprintln!("pool: /health 200 {back:.2} s after the lock was released");
+    let (code, j) = post(&c, &servers[0], &example("cantilever.json")).await;
+    assert_eq!(code, 202, "{j}");
+    eprintln!("pool: first 503s answered in {:?}", t.elapsed());
+}

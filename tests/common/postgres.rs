@@ -11,6 +11,8 @@ pub struct Postgres {
     dir: PathBuf,
     bin: PathBuf,
     pub port: u16,
+    /// The server's options, to start it again the same way.
+    opts: String,
 }
 
 /// The directory holding initdb and pg_ctl.
@@ -126,15 +128,30 @@ impl Postgres {
             "-c listen_addresses=127.0.0.1 -p {port} -k {}{fast} -c max_connections=200",
             dir.display()
         );
-        let log = dir.join("log");
+        let pg = Postgres {
+            dir,
+            bin,
+            port,
+            opts,
+        };
+        pg.start_again();
+        pg
+    }
+
+    /// Start the server (again, after [`Postgres::stop`] or
+    /// [`Postgres::kill`]: then it recovers from its log), and wait until it
+    /// accepts connections.
+    pub fn start_again(&self) {
+        let data = self.dir.join("data");
+        let log = self.dir.join("log");
         pg(
-            &bin,
+            &self.bin,
             "pg_ctl",
             &[
                 "-D",
-                d,
+                data.to_str().unwrap(),
                 "-o",
-                &opts,
+                &self.opts,
                 "-l",
                 log.to_str().unwrap(),
                 "-w",
@@ -143,7 +160,53 @@ impl Postgres {
                 "start",
             ],
         );
-        Postgres { dir, bin, port }
+    }
+
+    /// Stop the server as an operator would (`pg_ctl stop -m fast`: the
+    /// sessions are ended, then it shuts down cleanly).
+    pub fn stop(&self) {
+        let data = self.dir.join("data");
+        pg(
+            &self.bin,
+            "pg_ctl",
+            &["-D", data.to_str().unwrap(), "-m", "fast", "-w", "stop"],
+        );
+    }
+
+    /// Kill the server as a crash would: SIGKILL to the postmaster and to
+    /// every process it started, none of them told; the next start recovers.
+    pub fn kill(&self) {
+        let pid_file = self.dir.join("data").join("postmaster.pid");
+        let text = std::fs::read_to_string(&pid_file).expect("postmaster.pid");
+        let postmaster: u32 = text.lines().next().unwrap().trim().parse().unwrap();
+        // its children, by their parent in /proc/<pid>/stat
+        let mut pids = vec![postmaster.to_string()];
+        for e in std::fs::read_dir("/proc").unwrap().flatten() {
+            let Ok(stat) = std::fs::read_to_string(e.path().join("stat")) else {
+                continue;
+            };
+            // pid (comm) state ppid ...
+            let after = &stat[stat.rfind(')').map_or(0, |i| i + 1)..];
+            let ppid = after.split_whitespace().nth(1);
+            if ppid == Some(postmaster.to_string().as_str()) {
+                pids.push(e.file_name().to_string_lossy().into_owned());
+            }
+        }
+        let status = Command::new("kill")
+            .arg("-KILL")
+            .args(&pids)
+            .status()
+            .unwrap();
+        assert!(status.success(), "kill -KILL {pids:?}");
+        // gone: the port is free again
+        let t = std::time::Instant::now();
+        while std::net::TcpStream::connect(("127.0.0.1", self.port)).is_ok() {
+            assert!(
+                t.elapsed().as_secs() < 30,
+                "the killed server still listens"
+            );
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
     }
 
     /// The database address for `msm serve --store`.

@@ -315,7 +315,10 @@ async fn a_job_ending_while_the_store_is_away_stores_its_result_once_it_is_back(
     while let Ok(Ok(e)) = tokio::time::timeout(Duration::from_secs(5), rx.recv()).await {
         seen.push(e);
     }
-    assert_eq!(seen.last().and_then(|e| e.status()), Some(Status::Succeeded));
+    assert_eq!(
+        seen.last().and_then(|e| e.status()),
+        Some(Status::Succeeded)
+    );
     assert!(seen.iter().all(|e| e.seq < u64::MAX - 1), "{seen:?}");
     let mut seqs: Vec<u64> = seen.iter().map(|e| e.seq).collect();
     seqs.dedup();
