@@ -811,3 +811,125 @@ fn results_read_back_as_the_library_types() {
         assert_eq!(serde_json::to_string(&back).unwrap(), text, "{name}");
     }
 }
+
+/// A fake service: answers each request with `answer(n)` (n from 0: the
+/// status line and headers, and a JSON body), and keeps each request's
+/// `Idempotency-Key`.
+async fn fake(
+    answer: impl Fn(usize) -> (&'static str, &'static str) + Send + Sync + 'static,
+) -> (SocketAddr, Arc<std::sync::Mutex<Vec<Option<String>>>>) {
+    let listener = TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = listener.local_addr().unwrap();
+    let keys = Arc::new(std::sync::Mutex::new(Vec::new()));
+    let (seen, answer) = (keys.clone(), Arc::new(answer));
+    tokio::spawn(async move {
+        loop {
+            let (mut sock, _) = listener.accept().await.unwrap();
+            let (seen, answer) = (seen.clone(), answer.clone());
+            tokio::spawn(async move {
+                // the head, then the body its Content-Length says
+                let mut buf = Vec::new();
+                let mut chunk = [0u8; 4096];
+                let head_end = loop {
+                    let n = sock.read(&mut chunk).await.unwrap();
+                    if n == 0 {
+                        return;
+                    }
+                    buf.extend_from_slice(&chunk[..n]);
+                    if let Some(p) = buf.windows(4).position(|w| w == b"\r\n\r\n") {
+                        break p + 4;
+                    }
+                };
+                let head = String::from_utf8_lossy(&buf[..head_end]).to_lowercase();
+                let header = |name: &str| {
+                    head.lines()
+                        .find_map(|l| l.strip_prefix(&format!("{name}: ")))
+                        .map(|v| v.trim().to_string())
+                };
+                let len: usize = header("content-length").map_or(0, |v| v.parse().unwrap());
+                while buf.len() < head_end + len {
+                    let n = sock.read(&mut chunk).await.unwrap();
+                    buf.extend_from_slice(&chunk[..n]);
+                }
+                let n = {
+                    let mut k = seen.lock().unwrap();
+                    k.push(header("idempotency-key"));
+                    k.len() - 1
+                };
+                let (status, body) = answer(n);
+                let reply = format!(
+                    "HTTP/1.1 {status}\r\ncontent-type: application/json\r\ncontent-length: {}\r\nconnection: close\r\n\r\n{body}",
+                    body.len()
+                );
+                sock.write_all(reply.as_bytes()).await.unwrap();
+            });
+        }
+    });
+    (addr, keys)
+}
+
+const UNAVAILABLE: &str = r#"{"error": {"code": "store_unavailable", "message": "the job store cannot be reached now; retry after 1 s"}}"#;
+
+#[tokio::test]
+async fn a_submission_is_retried_after_503_with_one_idempotency_key() {
+    // two 503s with Retry-After, then the job is accepted
+    let (addr, keys) = fake(|n| {
+        if n < 2 {
+            ("503 Service Unavailable\r\nretry-after: 1", UNAVAILABLE)
+        } else {
+            ("202 Accepted", r#"{"id": "the-job", "status": "queued"}"#)
+        }
+    })
+    .await;
+    let client = Client::new(format!("http://{addr}"));
+    let t = std::time::Instant::now();
+    let id = client.submit(small_job("retried")).await.unwrap();
+    assert_eq!(id, "the-job");
+    // each Retry-After was waited
+    assert!(t.elapsed() >= Duration::from_secs(2), "{:?}", t.elapsed());
+    let keys = keys.lock().unwrap().clone();
+    assert_eq!(keys.len(), 3, "{keys:?}");
+    // one key of its own, sent with every try: a retry never makes two jobs
+    assert!(keys[0].as_ref().is_some_and(|k| !k.is_empty()), "{keys:?}");
+    assert!(keys.iter().all(|k| *k == keys[0]), "{keys:?}");
+    // a key given is the one sent
+    let (addr, keys) = fake(|n| {
+        if n < 1 {
+            ("503 Service Unavailable\r\nretry-after: 0", UNAVAILABLE)
+        } else {
+            ("202 Accepted", r#"{"id": "the-job", "status": "queued"}"#)
+        }
+    })
+    .await;
+    let client = Client::new(format!("http://{addr}"));
+    let sub = client
+        .submit_idempotent(small_job("keyed"), "my-key")
+        .await
+        .unwrap();
+    assert_eq!(sub.id, "the-job");
+    assert_eq!(
+        *keys.lock().unwrap(),
+        [Some("my-key".into()), Some("my-key".into())]
+    );
+}
+
+#[tokio::test]
+async fn the_retries_after_503_are_bounded() {
+    let (addr, keys) = fake(|_| ("503 Service Unavailable\r\nretry-after: 0", UNAVAILABLE)).await;
+    let client = Client::new(format!("http://{addr}")).with_retry(Retry {
+        max_retries: 3,
+        initial_backoff: Duration::from_millis(10),
+        max_backoff: Duration::from_millis(40),
+        ..Retry::default()
+    });
+    let err = client.submit(small_job("never")).await.unwrap_err();
+    let api = err.api().expect("the service's answer");
+    assert_eq!((api.status, api.code()), (503, "store_unavailable"));
+    assert!(err.is_transient());
+    // the first try and three more
+    assert_eq!(keys.lock().unwrap().len(), 4);
+    // a read is retried the same way
+    let err = client.get("some-job").await.unwrap_err();
+    assert_eq!(err.api().unwrap().status, 503);
+    assert_eq!(keys.lock().unwrap().len(), 8);
+}

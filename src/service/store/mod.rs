@@ -393,9 +393,10 @@ pub trait JobStore: Send + Sync {
             .collect())
     }
     /// Whether the store answers now, within `timeout` (the health check).
-    /// By default: the queue's length is read.
+    /// A store inside this process (SQLite's file) has no server to ask: it
+    /// answers as long as its calls do, and the health check reads those.
     fn ping(&self, _timeout: std::time::Duration) -> Result<()> {
-        self.count_queued().map(drop)
+        Ok(())
     }
     /// The store's notifications, from every instance: queued work, and
     /// grown event logs, which followers then read again. None when every
