@@ -3,7 +3,10 @@
 //! terminal, plain lines elsewhere) and print its result JSON. Exit codes as
 //! `msm run`: 0 success, 2 a job the service refused (or an unreadable
 //! file), 1 anything else (the job failed or was canceled, the service
-//! cannot be reached).
+//! cannot be reached). A 503 (the store cannot be reached now, a full queue)
+//! is retried after its `Retry-After`, bounded, with one Idempotency-Key
+//! (`msm::client`'s own unless `--idempotency-key` gives one): a retry never
+//! makes two jobs.
 
 use std::process::ExitCode;
 

@@ -12,6 +12,7 @@ use axum::Json;
 use crate::http::responses::{Health, HealthCheck};
 use crate::http::AppState;
 use crate::service::health::{self, Check, Level};
+use crate::service::store::Dispatch;
 
 /// Every component's check, now (blocking).
 fn checks(st: &AppState) -> Vec<Check> {
@@ -29,7 +30,12 @@ fn checks(st: &AppState) -> Vec<Check> {
     ))]
 pub async fn health(State(st): State<AppState>) -> impl IntoResponse {
     let s = st.scheduler.clone();
-    let checks = {
+    // a store in this process answers its ping without a call (the checks do
+    // not block): answered here, fast under load; a database is pinged on a
+    // blocking thread
+    let checks = if s.store.dispatch() == Dispatch::Memory {
+        checks(&st)
+    } else {
         let st = st.clone();
         tokio::task::spawn_blocking(move || checks(&st))
             .await
