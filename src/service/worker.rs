@@ -61,20 +61,6 @@ pub struct Emitter<'a> {
 }
 
 impl Emitter<'_> {
-    pub fn emit(&self, kind: EventKind, data: &Value) -> Result<u64> {
-        let text = data.to_string();
-        let seq = self.store.append_event(self.id, kind, &text)?;
-        self.hub.publish(
-            self.id,
-            EventRecord {
-                seq,
-                kind,
-                data: text,
-            },
-        );
-        Ok(seq)
-    }
-
     /// Store an event's text, then publish it.
     pub fn append(&self, kind: EventKind, data: &str) -> Result<()> {
         let seq = self.store.append_event(self.id, kind, data)?;
