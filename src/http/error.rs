@@ -46,6 +46,9 @@ pub enum ApiError {
     /// The disk refused a write: full (507 `storage_full`) or not writable
     /// (503 `storage_unavailable`).
     Storage(Storage),
+    /// The store cannot be reached now (503 `store_unavailable` with
+    /// `Retry-After`): the detail is logged, never sent.
+    StoreUnavailable(String),
     /// A server-side failure: the detail is logged, never sent.
     Internal(String),
 }
@@ -56,6 +59,9 @@ struct InternalDetail(String);
 
 const INTERNAL_MESSAGE: &str = "internal error; the server log has the details";
 
+/// The seconds a client is asked to wait when the store cannot be reached.
+pub const STORE_RETRY_AFTER: u64 = 2;
+
 impl ApiError {
     /// The refusal of a submitted `submitted` (`job` or `sweep`, which a
     /// reused key's answer names).
@@ -64,8 +70,7 @@ impl ApiError {
             Refusal::Job(e) => ApiError::Job(e),
             Refusal::QueueFull => ApiError::QueueFull,
             Refusal::ShuttingDown => ApiError::ShuttingDown,
-            Refusal::Store(e @ Error::Storage { .. }) => ApiError::from(e),
-            Refusal::Store(e) => ApiError::Internal(e.to_string()),
+            Refusal::Store(e) => e.into(),
             Refusal::Disk(Refused::Short(s)) => ApiError::NoSpace(s),
             Refusal::Disk(Refused::Unwritable(why)) => ApiError::Storage(why),
             Refusal::KeyReused(first) => ApiError::KeyReused { submitted, first },
@@ -83,6 +88,9 @@ impl From<Refusal> for ApiError {
 impl From<Error> for ApiError {
     fn from(e: Error) -> Self {
         match e {
+            e if crate::service::store::is_unavailable(&e) => {
+                ApiError::StoreUnavailable(e.message())
+            }
             Error::Failed { .. } => ApiError::Internal(e.to_string()),
             Error::Storage { storage, .. } => {
                 tracing::error!("the disk refused a write: {e}");
@@ -171,6 +179,12 @@ impl IntoResponse for ApiError {
                 json!({"error": {"code": Storage::Unavailable.code(),
                     "message": "the server's data or artifacts directory cannot be written (read-only or not permitted); retry later"}}),
             ),
+            ApiError::StoreUnavailable(_) => (
+                StatusCode::SERVICE_UNAVAILABLE,
+                json!({"error": {"code": "store_unavailable", "message": format!(
+                    "the job store cannot be reached now; retry after {STORE_RETRY_AFTER} s"
+                )}}),
+            ),
             ApiError::Internal(_) => (
                 StatusCode::INTERNAL_SERVER_ERROR,
                 json!({"error": {"code": "internal", "message": INTERNAL_MESSAGE}}),
@@ -183,6 +197,10 @@ impl IntoResponse for ApiError {
             | ApiError::ShuttingDown
             | ApiError::Storage(Storage::Unavailable) => {
                 headers.insert(header::RETRY_AFTER, HeaderValue::from_static("5"));
+            }
+            ApiError::StoreUnavailable(detail) => {
+                tracing::warn!("answered 503: the store cannot be reached: {detail}");
+                headers.insert(header::RETRY_AFTER, HeaderValue::from(STORE_RETRY_AFTER));
             }
             ApiError::Unauthorized { presented } => {
                 headers.insert(

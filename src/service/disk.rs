@@ -109,6 +109,23 @@ fn component_status() -> utoipa::openapi::schema::Object {
     )
 }
 
+impl Component {
+    /// The disk as one of /health's component checks.
+    pub fn check(&self) -> crate::service::health::Check {
+        use crate::service::health::{Check, Level};
+        let level = match self.status {
+            "unhealthy" => Level::Unhealthy,
+            "degraded" => Level::Degraded,
+            _ => Level::Ok,
+        };
+        Check {
+            component: "disk",
+            level,
+            problem: self.problem.clone(),
+        }
+    }
+}
+
 impl Disk {
     /// The disk under `artifacts`, with no reserve and no data directory
     /// (what tests and the library's callers start from).

@@ -5,7 +5,9 @@
 
 pub mod disk;
 pub mod event;
+pub mod health;
 pub mod hub;
+pub mod outage;
 pub mod scheduler;
 pub mod stop;
 pub mod store;
