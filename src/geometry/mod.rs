@@ -5,6 +5,8 @@
 //! Frames: a box spans [0, size]; a sphere and a disk are centred at the origin; a
 //! cylinder has its axis along z, its bottom face at z = 0 and its top at z = height.
 
+pub mod mesh;
+
 /// A 3D point; 2D networks use z = 0.
 pub type Vec3 = [f64; 3];
 
