@@ -196,6 +196,9 @@ struct LimitArgs {
     /// Most seeds of an ensemble (`network.seeds`).
     #[arg(long, default_value_t = Limits::default().max_seeds)]
     max_seeds: u64,
+    /// Most triangles of a mesh shape.
+    #[arg(long, default_value_t = Limits::default().max_triangles)]
+    max_triangles: u64,
 }
 
 impl LimitArgs {
@@ -213,6 +216,7 @@ impl LimitArgs {
             max_cells: self.max_cells,
             max_iterations: self.max_iterations,
             max_seeds: self.max_seeds,
+            max_triangles: self.max_triangles,
         }
     }
 }
@@ -479,7 +483,27 @@ fn run(args: RunArgs) -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let plan = match job::admit_with(&text, &args.limits.limits(), artifacts) {
+    // a mesh `file` is relative to the job file (to the working directory
+    // for a job on standard input)
+    let dir = match args.job.as_str() {
+        "-" => std::path::PathBuf::from("."),
+        path => std::path::Path::new(path)
+            .parent()
+            .map(|p| {
+                if p.as_os_str().is_empty() {
+                    std::path::Path::new(".")
+                } else {
+                    p
+                }
+            })
+            .unwrap_or(std::path::Path::new("."))
+            .to_path_buf(),
+    };
+    let sources = job::sources::Sources {
+        inputs: &job::inputs::NoInputs,
+        base: Some(&dir),
+    };
+    let plan = match job::admit_in(&text, &args.limits.limits(), artifacts, &sources) {
         Ok(p) => p,
         Err(e) => return fail(&e),
     };

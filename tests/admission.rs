@@ -30,6 +30,7 @@ fn limits() -> Limits {
         max_cells: 12,
         max_iterations: 10_000,
         max_seeds: 4,
+        max_triangles: 2_000_000,
     }
 }
 

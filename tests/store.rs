@@ -56,6 +56,7 @@ const ANY: Limits = Limits {
     max_cells: u64::MAX,
     max_iterations: u64::MAX,
     max_seeds: u64::MAX,
+    max_triangles: u64::MAX,
 };
 
 #[test]

@@ -4,6 +4,7 @@
 //!
 //! Frames: a box spans [0, size]; a sphere and a disk are centred at the origin; a
 //! cylinder has its axis along z, its bottom face at z = 0 and its top at z = height.
+//! A mesh (`mesh/`) is where its file puts it, moved by its transform.
 
 pub mod mesh;
 
@@ -13,11 +14,24 @@ pub type Vec3 = [f64; 3];
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Shape {
-    Box { size: Vec3 },
-    Sphere { radius: f64 },
-    Cylinder { radius: f64, height: f64 },
-    Rectangle { size: [f64; 2] },
-    Disk { radius: f64 },
+    Box {
+        size: Vec3,
+    },
+    Sphere {
+        radius: f64,
+    },
+    Cylinder {
+        radius: f64,
+        height: f64,
+    },
+    Rectangle {
+        size: [f64; 2],
+    },
+    Disk {
+        radius: f64,
+    },
+    /// A closed triangle mesh (the user's own object).
+    Mesh(Box<mesh::MeshShape>),
 }
 
 impl Shape {
@@ -38,6 +52,7 @@ impl Shape {
             Shape::Cylinder { radius, height } => PI * radius * radius * height,
             Shape::Rectangle { size } => size[0] * size[1],
             Shape::Disk { radius } => PI * radius * radius,
+            Shape::Mesh(ref m) => m.mesh().volume(),
         }
     }
 
@@ -49,6 +64,7 @@ impl Shape {
             Shape::Cylinder { radius: r, height } => ([-r, -r, 0.0], [r, r, height]),
             Shape::Rectangle { size } => ([0.0; 3], [size[0], size[1], 0.0]),
             Shape::Disk { radius: r } => ([-r, -r, 0.0], [r, r, 0.0]),
+            Shape::Mesh(ref m) => m.mesh().bounds(),
         }
     }
 
@@ -80,6 +96,7 @@ impl Shape {
                 let dz = (p[2] - height / 2.0).abs() - height / 2.0;
                 box_sd(&[dr, dz])
             }
+            Shape::Mesh(ref m) => m.mesh().signed_distance(p),
         }
     }
 
@@ -97,11 +114,58 @@ impl Shape {
                 p[2],
                 height - p[2],
             ],
+            // one face: the whole surface
+            Shape::Mesh(ref m) => vec![-m.mesh().signed_distance(p)],
+        }
+    }
+
+    /// The kind's name, as the job format spells it.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Shape::Box { .. } => "box",
+            Shape::Sphere { .. } => "sphere",
+            Shape::Cylinder { .. } => "cylinder",
+            Shape::Rectangle { .. } => "rectangle",
+            Shape::Disk { .. } => "disk",
+            Shape::Mesh(_) => "mesh",
+        }
+    }
+
+    /// The mesh of a mesh shape.
+    pub fn mesh(&self) -> Option<&mesh::Mesh> {
+        match self {
+            Shape::Mesh(m) => Some(m.mesh()),
+            _ => None,
+        }
+    }
+
+    /// Load what the shape needs from disk (a mesh of a stored plan); a
+    /// no-op for the built-in shapes.
+    pub fn load(&self) -> crate::Result<()> {
+        if let Shape::Mesh(m) = self {
+            m.load()?;
+        }
+        Ok(())
+    }
+
+    /// Which of the sites `x0 + i a` (i < `inside.len()`) on the line
+    /// through (y, z) along x are inside: one query per row for a mesh.
+    pub fn row(&self, y: f64, z: f64, x0: f64, a: f64, inside: &mut [bool]) {
+        match self {
+            Shape::Mesh(m) => m.mesh().row(y, z, x0, a, inside),
+            _ => {
+                for (i, slot) in inside.iter_mut().enumerate() {
+                    *slot = self.contains(&[x0 + i as f64 * a, y, z]);
+                }
+            }
         }
     }
 
     /// Inside or on the surface, with a relative tolerance for points generated on it.
     pub fn contains(&self, p: &Vec3) -> bool {
+        if let Shape::Mesh(m) = self {
+            return m.mesh().contains(p);
+        }
         let (lo, hi) = self.bounds();
         let scale = (0..3).map(|i| hi[i] - lo[i]).fold(0.0, f64::max);
         self.signed_distance(p) <= 1e-9 * scale

@@ -33,6 +33,13 @@ pub struct Limits {
     pub max_iterations: u64,
     /// Most seeds of an ensemble (`network.seeds`).
     pub max_seeds: u64,
+    /// Most triangles of a mesh shape (`--max-triangles`).
+    #[serde(default = "default_max_triangles")]
+    pub max_triangles: u64,
+}
+
+fn default_max_triangles() -> u64 {
+    crate::geometry::mesh::DEFAULT_MAX_TRIANGLES as u64
 }
 
 impl Default for Limits {
@@ -49,6 +56,7 @@ impl Default for Limits {
             max_cells: 60,
             max_iterations: 1_000_000,
             max_seeds: 32,
+            max_triangles: default_max_triangles(),
         }
     }
 }

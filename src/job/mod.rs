@@ -13,6 +13,7 @@ pub mod limits;
 pub mod parse;
 pub mod plan;
 pub mod schema;
+pub mod sources;
 pub mod spec;
 pub mod stored;
 pub mod tagged;
@@ -20,6 +21,6 @@ pub mod validate;
 
 pub use estimate::Estimate;
 pub use limits::{Limits, Needs};
-pub use plan::{admit, admit_with, Plan};
+pub use plan::{admit, admit_in, admit_with, Plan};
 pub use spec::Job;
 pub use stored::PLAN_VERSION;

@@ -12,6 +12,7 @@ use crate::error::{Error, Result};
 use crate::geometry::Shape;
 use crate::job::estimate::{self, Estimate};
 use crate::job::limits::{Limits, Needs};
+use crate::job::sources::Sources;
 use crate::job::spec::*;
 use crate::network::cubic::CubicParams;
 use crate::network::random::{Count, RandomParams};
@@ -150,30 +151,53 @@ pub fn admit(text: &str, limits: &Limits) -> Result<Plan> {
 /// [`admit`], with every scene's artifacts replaced by `artifacts` (`msm run
 /// --artifacts`).
 pub fn admit_with(text: &str, limits: &Limits, artifacts: Option<&Artifacts>) -> Result<Plan> {
+    admit_in(text, limits, artifacts, &Sources::none())
+}
+
+/// [`admit_with`], with the files the job names found through `sources`
+/// (the service's inputs, or the job file's directory in `msm run`).
+pub fn admit_in(
+    text: &str,
+    limits: &Limits,
+    artifacts: Option<&Artifacts>,
+    sources: &Sources,
+) -> Result<Plan> {
     let job = crate::job::parse::parse(text)?;
-    crate::job::validate::validate(&job)?;
+    let shape = shape_of(&job.shape, sources, limits)?;
+    crate::job::validate::validate(&job, &shape)?;
     limits.check_work(&job)?;
     if job.accuracy.is_none() {
-        return admit_resolved(job, limits, artifacts);
+        return admit_resolved(job, &shape, limits, artifacts);
     }
     // the coarsest network that meets the target and the limits; the plan
     // echoes the job as written ("auto")
     let (chosen, report) = crate::job::accuracy::choose(&job, &|candidate| {
         // a candidate has numbers where the job has "auto": validated as such
         // (a random one's density against jamming)
-        crate::job::validate::validate(candidate)?;
-        admit_resolved(candidate.clone(), limits, artifacts).map(|_| ())
+        crate::job::validate::validate(candidate, &shape)?;
+        admit_resolved(candidate.clone(), &shape, limits, artifacts).map(|_| ())
     })?;
-    let mut plan = admit_resolved(chosen, limits, artifacts)?;
+    let mut plan = admit_resolved(chosen, &shape, limits, artifacts)?;
     plan.accuracy = Some(report);
     Ok(plan)
 }
 
 /// Admission of a job whose resolutions are all given: resolve, estimate,
 /// check against the limits.
-fn admit_resolved(job: Job, limits: &Limits, artifacts: Option<&Artifacts>) -> Result<Plan> {
-    let mut plan = resolve(&job, artifacts)?;
+fn admit_resolved(
+    job: Job,
+    shape: &Shape,
+    limits: &Limits,
+    artifacts: Option<&Artifacts>,
+) -> Result<Plan> {
+    let mut plan = resolve(&job, shape.clone(), artifacts)?;
     plan.estimate = estimate::estimate(&plan, limits.max_nodes)?;
+    if matches!(plan.shape, Shape::Mesh(_)) && plan.estimate.network.nodes < 1.0 {
+        return Err(Error::invalid(
+            "network",
+            "no node of the network falls inside the mesh: use a finer network (a smaller spacing, or more nodes)",
+        ));
+    }
     settle_json(&mut plan)?;
     let (bytes, field) = estimate::artifact_bytes(&plan);
     plan.estimate.artifact_bytes = bytes;
@@ -240,8 +264,7 @@ fn scene_artifacts(job: &Job, over: Option<&Artifacts>) -> Vec<SceneArtifacts> {
 }
 
 /// The library's types for a validated job, defaults applied.
-fn resolve(job: &Job, artifacts: Option<&Artifacts>) -> Result<Plan> {
-    let shape = shape_of(&job.shape);
+fn resolve(job: &Job, shape: Shape, artifacts: Option<&Artifacts>) -> Result<Plan> {
     let density = job.material.density.unwrap_or(1.0);
     let network = match &job.network {
         NetworkSpec::Cubic(c) => NetworkPlan::Cubic(CubicParams {
@@ -436,8 +459,10 @@ fn cell_of(network: &NetworkPlan, shape: &Shape, h: &HomogenizeSpec, index: usiz
     })
 }
 
-pub fn shape_of(s: &ShapeSpec) -> Shape {
-    match s {
+/// The shape of a job: a built-in one, or a mesh read and checked through
+/// `sources`.
+pub fn shape_of(s: &ShapeSpec, sources: &Sources, limits: &Limits) -> Result<Shape> {
+    Ok(match s {
         ShapeSpec::Box(b) => Shape::Box { size: b.size },
         ShapeSpec::Sphere(b) => Shape::Sphere { radius: b.radius },
         ShapeSpec::Cylinder(c) => Shape::Cylinder {
@@ -446,7 +471,8 @@ pub fn shape_of(s: &ShapeSpec) -> Shape {
         },
         ShapeSpec::Rectangle(r) => Shape::Rectangle { size: r.size },
         ShapeSpec::Disk(d) => Shape::Disk { radius: d.radius },
-    }
+        ShapeSpec::Mesh(m) => return sources.mesh(m, limits.max_triangles),
+    })
 }
 
 fn auto_without_accuracy() -> Error {

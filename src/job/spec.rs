@@ -362,6 +362,35 @@ pub enum ShapeSpec {
     Rectangle(RectangleSpec),
     /// 2D disk of `radius` centred at the origin.
     Disk(DiskSpec),
+    /// A closed triangle mesh (STL, OBJ, PLY, glTF): an uploaded `input`,
+    /// or in `msm run` a `file` relative to the job file; placed by `scale`,
+    /// then `rotate`, then `translate`.
+    Mesh(MeshSpec),
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct MeshSpec {
+    /// An uploaded input (`POST /inputs`): `sha256:<64 hex digits>`. Give
+    /// exactly one of this and `file`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(pattern = "^sha256:[0-9a-f]{64}$")]
+    pub input: Option<String>,
+    /// A mesh file, relative to the job file (`msm run` only; the service
+    /// takes `input`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(max_length = 4096)]
+    pub file: Option<String>,
+    /// Uniform scale about the origin, applied first (default 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(exclusive_minimum = 0.0)]
+    pub scale: Option<f64>,
+    /// Degrees about x, then y, then z (fixed axes), applied after `scale`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotate: Option<[f64; 3]>,
+    /// Translation (a0), applied last.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub translate: Option<[f64; 3]>,
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq, ToSchema)]
@@ -505,6 +534,7 @@ tagged_enum!(ShapeSpec {
     "cylinder" => Cylinder(CylinderSpec),
     "rectangle" => Rectangle(RectangleSpec),
     "disk" => Disk(DiskSpec),
+    "mesh" => Mesh(MeshSpec),
 });
 
 tagged_enum!(SceneSpec {

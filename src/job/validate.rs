@@ -10,15 +10,15 @@
 //! Each error names the offending field by its dotted path.
 
 use crate::error::{Error, Result};
-use crate::job::plan::{random_params, shape_of};
+use crate::job::plan::random_params;
 use crate::job::spec::*;
 use crate::scenes::common::section;
 use crate::scenes::{drying, uniaxial};
 use crate::theory::isotropic::Isotropic;
 use crate::theory::target::cauchy_error;
 
-pub fn validate(job: &Job) -> Result<()> {
-    let shape = shape_of(&job.shape);
+pub fn validate(job: &Job, shape: &crate::geometry::Shape) -> Result<()> {
+    let shape = shape.clone();
     let net_dim = match &job.network {
         NetworkSpec::Triangular(_) => 2,
         // RSA fills either: disks in 2D, spheres in 3D
@@ -33,7 +33,7 @@ pub fn validate(job: &Job) -> Result<()> {
                 network_kind(&job.network),
                 net_dim,
                 if net_dim == 3 {
-                    "box, sphere, cylinder"
+                    "box, sphere, cylinder, mesh"
                 } else {
                     "rectangle, disk"
                 },
@@ -166,6 +166,12 @@ pub fn validate(job: &Job) -> Result<()> {
         match scene {
             SceneSpec::Moduli(_) => {}
             SceneSpec::Uniaxial(u) => {
+                if matches!(job.shape, ShapeSpec::Mesh(_)) {
+                    return Err(Error::invalid(
+                        format!("{at}.kind"),
+                        "uniaxial compresses a prism against its cross-section, which a mesh has not: load a mesh with the `load` scene (moduli works on any shape)",
+                    ));
+                }
                 if net_dim == 2 && u.axis == "z" {
                     return Err(Error::invalid(
                         format!("{at}.axis"),
@@ -320,5 +326,6 @@ fn shape_kind(s: &ShapeSpec) -> &'static str {
         ShapeSpec::Cylinder(_) => "cylinder",
         ShapeSpec::Rectangle(_) => "rectangle",
         ShapeSpec::Disk(_) => "disk",
+        ShapeSpec::Mesh(_) => "mesh",
     }
 }

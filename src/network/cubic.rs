@@ -56,11 +56,11 @@ impl Sites {
         let tiled: [bool; 3] = match shape {
             Shape::Box { .. } => [true; 3],
             Shape::Cylinder { .. } => [false, false, true],
-            Shape::Sphere { .. } => [false; 3],
+            Shape::Sphere { .. } | Shape::Mesh(_) => [false; 3],
             _ => {
                 return Err(Error::invalid(
                     "shape.kind",
-                    "cubic lattices fill 3D shapes (box, sphere, cylinder); use a triangular network for rectangle and disk",
+                    "cubic lattices fill 3D shapes (box, sphere, cylinder, mesh); use a triangular network for rectangle and disk",
                 ))
             }
         };
@@ -106,6 +106,56 @@ impl Sites {
     fn count(&self) -> usize {
         self.n[0] * self.n[1] * self.n[2]
     }
+
+    /// Which sites of row (j, k) are inside the shape.
+    fn row(&self, shape: &Shape, j: usize, k: usize, inside: &mut [bool]) {
+        let p = self.pos(0, j, k);
+        shape.row(p[1], p[2], p[0], self.a, inside);
+    }
+}
+
+/// The cells (site = cell centre) of an element-superposition lattice: those
+/// whose centre is inside, and for a mesh those wholly inside (all eight
+/// corners; a mesh has no faces along the lattice to round to).
+fn cells_inside(shape: &Shape, sites: &Sites) -> Vec<bool> {
+    let [nx, ny, nz] = sites.n;
+    let mut cell = vec![false; sites.count()];
+    let mut row = vec![false; nx + 1];
+    if !matches!(shape, Shape::Mesh(_)) {
+        for k in 0..nz {
+            for j in 0..ny {
+                sites.row(shape, j, k, &mut row[..nx]);
+                cell[(k * ny + j) * nx..(k * ny + j + 1) * nx].copy_from_slice(&row[..nx]);
+            }
+        }
+        return cell;
+    }
+    // corners (i, j, k) at site (i, j, k) - a/2, inside or not
+    let a = sites.a;
+    let mut corner = vec![false; (nx + 1) * (ny + 1) * (nz + 1)];
+    for k in 0..=nz {
+        for j in 0..=ny {
+            let p = sites.pos(0, j, k);
+            let at = (k * (ny + 1) + j) * (nx + 1);
+            shape.row(
+                p[1] - 0.5 * a,
+                p[2] - 0.5 * a,
+                p[0] - 0.5 * a,
+                a,
+                &mut corner[at..at + nx + 1],
+            );
+        }
+    }
+    let c = |i: usize, j: usize, k: usize| corner[(k * (ny + 1) + j) * (nx + 1) + i];
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                cell[(k * ny + j) * nx + i] =
+                    (0..8).all(|b| c(i + (b & 1), j + ((b >> 1) & 1), k + (b >> 2)));
+            }
+        }
+    }
+    cell
 }
 
 /// Refuse more than [`MAX_SITES_PER_AXIS`] sites along an axis (or a ratio
@@ -156,14 +206,15 @@ fn build_centred(shape: &Shape, p: &CubicParams, sites: &Sites, ctl: &Control) -
     let [nx, ny, nz] = sites.n;
     let mut id = vec![u32::MAX; sites.count()];
     let mut pos = Vec::new();
+    let mut row = vec![false; nx];
     for k in 0..nz {
         ctl.check()?;
         for j in 0..ny {
+            sites.row(shape, j, k, &mut row);
             for i in 0..nx {
-                let x = sites.pos(i, j, k);
-                if shape.contains(&x) {
+                if row[i] {
                     id[(k * ny + j) * nx + i] = pos.len() as u32;
-                    pos.push(x);
+                    pos.push(sites.pos(i, j, k));
                 }
             }
         }
@@ -223,18 +274,8 @@ fn build_corner(shape: &Shape, p: &CubicParams, sites: &Sites, ctl: &Control) ->
     let a = p.spacing;
     let [nx, ny, nz] = sites.n;
     // cells (site = cell centre) inside the shape
-    let mut cell = vec![false; sites.count()];
-    let mut ncells = 0usize;
-    for k in 0..nz {
-        for j in 0..ny {
-            for i in 0..nx {
-                if shape.contains(&sites.pos(i, j, k)) {
-                    cell[(k * ny + j) * nx + i] = true;
-                    ncells += 1;
-                }
-            }
-        }
-    }
+    let cell = cells_inside(shape, sites);
+    let ncells = cell.iter().filter(|&&c| c).count();
     let is_cell = |i: i64, j: i64, k: i64| -> bool {
         i >= 0
             && j >= 0
@@ -387,6 +428,9 @@ pub fn count(shape: &Shape, p: &CubicParams, cap: f64) -> Result<Counts> {
             exact: true,
         });
     }
+    if matches!(shape, Shape::Mesh(_)) {
+        return Ok(count_mesh(shape, p, &sites, &offs, grid, cap));
+    }
     if ny * nz > MAX_ROWS {
         let per_node = offs.len() as f64;
         return Ok(Counts {
@@ -519,6 +563,64 @@ pub fn count(shape: &Shape, p: &CubicParams, cap: f64) -> Result<Counts> {
         grid,
         exact: true,
     })
+}
+
+/// Nodes of a mesh's lattice, row by row (exact until past `cap`); springs
+/// bounded by the offsets per node.
+fn count_mesh(
+    shape: &Shape,
+    p: &CubicParams,
+    sites: &Sites,
+    offs: &[([i64; 3], f64)],
+    grid: f64,
+    cap: f64,
+) -> Counts {
+    let [nx, ny, nz] = sites.n;
+    let per_node = offs.len() as f64;
+    if ny * nz > MAX_ROWS {
+        return Counts {
+            nodes: grid,
+            springs: grid * per_node,
+            grid,
+            exact: false,
+        };
+    }
+    let mut nodes = 0.0;
+    if p.corner {
+        let cell = cells_inside(shape, sites);
+        let (cx, cy) = (nx + 1, ny + 1);
+        let mut corner = vec![false; cx * cy * (nz + 1)];
+        for k in 0..nz {
+            for j in 0..ny {
+                for i in 0..nx {
+                    if cell[(k * ny + j) * nx + i] {
+                        for b in 0..8 {
+                            corner[((k + (b >> 2)) * cy + j + ((b >> 1) & 1)) * cx + i + (b & 1)] =
+                                true;
+                        }
+                    }
+                }
+            }
+        }
+        nodes = corner.iter().filter(|&&c| c).count() as f64;
+    } else {
+        let mut row = vec![false; nx];
+        'rows: for k in 0..nz {
+            for j in 0..ny {
+                sites.row(shape, j, k, &mut row);
+                nodes += row.iter().filter(|&&c| c).count() as f64;
+                if nodes > cap {
+                    break 'rows;
+                }
+            }
+        }
+    }
+    Counts {
+        nodes,
+        springs: nodes * per_node,
+        grid,
+        exact: false,
+    }
 }
 
 #[cfg(test)]

@@ -8,6 +8,7 @@
 
 pub mod calibrate;
 pub mod ensemble;
+pub mod fill;
 pub mod finite;
 pub mod run;
 

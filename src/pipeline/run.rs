@@ -42,6 +42,10 @@ pub struct JobResult {
     /// above are then the first member's.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub ensemble: Option<crate::pipeline::ensemble::EnsembleReport>,
+    /// A mesh shape: the mesh, the network's volume fraction of it, and its
+    /// pieces.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mesh: Option<crate::pipeline::fill::MeshReport>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -154,7 +158,10 @@ pub fn run_one(
 
     ctl.stage("build", 0.0);
     let t = Instant::now();
+    // a stored plan's mesh: read, verified and checked again
+    plan.shape.load()?;
     let (mut net, pruned) = build_pruned(plan, ctl)?;
+    let mesh = crate::pipeline::fill::report(&plan.shape, &net)?;
     timings.build = t.elapsed().as_secs_f64();
     ctl.stage("build", 1.0);
     ctl.check()?;
@@ -266,6 +273,7 @@ pub fn run_one(
         artifacts: written,
         accuracy: plan.accuracy.clone(),
         ensemble: None,
+        mesh,
     })
 }
 

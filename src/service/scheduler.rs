@@ -246,7 +246,18 @@ impl Scheduler {
                 Err(e) => tracing::warn!(job = %id, "admitted again from its spec: {e}"),
             }
         }
-        job::admit(spec, &self.config.limits)
+        self.admit(spec)
+    }
+
+    /// Admission, with the uploaded inputs (`<artifacts>/inputs`) a mesh
+    /// shape names.
+    pub(crate) fn admit(&self, text: &str) -> Result<Plan> {
+        let inputs = crate::job::inputs::InputDir::new(self.config.artifacts.join("inputs"));
+        let sources = crate::job::sources::Sources {
+            inputs: &inputs,
+            base: None,
+        };
+        job::admit_in(text, &self.config.limits, None, &sources)
     }
 
     /// Back to queued after an interrupted run. Unlike a graceful requeue, the
@@ -320,7 +331,7 @@ impl Scheduler {
         if self.is_shutting_down() {
             return Err(Refusal::ShuttingDown);
         }
-        let plan = job::admit(body, &self.config.limits).map_err(Refusal::Job)?;
+        let plan = self.admit(body).map_err(Refusal::Job)?;
         let room = self.room(1)?;
         let rec = JobRecord::queued(
             uuid::Uuid::now_v7().to_string(),

@@ -13,16 +13,19 @@ use crate::geometry::Vec3;
 mod check;
 mod error;
 mod gltf;
+pub mod make;
 mod obj;
 mod overlap;
 mod ply;
 mod query;
 mod read;
+mod shape;
 mod stl;
 mod transform;
 
 pub use error::{MeshError, Problem};
 pub use read::{read_bytes, read_path, sniff, Format};
+pub use shape::{file_sha256, MeshShape};
 pub use transform::Transform;
 
 /// The largest number of triangles admission accepts by default

@@ -7,7 +7,6 @@ use serde_json::Value;
 
 use super::{Refusal, Scheduler};
 use crate::error::{Error, Result};
-use crate::job;
 use crate::service::now_ms;
 use crate::service::store::{Deleted, JobRecord, Status, SweepInserted, SweepRecord};
 use crate::service::sweep::{in_template, SweepSpec};
@@ -59,7 +58,7 @@ impl Scheduler {
         let mut children = Vec::with_capacity(kids.len());
         for (i, (params, child)) in kids.iter().enumerate() {
             let text = child.to_string();
-            let plan = job::admit(&text, &self.config.limits).map_err(|e| {
+            let plan = self.admit(&text).map_err(|e| {
                 let which = Value::Object(params.clone());
                 Refusal::Job(in_template(e, &format!(" (child {i}: {which})")))
             })?;

@@ -1,0 +1,89 @@
+//! Where admission finds the files a job names: uploaded inputs by id (the
+//! service's input directory) and, in `msm run`, local files relative to the
+//! job file. A mesh shape is read, checked and placed here, once per
+//! admission; the plan keeps its reference (path, input id, transform,
+//! digest), not its triangles.
+
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+use crate::geometry::mesh::{MeshShape, Transform};
+use crate::geometry::Shape;
+use crate::job::inputs::{Inputs, NoInputs};
+use crate::job::spec::MeshSpec;
+
+pub struct Sources<'a> {
+    pub inputs: &'a dyn Inputs,
+    /// The job file's directory: `file` is allowed and resolved against it
+    /// (`msm run`); None on the service, which takes `input` only.
+    pub base: Option<&'a Path>,
+}
+
+impl Sources<'static> {
+    /// No inputs and no local files.
+    pub fn none() -> Sources<'static> {
+        Sources {
+            inputs: &NoInputs,
+            base: None,
+        }
+    }
+}
+
+impl Sources<'_> {
+    /// The mesh shape of `spec`, read and checked (at most `max_triangles`).
+    pub fn mesh(&self, spec: &MeshSpec, max_triangles: u64) -> Result<Shape> {
+        let (path, input) = match (&spec.input, &spec.file) {
+            (Some(_), Some(_)) | (None, None) => {
+                return Err(Error::invalid(
+                    "shape",
+                    "a mesh shape names exactly one of `input` (an uploaded input's id) and `file` (msm run)",
+                ))
+            }
+            (Some(id), None) => {
+                let Some(path) = self.inputs.path(id) else {
+                    return Err(Error::invalid(
+                        "shape.input",
+                        format!("no input {id:?}: upload the file first (POST /inputs), and name it by the id the upload answered"),
+                    ));
+                };
+                (path, Some(id.clone()))
+            }
+            (None, Some(file)) => {
+                let Some(base) = self.base else {
+                    return Err(Error::invalid(
+                        "shape.file",
+                        "the service takes uploaded inputs only: upload the file (POST /inputs, or msm submit does it) and name it by `input`",
+                    ));
+                };
+                let path: PathBuf = base.join(file);
+                let path = path.canonicalize().map_err(|e| {
+                    Error::invalid(
+                        "shape.file",
+                        format!("cannot open the mesh file {}: {e}", path.display()),
+                    )
+                })?;
+                (path, None)
+            }
+        };
+        let transform = Transform {
+            scale: spec.scale.unwrap_or(1.0),
+            rotate: spec.rotate.unwrap_or([0.0; 3]),
+            translate: spec.translate.unwrap_or([0.0; 3]),
+        };
+        if !transform
+            .rotate
+            .iter()
+            .chain(&transform.translate)
+            .all(|c| c.is_finite())
+        {
+            return Err(Error::invalid(
+                "shape",
+                "`rotate` and `translate` must be finite numbers",
+            ));
+        }
+        let max = usize::try_from(max_triangles).unwrap_or(usize::MAX);
+        Ok(Shape::Mesh(Box::new(MeshShape::open(
+            &path, input, transform, max,
+        )?)))
+    }
+}
