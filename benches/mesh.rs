@@ -76,7 +76,7 @@ fn main() {
         .map(|i| {
             let h = |k: u64| {
                 ((i.wrapping_mul(0x9E3779B97F4A7C15)
-                    .wrapping_add(k * 0x632BE59BD9B4E019))
+                    .wrapping_add(k.wrapping_mul(0x632BE59BD9B4E019)))
                     >> 11) as f64
                     / (1u64 << 53) as f64
             };
