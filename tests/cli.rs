@@ -239,3 +239,44 @@ fn msm_validate_exists_exactly_with_the_report_feature() {
         assert!(!dir.exists(), "nothing written");
     }
 }
+
+#[test]
+fn msm_run_fills_a_mesh_file_named_relative_to_the_job_file() {
+    let dir = std::env::temp_dir().join(format!("msm-cli-mesh-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("parts")).unwrap();
+    let fixture = format!(
+        "{}/tests/data/meshes/sphere_binary.stl",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    std::fs::copy(fixture, dir.join("parts/ball.stl")).unwrap();
+    let job = dir.join("job.json");
+    std::fs::write(
+        &job,
+        r#"{"network": {"kind": "cubic", "spacing": 0.5},
+            "shape": {"kind": "mesh", "file": "parts/ball.stl", "scale": 1.5},
+            "material": {"youngs_modulus": 1}, "scenes": [{"kind": "moduli"}]}"#,
+    )
+    .unwrap();
+    let job = job.to_str().unwrap();
+    let (code, out, err) = msm(&["run", job, "--quiet"], None);
+    assert_eq!(code, 0, "{err}");
+    let mesh = &out["mesh"];
+    assert_eq!(mesh["format"], "stl", "{out}");
+    assert_eq!(mesh["triangles"], 320);
+    // trimesh's icosphere of radius 2, scaled 1.5: radius 3
+    let volume = mesh["volume"].as_f64().unwrap();
+    assert!(
+        volume > 0.9 * 36.0 * std::f64::consts::PI && volume < 36.0 * std::f64::consts::PI,
+        "{volume}"
+    );
+    assert!(out["network"]["nodes"].as_u64().unwrap() > 700, "{out}");
+    assert_eq!(mesh["pieces"].as_array().unwrap().len(), 1);
+    // over --max-triangles: refused, field shape
+    let (code, out, err) = msm(&["run", job, "--quiet", "--max-triangles", "100"], None);
+    assert_eq!(code, 2, "{out} {err}");
+    assert!(
+        err.contains("shape") && err.contains("over the limit of 100"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
