@@ -387,9 +387,11 @@ pub struct MeshSpec {
     pub scale: Option<f64>,
     /// Degrees about x, then y, then z (fixed axes), applied after `scale`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(schema_with = vector3)]
     pub rotate: Option<[f64; 3]>,
     /// Translation (a0), applied last.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(schema_with = vector3)]
     pub translate: Option<[f64; 3]>,
 }
 
@@ -511,6 +513,17 @@ fn sizes(n: usize) -> utoipa::openapi::schema::Array {
         .min_items(Some(n))
         .max_items(Some(n))
         .description(Some(format!("edge lengths, {n} positive numbers (a0)")))
+        .build()
+}
+
+/// Three numbers (x, y, z).
+fn vector3() -> utoipa::openapi::schema::Array {
+    use utoipa::openapi::schema::{ArrayBuilder, ObjectBuilder, Type};
+    ArrayBuilder::new()
+        .items(ObjectBuilder::new().schema_type(Type::Number))
+        .min_items(Some(3))
+        .max_items(Some(3))
+        .description(Some("three numbers: x, y, z"))
         .build()
 }
 
