@@ -41,6 +41,9 @@ pub struct Fields {
     pub removed: Vec<bool>,
     /// Further summary files (name suffix, contents): a crack image, a table.
     pub files: Vec<(String, String)>,
+    /// Per node the stress (Voigt xx yy zz yz xz xy), for the scenes that
+    /// measure one (`load`); empty for none. The VTK XML files show it.
+    pub node_stress: Vec<[f64; 6]>,
 }
 
 /// One file written for a scene, as the job's result lists it.
@@ -194,11 +197,11 @@ pub fn write_scene(
             }
             Format::Vtu => put(name, format, &|p| {
                 let kind = vtk_xml::Kind::UnstructuredGrid;
-                vtk_xml::write(file(p)?, kind, net, u, fixed, removed)
+                vtk_xml::write(file(p)?, kind, net, u, fixed, removed, &f.node_stress)
             })?,
             Format::Vtp => put(name, format, &|p| {
                 let kind = vtk_xml::Kind::PolyData;
-                vtk_xml::write(file(p)?, kind, net, u, fixed, removed)
+                vtk_xml::write(file(p)?, kind, net, u, fixed, removed, &f.node_stress)
             })?,
             Format::Vtk => put(name, format, &|p| vtk::write(file(p)?, net, u, removed))?,
             Format::Npz => put(name, format, &|p| {

@@ -3,7 +3,8 @@
 //! every array zlib-compressed in blocks (`vtkZLibDataCompressor`, UInt64
 //! headers) in the appended raw section. Opens in ParaView and with VTK's own
 //! readers and meshio. Point data: `displacement`, `constrained` (1 where that
-//! component is prescribed); cell data: `spring` (the spring's index in the
+//! component is prescribed), and `stress` (6 components, Voigt xx yy zz yz
+//! xz xy) for the scenes that measure a node stress; cell data: `spring` (the spring's index in the
 //! network; removed springs are left out), `spring_force` (k (L - L0), tension
 //! positive), `strain` (L/L0 - 1).
 //!
@@ -40,6 +41,7 @@ pub enum Kind {
 enum Data {
     Displacement,
     Constrained,
+    Stress,
     Spring,
     Force,
     Strain,
@@ -67,6 +69,7 @@ pub fn write(
     u: &[f64],
     fixed: &[bool],
     removed: &[bool],
+    stress: &[[f64; 6]],
 ) -> std::io::Result<()> {
     let n = net.nodes();
     let is_removed = |s: usize| removed.get(s).copied().unwrap_or(false);
@@ -82,10 +85,13 @@ pub fn write(
         size,
         tuples,
     };
-    let point_data = [
+    let mut point_data = vec![
         array(Data::Displacement, "displacement", "Float64", 3, 8, n),
         array(Data::Constrained, "constrained", "UInt8", 3, 1, n),
     ];
+    if stress.len() == n && n > 0 {
+        point_data.push(array(Data::Stress, "stress", "Float64", 6, 8, n));
+    }
     let cell_data = [
         array(Data::Spring, "spring", "UInt32", 1, 4, kept),
         array(Data::Force, "spring_force", "Float64", 1, 8, kept),
@@ -164,7 +170,7 @@ pub fn write(
     for a in &arrays {
         offsets.push(w.stream_position()? - room as u64);
         let mut sink = Blocks::begin(&mut w, a.tuples * a.components * a.size)?;
-        fill(&mut sink, a, net, u, fixed, &is_removed)?;
+        fill(&mut sink, a, net, u, fixed, stress, &is_removed)?;
         sink.finish()?;
     }
     w.write_all(b"\n  </AppendedData>\n</VTKFile>\n")?;
@@ -181,6 +187,7 @@ fn fill<W: Write + Seek>(
     net: &Network,
     u: &[f64],
     fixed: &[bool],
+    stress: &[[f64; 6]],
     is_removed: &dyn Fn(usize) -> bool,
 ) -> std::io::Result<()> {
     let d = net.dim;
@@ -200,6 +207,13 @@ fn fill<W: Write + Seek>(
                             sink.put(&[u8::from(prescribed)])?
                         }
                     }
+                }
+            }
+        }
+        Data::Stress => {
+            for v in stress {
+                for x in v {
+                    sink.put(&x.to_le_bytes())?;
                 }
             }
         }
@@ -406,7 +420,7 @@ mod tests {
         let kept: Vec<usize> = (0..m).filter(|&s| !removed[s]).collect();
         for kind in [Kind::UnstructuredGrid, Kind::PolyData] {
             let mut file = std::io::Cursor::new(Vec::new());
-            write(&mut file, kind, &net, &u, &fixed, &removed).unwrap();
+            write(&mut file, kind, &net, &u, &fixed, &removed, &[]).unwrap();
             let arrays = decode(file.get_ref());
             let get = |name: &str| &arrays.iter().find(|(a, _)| a == name).unwrap().1;
             let points = f64s(get("Points"));
@@ -448,7 +462,16 @@ mod tests {
         let u = vec![0.0; 3 * net.nodes()];
         let removed = vec![true; net.springs.len()];
         let mut file = std::io::Cursor::new(Vec::new());
-        write(&mut file, Kind::UnstructuredGrid, &net, &u, &[], &removed).unwrap();
+        write(
+            &mut file,
+            Kind::UnstructuredGrid,
+            &net,
+            &u,
+            &[],
+            &removed,
+            &[],
+        )
+        .unwrap();
         let text = String::from_utf8_lossy(file.get_ref()).into_owned();
         assert!(text.contains("NumberOfCells=\"0\""), "{text}");
         let arrays = decode(file.get_ref());

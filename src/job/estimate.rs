@@ -282,7 +282,10 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
     let cached = plan.scenes.iter().any(|s| {
         matches!(
             s,
-            ScenePlan::Uniaxial(_) | ScenePlan::Cantilever(_) | ScenePlan::PointForce(_)
+            ScenePlan::Uniaxial(_)
+                | ScenePlan::Cantilever(_)
+                | ScenePlan::PointForce(_)
+                | ScenePlan::Load(_)
         )
     });
     let dim = plan.shape.dim();
@@ -300,10 +303,10 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
     // multigrid runs matrix-free on springs alone; a nonlinear cantilever
     // assembles its tangent beside it (charged as the assembled solve)
     let angular = matches!(&plan.network, NetworkPlan::Triangular(t) if t.angular > 0.0);
-    let nonlinear = plan
-        .scenes
-        .iter()
-        .any(|s| matches!(s, ScenePlan::Cantilever(c) if c.nonlinear));
+    let nonlinear = plan.scenes.iter().any(|s| {
+        matches!(s, ScenePlan::Cantilever(c) if c.nonlinear)
+            || matches!(s, ScenePlan::Load(l) if l.nonlinear)
+    });
     let storage = if angular || nonlinear {
         Storage::Assembled
     } else {
@@ -327,6 +330,30 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
         let memory = match s {
             ScenePlan::Moduli => 0.0,
             ScenePlan::Uniaxial(_) => n * 24.0,
+            // the internal forces, the node stress, the tensions; the
+            // estimate's coarser networks hold an eighth of the nodes and
+            // springs (and their own solve) or less
+            ScenePlan::Load(l) => {
+                let nonlinear = if l.nonlinear {
+                    n * 3.0 * 8.0 * 8.0
+                } else {
+                    0.0
+                };
+                let coarse = match l.estimate {
+                    crate::scenes::load::Estimate::Off => 0.0,
+                    _ => {
+                        (n * NODE_BYTES + m_mem * SPRING_BYTES) / 8.0
+                            + solve_bytes(
+                                dim,
+                                n / 8.0,
+                                couplings / 8.0,
+                                plan.solver.method,
+                                storage,
+                            )
+                    }
+                };
+                n * (24.0 + 48.0 + 24.0) + m * 16.0 + nonlinear + coarse
+            }
             ScenePlan::Cantilever(cs) => {
                 let samples = cs.samples.unwrap_or(16).max(1) as f64;
                 // the nonlinear solve keeps a few more vectors

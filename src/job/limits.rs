@@ -181,6 +181,9 @@ fn work(job: &Job) -> Vec<Count> {
                     out.push(c(at("cells"), n, Work::Cells, "cells per side"));
                 }
             }
+            SceneSpec::Load(l) => {
+                out.push(c(at("probes"), l.probes.len(), Work::Samples, "probes"));
+            }
             SceneSpec::Moduli(_) | SceneSpec::Uniaxial(_) => {}
         }
     }

@@ -19,6 +19,7 @@ use crate::network::triangular::TriangularParams;
 use crate::scenes::cantilever::CantileverParams;
 use crate::scenes::drying::DryingParams;
 use crate::scenes::homogenize::Cell;
+use crate::scenes::load::LoadParams;
 use crate::scenes::point_force::PointForceParams;
 use crate::scenes::uniaxial::UniaxialParams;
 use crate::solve::SolverOptions;
@@ -102,6 +103,7 @@ pub enum ScenePlan {
     Drying(DryingParams),
     /// The periodic cell to homogenise.
     Homogenize(Cell),
+    Load(LoadParams),
 }
 
 impl ScenePlan {
@@ -113,6 +115,7 @@ impl ScenePlan {
             ScenePlan::PointForce(_) => "point_force",
             ScenePlan::Drying(_) => "drying",
             ScenePlan::Homogenize(_) => "homogenize",
+            ScenePlan::Load(_) => "load",
         }
     }
 
@@ -220,6 +223,7 @@ fn scene_artifacts(job: &Job, over: Option<&Artifacts>) -> Vec<SceneArtifacts> {
                 SceneSpec::Cantilever(c) => &c.artifacts,
                 SceneSpec::PointForce(p) => &p.artifacts,
                 SceneSpec::Drying(d) => &d.artifacts,
+                SceneSpec::Load(l) => &l.artifacts,
                 SceneSpec::Moduli(_) | SceneSpec::Homogenize(_) => {
                     return SceneArtifacts::default()
                 }
@@ -289,6 +293,7 @@ fn resolve(job: &Job, artifacts: Option<&Artifacts>) -> Result<Plan> {
                 SceneSpec::Cantilever(c) => ScenePlan::Cantilever(c.params(&at)?),
                 SceneSpec::PointForce(p) => ScenePlan::PointForce(p.params()),
                 SceneSpec::Drying(d) => ScenePlan::Drying(d.params()),
+                SceneSpec::Load(l) => ScenePlan::Load(l.params(&at)?),
                 SceneSpec::Homogenize(h) => ScenePlan::Homogenize(cell_of(&network, &shape, h, i)?),
             })
         })
@@ -328,6 +333,33 @@ fn resolve(job: &Job, artifacts: Option<&Artifacts>) -> Result<Plan> {
 }
 
 impl Plan {
+    /// The plan of the same job on a coarser network of the same kind:
+    /// lattices at 2^level times the spacing; random networks with the
+    /// distances 2^level times as long and 2^(dim level) times fewer nodes
+    /// (the same seed). The scenes are the job's; a homogenized calibration
+    /// measures its own cells.
+    pub fn coarsened(&self, level: u32) -> Plan {
+        let mut p = self.clone();
+        let f = f64::from(1u32 << level);
+        match &mut p.network {
+            NetworkPlan::Cubic(c) => c.spacing *= f,
+            NetworkPlan::Triangular(t) => t.spacing *= f,
+            NetworkPlan::Random { params, .. } => {
+                let fewer = f.powi(p.shape.dim() as i32);
+                params.min_distance *= f;
+                params.max_distance *= f;
+                params.count = match params.count {
+                    Count::Nodes(n) => Count::Nodes(((n as f64 / fewer).round() as usize).max(1)),
+                    Count::Density(d) => Count::Density(d / fewer),
+                };
+                if !p.calibration_cells.is_empty() {
+                    p.calibration_cells = calibration_cells(params, &p.shape);
+                }
+            }
+        }
+        p
+    }
+
     /// The plan of one member of an ensemble: the network of `seed`, and the
     /// calibration and homogenize cells of that seed.
     pub fn for_seed(&self, seed: u64) -> Plan {

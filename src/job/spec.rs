@@ -15,9 +15,14 @@ use utoipa::ToSchema;
 use crate::job::tagged::tagged_enum;
 
 mod artifacts;
+mod load;
 mod scenes;
 
 pub use artifacts::{AllFormats, Artifacts};
+pub use load::{
+    check_on as check_load_on, AppliedLoadSpec, BoxRegionSpec, EstimateSpec, LoadSpec, PlaneSpec,
+    RegionSpec, SphereRegionSpec, SupportSpec,
+};
 pub use scenes::{axis, CantileverSpec, DryingSpec, HomogenizeSpec, PointForceSpec, UniaxialSpec};
 
 /// One job: a network filling a shape, a material to match, scenes to run.
@@ -464,6 +469,8 @@ pub enum SceneSpec {
     PointForce(PointForceSpec),
     /// Drying cracks on the top face of a bonded block (physics.md 4.4).
     Drying(DryingSpec),
+    /// Supports and loads of your own on any object (physics.md 4.6).
+    Load(LoadSpec),
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default, ToSchema)]
@@ -514,6 +521,7 @@ tagged_enum!(SceneSpec {
     "homogenize" => Homogenize(HomogenizeSpec),
     "point_force" => PointForce(PointForceSpec),
     "drying" => Drying(DryingSpec),
+    "load" => Load(LoadSpec),
 });
 
 impl SceneSpec {
@@ -525,6 +533,7 @@ impl SceneSpec {
             SceneSpec::Homogenize(_) => "homogenize",
             SceneSpec::PointForce(_) => "point_force",
             SceneSpec::Drying(_) => "drying",
+            SceneSpec::Load(_) => "load",
         }
     }
 

@@ -196,6 +196,9 @@ pub fn validate(job: &Job) -> Result<()> {
                 }
             }
             SceneSpec::Homogenize(_) => {}
+            SceneSpec::Load(l) => {
+                check_load_on(&l.params(&at)?, &shape, &at)?;
+            }
             SceneSpec::Drying(d) => {
                 if net_dim != 3 {
                     return Err(Error::invalid(

@@ -18,7 +18,9 @@ use crate::network::{cubic, random, triangular, Network};
 use crate::pipeline::calibrate::{self, CalibrationReport, CellCache};
 use crate::pipeline::finite;
 use crate::scenes::common::SystemCache;
-use crate::scenes::{cantilever, drying, homogenize, moduli, point_force, uniaxial, SceneResult};
+use crate::scenes::{
+    cantilever, drying, homogenize, load, moduli, point_force, uniaxial, SceneResult,
+};
 
 /// The whole result of a job.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -220,6 +222,19 @@ pub fn run_one(
                     let (r, f) = drying::run(&net, shape, d, solver, files, ctl)?;
                     fields = Some(f);
                     SceneResult::Drying(Box::new(r))
+                }
+                ScenePlan::Load(l) => {
+                    // the error estimate's coarser networks: the job's
+                    // network at 2^level times the spacing, calibrated alike
+                    let mut coarse = |level: u32| -> Result<Network> {
+                        let p = plan.coarsened(level);
+                        let mut net = build_network(&p, ctl)?;
+                        calibrate::calibrate(&mut net, &p, ctl, cells)?;
+                        Ok(net)
+                    };
+                    let (r, f) = load::run(&net, shape, l, solver, &mut cache, ctl, &mut coarse)?;
+                    fields = Some(f);
+                    SceneResult::Load(Box::new(r))
                 }
                 ScenePlan::Homogenize(cell) => SceneResult::Homogenize(homogenize::run(
                     cell,

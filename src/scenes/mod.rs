@@ -6,6 +6,7 @@ pub mod cantilever;
 pub mod common;
 pub mod drying;
 pub mod homogenize;
+pub mod load;
 pub mod moduli;
 pub mod point_force;
 pub mod uniaxial;
@@ -23,4 +24,5 @@ pub enum SceneResult {
     Homogenize(homogenize::HomogenizeResult),
     PointForce(point_force::PointForceResult),
     Drying(Box<drying::DryingResult>),
+    Load(Box<load::LoadResult>),
 }
