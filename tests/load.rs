@@ -245,14 +245,26 @@ fn gravity_spreads_by_mass_and_the_reactions_carry_the_weight() {
         "network": {"kind": "random", "nodes": 1500, "min_distance": 0.07, "max_distance": 0.2, "seed": 3, "prune_floppy": true},
         "shape": {"kind": "cylinder", "radius": 0.6, "height": 2.0},
         "material": {"youngs_modulus": 100, "density": 2.0},
+        "artifacts": ["vtu"],
         "scenes": [{"kind": "load",
             "supports": [{"region": {"plane": {"axis": "z", "side": "min", "depth": 0.2}}, "fix": ["x", "y", "z"]}],
             "loads": [{"gravity": [0, 0, -1]},
                       {"region": {"sphere": {"center": [0, 0, 2], "radius": 0.5}}, "force": [0.2, 0, 0]}],
             "probes": [[0, 0, 1.8]]}]
     });
-    let r = run(&job, None);
+    let dir = std::env::temp_dir().join(format!("msm-load-gravity-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let r = run(&job, Some(&dir));
     let l = &r["scenes"][0];
+    // the vtu carries the node stress beside the displacement
+    let vtu = std::fs::read(dir.join("scene-0.vtu")).unwrap();
+    let head = String::from_utf8_lossy(&vtu[..4096.min(vtu.len())]).to_string();
+    assert!(
+        head.contains(r#"Name="stress" NumberOfComponents="6""#),
+        "{head}"
+    );
+    assert!(head.contains(r#"Name="displacement""#), "{head}");
+    let _ = std::fs::remove_dir_all(&dir);
     // weight: density x the object's volume, whatever the seed
     let volume = std::f64::consts::PI * 0.36 * 2.0;
     let weight = num(&l["loads"][0]["total"][2]);

@@ -482,6 +482,10 @@ pub fn artifact_bytes(plan: &Plan) -> (f64, String) {
             .iter()
             .map(|f| match f {
                 Format::Summary => summary,
+                // a load scene's VTK XML adds the node stress (6 x f64)
+                Format::Vtu | Format::Vtp if matches!(s, ScenePlan::Load(_)) => {
+                    f.max_bytes(n, m, d) + n * 48.0
+                }
                 f => f.max_bytes(n, m, d),
             })
             .sum();

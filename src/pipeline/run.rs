@@ -232,7 +232,15 @@ pub fn run_one(
                         calibrate::calibrate(&mut net, &p, ctl, cells)?;
                         Ok(net)
                     };
-                    let (r, f) = load::run(&net, shape, l, solver, &mut cache, ctl, &mut coarse)?;
+                    let coarse = load::Coarser {
+                        build: &mut coarse,
+                        order: if plan.surface {
+                            load::estimate::ORDER_CORRECTED
+                        } else {
+                            load::estimate::ORDER_UNCORRECTED
+                        },
+                    };
+                    let (r, f) = load::run(&net, shape, l, solver, &mut cache, ctl, coarse)?;
                     fields = Some(f);
                     SceneResult::Load(Box::new(r))
                 }

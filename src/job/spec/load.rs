@@ -38,7 +38,52 @@ pub struct RegionSpec {
     pub depth: Option<f64>,
     /// Node ids of the built network.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub nodes: Option<Vec<u32>>,
+    pub nodes: Option<Vec<u64>>,
+}
+
+/// Three numbers, a point or a vector (the schema's `[f64; 3]`).
+fn vec3(description: &str) -> utoipa::openapi::schema::Array {
+    use utoipa::openapi::schema::{ArrayBuilder, ObjectBuilder, Type};
+    ArrayBuilder::new()
+        .items(ObjectBuilder::new().schema_type(Type::Number))
+        .min_items(Some(3))
+        .max_items(Some(3))
+        .description(Some(description))
+        .build()
+}
+
+fn corner_min() -> utoipa::openapi::schema::Array {
+    vec3("lower corner [x, y, z] (a0)")
+}
+
+fn corner_max() -> utoipa::openapi::schema::Array {
+    vec3("upper corner [x, y, z] (a0), at least min in every coordinate")
+}
+
+fn center() -> utoipa::openapi::schema::Array {
+    vec3("centre [x, y, z] (a0)")
+}
+
+fn force() -> utoipa::openapi::schema::Array {
+    vec3("total force [Fx, Fy, Fz] (k0 a0), spread over the region's nodes by their share of it (area for plane and group regions, volume for the others)")
+}
+
+fn gravity() -> utoipa::openapi::schema::Array {
+    vec3("acceleration [gx, gy, gz] of a body force on every node's mass (material.density)")
+}
+
+fn probes() -> utoipa::openapi::schema::Array {
+    use utoipa::openapi::schema::ArrayBuilder;
+    ArrayBuilder::new()
+        .items(utoipa::openapi::schema::ArrayItems::RefOrSchema(Box::new(
+            utoipa::openapi::RefOr::T(utoipa::openapi::schema::Schema::Array(vec3(
+                "a point [x, y, z] inside the object (a0)",
+            ))),
+        )))
+        .description(Some(
+            "points inside the object where the displacement is reported (a0)",
+        ))
+        .build()
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq, utoipa::ToSchema)]
@@ -61,15 +106,16 @@ fn axis_schema() -> utoipa::openapi::schema::Object {
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct BoxRegionSpec {
-    /// Lower corner (a0).
+    #[schema(schema_with = corner_min)]
     pub min: [f64; 3],
-    /// Upper corner (a0), at least `min` in every coordinate.
+    #[schema(schema_with = corner_max)]
     pub max: [f64; 3],
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SphereRegionSpec {
+    #[schema(schema_with = center)]
     pub center: [f64; 3],
     #[schema(exclusive_minimum = 0.0)]
     pub radius: f64,
@@ -121,6 +167,7 @@ pub struct AppliedLoadSpec {
     /// their share of it (area for `plane` and `group` regions, volume for
     /// the others).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(schema_with = force)]
     pub force: Option<[f64; 3]>,
     /// With `pressure`: the mesh's face group it pushes on.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -131,6 +178,7 @@ pub struct AppliedLoadSpec {
     /// Acceleration [gx, gy, gz] of a body force on every node's mass
     /// (`material.density`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(schema_with = gravity)]
     pub gravity: Option<[f64; 3]>,
 }
 
@@ -173,6 +221,7 @@ pub struct LoadSpec {
     pub loads: Vec<AppliedLoadSpec>,
     /// Points inside the object where the displacement is reported (a0).
     #[serde(default)]
+    #[schema(schema_with = probes)]
     pub probes: Vec<[f64; 3]>,
     /// Geometrically exact (large-load) solve with Newton and load steps,
     /// default false.
@@ -253,9 +302,18 @@ impl RegionSpec {
                 depth: self.depth,
             }
         } else {
-            let nodes = self.nodes.clone().unwrap_or_default();
-            if nodes.is_empty() {
+            let ids = self.nodes.clone().unwrap_or_default();
+            if ids.is_empty() {
                 return Err(Error::invalid(format!("{at}.nodes"), "lists no node"));
+            }
+            let mut nodes = Vec::with_capacity(ids.len());
+            for (k, &v) in ids.iter().enumerate() {
+                nodes.push(u32::try_from(v).map_err(|_| {
+                    Error::invalid(
+                        format!("{at}.nodes[{k}]"),
+                        format!("node {v} does not exist: node ids are below 2^32"),
+                    )
+                })?);
             }
             Region::Nodes(nodes)
         })

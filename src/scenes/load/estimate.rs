@@ -3,7 +3,11 @@
 //! coarser network of the same kind.
 //!
 //! - Lattices: a network of twice the spacing gives Richardson's estimate
-//!   (Q_fine - Q_coarse) / (2^p - 1) with the order p = 2 of physics.md 3.6;
+//!   (Q_fine - Q_coarse) / (2^p - 1). The order p is 2 for the corrected
+//!   node-centred lattices (`surface: "corrected"`), which physics.md 3.6
+//!   shows converging in second order; 1 for the others (Eq. 20 on a
+//!   node-centred lattice, corner placement, the triangular lattice), whose
+//!   surface layer makes a first-order error (docs/accuracy.md);
 //!   `"three"` adds a network of four times the spacing, and the order each
 //!   quantity shows, log2(|Q_4 - Q_2| / |Q_2 - Q_1|), replaces the assumed
 //!   one where the two differences point the same way and it is between 0.5
@@ -34,8 +38,11 @@ pub enum Estimate {
     Three,
 }
 
-/// The order of convergence physics.md 3.6 establishes for lattices.
-pub const ORDER: f64 = 2.0;
+/// The order of convergence of the corrected node-centred lattices
+/// (physics.md 3.6).
+pub const ORDER_CORRECTED: f64 = 2.0;
+/// The order of the lattices whose surface layer is left as built.
+pub const ORDER_UNCORRECTED: f64 = 1.0;
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct Estimated {
@@ -45,8 +52,9 @@ pub struct Estimated {
     pub value: Vec<f64>,
     /// On the coarser networks (twice, then four times the spacing).
     pub coarse: Vec<Vec<f64>>,
-    /// The order used: 2, the measured one (`three`), or None for the
-    /// coarse-fine difference of random networks.
+    /// The order used: the lattice's (2 corrected, 1 otherwise), the
+    /// measured one (`three`), or None for the coarse-fine difference of
+    /// random networks.
     pub order: Option<f64>,
     /// The value extrapolated to an infinitely fine lattice (lattices only).
     pub extrapolated: Option<Vec<f64>>,
@@ -58,7 +66,7 @@ pub struct Estimated {
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct ErrorEstimate {
-    /// `richardson` (lattices, order 2), `richardson_measured_order`
+    /// `richardson` (lattices), `richardson_measured_order`
     /// (`three`) or `coarse_fine_difference` (random networks).
     pub method: String,
     /// Node spacing of each network, fine to coarse (lattices: the spacing;
@@ -90,11 +98,12 @@ fn diff(a: &[f64], b: &[f64]) -> Vec<f64> {
 }
 
 /// The estimate from the quantities on the fine network and on each coarser
-/// one (same names, same order), `lattice` false for random networks.
+/// one (same names, same order); `order` the lattice's assumed order, None
+/// for random networks.
 pub fn combine(
     fine: &[(String, Vec<f64>)],
     coarse: &[Vec<(String, Vec<f64>)>],
-    lattice: bool,
+    order: Option<f64>,
     spacings: Vec<f64>,
     nodes: Vec<usize>,
 ) -> ErrorEstimate {
@@ -102,7 +111,7 @@ pub fn combine(
     for (k, (name, value)) in fine.iter().enumerate() {
         let c: Vec<Vec<f64>> = coarse.iter().map(|q| q[k].1.clone()).collect();
         let d1 = diff(value, &c[0]);
-        let (order, error, extrapolated) = if lattice {
+        let (order, error, extrapolated) = if let Some(assumed) = order {
             // the order shows only where the differences keep their sign
             // (the asymptotic range)
             let measured = c.get(1).and_then(|c2| {
@@ -111,7 +120,7 @@ pub fn combine(
                 let p = (norm(&d2) / norm(&d1)).log2();
                 (same_sign && p.is_finite() && (0.5..=4.0).contains(&p)).then_some(p)
             });
-            let p = measured.unwrap_or(ORDER);
+            let p = measured.unwrap_or(assumed);
             let f = 1.0 / (2f64.powf(p) - 1.0);
             // error of the fine value: Q_exact - Q_fine = (Q_fine - Q_coarse) / (2^p - 1)
             let error: Vec<f64> = d1.iter().map(|x| x * f).collect();
@@ -143,7 +152,7 @@ pub fn combine(
         .max_by(|a, b| a.1.total_cmp(&b.1))
         .unwrap_or_default();
     ErrorEstimate {
-        method: match (lattice, coarse.len()) {
+        method: match (order.is_some(), coarse.len()) {
             (false, _) => "coarse_fine_difference",
             (true, 1) => "richardson",
             (true, _) => "richardson_measured_order",
@@ -168,7 +177,13 @@ mod tests {
     #[test]
     fn richardson_recovers_a_second_order_limit() {
         // Q(h) = 1 + h^2: fine h = 1, coarse 2, coarsest 4
-        let e = combine(&q(2.0), &[q(5.0)], true, vec![1.0, 2.0], vec![8, 1]);
+        let e = combine(
+            &q(2.0),
+            &[q(5.0)],
+            Some(ORDER_CORRECTED),
+            vec![1.0, 2.0],
+            vec![8, 1],
+        );
         let x = &e.quantities[0];
         assert!((x.extrapolated.as_ref().unwrap()[0] - 1.0).abs() < 1e-12);
         assert!((x.error[0] + 1.0).abs() < 1e-12);
@@ -180,7 +195,13 @@ mod tests {
     fn three_networks_measure_the_order() {
         // Q(h) = 1 + h^1.5
         let f = |h: f64| 1.0 + h.powf(1.5);
-        let e = combine(&q(f(1.0)), &[q(f(2.0)), q(f(4.0))], true, vec![], vec![]);
+        let e = combine(
+            &q(f(1.0)),
+            &[q(f(2.0)), q(f(4.0))],
+            Some(1.0),
+            vec![],
+            vec![],
+        );
         let x = &e.quantities[0];
         assert!((x.order.unwrap() - 1.5).abs() < 1e-12);
         assert!((x.extrapolated.as_ref().unwrap()[0] - 1.0).abs() < 1e-12);
@@ -189,7 +210,7 @@ mod tests {
 
     #[test]
     fn random_networks_take_the_whole_difference() {
-        let e = combine(&q(2.0), &[q(2.5)], false, vec![], vec![]);
+        let e = combine(&q(2.0), &[q(2.5)], None, vec![], vec![]);
         assert_eq!(e.quantities[0].error, vec![-0.5]);
         assert!(e.quantities[0].extrapolated.is_none());
         assert_eq!(e.method, "coarse_fine_difference");

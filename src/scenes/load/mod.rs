@@ -235,10 +235,16 @@ fn quantities(r: &LoadResult) -> Vec<(String, Vec<f64>)> {
     out
 }
 
+/// The error estimate's coarser networks: `build(1)` builds and calibrates
+/// the job's network at twice the spacing, `build(2)` at four times; `order`
+/// is the lattice's order of convergence (`estimate.rs`).
+pub struct Coarser<'a> {
+    pub build: &'a mut dyn FnMut(u32) -> Result<Network>,
+    pub order: f64,
+}
+
 /// Solve the case on the job's network, measure it, and estimate its error
-/// on the coarser networks `coarse(1)` (twice the spacing) and `coarse(2)`
-/// (four times) build and calibrate.
-#[allow(clippy::too_many_arguments)]
+/// on the coarser networks.
 pub fn run(
     net: &Network,
     shape: &Shape,
@@ -246,7 +252,7 @@ pub fn run(
     opts: &SolverOptions,
     cache: &mut SystemCache,
     ctl: &Control,
-    coarse: &mut dyn FnMut(u32) -> Result<Network>,
+    coarse: Coarser,
 ) -> Result<(LoadResult, Fields)> {
     let solved = solve_case(net, shape, spec, opts, cache, ctl)?;
     let (mut result, sigma) = measure_case(net, spec, &solved);
@@ -282,7 +288,7 @@ fn estimate_on(
     spec: &LoadParams,
     opts: &SolverOptions,
     ctl: &Control,
-    coarse: &mut dyn FnMut(u32) -> Result<Network>,
+    coarse: Coarser,
     levels: u32,
     fine: &LoadResult,
 ) -> std::result::Result<ErrorEstimate, String> {
@@ -298,7 +304,7 @@ fn estimate_on(
     let mut nodes = vec![net.nodes()];
     let mut coarse_q = Vec::new();
     for level in 1..=levels {
-        let c = coarse(level).map_err(|e| {
+        let c = (coarse.build)(level).map_err(|e| {
             format!(
                 "the network of {} times the spacing cannot be built: {}",
                 1 << level,
@@ -319,11 +325,11 @@ fn estimate_on(
         nodes.push(c.nodes());
         coarse_q.push(quantities(&r));
     }
-    let lattice = !matches!(net.lattice, Lattice::Random { .. });
+    let order = (!matches!(net.lattice, Lattice::Random { .. })).then_some(coarse.order);
     Ok(estimate::combine(
         &quantities(fine),
         &coarse_q,
-        lattice,
+        order,
         spacings,
         nodes,
     ))
