@@ -202,6 +202,9 @@ pub fn validate(job: &Job, shape: &crate::geometry::Shape) -> Result<()> {
                 }
             }
             SceneSpec::Homogenize(_) => {}
+            SceneSpec::Load(l) => {
+                check_load_on(&l.params(&at)?, &shape, &at)?;
+            }
             SceneSpec::Drying(d) => {
                 if net_dim != 3 {
                     return Err(Error::invalid(
