@@ -29,7 +29,7 @@ impl Db {
 
 type Case = (&'static str, fn(&Db));
 
-const CASES: [Case; 11] = [
+const CASES: [Case; 12] = [
     ("transitions", transitions),
     ("attempts", attempts),
     ("events", events),
@@ -41,6 +41,7 @@ const CASES: [Case; 11] = [
     ("leases", leases),
     ("plans_and_needs", plans_and_needs),
     ("instances", instances),
+    ("inputs", inputs),
 ];
 
 /// The limits of an instance that takes anything the tests queue.
@@ -977,4 +978,101 @@ fn instances(db: &Db) {
     a.retire().unwrap();
     a.retire().unwrap();
     assert!(a.instances().unwrap().iter().all(|i| i.id != seen[0].id));
+}
+
+fn input(hex: char, t: i64) -> InputRecord {
+    InputRecord {
+        id: format!("sha256:{}", hex.to_string().repeat(64)),
+        size: 684,
+        summary: r#"{"format":"stl","triangles":12}"#.into(),
+        created_at: t,
+        used_at: t,
+    }
+}
+
+/// A job whose spec names input `id`.
+fn naming(job_id: &str, t: i64, input: &str) -> JobRecord {
+    JobRecord {
+        spec: json!({"shape": {"kind": "mesh", "input": input}}).to_string(),
+        ..job(job_id, t, "mesh")
+    }
+}
+
+/// Inputs: stored once (the same id again renews the first), deleted
+/// unless a queued or running job names them, pruned when no stored job
+/// names them and they were last uploaded before the cut; every handle
+/// sees the same.
+fn inputs(db: &Db) {
+    let (s, other) = (db.handle(), db.handle());
+    let a = input('a', 10);
+    assert_eq!(s.put_input(&a).unwrap(), InputPut::New);
+    assert_eq!(other.get_input(&a.id).unwrap(), Some(a.clone()));
+    assert_eq!(s.get_input(&input('f', 0).id).unwrap(), None);
+    // the same content again: the first record, used again
+    let again = InputRecord {
+        created_at: 20,
+        used_at: 20,
+        summary: "{}".into(),
+        ..a.clone()
+    };
+    let renewed = InputRecord {
+        used_at: 20,
+        ..a.clone()
+    };
+    assert_eq!(
+        other.put_input(&again).unwrap(),
+        InputPut::Existing(renewed.clone())
+    );
+    assert_eq!(s.get_input(&a.id).unwrap(), Some(renewed));
+    // named by a queued job, then a running one: kept; once it ended: deleted
+    s.insert(&naming("uses-a", 30, &a.id)).unwrap();
+    s.insert(&job("plain", 31, "plain")).unwrap();
+    assert_eq!(
+        other.delete_input(&a.id).unwrap(),
+        InputDeleted::InUse(vec!["uses-a".into()])
+    );
+    s.claim("uses-a", 32).unwrap().unwrap();
+    assert_eq!(
+        s.delete_input(&a.id).unwrap(),
+        InputDeleted::InUse(vec!["uses-a".into()])
+    );
+    s.finish(
+        "uses-a",
+        Status::Running,
+        Status::Succeeded,
+        Some("{}"),
+        None,
+        33,
+        &ended(Status::Succeeded),
+    )
+    .unwrap()
+    .unwrap();
+    assert_eq!(other.delete_input(&a.id).unwrap(), InputDeleted::Gone);
+    assert_eq!(s.get_input(&a.id).unwrap(), None);
+    assert_eq!(s.delete_input(&a.id).unwrap(), InputDeleted::NotFound);
+    // retention: only what no stored job names, used before the cut
+    let (b, c, d) = (input('b', 40), input('c', 41), input('d', 50));
+    for i in [&b, &c, &d] {
+        s.put_input(i).unwrap();
+    }
+    s.insert(&naming("uses-c", 42, &c.id)).unwrap();
+    s.finish(
+        "uses-c",
+        Status::Queued,
+        Status::Canceled,
+        None,
+        None,
+        43,
+        &ended(Status::Canceled),
+    )
+    .unwrap()
+    .unwrap();
+    assert!(s.prune_inputs(40).unwrap().is_empty());
+    // c is named by a finished job still stored, d was used after the cut
+    assert_eq!(other.prune_inputs(45).unwrap(), vec![b.id.clone()]);
+    assert_eq!(s.get_input(&b.id).unwrap(), None);
+    assert_eq!(s.prune(None, Some(0)).unwrap(), ["uses-a", "uses-c"]);
+    assert_eq!(s.prune_inputs(45).unwrap(), vec![c.id.clone()]);
+    assert_eq!(s.prune_inputs(i64::MAX).unwrap(), vec![d.id.clone()]);
+    assert_eq!(status(s.as_ref(), "plain"), Status::Queued);
 }

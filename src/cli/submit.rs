@@ -1,5 +1,7 @@
 //! `msm submit JOB.json --server URL [--follow]`: submit a job to a running
-//! service and print its id; with `--follow`, show its progress (bars on a
+//! service and print its id (a mesh file the job names, `shape.file`
+//! relative to the job file, is uploaded first unless the service has it,
+//! and named by its input id); with `--follow`, show its progress (bars on a
 //! terminal, plain lines elsewhere) and print its result JSON. Exit codes as
 //! `msm run`: 0 success, 2 a job the service refused (or an unreadable
 //! file), 1 anything else (the job failed or was canceled, the service
@@ -62,11 +64,51 @@ pub fn submit(args: SubmitArgs) -> ExitCode {
     runtime.block_on(run(args, text))
 }
 
+/// The job with its local files uploaded and named by their input ids; the
+/// text unchanged when it names none (or is not JSON: the service says why).
+async fn with_inputs(client: &Client, args: &SubmitArgs, text: String) -> Result<String, ExitCode> {
+    let Ok(mut job) = serde_json::from_str::<Value>(&text) else {
+        return Ok(text);
+    };
+    if job.pointer("/shape/file").is_none() {
+        return Ok(text);
+    }
+    let base = match args.job.as_str() {
+        "-" => std::path::PathBuf::from("."),
+        path => std::path::Path::new(path)
+            .parent()
+            .map(std::path::Path::to_path_buf)
+            .unwrap_or_default(),
+    };
+    match client.upload_files(&mut job, &base).await {
+        Ok(files) => {
+            for (path, up) in files {
+                let how = if up.sent {
+                    "uploaded"
+                } else {
+                    "already on the service:"
+                };
+                eprintln!("{} {how} {}", path.display(), up.id);
+            }
+            Ok(job.to_string())
+        }
+        Err(e @ Error::File { .. }) => {
+            eprintln!("error: {e}");
+            Err(ExitCode::from(2))
+        }
+        Err(e) => Err(refused(&args.server, &e)),
+    }
+}
+
 async fn run(args: SubmitArgs, text: String) -> ExitCode {
     let mut client = Client::new(args.server.clone());
     if let Some(t) = args.token.as_deref().filter(|t| !t.is_empty()) {
         client = client.with_token(t);
     }
+    let text = match with_inputs(&client, &args, text).await {
+        Ok(t) => t,
+        Err(code) => return code,
+    };
     let submitted = match &args.idempotency_key {
         Some(k) => client.submit_idempotent(text, k).await,
         None => client.submit(text).await.map(|id| msm::client::Submitted {

@@ -92,6 +92,12 @@ pub enum Error {
     /// Writing a downloaded artifact.
     #[error("{0}")]
     Io(#[from] std::io::Error),
+    /// Reading a file to upload.
+    #[error("cannot read {}: {source}", path.display())]
+    File {
+        path: std::path::PathBuf,
+        source: std::io::Error,
+    },
 }
 
 impl Error {

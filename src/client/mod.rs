@@ -1,7 +1,8 @@
 //! An async client for the job service's HTTP API (`msm serve`): submit a
 //! job, follow its event stream (resumed by itself when the connection
 //! drops), wait for it, read its result as the library's own
-//! [`JobResult`], download its artifacts, cancel, delete, list.
+//! [`JobResult`], download its artifacts, cancel, delete, list; upload the
+//! meshes jobs name once ([`Client::upload`]).
 //!
 //! ```no_run
 //! # async fn demo() -> msm::client::Result<()> {
@@ -30,6 +31,7 @@
 
 mod error;
 mod events;
+mod inputs;
 mod sse;
 mod types;
 
@@ -45,6 +47,7 @@ use serde_json::Value;
 
 pub use error::{ApiError, Error, Result};
 pub use events::Events;
+pub use inputs::{input_id, Input, Uploaded};
 pub use types::{
     CancelReply, ErrorBody, Event, EventData, JobPage, JobProgress, JobStatus, JobView, ListQuery,
     Outcome, ProgressEvent, SceneEvent, StatusEvent, Submitted,

@@ -13,8 +13,11 @@ pub const ID_PREFIX: &str = "sha256:";
 /// lowercase hex digits).
 pub fn digest(id: &str) -> Option<&str> {
     let hex = id.strip_prefix(ID_PREFIX)?;
-    (hex.len() == 64 && hex.bytes().all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b)))
-        .then_some(hex)
+    (hex.len() == 64
+        && hex
+            .bytes()
+            .all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b)))
+    .then_some(hex)
 }
 
 /// Resolves input ids to local files.

@@ -1,10 +1,12 @@
 //! The job service's core, independent of HTTP: the durable store (`store.rs`),
-//! live event fan-out to subscribers (`hub.rs`), and the scheduler with its worker
+//! live event fan-out to subscribers (`hub.rs`), uploaded inputs' files
+//! (`inputs.rs`), and the scheduler with its worker
 //! pool (`scheduler.rs`) that runs jobs through the physics library on blocking
 //! threads (`worker.rs`).
 
 pub mod event;
 pub mod hub;
+pub mod inputs;
 pub mod scheduler;
 pub mod stop;
 pub mod store;

@@ -20,7 +20,9 @@ use crate::error::{Error, Result};
 use crate::job::{self, Limits, Plan};
 use crate::service::hub::Hub;
 use crate::service::stop::Stop;
-use crate::service::store::{Deleted, Dispatch, Inserted, JobRecord, JobStore, Status};
+use crate::service::store::{
+    Deleted, Dispatch, InputDeleted, Inserted, JobRecord, JobStore, Status,
+};
 use crate::service::worker::{self, Emitter, Outcome, Runner};
 use crate::service::{failure, now_ms};
 
@@ -397,8 +399,25 @@ impl Scheduler {
         }
     }
 
+    /// Where uploaded inputs are (`<artifacts>/inputs`).
+    pub fn inputs_dir(&self) -> std::path::PathBuf {
+        crate::service::inputs::dir(&self.config.artifacts)
+    }
+
+    /// Delete an uploaded input (its record, then its content), unless a
+    /// queued or running job refers to it. Blocking.
+    pub fn delete_input(&self, id: &str) -> Result<InputDeleted> {
+        let d = self.store.delete_input(id)?;
+        if d == InputDeleted::Gone {
+            crate::service::inputs::remove(&self.inputs_dir(), id);
+        }
+        Ok(d)
+    }
+
     /// Retention: prune finished jobs past `keep_finished` or beyond
-    /// `keep_max`, oldest first. Blocking. Returns how many went.
+    /// `keep_max`, oldest first; then the inputs no stored job refers to
+    /// that were last uploaded before `keep_finished` (and uploads a
+    /// stopped process left). Blocking. Returns how many jobs went.
     pub fn prune(&self) -> Result<usize> {
         if self.config.keep_finished.is_none() && self.config.keep_max.is_none() {
             return Ok(0);
@@ -414,6 +433,22 @@ impl Scheduler {
         }
         if !ids.is_empty() {
             tracing::info!(jobs = ids.len(), "retention pruned finished jobs");
+        }
+        if let (Some(before), Some(age)) = (before, self.config.keep_finished) {
+            let dir = self.inputs_dir();
+            let inputs = self.store.prune_inputs(before)?;
+            for id in &inputs {
+                crate::service::inputs::remove(&dir, id);
+            }
+            // an upload older than the retention age is no live request's
+            let partial = crate::service::inputs::sweep_partial(&dir, age);
+            if !inputs.is_empty() || partial > 0 {
+                tracing::info!(
+                    inputs = inputs.len(),
+                    partial,
+                    "retention pruned unused inputs"
+                );
+            }
         }
         Ok(ids.len())
     }

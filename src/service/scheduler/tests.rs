@@ -170,6 +170,24 @@ impl JobStore for Breakable {
     fn delete_sweep(&self, id: &str) -> Result<bool> {
         self.inner.delete_sweep(id)
     }
+    fn put_input(
+        &self,
+        input: &crate::service::store::InputRecord,
+    ) -> Result<crate::service::store::InputPut> {
+        self.check()?;
+        self.inner.put_input(input)
+    }
+    fn get_input(&self, id: &str) -> Result<Option<crate::service::store::InputRecord>> {
+        self.inner.get_input(id)
+    }
+    fn delete_input(&self, id: &str) -> Result<crate::service::store::InputDeleted> {
+        self.check()?;
+        self.inner.delete_input(id)
+    }
+    fn prune_inputs(&self, before: i64) -> Result<Vec<String>> {
+        self.check()?;
+        self.inner.prune_inputs(before)
+    }
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -157,6 +157,45 @@ pub enum Deleted {
     NotFinished(Status),
 }
 
+/// An uploaded input as stored (the content itself is a file beside the
+/// artifacts, named by its digest). Times are Unix milliseconds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InputRecord {
+    /// `sha256:<hex>` of the content.
+    pub id: String,
+    /// The content's size in bytes.
+    pub size: u64,
+    /// What reading and checking it found (JSON: format, triangles,
+    /// groups, bounds, volume).
+    pub summary: String,
+    pub created_at: i64,
+    /// When it was last uploaded: retention counts from here.
+    pub used_at: i64,
+}
+
+/// What `put_input` did.
+#[derive(Debug, Clone, PartialEq)]
+pub enum InputPut {
+    /// Stored.
+    New,
+    /// The same content was stored before: that record, its `used_at` now
+    /// renewed.
+    Existing(InputRecord),
+}
+
+/// What `delete_input` did.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum InputDeleted {
+    Gone,
+    NotFound,
+    /// Queued or running jobs refer to it (their ids, oldest first, at most
+    /// [`INPUT_USERS_SHOWN`]): refused.
+    InUse(Vec<String>),
+}
+
+/// How many of the jobs holding an input a refused delete names.
+pub const INPUT_USERS_SHOWN: usize = 10;
+
 /// A job left `running` by a process that stopped without finishing it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Interrupted {
@@ -318,6 +357,16 @@ pub trait JobStore: Send + Sync {
     /// Remove a sweep's record (its children are deleted as jobs first);
     /// false if there was none.
     fn delete_sweep(&self, id: &str) -> Result<bool>;
+    /// Store an uploaded input's record, unless one with its id is stored:
+    /// then renew that one's `used_at` (to `input.used_at`) and return it.
+    fn put_input(&self, input: &InputRecord) -> Result<InputPut>;
+    fn get_input(&self, id: &str) -> Result<Option<InputRecord>>;
+    /// Remove an input's record, unless a queued or running job refers to
+    /// it (names its id anywhere in its spec).
+    fn delete_input(&self, id: &str) -> Result<InputDeleted>;
+    /// Retention: remove the records of inputs last uploaded before
+    /// `used_before` that no stored job refers to; returns their ids.
+    fn prune_inputs(&self, used_before: i64) -> Result<Vec<String>>;
     /// Jobs waiting in the queue.
     fn count_queued(&self) -> Result<u64> {
         Ok(self

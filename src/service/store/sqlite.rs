@@ -507,6 +507,65 @@ impl JobStore for SqliteStore {
         Ok(n > 0)
     }
 
+    fn put_input(&self, i: &InputRecord) -> Result<InputPut> {
+        let mut conn = self.writer();
+        let tx = conn.transaction().map_err(db)?;
+        let n = tx
+            .execute(
+                query::INSERT_INPUT,
+                params![i.id, i.size as i64, i.summary, i.created_at, i.used_at],
+            )
+            .map_err(db)?;
+        let put = if n > 0 {
+            InputPut::New
+        } else {
+            tx.execute(query::TOUCH_INPUT, params![i.used_at, i.id])
+                .map_err(db)?;
+            let first = first(&tx, query::GET_INPUT, [&i.id], |r| row::input(r))?
+                .ok_or_else(|| Error::failed("store", "an input vanished under the writer"))?;
+            InputPut::Existing(first)
+        };
+        tx.commit().map_err(db)?;
+        Ok(put)
+    }
+
+    fn get_input(&self, id: &str) -> Result<Option<InputRecord>> {
+        first(&self.reader(), query::GET_INPUT, [id], |r| row::input(r))
+    }
+
+    fn delete_input(&self, id: &str) -> Result<InputDeleted> {
+        // the one writer: no job is stored between the look and the delete
+        let mut conn = self.writer();
+        let tx = conn.transaction().map_err(db)?;
+        let users = all(
+            &tx,
+            query::INPUT_USERS,
+            params![query::input_pattern(id), INPUT_USERS_SHOWN as i64],
+            |r| r.text(0),
+        )?;
+        if !users.is_empty() {
+            return Ok(InputDeleted::InUse(users));
+        }
+        let n = tx.execute(query::DELETE_INPUT, [id]).map_err(db)?;
+        tx.commit().map_err(db)?;
+        Ok(if n > 0 {
+            InputDeleted::Gone
+        } else {
+            InputDeleted::NotFound
+        })
+    }
+
+    fn prune_inputs(&self, used_before: i64) -> Result<Vec<String>> {
+        let mut conn = self.writer();
+        let tx = conn.transaction().map_err(db)?;
+        let ids = all(&tx, query::UNUSED_INPUTS, [used_before], |r| r.text(0))?;
+        for id in &ids {
+            tx.execute(query::DELETE_INPUT, [id]).map_err(db)?;
+        }
+        tx.commit().map_err(db)?;
+        Ok(ids)
+    }
+
     fn count_by_status(&self) -> Result<Vec<(Status, u64)>> {
         let rows = all(&self.reader(), query::COUNT_BY_STATUS, [], |r| {
             Ok((r.text(0)?, r.int(1)?))

@@ -582,6 +582,107 @@ impl JobStore for PgStore {
         })
     }
 
+    fn put_input(&self, i: &InputRecord) -> Result<InputPut> {
+        let i = i.clone();
+        self.run(move |pool, _| async move {
+            let mut c = pool.get().await.map_err(db)?;
+            let tx = c.transaction().await.map_err(db)?;
+            let n = tx
+                .execute(
+                    &D.mark(query::INSERT_INPUT, 1),
+                    &[
+                        &i.id,
+                        &(i.size as i64),
+                        &i.summary,
+                        &i.created_at,
+                        &i.used_at,
+                    ],
+                )
+                .await
+                .map_err(db)?;
+            if n > 0 {
+                tx.commit().await.map_err(db)?;
+                return Ok(InputPut::New);
+            }
+            tx.execute(&D.mark(query::TOUCH_INPUT, 1), &[&i.used_at, &i.id])
+                .await
+                .map_err(db)?;
+            let first = tx
+                .query_one(&D.mark(query::GET_INPUT, 1), &[&i.id])
+                .await
+                .map_err(db)?;
+            let first = row::input(&first)?;
+            tx.commit().await.map_err(db)?;
+            Ok(InputPut::Existing(first))
+        })
+    }
+
+    fn get_input(&self, id: &str) -> Result<Option<InputRecord>> {
+        let id = id.to_string();
+        self.run(move |pool, _| async move {
+            let c = pool.get().await.map_err(db)?;
+            c.query_opt(&D.mark(query::GET_INPUT, 1), &[&id])
+                .await
+                .map_err(db)?
+                .map(|r| row::input(&r))
+                .transpose()
+        })
+    }
+
+    /// The input's row is locked first, so an upload of the same content
+    /// (which renews it) waits for the delete or the refusal. A job
+    /// admitted on another instance between the look and the delete is
+    /// not seen: it fails when it runs, saying that its input is gone.
+    fn delete_input(&self, id: &str) -> Result<InputDeleted> {
+        let id = id.to_string();
+        self.run(move |pool, _| async move {
+            let mut c = pool.get().await.map_err(db)?;
+            let tx = c.transaction().await.map_err(db)?;
+            let held = tx
+                .query_opt("SELECT id FROM inputs WHERE id = $1 FOR UPDATE", &[&id])
+                .await
+                .map_err(db)?;
+            if held.is_none() {
+                return Ok(InputDeleted::NotFound);
+            }
+            let users = tx
+                .query(
+                    &D.mark(query::INPUT_USERS, 1),
+                    &[&query::input_pattern(&id), &(INPUT_USERS_SHOWN as i64)],
+                )
+                .await
+                .map_err(db)?;
+            if !users.is_empty() {
+                return Ok(InputDeleted::InUse(decode(&users, |r| r.text(0))?));
+            }
+            tx.execute(&D.mark(query::DELETE_INPUT, 1), &[&id])
+                .await
+                .map_err(db)?;
+            tx.commit().await.map_err(db)?;
+            Ok(InputDeleted::Gone)
+        })
+    }
+
+    fn prune_inputs(&self, used_before: i64) -> Result<Vec<String>> {
+        self.run(move |pool, _| async move {
+            let mut c = pool.get().await.map_err(db)?;
+            let tx = c.transaction().await.map_err(db)?;
+            let rows = tx
+                .query(
+                    &format!("{} FOR UPDATE SKIP LOCKED", D.mark(query::UNUSED_INPUTS, 1)),
+                    &[&used_before],
+                )
+                .await
+                .map_err(db)?;
+            let ids = decode(&rows, |r| r.text(0))?;
+            tx.execute("DELETE FROM inputs WHERE id = ANY($1)", &[&ids])
+                .await
+                .map_err(db)?;
+            tx.commit().await.map_err(db)?;
+            Ok(ids)
+        })
+    }
+
     fn count_queued(&self) -> Result<u64> {
         self.run(|pool, _| async move {
             let c = pool.get().await.map_err(db)?;

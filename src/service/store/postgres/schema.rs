@@ -8,7 +8,7 @@ use crate::error::{Error, Result};
 pub(super) const MIGRATION_LOCK: i64 = 0x6d73_6d5f_6d69_6772;
 
 /// The versioned schema: each entry runs once, in order, in one transaction.
-pub(super) const MIGRATIONS: [&str; 3] = [
+pub(super) const MIGRATIONS: [&str; 4] = [
     "
 CREATE TABLE jobs (
     id TEXT PRIMARY KEY,
@@ -67,6 +67,18 @@ CREATE TABLE instances (
     limits TEXT NOT NULL,
     seen_at BIGINT NOT NULL
 );
+",
+    // uploaded inputs (`POST /inputs`): their records; the content is a
+    // file beside the shared artifacts, named by the id's digest
+    "
+CREATE TABLE inputs (
+    id TEXT PRIMARY KEY,
+    size BIGINT NOT NULL,
+    summary TEXT NOT NULL,
+    created_at BIGINT NOT NULL,
+    used_at BIGINT NOT NULL
+);
+CREATE INDEX inputs_by_use ON inputs (used_at);
 ",
 ];
 

@@ -165,6 +165,31 @@ pub const DELETE_SWEEP: [&str; 2] = [
     "DELETE FROM sweep_jobs WHERE sweep_id = ?",
     "DELETE FROM sweeps WHERE id = ?",
 ];
+/// A new input: id, size, summary, created_at, used_at; nothing when its
+/// id is stored.
+pub const INSERT_INPUT: &str = "INSERT INTO inputs (id, size, summary, created_at, used_at) VALUES (?, ?, ?, ?, ?) ON CONFLICT (id) DO NOTHING";
+/// An input uploaded again: used_at, id.
+pub const TOUCH_INPUT: &str = "UPDATE inputs SET used_at = ? WHERE id = ?";
+/// An input by id: id, size, summary, created_at, used_at.
+pub const GET_INPUT: &str =
+    "SELECT id, size, summary, created_at, used_at FROM inputs WHERE id = ?";
+/// The queued and running jobs whose spec names an input: the pattern
+/// `%<input id>%` ([`input_pattern`]), at most a number, oldest first. An id
+/// is `sha256:` and hex digits, so it holds no LIKE wildcard, and it names
+/// one content only: a spec that holds it refers to that input (a job that
+/// merely mentions it, in its name say, keeps it too, which is safe).
+pub const INPUT_USERS: &str = "SELECT id FROM jobs WHERE status IN ('queued', 'running') AND spec LIKE ? ORDER BY created_at, id LIMIT ?";
+/// An input's record.
+pub const DELETE_INPUT: &str = "DELETE FROM inputs WHERE id = ?";
+/// Inputs last uploaded before a time that no stored job names, oldest
+/// first.
+pub const UNUSED_INPUTS: &str = "SELECT id FROM inputs WHERE used_at < ? AND NOT EXISTS (SELECT 1 FROM jobs WHERE jobs.spec LIKE '%' || inputs.id || '%') ORDER BY used_at, id";
+
+/// The LIKE pattern of the jobs that name input `id`.
+pub fn input_pattern(id: &str) -> String {
+    format!("%{id}%")
+}
+
 /// Jobs by status, for [`super::transition::counts`].
 pub const COUNT_BY_STATUS: &str = "SELECT status, COUNT(*) FROM jobs GROUP BY status";
 

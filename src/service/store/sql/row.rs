@@ -3,7 +3,7 @@
 
 use crate::error::{Error, Result};
 use crate::service::event::{EventKind, EventRecord};
-use crate::service::store::{JobRecord, Limits, Needs, Status};
+use crate::service::store::{InputRecord, JobRecord, Limits, Needs, Status};
 
 /// A job's columns, in the order [`job`] reads them.
 pub const COLUMNS: &str = "id, name, status, created_at, started_at, finished_at, spec, stage, fraction, result, error, attempts, stage_fraction, idempotency_key, plan, needs";
@@ -90,5 +90,16 @@ pub fn event(r: &impl Row) -> Result<EventRecord> {
         kind: EventKind::parse(&kind)
             .ok_or_else(|| Error::failed("store", format!("unknown event kind {kind:?}")))?,
         data: r.text(2)?,
+    })
+}
+
+/// A row of [`super::query::GET_INPUT`].
+pub fn input(r: &impl Row) -> Result<InputRecord> {
+    Ok(InputRecord {
+        id: r.text(0)?,
+        size: r.int(1)?.max(0) as u64,
+        summary: r.text(2)?,
+        created_at: r.int(3)?,
+        used_at: r.int(4)?,
     })
 }

@@ -81,6 +81,19 @@ ALTER TABLE jobs ADD COLUMN plan TEXT;
 ALTER TABLE jobs ADD COLUMN needs TEXT;
 ";
 
+/// Uploaded inputs (`POST /inputs`): their records; the content is a file
+/// named by the id's digest.
+const V3_INPUTS: &str = "
+CREATE TABLE inputs (
+    id TEXT PRIMARY KEY,
+    size INTEGER NOT NULL,
+    summary TEXT NOT NULL,
+    created_at INTEGER NOT NULL,
+    used_at INTEGER NOT NULL
+);
+CREATE INDEX inputs_by_use ON inputs (used_at);
+";
+
 /// The versioned schema: version `i + 1` is `MIGRATIONS[i]`.
 const MIGRATIONS: &[&[Step]] = &[
     &[
@@ -89,6 +102,7 @@ const MIGRATIONS: &[&[Step]] = &[
         Step::Sql(V1_INDEXES),
     ],
     &[Step::Sql(V2_PLANS)],
+    &[Step::Sql(V3_INPUTS)],
 ];
 
 /// The schema version this msm writes.
