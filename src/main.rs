@@ -117,6 +117,9 @@ struct ServeArgs {
     /// Largest request body, in KiB.
     #[arg(long, default_value_t = 256)]
     max_body_kib: usize,
+    /// Largest input upload (`POST /inputs`), in MiB.
+    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u64).range(1..=1 << 20))]
+    max_input_mib: u64,
     /// Seconds running jobs get to finish on SIGTERM before they are requeued.
     #[arg(long, default_value_t = 30)]
     grace_seconds: u64,
@@ -429,6 +432,7 @@ fn serve(args: ServeArgs) -> ExitCode {
             scheduler,
             artifacts,
             max_body: args.max_body_kib * 1024,
+            max_input: args.max_input_mib << 20,
             request_timeout: Duration::from_secs(args.request_timeout_seconds),
         };
         let access = http::Access {

@@ -50,7 +50,7 @@ use crate::http::AppState;
 pub async fn artifact(
     State(st): State<AppState>,
     Path((id, name)): Path<(String, String)>,
-    mut req: Request,
+    req: Request,
 ) -> Result<Response, ApiError> {
     let safe = |s: &str| {
         !s.is_empty()
@@ -72,6 +72,28 @@ pub async fn artifact(
     let mime: mime::Mime = ctype
         .parse()
         .map_err(|e| ApiError::Internal(format!("content type {ctype}: {e}")))?;
+    let what = format!("artifact {name} of job {id}");
+    let mut resp = serve_file(req, &path, &mime, size, &what)
+        .await?
+        .ok_or_else(missing)?;
+    if let Ok(v) = HeaderValue::from_str(&format!("attachment; filename=\"{name}\"")) {
+        resp.headers_mut().insert(header::CONTENT_DISPOSITION, v);
+    }
+    Ok(resp)
+}
+
+/// Serve the file at `path` (`size` bytes, of type `mime`; `what` it is, for
+/// the log) to `req`: whole, one byte range (a `Range` in another unit is
+/// ignored), or not modified; None when the file is gone. A file served
+/// never changes under its name (a job's artifact, an input's content), so
+/// it may be cached.
+pub async fn serve_file(
+    mut req: Request,
+    path: &std::path::Path,
+    mime: &mime::Mime,
+    size: u64,
+    what: &str,
+) -> Result<Option<Response>, ApiError> {
     // a Range in a unit other than bytes is ignored (RFC 9110, 14.2)
     let bytes_range = req
         .headers()
@@ -80,26 +102,19 @@ pub async fn artifact(
     if bytes_range == Some(false) {
         req.headers_mut().remove(header::RANGE);
     }
-    let Ok(resp) = ServeFile::new_with_mime(&path, &mime).oneshot(req).await;
+    let Ok(resp) = ServeFile::new_with_mime(path, mime).oneshot(req).await;
     match resp.status() {
         StatusCode::RANGE_NOT_SATISFIABLE => return Err(ApiError::RangeNotSatisfiable { size }),
-        StatusCode::NOT_FOUND => return Err(missing()),
-        s if s.is_server_error() => {
-            return Err(ApiError::Internal(format!(
-                "serving artifact {name} of job {id}: {s}"
-            )))
-        }
+        StatusCode::NOT_FOUND => return Ok(None),
+        s if s.is_server_error() => return Err(ApiError::Internal(format!("serving {what}: {s}"))),
         _ => {}
     }
     let mut resp = resp.map(axum::body::Body::new).into_response();
-    if let Ok(v) = HeaderValue::from_str(&format!("attachment; filename=\"{name}\"")) {
-        resp.headers_mut().insert(header::CONTENT_DISPOSITION, v);
-    }
     if resp.status().is_success() || resp.status() == StatusCode::NOT_MODIFIED {
         resp.headers_mut().insert(
             header::CACHE_CONTROL,
             HeaderValue::from_static(crate::http::cache::ARTIFACT),
         );
     }
-    Ok(resp)
+    Ok(Some(resp))
 }

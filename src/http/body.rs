@@ -50,11 +50,20 @@ pub async fn read(body: Body, st: &AppState) -> Result<Vec<u8>, ApiError> {
         }
         Ok(out)
     };
+    timed(st, "the request body", read).await
+}
+
+/// `read` (of `what`, a body) within the request timeout, else 408.
+pub async fn timed<T>(
+    st: &AppState,
+    what: &str,
+    read: impl std::future::Future<Output = Result<T, ApiError>>,
+) -> Result<T, ApiError> {
     tokio::time::timeout(st.request_timeout, read)
         .await
         .map_err(|_| {
             ApiError::Timeout(format!(
-                "the request body did not arrive within {} s; nothing was stored",
+                "{what} did not arrive within {} s; nothing was stored",
                 st.request_timeout.as_secs_f64()
             ))
         })?

@@ -36,6 +36,16 @@ pub enum ApiError {
         submitted: &'static str,
         first: String,
     },
+    /// POST /inputs neither as `application/octet-stream` nor `model/*`;
+    /// holds what came.
+    UnsupportedInputType(Option<String>),
+    /// An upload that is not a mesh msm can use: why.
+    InvalidInput(String),
+    /// An input that queued or running jobs (some of their ids) refer to.
+    InputInUse {
+        id: String,
+        jobs: Vec<String>,
+    },
     /// A `Range` that is not one byte range within a file of `size` bytes.
     RangeNotSatisfiable {
         size: u64,
@@ -127,6 +137,25 @@ impl IntoResponse for ApiError {
                     None => "a job must be sent with Content-Type: application/json".into(),
                 }}}),
             ),
+            ApiError::UnsupportedInputType(got) => (
+                StatusCode::UNSUPPORTED_MEDIA_TYPE,
+                json!({"error": {"code": "unsupported_media_type", "field": "content-type",
+                "message": match got {
+                    Some(t) => format!("an input must be sent as Content-Type: application/octet-stream or model/*, not {t}"),
+                    None => "an input must be sent with Content-Type: application/octet-stream or model/*".into(),
+                }}}),
+            ),
+            ApiError::InvalidInput(m) => (
+                StatusCode::UNPROCESSABLE_ENTITY,
+                json!({"error": {"code": "invalid_input", "field": "body",
+                    "message": format!("{m}; the input was not kept")}}),
+            ),
+            ApiError::InputInUse { id, jobs } => (
+                StatusCode::CONFLICT,
+                json!({"error": {"code": "input_in_use", "message": format!(
+                    "input {id} is named by queued or running jobs ({}); cancel them or let them end, then delete it",
+                    jobs.join(", ")), "jobs": jobs}}),
+            ),
             ApiError::Timeout(m) => (
                 StatusCode::REQUEST_TIMEOUT,
                 json!({"error": {"code": "request_timeout", "message": m}}),
@@ -165,6 +194,12 @@ impl IntoResponse for ApiError {
             }
             ApiError::UnsupportedMediaType(_) => {
                 headers.insert("accept-post", HeaderValue::from_static("application/json"));
+            }
+            ApiError::UnsupportedInputType(_) => {
+                headers.insert(
+                    "accept-post",
+                    HeaderValue::from_static("application/octet-stream, model/*"),
+                );
             }
             ApiError::RangeNotSatisfiable { size } => {
                 if let Ok(v) = HeaderValue::from_str(&format!("bytes */{size}")) {

@@ -1,5 +1,5 @@
 //! The HTTP service: a thin axum shell around the scheduler. `jobs.rs` the job
-//! endpoints, `sse.rs` the event streams, `auth.rs` the bearer token, `body.rs`
+//! endpoints, `inputs.rs` the uploaded inputs', `sse.rs` the event streams, `auth.rs` the bearer token, `body.rs`
 //! the job body's media type and timed read, `error.rs`
 //! the error type, `responses.rs` the response bodies, `openapi.rs` the routes with
 //! their OpenAPI operations and the document, `server.rs` the accept loop;
@@ -12,6 +12,7 @@ pub mod body;
 pub mod cache;
 pub mod dashboard;
 pub mod error;
+pub mod inputs;
 pub mod jobs;
 pub mod openapi;
 pub mod responses;
@@ -43,6 +44,8 @@ pub struct AppState {
     /// Where job artifacts are (shared by the instances of a shared store).
     pub artifacts: PathBuf,
     pub max_body: usize,
+    /// Largest upload (`POST /inputs`), in bytes.
+    pub max_input: u64,
     /// Bound on a request: the whole of a quick one, the body of POST /jobs.
     pub request_timeout: Duration,
 }
@@ -75,7 +78,7 @@ pub fn parse_origin(text: &str) -> Result<HeaderValue, String> {
 fn cors(origins: &[HeaderValue]) -> CorsLayer {
     CorsLayer::new()
         .allow_origin(AllowOrigin::list(origins.iter().cloned()))
-        .allow_methods([Method::GET, Method::POST, Method::DELETE])
+        .allow_methods([Method::GET, Method::HEAD, Method::POST, Method::DELETE])
         .allow_headers([
             header::AUTHORIZATION,
             header::CONTENT_TYPE,

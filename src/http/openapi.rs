@@ -75,6 +75,7 @@ dashboard's pages (`/`, `/ui/...`) are for browsers and not part of this documen
     security(("bearer" = [])),
     tags(
         (name = "jobs", description = "Submit, follow, read, cancel and delete jobs"),
+        (name = "inputs", description = "Upload a mesh once (content-addressed, checked) and name it in many jobs as `shape.input`"),
         (name = "sweeps", description = "A job template with fields varied: child jobs on the same queue, a collected table"),
         (name = "service", description = "Health, metrics and this document")
     )
@@ -227,10 +228,10 @@ impl<'r> ToResponse<'r> for Internal {
 
 /// The routes of the API with their operations: `(bounded, own_timing)`.
 /// The first group is bounded as a whole by the request timeout (the caller
-/// layers it); the second times itself (POST /jobs its body only, the event
-/// stream not at all).
+/// layers it); the second times itself (POST /jobs and POST /inputs their
+/// bodies only, the event stream not at all).
 pub fn routes() -> (OpenApiRouter<AppState>, OpenApiRouter<AppState>) {
-    use crate::http::{jobs, sse, sweeps};
+    use crate::http::{inputs, jobs, sse, sweeps};
     use utoipa_axum::routes;
     let bounded = OpenApiRouter::new()
         .routes(routes!(jobs::list))
@@ -241,12 +242,15 @@ pub fn routes() -> (OpenApiRouter<AppState>, OpenApiRouter<AppState>) {
         .routes(routes!(sweeps::table))
         .routes(routes!(sweeps::plot))
         .routes(routes!(crate::http::artifacts::artifact))
+        .routes(routes!(inputs::get, inputs::head, inputs::delete))
+        .routes(routes!(inputs::content))
         .routes(routes!(crate::http::health))
         .routes(routes!(crate::http::metrics))
         .routes(routes!(openapi_json))
         .routes(routes!(openapi_yaml));
     let own_timing = OpenApiRouter::new()
         .routes(routes!(jobs::create))
+        .routes(routes!(inputs::upload))
         .routes(routes!(sse::events))
         .routes(routes!(sweeps::create))
         .routes(routes!(sweeps::events));

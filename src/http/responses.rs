@@ -5,6 +5,7 @@ use serde::Serialize;
 use serde_json::Value;
 use utoipa::ToSchema;
 
+use crate::http::error::ApiError;
 use crate::service::store::Status;
 
 /// Where to follow a job.
@@ -278,6 +279,32 @@ fn sweep_event_kind() -> utoipa::openapi::schema::Object {
         None,
         "the event's kind: a child's, or `sweep` last",
     )
+}
+
+/// An uploaded input: its id (what a job names as `shape.input`), its size,
+/// and what reading and checking its mesh found.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct InputView {
+    /// `sha256:` and the content's 64 lowercase hex digits
+    #[schema(pattern = "^sha256:[0-9a-f]{64}$")]
+    pub id: String,
+    /// The file's size in bytes
+    pub size: u64,
+    #[serde(flatten)]
+    pub mesh: crate::geometry::mesh::MeshSummary,
+}
+
+impl InputView {
+    /// The view of a stored input.
+    pub fn of(rec: &crate::service::store::InputRecord) -> Result<InputView, ApiError> {
+        Ok(InputView {
+            id: rec.id.clone(),
+            size: rec.size,
+            mesh: serde_json::from_str(&rec.summary).map_err(|e| {
+                ApiError::Internal(format!("input {}: unreadable summary: {e}", rec.id))
+            })?,
+        })
+    }
 }
 
 /// A binary body (an artifact file): a string of bytes, as OpenAPI 3.1 states

@@ -301,6 +301,13 @@ pub async fn submit() -> Response {
                     " "
                     select #example {}
                 }
+                p {
+                    label for="mesh-file" { "Or your own object: a mesh file (STL, OBJ, PLY, glTF), uploaded and named as " code { "shape.input" } }
+                    " "
+                    input #mesh-file type="file" accept=".stl,.obj,.ply,.gltf,.glb,model/*,application/octet-stream" {}
+                    " "
+                    span #mesh-status role="status" {}
+                }
                 div #form-error.error-box role="alert" tabindex="-1" hidden {}
                 fieldset #fields { legend { "Fields" } }
                 details #json-details {

@@ -439,6 +439,30 @@ function submitPage() {
     const ex = examples.find((x) => x.name === $("#example").value);
     if (ex) { kind = ex.kind; show(ex.body); }
   });
+  // A mesh file is uploaded as it is chosen (POST /inputs, the same
+  // content twice is one input), then the job's shape names it.
+  $("#mesh-file").addEventListener("change", async () => {
+    const file = $("#mesh-file").files[0];
+    if (!file) return;
+    clearErrors();
+    const status = $("#mesh-status");
+    status.textContent = "Uploading " + file.name + "...";
+    const { resp, body: answer } = await apiJSON("/inputs", {
+      method: "POST", headers: { "Content-Type": "application/octet-stream" }, body: file });
+    if (resp.status !== 200 && resp.status !== 201) {
+      status.textContent = "";
+      showError(answer && answer.error ? answer.error : { code: "error", message: "HTTP " + resp.status }, resp.status);
+      return;
+    }
+    status.textContent = `${file.name}: ${answer.format}, ${answer.triangles} triangles, volume ${answer.volume.toPrecision(4)} a0^3 (${answer.id.slice(0, 15)}...)`;
+    let body;
+    if ($("#json-details").open) {
+      try { body = JSON.parse(json.value); } catch (err) { $("#json-error").textContent = "Not JSON: " + err.message; return; }
+    } else body = collect();
+    const job = body && body.template ? body.template : body;
+    job.shape = { kind: "mesh", input: answer.id };
+    show(body);
+  });
   $("#job-form").addEventListener("submit", async (e) => {
     e.preventDefault();
     clearErrors();
