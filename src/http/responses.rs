@@ -161,7 +161,7 @@ fn health_status() -> utoipa::openapi::schema::Object {
 }
 
 /// Every error code the service answers with or a failed job reports.
-pub const ERROR_CODES: [&str; 21] = [
+pub const ERROR_CODES: [&str; 23] = [
     "malformed_job",
     "invalid_job",
     "job_too_big",
@@ -183,6 +183,8 @@ pub const ERROR_CODES: [&str; 21] = [
     "unsupported_media_type",
     "request_timeout",
     "range_not_satisfiable",
+    "invalid_input",
+    "input_in_use",
 ];
 
 /// What went wrong.
