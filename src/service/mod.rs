@@ -1,5 +1,6 @@
 //! The job service's core, independent of HTTP: the durable store (`store.rs`),
-//! live event fan-out to subscribers (`hub.rs`), and the scheduler with its worker
+//! live event fan-out to subscribers (`hub.rs`), uploaded inputs' files
+//! (`inputs.rs`), and the scheduler with its worker
 //! pool (`scheduler.rs`) that runs jobs through the physics library on blocking
 //! threads (`worker.rs`).
 
@@ -7,6 +8,7 @@ pub mod disk;
 pub mod event;
 pub mod health;
 pub mod hub;
+pub mod inputs;
 pub mod outage;
 pub mod scheduler;
 pub mod stop;

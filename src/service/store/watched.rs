@@ -208,6 +208,18 @@ impl JobStore for Watched {
     fn delete_sweep(&self, id: &str) -> Result<bool> {
         self.call("delete_sweep", || self.inner.delete_sweep(id))
     }
+    fn put_input(&self, input: &InputRecord) -> Result<InputPut> {
+        self.call("put_input", || self.inner.put_input(input))
+    }
+    fn get_input(&self, id: &str) -> Result<Option<InputRecord>> {
+        self.call("get_input", || self.inner.get_input(id))
+    }
+    fn delete_input(&self, id: &str) -> Result<InputDeleted> {
+        self.call("delete_input", || self.inner.delete_input(id))
+    }
+    fn prune_inputs(&self, used_before: i64) -> Result<Vec<String>> {
+        self.call("prune_inputs", || self.inner.prune_inputs(used_before))
+    }
     fn count_queued(&self) -> Result<u64> {
         self.call("count_queued", || self.inner.count_queued())
     }
