@@ -5,7 +5,8 @@
 //! node-centred lattice with the surface correction and a random network
 //! (set A's statistics, homogenized calibration, corrected surface, an
 //! ensemble of seeds), each at three resolutions (4, 8 and 16 node spacings
-//! across the thinnest member); and by scikit-fem with quadratic tetrahedra
+//! across the thinnest member for the lattice, 6, 10 and 16 for the random
+//! network); and by scikit-fem with quadratic tetrahedra
 //! (benches/fem/fem.py: gmsh meshes of the same polyhedron, refined until the
 //! answer changes by less than 0.1%). Printed as one markdown table per object:
 //! the probe displacements, the reaction at the clamp and the strain energy,
@@ -16,7 +17,7 @@
 //! `--kind cubic|random`, `--quick`: the two coarser resolutions only,
 //! `--fresh`: solve the finite elements again instead of reusing the answer
 //! kept in target/fem/NAME.fem.json, which is reused only while fem.py,
-//! cases.json and the pins are unchanged). The reference's Python packages
+//! cases.json and the pins are unchanged; `--bin PATH`: another `msm`). The reference's Python packages
 //! (benches/fem/requirements.txt, constraints.txt) are installed from PyPI
 //! into target/fem-venv by tests/common/venv when missing.
 
@@ -27,8 +28,11 @@ use std::time::Instant;
 use serde_json::{json, Value};
 
 /// Node spacings across the thinnest member (1 a0 in both objects: the
-/// bracket's legs, the plate's thickness; its ligaments beside the hole are 0.75).
-const ACROSS: [f64; 3] = [4.0, 8.0, 16.0];
+/// bracket's legs, the plate's thickness; its ligaments beside the hole are
+/// 0.75): a lattice's, and a random network's, whose corrected surface needs
+/// the object deeper than max_distance plus a node spacing (2.63 l < 0.5 a0).
+const ACROSS_CUBIC: [f64; 3] = [4.0, 8.0, 16.0];
+const ACROSS_RANDOM: [f64; 3] = [6.0, 10.0, 16.0];
 /// The random networks' ensemble.
 const SEEDS: [u64; 3] = [1, 2, 3];
 
@@ -183,10 +187,11 @@ fn job(case: &Value, material: &Value, res: &Resolution) -> Value {
     })
 }
 
-/// `msm run` (this build's release binary) on a job file; its result, or why not.
-fn run_msm(path: &Path) -> Result<(Value, f64), String> {
+/// `msm run` (`bin`: this build's binary unless `--bin`) on a job file; its
+/// result, or why not.
+fn run_msm(bin: &str, path: &Path) -> Result<(Value, f64), String> {
     let t = Instant::now();
-    let out = Command::new(env!("CARGO_BIN_EXE_msm"))
+    let out = Command::new(bin)
         .args(["run", "--quiet", "--compact"])
         .arg(path)
         .output()
@@ -246,7 +251,7 @@ fn locate(case: &Value, q: &str) -> (String, usize) {
         .iter()
         .position(|p| p["name"] == probe)
         .unwrap();
-    (format!("probes[{k}]"), axis(comp))
+    (format!("probes[{k}].displacement"), axis(comp))
 }
 
 /// A quantity in fem.py's answer.
@@ -264,23 +269,54 @@ fn fem_value(answer: &Value, q: &str) -> f64 {
 }
 
 /// msm's value of a quantity in the `load` scene's result, and its own
-/// error estimate of it (absolute; NaN without one).
-fn msm_value(case: &Value, scene: &Value, q: &str) -> (f64, f64) {
+/// error estimate of it (absolute; NaN without one). A lattice: the value
+/// and its Richardson error. A random ensemble (`ensemble.scenes[0]`, every
+/// number as {mean, std, ci95}): the members' mean, and as its estimate the
+/// mean coarse-fine difference plus the half-width of the mean's 95%
+/// interval (the spread over the seeds).
+fn msm_value(case: &Value, result: &Value, q: &str) -> (f64, f64) {
     let (name, c) = locate(case, q);
+    let ensemble = result["ensemble"]["scenes"].get(0);
+    let scene = ensemble.unwrap_or(&result["scenes"][0]);
     let value = if name == "strain_energy" {
         &scene["strain_energy"]
     } else if let Some(k) = name.strip_prefix("probes[") {
-        let k: usize = k.trim_end_matches(']').parse().unwrap();
+        let k: usize = k.split(']').next().unwrap().parse().unwrap();
         &scene["probes"][k]["displacement"][c]
     } else {
         &scene["supports"][0]["reaction"][c]
     };
-    let estimate = scene["error_estimate"]["quantities"]
-        .as_array()
-        .and_then(|qs| qs.iter().find(|e| e["name"] == name.as_str()))
-        .and_then(|e| e["error"][c].as_f64())
-        .unwrap_or(f64::NAN);
-    (value.as_f64().unwrap_or(f64::NAN), estimate.abs())
+    // a member's error of this quantity in one error estimate
+    let error_in = |estimate: &Value| -> Option<f64> {
+        estimate["quantities"]
+            .as_array()?
+            .iter()
+            .find(|e| e["name"] == name.as_str())?["error"][c]
+            .as_f64()
+    };
+    let number = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
+    match ensemble {
+        None => (
+            number(value),
+            error_in(&scene["error_estimate"]).map_or(f64::NAN, f64::abs),
+        ),
+        Some(_) => {
+            let ci = &value["ci95"];
+            let half = 0.5 * (number(&ci[1]) - number(&ci[0]));
+            // the members' estimates differ (node counts), so the summary
+            // lists them whole: their mean coarse-fine difference
+            let members: Vec<f64> = result["ensemble"]["scenes"][0]["error_estimate"]["values"]
+                .as_array()
+                .map(|m| m.iter().filter_map(error_in).collect())
+                .unwrap_or_default();
+            let diff = if members.is_empty() {
+                f64::NAN
+            } else {
+                members.iter().sum::<f64>() / members.len() as f64
+            };
+            (number(&value["mean"]), diff.abs() + half)
+        }
+    }
 }
 
 fn cell(value: f64, reference: f64, estimate: f64) -> String {
@@ -289,7 +325,10 @@ fn cell(value: f64, reference: f64, estimate: f64) -> String {
     }
     let err = (value - reference) / reference.abs();
     let est = estimate / reference.abs();
-    let within = if !est.is_finite() {
+    // the reaction balances the load to 1e-9 in both codes: no estimate needed
+    let within = if err.abs() < 1e-9 {
+        "yes"
+    } else if !est.is_finite() {
         "?"
     } else if err.abs() <= est {
         "yes"
@@ -316,6 +355,7 @@ fn main() {
     let only_kind = arg("--kind");
     let quick = flag("--quick");
     let fresh = flag("--fresh");
+    let bin = arg("--bin").unwrap_or_else(|| env!("CARGO_BIN_EXE_msm").to_string());
 
     let doc: Value = serde_json::from_str(
         &std::fs::read_to_string(manifest().join("benches/fem/cases.json")).unwrap(),
@@ -373,7 +413,12 @@ fn main() {
             if only_kind.as_deref().is_some_and(|k| k != kind) {
                 continue;
             }
-            for &across in ACROSS.iter().take(if quick { 2 } else { 3 }) {
+            let across = if kind == "cubic" {
+                ACROSS_CUBIC
+            } else {
+                ACROSS_RANDOM
+            };
+            for &across in across.iter().take(if quick { 2 } else { 3 }) {
                 let res = Resolution {
                     kind,
                     across,
@@ -385,13 +430,12 @@ fn main() {
                     serde_json::to_string_pretty(&job(case, material, &res)).unwrap(),
                 )
                 .unwrap();
-                match run_msm(&path) {
+                match run_msm(&bin, &path) {
                     Ok((result, seconds)) => {
-                        let scene = &result["scenes"][0];
                         let cells: Vec<String> = qs
                             .iter()
                             .map(|q| {
-                                let (v, est) = msm_value(case, scene, q);
+                                let (v, est) = msm_value(case, &result, q);
                                 cell(v, fem_value(answer, q), est)
                             })
                             .collect();
