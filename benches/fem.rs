@@ -119,8 +119,8 @@ struct Resolution {
 impl Resolution {
     fn label(&self) -> String {
         match self.kind {
-            "cubic" => format!("cubic s18, a = {}", self.spacing),
-            _ => format!("random set A, l = {}, {} seeds", self.spacing, SEEDS.len()),
+            "cubic" => format!("cubic s18, a = 1/{}", self.across),
+            _ => format!("random set A, l = 1/{}, {} seeds", self.across, SEEDS.len()),
         }
     }
 

@@ -1,7 +1,9 @@
-//! The finite-element reference of `cargo bench --bench fem` on its coarsest
-//! meshes: benches/fem/fem.py (scikit-fem, quadratic tetrahedra on gmsh's
-//! meshes) solves each case of benches/fem/cases.json on the first two mesh
-//! levels. Ignored by default: its Python packages are not among those .ci/run
+//! The objects and the finite-element reference of `cargo bench --bench fem`.
+//! By default: msm reads the committed STL files as the cases' objects. Ignored
+//! by default, the script's own checks: benches/fem/fem.py (scikit-fem,
+//! quadratic tetrahedra on gmsh's meshes) solves each case of
+//! benches/fem/cases.json on the first two mesh levels, and writes the STL
+//! files as committed. Its Python packages are not among those .ci/run
 //! installs (gmsh's wheel also needs the system's X and OpenGL libraries, see
 //! benches/fem/requirements.txt). Run it with
 //! `cargo test --test fem_reference -- --ignored` (it makes target/fem-venv first, about
@@ -138,5 +140,73 @@ fn coarse_meshes_balance_and_converge() {
             );
         }
         assert!(change.get("energy").is_some());
+    }
+}
+
+/// msm reads and checks the committed STL files (closed, consistently
+/// oriented, one component, no warnings): each has the volume and bounds of
+/// its case's profile and thickness, and every probe lies inside, at least a
+/// tenth of a0 from the surface. Runs by default: no venv needed.
+#[test]
+fn stl_files_are_the_cases_objects() {
+    for case in cases()["cases"].as_array().unwrap() {
+        let name = case["name"].as_str().unwrap();
+        let path = manifest().join(format!("benches/fem/{name}.stl"));
+        let mesh = msm::geometry::mesh::read_path(&path, Some("stl"), 1000).unwrap();
+        let s = mesh.summary();
+        assert_eq!(s.components, 1, "{name}");
+        assert!(s.notes.is_empty(), "{name}: {:?}", s.notes);
+        // the profile's area: the outer loop less the holes' regular polygons
+        let shoelace = |pts: &[[f64; 2]]| {
+            (0..pts.len())
+                .map(|i| {
+                    let (a, b) = (pts[i], pts[(i + 1) % pts.len()]);
+                    a[0] * b[1] - b[0] * a[1]
+                })
+                .sum::<f64>()
+                / 2.0
+        };
+        let outer: Vec<[f64; 2]> = case["outer"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| [p[0].as_f64().unwrap(), p[1].as_f64().unwrap()])
+            .collect();
+        let mut area = shoelace(&outer);
+        for h in case["holes"].as_array().unwrap() {
+            let (r, n) = (h["radius"].as_f64().unwrap(), h["sides"].as_f64().unwrap());
+            area -= 0.5 * n * r * r * (2.0 * std::f64::consts::PI / n).sin();
+        }
+        let volume = area * case["thickness"].as_f64().unwrap();
+        // the STL keeps 12 significant digits of the hole's vertices
+        assert!(
+            (s.volume - volume).abs() < 1e-8 * volume,
+            "{name}: volume {} against {volume}",
+            s.volume
+        );
+        let (lo, hi) = outer
+            .iter()
+            .fold(([f64::MAX; 2], [f64::MIN; 2]), |(lo, hi), p| {
+                (
+                    [lo[0].min(p[0]), lo[1].min(p[1])],
+                    [hi[0].max(p[0]), hi[1].max(p[1])],
+                )
+            });
+        let t = case["thickness"].as_f64().unwrap();
+        assert_eq!(s.bounds, [[lo[0], lo[1], 0.0], [hi[0], hi[1], t]], "{name}");
+        for p in case["probes"].as_array().unwrap() {
+            let x: Vec<f64> = p["point"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|c| c.as_f64().unwrap())
+                .collect();
+            let x = [x[0], x[1], x[2]];
+            assert!(mesh.contains(&x), "{name}: probe {x:?} outside");
+            assert!(
+                mesh.signed_distance(&x).abs() > 0.1,
+                "{name}: probe {x:?} within 0.1 of the surface"
+            );
+        }
     }
 }
