@@ -371,7 +371,6 @@ async fn delete_code(c: &reqwest::Client, s: &Server, id: &str) -> (u16, Value) 
 }
 
 #[tokio::test]
-#[ignore = "needs `shape.kind = \"mesh\"` in the job format and its admission (branch mesh, not merged yet)"]
 async fn jobs_name_inputs_that_exist_and_keep_them_while_queued_or_running() {
     let data = data_dir("inputs-jobs");
     let s = Server::start(&data, &["--workers", "1"]);
@@ -415,7 +414,6 @@ async fn jobs_name_inputs_that_exist_and_keep_them_while_queued_or_running() {
 }
 
 #[tokio::test]
-#[ignore = "needs `shape.kind = \"mesh\"` in the job format and its admission (branch mesh, not merged yet)"]
 async fn retention_removes_the_inputs_no_stored_job_names() {
     let data = data_dir("inputs-retention");
     let s = Server::start(&data, &["--workers", "1", "--keep-finished", "1s"]);
@@ -448,7 +446,6 @@ async fn retention_removes_the_inputs_no_stored_job_names() {
 }
 
 #[tokio::test]
-#[ignore = "needs `shape.kind = \"mesh\"` in the job format and its admission (branch mesh, not merged yet)"]
 async fn submit_uploads_the_files_a_job_names_once_and_names_them_by_id() {
     let data = data_dir("inputs-submit");
     let s = Server::start(&data, &[]);
@@ -514,7 +511,6 @@ async fn submit_uploads_the_files_a_job_names_once_and_names_them_by_id() {
 }
 
 #[tokio::test]
-#[ignore = "needs `shape.kind = \"mesh\"` in the job format and its admission (branch mesh, not merged yet)"]
 async fn on_the_shared_store_an_input_uploaded_to_one_instance_runs_on_another() {
     let pg = common::postgres::Postgres::start("inputs");
     let shared = data_dir("inputs-shared-artifacts");

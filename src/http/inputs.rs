@@ -144,9 +144,9 @@ pub async fn upload(
     let id = format!("{ID_PREFIX}{hex}");
     let location = HeaderValue::from_str(&format!("/inputs/{id}"))
         .map_err(|e| ApiError::Internal(format!("a location: {e}")))?;
-    // the default of `--max-triangles` (a job limit the mesh change makes:
-    // read from the scheduler's limits once it is one)
-    let max_triangles = crate::geometry::mesh::DEFAULT_MAX_TRIANGLES;
+    // the server's `--max-triangles`, as a job on this input will be held to
+    let max_triangles =
+        usize::try_from(st.scheduler.config.limits.max_triangles).unwrap_or(usize::MAX);
     let dir = st.scheduler.inputs_dir();
     let (code, view) =
         blocking(&st, move |s| {
