@@ -368,8 +368,9 @@ async fn instances_starting_together_migrate_the_schema_once() {
         .await
         .unwrap();
     let versions: Vec<i32> = rows.iter().map(|r| r.get(0)).collect();
-    // each version once (1: jobs and events, 2: sweeps, 3: plans, instances)
-    assert_eq!(versions, vec![1, 2, 3]);
+    // each version once (1: jobs and events, 2: sweeps, 3: plans, instances,
+    // 4: inputs)
+    assert_eq!(versions, vec![1, 2, 3, 4]);
     // and the schema works from each
     let c = reqwest::Client::new();
     for s in &servers {

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 /// Each room of `src/` and the other rooms its code may name (`crate::x`).
 const RULES: &[(&str, &[&str])] = &[
     ("error", &[]),
-    ("geometry", &[]),
+    ("geometry", &["error"]),
     ("control", &["error"]),
     ("network", &["control", "error", "geometry"]),
     ("theory", &["control", "error", "geometry", "network"]),

@@ -141,7 +141,7 @@ impl Shape {
 
     /// Load what the shape needs from disk (a mesh of a stored plan); a
     /// no-op for the built-in shapes.
-    pub fn load(&self) -> crate::Result<()> {
+    pub fn load(&self) -> crate::error::Result<()> {
         if let Shape::Mesh(m) = self {
             m.load()?;
         }

@@ -21,8 +21,7 @@ fn checks(st: &AppState, disk: &Component) -> Vec<Check> {
     vec![health::store(&st.scheduler.watched), disk.check()]
 }
 
-/// Health now: the job store's and the disk's, the queue's depth and the
-/// busy workers.
+/// Health now: the job store, the disk, the queue and the workers.
 #[utoipa::path(get, path = "/health", operation_id = "health", tag = "service",
     security(()),
     responses(

@@ -65,9 +65,9 @@ impl fmt::Display for MeshError {
 impl std::error::Error for MeshError {}
 
 /// At admission: an invalid job, field `shape`.
-impl From<MeshError> for crate::Error {
-    fn from(e: MeshError) -> crate::Error {
-        crate::Error::invalid("shape", e.message)
+impl From<MeshError> for crate::error::Error {
+    fn from(e: MeshError) -> crate::error::Error {
+        crate::error::Error::invalid("shape", e.message)
     }
 }
 

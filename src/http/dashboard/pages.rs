@@ -88,6 +88,10 @@ pub const EXAMPLES: &[(&str, &str)] = &[
         include_str!("../../../api/examples/strip-random-2d.json"),
     ),
     (
+        "load-bracket.json",
+        include_str!("../../../api/examples/load-bracket.json"),
+    ),
+    (
         "sweeps/e-against-s.json",
         include_str!("../../../api/examples/sweeps/e-against-s.json"),
     ),
