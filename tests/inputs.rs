@@ -247,25 +247,40 @@ async fn a_bad_upload_is_refused_and_leaves_nothing() {
     assert_eq!(code, 415, "{b}");
     assert_eq!(b["error"]["field"], "content-type");
     // over --max-input-mib: refused by its Content-Length, or when the
-    // stream passes the limit
-    let big = vec![b' '; (1 << 20) + 1];
-    let (code, b) = upload(&c, &s, "application/octet-stream", big.clone()).await;
-    assert_eq!(code, 413, "{b}");
-    assert_eq!(b["error"]["code"], "body_too_large");
-    assert_eq!(b["error"]["limit"], 1 << 20);
-    let chunks = futures_util::stream::iter(
-        big.chunks(64 * 1024)
-            .map(|c| Ok::<_, std::io::Error>(c.to_vec()))
-            .collect::<Vec<_>>(),
-    );
-    let r = c
-        .post(s.url("/inputs"))
-        .header("content-type", "application/octet-stream")
-        .body(reqwest::Body::wrap_stream(chunks))
-        .send()
-        .await
-        .unwrap();
-    assert_eq!(r.status().as_u16(), 413);
+    // stream passes the limit. On raw connections that send no more than
+    // the server reads before it answers: a client still writing when the
+    // server closes may see its write fail (a broken pipe) or its answer
+    // reset, which says nothing of the server.
+    let limit = 1usize << 20;
+    let head = |framing: String| {
+        format!("POST /inputs HTTP/1.1\r\nHost: x\r\nContent-Type: application/octet-stream\r\n{framing}\r\n\r\n")
+    };
+    let declared = raw(
+        &addr,
+        head(format!("Content-Length: {}", limit + 1)),
+        &[],
+        false,
+        Duration::from_secs(5),
+    )
+    .await;
+    // limit + 1 bytes in one chunk, and nothing after them
+    let mut chunk = format!("{:x}\r\n", limit + 1).into_bytes();
+    chunk.extend(std::iter::repeat_n(b' ', limit + 1));
+    let streamed = raw(
+        &addr,
+        head("Transfer-Encoding: chunked".into()),
+        &chunk,
+        false,
+        Duration::from_secs(5),
+    )
+    .await;
+    for answer in [declared, streamed] {
+        assert!(answer.starts_with("HTTP/1.1 413"), "{answer}");
+        let body: Value = serde_json::from_str(answer.split("\r\n\r\n").nth(1).unwrap_or(""))
+            .unwrap_or_else(|_| panic!("{answer}"));
+        assert_eq!(body["error"]["code"], "body_too_large", "{body}");
+        assert_eq!(body["error"]["limit"], limit, "{body}");
+    }
     // cut off halfway: the connection closes before the body's end
     let head = |n: usize| {
         format!("POST /inputs HTTP/1.1\r\nHost: x\r\nContent-Type: application/octet-stream\r\nContent-Length: {n}\r\n\r\n")
