@@ -393,3 +393,178 @@ fn malformed_supports_and_loads_are_refused_by_field() {
         "{field}"
     );
 }
+
+/// An OBJ file of axis-aligned boxes `[lo, hi]`, each face a group named
+/// after its side (`xmin`, `xmax`, ...; a box after the first adds its
+/// number: `xmax1`), written to a fresh file; returns its path.
+fn boxes_obj(name: &str, boxes: &[([f64; 3], [f64; 3])]) -> std::path::PathBuf {
+    use std::fmt::Write;
+    let mut obj = String::new();
+    for (b, (lo, hi)) in boxes.iter().enumerate() {
+        for k in 0..8 {
+            let c = |d: usize| if k >> d & 1 == 0 { lo[d] } else { hi[d] };
+            writeln!(obj, "v {} {} {}", c(0), c(1), c(2)).unwrap();
+        }
+        // the quads of each side, counter-clockwise seen from outside
+        let sides = [
+            ("zmin", [0, 2, 3, 1]),
+            ("zmax", [4, 5, 7, 6]),
+            ("ymin", [0, 1, 5, 4]),
+            ("ymax", [2, 6, 7, 3]),
+            ("xmin", [0, 4, 6, 2]),
+            ("xmax", [1, 3, 7, 5]),
+        ];
+        let suffix = if b == 0 { String::new() } else { b.to_string() };
+        for (side, q) in sides {
+            writeln!(obj, "g {side}{suffix}").unwrap();
+            let f = |i: usize| 8 * b + q[i] + 1;
+            writeln!(obj, "f {} {} {}", f(0), f(1), f(2)).unwrap();
+            writeln!(obj, "f {} {} {}", f(0), f(2), f(3)).unwrap();
+        }
+    }
+    let path = std::env::temp_dir().join(format!("msm-load-{name}-{}.obj", std::process::id()));
+    std::fs::write(&path, obj).unwrap();
+    path
+}
+
+/// A bar of 17 x 5 x 5 cells of the spacing 0.25 as a mesh with named faces
+/// and as the built-in box. A mesh's lattice is centred on its bounding box,
+/// so with an odd number of cells along every axis its sites are those of
+/// the box's node-centred lattice, half a spacing inside every face.
+fn mesh_bar(name: &str, scenes: Value) -> (Value, std::path::PathBuf) {
+    let path = boxes_obj(name, &[([0.0; 3], [4.25, 1.25, 1.25])]);
+    let mut job = odd_bar(scenes);
+    job["shape"] = json!({"kind": "mesh", "file": path.to_str().unwrap()});
+    (job, path)
+}
+
+fn odd_bar(scenes: Value) -> Value {
+    let mut job = bar(scenes);
+    job["shape"]["size"] = json!([4.25, 1.25, 1.25]);
+    job
+}
+
+#[test]
+fn a_pressure_on_a_mesh_group_equals_the_same_force_on_the_built_in_box() {
+    let p = 0.3;
+    let dir = |k: &str| {
+        std::env::temp_dir().join(format!("msm-load-pressure-{k}-{}", std::process::id()))
+    };
+    let (mesh_dir, box_dir) = (dir("mesh"), dir("box"));
+    let clamp = json!([{"region": {"group": "xmin"}, "fix": ["x", "y", "z"]}]);
+    let (job, obj) = mesh_bar(
+        "pressure",
+        json!([
+            {"kind": "load", "supports": clamp, "loads": [{"group": "xmax", "pressure": p}]},
+            // the same total force on the group's region, spread by area
+            {"kind": "load", "supports": clamp,
+             "loads": [{"region": {"group": "xmax", "depth": 0.2}, "force": [-p * 1.5625, 0, 0]}]}
+        ]),
+    );
+    let on_mesh = run(&job, Some(&mesh_dir));
+    let on_box = run(
+        &odd_bar(
+            json!([{"kind": "load", "supports": fixed_end(), "error_estimate": false,
+            "loads": [{"region": {"plane": {"axis": "x", "side": "max", "depth": 0.25}}, "force": [-p * 1.5625, 0, 0]}]}]),
+        ),
+        Some(&box_dir),
+    );
+    let (m, f, b) = (
+        &on_mesh["scenes"][0],
+        &on_mesh["scenes"][1],
+        &on_box["scenes"][0],
+    );
+    // the pressure pushes along the inward normal: p times the face's area
+    // (1.25 x 1.25) against +x, on the 5 x 5 nodes of the end layer
+    let area = 1.25 * 1.25;
+    let total = &m["loads"][0]["total"];
+    assert!((num(&total[0]) + p * area).abs() < 1e-12 * p, "{total}");
+    assert!(
+        num(&total[1]).abs() < 1e-12 && num(&total[2]).abs() < 1e-12,
+        "{total}"
+    );
+    assert_eq!(m["loads"][0]["kind"], "pressure");
+    assert_eq!(m["loads"][0]["share"], "area");
+    assert_eq!(num(&m["loads"][0]["nodes"]), 25.0);
+    assert_eq!(num(&m["supports"][0]["nodes"]), 25.0);
+    assert_eq!(m["supports"][0]["region"], "group");
+    // the clamp's reaction balances p x area
+    for r in [m, f] {
+        let reaction = &r["supports"][0]["reaction"];
+        assert!(rel(num(&reaction[0]), p * area) < 1e-9, "{reaction}");
+        assert!(num(&r["balance"]) < 1e-9, "{}", r["balance"]);
+    }
+    // the node-centred lattice fills the mesh as it fills the box, and each
+    // end node takes its cell's area of the face: the same solution
+    let ub = displacements(&box_dir, 0);
+    let scale = ub.iter().fold(0.0f64, |s, x| s.max(x.abs()));
+    assert!(scale > 0.0);
+    for k in 0..2 {
+        let um = displacements(&mesh_dir, k);
+        assert_eq!(um.len(), ub.len());
+        for (i, (a, b)) in um.iter().zip(&ub).enumerate() {
+            assert!(
+                (a - b).abs() <= 1e-9 * scale,
+                "scene {k}, dof {i}: {a} vs {b}"
+            );
+        }
+    }
+    assert!(rel(num(&m["strain_energy"]), num(&b["strain_energy"])) < 1e-9);
+    // the error estimate solves the case on the coarser mesh fill as well
+    assert!(
+        m["error_estimate"].is_object(),
+        "{}",
+        m["error_estimate_note"]
+    );
+    for d in [&obj, &mesh_dir, &box_dir] {
+        let _ = std::fs::remove_file(d);
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn a_group_the_mesh_does_not_have_is_refused_listing_its_groups() {
+    let (job, obj) = mesh_bar(
+        "unknown-group",
+        json!([{"kind": "load",
+            "supports": [{"region": {"group": "clamp", "depth": 0.3}, "fix": ["x", "y", "z"]}],
+            "loads": [{"group": "xmax", "pressure": 1.0}]}]),
+    );
+    let (field, message) = refused(&job);
+    assert_eq!(field, "scenes[0].supports[0].region.group");
+    assert!(message.contains("\"clamp\""), "{message}");
+    assert!(
+        message.contains("\"xmin\"") && message.contains("\"zmax\""),
+        "{message}"
+    );
+    let (job, _) = mesh_bar(
+        "unknown-group",
+        json!([{"kind": "load",
+            "supports": [{"region": {"group": "xmin"}, "fix": ["x", "y", "z"]}],
+            "loads": [{"group": "top", "pressure": 1.0}]}]),
+    );
+    let (field, message) = refused(&job);
+    assert_eq!(field, "scenes[0].loads[0].group");
+    assert!(
+        message.contains("\"top\"") && message.contains("\"xmax\""),
+        "{message}"
+    );
+    let _ = std::fs::remove_file(obj);
+}
+
+#[test]
+fn a_mesh_filled_in_two_pieces_is_refused_with_their_sizes() {
+    // two unit cubes a spacing apart: 4 x 4 x 4 nodes each, not joined
+    let obj = boxes_obj(
+        "two-pieces",
+        &[([0.0; 3], [1.0; 3]), ([2.0, 0.0, 0.0], [3.0, 1.0, 1.0])],
+    );
+    let mut job = bar(json!([{"kind": "load",
+        "supports": [{"region": {"group": "xmin"}, "fix": ["x", "y", "z"]}],
+        "loads": [{"group": "xmax1", "pressure": 1.0}]}]));
+    job["shape"] = json!({"kind": "mesh", "file": obj.to_str().unwrap()});
+    let (field, message) = refused(&job);
+    assert_eq!(field, "scenes[0]");
+    assert!(message.contains("2 pieces of [64, 64] nodes"), "{message}");
+    let _ = std::fs::remove_file(obj);
+}

@@ -31,8 +31,9 @@ pub struct RegionSpec {
     /// The nodes within `depth` of a mesh's named face group (mesh shapes).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub group: Option<String>,
-    /// With `group`: the distance from the group's faces (a0), default one
-    /// node layer.
+    /// With `group`: the distance from the group's faces (a0); default one
+    /// node layer (the nodes within half a spacing, for a random network
+    /// 1.1 min_distance, beyond the distance of the group's nearest node).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(exclusive_minimum = 0.0)]
     pub depth: Option<f64>,
@@ -506,7 +507,7 @@ pub fn check_on(params: &LoadParams, shape: &Shape, at: &str) -> Result<()> {
     }
     for l in &params.loads {
         if let Load::Pressure { at, group, .. } = l {
-            Region::no_group(shape, group, &format!("{at}.group"))?;
+            Region::has_group(shape, group, &format!("{at}.group"))?;
         }
     }
     for (k, p) in params.probes.iter().enumerate() {

@@ -11,6 +11,7 @@ use crate::geometry::{Shape, Vec3};
 use crate::network::Network;
 use crate::solve::bc::BoundaryConditions;
 
+use super::faces;
 use super::regions::{Region, Share};
 
 /// One load, resolved at admission; `at` is its path (`scenes[0].loads[1]`).
@@ -43,7 +44,9 @@ pub struct AppliedLoad {
     /// The sum of its nodal forces (k0 a0).
     pub total: Vec3,
     /// How it was spread: `area` (each node's area of the region's surface),
-    /// `volume` (each node's volume), `mass` (gravity: each node's mass).
+    /// `volume` (each node's volume), `mass` (gravity: each node's mass); a
+    /// pressure's is `area`: each node takes the pressure times the
+    /// area-weighted normal of the group's faces nearest it (`faces.rs`).
     pub share: Share,
 }
 
@@ -78,8 +81,35 @@ pub fn apply(
                     share: region.share(),
                 }
             }
-            Load::Pressure { at, group, .. } => {
-                return Region::no_group(shape, group, &format!("{at}.group")).map(|_| Vec::new())
+            Load::Pressure {
+                at,
+                group,
+                pressure,
+            } => {
+                // the group's region (one node layer) takes its faces' forces
+                let path = format!("{at}.group");
+                let region = Region::Group {
+                    group: group.clone(),
+                    depth: None,
+                };
+                let nodes = region.select(net, shape, &path)?;
+                if nodes.is_empty() {
+                    return Err(empty(&path, &region));
+                }
+                let mesh = shape.mesh().expect("a group region's shape is a mesh");
+                let mut total = [0.0; 3];
+                for (&v, part) in nodes.iter().zip(faces::parts(net, mesh, group, &nodes)) {
+                    // along the inward normal: against the outward one
+                    let f = part.normal.map(|n| -pressure * n);
+                    bc.add_force(v, &f);
+                    (0..d).for_each(|c| total[c] += f[c]);
+                }
+                AppliedLoad {
+                    kind: "pressure".into(),
+                    nodes: nodes.len(),
+                    total,
+                    share: Share::Area,
+                }
             }
             Load::Gravity { acceleration, .. } => {
                 let mut total = [0.0; 3];

@@ -10,6 +10,7 @@
 //! a force on the other end).
 
 pub mod estimate;
+pub mod faces;
 pub mod loads;
 pub mod measure;
 pub mod regions;
@@ -108,6 +109,7 @@ fn solve_case(
     cache: &mut SystemCache,
     ctl: &Control,
 ) -> Result<Solved> {
+    one_body(net, shape, &spec.at)?;
     let mut bc = BoundaryConditions::new(net);
     let mut nodes = Vec::with_capacity(spec.supports.len());
     for s in &spec.supports {
@@ -137,6 +139,30 @@ fn solve_case(
         report,
         nonlinear: nl,
     })
+}
+
+/// Refuse a mesh whose fill falls apart: a load case acts on one body (its
+/// supports hold one piece, the others would float free).
+fn one_body(net: &Network, shape: &Shape, at: &str) -> Result<()> {
+    if shape.mesh().is_none() {
+        return Ok(());
+    }
+    let mut pieces: Vec<usize> = crate::network::stats::pieces(net)
+        .iter()
+        .map(Vec::len)
+        .collect();
+    if pieces.len() <= 1 {
+        return Ok(());
+    }
+    pieces.sort_unstable_by(|a, b| b.cmp(a));
+    Err(crate::error::Error::invalid(
+        at,
+        format!(
+            "a load case needs one body, but the network filling the mesh falls apart into {} pieces of {:?} nodes: load each piece as its own mesh, or use a finer network that joins them",
+            pieces.len(),
+            pieces
+        ),
+    ))
 }
 
 /// The result of a solved case, without its error estimate, and the node

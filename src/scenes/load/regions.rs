@@ -130,23 +130,30 @@ impl Region {
                 ))
             }
             Region::Group { group, .. } => {
-                Region::no_group(shape, group, &format!("{path}.group"))?
+                Region::has_group(shape, group, &format!("{path}.group"))?
             }
             _ => {}
         }
         Ok(())
     }
 
-    /// A face group named on a shape that has none: the built-in shapes have
-    /// no face groups (a mesh's come from its file).
-    pub fn no_group(shape: &Shape, group: &str, path: &str) -> Result<()> {
-        let kind = serde_json::to_value(shape)
-            .ok()
-            .and_then(|v| v["kind"].as_str().map(str::to_string))
-            .unwrap_or_default();
+    /// Refuse a face group the shape does not have: a mesh's groups come
+    /// from its file (its summary lists them, so admission knows them before
+    /// the mesh is loaded); the built-in shapes have none.
+    pub fn has_group(shape: &Shape, group: &str, path: &str) -> Result<()> {
+        let Shape::Mesh(m) = shape else {
+            return Err(Error::invalid(
+                path,
+                format!("the shape has no face group {group:?}: a {} has no named face groups (a mesh's come from its file: OBJ groups, glTF mesh names)", shape.kind()),
+            ));
+        };
+        let groups = &m.summary.groups;
+        if groups.iter().any(|g| g == group) {
+            return Ok(());
+        }
         Err(Error::invalid(
             path,
-            format!("the shape has no face group {group:?}: a {kind} has no named face groups (a mesh's come from its file: OBJ groups, glTF mesh names)"),
+            format!("the mesh has no face group {group:?}; its groups are {groups:?}"),
         ))
     }
 
@@ -173,8 +180,19 @@ impl Region {
                     (0..3).map(|k| (p[k] - center[k]).powi(2)).sum::<f64>() <= radius * radius
                 })
                 .collect(),
-            Region::Group { group, .. } => {
-                return Region::no_group(shape, group, &format!("{path}.group")).map(|_| vec![])
+            Region::Group { group, depth } => {
+                let path = format!("{path}.group");
+                Region::has_group(shape, group, &path)?;
+                let mesh = shape.mesh().expect("has_group accepts mesh shapes only");
+                let dist = all
+                    .map(|v| mesh.group_distance(group, &at(&v)))
+                    .collect::<std::result::Result<Vec<f64>, _>>()
+                    .map_err(|e| Error::invalid(path.as_str(), e.to_string()))?;
+                let nearest = dist.iter().copied().fold(f64::INFINITY, f64::min);
+                let depth = depth.unwrap_or_else(|| nearest + half_layer(net));
+                (0..net.nodes() as u32)
+                    .filter(|&v| dist[v as usize] <= depth)
+                    .collect()
             }
             Region::Nodes(ids) => {
                 if let Some(k) = ids.iter().position(|&v| v as usize >= net.nodes()) {
@@ -203,6 +221,13 @@ impl Region {
             Region::Plane { axis, side, depth } => {
                 plane_areas(net, shape, nodes, axis.index(), *side, *depth)
             }
+            Region::Group { group, .. } => match shape.mesh() {
+                Some(mesh) => super::faces::parts(net, mesh, group, nodes)
+                    .iter()
+                    .map(|p| p.area)
+                    .collect(),
+                None => vec![1.0; nodes.len()],
+            },
             _ => nodes.iter().map(|&v| net.mass[v as usize]).collect(),
         };
         let total: f64 = weights.iter().sum();
@@ -211,6 +236,17 @@ impl Region {
         } else {
             vec![1.0 / nodes.len() as f64; nodes.len()]
         }
+    }
+}
+
+/// The default depth of a group region is one node layer: the nodes within
+/// this of the group's nearest node. A lattice's next layer lies a spacing
+/// further from a flat face, so half a spacing takes the first only; a
+/// random network's is the end layer of the other scenes.
+pub fn half_layer(net: &Network) -> f64 {
+    match net.lattice {
+        Lattice::Cubic { a, .. } | Lattice::Triangular { a } => 0.5 * a,
+        Lattice::Random { .. } => crate::scenes::common::end_layer(net),
     }
 }
 
