@@ -568,3 +568,22 @@ fn a_mesh_filled_in_two_pieces_is_refused_with_their_sizes() {
     assert!(message.contains("2 pieces of [64, 64] nodes"), "{message}");
     let _ = std::fs::remove_file(obj);
 }
+
+#[test]
+fn an_accuracy_target_on_a_load_scene_needs_its_estimate() {
+    let mut job = bar(
+        json!([{"kind": "load", "supports": fixed_end(), "error_estimate": false,
+        "loads": [{"region": {"plane": {"axis": "x", "side": "max", "depth": 0.25}}, "force": [0, 0, -0.1]}]}]),
+    );
+    job["network"]["spacing"] = json!("auto");
+    job["accuracy"] = json!({"relative_error": 0.05});
+    let (field, message) = refused(&job);
+    assert_eq!(field, "scenes[0].error_estimate");
+    assert!(message.contains("error estimate"), "{message}");
+    // node ids name one network's nodes: no finer network has them
+    job["scenes"][0]["error_estimate"] = json!(true);
+    job["scenes"][0]["supports"] =
+        json!([{"region": {"nodes": [0, 1, 2]}, "fix": ["x", "y", "z"]}]);
+    let (field, _) = refused(&job);
+    assert_eq!(field, "scenes[0].supports[0].region.nodes");
+}

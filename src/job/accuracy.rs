@@ -14,12 +14,20 @@
 //! else it stays at the finest point's error; coarser than the coarsest
 //! point it is not used. Its provenance: the rows of
 //! `cargo bench --bench accuracy` (docs/accuracy.md), which regenerates them.
+//!
+//! No model knows the user's object: a `load` scene meets the target through
+//! its own error estimate instead (`pipeline/refine.rs`). Admission starts
+//! from the model's choice for the other scenes, or else from [`MIN_ACROSS`]
+//! nodes across the object's thinnest side, and allows as many halvings of
+//! the spacing ([`Refinement::levels`]) as the limits take; the run halves
+//! it while a load scene's estimate is above the target.
 
 use std::borrow::Cow;
 
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::geometry::Shape;
 use crate::job::spec::{
     axis, Calibration, Connectivity, Job, NetworkSpec, OrAuto, Placement, SceneSpec, ShapeSpec,
     Surface,
@@ -299,8 +307,47 @@ pub struct AccuracyReport {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_distance: Option<f64>,
     /// The model's error for each scene at the choice (scenes without a
-    /// resolution error, moduli and homogenize, are left out).
+    /// resolution error, moduli and homogenize, are left out, and `load`
+    /// scenes, which `refinement` reports).
     pub predicted: Vec<Predicted>,
+    /// `load` scenes: how their error estimates refined the network.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refinement: Option<Refinement>,
+}
+
+/// An accuracy target met through the `load` scenes' error estimates
+/// (module docs). Admission fills `scenes` and `levels`; the run adds a
+/// step per network it solved and whether the target was met.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Refinement {
+    /// The `load` scenes whose estimates must meet the target.
+    pub scenes: Vec<usize>,
+    /// How many halvings of the starting spacing the limits allow.
+    pub levels: u32,
+    /// One per network solved, coarse to fine.
+    #[serde(default)]
+    pub steps: Vec<RefinementStep>,
+    /// Whether the last step's estimate meets the target (absent before the
+    /// run).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub met: Option<bool>,
+    /// Why the refinement stopped short of the target, when it did.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub note: Option<String>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct RefinementStep {
+    /// The lattice spacing (a0), or for a random network its density.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spacing: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub density: Option<f64>,
+    pub nodes: usize,
+    /// The largest estimated relative error over the load scenes'
+    /// quantities, and which it is (`scenes[0].probes[1].displacement`).
+    pub relative_error: f64,
+    pub worst: String,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -402,8 +449,13 @@ fn network_class(job: &Job) -> Result<&'static str> {
 }
 
 /// A scene's model name and length scale (module docs), or None for the
-/// scenes without a resolution error.
-fn scene_scale(job: &Job, scene: &SceneSpec, index: usize) -> Result<Option<(&'static str, f64)>> {
+/// scenes without a resolution error (and `load`, which refines instead).
+fn scene_scale(
+    job: &Job,
+    shape: &Shape,
+    scene: &SceneSpec,
+    index: usize,
+) -> Result<Option<(&'static str, f64)>> {
     // the smaller side across an axis
     let across = |axis: usize| match &job.shape {
         ShapeSpec::Box(b) => b.size[(axis + 1) % 3].min(b.size[(axis + 2) % 3]),
@@ -420,12 +472,7 @@ fn scene_scale(job: &Job, scene: &SceneSpec, index: usize) -> Result<Option<(&'s
         SceneSpec::Drying(_) => Some("cylinder"),
         _ => None,
     };
-    let kind = match &job.shape {
-        ShapeSpec::Box(_) => "box",
-        ShapeSpec::Sphere(_) => "sphere",
-        ShapeSpec::Cylinder(_) => "cylinder",
-        _ => "2D shape",
-    };
+    let kind = shape.kind();
     if let Some(shape) = measured_on.filter(|s| *s != kind) {
         return Err(Error::invalid(
             format!("scenes[{index}].kind"),
@@ -433,7 +480,7 @@ fn scene_scale(job: &Job, scene: &SceneSpec, index: usize) -> Result<Option<(&'s
         ));
     }
     Ok(match scene {
-        SceneSpec::Moduli(_) | SceneSpec::Homogenize(_) => None,
+        SceneSpec::Moduli(_) | SceneSpec::Homogenize(_) | SceneSpec::Load(_) => None,
         SceneSpec::Uniaxial(u) => Some((
             "uniaxial",
             across(axis(&u.axis, &format!("scenes[{index}].axis"))?.index()),
@@ -466,6 +513,8 @@ fn tiling_base(shape: &ShapeSpec) -> Result<f64> {
         ShapeSpec::Box(b) => b.size.to_vec(),
         ShapeSpec::Cylinder(c) => vec![c.height],
         ShapeSpec::Sphere(s) => return Ok(s.radius),
+        // a mesh's lattice is centred on its bounds: any spacing fills it
+        ShapeSpec::Mesh(_) => return Ok(1.0),
         _ => {
             return Err(Error::invalid(
                 "network.spacing",
@@ -489,34 +538,121 @@ fn tiling_base(shape: &ShapeSpec) -> Result<f64> {
     ))
 }
 
+/// Nodes across the object's thinnest side where a job whose only
+/// resolution-dependent scenes are `load` scenes starts refining: its first
+/// error estimate then compares it with a network of half as many across.
+pub const MIN_ACROSS: f64 = 4.0;
+
+/// Most halvings of the spacing a `load` scene's refinement may take (each
+/// one is 8 times the nodes in 3D; the limits stop it sooner).
+pub const MAX_LEVELS: u32 = 6;
+
+/// The `load` scenes an accuracy target refines through their estimates,
+/// checked to have one: an estimate asked for, and no region by node ids
+/// (which a finer network does not have).
+fn load_scenes(job: &Job) -> Result<Vec<usize>> {
+    let mut out = Vec::new();
+    for (i, s) in job.scenes.iter().enumerate() {
+        let SceneSpec::Load(l) = s else { continue };
+        let refuse = |field: String, why: &str| {
+            Err(Error::invalid(
+                field,
+                format!("an accuracy target refines a load scene through its error estimate, and {why}: give the resolution instead of \"auto\""),
+            ))
+        };
+        if matches!(
+            l.error_estimate,
+            crate::job::spec::EstimateSpec::Flag(false)
+        ) {
+            return refuse(format!("scenes[{i}].error_estimate"), "this one is off");
+        }
+        for (k, s) in l.supports.iter().enumerate() {
+            if s.region.nodes.is_some() {
+                return refuse(
+                    format!("scenes[{i}].supports[{k}].region.nodes"),
+                    "node ids name the nodes of one network only",
+                );
+            }
+        }
+        for (k, f) in l.loads.iter().enumerate() {
+            if f.region.as_ref().is_some_and(|r| r.nodes.is_some()) {
+                return refuse(
+                    format!("scenes[{i}].loads[{k}].region.nodes"),
+                    "node ids name the nodes of one network only",
+                );
+            }
+        }
+        out.push(i);
+    }
+    Ok(out)
+}
+
+/// The network's name in the report when no model scene needs its class.
+fn network_label(job: &Job) -> &'static str {
+    network_class(job).unwrap_or(match &job.network {
+        NetworkSpec::Cubic(_) => "cubic",
+        NetworkSpec::Random(_) => "random",
+        NetworkSpec::Triangular(_) => "triangular",
+    })
+}
+
+/// What [`choose`] chose: the job with its resolution, the report, and for
+/// `load` scenes the finest job the refinement may reach (whose estimate
+/// admission reserves).
+pub struct Choice {
+    pub job: Job,
+    pub report: AccuracyReport,
+    pub finest: Option<Job>,
+}
+
 /// The job with `"auto"` replaced by the coarsest choice that meets the
 /// target within the limits, and the report; `admissible` runs the rest of
 /// admission on a candidate (its estimate against the limits).
-pub fn choose(job: &Job, admissible: &dyn Fn(&Job) -> Result<()>) -> Result<(Job, AccuracyReport)> {
+pub fn choose(job: &Job, shape: &Shape, admissible: &dyn Fn(&Job) -> Result<()>) -> Result<Choice> {
     let target = job
         .accuracy
         .as_ref()
         .map(|a| a.relative_error)
         .unwrap_or(f64::NAN);
-    let class = network_class(job)?;
+    let loads = load_scenes(job)?;
     let mut scenes = Vec::new();
     for (i, s) in job.scenes.iter().enumerate() {
-        if let Some((kind, scale)) = scene_scale(job, s, i)? {
-            let curve = MODEL
+        if let Some(scale) = scene_scale(job, shape, s, i)? {
+            scenes.push((i, scale));
+        }
+    }
+    // the model's class matters only to the scenes it predicts
+    let class = if scenes.is_empty() {
+        network_label(job)
+    } else {
+        network_class(job)?
+    };
+    let scenes = scenes
+        .into_iter()
+        .map(|(i, (kind, scale))| {
+            MODEL
                 .iter()
                 .find(|c| c.network == class && c.scene == kind)
+                .map(|curve| (i, kind, scale, curve))
                 .ok_or_else(|| {
                     Error::invalid(
                         format!("scenes[{i}].kind"),
                         format!("the error model has no {kind} curve for a {class} network; give the resolution instead of \"auto\""),
                     )
-                })?;
-            scenes.push((i, kind, scale, curve));
-        }
-    }
+                })
+        })
+        .collect::<Result<Vec<_>>>()?;
     let random = matches!(job.network, NetworkSpec::Random(_));
+    let (lo, hi) = shape.bounds();
+    let thinnest = (0..shape.dim())
+        .map(|k| hi[k] - lo[k])
+        .fold(f64::INFINITY, f64::min);
     let base = if random {
         1.0
+    } else if matches!(shape, Shape::Mesh(_)) {
+        // a mesh's lattice is centred on its bounds: any spacing fills it,
+        // and k / thinnest puts k nodes across its thinnest side
+        thinnest
     } else {
         tiling_base(&job.shape)?
     };
@@ -556,6 +692,10 @@ pub fn choose(job: &Job, admissible: &dyn Fn(&Job) -> Result<()>) -> Result<(Job
         let Some(p) = predicted(per_length) else {
             continue;
         };
+        // a load scene starts from MIN_ACROSS nodes across the thinnest side
+        if !loads.is_empty() && per_length * thinnest < MIN_ACROSS * (1.0 - 1e-9) {
+            continue;
+        }
         let candidate = with_resolution(job, per_length);
         if let Err(e) = admissible(&candidate) {
             if best.is_some() {
@@ -571,8 +711,32 @@ pub fn choose(job: &Job, admissible: &dyn Fn(&Job) -> Result<()>) -> Result<(Job
         let err = worst(&p);
         best = Some((per_length, err));
         if err <= target {
-            let report = report(&candidate, class, target, p);
-            return Ok((candidate, report));
+            let mut report = report(&candidate, class, target, p);
+            let mut finest = None;
+            if !loads.is_empty() {
+                // as many halvings as the limits take
+                let mut levels = 0;
+                for level in 1..=MAX_LEVELS {
+                    let finer = with_resolution(job, per_length * f64::from(1u32 << level));
+                    if admissible(&finer).is_err() {
+                        break;
+                    }
+                    levels = level;
+                    finest = Some(finer);
+                }
+                report.refinement = Some(Refinement {
+                    scenes: loads,
+                    levels,
+                    steps: Vec::new(),
+                    met: None,
+                    note: None,
+                });
+            }
+            return Ok(Choice {
+                job: candidate,
+                report,
+                finest,
+            });
         }
     }
     Err(match (best, refused) {
@@ -630,6 +794,7 @@ fn report(
         min_distance: None,
         max_distance: None,
         predicted,
+        refinement: None,
     };
     match &candidate.network {
         NetworkSpec::Random(n) => {

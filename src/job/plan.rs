@@ -174,14 +174,21 @@ pub fn admit_in(
     }
     // the coarsest network that meets the target and the limits; the plan
     // echoes the job as written ("auto")
-    let (chosen, report) = crate::job::accuracy::choose(&job, &|candidate| {
+    let choice = crate::job::accuracy::choose(&job, &shape, &|candidate| {
         // a candidate has numbers where the job has "auto": validated as such
         // (a random one's density against jamming)
         crate::job::validate::validate(candidate, &shape)?;
         admit_resolved(candidate.clone(), &shape, limits, artifacts).map(|_| ())
     })?;
-    let mut plan = admit_resolved(chosen, &shape, limits, artifacts)?;
-    plan.accuracy = Some(report);
+    let mut plan = admit_resolved(choice.job, &shape, limits, artifacts)?;
+    if let Some(finest) = choice.finest {
+        // a refining load scene may reach the finest network the limits
+        // took: its estimate is the job's (what it may need)
+        let finest = admit_resolved(finest, &shape, limits, artifacts)?;
+        plan.estimate = finest.estimate;
+        plan.needs = finest.needs;
+    }
+    plan.accuracy = Some(choice.report);
     Ok(plan)
 }
 
@@ -362,8 +369,19 @@ impl Plan {
     /// (the same seed). The scenes are the job's; a homogenized calibration
     /// measures its own cells.
     pub fn coarsened(&self, level: u32) -> Plan {
+        self.rescaled(f64::from(1u32 << level))
+    }
+
+    /// The plan at `2^-level` times the spacing (a random network's
+    /// distances alike, and 2^(level dim) times its nodes): the networks an
+    /// accuracy target's refinement solves (`pipeline/refine.rs`).
+    pub fn refined(&self, level: u32) -> Plan {
+        self.rescaled(1.0 / f64::from(1u32 << level))
+    }
+
+    /// The plan with every length of its network times `f`.
+    fn rescaled(&self, f: f64) -> Plan {
         let mut p = self.clone();
-        let f = f64::from(1u32 << level);
         match &mut p.network {
             NetworkPlan::Cubic(c) => c.spacing *= f,
             NetworkPlan::Triangular(t) => t.spacing *= f,

@@ -300,7 +300,9 @@ fn density_schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
 #[serde(deny_unknown_fields)]
 pub struct AccuracySpec {
     /// The largest relative error against theory the job accepts, for every
-    /// scene it runs, as the error model predicts it (docs/accuracy.md).
+    /// scene it runs, as the error model predicts it (docs/accuracy.md); a
+    /// `load` scene's is its error estimate, which refines the network
+    /// until it is met or the limits stop it (docs/physics.md 4.6).
     #[schema(exclusive_minimum = 0.0, exclusive_maximum = 1.0)]
     pub relative_error: f64,
 }

@@ -129,7 +129,8 @@ pub fn run(
 
 /// [`run`], reusing the homogenized calibration's cells measured by earlier
 /// jobs (`cells`; the service keeps one for its lifetime). An ensemble runs
-/// each member in turn (`ensemble.rs`).
+/// each member in turn (`ensemble.rs`); an accuracy target on load scenes
+/// refines the network until their estimates meet it (`refine.rs`).
 pub fn run_with(
     plan: &Plan,
     ctl: &Control,
@@ -137,14 +138,29 @@ pub fn run_with(
     artifacts: Option<&std::path::Path>,
     cells: Option<&CellCache>,
 ) -> Result<JobResult> {
-    let result = if plan.seeds.is_empty() {
-        run_one(plan, ctl, on_scene, artifacts, cells)
-    } else {
-        crate::pipeline::ensemble::run(plan, ctl, on_scene, artifacts, cells)
+    let refinement = plan.accuracy.as_ref().and_then(|a| a.refinement.as_ref());
+    let result = match refinement {
+        Some(r) => crate::pipeline::refine::run(plan, r, ctl, on_scene, artifacts, cells),
+        None => run_members(plan, ctl, on_scene, artifacts, cells),
     }?;
     // serde_json would write a NaN as null: refuse it, naming where it is
     finite::check(&result, "", "result")?;
     Ok(result)
+}
+
+/// One network, or one per member of an ensemble.
+pub fn run_members(
+    plan: &Plan,
+    ctl: &Control,
+    on_scene: &mut dyn FnMut(usize, &SceneResult),
+    artifacts: Option<&std::path::Path>,
+    cells: Option<&CellCache>,
+) -> Result<JobResult> {
+    if plan.seeds.is_empty() {
+        run_one(plan, ctl, on_scene, artifacts, cells)
+    } else {
+        crate::pipeline::ensemble::run(plan, ctl, on_scene, artifacts, cells)
+    }
 }
 
 /// One network: build, calibrate, measure, run the scenes.
