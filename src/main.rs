@@ -523,10 +523,7 @@ fn run(args: RunArgs) -> ExitCode {
             .unwrap_or(std::path::Path::new("."))
             .to_path_buf(),
     };
-    let sources = job::sources::Sources {
-        inputs: &job::inputs::NoInputs,
-        base: Some(&dir),
-    };
+    let sources = job::sources::Sources::local(&dir);
     let plan = match job::admit_in(&text, &args.limits.limits(), artifacts, &sources) {
         Ok(p) => p,
         Err(e) => return fail(&e),

@@ -284,6 +284,92 @@ async fn submit_an_example_from_the_form_and_watch_it_finish() {
 }
 
 #[tokio::test]
+async fn a_mesh_file_chosen_in_the_form_is_uploaded_and_its_job_runs() {
+    let s = Server::start(&data_dir("browser-mesh"), &[]);
+    let b = Browser::start("mesh").await;
+    b.goto(&s.url("/ui/submit")).await;
+    b.until(
+        "examples listed",
+        "return document.querySelectorAll('#example option').length",
+        10,
+        |v| v.as_u64().unwrap_or(0) >= 10,
+    )
+    .await;
+    // the example names a local file, as msm run reads it
+    let select = b.client.find(Locator::Css("#example")).await.unwrap();
+    select.select_by_value("load-l-bracket.json").await.unwrap();
+    let field = |path: &str| {
+        format!("const i = document.querySelector('input[data-path=\"{path}\"]'); return i ? i.value : null")
+    };
+    b.until("the example's file", &field("shape.file"), 10, |v| {
+        v == "meshes/l-bracket.obj"
+    })
+    .await;
+    // choosing the file uploads it, and the shape names the input
+    let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("api/examples/meshes/l-bracket.obj");
+    let input = b.client.find(Locator::Css("#mesh-file")).await.unwrap();
+    input.send_keys(file.to_str().unwrap()).await.unwrap();
+    b.until(
+        "the upload",
+        "return document.querySelector('#mesh-status').textContent",
+        20,
+        |v| v.as_str().is_some_and(|t| t.contains("20 triangles")),
+    )
+    .await;
+    let id = b
+        .until("shape.input", &field("shape.input"), 10, |v| {
+            v.as_str().is_some_and(|t| t.starts_with("sha256:"))
+        })
+        .await;
+    let id = id.as_str().unwrap().to_string();
+    assert_eq!(
+        b.client
+            .execute(&field("shape.file"), vec![])
+            .await
+            .unwrap(),
+        Value::Null
+    );
+    let c = reqwest::Client::new();
+    let meta = get_json(&c, &s.url(&format!("/inputs/{id}"))).await;
+    assert_eq!(meta["triangles"], 20, "{meta}");
+    let groups = meta["groups"].to_string();
+    assert!(groups.contains("clamp") && groups.contains("tip"), "{meta}");
+    assert_eq!(
+        std::fs::read(&file).unwrap(),
+        c.get(s.url(&format!("/inputs/{id}/content")))
+            .send()
+            .await
+            .unwrap()
+            .bytes()
+            .await
+            .unwrap()
+    );
+    b.shot("submit-mesh").await;
+    b.click("#submit").await;
+    let url = b
+        .until("the job page", "return location.pathname", 20, |v| {
+            v.as_str().is_some_and(|p| p.starts_with("/ui/jobs/"))
+        })
+        .await;
+    let job_id = url
+        .as_str()
+        .unwrap()
+        .trim_start_matches("/ui/jobs/")
+        .to_string();
+    b.until_status("succeeded", 120).await;
+    let job = get_json(&c, &s.url(&format!("/jobs/{job_id}"))).await;
+    let r = &job["result"];
+    let volume = r["mesh"]["volume"].as_f64().unwrap();
+    assert!((volume - 7.0).abs() < 1e-9, "{}", r["mesh"]);
+    let scene = &r["scenes"][0];
+    assert_eq!(scene["kind"], "load");
+    assert_eq!(scene["supports"][0]["region"], "group");
+    assert!(scene["error_estimate"]["relative_error"].as_f64().unwrap() > 0.0);
+    b.shot("job-mesh").await;
+    b.close().await;
+}
+
+#[tokio::test]
 async fn cancel_a_long_job_from_its_page() {
     let s = Server::start(&data_dir("browser-cancel"), &[]);
     let c = reqwest::Client::new();

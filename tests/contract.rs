@@ -104,8 +104,15 @@ fn every_example_follows_the_schema_and_is_admitted() {
             "{}: names its schema for editors",
             path.display()
         );
-        let plan = job::admit(&text, &Limits::default())
-            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        // a mesh example names its file relative to itself, as msm run reads it
+        let dir = repo("api/examples");
+        let plan = job::admit_in(
+            &text,
+            &Limits::default(),
+            None,
+            &job::sources::Sources::local(&dir),
+        )
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         // its stored form reads back as the same plan
         let stored = job::Plan::from_stored(&plan.to_stored());
         assert_eq!(stored.as_ref(), Ok(&plan), "{}", path.display());

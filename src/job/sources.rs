@@ -29,7 +29,16 @@ impl Sources<'static> {
     }
 }
 
-impl Sources<'_> {
+impl<'a> Sources<'a> {
+    /// Local files relative to `base` (a job file's directory), no inputs:
+    /// what `msm run` reads.
+    pub fn local(base: &'a Path) -> Sources<'a> {
+        Sources {
+            inputs: &NoInputs,
+            base: Some(base),
+        }
+    }
+
     /// The mesh shape of `spec`, read and checked (at most `max_triangles`).
     pub fn mesh(&self, spec: &MeshSpec, max_triangles: u64) -> Result<Shape> {
         let (path, input) = match (&spec.input, &spec.file) {

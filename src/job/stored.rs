@@ -81,7 +81,9 @@ mod tests {
             let path = entry.unwrap().path();
             if path.is_file() {
                 let text = std::fs::read_to_string(&path).unwrap();
-                let plan = admit(&text, &Limits::default())
+                // a mesh example's file is relative to it (msm run)
+                let sources = crate::job::sources::Sources::local(&dir);
+                let plan = crate::job::plan::admit_in(&text, &Limits::default(), None, &sources)
                     .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
                 out.push((path.display().to_string(), plan));
             }

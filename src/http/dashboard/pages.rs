@@ -91,6 +91,12 @@ pub const EXAMPLES: &[(&str, &str)] = &[
         "load-bracket.json",
         include_str!("../../../api/examples/load-bracket.json"),
     ),
+    // its shape names a local file: the form asks for the file, uploads it
+    // and names it as `shape.input`
+    (
+        "load-l-bracket.json",
+        include_str!("../../../api/examples/load-l-bracket.json"),
+    ),
     (
         "sweeps/e-against-s.json",
         include_str!("../../../api/examples/sweeps/e-against-s.json"),
@@ -369,7 +375,8 @@ mod tests {
         let mut on_disk: Vec<String> = Vec::new();
         for e in std::fs::read_dir(dir).unwrap().flatten() {
             let p = e.path();
-            if p.is_dir() {
+            // meshes/ holds the files examples name, not jobs
+            if p.is_dir() && e.file_name() != "meshes" {
                 for f in std::fs::read_dir(&p).unwrap().flatten() {
                     on_disk.push(format!(
                         "{}/{}",
