@@ -71,13 +71,13 @@ impl Plan {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::job::{admit, Limits};
+    use crate::job::Limits;
 
     /// Every example job, admitted.
     fn examples() -> Vec<(String, Plan)> {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("api/examples");
         let mut out = Vec::new();
-        for entry in std::fs::read_dir(dir).unwrap() {
+        for entry in std::fs::read_dir(&dir).unwrap() {
             let path = entry.unwrap().path();
             if path.is_file() {
                 let text = std::fs::read_to_string(&path).unwrap();

@@ -185,7 +185,7 @@ mod tests {
     #[test]
     fn the_spacing_halves_until_the_estimate_meets_the_target() {
         let limits = crate::job::Limits::default();
-        let plan = crate::job::admit(&bar(0.05), &limits).unwrap();
+        let plan = crate::job::admit(&bar(0.04), &limits).unwrap();
         // admission: 4 nodes across the bar's 1 x 1 section, and the
         // halvings the default limits take (4 million nodes)
         let a = plan.accuracy.as_ref().unwrap();
@@ -200,11 +200,13 @@ mod tests {
         assert_eq!(r.met, Some(true), "{r:?}");
         assert!(r.note.is_none());
         let last = r.steps.last().unwrap();
-        assert!(last.relative_error <= 0.05, "{r:?}");
+        assert!(last.relative_error <= 0.04, "{r:?}");
+        // 4.9% on the first network, within the target on the second
+        assert!(r.steps.len() >= 2, "{r:?}");
         // coarse to fine by halvings, each step but the last above the target
         for (k, s) in r.steps.iter().enumerate() {
             assert_eq!(s.spacing, Some(0.25 / f64::from(1u32 << k)));
-            assert_eq!(s.relative_error > 0.05, k + 1 < r.steps.len(), "{r:?}");
+            assert_eq!(s.relative_error > 0.04, k + 1 < r.steps.len(), "{r:?}");
         }
         // the result is the last network's, and its scene is streamed once
         assert_eq!(seen, vec![0]);
