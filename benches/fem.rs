@@ -286,35 +286,23 @@ fn msm_value(case: &Value, result: &Value, q: &str) -> (f64, f64) {
     } else {
         &scene["supports"][0]["reaction"][c]
     };
-    // a member's error of this quantity in one error estimate
+    // the estimate's error of this quantity (an ensemble's: its members'
+    // mean, the summary holding every number as {mean, std, ci95})
     let error_in = |estimate: &Value| -> Option<f64> {
-        estimate["quantities"]
+        let e = &estimate["quantities"]
             .as_array()?
             .iter()
-            .find(|e| e["name"] == name.as_str())?["error"][c]
-            .as_f64()
+            .find(|e| e["name"] == name.as_str())?["error"][c];
+        e.as_f64().or_else(|| e["mean"].as_f64())
     };
     let number = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
+    let diff = error_in(&scene["error_estimate"]).map_or(f64::NAN, f64::abs);
     match ensemble {
-        None => (
-            number(value),
-            error_in(&scene["error_estimate"]).map_or(f64::NAN, f64::abs),
-        ),
+        None => (number(value), diff),
         Some(_) => {
             let ci = &value["ci95"];
             let half = 0.5 * (number(&ci[1]) - number(&ci[0]));
-            // the members' estimates differ (node counts), so the summary
-            // lists them whole: their mean coarse-fine difference
-            let members: Vec<f64> = result["ensemble"]["scenes"][0]["error_estimate"]["values"]
-                .as_array()
-                .map(|m| m.iter().filter_map(error_in).collect())
-                .unwrap_or_default();
-            let diff = if members.is_empty() {
-                f64::NAN
-            } else {
-                members.iter().sum::<f64>() / members.len() as f64
-            };
-            (number(&value["mean"]), diff.abs() + half)
+            (number(&value["mean"]), diff + half)
         }
     }
 }

@@ -365,6 +365,21 @@ async fn a_mesh_file_chosen_in_the_form_is_uploaded_and_its_job_runs() {
     assert_eq!(scene["kind"], "load");
     assert_eq!(scene["supports"][0]["region"], "group");
     assert!(scene["error_estimate"]["relative_error"].as_f64().unwrap() > 0.0);
+    // the page shows the mesh and the scene's estimated errors
+    b.until_present("the estimate", "#scene-0 table.estimate", true, 30)
+        .await;
+    let estimate = b.text("#scene-0 table.estimate").await;
+    assert!(
+        estimate.contains("strain_energy") && estimate.contains("richardson"),
+        "{estimate}"
+    );
+    let overview = b.text("section.overview").await;
+    assert!(
+        overview.contains("Mesh")
+            && overview.contains("clamp")
+            && overview.contains("volume fraction"),
+        "{overview}"
+    );
     b.shot("job-mesh").await;
     b.close().await;
 }

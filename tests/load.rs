@@ -427,21 +427,15 @@ fn boxes_obj(name: &str, boxes: &[([f64; 3], [f64; 3])]) -> std::path::PathBuf {
     path
 }
 
-/// A bar of 17 x 5 x 5 cells of the spacing 0.25 as a mesh with named faces
-/// and as the built-in box. A mesh's lattice is centred on its bounding box,
-/// so with an odd number of cells along every axis its sites are those of
-/// the box's node-centred lattice, half a spacing inside every face.
+/// The bar of 16 x 4 x 4 cells of the spacing 0.25 as a mesh with named
+/// faces and as the built-in box. A mesh's sites are symmetric in its
+/// bounding box, as many as whole cells cover it: those of the box's
+/// node-centred lattice, half a spacing inside every face.
 fn mesh_bar(name: &str, scenes: Value) -> (Value, std::path::PathBuf) {
-    let path = boxes_obj(name, &[([0.0; 3], [4.25, 1.25, 1.25])]);
-    let mut job = odd_bar(scenes);
+    let path = boxes_obj(name, &[([0.0; 3], [4.0, 1.0, 1.0])]);
+    let mut job = bar(scenes);
     job["shape"] = json!({"kind": "mesh", "file": path.to_str().unwrap()});
     (job, path)
-}
-
-fn odd_bar(scenes: Value) -> Value {
-    let mut job = bar(scenes);
-    job["shape"]["size"] = json!([4.25, 1.25, 1.25]);
-    job
 }
 
 #[test]
@@ -458,14 +452,14 @@ fn a_pressure_on_a_mesh_group_equals_the_same_force_on_the_built_in_box() {
             {"kind": "load", "supports": clamp, "loads": [{"group": "xmax", "pressure": p}]},
             // the same total force on the group's region, spread by area
             {"kind": "load", "supports": clamp,
-             "loads": [{"region": {"group": "xmax", "depth": 0.2}, "force": [-p * 1.5625, 0, 0]}]}
+             "loads": [{"region": {"group": "xmax", "depth": 0.2}, "force": [-p, 0, 0]}]}
         ]),
     );
     let on_mesh = run(&job, Some(&mesh_dir));
     let on_box = run(
-        &odd_bar(
+        &bar(
             json!([{"kind": "load", "supports": fixed_end(), "error_estimate": false,
-            "loads": [{"region": {"plane": {"axis": "x", "side": "max", "depth": 0.25}}, "force": [-p * 1.5625, 0, 0]}]}]),
+            "loads": [{"region": {"plane": {"axis": "x", "side": "max", "depth": 0.25}}, "force": [-p, 0, 0]}]}]),
         ),
         Some(&box_dir),
     );
@@ -475,8 +469,8 @@ fn a_pressure_on_a_mesh_group_equals_the_same_force_on_the_built_in_box() {
         &on_box["scenes"][0],
     );
     // the pressure pushes along the inward normal: p times the face's area
-    // (1.25 x 1.25) against +x, on the 5 x 5 nodes of the end layer
-    let area = 1.25 * 1.25;
+    // (1 x 1) against +x, on the 4 x 4 nodes of the end layer
+    let area = 1.0;
     let total = &m["loads"][0]["total"];
     assert!((num(&total[0]) + p * area).abs() < 1e-12 * p, "{total}");
     assert!(
@@ -485,8 +479,8 @@ fn a_pressure_on_a_mesh_group_equals_the_same_force_on_the_built_in_box() {
     );
     assert_eq!(m["loads"][0]["kind"], "pressure");
     assert_eq!(m["loads"][0]["share"], "area");
-    assert_eq!(num(&m["loads"][0]["nodes"]), 25.0);
-    assert_eq!(num(&m["supports"][0]["nodes"]), 25.0);
+    assert_eq!(num(&m["loads"][0]["nodes"]), 16.0);
+    assert_eq!(num(&m["supports"][0]["nodes"]), 16.0);
     assert_eq!(m["supports"][0]["region"], "group");
     // the clamp's reaction balances p x area
     for r in [m, f] {

@@ -6,9 +6,10 @@
 //! m/8 to its corners, so surface springs and masses come out weaker).
 //!
 //! Sites along an axis are either tiled (box sides and the cylinder's height: the
-//! length must be a whole number of cells) or centred on the shape's centre (sphere,
+//! length must be a whole number of cells), centred on the shape's centre (sphere,
 //! cylinder cross-section: a site sits at the centre, which the point-force scene
-//! loads).
+//! loads), or for a mesh symmetric in its bounding box, as many as whole cells
+//! cover it (an extent of N cells: the box's sites, half a spacing inside).
 
 use crate::control::Control;
 use crate::error::{Error, Result};
@@ -84,6 +85,15 @@ impl Sites {
                 }
                 n[d] = whole as usize;
                 origin[d] = lo[d] + 0.5 * a;
+            } else if matches!(shape, Shape::Mesh(_)) {
+                // as many sites as whole cells cover the extent, symmetric in
+                // it: an extent of N cells takes N sites half a spacing inside
+                // its faces, the box's node-centred lattice (and corner
+                // placement's cells then tile it)
+                too_many(len / a, names[d], len, a)?;
+                let m = (len / a - 1e-6).ceil().max(1.0) as usize;
+                n[d] = m;
+                origin[d] = 0.5 * (lo[d] + hi[d]) - 0.5 * (m - 1) as f64 * a;
             } else {
                 let half = 0.5 * len;
                 too_many(len / a, names[d], len, a)?;

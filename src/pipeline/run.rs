@@ -257,11 +257,7 @@ pub fn run_one(
                     };
                     let coarse = load::Coarser {
                         build: &mut coarse,
-                        order: if plan.surface {
-                            load::estimate::ORDER_CORRECTED
-                        } else {
-                            load::estimate::ORDER_UNCORRECTED
-                        },
+                        order: load::estimate::ASSUMED_ORDER,
                     };
                     let (r, f) = load::run(&net, shape, l, solver, &mut cache, ctl, coarse)?;
                     fields = Some(f);

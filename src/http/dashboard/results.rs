@@ -190,12 +190,56 @@ fn overview(r: &Value) -> Markup {
             }
         }
     }
+    // a mesh shape: the object as read, and how the network fills it
+    let mut mesh = pick(
+        r.get("mesh"),
+        &[
+            "format",
+            "triangles",
+            "components",
+            "volume",
+            "area",
+            "volume_fraction",
+        ],
+    );
+    for k in ["groups", "pieces", "notes"] {
+        if let Some(list) = r.pointer(&format!("/mesh/{k}")).and_then(Value::as_array) {
+            let items: Vec<String> = list.iter().map(figure).collect();
+            mesh.push((k.into(), items.join(", ")));
+        }
+    }
     html! {
         section.overview aria-label="Network and material" {
             (table("Network", &network, "facts"))
             (table("Material", &material, "facts"))
+            @if !mesh.is_empty() { (table("Mesh", &mesh, "facts")) }
         }
     }
+}
+
+/// A load scene's error estimate (no theory knows the object): each
+/// quantity's estimated relative error, the method and the networks.
+fn estimate_table(s: &Value) -> Option<Markup> {
+    let e = s.get("error_estimate").filter(|e| e.is_object())?;
+    let mut rows: Vec<(String, String)> = e
+        .get("quantities")
+        .and_then(Value::as_array)
+        .into_iter()
+        .flatten()
+        .map(|q| {
+            let rel = q
+                .get("relative_error")
+                .and_then(Value::as_f64)
+                .unwrap_or(f64::NAN);
+            (text(q, "name"), format!("{} %", digits3(100.0 * rel)))
+        })
+        .collect();
+    rows.push(("method".into(), text(e, "method")));
+    if let Some(n) = e.get("nodes").and_then(Value::as_array) {
+        let n: Vec<String> = n.iter().map(figure).collect();
+        rows.push(("nodes, fine to coarse".into(), n.join(", ")));
+    }
+    Some(table("Estimated error", &rows, "facts estimate"))
 }
 
 /// One comparison of a scene with theory, as the errors table shows it.
@@ -408,6 +452,10 @@ fn scene(i: usize, s: &Value, r: &Value, artifacts: &std::path::Path) -> Markup 
         section.scene id={ "scene-" (i) } data-kind=(kind) {
             h2 { "Scene " (i + 1) ": " (kind.replace('_', " ")) }
             @if !errors.is_empty() { (errors_table(&errors, &conditions(s))) }
+            @if let Some(t) = estimate_table(s) { (t) }
+            @if let Some(note) = s.get("error_estimate_note").and_then(Value::as_str) {
+                p.note { "No error estimate: " (note) }
+            }
             @for (caption, svg) in plots::scene(i, s) {
                 figure.plot data-scene=(i) {
                     (PreEscaped(svg))

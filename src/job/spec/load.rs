@@ -205,7 +205,7 @@ fn estimate_schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> 
         .item(crate::job::schema::string_enum(&["three"], None, "a third network measures the order"))
         .default(Some(serde_json::json!(true)))
         .description(Some(
-            "error estimate: true (default) solves the case again on a network of twice the spacing (Richardson, second order), \"three\" on two (the order measured), false skips it",
+            "error estimate: true (default) solves the case again on a network of twice the spacing (Richardson, first order assumed), \"three\" on two (the order measured), false skips it",
         ))
         .build();
     utoipa::openapi::RefOr::T(utoipa::openapi::schema::Schema::OneOf(one_of))

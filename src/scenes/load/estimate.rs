@@ -3,16 +3,18 @@
 //! coarser network of the same kind.
 //!
 //! - Lattices: a network of twice the spacing gives Richardson's estimate
-//!   (Q_fine - Q_coarse) / (2^p - 1). The order p is 2 for the corrected
-//!   node-centred lattices (`surface: "corrected"`), which physics.md 3.6
-//!   shows converging in second order; 1 for the others (Eq. 20 on a
-//!   node-centred lattice, corner placement, the triangular lattice), whose
-//!   surface layer makes a first-order error (docs/accuracy.md);
-//!   `"three"` adds a network of four times the spacing, and the order each
-//!   quantity shows, log2(|Q_4 - Q_2| / |Q_2 - Q_1|), replaces the assumed
-//!   one where the two differences point the same way and it is between 0.5
-//!   and 4 (else the network is not yet in the asymptotic range, and the
-//!   assumed order stays).
+//!   (Q_fine - Q_coarse) / (2^p - 1) with the assumed order p = 1
+//!   ([`ASSUMED_ORDER`]): the whole coarse-fine difference. The corrected
+//!   node-centred lattice converges in second order in smooth fields
+//!   (physics.md 3.6), but a load case's clamped edges and re-entrant corners
+//!   are singular, and the finite-element check (`cargo bench --bench fem`:
+//!   an L bracket and a holed plate) measured orders from 0.6 to 1 there;
+//!   assuming 2 would promise a third of the error. `"three"` adds a network
+//!   of four times the spacing, and the order each quantity shows,
+//!   log2(|Q_4 - Q_2| / |Q_2 - Q_1|), replaces the assumed one where the two
+//!   differences point the same way and it is between 0.5 and 4 (else the
+//!   network is not yet in the asymptotic range, and the assumed order
+//!   stays).
 //! - Random networks: the coarse network has an eighth of the nodes and twice
 //!   the distances; their convergence has no fixed order, so the estimate is
 //!   the whole coarse-fine difference. An ensemble (`network.seeds`) adds the
@@ -38,11 +40,9 @@ pub enum Estimate {
     Three,
 }
 
-/// The order of convergence of the corrected node-centred lattices
-/// (physics.md 3.6).
-pub const ORDER_CORRECTED: f64 = 2.0;
-/// The order of the lattices whose surface layer is left as built.
-pub const ORDER_UNCORRECTED: f64 = 1.0;
+/// The order a lattice's estimate assumes (module docs): the first order of
+/// the singular edges and corners every clamped object has.
+pub const ASSUMED_ORDER: f64 = 1.0;
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct Estimated {
@@ -52,8 +52,8 @@ pub struct Estimated {
     pub value: Vec<f64>,
     /// On the coarser networks (twice, then four times the spacing).
     pub coarse: Vec<Vec<f64>>,
-    /// The order used: the lattice's (2 corrected, 1 otherwise), the
-    /// measured one (`three`), or None for the coarse-fine difference of
+    /// The order used: the assumed one (1), the measured one (`three`), or
+    /// None for the coarse-fine difference of
     /// random networks.
     pub order: Option<f64>,
     /// The value extrapolated to an infinitely fine lattice (lattices only).
@@ -177,13 +177,7 @@ mod tests {
     #[test]
     fn richardson_recovers_a_second_order_limit() {
         // Q(h) = 1 + h^2: fine h = 1, coarse 2, coarsest 4
-        let e = combine(
-            &q(2.0),
-            &[q(5.0)],
-            Some(ORDER_CORRECTED),
-            vec![1.0, 2.0],
-            vec![8, 1],
-        );
+        let e = combine(&q(2.0), &[q(5.0)], Some(2.0), vec![1.0, 2.0], vec![8, 1]);
         let x = &e.quantities[0];
         assert!((x.extrapolated.as_ref().unwrap()[0] - 1.0).abs() < 1e-12);
         assert!((x.error[0] + 1.0).abs() < 1e-12);

@@ -263,7 +263,7 @@ fn quantities(r: &LoadResult) -> Vec<(String, Vec<f64>)> {
 
 /// The error estimate's coarser networks: `build(1)` builds and calibrates
 /// the job's network at twice the spacing, `build(2)` at four times; `order`
-/// is the lattice's order of convergence (`estimate.rs`).
+/// is the order a lattice's estimate assumes (`estimate.rs`).
 pub struct Coarser<'a> {
     pub build: &'a mut dyn FnMut(u32) -> Result<Network>,
     pub order: f64,

@@ -161,23 +161,28 @@ impl Region {
     pub fn select(&self, net: &Network, shape: &Shape, path: &str) -> Result<Vec<u32>> {
         let all = 0..net.nodes() as u32;
         let at = |v: &u32| net.pos[*v as usize];
+        // bounds are inclusive, by a rounding tolerance: a region that ends
+        // on a node layer (a plane region one spacing deep ends on the first
+        // layer of the network of twice the spacing) takes the layer
+        let (lo, hi) = shape.bounds();
+        let tol = 1e-9 * (0..3).map(|k| (hi[k] - lo[k]).powi(2)).sum::<f64>().sqrt();
         Ok(match self {
             Region::Plane { axis, side, depth } => {
-                let (lo, hi) = shape.bounds();
                 let a = axis.index();
                 all.filter(|v| match side {
-                    Side::Min => at(v)[a] <= lo[a] + depth,
-                    Side::Max => at(v)[a] >= hi[a] - depth,
+                    Side::Min => at(v)[a] <= lo[a] + depth + tol,
+                    Side::Max => at(v)[a] >= hi[a] - depth - tol,
                 })
                 .collect()
             }
             Region::Box { min, max } => all
-                .filter(|v| (0..3).all(|k| at(v)[k] >= min[k] && at(v)[k] <= max[k]))
+                .filter(|v| (0..3).all(|k| at(v)[k] >= min[k] - tol && at(v)[k] <= max[k] + tol))
                 .collect(),
             Region::Sphere { center, radius } => all
                 .filter(|v| {
                     let p = at(v);
-                    (0..3).map(|k| (p[k] - center[k]).powi(2)).sum::<f64>() <= radius * radius
+                    let d2 = (0..3).map(|k| (p[k] - center[k]).powi(2)).sum::<f64>();
+                    d2.sqrt() <= radius + tol
                 })
                 .collect(),
             Region::Group { group, depth } => {
@@ -191,7 +196,7 @@ impl Region {
                 let nearest = dist.iter().copied().fold(f64::INFINITY, f64::min);
                 let depth = depth.unwrap_or_else(|| nearest + half_layer(net));
                 (0..net.nodes() as u32)
-                    .filter(|&v| dist[v as usize] <= depth)
+                    .filter(|&v| dist[v as usize] <= depth + tol)
                     .collect()
             }
             Region::Nodes(ids) => {
