@@ -96,17 +96,19 @@ fn fit(x: &[[f64; 3]], y: &[f64]) -> [f64; 3] {
             a[i][3] += row[i] * yi;
         }
     }
+    // Gauss-Jordan on the augmented 3 x 4 matrix (positive definite: no
+    // pivoting needed)
     for i in 0..3 {
         let p = a[i][i];
-        for j in i..4 {
-            a[i][j] /= p;
-        }
-        for k in 0..3 {
+        a[i].iter_mut().skip(i).for_each(|x| *x /= p);
+        let pivot = a[i];
+        for (k, row) in a.iter_mut().enumerate() {
             if k != i {
-                let f = a[k][i];
-                for j in i..4 {
-                    a[k][j] -= f * a[i][j];
-                }
+                let f = row[i];
+                row.iter_mut()
+                    .zip(&pivot)
+                    .skip(i)
+                    .for_each(|(x, p)| *x -= f * p);
             }
         }
     }
