@@ -621,8 +621,9 @@ pub fn choose(job: &Job, shape: &Shape, admissible: &dyn Fn(&Job) -> Result<()>)
             scenes.push((i, scale));
         }
     }
-    // the model's class matters only to the scenes it predicts
-    let class = if scenes.is_empty() {
+    // the model's class matters to the scenes it predicts; a job whose only
+    // resolution-dependent scenes are load scenes refines without it
+    let class = if scenes.is_empty() && !loads.is_empty() {
         network_label(job)
     } else {
         network_class(job)?
