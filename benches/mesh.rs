@@ -12,7 +12,7 @@
 
 use std::time::Instant;
 
-use msm::geometry::mesh::{make, Format, Mesh, MeshShape, DEFAULT_MAX_TRIANGLES};
+use msm::geometry::mesh::{make, Mesh, MeshShape};
 use msm::geometry::Shape;
 use msm::network::cubic::{self, CubicParams};
 use msm::Control;
@@ -44,16 +44,7 @@ fn sphere(triangles: usize, nodes: f64) -> (Vec<[f64; 3]>, Vec<[u32; 3]>, f64) {
 }
 
 fn mesh_of(v: Vec<[f64; 3]>, t: Vec<[u32; 3]>) -> Mesh {
-    let n = t.len();
-    Mesh::new(
-        Format::Stl,
-        v,
-        t,
-        vec![0; n],
-        vec!["stl".into()],
-        DEFAULT_MAX_TRIANGLES,
-    )
-    .unwrap()
+    make::single(v, t).unwrap()
 }
 
 fn params(corner: bool) -> CubicParams {

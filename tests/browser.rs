@@ -128,6 +128,20 @@ impl Browser {
         }
     }
 
+    /// Open the submit form and start from the shipped example `name`.
+    async fn choose_example(&self, s: &Server, name: &str) {
+        self.goto(&s.url("/ui/submit")).await;
+        self.until(
+            "examples listed",
+            "return document.querySelectorAll('#example option').length",
+            10,
+            |v| v.as_u64().unwrap_or(0) >= 10,
+        )
+        .await;
+        let select = self.client.find(Locator::Css("#example")).await.unwrap();
+        select.select_by_value(name).await.unwrap();
+    }
+
     async fn click(&self, css: &str) {
         let e = self.client.find(Locator::Css(css)).await.unwrap();
         e.click().await.unwrap();
@@ -181,17 +195,8 @@ impl Browser {
 async fn submit_an_example_from_the_form_and_watch_it_finish() {
     let s = Server::start(&data_dir("browser-submit"), &[]);
     let b = Browser::start("submit").await;
-    b.goto(&s.url("/ui/submit")).await;
     // the form starts from the shipped examples; choose the cantilever
-    b.until(
-        "examples listed",
-        "return document.querySelectorAll('#example option').length",
-        10,
-        |v| v.as_u64().unwrap_or(0) >= 10,
-    )
-    .await;
-    let select = b.client.find(Locator::Css("#example")).await.unwrap();
-    select.select_by_value("cantilever.json").await.unwrap();
+    b.choose_example(&s, "cantilever.json").await;
     b.until(
         "cantilever fields",
         "const i = document.querySelector('input[data-path=\"scenes[0].force\"]'); return i ? i.value : null",
@@ -287,17 +292,8 @@ async fn submit_an_example_from_the_form_and_watch_it_finish() {
 async fn a_mesh_file_chosen_in_the_form_is_uploaded_and_its_job_runs() {
     let s = Server::start(&data_dir("browser-mesh"), &[]);
     let b = Browser::start("mesh").await;
-    b.goto(&s.url("/ui/submit")).await;
-    b.until(
-        "examples listed",
-        "return document.querySelectorAll('#example option').length",
-        10,
-        |v| v.as_u64().unwrap_or(0) >= 10,
-    )
-    .await;
     // the example names a local file, as msm run reads it
-    let select = b.client.find(Locator::Css("#example")).await.unwrap();
-    select.select_by_value("load-l-bracket.json").await.unwrap();
+    b.choose_example(&s, "load-l-bracket.json").await;
     let field = |path: &str| {
         format!("const i = document.querySelector('input[data-path=\"{path}\"]'); return i ? i.value : null")
     };

@@ -1,5 +1,5 @@
-//! Meshes made in code, for tests and benchmarks: a tessellated sphere and
-//! a box.
+//! Meshes made in code, for tests and benchmarks: a tessellated sphere, a
+//! box, and a checked mesh of one group from either.
 
 use crate::geometry::Vec3;
 
@@ -61,4 +61,18 @@ pub fn box_mesh(lo: Vec3, hi: Vec3) -> (Vec<Vec3>, Vec<[u32; 3]>) {
         .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
         .collect();
     (v, t)
+}
+
+/// A checked mesh of one group (`stl`) from vertices and triangles, as an
+/// STL file would give them.
+pub fn single(v: Vec<Vec3>, t: Vec<[u32; 3]>) -> Result<super::Mesh, super::MeshError> {
+    let n = t.len();
+    super::Mesh::new(
+        super::Format::Stl,
+        v,
+        t,
+        vec![0; n],
+        vec!["stl".into()],
+        super::DEFAULT_MAX_TRIANGLES,
+    )
 }

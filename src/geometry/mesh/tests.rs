@@ -5,15 +5,7 @@ pub use super::make::{box_mesh, uv_sphere};
 use super::*;
 
 pub fn mesh(v: Vec<Vec3>, t: Vec<[u32; 3]>) -> Result<Mesh, MeshError> {
-    let n = t.len();
-    Mesh::new(
-        Format::Stl,
-        v,
-        t,
-        vec![0; n],
-        vec!["stl".into()],
-        DEFAULT_MAX_TRIANGLES,
-    )
+    super::make::single(v, t)
 }
 
 #[test]
