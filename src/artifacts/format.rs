@@ -107,13 +107,16 @@ impl Format {
             // force and strain
             Format::Vtu | Format::Vtp => deflated(n * 51.0 + m * (24.0 + 1.0 + 4.0 + 16.0)),
             Format::Vtk => 512.0 + n * 6.0 * NUM + m * (2.0 + 2.0 * ID + 2.0 * NUM),
-            // positions, displacements (d x f8), constraints (d x bool);
-            // springs (2 x u4), constants, rest lengths (f8), removed (bool)
-            Format::Npz => deflated(4096.0 + n * 17.0 * d + m * 25.0),
-            // positions and displacements, constrained rows; spring rows and
-            // removed ids
+            // positions, displacements (d x f8), constraints (d x bool),
+            // masses (f8); springs (2 x u4), constants, rest lengths (f8),
+            // removed (bool)
+            Format::Npz => deflated(4096.0 + n * (17.0 * d + 8.0) + m * 25.0),
+            // positions and displacements, constrained rows, masses; spring
+            // rows and removed ids
             Format::Json => {
-                512.0 + n * d * (2.0 * NUM + 2.0 * ID) + m * (3.0 * ID + 2.0 * NUM + 4.0)
+                512.0
+                    + n * (d * (2.0 * NUM + 2.0 * ID) + NUM + 1.0)
+                    + m * (3.0 * ID + 2.0 * NUM + 4.0)
             }
             // atoms; bonds; a bond type per spring at worst
             Format::Lammps | Format::LammpsGz => {

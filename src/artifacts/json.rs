@@ -1,7 +1,7 @@
 //! The JSON artifact (`.json`, for networks up to
 //! [`super::format::JSON_MAX_NODES`] nodes): positions, springs,
 //! displacements and constraints (and angular springs when the network has
-//! them), streamed to the file: its size in memory
+//! them) and node masses, streamed to the file: its size in memory
 //! does not grow with the network.
 
 use std::io::Write;
@@ -34,12 +34,13 @@ struct Table<R> {
 /// The JSON artifact, streamed to the file: its size in memory does not grow
 /// with the network. Keys in alphabetical order, as a JSON map prints them.
 #[derive(serde::Serialize)]
-struct JsonDoc<A, B, C, D, E, G> {
+struct JsonDoc<A, B, C, D, E, G, H> {
     #[serde(skip_serializing_if = "Option::is_none")]
     angles: Option<Table<G>>,
     constrained: Table<A>,
     dimension: usize,
     displacements: B,
+    masses: H,
     positions: C,
     removed_springs: D,
     springs: Table<E>,
@@ -69,13 +70,14 @@ pub fn write(mut w: impl Write, net: &Network, f: &Fields) -> std::io::Result<()
         },
         dimension: d,
         displacements: Seq(|| f.displacement.chunks(d)),
+        masses: &net.mass,
         positions: Seq(|| net.pos.iter().map(|p| &p[..d])),
         removed_springs: Seq(|| (0..f.removed.len()).filter(|&s| f.removed[s])),
         springs: Table {
             columns: &["i", "j", "k", "rest_length"],
             rows: Seq(|| (0..sp.len()).map(|s| (sp.i[s], sp.j[s], sp.k[s], sp.rest[s]))),
         },
-        units: json!({"length": "a0", "spring_constant": "k0", "force": "k0 a0", "angle": "rad", "angular_constant": "k0 a0^2 per rad^2, energy (beta/2)(theta - rest_angle)^2"}),
+        units: json!({"length": "a0", "spring_constant": "k0", "force": "k0 a0", "angle": "rad", "mass": "m0", "angular_constant": "k0 a0^2 per rad^2, energy (beta/2)(theta - rest_angle)^2"}),
     };
     serde_json::to_writer(&mut w, &doc)?;
     w.flush()

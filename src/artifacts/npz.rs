@@ -2,7 +2,8 @@
 //! scene: `positions` (n, d) and `displacements` (n, d) float64, `springs`
 //! (m, 2) uint32 node ids, `spring_constants` and `rest_lengths` (m,)
 //! float64, `constraints` (n, d) bool (prescribed dofs), `removed` (m,) bool
-//! (broken or detached springs); with angular springs also `angles` (p, 3)
+//! (broken or detached springs), `masses` (n,) float64; with angular
+//! springs also `angles` (p, 3)
 //! uint32 (vertex, a, b), `angle_constants` and `rest_angles` (p,) float64
 //! (beta, rad). Each array is streamed into its zip entry:
 //! nothing the size of the network is held besides the network.
@@ -112,6 +113,9 @@ pub fn write(
         }
         Ok(())
     })?;
+    // the node masses: a network read back (`network.kind: "given"`) is the
+    // same to the bit
+    entry("masses", "<f8", &[n], 8 * n, &mut floats(&net.mass))?;
     let mut w = zip.finish().map_err(std::io::Error::other)?;
     w.flush()
 }

@@ -29,8 +29,8 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::geometry::Shape;
 use crate::job::spec::{
-    axis, Calibration, Connectivity, Job, NetworkSpec, OrAuto, Placement, SceneSpec, ShapeSpec,
-    Surface,
+    axis, Calibration, Connectivity, DiskSpec, Job, NetworkSpec, OrAuto, Placement, SceneSpec,
+    ShapeSpec, Surface,
 };
 
 /// One curve of the model: a kind of network, a scene, and the measured
@@ -426,7 +426,7 @@ fn network_class(job: &Job) -> Result<&'static str> {
                 _ => none("node-centred lattices calibrated for the bulk without the surface correction: use surface \"corrected\""),
             }
         }
-        NetworkSpec::Random(_) if matches!(job.shape, ShapeSpec::Rectangle(_) | ShapeSpec::Disk(_)) => {
+        NetworkSpec::Random(_) if matches!(job.shape, Some(ShapeSpec::Rectangle(_) | ShapeSpec::Disk(_))) => {
             none("2D random networks (the models were measured in 3D)")
         }
         NetworkSpec::Random(r) if !near(r.min_distance, SET_A.0) || !near(r.max_distance, SET_A.1) => {
@@ -445,6 +445,7 @@ fn network_class(job: &Job) -> Result<&'static str> {
             ),
         },
         NetworkSpec::Triangular(_) => none("2D lattices"),
+        NetworkSpec::Given(_) => none("given networks (they have one resolution)"),
     }
 }
 
@@ -457,7 +458,7 @@ fn scene_scale(
     index: usize,
 ) -> Result<Option<(&'static str, f64)>> {
     // the smaller side across an axis
-    let across = |axis: usize| match &job.shape {
+    let across = |axis: usize| match job.shape.as_ref().unwrap_or(&NO_SHAPE) {
         ShapeSpec::Box(b) => b.size[(axis + 1) % 3].min(b.size[(axis + 2) % 3]),
         ShapeSpec::Cylinder(c) if axis == 2 => 2.0 * c.radius,
         ShapeSpec::Cylinder(c) => c.height.min(2.0 * c.radius),
@@ -489,7 +490,7 @@ fn scene_scale(
         SceneSpec::Cantilever(_) => Some(("cantilever", cross)),
         SceneSpec::PointForce(_) => Some(("point_force", 0.5 * cross)),
         SceneSpec::Drying(d) => {
-            let height = match &job.shape {
+            let height = match job.shape.as_ref().unwrap_or(&NO_SHAPE) {
                 ShapeSpec::Box(b) => b.size[2],
                 ShapeSpec::Cylinder(c) => c.height,
                 _ => f64::NAN,
@@ -508,6 +509,10 @@ fn scene_scale(
 
 /// The largest length that tiles every side a lattice must tile (a box's
 /// three, a cylinder's height), so that `base / k` is a valid spacing.
+/// A job without a shape (a given network, which takes no accuracy
+/// target): no side to measure.
+const NO_SHAPE: ShapeSpec = ShapeSpec::Disk(DiskSpec { radius: f64::NAN });
+
 fn tiling_base(shape: &ShapeSpec) -> Result<f64> {
     let sides: Vec<f64> = match shape {
         ShapeSpec::Box(b) => b.size.to_vec(),
@@ -593,6 +598,7 @@ fn network_label(job: &Job) -> &'static str {
         NetworkSpec::Cubic(_) => "cubic",
         NetworkSpec::Random(_) => "random",
         NetworkSpec::Triangular(_) => "triangular",
+        NetworkSpec::Given(_) => "given",
     })
 }
 
@@ -654,7 +660,7 @@ pub fn choose(job: &Job, shape: &Shape, admissible: &dyn Fn(&Job) -> Result<()>)
         // and k / thinnest puts k nodes across its thinnest side
         thinnest
     } else {
-        tiling_base(&job.shape)?
+        tiling_base(job.shape.as_ref().unwrap_or(&NO_SHAPE))?
     };
     // candidates, coarse to fine: spacings base / k, or 2^(k/8) nodes per
     // unit length for random networks
@@ -773,7 +779,7 @@ fn with_resolution(job: &Job, per_length: f64) -> Job {
             r.min_distance /= per_length;
             r.max_distance /= per_length;
         }
-        NetworkSpec::Triangular(_) => {}
+        NetworkSpec::Triangular(_) | NetworkSpec::Given(_) => {}
     }
     j
 }
@@ -803,7 +809,7 @@ fn report(
             r.max_distance = Some(n.max_distance);
         }
         NetworkSpec::Cubic(c) => r.spacing = c.spacing.value(),
-        NetworkSpec::Triangular(_) => {}
+        NetworkSpec::Triangular(_) | NetworkSpec::Given(_) => {}
     }
     r
 }

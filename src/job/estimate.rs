@@ -156,8 +156,17 @@ pub fn network_counts(plan: &Plan, cap: f64) -> Result<Counts> {
         NetworkPlan::Cubic(p) => cubic::count(shape, p, cap)?,
         NetworkPlan::Random { params, .. } => params.count(shape),
         NetworkPlan::Triangular(p) => triangular::count(shape, p, cap)?,
+        NetworkPlan::Given(g) => Counts {
+            nodes: g.nodes as f64,
+            springs: g.springs as f64,
+            grid: 0.0,
+            exact: true,
+        },
     };
-    let lattice = !matches!(plan.network, NetworkPlan::Random { .. });
+    let lattice = !matches!(
+        plan.network,
+        NetworkPlan::Random { .. } | NetworkPlan::Given(_)
+    );
     if lattice && c.springs < 1.0 {
         return Err(Error::invalid(
             "network.spacing",
@@ -237,6 +246,9 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
         NetworkPlan::Random { .. } => 8.0 * c.grid + 24.0 * n,
         // angular springs: 2 per spring of 28 bytes
         NetworkPlan::Triangular(t) => 8.0 * c.grid + if t.angular > 0.0 { 56.0 * m } else { 0.0 },
+        // the data as read (inline in the plan, or a file's arrays) beside
+        // the network: about the network's size again, and its angles
+        NetworkPlan::Given(g) => n * NODE_BYTES + m * SPRING_BYTES + 56.0 * g.angles as f64,
     };
     let mut e = Estimate {
         nodes: n,
@@ -291,18 +303,15 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
     let dim = plan.shape.dim();
     // an angle couples three nodes, about two springs' worth of entries
     let couplings = m_mem
-        + if let NetworkPlan::Triangular(t) = &plan.network {
-            if t.angular > 0.0 {
-                2.0 * m
-            } else {
-                0.0
-            }
-        } else {
-            0.0
+        + match &plan.network {
+            NetworkPlan::Triangular(t) if t.angular > 0.0 => 2.0 * m,
+            NetworkPlan::Given(g) => 2.0 * g.angles as f64,
+            _ => 0.0,
         };
     // multigrid runs matrix-free on springs alone; a nonlinear cantilever
     // assembles its tangent beside it (charged as the assembled solve)
-    let angular = matches!(&plan.network, NetworkPlan::Triangular(t) if t.angular > 0.0);
+    let angular = matches!(&plan.network, NetworkPlan::Triangular(t) if t.angular > 0.0)
+        || matches!(&plan.network, NetworkPlan::Given(g) if g.angles > 0);
     let nonlinear = plan.scenes.iter().any(|s| {
         matches!(s, ScenePlan::Cantilever(c) if c.nonlinear)
             || matches!(s, ScenePlan::Load(l) if l.nonlinear)
@@ -311,7 +320,10 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
         Storage::Assembled
     } else {
         Storage::MatrixFree {
-            per_spring: matches!(&plan.network, NetworkPlan::Random { .. }),
+            per_spring: matches!(
+                &plan.network,
+                NetworkPlan::Random { .. } | NetworkPlan::Given(_)
+            ),
         }
     };
     let shared = if cached {
@@ -450,6 +462,7 @@ pub fn artifact_bytes(plan: &Plan) -> (f64, String) {
     // a triangular lattice has at most two angles per spring (six per node)
     let angles = match &plan.network {
         NetworkPlan::Triangular(t) if t.angular > 0.0 => 2.0 * c.springs,
+        NetworkPlan::Given(g) => g.angles as f64,
         _ => 0.0,
     };
     let (n, m) = (

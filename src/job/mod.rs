@@ -8,6 +8,7 @@
 
 pub mod accuracy;
 pub mod estimate;
+pub mod given;
 pub mod inputs;
 pub mod limits;
 pub mod parse;

@@ -15,6 +15,7 @@ use crate::job::limits::{Limits, Needs};
 use crate::job::sources::Sources;
 use crate::job::spec::*;
 use crate::network::cubic::CubicParams;
+use crate::network::given::GivenPlan;
 use crate::network::random::{Count, RandomParams};
 use crate::network::triangular::TriangularParams;
 use crate::scenes::cantilever::CantileverParams;
@@ -91,6 +92,8 @@ pub enum NetworkPlan {
     /// `angular` is the paper's beta (a placeholder 1 for `"auto"`, which
     /// calibration replaces).
     Triangular(TriangularParams),
+    /// The user's own network (`job/given.rs`).
+    Given(Box<GivenPlan>),
 }
 
 /// One scene, resolved.
@@ -166,9 +169,25 @@ pub fn admit_in(
     sources: &Sources,
 ) -> Result<Plan> {
     let job = crate::job::parse::parse(text)?;
-    let shape = shape_of(&job.shape, sources, limits)?;
+    let (shape, given) = match (&job.network, &job.shape) {
+        (NetworkSpec::Given(g), _) => {
+            let (shape, given) = crate::job::given::admit(g, &job, sources, limits)?;
+            (shape, Some(given))
+        }
+        (_, Some(s)) => (shape_of(s, sources, limits)?, None),
+        (_, None) => {
+            return Err(Error::invalid(
+                "shape",
+                "missing: the object the network fills (only a given network may leave it out)",
+            ))
+        }
+    };
     crate::job::validate::validate(&job, &shape)?;
     limits.check_work(&job)?;
+    if let Some(given) = given {
+        let plan = resolve(&job, shape.clone(), artifacts, Some(given))?;
+        return estimated(plan, &job, limits);
+    }
     if job.accuracy.is_none() {
         return admit_resolved(job, &shape, limits, artifacts);
     }
@@ -200,7 +219,12 @@ fn admit_resolved(
     limits: &Limits,
     artifacts: Option<&Artifacts>,
 ) -> Result<Plan> {
-    let mut plan = resolve(&job, shape.clone(), artifacts)?;
+    let plan = resolve(&job, shape.clone(), artifacts, None)?;
+    estimated(plan, &job, limits)
+}
+
+/// A resolved plan's estimate, checked against the limits.
+fn estimated(mut plan: Plan, job: &Job, limits: &Limits) -> Result<Plan> {
     plan.estimate = estimate::estimate(&plan, limits.max_nodes)?;
     if matches!(plan.shape, Shape::Mesh(_)) && plan.estimate.network.nodes < 1.0 {
         return Err(Error::invalid(
@@ -213,7 +237,7 @@ fn admit_resolved(
     plan.estimate.artifact_bytes = bytes;
     plan.estimate.artifact_field = field;
     limits.check(&plan.estimate)?;
-    plan.needs = Needs::of(&job, &plan.estimate);
+    plan.needs = Needs::of(job, &plan.estimate);
     Ok(plan)
 }
 
@@ -275,7 +299,12 @@ fn scene_artifacts(job: &Job, over: Option<&Artifacts>) -> Vec<SceneArtifacts> {
 }
 
 /// The library's types for a validated job, defaults applied.
-fn resolve(job: &Job, shape: Shape, artifacts: Option<&Artifacts>) -> Result<Plan> {
+fn resolve(
+    job: &Job,
+    shape: Shape,
+    artifacts: Option<&Artifacts>,
+    given: Option<GivenPlan>,
+) -> Result<Plan> {
     let density = job.material.density.unwrap_or(1.0);
     let network = match &job.network {
         NetworkSpec::Cubic(c) => NetworkPlan::Cubic(CubicParams {
@@ -298,6 +327,13 @@ fn resolve(job: &Job, shape: Shape, artifacts: Option<&Artifacts>) -> Result<Pla
             },
             density,
         }),
+        // read and checked by admission (job/given.rs)
+        NetworkSpec::Given(_) => NetworkPlan::Given(Box::new(given.ok_or_else(|| {
+            Error::failed(
+                "admission",
+                "a given network is admitted through job::given",
+            )
+        })?)),
     };
     let target = Target {
         youngs_modulus: job.material.youngs_modulus,
@@ -337,7 +373,7 @@ fn resolve(job: &Job, shape: Shape, artifacts: Option<&Artifacts>) -> Result<Pla
     let surface = match &job.network {
         NetworkSpec::Cubic(c) => c.surface == Surface::Corrected,
         NetworkSpec::Random(r) => r.surface == Surface::Corrected,
-        NetworkSpec::Triangular(_) => false,
+        NetworkSpec::Triangular(_) | NetworkSpec::Given(_) => false,
     };
     let seeds = match &job.network {
         NetworkSpec::Random(r) => r.seeds.clone().unwrap_or_default(),
@@ -385,6 +421,9 @@ impl Plan {
         match &mut p.network {
             NetworkPlan::Cubic(c) => c.spacing *= f,
             NetworkPlan::Triangular(t) => t.spacing *= f,
+            // a given network has no other resolution (its load scenes
+            // take no error estimate, its jobs no accuracy target)
+            NetworkPlan::Given(_) => {}
             NetworkPlan::Random { params, .. } => {
                 let fewer = f.powi(p.shape.dim() as i32);
                 params.min_distance *= f;
@@ -506,6 +545,12 @@ fn cell_of(network: &NetworkPlan, shape: &Shape, h: &HomogenizeSpec, index: usiz
             cells: h.cells.unwrap_or(4),
             angular: t.angular > 0.0,
         },
+        NetworkPlan::Given(_) => {
+            return Err(Error::invalid(
+                format!("scenes[{index}].kind"),
+                "a given network has no periodic cell to homogenise",
+            ))
+        }
     })
 }
 

@@ -11,6 +11,7 @@ use crate::geometry::mesh::{MeshShape, Transform};
 use crate::geometry::Shape;
 use crate::job::inputs::{Inputs, NoInputs};
 use crate::job::spec::MeshSpec;
+use crate::network::given::{self, FileFormat, GivenData};
 
 pub struct Sources<'a> {
     pub inputs: &'a dyn Inputs,
@@ -94,5 +95,38 @@ impl<'a> Sources<'a> {
         Ok(Shape::Mesh(Box::new(MeshShape::open(
             &path, input, transform, max,
         )?)))
+    }
+
+    /// A given network's file (`network.file`), resolved against the job
+    /// file's directory, with its content's digest, read and checked;
+    /// a claimed count past `max_nodes` or `max_springs` is refused before
+    /// the arrays are read.
+    pub fn network_file(
+        &self,
+        file: &str,
+        max_nodes: u64,
+        max_springs: u64,
+    ) -> Result<(PathBuf, String, GivenData, FileFormat)> {
+        let field = "network.file";
+        let Some(base) = self.base else {
+            return Err(Error::invalid(
+                field,
+                "the service takes a given network inline (nodes, springs); a network file is for msm run, relative to the job file",
+            ));
+        };
+        let path: PathBuf = base.join(file);
+        let path = path.canonicalize().map_err(|e| {
+            Error::invalid(
+                field,
+                format!("cannot open the network file {}: {e}", path.display()),
+            )
+        })?;
+        let sha256 = given::file_sha256(&path, field)?;
+        let (data, format) = given::read_file(&path, field, max_nodes, max_springs)?;
+        data.check(&given::Fields {
+            root: field,
+            per_array: false,
+        })?;
+        Ok((path, sha256, data, format))
     }
 }

@@ -48,8 +48,12 @@ pub struct Job {
     pub name: Option<String>,
     /// The spring network and how it is generated.
     pub network: NetworkSpec,
-    /// The object the network fills.
-    pub shape: ShapeSpec,
+    /// The object the network fills. Optional for a `given` network only:
+    /// without it the object is the convex hull of the nodes (its volume
+    /// the V of Eq. 19/20).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(nullable = false)]
+    pub shape: Option<ShapeSpec>,
     /// The material the springs are calibrated to.
     pub material: MaterialSpec,
     /// Scenes to run, in order; results come back in the same order (at most
@@ -86,6 +90,59 @@ pub enum NetworkSpec {
     Random(RandomSpec),
     /// 2D triangular lattice, optionally with Kirkwood angular springs (3.5).
     Triangular(TriangularSpec),
+    /// Your own network: nodes and springs given inline, or a file msm
+    /// exported (its JSON or npz artifact), checked before any work.
+    Given(GivenSpec),
+}
+
+/// `"network": {"kind": "given"}`: the nodes and springs inline (`nodes`,
+/// `springs`, ...), or a `file` (`msm run`, relative to the job file) holding
+/// msm's JSON or npz artifact of a network. Refused (422, naming the field,
+/// with counts and the first offender): springs naming missing nodes,
+/// self-springs, zero-length springs, duplicate springs (refused, not
+/// merged), arrays of the wrong length, non-finite or non-positive values,
+/// more nodes or springs than the limits. The object's volume (Eq. 19/20) is
+/// the `shape`'s when one is given beside the network, else the nodes'
+/// convex hull; the result's `given` says which.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct GivenSpec {
+    /// Node positions (a0): `[[x, y, z], ...]`, or `[[x, y], ...]` for a 2D
+    /// network. Give either the inline arrays or `file`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(schema_with = node_rows)]
+    pub nodes: Option<Vec<Vec<f64>>>,
+    /// Springs as pairs of node ids (0-based): `[[i, j], ...]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(schema_with = spring_rows)]
+    pub springs: Option<Vec<[u64; 2]>>,
+    /// One positive constant per spring (k0); default 1 each. Calibration
+    /// replaces them (`eq20`) or scales them (`scale`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spring_constants: Option<Vec<f64>>,
+    /// One positive rest length per spring (a0); default the lengths as
+    /// given (a network at rest).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rest_lengths: Option<Vec<f64>>,
+    /// One positive mass per node (m0); default `material.density` times
+    /// the volume over the node count, each.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub masses: Option<Vec<f64>>,
+    /// 2D only: Kirkwood angular springs `[[a, c, b], ...]`, the angle at
+    /// node c between its bonds to a and b (rest angle: as given).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(schema_with = angle_rows)]
+    pub angles: Option<Vec<[u64; 3]>>,
+    /// One non-negative constant per angle (k0 a0^2 per rad^2, energy
+    /// (beta/2)(theta - rest)^2); required with `angles`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub angle_constants: Option<Vec<f64>>,
+    /// A network file, relative to the job file (`msm run` only): msm's JSON
+    /// artifact or its npz (the format from the content). Give either this
+    /// or the inline arrays.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(max_length = 4096)]
+    pub file: Option<String>,
 }
 
 #[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default, ToSchema)]
@@ -450,11 +507,13 @@ pub struct DiskSpec {
 pub struct MaterialSpec {
     /// Target Young's modulus E (k0/a0; k0 in 2D): k is set by Eq. 20 on the
     /// network, or for its bulk material (`calibration`). Give exactly one of
-    /// this and `spring_constant`.
+    /// this and `spring_constant` (a given network may have neither: its
+    /// own constants are kept).
     #[serde(default)]
     #[schema(exclusive_minimum = 0.0)]
     pub youngs_modulus: Option<f64>,
-    /// Spring constant k (k0), taken as given (nearest-neighbour k, kappa for s14).
+    /// Spring constant k (k0), taken as given (nearest-neighbour k, kappa for
+    /// s14; every spring of a given network).
     #[serde(default)]
     #[schema(exclusive_minimum = 0.0)]
     pub spring_constant: Option<f64>,
@@ -468,10 +527,13 @@ pub struct MaterialSpec {
     #[schema(exclusive_minimum = 0.0)]
     pub density: Option<f64>,
     /// How k is chosen for `youngs_modulus`: `eq20` (default, the paper: Eq.
-    /// 20 on the network built, its surface included) or `homogenized` (the
-    /// network's bulk material has E: lattices by their closed form, random
-    /// networks by periodic homogenisation of cells with the same statistics,
-    /// over 4 seeds other than the network's; docs/physics.md 2).
+    /// 20 on the network built, its surface included; on a given network one
+    /// k for all springs), `homogenized` (the network's bulk material has E:
+    /// lattices by their closed form, random networks by periodic
+    /// homogenisation of cells with the same statistics, over 4 seeds other
+    /// than the network's; docs/physics.md 2; not for given networks), or
+    /// `scale` (given networks: their own constants' ratios kept, all scaled
+    /// to E).
     #[serde(default)]
     #[schema(default = "eq20")]
     pub calibration: Calibration,
@@ -480,11 +542,15 @@ pub struct MaterialSpec {
 #[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Calibration {
-    /// Eq. 20 on the network built (the paper).
+    /// Eq. 20 on the network built (the paper); on a given network one k
+    /// for all its springs.
     #[default]
     Eq20,
     /// The bulk material's exact E: closed forms, or periodic cells.
     Homogenized,
+    /// Given networks: keep the given constants' ratios, scale them all so
+    /// that Eq. 20 gives the target E.
+    Scale,
 }
 
 #[derive(Debug, Clone, Serialize, PartialEq)]
@@ -536,6 +602,59 @@ fn vector3() -> utoipa::openapi::schema::Array {
         .build()
 }
 
+/// Rows of `lo` to `hi` items made by `item`, described by `doc`.
+fn rows(
+    item: utoipa::openapi::schema::Object,
+    lo: usize,
+    hi: usize,
+    doc: &str,
+) -> utoipa::openapi::schema::Array {
+    use utoipa::openapi::schema::ArrayBuilder;
+    ArrayBuilder::new()
+        .items(
+            ArrayBuilder::new()
+                .items(item)
+                .min_items(Some(lo))
+                .max_items(Some(hi)),
+        )
+        .description(Some(doc.to_string()))
+        .build()
+}
+
+/// A node id: a non-negative integer (ids are 32-bit: a larger one names
+/// no node).
+fn node_id() -> utoipa::openapi::schema::Object {
+    use utoipa::openapi::schema::{ObjectBuilder, Type};
+    ObjectBuilder::new()
+        .schema_type(Type::Integer)
+        .minimum(Some(0.0))
+        .maximum(Some(4294967295.0))
+        .build()
+}
+
+fn node_rows() -> utoipa::openapi::schema::Array {
+    use utoipa::openapi::schema::{ObjectBuilder, Type};
+    rows(
+        ObjectBuilder::new().schema_type(Type::Number).build(),
+        2,
+        3,
+        "node positions: [x, y, z] each, or [x, y] for a 2D network (a0)",
+    )
+}
+
+fn spring_rows() -> utoipa::openapi::schema::Array {
+    rows(node_id(), 2, 2, "springs: [i, j] each, 0-based node ids")
+}
+
+fn angle_rows() -> utoipa::openapi::schema::Array {
+    rows(
+        node_id(),
+        3,
+        3,
+        "angular springs: [a, c, b] each, the angle at node c between its bonds to a and b",
+    )
+}
+
 fn size3() -> utoipa::openapi::schema::Array {
     sizes(3)
 }
@@ -548,6 +667,7 @@ tagged_enum!(NetworkSpec {
     "cubic" => Cubic(CubicSpec),
     "random" => Random(RandomSpec),
     "triangular" => Triangular(TriangularSpec),
+    "given" => Given(GivenSpec),
 });
 
 tagged_enum!(ShapeSpec {

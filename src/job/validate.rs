@@ -24,6 +24,8 @@ pub fn validate(job: &Job, shape: &crate::geometry::Shape) -> Result<()> {
         // RSA fills either: disks in 2D, spheres in 3D
         NetworkSpec::Random(_) => shape.dim(),
         NetworkSpec::Cubic(_) => 3,
+        // its nodes' dimension, which admission matched the shape to
+        NetworkSpec::Given(_) => shape.dim(),
     };
     if shape.dim() != net_dim {
         return Err(Error::invalid(
@@ -37,7 +39,7 @@ pub fn validate(job: &Job, shape: &crate::geometry::Shape) -> Result<()> {
                 } else {
                     "rectangle, disk"
                 },
-                shape_kind(&job.shape)
+                job.shape.as_ref().map_or("shape", shape_kind)
             ),
         ));
     }
@@ -130,8 +132,21 @@ pub fn validate(job: &Job, shape: &crate::geometry::Shape) -> Result<()> {
             }
             None => {}
         },
+        // checked by admission (job/given.rs), its material below
+        NetworkSpec::Given(_) => {}
     }
-    validate_material(&job.material, net_dim, has_angular, auto_angular)?;
+    let given = matches!(&job.network, NetworkSpec::Given(_));
+    if given && job.material.youngs_modulus.is_none() && job.material.spring_constant.is_none() {
+        // the given constants as they are
+    } else {
+        validate_material(&job.material, net_dim, has_angular, auto_angular)?;
+    }
+    if !given && job.material.calibration == Calibration::Scale {
+        return Err(Error::invalid(
+            "material.calibration",
+            "\"scale\" keeps the ratios of a given network's own constants; a generated network's are the generator's: use \"eq20\" or \"homogenized\"",
+        ));
+    }
     if net_dim == 2
         && matches!(&job.network, NetworkSpec::Random(_))
         && job.material.calibration == Calibration::Homogenized
@@ -144,7 +159,7 @@ pub fn validate(job: &Job, shape: &crate::geometry::Shape) -> Result<()> {
     let auto = match &job.network {
         NetworkSpec::Cubic(c) => (c.spacing == OrAuto::Auto).then_some("network.spacing"),
         NetworkSpec::Random(r) => (r.density == Some(OrAuto::Auto)).then_some("network.density"),
-        NetworkSpec::Triangular(_) => None,
+        NetworkSpec::Triangular(_) | NetworkSpec::Given(_) => None,
     };
     match (auto, &job.accuracy) {
         (Some(field), None) => {
@@ -166,7 +181,7 @@ pub fn validate(job: &Job, shape: &crate::geometry::Shape) -> Result<()> {
         match scene {
             SceneSpec::Moduli(_) => {}
             SceneSpec::Uniaxial(u) => {
-                if matches!(job.shape, ShapeSpec::Mesh(_)) {
+                if matches!(job.shape, Some(ShapeSpec::Mesh(_))) {
                     return Err(Error::invalid(
                         format!("{at}.kind"),
                         "uniaxial compresses a prism against its cross-section, which a mesh has not: load a mesh with the `load` scene (moduli works on any shape)",
@@ -178,7 +193,7 @@ pub fn validate(job: &Job, shape: &crate::geometry::Shape) -> Result<()> {
                         "a 2D network lies in the x-y plane: load it along x or y",
                     ));
                 }
-                if net_dim == 2 && !matches!(job.shape, ShapeSpec::Rectangle(_)) {
+                if net_dim == 2 && !matches!(job.shape, Some(ShapeSpec::Rectangle(_))) {
                     return Err(Error::invalid(
                         format!("{at}.kind"),
                         "uniaxial in 2D loads a strip: the shape must be a rectangle",
@@ -194,7 +209,7 @@ pub fn validate(job: &Job, shape: &crate::geometry::Shape) -> Result<()> {
             }
             SceneSpec::PointForce(pf) => {
                 pf.validate(&at)?;
-                if !matches!(job.shape, ShapeSpec::Sphere(_)) {
+                if !matches!(job.shape, Some(ShapeSpec::Sphere(_))) {
                     return Err(Error::invalid(
                         format!("{at}.kind"),
                         "point_force needs a sphere",
@@ -212,7 +227,7 @@ pub fn validate(job: &Job, shape: &crate::geometry::Shape) -> Result<()> {
                         "drying runs on 3D networks",
                     ));
                 }
-                if !matches!(job.shape, ShapeSpec::Box(_) | ShapeSpec::Cylinder(_)) {
+                if !matches!(job.shape, Some(ShapeSpec::Box(_) | ShapeSpec::Cylinder(_))) {
                     return Err(Error::invalid(
                         format!("{at}.kind"),
                         "drying needs a flat top face: the shape must be a cylinder or a box",
@@ -228,7 +243,7 @@ pub fn validate(job: &Job, shape: &crate::geometry::Shape) -> Result<()> {
                 }
             }
             SceneSpec::Cantilever(c) => {
-                if !matches!(job.shape, ShapeSpec::Box(_) | ShapeSpec::Rectangle(_)) {
+                if !matches!(job.shape, Some(ShapeSpec::Box(_) | ShapeSpec::Rectangle(_))) {
                     return Err(Error::invalid(
                         format!("{at}.kind"),
                         "a cantilever is a bar: the shape must be a box along x (a rectangle along x in 2D)",
@@ -319,6 +334,7 @@ pub fn network_kind(n: &NetworkSpec) -> &'static str {
         NetworkSpec::Cubic(_) => "cubic",
         NetworkSpec::Random(_) => "random",
         NetworkSpec::Triangular(_) => "triangular",
+        NetworkSpec::Given(_) => "given",
     }
 }
 

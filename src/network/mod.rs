@@ -9,6 +9,7 @@
 
 pub mod cells;
 pub mod cubic;
+pub mod given;
 pub mod periodic;
 pub mod random;
 pub mod random_plane;

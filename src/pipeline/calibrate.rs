@@ -36,6 +36,11 @@ pub fn calibrate(
     ctl: &Control,
     cells: Option<&CellCache>,
 ) -> Result<(Option<SurfaceReport>, CalibrationReport, Material)> {
+    if matches!(plan.network, crate::job::plan::NetworkPlan::Given(_)) {
+        let report = given(net, plan)?;
+        let material = material(net, &plan.shape, false, &report)?;
+        return Ok((None, report, material));
+    }
     let surface = if plan.surface {
         surface::correct(net, &plan.shape)
     } else {
@@ -54,10 +59,44 @@ pub fn calibrate(
     Ok((surface, report, material))
 }
 
+/// A given network's constants (`material.calibration`, docs/physics.md
+/// 2.1): `eq20` one k for every spring by Eq. 20 (the paper), `scale` the
+/// given constants' ratios kept and all scaled to the target E, a
+/// `spring_constant` every spring's k, neither E nor k the constants as
+/// given. Angular constants are kept as given.
+fn given(net: &mut Network, plan: &Plan) -> Result<CalibrationReport> {
+    let t = &plan.target;
+    let uniform = |net: &mut Network| {
+        net.springs.k.iter_mut().for_each(|k| *k = 1.0);
+        net.spring_constant = 1.0;
+    };
+    Ok(
+        match (t.youngs_modulus, t.spring_constant, plan.calibration) {
+            (None, None, _) => CalibrationReport::plain("none"),
+            (Some(_), None, Calibration::Scale) => {
+                set_constants(net, t)?;
+                CalibrationReport::plain("scale")
+            }
+            (Some(_), None, _) => {
+                uniform(net);
+                set_constants(net, t)?;
+                CalibrationReport::plain("eq20")
+            }
+            (_, Some(_), _) => {
+                uniform(net);
+                set_constants(net, t)?;
+                CalibrationReport::plain("given")
+            }
+        },
+    )
+}
+
 /// How k was chosen, as the result reports it.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct CalibrationReport {
-    /// `eq20`, `homogenized`, or `given` (`material.spring_constant`).
+    /// `eq20`, `homogenized`, or `given` (`material.spring_constant`); for
+    /// a given network also `scale` (its constants' ratios kept) or `none`
+    /// (its constants as given).
     pub method: Cow<'static, str>,
     /// Homogenized: `closed_form` (lattices) or `periodic_cells` (random).
     #[serde(skip_serializing_if = "Option::is_none")]

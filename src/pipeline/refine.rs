@@ -93,6 +93,7 @@ fn resolution(p: &Plan) -> (Option<f64>, Option<f64>) {
     match &p.network {
         NetworkPlan::Cubic(c) => (Some(c.spacing), None),
         NetworkPlan::Triangular(t) => (Some(t.spacing), None),
+        NetworkPlan::Given(_) => (None, None),
         NetworkPlan::Random { params, .. } => match params.count {
             Count::Density(d) => (None, Some(d)),
             Count::Nodes(_) => (None, None),

@@ -48,6 +48,10 @@ pub struct JobResult {
     /// pieces.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mesh: Option<crate::pipeline::fill::MeshReport>,
+    /// A given network (`network.kind: "given"`): its source, counts,
+    /// content fingerprint and where its volume came from.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub given: Option<crate::network::given::GivenReport>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -114,6 +118,7 @@ pub fn build_pruned(plan: &Plan, ctl: &Control) -> Result<(Network, Pruned)> {
             Ok((net, pruned))
         }
         NetworkPlan::Triangular(p) => Ok((triangular::build(shape, p, ctl)?, Pruned::default())),
+        NetworkPlan::Given(g) => Ok((g.build()?, Pruned::default())),
     }
 }
 
@@ -179,6 +184,10 @@ pub fn run_one(
     // a stored plan's mesh: read, verified and checked again
     plan.shape.load()?;
     let (mut net, pruned) = build_pruned(plan, ctl)?;
+    let given = match &plan.network {
+        NetworkPlan::Given(g) => Some(g.report(&net)),
+        _ => None,
+    };
     let mesh = crate::pipeline::fill::report(&plan.shape, &net)?;
     timings.build = t.elapsed().as_secs_f64();
     ctl.stage("build", 1.0);
@@ -313,6 +322,7 @@ pub fn run_one(
         accuracy: plan.accuracy.clone(),
         ensemble: None,
         mesh,
+        given,
     })
 }
 

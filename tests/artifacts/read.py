@@ -66,6 +66,7 @@ NPZ_ARRAYS = {
     "rest_lengths": (np.float64, lambda n, m, d: (m,)),
     "constraints": (np.bool_, lambda n, m, d: (n, d)),
     "removed": (np.bool_, lambda n, m, d: (m,)),
+    "masses": (np.float64, lambda n, m, d: (n,)),
 }
 # with angular springs (2D Kirkwood lattices); p = the result's angular_springs
 NPZ_ANGLE_ARRAYS = {

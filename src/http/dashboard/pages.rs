@@ -97,6 +97,12 @@ pub const EXAMPLES: &[(&str, &str)] = &[
         "load-l-bracket.json",
         include_str!("../../../api/examples/load-l-bracket.json"),
     ),
+    // a network given inline (the given-file-*.json examples name a network
+    // file, which msm run reads and the service does not take: not offered)
+    (
+        "given-inline.json",
+        include_str!("../../../api/examples/given-inline.json"),
+    ),
     (
         "sweeps/e-against-s.json",
         include_str!("../../../api/examples/sweeps/e-against-s.json"),
@@ -375,8 +381,8 @@ mod tests {
         let mut on_disk: Vec<String> = Vec::new();
         for e in std::fs::read_dir(dir).unwrap().flatten() {
             let p = e.path();
-            // meshes/ holds the files examples name, not jobs
-            if p.is_dir() && e.file_name() != "meshes" {
+            // meshes/ and networks/ hold the files examples name, not jobs
+            if p.is_dir() && e.file_name() != "meshes" && e.file_name() != "networks" {
                 for f in std::fs::read_dir(&p).unwrap().flatten() {
                     on_disk.push(format!(
                         "{}/{}",
@@ -385,6 +391,12 @@ mod tests {
                     ));
                 }
             } else if p.extension().is_some_and(|x| x == "json") {
+                // a given network's file is for msm run only
+                let text = std::fs::read_to_string(&p).unwrap();
+                let job: serde_json::Value = serde_json::from_str(&text).unwrap();
+                if job["network"]["file"].is_string() {
+                    continue;
+                }
                 on_disk.push(e.file_name().to_string_lossy().into_owned());
             }
         }
