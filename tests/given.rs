@@ -253,6 +253,7 @@ fn an_inline_network_takes_its_volume_from_the_shape_or_else_its_hull() {
     assert_eq!(g["springs"], 28);
     assert_eq!(hull["network"]["components"], 1);
     assert_eq!(hull["network"]["floppy_nodes"], 0);
+    assert!(g["cauchy"].as_str().unwrap().contains("1/4"), "{g}");
     // eq20: one k for all springs, E as asked
     let e = hull["scenes"][0]["eq20"]["youngs_modulus"]
         .as_f64()

@@ -459,6 +459,9 @@ pub struct GivenReport {
     /// How far the given constants are from one uniform k with the same
     /// Eq. 20 modulus.
     pub constants: ConstantsReport,
+    /// The Cauchy relation, for a network of central springs only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cauchy: Option<String>,
 }
 
 /// The given spring constants against the uniform k that gives the same
@@ -567,6 +570,12 @@ impl GivenPlan {
             volume: self.volume,
             volume_source: self.volume_source,
             constants: ConstantsReport::of(net),
+            cauchy: net.angles.is_empty().then(|| {
+                format!(
+                    "central springs only: the Born moduli's isotropic projection has the Cauchy Poisson ratio {} whatever the constants (docs/physics.md 2); another nu needs angular springs (2D)",
+                    if net.dim == 3 { "1/4" } else { "1/3" }
+                )
+            }),
         }
     }
 }
