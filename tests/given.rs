@@ -542,3 +542,26 @@ fn inline_angles_rest_at_their_given_angles() {
     assert!(moved < 1e-12, "{moved}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_network_file_over_the_limits_is_refused_from_its_counts() {
+    for file in ["given-file-json.json", "given-file-npz.json"] {
+        let path = format!("{}/api/examples/{file}", env!("CARGO_MANIFEST_DIR"));
+        let res = Command::new(env!("CARGO_BIN_EXE_msm"))
+            .args(["run", "-q", "--compact", "--max-springs", "100"])
+            .arg(&path)
+            .output()
+            .unwrap();
+        assert_eq!(res.status.code(), Some(2), "{file}");
+        let v: Value = serde_json::from_slice(&res.stdout).unwrap();
+        assert_eq!(v["error"]["code"], "job_too_big", "{file}: {v}");
+        assert_eq!(v["error"]["field"], "network.file", "{file}: {v}");
+        assert!(
+            v["error"]["message"]
+                .as_str()
+                .unwrap()
+                .contains("213 springs"),
+            "{file}: {v}"
+        );
+    }
+}
