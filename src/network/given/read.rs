@@ -1,0 +1,205 @@
+//! Reading a network file: its format, its counts against the limits, and
+//! msm's JSON export.
+
+use std::io::Read;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::*;
+use crate::error::{Error, Result};
+
+/// The formats a network file may have.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FileFormat {
+    /// msm's JSON artifact.
+    Json,
+    /// msm's `.npz` artifact.
+    Npz,
+}
+
+/// Read a network file (msm's JSON or `.npz` artifact; the format from its
+/// first bytes), refusing a claimed count beyond `max_nodes` or
+/// `max_springs` before reading the arrays (`.npz`: from its headers).
+pub fn read_file(
+    path: &Path,
+    field: &str,
+    max_nodes: u64,
+    max_springs: u64,
+) -> Result<(GivenData, FileFormat)> {
+    let bad = |m: String| Error::invalid(field, m);
+    let mut head = [0u8; 4];
+    let mut file = std::fs::File::open(path).map_err(|e| {
+        bad(format!(
+            "cannot open the network file {}: {e}",
+            path.display()
+        ))
+    })?;
+    let got = file.read(&mut head).unwrap_or(0);
+    if got >= 4 && &head == b"PK\x03\x04" {
+        return Ok((
+            read_npz(path, field, max_nodes, max_springs)?,
+            FileFormat::Npz,
+        ));
+    }
+    let text = std::fs::read(path).map_err(|e| {
+        bad(format!(
+            "cannot read the network file {}: {e}",
+            path.display()
+        ))
+    })?;
+    Ok((
+        read_json(&text, field, max_nodes, max_springs)?,
+        FileFormat::Json,
+    ))
+}
+
+/// Counts against the limits, before the arrays are read.
+pub(super) fn check_counts(
+    field: &str,
+    nodes: u64,
+    springs: u64,
+    max_nodes: u64,
+    max_springs: u64,
+) -> Result<()> {
+    for (what, count, limit, name) in [
+        ("nodes", nodes, max_nodes, "max_nodes"),
+        ("springs", springs, max_springs, "max_springs"),
+    ] {
+        if count > limit {
+            return Err(Error::TooBig {
+                field: field.into(),
+                message: format!(
+                    "the network file has {count} {what}, over the limit of {limit} ({name}): give a smaller network"
+                ),
+                estimate: count as f64,
+                limit: limit as f64,
+            });
+        }
+    }
+    Ok(())
+}
+
+#[derive(Deserialize)]
+struct JsonTable {
+    columns: Vec<String>,
+    rows: Vec<Vec<serde_json::Value>>,
+}
+
+#[derive(Deserialize)]
+struct JsonDoc {
+    dimension: usize,
+    positions: Vec<Vec<f64>>,
+    springs: JsonTable,
+    #[serde(default)]
+    angles: Option<JsonTable>,
+    #[serde(default)]
+    masses: Option<Vec<f64>>,
+}
+
+/// msm's JSON artifact (`api/artifacts.md`): `dimension`, `positions`,
+/// `springs` {columns i, j, k, rest_length}, optional `angles` {center, a,
+/// b, beta, rest_angle}; displacements and constraints are ignored.
+pub fn read_json(text: &[u8], field: &str, max_nodes: u64, max_springs: u64) -> Result<GivenData> {
+    let bad = |m: String| Error::invalid(field, m);
+    let doc: JsonDoc = serde_json::from_slice(text).map_err(|e| {
+        bad(format!(
+            "the network file is neither an npz nor msm's JSON network (dimension, positions, springs): {e}"
+        ))
+    })?;
+    check_counts(
+        field,
+        doc.positions.len() as u64,
+        doc.springs.rows.len() as u64,
+        max_nodes,
+        max_springs,
+    )?;
+    let d = doc.dimension;
+    if !(d == 2 || d == 3) {
+        return Err(bad(format!("`dimension` is 2 or 3, not {d}")));
+    }
+    let mut pos = Vec::with_capacity(doc.positions.len());
+    for (v, p) in doc.positions.iter().enumerate() {
+        if p.len() != d {
+            return Err(bad(format!(
+                "`positions[{v}]` has {} coordinates, and the dimension is {d}",
+                p.len()
+            )));
+        }
+        pos.push([p[0], p[1], if d == 3 { p[2] } else { 0.0 }]);
+    }
+    let col = |t: &JsonTable, name: &str, what: &str| -> Result<usize> {
+        t.columns
+            .iter()
+            .position(|c| c == name)
+            .ok_or_else(|| bad(format!("`{what}` has no column {name:?}")))
+    };
+    let num = |v: &serde_json::Value, at: String| -> Result<f64> {
+        v.as_f64()
+            .ok_or_else(|| bad(format!("`{at}` is not a number")))
+    };
+    let id = |v: &serde_json::Value, at: String| -> Result<u64> {
+        v.as_u64()
+            .ok_or_else(|| bad(format!("`{at}` is not a node id (a non-negative integer)")))
+    };
+    let t = &doc.springs;
+    let (ci, cj) = (col(t, "i", "springs")?, col(t, "j", "springs")?);
+    let ck = t.columns.iter().position(|c| c == "k");
+    let cr = t.columns.iter().position(|c| c == "rest_length");
+    let mut data = GivenData {
+        dim: d,
+        pos,
+        masses: doc.masses,
+        ..GivenData::default()
+    };
+    let mut k = ck.map(|_| Vec::with_capacity(t.rows.len()));
+    let mut rest = cr.map(|_| Vec::with_capacity(t.rows.len()));
+    for (s, row) in t.rows.iter().enumerate() {
+        let cell = |c: usize| {
+            row.get(c)
+                .ok_or_else(|| bad(format!("`springs.rows[{s}]` has {} columns", row.len())))
+        };
+        data.springs.push([
+            id(cell(ci)?, format!("springs.rows[{s}][{ci}]"))?,
+            id(cell(cj)?, format!("springs.rows[{s}][{cj}]"))?,
+        ]);
+        if let (Some(c), Some(k)) = (ck, k.as_mut()) {
+            k.push(num(cell(c)?, format!("springs.rows[{s}][{c}]"))?);
+        }
+        if let (Some(c), Some(r)) = (cr, rest.as_mut()) {
+            r.push(num(cell(c)?, format!("springs.rows[{s}][{c}]"))?);
+        }
+    }
+    data.spring_constants = k;
+    data.rest_lengths = rest;
+    if let Some(t) = &doc.angles {
+        let (cc, ca, cb) = (
+            col(t, "center", "angles")?,
+            col(t, "a", "angles")?,
+            col(t, "b", "angles")?,
+        );
+        let cbeta = col(t, "beta", "angles")?;
+        let crest = t.columns.iter().position(|c| c == "rest_angle");
+        let mut beta = Vec::with_capacity(t.rows.len());
+        let mut rest = crest.map(|_| Vec::with_capacity(t.rows.len()));
+        for (a, row) in t.rows.iter().enumerate() {
+            let cell = |c: usize| {
+                row.get(c)
+                    .ok_or_else(|| bad(format!("`angles.rows[{a}]` has {} columns", row.len())))
+            };
+            data.angles.push([
+                id(cell(ca)?, format!("angles.rows[{a}][{ca}]"))?,
+                id(cell(cc)?, format!("angles.rows[{a}][{cc}]"))?,
+                id(cell(cb)?, format!("angles.rows[{a}][{cb}]"))?,
+            ]);
+            beta.push(num(cell(cbeta)?, format!("angles.rows[{a}][{cbeta}]"))?);
+            if let (Some(c), Some(r)) = (crest, rest.as_mut()) {
+                r.push(num(cell(c)?, format!("angles.rows[{a}][{c}]"))?);
+            }
+        }
+        data.angle_constants = Some(beta);
+        data.rest_angles = rest;
+    }
+    Ok(data)
+}
