@@ -360,7 +360,7 @@ fn report(rows: &[Row], skipped: &[String], reference: f64, quick: bool) -> Stri
          shrinkage 0.05, depth 0.5) against the laterally constrained film. Random networks: \
          set A scaled to n nodes per unit length (min_distance 0.87 l, max_distance 1.63 l, \
          l = 1/n), an ensemble of seeds {:?}, mean +- std of the error.\n\n\
-         These rows are the error model of `accuracy` targets (`src/job/accuracy.rs`, `MODEL`: \
+         These rows are the error model of `accuracy` targets (`src/job/accuracy/model.rs`, `MODEL`: \
          nodes across each scene's length scale and |error|, random networks |mean| + std); the \
          bench prints them as Rust after the tables, to paste there when the physics changes.\n",
         if quick { " -- --quick" } else { "" },
