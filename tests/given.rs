@@ -863,3 +863,54 @@ fn van_gelder_is_refused_without_tetrahedra_or_a_target() {
         "{msg}"
     );
 }
+
+#[test]
+fn uniaxial_measures_a_kuhn_box_under_eq20_and_van_gelder() {
+    // a box two cells across: the transverse fit has one node row inside
+    // its 80% band and takes the whole width. Both calibrations give the
+    // isotropic E of the target, and different tensors. Every node of a
+    // Kuhn mesh is a centre of inversion of its springs (one node per cube,
+    // the same star around each), so the affine field is in equilibrium in
+    // the bulk: uniaxial measures the Born E_x = 1/S11 and nu = -S12/S11 up
+    // to surface effects, not the target
+    let (nodes, tets) = kuhn_block([10, 2, 2]);
+    let dir = temp_dir("kuhn-uniaxial");
+    let e = 40.0;
+    let mut measured = Vec::new();
+    for calibration in ["eq20", "van_gelder"] {
+        let job = json!({
+            "network": {"kind": "given", "nodes": nodes, "tetrahedra": tets},
+            "shape": {"kind": "box", "size": [10, 2, 2]},
+            "material": {"youngs_modulus": e, "calibration": calibration},
+            "scenes": [{"kind": "moduli"}, {"kind": "uniaxial", "axis": "x"}],
+        });
+        let v = run_in(&dir, &format!("{calibration}.json"), &job, None);
+        let m = &v["scenes"][0];
+        let u = &v["scenes"][1];
+        let iso = m["youngs_modulus"].as_f64().unwrap();
+        assert!((iso / e - 1.0).abs() < 1e-12, "{calibration}: {iso}");
+        let c = &m["elastic_tensor"];
+        let s = nalgebra::Matrix6::from_fn(|p, q| c[p][q].as_f64().unwrap())
+            .try_inverse()
+            .unwrap();
+        let (born_x, born_nu) = (1.0 / s[(0, 0)], -s[(0, 1)] / s[(0, 0)]);
+        let ux = u["youngs_modulus"].as_f64().unwrap();
+        let nu = u["poisson_ratio"].as_f64().unwrap();
+        assert!(
+            (ux / born_x - 1.0).abs() < 0.01,
+            "{calibration}: uniaxial E_x {ux}, Born {born_x}"
+        );
+        assert!(
+            (nu - born_nu).abs() < 0.02,
+            "{calibration}: uniaxial nu {nu}, Born {born_nu}"
+        );
+        measured.push(ux);
+    }
+    // per edge, van_gelder is nearer the target along the axis than one k
+    // (docs/physics.md 3.8 tables both: Born 1/S11 = 0.85 E and 1.03 E)
+    assert!(
+        (measured[1] / e - 1.0).abs() < (measured[0] / e - 1.0).abs(),
+        "{measured:?}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -214,14 +214,18 @@ pub fn run(
     for (k, &t) in trans.iter().enumerate() {
         let (tlo, thi) = (blo[t], bhi[t]);
         let (w0, w1) = (tlo + 0.1 * (thi - tlo), thi - 0.1 * (thi - tlo));
-        let sel: Vec<usize> = central
-            .iter()
-            .copied()
-            .filter(|&v| net.pos[v][t] >= w0 && net.pos[v][t] <= w1)
-            .collect();
-        let ys: Vec<f64> = sel.iter().map(|&v| net.pos[v][t]).collect();
-        let vs: Vec<f64> = sel.iter().map(|&v| u[d * v + t]).collect();
-        let (et, _) = fit_line(&ys, &vs)
+        let fit = |inner: bool| {
+            let sel = central
+                .iter()
+                .filter(|&&v| !inner || (net.pos[v][t] >= w0 && net.pos[v][t] <= w1));
+            let ys: Vec<f64> = sel.clone().map(|&v| net.pos[v][t]).collect();
+            let vs: Vec<f64> = sel.map(|&v| u[d * v + t]).collect();
+            fit_line(&ys, &vs)
+        };
+        // a coarse mesh (two cells across) has one position inside the
+        // band: the fit then takes the whole width, surface layers included
+        let (et, _) = fit(true)
+            .or_else(|| fit(false))
             .ok_or_else(|| Error::failed("measure", "too few nodes across the central region"))?;
         nus[k] = -et / eps;
     }
