@@ -4,6 +4,9 @@
 //! their volume from a shape or their convex hull; every bad input is
 //! refused (exit 2) naming its field, with counts and the first offender.
 
+#[path = "support/delaunay.rs"]
+mod delaunay;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -912,5 +915,52 @@ fn uniaxial_measures_a_kuhn_box_under_eq20_and_van_gelder() {
         (measured[1] / e - 1.0).abs() < (measured[0] / e - 1.0).abs(),
         "{measured:?}"
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_delaunay_mesh_of_random_points_relaxes_below_its_born_modulus() {
+    // the Delaunay cells of random points seeded as a mesher seeds a block
+    // (tests/support/delaunay.rs checks that they fill it): for every seed,
+    // both calibrations give the isotropic Born E of the target (van_gelder
+    // on any tet mesh, eq20 by construction), and the disordered network
+    // relaxes: uniaxial measures less than the affine E_x = 1/S11. Grips
+    // two spacings deep: the default, 1.5 times the longest spring (here a
+    // long edge on a face), leaves too short a free region in 3 lengths
+    let dir = temp_dir("delaunay");
+    let (e, size) = (40.0, [3.0, 1.0, 1.0]);
+    for seed in 1..=3 {
+        let (nodes, tets) = delaunay::block(size, 0.25, seed);
+        for calibration in ["eq20", "van_gelder"] {
+            let job = json!({
+                "network": {"kind": "given", "nodes": nodes, "tetrahedra": tets},
+                "shape": {"kind": "box", "size": size},
+                "material": {"youngs_modulus": e, "calibration": calibration},
+                "scenes": [{"kind": "moduli"}, {"kind": "uniaxial", "axis": "x", "grip_depth": 0.5}],
+            });
+            let v = run_in(&dir, &format!("{calibration}-{seed}.json"), &job, None);
+            let at = format!("seed {seed}, {calibration}");
+            assert_eq!(v["given"]["volume_source"], "tetrahedra", "{at}");
+            assert!(
+                (v["given"]["volume"].as_f64().unwrap() - 3.0).abs() < 1e-9,
+                "{at}"
+            );
+            let m = &v["scenes"][0];
+            let iso = m["youngs_modulus"].as_f64().unwrap();
+            assert!((iso / e - 1.0).abs() < 1e-12, "{at}: {iso}");
+            let c = &m["elastic_tensor"];
+            let s = nalgebra::Matrix6::from_fn(|p, q| c[p][q].as_f64().unwrap())
+                .try_inverse()
+                .unwrap();
+            let ux = v["scenes"][1]["youngs_modulus"].as_f64().unwrap();
+            assert!(
+                ux > 0.0 && ux < 1.0 / s[(0, 0)],
+                "{at}: uniaxial {ux}, Born {}",
+                1.0 / s[(0, 0)]
+            );
+            let nu = v["scenes"][1]["poisson_ratio"].as_f64().unwrap();
+            assert!(nu > 0.0 && nu < 0.5, "{at}: nu {nu}");
+        }
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
