@@ -5,6 +5,9 @@
 //! Born tensor equals a sum over the edge list computed here; a box of
 //! hexahedra in VTU gets its edges and face diagonals; the `springs`
 //! choice and bad files are refused naming the field and the reason.
+//! Files other tools wrote (tests/data/networks/make.py: gmsh, meshio, VTK,
+//! LAMMPS' write_data) read with the counts, volume and moduli they stand
+//! for.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -540,5 +543,123 @@ fn the_springs_choice_is_for_mesh_files_only() {
     }));
     assert_eq!(f, "network.file");
     assert!(m.contains("truncated"), "{m}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The fixtures other tools wrote (tests/data/networks/make.py: gmsh,
+/// meshio, VTK and LAMMPS), copied beside a job.
+fn fixture(dir: &Path, name: &str) {
+    let from = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/networks");
+    std::fs::copy(from.join(name), dir.join(name)).unwrap();
+}
+
+#[test]
+fn meshes_written_by_gmsh_meshio_and_vtk_read_as_one_network() {
+    // gmsh's box (MSH 4.1 ASCII and binary, its points, lines and surface
+    // triangles saved with the tetrahedra and skipped), and the same
+    // tetrahedra written by meshio (VTU binary zlib, TetGen) and VTK (VTU
+    // appended base64, UInt32 headers): the same counts, volume and Born
+    // tensor. Not the same fingerprint: gmsh's ASCII prints 16 digits, not
+    // the 17 that give a double back, and meshio's and VTK's files hold the
+    // nodes the tetrahedra use, without gmsh's unused ones
+    let dir = temp_dir("other-tools");
+    for f in [
+        "box.msh",
+        "box-binary.msh",
+        "box-meshio.vtu",
+        "box-vtk.vtu",
+        "box.node",
+        "box.ele",
+    ] {
+        fixture(&dir, f);
+    }
+    let run3 = |file: &str| {
+        let job = json!({
+            "network": {"kind": "given", "file": file},
+            "shape": {"kind": "box", "size": [3, 1, 1]},
+            "material": {"youngs_modulus": 10},
+            "scenes": [{"kind": "moduli"}],
+        });
+        let (code, v) = outcome(&dir, &format!("{file}.json"), &job);
+        assert_eq!(code, Some(0), "{file}: {v}");
+        v
+    };
+    let first = run3("box.msh");
+    let g = &first["given"];
+    assert_eq!(g["format"], "msh", "{g}");
+    assert_eq!(g["cells"]["tetrahedra"], 780, "{g}");
+    assert_eq!(g["volume_source"], "tetrahedra", "{g}");
+    let skipped = &g["cells"]["skipped"];
+    assert_eq!(skipped["triangles (type 2)"], 456, "{g}");
+    assert!((g["volume"].as_f64().unwrap() - 3.0).abs() < 1e-9, "{g}");
+    let tensor = |v: &Value| -> Vec<f64> {
+        let c = &v["scenes"][0]["elastic_tensor"];
+        (0..36).map(|i| c[i / 6][i % 6].as_f64().unwrap()).collect()
+    };
+    let want = tensor(&first);
+    for (file, format) in [
+        ("box-binary.msh", "msh"),
+        ("box-meshio.vtu", "vtu"),
+        ("box-vtk.vtu", "vtu"),
+        ("box.node", "tetgen"),
+    ] {
+        let v = run3(file);
+        let h = &v["given"];
+        assert_eq!(h["format"], format, "{file}: {h}");
+        for key in ["nodes", "springs"] {
+            assert_eq!(h[key], g[key], "{file}: {key}");
+        }
+        assert_eq!(h["cells"]["tetrahedra"], 780, "{file}");
+        assert!((h["volume"].as_f64().unwrap() - 3.0).abs() < 1e-9, "{file}");
+        for (a, b) in tensor(&v).iter().zip(&want) {
+            assert!((a - b).abs() < 1e-9 * 10.0, "{file}: {a} against {b}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_data_file_written_by_lammps_reads_with_its_harmonic_bonds() {
+    // write_data of a simple cubic lattice, 4 x 3 x 3 atoms of mass 0.5,
+    // nearest-neighbour bonds (harmonic K = 25, r0 = 1) and face-diagonal
+    // ones (K = 12.5, r0 = 1.41421 as LAMMPS prints it), with its Pair
+    // Coeffs and Velocities sections
+    let dir = temp_dir("lammps-made");
+    fixture(&dir, "lattice.data");
+    let job = json!({
+        "network": {"kind": "given", "file": "lattice.data"},
+        "shape": {"kind": "box", "size": [4, 3, 3]},
+        "material": {},
+        "scenes": [{"kind": "moduli"}],
+    });
+    let (code, v) = outcome(&dir, "lattice.json", &job);
+    assert_eq!(code, Some(0), "{v}");
+    let g = &v["given"];
+    assert_eq!(g["format"], "lammps", "{g}");
+    assert_eq!(g["nodes"], 36, "{g}");
+    // 27 + 24 + 24 axis bonds, and 2 per face of every unit square
+    let squares = 3 * 2 * 3 + 3 * 3 * 2 + 4 * 2 * 2;
+    assert_eq!(g["springs"], 75 + 2 * squares, "{g}");
+    let notes = g["notes"].to_string();
+    assert!(notes.contains("Velocities"), "{notes}");
+    assert_eq!(g["volume_source"], "shape", "{g}");
+    // the Born tensor C = (1/V) sum k r0^2 n n n n: each harmonic bond
+    // K (r - r0)^2 a spring of k = 2K at its rest length as the file
+    // prints it, V the box's 36. Bonds along x: 27; face diagonals in the
+    // xy and xz planes 36 each, in yz 32; each diagonal's n_x^4 = 1/4
+    let (k1, k2, r2) = (50.0, 25.0, 1.41421f64 * 1.41421);
+    let c = &v["scenes"][0]["elastic_tensor"];
+    let at = |p: usize, q: usize| c[p][q].as_f64().unwrap();
+    let c11 = (27.0 * k1 + 72.0 * k2 * r2 / 4.0) / 36.0;
+    let c22 = (24.0 * k1 + 68.0 * k2 * r2 / 4.0) / 36.0;
+    let c12 = 36.0 * k2 * r2 / 4.0 / 36.0;
+    for (got, want) in [
+        (at(0, 0), c11),
+        (at(1, 1), c22),
+        (at(0, 1), c12),
+        (at(5, 5), c12),
+    ] {
+        assert!((got / want - 1.0).abs() < 1e-12, "{got} against {want}");
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

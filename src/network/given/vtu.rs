@@ -82,7 +82,13 @@ fn find(s: &[u8], from: usize, what: &[u8]) -> Option<usize> {
 
 /// base64 characters for `n` bytes.
 fn b64_len(n: usize) -> usize {
-    n.div_ceil(3) * 4
+    n.div_ceil(3).saturating_mul(4)
+}
+
+/// An array's own base64 characters for `len` bytes at the start of `t`:
+/// appended arrays follow each other, each with its own padding.
+fn own(t: &[u8], len: usize) -> &[u8] {
+    &t[..b64_len(len).min(t.len())]
 }
 
 /// A VTU file read into nodes, cells and the springs on their edges.
@@ -489,6 +495,17 @@ impl Source<'_> {
             }
             u64::from_le_bytes(w) as usize
         };
+        // the data's length in bytes, from its header: the compressed
+        // blocks' sizes, or the one size
+        let data_len = |header: &[u8]| {
+            if self.layout.zlib {
+                (0..(header.len() / h).saturating_sub(3))
+                    .map(|k| header_num(&header[(3 + k) * h..]))
+                    .fold(0usize, usize::saturating_add)
+            } else {
+                header_num(header)
+            }
+        };
         // base64: the header and the data are encoded apart (VTK's way),
         // or as one stream; whitespace is not part of it
         let text: Vec<u8>;
@@ -521,10 +538,10 @@ impl Source<'_> {
                 let full = (3 + blocks) * h;
                 let hc = b64_len(full);
                 header = decode(text.get(..hc).ok_or_else(truncated)?)?;
-                body = decode(&text[hc..])?;
+                body = decode(own(&text[hc..], data_len(&header)))?;
             } else if apart {
                 header = lead?;
-                body = decode(&text[head_chars..])?;
+                body = decode(own(&text[head_chars..], data_len(&header)))?;
             } else {
                 let all = decode(&text[..b64_len(h + want).min(text.len())])?;
                 header = all[..h.min(all.len())].to_vec();
@@ -543,15 +560,8 @@ impl Source<'_> {
                 h
             };
             header = raw.get(..full).ok_or_else(truncated)?.to_vec();
-            let data_len = if self.layout.zlib {
-                (0..header.len() / h - 3)
-                    .map(|k| header_num(&header[(3 + k) * h..]))
-                    .fold(0usize, usize::saturating_add)
-            } else {
-                header_num(&header)
-            };
             body = raw
-                .get(full..full.saturating_add(data_len))
+                .get(full..full.saturating_add(data_len(&header)))
                 .ok_or_else(truncated)?
                 .to_vec();
         }
