@@ -647,7 +647,9 @@ fn a_data_file_written_by_lammps_reads_with_its_harmonic_bonds() {
     // K (r - r0)^2 a spring of k = 2K at its rest length as the file
     // prints it, V the box's 36. Bonds along x: 27; face diagonals in the
     // xy and xz planes 36 each, in yz 32; each diagonal's n_x^4 = 1/4
-    let (k1, k2, r2) = (50.0, 25.0, 1.41421f64 * 1.41421);
+    // (1.41421: what LAMMPS printed, not sqrt 2)
+    let r0: f64 = "1.41421".parse().unwrap();
+    let (k1, k2, r2) = (50.0, 25.0, r0 * r0);
     let c = &v["scenes"][0]["elastic_tensor"];
     let at = |p: usize, q: usize| c[p][q].as_f64().unwrap();
     let c11 = (27.0 * k1 + 72.0 * k2 * r2 / 4.0) / 36.0;
