@@ -88,6 +88,9 @@ pub enum NetworkPlan {
         params: RandomParams,
         /// Remove floppy nodes before calibration.
         prune_floppy: bool,
+        /// Masses from the nodes' Voronoi cells (else rho V / N each).
+        #[serde(default)]
+        voronoi_masses: bool,
     },
     /// `angular` is the paper's beta (a placeholder 1 for `"auto"`, which
     /// calibration replaces).
@@ -316,6 +319,7 @@ fn resolve(
         NetworkSpec::Random(r) => NetworkPlan::Random {
             params: random_params(r, density),
             prune_floppy: r.prune_floppy,
+            voronoi_masses: r.masses == crate::job::spec::RandomMasses::Voronoi,
         },
         NetworkSpec::Triangular(t) => NetworkPlan::Triangular(TriangularParams {
             spacing: t.spacing,

@@ -138,7 +138,9 @@ pub struct GivenSpec {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rest_lengths: Option<Vec<f64>>,
     /// One positive mass per node (m0); default `material.density` times
-    /// the volume over the node count, each.
+    /// each node's share of the cells around it (a quarter of each
+    /// tetrahedron's volume, an eighth of each hexahedron's) when every node
+    /// is on a cell, else times the volume over the node count, each.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub masses: Option<Vec<f64>>,
     /// 2D only: Kirkwood angular springs `[[a, c, b], ...]`, the angle at
@@ -280,6 +282,24 @@ pub struct RandomSpec {
     #[serde(default)]
     #[schema(default = "none")]
     pub surface: Surface,
+    /// The nodes' lumped masses: `uniform` (default), rho V / N each, or
+    /// `voronoi`, rho times the volume of each node's Voronoi cell inside
+    /// the object (exact in a box, sampled where a cell crosses a curved
+    /// surface; docs/physics.md 3.4). The result's `network.mass` states
+    /// the total against rho V.
+    #[serde(default)]
+    #[schema(default = "uniform")]
+    pub masses: RandomMasses,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum RandomMasses {
+    /// rho V / N per node.
+    #[default]
+    Uniform,
+    /// rho times each node's Voronoi volume inside the object.
+    Voronoi,
 }
 
 /// Random networks drop their floppy nodes unless told to keep them.

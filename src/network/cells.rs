@@ -128,13 +128,16 @@ impl CellList {
         out
     }
 
-    /// Nodes within distance r of point p (requires `side >= r`).
+    /// Nodes within distance r of point p: the 27 cells around it when
+    /// `side >= r`, more rings of cells for a larger r.
     pub fn within(&self, pos: &[Vec3], p: &Vec3, r: f64) -> Vec<u32> {
         let c = Self::coords(&self.lo, self.side, &self.dims, p);
+        let k = ((r / self.side).ceil() as usize)
+            .clamp(1, self.dims.iter().copied().max().unwrap_or(1));
         let mut out = Vec::new();
-        for z in c[2].saturating_sub(1)..=(c[2] + 1).min(self.dims[2] - 1) {
-            for y in c[1].saturating_sub(1)..=(c[1] + 1).min(self.dims[1] - 1) {
-                for x in c[0].saturating_sub(1)..=(c[0] + 1).min(self.dims[0] - 1) {
+        for z in c[2].saturating_sub(k)..=(c[2] + k).min(self.dims[2] - 1) {
+            for y in c[1].saturating_sub(k)..=(c[1] + k).min(self.dims[1] - 1) {
+                for x in c[0].saturating_sub(k)..=(c[0] + k).min(self.dims[0] - 1) {
                     let cell = (z * self.dims[1] + y) * self.dims[0] + x;
                     for &j in &self.order[self.start[cell] as usize..self.start[cell + 1] as usize]
                     {

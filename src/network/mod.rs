@@ -18,6 +18,7 @@ mod rsa_grid;
 pub mod stats;
 pub mod surface;
 pub mod triangular;
+pub mod voronoi;
 
 use crate::geometry::Vec3;
 

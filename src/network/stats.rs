@@ -10,6 +10,39 @@ use crate::error::Result;
 use crate::geometry::sub;
 use crate::network::Network;
 
+/// The nodes' lumped masses against the continuum's, rho V.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct MassReport {
+    /// How the masses were set: `lattice` (rho a^3 per node, rho a h in 2D),
+    /// `corner` (each cell's rho a^3 in eighths to its corners), `uniform`
+    /// (rho V / N each), `voronoi` (rho times each node's Voronoi volume in
+    /// the object), `cells` (a given network's share of its tetrahedra's and
+    /// hexahedra's volumes) or `given` (a given network's own).
+    pub rule: String,
+    /// The sum of the node masses (m0).
+    pub total: f64,
+    /// rho V: `material.density` times the object's volume (area in 2D).
+    pub expected: f64,
+    /// total / expected - 1: 0 to round-off but where nodes were pruned
+    /// (their mass goes with them), the lattice does not fill the object
+    /// (node-centred: rho a^3 times N), a Voronoi cell was sampled, or the
+    /// masses were given.
+    pub relative_error: f64,
+}
+
+impl MassReport {
+    pub fn of(net: &Network, rule: &str, density: f64) -> MassReport {
+        let total: f64 = net.mass.iter().sum();
+        let expected = density * net.volume;
+        MassReport {
+            rule: rule.into(),
+            total,
+            expected,
+            relative_error: total / expected - 1.0,
+        }
+    }
+}
+
 /// How many floppy node ids a report lists.
 const LISTED: usize = 20;
 
@@ -61,6 +94,10 @@ pub struct NetworkStats {
     /// Necessary conditions for rigidity hold: connected, no floppy node, and
     /// S > 2 * dimension (Maxwell). The solvers detect any remaining zero mode.
     pub rigid: bool,
+    /// The total mass against rho V (a job's result; absent in results
+    /// stored before it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass: Option<MassReport>,
 }
 
 /// The statistics, checking the cancel flag between the passes over the network.
@@ -112,6 +149,7 @@ pub fn compute(net: &Network, ctl: &Control) -> Result<NetworkStats> {
         floppy_node_ids: floppy.iter().take(LISTED).cloned().collect(),
         pruned_nodes: 0,
         pruned_springs: 0,
+        mass: None,
         components,
         rigid: n > 0 && components == 1 && floppy.is_empty() && s > 2.0 * d as f64,
     })

@@ -13,7 +13,7 @@ use crate::control::Control;
 use crate::error::Result;
 use crate::job::plan::{NetworkPlan, Plan, ScenePlan};
 use crate::job::spec::Calibration;
-use crate::network::stats::{self, NetworkStats, Pruned};
+use crate::network::stats::{self, MassReport, NetworkStats, Pruned};
 use crate::network::surface::SurfaceReport;
 use crate::network::{cubic, random, triangular, Network};
 use crate::pipeline::calibrate::{self, CalibrationReport, CellCache};
@@ -95,6 +95,29 @@ pub struct Timings {
     pub total: f64,
 }
 
+/// How the plan's builder set the masses (`MassReport::rule`).
+fn mass_rule(plan: &Plan, net: &Network) -> &'static str {
+    match &plan.network {
+        NetworkPlan::Cubic(p) if p.corner => "corner",
+        NetworkPlan::Cubic(_) | NetworkPlan::Triangular(_) => "lattice",
+        NetworkPlan::Random {
+            voronoi_masses: true,
+            ..
+        } => "voronoi",
+        NetworkPlan::Random { .. } => "uniform",
+        NetworkPlan::Given(g) if g.masses => "given",
+        NetworkPlan::Given(g) => {
+            // the cells' shares, unless some node is on none (then uniform)
+            let uniform = g.density * g.volume / net.nodes().max(1) as f64;
+            if net.mass.iter().all(|&m| m == uniform) {
+                "uniform"
+            } else {
+                "cells"
+            }
+        }
+    }
+}
+
 /// Build the (uncalibrated, k = 1) network of a plan.
 pub fn build_network(plan: &Plan, ctl: &Control) -> Result<Network> {
     build_pruned(plan, ctl).map(|(net, _)| net)
@@ -119,6 +142,7 @@ fn build_with_cells(plan: &Plan, ctl: &Control) -> Result<(Network, Pruned, Vec<
         NetworkPlan::Random {
             params,
             prune_floppy,
+            voronoi_masses,
         } => {
             let mut net = random::build(shape, params, ctl)?;
             let pruned = if *prune_floppy {
@@ -126,6 +150,14 @@ fn build_with_cells(plan: &Plan, ctl: &Control) -> Result<(Network, Pruned, Vec<
             } else {
                 Pruned::default()
             };
+            if *voronoi_masses {
+                let cells = crate::network::voronoi::volumes(&net.pos, net.dim, shape, ctl)?;
+                net.mass = cells
+                    .of_node
+                    .iter()
+                    .map(|v| params.mass_density * v)
+                    .collect();
+            }
             Ok((net, pruned, Vec::new()))
         }
         NetworkPlan::Triangular(p) => built(triangular::build(shape, p, ctl)?),
@@ -218,6 +250,7 @@ pub fn run_one(
     let network = NetworkStats {
         pruned_nodes: pruned.nodes,
         pruned_springs: pruned.springs,
+        mass: Some(MassReport::of(&net, mass_rule(plan, &net), plan.density)),
         ..stats::compute(&net, ctl)?
     };
     timings.stats = t.elapsed().as_secs_f64();

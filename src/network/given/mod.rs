@@ -509,8 +509,32 @@ impl GivenData {
         })
     }
 
+    /// Each node's share of the cells around it, times `density`: a
+    /// quarter of each tetrahedron's volume, an eighth of each hexahedron's.
+    /// None without cells, or when a node is on none (it would get no mass).
+    pub fn cell_masses(&self, density: f64) -> Option<Vec<f64>> {
+        if self.tets.is_empty() && self.hexes.is_empty() {
+            return None;
+        }
+        let mut m = vec![0.0; self.pos.len()];
+        for t in &self.tets {
+            let share = density * tet_volume(&self.pos, t).abs() / 4.0;
+            for &v in t {
+                m[v as usize] += share;
+            }
+        }
+        for h in &self.hexes {
+            let share = density * hex_volume(&self.pos, h).abs() / 8.0;
+            for &v in h {
+                m[v as usize] += share;
+            }
+        }
+        m.iter().all(|&x| x > 0.0).then_some(m)
+    }
+
     /// The network of checked data, with the object's `volume` (or area);
-    /// masses default to `density` V / N each, constants to 1, rest lengths
+    /// masses default to each node's share of the cells around it (see
+    /// [`Self::cell_masses`]), else `density` V / N each, constants to 1, rest lengths
     /// and angles to the given geometry. Its reference spring constant is
     /// the mean of the given constants (1 without them).
     pub fn network(&self, volume: f64, density: f64) -> Network {
@@ -557,10 +581,10 @@ impl GivenData {
         Network {
             dim: self.dim,
             pos: self.pos.clone(),
-            mass: self
-                .masses
-                .clone()
-                .unwrap_or_else(|| vec![density * volume / n as f64; n]),
+            mass: self.masses.clone().unwrap_or_else(|| {
+                self.cell_masses(density)
+                    .unwrap_or_else(|| vec![density * volume / n as f64; n])
+            }),
             surface: vec![false; n],
             springs,
             angles,
