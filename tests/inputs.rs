@@ -648,6 +648,19 @@ async fn a_network_file_is_uploaded_checked_and_run_as_a_given_network_and_swept
     assert_eq!(code, 422, "{b}");
     let msg = b["error"]["message"].as_str().unwrap();
     assert!(msg.contains("1 of 3") && msg.contains("[2, 7]"), "{msg}");
+    // half of a TetGen mesh: an upload is one file, and the error says how
+    // to make one
+    let node = std::fs::read(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("api/examples/networks/tet-block.node"),
+    )
+    .unwrap();
+    let (code, b) = upload_network(&c, &s, node).await;
+    assert_eq!(code, 422, "{b}");
+    let msg = b["error"]["message"].as_str().unwrap();
+    assert!(
+        msg.contains("TetGen") && msg.contains("MSH 4.1 or VTU"),
+        "{msg}"
+    );
     assert_eq!(files(&data).len(), 2, "{:?}", files(&data));
     // a job on it runs, and names the input it ran on
     let job = posted(&c, &s, &network_job(&id, "uploaded").to_string()).await;

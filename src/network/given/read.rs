@@ -106,15 +106,16 @@ pub fn read_file(
         }
     };
     if !whole {
-        return Ok((
-            read_lammps(
-                reopen().map(|f| BufReader::with_capacity(1 << 16, f))?,
-                field,
-                max_nodes,
-                max_springs,
-            )?,
-            FileFormat::Lammps,
-        ));
+        let read = read_lammps(
+            reopen().map(|f| BufReader::with_capacity(1 << 16, f))?,
+            field,
+            max_nodes,
+            max_springs,
+        );
+        return match read {
+            Ok(data) => Ok((data, FileFormat::Lammps)),
+            Err(e) => Err(tetgen_alone(path).map_or(e, bad)),
+        };
     }
     let text = std::fs::read(path).map_err(|e| {
         bad(format!(
@@ -129,6 +130,30 @@ pub fn read_file(
         read_json(&text, field, max_nodes, max_springs)?,
         FileFormat::Json,
     ))
+}
+
+/// Why a file that LAMMPS could not read is refused, when it looks like
+/// one half of a TetGen mesh without its name (an upload): its first line
+/// (comments aside) is the 3 or 4 counts a `.node` or `.ele` starts with.
+fn tetgen_alone(path: &Path) -> Option<String> {
+    let mut head = Vec::with_capacity(4096);
+    std::fs::File::open(path)
+        .ok()?
+        .take(4096)
+        .read_to_end(&mut head)
+        .ok()?;
+    let text = String::from_utf8_lossy(&head);
+    let first = text
+        .lines()
+        .map(|l| l.split('#').next().unwrap_or("").trim())
+        .find(|l| !l.is_empty())?;
+    let words: Vec<&str> = first.split_whitespace().collect();
+    let counts = (3..=4).contains(&words.len()) && words.iter().all(|w| w.parse::<u64>().is_ok());
+    counts.then(|| {
+        format!(
+            "this looks like one file of a TetGen mesh (its first line is the counts {first:?} of a .node or .ele), and a TetGen mesh is two files: name the .node in a job's `file`, with the .ele beside it under the same stem; to upload it, convert it to one file first (Gmsh MSH 4.1 or VTU, e.g. `meshio convert mesh.node mesh.vtu`)"
+        )
+    })
 }
 
 /// A TetGen file (`.node` or `.ele`) and the other one beside it, same
