@@ -1,5 +1,8 @@
 //! What the benchmark binaries share.
 
+#[allow(dead_code)] // the given bench's mesh files
+pub mod msh;
+
 /// Peak resident memory of this process so far (MiB), from /proc.
 pub fn peak_rss_mib() -> f64 {
     proc_status_mib("self", "VmHWM:")
