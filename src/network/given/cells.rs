@@ -32,16 +32,7 @@ pub const TET_EDGES: [[usize; 2]; 6] = [[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], 
 /// the springs of a tet mesh network, in the order their per-spring arrays
 /// (constants, rest lengths) follow.
 pub fn tet_edges(tets: &[[u64; 4]]) -> Vec<[u64; 2]> {
-    let mut e: Vec<[u64; 2]> = Vec::with_capacity(6 * tets.len());
-    for t in tets {
-        for [a, b] in TET_EDGES {
-            let (i, j) = (t[a], t[b]);
-            e.push([i.min(j), i.max(j)]);
-        }
-    }
-    e.sort_unstable();
-    e.dedup();
-    e
+    mesh_springs(tets, &[], MeshSprings::Edges)
 }
 
 /// The twelve edges of a hexahedron, corners in VTK and Gmsh order (0-3
@@ -125,11 +116,49 @@ impl MeshSprings {
 /// sorted: the tetrahedra's edges and the hexahedra's edges, plus their
 /// face diagonals for [`MeshSprings::EdgesFaceDiagonals`].
 pub fn mesh_springs(tets: &[[u64; 4]], hexes: &[[u64; 8]], mode: MeshSprings) -> Vec<[u64; 2]> {
-    let per_hex = match mode {
-        MeshSprings::Edges => 12,
-        MeshSprings::EdgesFaceDiagonals => 24,
+    let diagonals: &[[usize; 2]] = match mode {
+        MeshSprings::Edges => &[],
+        MeshSprings::EdgesFaceDiagonals => &HEX_FACE_DIAGONALS,
     };
-    let mut e: Vec<[u64; 2]> = Vec::with_capacity(6 * tets.len() + per_hex * hexes.len());
+    let hex_pairs: Vec<[usize; 2]> = HEX_EDGES.iter().chain(diagonals).copied().collect();
+    let count = 6 * tets.len() + hex_pairs.len() * hexes.len();
+    let Some(max) = tets.iter().flatten().chain(hexes.iter().flatten()).max() else {
+        return Vec::new();
+    };
+    // grouped by their smaller end (`pairs.rs`: a count per node up to the
+    // largest id, so for ids about as many as the cells' corners), 4 bytes
+    // a pair of a batch beside the result; else one sort of all the pairs
+    if *max < 8 * count as u64 + 1024 {
+        let pairs = |f: &mut dyn FnMut(u32, u32)| {
+            for t in tets {
+                for [a, b] in TET_EDGES {
+                    let (i, j) = (t[a], t[b]);
+                    f(i.min(j) as u32, i.max(j) as u32);
+                }
+            }
+            for h in hexes {
+                for [a, b] in &hex_pairs {
+                    let (i, j) = (h[*a], h[*b]);
+                    f(i.min(j) as u32, i.max(j) as u32);
+                }
+            }
+        };
+        let mut e: Vec<[u64; 2]> = Vec::new();
+        let unique = |i: u32, js: &mut [u32]| {
+            let mut last = None;
+            for &j in js.iter() {
+                if last != Some(j) {
+                    e.push([i as u64, j as u64]);
+                    last = Some(j);
+                }
+            }
+        };
+        if super::pairs::by_smaller_end(*max as usize + 1, count, pairs, unique).is_some() {
+            e.shrink_to_fit();
+            return e;
+        }
+    }
+    let mut e: Vec<[u64; 2]> = Vec::with_capacity(count);
     for t in tets {
         for [a, b] in TET_EDGES {
             let (i, j) = (t[a], t[b]);
@@ -137,17 +166,14 @@ pub fn mesh_springs(tets: &[[u64; 4]], hexes: &[[u64; 8]], mode: MeshSprings) ->
         }
     }
     for h in hexes {
-        let diagonals: &[[usize; 2]] = match mode {
-            MeshSprings::Edges => &[],
-            MeshSprings::EdgesFaceDiagonals => &HEX_FACE_DIAGONALS,
-        };
-        for [a, b] in HEX_EDGES.iter().chain(diagonals) {
+        for [a, b] in &hex_pairs {
             let (i, j) = (h[*a], h[*b]);
             e.push([i.min(j), i.max(j)]);
         }
     }
     e.sort_unstable();
     e.dedup();
+    e.shrink_to_fit();
     e
 }
 
@@ -175,6 +201,13 @@ mod tests {
         // 12 cube edges and 6 face diagonals
         assert_eq!(tet_edges(&tets).len(), 18);
         assert!(tet_edges(&tets).windows(2).all(|w| w[0] < w[1]));
+        // ids far apart (the sort of all the pairs) give the same edges
+        let far: Vec<[u64; 4]> = tets.iter().map(|t| t.map(|v| v << 40)).collect();
+        let e: Vec<[u64; 2]> = tet_edges(&tets)
+            .iter()
+            .map(|e| e.map(|v| v << 40))
+            .collect();
+        assert_eq!(tet_edges(&far), e);
     }
 
     #[test]

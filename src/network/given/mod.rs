@@ -29,6 +29,7 @@ mod lammps;
 mod meshfile;
 mod msh;
 mod npz;
+mod pairs;
 mod read;
 mod report;
 #[cfg(test)]
@@ -129,6 +130,45 @@ fn offenders(count: usize, of: usize, what: &str, first: String) -> String {
     format!("{count} of {of} {what}; the first: {first}")
 }
 
+/// The offenders among items `0..len` (`bad`): their count and the first,
+/// counted on every core, with nothing held per offender.
+struct Offending {
+    count: usize,
+    first: Option<usize>,
+}
+
+impl Offending {
+    fn first(&self) -> Option<&usize> {
+        self.first.as_ref()
+    }
+
+    fn len(&self) -> usize {
+        self.count
+    }
+}
+
+fn offending(len: usize, bad: impl Fn(&usize) -> bool + Sync) -> Offending {
+    use rayon::prelude::*;
+    let (count, first) = (0..len)
+        .into_par_iter()
+        .with_min_len(1 << 14)
+        .fold(
+            || (0usize, usize::MAX),
+            |(c, first), s| {
+                if bad(&s) {
+                    (c + 1, first.min(s))
+                } else {
+                    (c, first)
+                }
+            },
+        )
+        .reduce(|| (0, usize::MAX), |a, b| (a.0 + b.0, a.1.min(b.1)));
+    Offending {
+        count,
+        first: (count > 0).then_some(first),
+    }
+}
+
 fn distance(a: &Vec3, b: &Vec3) -> f64 {
     crate::geometry::norm(&crate::geometry::sub(a, b))
 }
@@ -162,9 +202,7 @@ impl GivenData {
         if m == 0 {
             return Err(f.refuse("springs", "the network has no spring".into()));
         }
-        let bad: Vec<usize> = (0..n)
-            .filter(|&v| !self.pos[v].iter().all(|x| x.is_finite()))
-            .collect();
+        let bad = offending(n, |&v| !self.pos[v].iter().all(|x| x.is_finite()));
         if let Some(&v) = bad.first() {
             return Err(f.refuse(
                 "nodes",
@@ -213,21 +251,15 @@ impl GivenData {
                     ),
                 ));
             }
-            let bad: Vec<usize> = (0..values.len())
-                .filter(|&s| !(values[s].is_finite() && values[s] > 0.0))
-                .collect();
             // rest angles are signed (from a to b), constants may be 0
-            let bad: Vec<usize> = if name == "rest_angles" {
-                (0..values.len())
-                    .filter(|&s| !values[s].is_finite())
-                    .collect()
-            } else if name == "angle_constants" {
-                (0..values.len())
-                    .filter(|&s| !(values[s].is_finite() && values[s] >= 0.0))
-                    .collect()
-            } else {
-                bad
-            };
+            let bad = offending(values.len(), |&s| {
+                let x = values[s];
+                match name {
+                    "rest_angles" => !x.is_finite(),
+                    "angle_constants" => !(x.is_finite() && x >= 0.0),
+                    _ => !(x.is_finite() && x > 0.0),
+                }
+            });
             if let Some(&s) = bad.first() {
                 return Err(f.refuse(
                     name,
@@ -241,9 +273,7 @@ impl GivenData {
             }
         }
         // ids, self-springs, zero lengths
-        let missing: Vec<usize> = (0..m)
-            .filter(|&s| self.springs[s].iter().any(|&v| v >= n as u64))
-            .collect();
+        let missing = offending(m, |&s| self.springs[s].iter().any(|&v| v >= n as u64));
         if let Some(&s) = missing.first() {
             return Err(f.refuse(
                 "springs",
@@ -258,9 +288,7 @@ impl GivenData {
                 ),
             ));
         }
-        let selfs: Vec<usize> = (0..m)
-            .filter(|&s| self.springs[s][0] == self.springs[s][1])
-            .collect();
+        let selfs = offending(m, |&s| self.springs[s][0] == self.springs[s][1]);
         if let Some(&s) = selfs.first() {
             return Err(f.refuse(
                 "springs",
@@ -272,12 +300,10 @@ impl GivenData {
                 ),
             ));
         }
-        let zero: Vec<usize> = (0..m)
-            .filter(|&s| {
-                let [i, j] = self.springs[s];
-                distance(&self.pos[i as usize], &self.pos[j as usize]) == 0.0
-            })
-            .collect();
+        let zero = offending(m, |&s| {
+            let [i, j] = self.springs[s];
+            distance(&self.pos[i as usize], &self.pos[j as usize]) == 0.0
+        });
         if let Some(&s) = zero.first() {
             return Err(f.refuse(
                 "springs",
@@ -289,7 +315,77 @@ impl GivenData {
                 ),
             ));
         }
-        // duplicates: the same pair in either order, refused
+        // duplicates: the same pair in either order, refused. Counted by
+        // each node's larger ends (`pairs.rs`: 4 bytes a spring of a batch);
+        // only when there are some, the sort below finds the first
+        let mut dups = 0usize;
+        let grouped = pairs::by_smaller_end(
+            n,
+            m,
+            |f| {
+                for &[i, j] in &self.springs {
+                    f(i.min(j) as u32, i.max(j) as u32)
+                }
+            },
+            |_, js| dups += js.windows(2).filter(|w| w[0] == w[1]).count(),
+        );
+        if grouped.is_none() || dups > 0 {
+            self.check_duplicates(f)?;
+        }
+        // angles
+        let p = self.angles.len();
+        if p > 0 {
+            if self.dim != 2 {
+                return Err(f.refuse(
+                    "angles",
+                    "angular springs are for 2D networks (nodes with 2 coordinates)".into(),
+                ));
+            }
+            if self.angle_constants.is_none() {
+                return Err(f.refuse(
+                    "angle_constants",
+                    "angular springs need their constants (beta per angle, k0 a0^2 per rad^2)"
+                        .into(),
+                ));
+            }
+            let bad = offending(p, |&t| {
+                let [a, c, b] = self.angles[t];
+                a >= n as u64 || b >= n as u64 || c >= n as u64 || a == c || b == c || a == b
+            });
+            if let Some(&t) = bad.first() {
+                return Err(f.refuse(
+                    "angles",
+                    offenders(
+                        bad.len(),
+                        p,
+                        &format!("angles name a node that does not exist (there are {n}) or a node twice"),
+                        format!("angles[{t}] = {:?}", self.angles[t]),
+                    ),
+                ));
+            }
+            let flat = offending(p, |&t| {
+                let [a, c, b] = self.angles[t].map(|v| self.pos[v as usize]);
+                distance(&a, &c) == 0.0 || distance(&b, &c) == 0.0
+            });
+            if let Some(&t) = flat.first() {
+                return Err(f.refuse(
+                    "angles",
+                    offenders(
+                        flat.len(),
+                        p,
+                        "angles have an arm of zero length",
+                        format!("angles[{t}] = {:?}", self.angles[t]),
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The duplicate springs, by a sort of all the pairs: their count and
+    /// the first spring that repeats an earlier one.
+    fn check_duplicates(&self, f: &Fields) -> Result<()> {
+        let m = self.springs.len();
         let mut pairs: Vec<(u64, u64, usize)> = self
             .springs
             .iter()
@@ -319,57 +415,6 @@ impl GivenData {
                 ),
             ));
         }
-        // angles
-        let p = self.angles.len();
-        if p > 0 {
-            if self.dim != 2 {
-                return Err(f.refuse(
-                    "angles",
-                    "angular springs are for 2D networks (nodes with 2 coordinates)".into(),
-                ));
-            }
-            if self.angle_constants.is_none() {
-                return Err(f.refuse(
-                    "angle_constants",
-                    "angular springs need their constants (beta per angle, k0 a0^2 per rad^2)"
-                        .into(),
-                ));
-            }
-            let bad: Vec<usize> = (0..p)
-                .filter(|&t| {
-                    let [a, c, b] = self.angles[t];
-                    a >= n as u64 || b >= n as u64 || c >= n as u64 || a == c || b == c || a == b
-                })
-                .collect();
-            if let Some(&t) = bad.first() {
-                return Err(f.refuse(
-                    "angles",
-                    offenders(
-                        bad.len(),
-                        p,
-                        &format!("angles name a node that does not exist (there are {n}) or a node twice"),
-                        format!("angles[{t}] = {:?}", self.angles[t]),
-                    ),
-                ));
-            }
-            let flat: Vec<usize> = (0..p)
-                .filter(|&t| {
-                    let [a, c, b] = self.angles[t].map(|v| self.pos[v as usize]);
-                    distance(&a, &c) == 0.0 || distance(&b, &c) == 0.0
-                })
-                .collect();
-            if let Some(&t) = flat.first() {
-                return Err(f.refuse(
-                    "angles",
-                    offenders(
-                        flat.len(),
-                        p,
-                        "angles have an arm of zero length",
-                        format!("angles[{t}] = {:?}", self.angles[t]),
-                    ),
-                ));
-            }
-        }
         Ok(())
     }
 
@@ -388,12 +433,10 @@ impl GivenData {
                 "tetrahedra are for 3D networks (nodes with 3 coordinates)".into(),
             ));
         }
-        let bad: Vec<usize> = (0..q)
-            .filter(|&t| {
-                let c = self.tets[t];
-                c.iter().any(|&v| v >= n as u64) || (0..4).any(|a| (a + 1..4).any(|b| c[a] == c[b]))
-            })
-            .collect();
+        let bad = offending(q, |&t| {
+            let c = self.tets[t];
+            c.iter().any(|&v| v >= n as u64) || (0..4).any(|a| (a + 1..4).any(|b| c[a] == c[b]))
+        });
         if let Some(&t) = bad.first() {
             return Err(f.refuse(
                 "tetrahedra",
@@ -415,9 +458,9 @@ impl GivenData {
             }
         }
         let box_volume = (hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2]);
-        let flat: Vec<usize> = (0..q)
-            .filter(|&t| tet_volume(&self.pos, &self.tets[t]).abs() <= 1e-12 * box_volume)
-            .collect();
+        let flat = offending(q, |&t| {
+            tet_volume(&self.pos, &self.tets[t]).abs() <= 1e-12 * box_volume
+        });
         if let Some(&t) = flat.first() {
             return Err(f.refuse(
                 "tetrahedra",

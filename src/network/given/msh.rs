@@ -234,6 +234,17 @@ fn find(s: &[u8], from: usize, what: &[u8]) -> Option<usize> {
 /// A Gmsh MSH 4.1 file, ASCII or binary (the format from its
 /// `$MeshFormat`), read into nodes, cells and the springs on their edges.
 pub fn read_msh(s: &[u8], field: &str, max_nodes: u64, max_springs: u64) -> Result<GivenData> {
+    let (pos, cells) = read_cells(s, field, max_nodes, max_springs)?;
+    cells.data(field, pos, max_springs)
+}
+
+/// The nodes and cells of an MSH file (its springs not yet made).
+pub(super) fn read_cells(
+    s: &[u8],
+    field: &str,
+    max_nodes: u64,
+    max_springs: u64,
+) -> Result<(Vec<Vec3>, Cells)> {
     let bad = |m: String| Error::invalid(field, m);
     let lines_before = |i: usize| s[..i].iter().filter(|&&b| b == b'\n').count() + 1;
     let (first, mut i) = line_at(s, 0);
@@ -376,7 +387,7 @@ pub fn read_msh(s: &[u8], field: &str, max_nodes: u64, max_springs: u64) -> Resu
     let Some(cells) = cells else {
         return Err(bad("the MSH file has no $Elements".into()));
     };
-    cells.data(field, pos, max_springs)
+    Ok((pos, cells))
 }
 
 /// Node tags to 0-based ids (tag order): a dense table when the tags are

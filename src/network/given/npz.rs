@@ -9,12 +9,72 @@ use super::*;
 use crate::error::{Error, Result};
 use crate::geometry::Vec3;
 
-/// One `.npy` array of an npz: its dtype (`<f8`, `<u4`, ...), shape and
-/// the data's bytes.
+/// One `.npy` array of an npz: its dtype (`<f8`, `<u4`, ...) and shape.
 struct Npy {
     descr: String,
     shape: Vec<u64>,
-    data: Vec<u8>,
+}
+
+type Zip = zip::ZipArchive<std::io::BufReader<std::fs::File>>;
+
+/// The array `name` (None when it is not there and not `required`): its
+/// header, `check`ed, then its values handed to `each` one by one (the
+/// value's bytes) as they are inflated, so that nothing the size of the
+/// array is held besides what `each` keeps. At most `max_bytes` of data.
+fn entry(
+    zip: &mut Zip,
+    name: &str,
+    required: bool,
+    max_bytes: u64,
+    bad: &dyn Fn(String) -> Error,
+    check: &dyn Fn(&Npy) -> Result<()>,
+    each: &mut dyn FnMut(&Npy, &[u8]) -> Result<()>,
+) -> Result<Option<Npy>> {
+    let mut e = match zip.by_name(&format!("{name}.npy")) {
+        Ok(e) => e,
+        Err(_) if !required => return Ok(None),
+        Err(_) => return Err(bad(format!("the npz has no `{name}` array"))),
+    };
+    let (descr, shape, fortran) = npy_header(&mut e, name, bad)?;
+    if fortran && shape.len() > 1 {
+        return Err(bad(format!(
+            "`{name}` is in Fortran order: save it C-ordered"
+        )));
+    }
+    let width = match descr.as_str() {
+        "<f8" | "<u8" | "<i8" => 8,
+        "<u4" | "<i4" | "<f4" => 4,
+        other => {
+            return Err(bad(format!(
+                "`{name}` has dtype {other:?}: msm reads <f8, <f4, <u4, <i4, <u8, <i8"
+            )))
+        }
+    };
+    let count = shape.iter().try_fold(1u64, |a, &d| a.checked_mul(d));
+    let bytes = count
+        .and_then(|c| c.checked_mul(width))
+        .filter(|&b| b <= max_bytes)
+        .ok_or_else(|| bad(format!("`{name}` of shape {shape:?} is too large")))?;
+    let a = Npy { descr, shape };
+    check(&a)?;
+    // blocks of whole values (64 KiB holds whole 4- and 8-byte values)
+    let mut buf = vec![0u8; 1 << 16];
+    let mut left = bytes;
+    while left > 0 {
+        let k = (buf.len() as u64).min(left) as usize;
+        e.read_exact(&mut buf[..k]).map_err(|err| {
+            if err.kind() == std::io::ErrorKind::UnexpectedEof {
+                bad(format!("`{name}` ends before its {bytes} bytes"))
+            } else {
+                bad(format!("`{name}`: {err}"))
+            }
+        })?;
+        for c in buf[..k].chunks_exact(width as usize) {
+            each(&a, c)?;
+        }
+        left -= k as u64;
+    }
+    Ok(Some(a))
 }
 
 /// The header of an `.npy` entry: (descr, shape, header bytes).
@@ -100,138 +160,167 @@ pub fn read_npz(path: &Path, field: &str, max_nodes: u64, max_springs: u64) -> R
     let n = shapes["positions"].first().copied().unwrap_or(0);
     let m = shapes["springs"].first().copied().unwrap_or(0);
     check_counts(field, n, m, max_nodes, max_springs)?;
-    let mut read = |name: &str, required: bool| -> Result<Option<Npy>> {
-        let mut e = match zip.by_name(&format!("{name}.npy")) {
-            Ok(e) => e,
-            Err(_) if !required => return Ok(None),
-            Err(_) => return Err(bad(format!("the npz has no `{name}` array"))),
-        };
-        let (descr, shape, fortran) = npy_header(&mut e, name, &bad)?;
-        if fortran && shape.len() > 1 {
-            return Err(bad(format!(
-                "`{name}` is in Fortran order: save it C-ordered"
-            )));
+    let max_bytes = max_springs
+        .max(max_nodes)
+        .saturating_add(1)
+        .saturating_mul(16 * 8);
+    let float = |a: &Npy, c: &[u8]| -> f64 {
+        match a.descr.as_str() {
+            "<f8" => f64::from_le_bytes(c.try_into().expect("8 bytes")),
+            "<f4" => f32::from_le_bytes(c.try_into().expect("4 bytes")) as f64,
+            "<u4" => u32::from_le_bytes(c.try_into().expect("4 bytes")) as f64,
+            "<i4" => i32::from_le_bytes(c.try_into().expect("4 bytes")) as f64,
+            "<u8" => u64::from_le_bytes(c.try_into().expect("8 bytes")) as f64,
+            _ => i64::from_le_bytes(c.try_into().expect("8 bytes")) as f64,
         }
-        let width = match descr.as_str() {
-            "<f8" | "<u8" | "<i8" => 8,
-            "<u4" | "<i4" | "<f4" => 4,
+    };
+    // a node id: the value at flat index `x` of array `name`
+    let id = |a: &Npy, c: &[u8], name: &str, x: u64| -> Result<u64> {
+        let v: i128 = match a.descr.as_str() {
+            "<u4" => u32::from_le_bytes(c.try_into().expect("4 bytes")) as i128,
+            "<i4" => i32::from_le_bytes(c.try_into().expect("4 bytes")) as i128,
+            "<u8" => u64::from_le_bytes(c.try_into().expect("8 bytes")) as i128,
+            "<i8" => i64::from_le_bytes(c.try_into().expect("8 bytes")) as i128,
             other => {
                 return Err(bad(format!(
-                    "`{name}` has dtype {other:?}: msm reads <f8, <f4, <u4, <i4, <u8, <i8"
+                    "`{name}` has dtype {other}: node ids are integers"
                 )))
             }
         };
-        let count = shape.iter().try_fold(1u64, |a, &d| a.checked_mul(d));
-        let bytes = count
-            .and_then(|c| c.checked_mul(width))
-            .filter(|&b| {
-                b <= max_springs
-                    .max(max_nodes)
-                    .saturating_add(1)
-                    .saturating_mul(16 * 8)
-            })
-            .ok_or_else(|| bad(format!("`{name}` of shape {shape:?} is too large")))?;
-        let mut data = Vec::with_capacity(bytes as usize);
-        (&mut e)
-            .take(bytes)
-            .read_to_end(&mut data)
-            .map_err(|e| bad(format!("`{name}`: {e}")))?;
-        if data.len() as u64 != bytes {
-            return Err(bad(format!("`{name}` ends before its {bytes} bytes")));
-        }
-        Ok(Some(Npy { descr, shape, data }))
+        u64::try_from(v).map_err(|_| {
+            bad(format!(
+                "`{name}` holds a negative node id at flat index {x}"
+            ))
+        })
     };
-    let floats = |a: &Npy| -> Vec<f64> {
-        let w = if a.descr.ends_with('8') { 8 } else { 4 };
-        a.data
-            .chunks_exact(w)
-            .map(|c| match a.descr.as_str() {
-                "<f8" => f64::from_le_bytes(c.try_into().expect("8 bytes")),
-                "<f4" => f32::from_le_bytes(c.try_into().expect("4 bytes")) as f64,
-                "<u4" => u32::from_le_bytes(c.try_into().expect("4 bytes")) as f64,
-                "<i4" => i32::from_le_bytes(c.try_into().expect("4 bytes")) as f64,
-                "<u8" => u64::from_le_bytes(c.try_into().expect("8 bytes")) as f64,
-                _ => i64::from_le_bytes(c.try_into().expect("8 bytes")) as f64,
-            })
-            .collect()
-    };
-    let ids = |a: &Npy, name: &str| -> Result<Vec<u64>> {
-        let w = if a.descr.ends_with('8') { 8 } else { 4 };
-        a.data
-            .chunks_exact(w)
-            .enumerate()
-            .map(|(x, c)| {
-                let v: i128 = match a.descr.as_str() {
-                    "<u4" => u32::from_le_bytes(c.try_into().expect("4 bytes")) as i128,
-                    "<i4" => i32::from_le_bytes(c.try_into().expect("4 bytes")) as i128,
-                    "<u8" => u64::from_le_bytes(c.try_into().expect("8 bytes")) as i128,
-                    "<i8" => i64::from_le_bytes(c.try_into().expect("8 bytes")) as i128,
-                    other => {
-                        return Err(bad(format!(
-                            "`{name}` has dtype {other}: node ids are integers"
-                        )))
-                    }
-                };
-                u64::try_from(v).map_err(|_| {
-                    bad(format!(
-                        "`{name}` holds a negative node id at flat index {x}"
-                    ))
-                })
-            })
-            .collect()
-    };
-    let positions = read("positions", true)?.expect("required");
-    let d = positions.shape.get(1).copied().unwrap_or(0) as usize;
-    if positions.shape.len() != 2 || !(d == 2 || d == 3) {
-        return Err(bad(format!(
-            "`positions` has shape {:?}: (nodes, 2 or 3)",
-            positions.shape
-        )));
-    }
-    let pos: Vec<Vec3> = floats(&positions)
-        .chunks_exact(d)
-        .map(|c| [c[0], c[1], if d == 3 { c[2] } else { 0.0 }])
-        .collect();
-    let springs = read("springs", true)?.expect("required");
-    if springs.shape.len() != 2 || springs.shape[1] != 2 {
-        return Err(bad(format!(
-            "`springs` has shape {:?}: (springs, 2)",
-            springs.shape
-        )));
-    }
-    let springs: Vec<[u64; 2]> = ids(&springs, "springs")?
-        .chunks_exact(2)
-        .map(|c| [c[0], c[1]])
-        .collect();
-    let vector = |a: Option<Npy>, name: &str, want: usize| -> Result<Option<Vec<f64>>> {
-        let Some(a) = a else { return Ok(None) };
-        if a.shape.len() != 1 || a.shape[0] as usize != want {
-            return Err(bad(format!("`{name}` has shape {:?}: ({want},)", a.shape)));
-        }
-        Ok(Some(floats(&a)))
+    let mut pos: Vec<Vec3> = Vec::new();
+    let (mut p, mut k) = ([0.0; 3], 0usize);
+    let positions = entry(
+        &mut zip,
+        "positions",
+        true,
+        max_bytes,
+        &bad,
+        &|a| {
+            let d = a.shape.get(1).copied().unwrap_or(0) as usize;
+            if a.shape.len() != 2 || !(d == 2 || d == 3) {
+                return Err(bad(format!(
+                    "`positions` has shape {:?}: (nodes, 2 or 3)",
+                    a.shape
+                )));
+            }
+            Ok(())
+        },
+        &mut |a, c| {
+            if pos.capacity() == 0 {
+                pos.reserve_exact(a.shape[0] as usize);
+            }
+            p[k] = float(a, c);
+            k += 1;
+            if k as u64 == a.shape[1] {
+                pos.push(p);
+                (p, k) = ([0.0; 3], 0);
+            }
+            Ok(())
+        },
+    )?
+    .expect("required");
+    let d = positions.shape[1] as usize;
+    let mut springs: Vec<[u64; 2]> = Vec::new();
+    let (mut ends, mut x) = ([0u64; 2], 0u64);
+    entry(
+        &mut zip,
+        "springs",
+        true,
+        max_bytes,
+        &bad,
+        &|a| {
+            if a.shape.len() != 2 || a.shape[1] != 2 {
+                return Err(bad(format!(
+                    "`springs` has shape {:?}: (springs, 2)",
+                    a.shape
+                )));
+            }
+            Ok(())
+        },
+        &mut |a, c| {
+            if springs.capacity() == 0 {
+                springs.reserve_exact(a.shape[0] as usize);
+            }
+            ends[(x % 2) as usize] = id(a, c, "springs", x)?;
+            x += 1;
+            if x % 2 == 0 {
+                springs.push(ends);
+            }
+            Ok(())
+        },
+    )?;
+    let vector = |zip: &mut Zip, name: &str, want: usize| -> Result<Option<Vec<f64>>> {
+        let mut v: Vec<f64> = Vec::new();
+        let got = entry(
+            zip,
+            name,
+            false,
+            max_bytes,
+            &bad,
+            &|a| {
+                if a.shape.len() != 1 || a.shape[0] as usize != want {
+                    return Err(bad(format!("`{name}` has shape {:?}: ({want},)", a.shape)));
+                }
+                Ok(())
+            },
+            &mut |a, c| {
+                if v.capacity() == 0 {
+                    v.reserve_exact(want);
+                }
+                v.push(float(a, c));
+                Ok(())
+            },
+        )?;
+        Ok(got.map(|_| v))
     };
     let m = springs.len();
-    let spring_constants = vector(read("spring_constants", false)?, "spring_constants", m)?;
-    let rest_lengths = vector(read("rest_lengths", false)?, "rest_lengths", m)?;
-    let masses = vector(read("masses", false)?, "masses", pos.len())?;
-    let (angles, angle_constants, rest_angles) = match read("angles", false)? {
-        None => (Vec::new(), None, None),
-        Some(a) => {
+    let spring_constants = vector(&mut zip, "spring_constants", m)?;
+    let rest_lengths = vector(&mut zip, "rest_lengths", m)?;
+    let masses = vector(&mut zip, "masses", pos.len())?;
+    let mut angles: Vec<[u64; 3]> = Vec::new();
+    let (mut t, mut x) = ([0u64; 3], 0u64);
+    let got = entry(
+        &mut zip,
+        "angles",
+        false,
+        max_bytes,
+        &bad,
+        &|a| {
             if a.shape.len() != 2 || a.shape[1] != 3 {
                 return Err(bad(format!(
                     "`angles` has shape {:?}: (angles, 3)",
                     a.shape
                 )));
             }
-            // stored (vertex, a, b); kept as [a, vertex, b]
-            let angles: Vec<[u64; 3]> = ids(&a, "angles")?
-                .chunks_exact(3)
-                .map(|c| [c[1], c[0], c[2]])
-                .collect();
+            Ok(())
+        },
+        &mut |a, c| {
+            if angles.capacity() == 0 {
+                angles.reserve_exact(a.shape[0] as usize);
+            }
+            t[(x % 3) as usize] = id(a, c, "angles", x)?;
+            x += 1;
+            if x % 3 == 0 {
+                // stored (vertex, a, b); kept as [a, vertex, b]
+                angles.push([t[1], t[0], t[2]]);
+            }
+            Ok(())
+        },
+    )?;
+    let (angle_constants, rest_angles) = match got {
+        None => (None, None),
+        Some(_) => {
             let p = angles.len();
-            let beta = vector(read("angle_constants", false)?, "angle_constants", p)?;
-            let rest = vector(read("rest_angles", false)?, "rest_angles", p)?;
-            (angles, beta, rest)
+            (
+                vector(&mut zip, "angle_constants", p)?,
+                vector(&mut zip, "rest_angles", p)?,
+            )
         }
     };
     Ok(GivenData {

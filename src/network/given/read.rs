@@ -123,7 +123,7 @@ pub fn read_file(
         ))
     })?;
     if let Some(read) = mesh_format(&text) {
-        return read(&text, field, max_nodes, max_springs);
+        return read(text, field, max_nodes, max_springs);
     }
     Ok((
         read_json(&text, field, max_nodes, max_springs)?,
@@ -152,17 +152,22 @@ fn tetgen_pair(path: &Path) -> Option<TetgenBytes> {
     Some(read(&node).and_then(|n| Ok((n, read(&ele)?))))
 }
 
-type MeshReader = fn(&[u8], &str, u64, u64) -> Result<(GivenData, FileFormat)>;
+type MeshReader = fn(Vec<u8>, &str, u64, u64) -> Result<(GivenData, FileFormat)>;
 
 /// A mesh file's reader, from its first bytes: `$MeshFormat` (MSH), `<`
-/// (VTU's XML).
+/// (VTU's XML). The MSH file's text is let go before its cells' edges are
+/// made.
 fn mesh_format(text: &[u8]) -> Option<MeshReader> {
     let head = text.trim_ascii_start();
     if head.starts_with(b"$MeshFormat") {
-        return Some(|t, f, n, s| Ok((read_msh(t, f, n, s)?, FileFormat::Msh)));
+        return Some(|t, f, n, s| {
+            let (pos, cells) = super::msh::read_cells(&t, f, n, s)?;
+            drop(t);
+            Ok((cells.data(f, pos, s)?, FileFormat::Msh))
+        });
     }
     if head.starts_with(b"<") {
-        return Some(|t, f, n, s| Ok((read_vtu(t, f, n, s)?, FileFormat::Vtu)));
+        return Some(|t, f, n, s| Ok((read_vtu(&t, f, n, s)?, FileFormat::Vtu)));
     }
     None
 }
