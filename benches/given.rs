@@ -17,9 +17,9 @@
 //!
 //! Each file is read in a child process (`--case FILE RUNS`): `read_file`
 //! (which for a mesh includes its springs, the unique tet edges) and
-//! `GivenData::check`, timed over the runs (median, min, max), the peak
-//! resident set (VmHWM) after the first, and for a mesh `tet_edges` timed
-//! alone. The network's own size is what the result holds: positions
+//! `GivenData::check`, timed over the runs (median, min, max), with the
+//! process's CPU time per run (on a loaded machine), the peak resident set
+//! (VmHWM) after the first, and for a mesh `tet_edges` timed alone. The network's own size is what the result holds: positions
 //! (24 B per node), spring ends as held (two u64, 16 B per spring), the
 //! per-spring and per-node arrays the file gives (8 B per value) and the
 //! tetrahedra (four u64, 32 B); "compact" counts the ends and corners as
@@ -170,6 +170,22 @@ fn own_size(d: &GivenData) -> (f64, f64) {
 
 const MIB: f64 = (1u64 << 20) as f64;
 
+/// This process's CPU time so far (user + system, s), from /proc: beside
+/// the wall time on a loaded machine.
+fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    // the fields after the command's closing parenthesis: utime, stime are
+    // the 12th and 13th
+    let rest = stat.rsplit(')').next().unwrap_or("");
+    let f: Vec<f64> = rest
+        .split_whitespace()
+        .skip(11)
+        .take(2)
+        .filter_map(|x| x.parse().ok())
+        .collect();
+    f.iter().sum::<f64>() / 100.0
+}
+
 /// The child: read and check `path` `runs` times, print the table's row.
 fn case(path: &Path, runs: usize) {
     let limits = msm::job::Limits::default();
@@ -181,6 +197,7 @@ fn case(path: &Path, runs: usize) {
     let (mut read, mut check, mut total) = (Vec::new(), Vec::new(), Vec::new());
     let mut peak = 0.0;
     let mut last = None;
+    let cpu = cpu_seconds();
     for r in 0..runs {
         drop(last.take());
         let t = Instant::now();
@@ -197,6 +214,7 @@ fn case(path: &Path, runs: usize) {
         }
         last = Some((data, format));
     }
+    let cpu = (cpu_seconds() - cpu) / runs as f64;
     let (data, format) = last.unwrap();
     let edges = if data.tets.is_empty() {
         "-".to_string()
@@ -213,7 +231,7 @@ fn case(path: &Path, runs: usize) {
     let (held, compact) = own_size(&data);
     let file_mib = std::fs::metadata(path).map_or(f64::NAN, |m| m.len() as f64 / MIB);
     println!(
-        "| {} ({format:?}, {file_mib:.0} MiB) | {} | {} | {} | {} | {} | {} | {edges} | {peak:.0} (from {before:.0}) | {:.0} / {:.0} | {:.2} / {:.2} |",
+        "| {} ({format:?}, {file_mib:.0} MiB) | {} | {} | {} | {} | {} | {} | {cpu:.2} | {edges} | {peak:.0} (from {before:.0}) | {:.0} / {:.0} | {:.2} / {:.2} |",
         path.file_name().unwrap().to_string_lossy(),
         data.pos.len(),
         data.springs.len(),
@@ -300,8 +318,8 @@ fn main() {
         "{} cores; {runs} runs each; times in s, median (min-max); memory in MiB\n",
         std::thread::available_parallelism().map_or(0, |n| n.get())
     );
-    println!("| file | nodes | springs | tetrahedra | read | check | read + check | tet edges alone | peak RSS | own size (held / compact) | peak / own (held / compact) |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| file | nodes | springs | tetrahedra | read | check | read + check | CPU s per read + check | tet edges alone | peak RSS | own size (held / compact) | peak / own (held / compact) |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     for name in ["net.npz", "mesh-binary.msh", "mesh-ascii.msh", "net.lammps"] {
         run("--case", &dir.join(name));
     }

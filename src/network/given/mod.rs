@@ -21,7 +21,8 @@
 //! (`meshfile.rs` what they share): Gmsh MSH 4.1 (`msh.rs`), TetGen
 //! `.node` + `.ele` (`tetgen.rs`), VTU (`vtu.rs`). A mesh's springs are its
 //! cells' unique edges, plus the hexahedra's face diagonals by default
-//! (`cells.rs`, [`MeshSprings`]).
+//! (`cells.rs`, [`MeshSprings`]). The duplicate springs and the unique
+//! edges come from the pairs grouped by their smaller end (`pairs.rs`).
 
 mod cells;
 mod hull;

@@ -9,10 +9,23 @@ use super::*;
 use crate::error::{Error, Result};
 use crate::geometry::Vec3;
 
-/// One `.npy` array of an npz: its dtype (`<f8`, `<u4`, ...) and shape.
+/// One `.npy` array of an npz: its dtype (`<f8`, `<u4`, ...), read once,
+/// and shape.
 struct Npy {
     descr: String,
+    dtype: Dtype,
     shape: Vec<u64>,
+}
+
+/// The dtypes msm reads, little-endian.
+#[derive(Clone, Copy)]
+enum Dtype {
+    F8,
+    F4,
+    U4,
+    I4,
+    U8,
+    I8,
 }
 
 type Zip = zip::ZipArchive<std::io::BufReader<std::fs::File>>;
@@ -41,9 +54,13 @@ fn entry(
             "`{name}` is in Fortran order: save it C-ordered"
         )));
     }
-    let width = match descr.as_str() {
-        "<f8" | "<u8" | "<i8" => 8,
-        "<u4" | "<i4" | "<f4" => 4,
+    let (width, dtype) = match descr.as_str() {
+        "<f8" => (8, Dtype::F8),
+        "<u8" => (8, Dtype::U8),
+        "<i8" => (8, Dtype::I8),
+        "<u4" => (4, Dtype::U4),
+        "<i4" => (4, Dtype::I4),
+        "<f4" => (4, Dtype::F4),
         other => {
             return Err(bad(format!(
                 "`{name}` has dtype {other:?}: msm reads <f8, <f4, <u4, <i4, <u8, <i8"
@@ -55,7 +72,11 @@ fn entry(
         .and_then(|c| c.checked_mul(width))
         .filter(|&b| b <= max_bytes)
         .ok_or_else(|| bad(format!("`{name}` of shape {shape:?} is too large")))?;
-    let a = Npy { descr, shape };
+    let a = Npy {
+        descr,
+        dtype,
+        shape,
+    };
     check(&a)?;
     // blocks of whole values (64 KiB holds whole 4- and 8-byte values)
     let mut buf = vec![0u8; 1 << 16];
@@ -165,25 +186,26 @@ pub fn read_npz(path: &Path, field: &str, max_nodes: u64, max_springs: u64) -> R
         .saturating_add(1)
         .saturating_mul(16 * 8);
     let float = |a: &Npy, c: &[u8]| -> f64 {
-        match a.descr.as_str() {
-            "<f8" => f64::from_le_bytes(c.try_into().expect("8 bytes")),
-            "<f4" => f32::from_le_bytes(c.try_into().expect("4 bytes")) as f64,
-            "<u4" => u32::from_le_bytes(c.try_into().expect("4 bytes")) as f64,
-            "<i4" => i32::from_le_bytes(c.try_into().expect("4 bytes")) as f64,
-            "<u8" => u64::from_le_bytes(c.try_into().expect("8 bytes")) as f64,
-            _ => i64::from_le_bytes(c.try_into().expect("8 bytes")) as f64,
+        match a.dtype {
+            Dtype::F8 => f64::from_le_bytes(c.try_into().expect("8 bytes")),
+            Dtype::F4 => f32::from_le_bytes(c.try_into().expect("4 bytes")) as f64,
+            Dtype::U4 => u32::from_le_bytes(c.try_into().expect("4 bytes")) as f64,
+            Dtype::I4 => i32::from_le_bytes(c.try_into().expect("4 bytes")) as f64,
+            Dtype::U8 => u64::from_le_bytes(c.try_into().expect("8 bytes")) as f64,
+            Dtype::I8 => i64::from_le_bytes(c.try_into().expect("8 bytes")) as f64,
         }
     };
     // a node id: the value at flat index `x` of array `name`
     let id = |a: &Npy, c: &[u8], name: &str, x: u64| -> Result<u64> {
-        let v: i128 = match a.descr.as_str() {
-            "<u4" => u32::from_le_bytes(c.try_into().expect("4 bytes")) as i128,
-            "<i4" => i32::from_le_bytes(c.try_into().expect("4 bytes")) as i128,
-            "<u8" => u64::from_le_bytes(c.try_into().expect("8 bytes")) as i128,
-            "<i8" => i64::from_le_bytes(c.try_into().expect("8 bytes")) as i128,
-            other => {
+        let v: i128 = match a.dtype {
+            Dtype::U4 => u32::from_le_bytes(c.try_into().expect("4 bytes")) as i128,
+            Dtype::I4 => i32::from_le_bytes(c.try_into().expect("4 bytes")) as i128,
+            Dtype::U8 => u64::from_le_bytes(c.try_into().expect("8 bytes")) as i128,
+            Dtype::I8 => i64::from_le_bytes(c.try_into().expect("8 bytes")) as i128,
+            Dtype::F8 | Dtype::F4 => {
                 return Err(bad(format!(
-                    "`{name}` has dtype {other}: node ids are integers"
+                    "`{name}` has dtype {}: node ids are integers",
+                    a.descr
                 )))
             }
         };
