@@ -44,6 +44,10 @@ pub struct Fields {
     /// Per node the stress (Voigt xx yy zz yz xz xy), for the scenes that
     /// measure one (`load`); empty for none. The VTK XML files show it.
     pub node_stress: Vec<[f64; 6]>,
+    /// Further displacement fields per dof, each a point field of the VTK
+    /// XML files named `mode_1`, `mode_2`, ... (the `modes` scene's mode
+    /// shapes); empty for none.
+    pub modes: Vec<Vec<f64>>,
 }
 
 /// One file written for a scene, as the job's result lists it.
@@ -199,11 +203,29 @@ pub fn write_scene(
             }
             Format::Vtu => put(name, format, &|p| {
                 let kind = vtk_xml::Kind::UnstructuredGrid;
-                vtk_xml::write(file(p)?, kind, net, u, fixed, removed, &f.node_stress)
+                vtk_xml::write(
+                    file(p)?,
+                    kind,
+                    net,
+                    u,
+                    fixed,
+                    removed,
+                    &f.node_stress,
+                    &f.modes,
+                )
             })?,
             Format::Vtp => put(name, format, &|p| {
                 let kind = vtk_xml::Kind::PolyData;
-                vtk_xml::write(file(p)?, kind, net, u, fixed, removed, &f.node_stress)
+                vtk_xml::write(
+                    file(p)?,
+                    kind,
+                    net,
+                    u,
+                    fixed,
+                    removed,
+                    &f.node_stress,
+                    &f.modes,
+                )
             })?,
             Format::Vtk => put(name, format, &|p| vtk::write(file(p)?, net, u, removed))?,
             Format::Npz => put(name, format, &|p| {

@@ -4,7 +4,8 @@
 //! headers) in the appended raw section. Opens in ParaView and with VTK's own
 //! readers and meshio. Point data: `displacement`, `constrained` (1 where that
 //! component is prescribed), and `stress` (6 components, Voigt xx yy zz yz
-//! xz xy) for the scenes that measure a node stress; cell data: `spring` (the spring's index in the
+//! xz xy) for the scenes that measure a node stress, and `mode_1`, `mode_2`,
+//! ... (3 components) for the mode shapes of `modes`; cell data: `spring` (the spring's index in the
 //! network; removed springs are left out), `spring_force` (k (L - L0), tension
 //! positive), `strain` (L/L0 - 1).
 //!
@@ -42,6 +43,8 @@ enum Data {
     Displacement,
     Constrained,
     Stress,
+    /// The k-th extra displacement field (a mode shape).
+    Mode(usize),
     Spring,
     Force,
     Strain,
@@ -53,7 +56,7 @@ enum Data {
 
 struct Array {
     data: Data,
-    name: &'static str,
+    name: std::borrow::Cow<'static, str>,
     vtk_type: &'static str,
     components: usize,
     /// Bytes of one component.
@@ -62,6 +65,7 @@ struct Array {
     tuples: usize,
 }
 
+#[allow(clippy::too_many_arguments)]
 pub fn write(
     mut w: impl Write + Seek,
     kind: Kind,
@@ -70,6 +74,7 @@ pub fn write(
     fixed: &[bool],
     removed: &[bool],
     stress: &[[f64; 6]],
+    modes: &[Vec<f64>],
 ) -> std::io::Result<()> {
     let n = net.nodes();
     let is_removed = |s: usize| removed.get(s).copied().unwrap_or(false);
@@ -77,9 +82,9 @@ pub fn write(
     // 32-bit ids while they fit (they always do below 2^31 nodes)
     let wide = n > i32::MAX as usize || 2 * kept > i32::MAX as usize;
     let (int_type, int_size) = if wide { ("Int64", 8) } else { ("Int32", 4) };
-    let array = |data, name, vtk_type, components, size, tuples| Array {
+    let array = |data, name: &'static str, vtk_type, components, size, tuples| Array {
         data,
-        name,
+        name: name.into(),
         vtk_type,
         components,
         size,
@@ -91,6 +96,14 @@ pub fn write(
     ];
     if stress.len() == n && n > 0 {
         point_data.push(array(Data::Stress, "stress", "Float64", 6, 8, n));
+    }
+    for (k, m) in modes.iter().enumerate() {
+        if m.len() == net.dim * n {
+            point_data.push(Array {
+                name: format!("mode_{}", k + 1).into(),
+                ..array(Data::Mode(k), "", "Float64", 3, 8, n)
+            });
+        }
     }
     let cell_data = [
         array(Data::Spring, "spring", "UInt32", 1, 4, kept),
@@ -170,7 +183,7 @@ pub fn write(
     for a in &arrays {
         offsets.push(w.stream_position()? - room as u64);
         let mut sink = Blocks::begin(&mut w, a.tuples * a.components * a.size)?;
-        fill(&mut sink, a, net, u, fixed, stress, &is_removed)?;
+        fill(&mut sink, a, net, u, fixed, stress, modes, &is_removed)?;
         sink.finish()?;
     }
     w.write_all(b"\n  </AppendedData>\n</VTKFile>\n")?;
@@ -181,6 +194,7 @@ pub fn write(
 }
 
 /// Generate one array's values into the sink.
+#[allow(clippy::too_many_arguments)]
 fn fill<W: Write + Seek>(
     sink: &mut Blocks<'_, W>,
     a: &Array,
@@ -188,6 +202,7 @@ fn fill<W: Write + Seek>(
     u: &[f64],
     fixed: &[bool],
     stress: &[[f64; 6]],
+    modes: &[Vec<f64>],
     is_removed: &dyn Fn(usize) -> bool,
 ) -> std::io::Result<()> {
     let d = net.dim;
@@ -207,6 +222,15 @@ fn fill<W: Write + Seek>(
                             sink.put(&[u8::from(prescribed)])?
                         }
                     }
+                }
+            }
+        }
+        Data::Mode(k) => {
+            let m = &modes[k];
+            for v in 0..net.nodes() {
+                for c in 0..3 {
+                    let x = if c < d { m[d * v + c] } else { 0.0 };
+                    sink.put(&x.to_le_bytes())?;
                 }
             }
         }
@@ -420,7 +444,7 @@ mod tests {
         let kept: Vec<usize> = (0..m).filter(|&s| !removed[s]).collect();
         for kind in [Kind::UnstructuredGrid, Kind::PolyData] {
             let mut file = std::io::Cursor::new(Vec::new());
-            write(&mut file, kind, &net, &u, &fixed, &removed, &[]).unwrap();
+            write(&mut file, kind, &net, &u, &fixed, &removed, &[], &[]).unwrap();
             let arrays = decode(file.get_ref());
             let get = |name: &str| &arrays.iter().find(|(a, _)| a == name).unwrap().1;
             let points = f64s(get("Points"));
@@ -469,6 +493,7 @@ mod tests {
             &u,
             &[],
             &removed,
+            &[],
             &[],
         )
         .unwrap();

@@ -377,6 +377,23 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
                 samples * PROFILE_BYTES + nonlinear
             }
             ScenePlan::PointForce(p) => p.samples as f64 * SAMPLE_BYTES + n * 8.0,
+            // its own assembled stiffness; dense: the matrix and its
+            // eigenvectors; LOBPCG: the multigrid of K and about 16 blocks
+            // of the block size (X, K X, R, W, P and the basis [X W P] with
+            // K applied to it), and the modes' full vectors
+            ScenePlan::Modes(md) => {
+                let dofs = dim as f64 * n;
+                let pairs = (md.count + 6) as f64;
+                let block = pairs + (pairs / 4.0).max(4.0);
+                let k = solve_bytes(dim, n, couplings, Method::Cg, Storage::Assembled);
+                let solver = if dofs <= crate::solve::eigen::DENSE_LIMIT as f64 {
+                    2.0 * dofs * dofs * 8.0
+                } else {
+                    solve_bytes(dim, n, couplings, Method::Multigrid, Storage::Assembled)
+                        + dofs * block * 16.0 * 8.0
+                };
+                k + solver + dofs * pairs * 8.0
+            }
             ScenePlan::Drying(d) => {
                 let breaks = (d.max_breaks as f64).min(m);
                 let steps = d.steps as f64;
@@ -490,15 +507,19 @@ pub fn artifact_bytes(plan: &Plan) -> (f64, String) {
             }
             _ => 0.0,
         };
+        // a load scene's VTK XML adds the node stress (6 x f64), a modes
+        // scene a shape per mode (3 x f64)
+        let vtk_extra = match s {
+            ScenePlan::Load(_) => n * 48.0,
+            ScenePlan::Modes(md) => n * 24.0 * md.count as f64,
+            _ => 0.0,
+        };
         let bytes: f64 = a
             .formats
             .iter()
             .map(|f| match f {
                 Format::Summary => summary,
-                // a load scene's VTK XML adds the node stress (6 x f64)
-                Format::Vtu | Format::Vtp if matches!(s, ScenePlan::Load(_)) => {
-                    f.max_bytes(n, m, d) + n * 48.0
-                }
+                Format::Vtu | Format::Vtp => f.max_bytes(n, m, d) + vtk_extra,
                 f => f.max_bytes(n, m, d),
             })
             .sum();

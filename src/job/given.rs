@@ -374,6 +374,11 @@ fn validate(job: &Job, data: &GivenData, shape: &Shape) -> Result<()> {
         };
         match scene {
             SceneSpec::Moduli(_) => {}
+            SceneSpec::Modes(_) => {
+                if job.shape.is_none() {
+                    return Err(needs_shape());
+                }
+            }
             SceneSpec::Load(l) => {
                 if job.shape.is_none() {
                     return Err(needs_shape());

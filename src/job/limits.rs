@@ -192,7 +192,7 @@ fn work(job: &Job) -> Vec<Count> {
             SceneSpec::Load(l) => {
                 out.push(c(at("probes"), l.probes.len(), Work::Samples, "probes"));
             }
-            SceneSpec::Moduli(_) | SceneSpec::Uniaxial(_) => {}
+            SceneSpec::Moduli(_) | SceneSpec::Uniaxial(_) | SceneSpec::Modes(_) => {}
         }
     }
     out

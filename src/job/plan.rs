@@ -22,6 +22,7 @@ use crate::scenes::cantilever::CantileverParams;
 use crate::scenes::drying::DryingParams;
 use crate::scenes::homogenize::Cell;
 use crate::scenes::load::LoadParams;
+use crate::scenes::modes::ModesParams;
 use crate::scenes::point_force::PointForceParams;
 use crate::scenes::uniaxial::UniaxialParams;
 use crate::solve::SolverOptions;
@@ -108,6 +109,7 @@ pub enum ScenePlan {
     /// The periodic cell to homogenise.
     Homogenize(Cell),
     Load(LoadParams),
+    Modes(ModesParams),
 }
 
 impl ScenePlan {
@@ -120,6 +122,7 @@ impl ScenePlan {
             ScenePlan::Drying(_) => "drying",
             ScenePlan::Homogenize(_) => "homogenize",
             ScenePlan::Load(_) => "load",
+            ScenePlan::Modes(_) => "modes",
         }
     }
 
@@ -279,6 +282,7 @@ fn scene_artifacts(job: &Job, over: Option<&Artifacts>) -> Vec<SceneArtifacts> {
                 SceneSpec::PointForce(p) => &p.artifacts,
                 SceneSpec::Drying(d) => &d.artifacts,
                 SceneSpec::Load(l) => &l.artifacts,
+                SceneSpec::Modes(m) => &m.artifacts,
                 SceneSpec::Moduli(_) | SceneSpec::Homogenize(_) => {
                     return SceneArtifacts::default()
                 }
@@ -360,6 +364,7 @@ fn resolve(
                 SceneSpec::PointForce(p) => ScenePlan::PointForce(p.params()),
                 SceneSpec::Drying(d) => ScenePlan::Drying(d.params()),
                 SceneSpec::Load(l) => ScenePlan::Load(l.params(&at)?),
+                SceneSpec::Modes(m) => ScenePlan::Modes(m.params(&at)?),
                 SceneSpec::Homogenize(h) => ScenePlan::Homogenize(cell_of(&network, &shape, h, i)?),
             })
         })

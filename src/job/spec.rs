@@ -16,6 +16,7 @@ use crate::job::tagged::tagged_enum;
 
 mod artifacts;
 mod load;
+mod modes;
 mod scenes;
 
 pub use artifacts::{AllFormats, Artifacts};
@@ -23,6 +24,7 @@ pub use load::{
     check_on as check_load_on, AppliedLoadSpec, BoxRegionSpec, EstimateSpec, LoadSpec, PlaneSpec,
     RegionSpec, SphereRegionSpec, SupportSpec,
 };
+pub use modes::{check_on as check_modes_on, ModesSpec};
 pub use scenes::{axis, CantileverSpec, DryingSpec, HomogenizeSpec, PointForceSpec, UniaxialSpec};
 
 /// One job: a network filling a shape, a material to match, scenes to run.
@@ -609,6 +611,8 @@ pub enum SceneSpec {
     Drying(DryingSpec),
     /// Supports and loads of your own on any object (physics.md 4.6).
     Load(LoadSpec),
+    /// The lowest free vibrations against beam theory (physics.md 4.7).
+    Modes(ModesSpec),
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default, ToSchema)]
@@ -748,6 +752,7 @@ tagged_enum!(SceneSpec {
     "point_force" => PointForce(PointForceSpec),
     "drying" => Drying(DryingSpec),
     "load" => Load(LoadSpec),
+    "modes" => Modes(ModesSpec),
 });
 
 impl SceneSpec {
@@ -760,6 +765,7 @@ impl SceneSpec {
             SceneSpec::PointForce(_) => "point_force",
             SceneSpec::Drying(_) => "drying",
             SceneSpec::Load(_) => "load",
+            SceneSpec::Modes(_) => "modes",
         }
     }
 

@@ -226,6 +226,9 @@ pub fn validate(job: &Job, shape: &crate::geometry::Shape) -> Result<()> {
             SceneSpec::Load(l) => {
                 check_load_on(&l.params(&at)?, &shape, &at)?;
             }
+            SceneSpec::Modes(m) => {
+                check_modes_on(&m.params(&at)?, &shape)?;
+            }
             SceneSpec::Drying(d) => {
                 if net_dim != 3 {
                     return Err(Error::invalid(

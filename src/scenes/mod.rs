@@ -7,6 +7,7 @@ pub mod common;
 pub mod drying;
 pub mod homogenize;
 pub mod load;
+pub mod modes;
 pub mod moduli;
 pub mod point_force;
 pub mod uniaxial;
@@ -25,4 +26,5 @@ pub enum SceneResult {
     PointForce(point_force::PointForceResult),
     Drying(Box<drying::DryingResult>),
     Load(Box<load::LoadResult>),
+    Modes(Box<modes::ModesResult>),
 }

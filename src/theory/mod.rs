@@ -5,6 +5,7 @@
 //! of the calibration that `crate::pipeline::calibrate` runs), and Van Gelder's
 //! per-edge constants of a tet mesh (`van_gelder.rs`).
 
+pub mod bar_modes;
 pub mod born;
 pub mod closed_form;
 pub mod isotropic;

@@ -56,6 +56,10 @@ pub const EXAMPLES: &[(&str, &str)] = &[
         include_str!("../../../api/examples/cantilever-accuracy.json"),
     ),
     (
+        "modes.json",
+        include_str!("../../../api/examples/modes.json"),
+    ),
+    (
         "random-set-a.json",
         include_str!("../../../api/examples/random-set-a.json"),
     ),

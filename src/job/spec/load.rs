@@ -326,59 +326,7 @@ impl LoadSpec {
     /// every support and load keeps for the refusals only the built network
     /// can make.
     pub fn params(&self, at: &str) -> Result<LoadParams> {
-        let mut supports = Vec::with_capacity(self.supports.len());
-        for (k, s) in self.supports.iter().enumerate() {
-            let path = format!("{at}.supports[{k}]");
-            let region = s.region.params(&format!("{path}.region"))?;
-            let kind = match (&s.fix, &s.displacement) {
-                (Some(fix), None) => {
-                    let mut held = [false; 3];
-                    for (c, name) in fix.iter().enumerate() {
-                        let a = super::axis(name, &format!("{path}.fix[{c}]"))?.index();
-                        held[a] = true;
-                    }
-                    if !held.iter().any(|&h| h) {
-                        return Err(Error::invalid(
-                            format!("{path}.fix"),
-                            "holds no component: give any of x, y, z",
-                        ));
-                    }
-                    SupportKind::Fix(held)
-                }
-                (None, Some(d)) => {
-                    if d.len() != 3 {
-                        return Err(Error::invalid(
-                            format!("{path}.displacement"),
-                            format!("must have 3 components [ux, uy, uz], got {}", d.len()),
-                        ));
-                    }
-                    if d.iter().all(Option::is_none) {
-                        return Err(Error::invalid(
-                            format!("{path}.displacement"),
-                            "imposes no component: give a number for at least one",
-                        ));
-                    }
-                    if let Some(c) = d.iter().position(|v| v.is_some_and(|v| !v.is_finite())) {
-                        return Err(Error::invalid(
-                            format!("{path}.displacement[{c}]"),
-                            "must be a finite number or null",
-                        ));
-                    }
-                    SupportKind::Displacement([d[0], d[1], d[2]])
-                }
-                _ => {
-                    return Err(Error::invalid(
-                        path,
-                        "give exactly one of fix and displacement",
-                    ))
-                }
-            };
-            supports.push(Support {
-                at: path,
-                region,
-                kind,
-            });
-        }
+        let supports = supports_params(&self.supports, at)?;
         if supports.is_empty() {
             return Err(Error::invalid(
                 format!("{at}.supports"),
@@ -488,6 +436,65 @@ impl LoadSpec {
             estimate,
         })
     }
+}
+
+/// The supports' typed parameters (`at` the scene's path): shared by `load`
+/// and `modes`.
+pub fn supports_params(list: &[SupportSpec], at: &str) -> Result<Vec<Support>> {
+    let mut supports = Vec::with_capacity(list.len());
+    for (k, s) in list.iter().enumerate() {
+        let path = format!("{at}.supports[{k}]");
+        let region = s.region.params(&format!("{path}.region"))?;
+        let kind = match (&s.fix, &s.displacement) {
+            (Some(fix), None) => {
+                let mut held = [false; 3];
+                for (c, name) in fix.iter().enumerate() {
+                    let a = super::axis(name, &format!("{path}.fix[{c}]"))?.index();
+                    held[a] = true;
+                }
+                if !held.iter().any(|&h| h) {
+                    return Err(Error::invalid(
+                        format!("{path}.fix"),
+                        "holds no component: give any of x, y, z",
+                    ));
+                }
+                SupportKind::Fix(held)
+            }
+            (None, Some(d)) => {
+                if d.len() != 3 {
+                    return Err(Error::invalid(
+                        format!("{path}.displacement"),
+                        format!("must have 3 components [ux, uy, uz], got {}", d.len()),
+                    ));
+                }
+                if d.iter().all(Option::is_none) {
+                    return Err(Error::invalid(
+                        format!("{path}.displacement"),
+                        "imposes no component: give a number for at least one",
+                    ));
+                }
+                if let Some(c) = d.iter().position(|v| v.is_some_and(|v| !v.is_finite())) {
+                    return Err(Error::invalid(
+                        format!("{path}.displacement[{c}]"),
+                        "must be a finite number or null",
+                    ));
+                }
+                SupportKind::Displacement([d[0], d[1], d[2]])
+            }
+            _ => {
+                return Err(Error::invalid(
+                    path,
+                    "give exactly one of fix and displacement",
+                ))
+            }
+        };
+        supports.push(Support {
+            at: path,
+            region,
+            kind,
+        });
+    }
+    Ok(supports)
 }
 
 /// The refusals the shape alone decides, before any network is built: a box

@@ -394,6 +394,7 @@ pub fn run(
         removed: (0..sp.len()).map(|s| !f.intact[s]).collect(),
         files,
         node_stress: Vec::new(),
+        modes: Vec::new(),
     };
     let broken_springs = f.breaks.len();
     let seconds = t_scene.elapsed().as_secs_f64();
