@@ -201,21 +201,12 @@ pub fn write_scene(
                     put(name, format, &|p| summary::write(file(p)?, &contents))?;
                 }
             }
-            Format::Vtu => put(name, format, &|p| {
-                let kind = vtk_xml::Kind::UnstructuredGrid;
-                vtk_xml::write(
-                    file(p)?,
-                    kind,
-                    net,
-                    u,
-                    fixed,
-                    removed,
-                    &f.node_stress,
-                    &f.modes,
-                )
-            })?,
-            Format::Vtp => put(name, format, &|p| {
-                let kind = vtk_xml::Kind::PolyData;
+            Format::Vtu | Format::Vtp => put(name, format, &|p| {
+                let kind = if format == Format::Vtu {
+                    vtk_xml::Kind::UnstructuredGrid
+                } else {
+                    vtk_xml::Kind::PolyData
+                };
                 vtk_xml::write(
                     file(p)?,
                     kind,
