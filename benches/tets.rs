@@ -18,6 +18,8 @@
 
 #[path = "../tests/support/delaunay.rs"]
 mod delaunay;
+#[path = "../tests/support/grids.rs"]
+mod grids;
 
 use msm::control::Control;
 use msm::job::{self, limits::Limits, sources::Sources};
@@ -29,84 +31,6 @@ const H: f64 = 0.25;
 const E: f64 = 100.0;
 
 type Mesh = delaunay::Mesh;
-
-/// The cube grid of spacing H over the block, its node ids.
-fn grid() -> ([usize; 3], Vec<[f64; 3]>) {
-    let n = SIZE.map(|s| (s / H).round() as usize);
-    let mut nodes = Vec::new();
-    for k in 0..=n[2] {
-        for j in 0..=n[1] {
-            for i in 0..=n[0] {
-                nodes.push([i as f64 * H, j as f64 * H, k as f64 * H]);
-            }
-        }
-    }
-    (n, nodes)
-}
-
-fn id(n: [usize; 3], c: [usize; 3]) -> usize {
-    c[0] + (n[0] + 1) * (c[1] + (n[1] + 1) * c[2])
-}
-
-/// Six Kuhn tetrahedra per cube: the paths from a corner along the axes
-/// in each order to the opposite corner.
-fn kuhn() -> Mesh {
-    let (n, nodes) = grid();
-    let mut tets = Vec::new();
-    for k in 0..n[2] {
-        for j in 0..n[1] {
-            for i in 0..n[0] {
-                for p in [
-                    [0, 1, 2],
-                    [0, 2, 1],
-                    [1, 0, 2],
-                    [1, 2, 0],
-                    [2, 0, 1],
-                    [2, 1, 0],
-                ] {
-                    let mut c = [i, j, k];
-                    let mut t = [id(n, c); 4];
-                    for (s, &a) in p.iter().enumerate() {
-                        c[a] += 1;
-                        t[s + 1] = id(n, c);
-                    }
-                    tets.push(t);
-                }
-            }
-        }
-    }
-    (nodes, tets)
-}
-
-/// Five tetrahedra per cube: the central one on four alternate corners and
-/// the four corner ones; the cubes of odd i + j + k mirrored (x flipped),
-/// so that neighbours cut their shared face along the same diagonal.
-fn five() -> Mesh {
-    let (n, nodes) = grid();
-    let mut tets = Vec::new();
-    const CELLS: [[usize; 4]; 5] = [
-        [1, 2, 4, 7],
-        [0, 1, 2, 4],
-        [3, 1, 2, 7],
-        [5, 1, 4, 7],
-        [6, 2, 4, 7],
-    ];
-    for k in 0..n[2] {
-        for j in 0..n[1] {
-            for i in 0..n[0] {
-                let odd = (i + j + k) % 2 == 1;
-                let corner = |v: usize| {
-                    let x = (v & 1) ^ usize::from(odd);
-                    id(n, [i + x, j + (v >> 1 & 1), k + (v >> 2 & 1)])
-                };
-                for t in CELLS {
-                    tets.push(t.map(corner));
-                }
-            }
-        }
-    }
-    (nodes, tets)
-}
 
 /// TetGen's quality mesh of the box (a .poly of its 8 corners and 6
 /// faces): cells of at most the grid's Kuhn cells' volume times 2 (`-a`),
@@ -206,9 +130,13 @@ fn main() {
     );
     println!("| mesh | nodes | tets | shortest / mean spring | calibration | k std/mean | Born E (iso) | Born E_x | uniaxial E_x | vs target | vs Born E_x | uniaxial nu | isotropy deviation |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let cubes = SIZE.map(|s| (s / H).round() as usize);
     let mut meshes = vec![
-        ("Kuhn 6-tet grid".to_string(), inline(&kuhn())),
-        ("5-tet grid".to_string(), inline(&five())),
+        (
+            "Kuhn 6-tet grid".to_string(),
+            inline(&grids::kuhn(cubes, H)),
+        ),
+        ("5-tet grid".to_string(), inline(&grids::five(cubes, H))),
     ];
     for seed in 1..=3 {
         meshes.push((

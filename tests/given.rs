@@ -6,6 +6,9 @@
 
 #[path = "support/delaunay.rs"]
 mod delaunay;
+#[path = "support/grids.rs"]
+#[allow(dead_code)]
+mod grids;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -680,45 +683,6 @@ fn an_inline_tet_mesh_has_its_edges_as_springs_and_its_cells_as_volume() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// A block of nx x ny x nz unit cubes, each cut into the six Kuhn
-/// (Freudenthal) tetrahedra around its main diagonal: the path from a
-/// corner along the axes a, b, c (a permutation) to the opposite corner.
-fn kuhn_block(n: [usize; 3]) -> (Vec<[f64; 3]>, Vec<[usize; 4]>) {
-    let id = |i: usize, j: usize, k: usize| i + (n[0] + 1) * (j + (n[1] + 1) * k);
-    let mut nodes = Vec::new();
-    for k in 0..=n[2] {
-        for j in 0..=n[1] {
-            for i in 0..=n[0] {
-                nodes.push([i as f64, j as f64, k as f64]);
-            }
-        }
-    }
-    let mut tets = Vec::new();
-    for k in 0..n[2] {
-        for j in 0..n[1] {
-            for i in 0..n[0] {
-                for p in [
-                    [0, 1, 2],
-                    [0, 2, 1],
-                    [1, 0, 2],
-                    [1, 2, 0],
-                    [2, 0, 1],
-                    [2, 1, 0],
-                ] {
-                    let mut c = [i, j, k];
-                    let mut t = [id(c[0], c[1], c[2]); 4];
-                    for (s, &a) in p.iter().enumerate() {
-                        c[a] += 1;
-                        t[s + 1] = id(c[0], c[1], c[2]);
-                    }
-                    tets.push(t);
-                }
-            }
-        }
-    }
-    (nodes, tets)
-}
-
 #[test]
 fn van_gelder_gives_a_kuhn_mesh_its_closed_form_born_tensor() {
     // k_e = E sum_{T around e} V_T / L_e^2 makes the Born tensor
@@ -728,7 +692,7 @@ fn van_gelder_gives_a_kuhn_mesh_its_closed_form_born_tensor() {
     // cubes, its surface included,
     // C / E = sum_axes n^4 + (2/3) sum_face diagonals n^4 + n_body^4:
     // C11 = 13/9 E, C12 = C44 = 5/18 E, and trigonal terms (C_xxxy = 5/18 E)
-    let (nodes, tets) = kuhn_block([3, 2, 2]);
+    let (nodes, tets) = grids::kuhn([3, 2, 2], 1.0);
     let dir = temp_dir("van-gelder");
     let e = 40.0;
     let job = json!({
@@ -876,7 +840,7 @@ fn uniaxial_measures_a_kuhn_box_under_eq20_and_van_gelder() {
     // the same star around each), so the affine field is in equilibrium in
     // the bulk: uniaxial measures the Born E_x = 1/S11 and nu = -S12/S11 up
     // to surface effects, not the target
-    let (nodes, tets) = kuhn_block([10, 2, 2]);
+    let (nodes, tets) = grids::kuhn([10, 2, 2], 1.0);
     let dir = temp_dir("kuhn-uniaxial");
     let e = 40.0;
     let mut measured = Vec::new();
