@@ -65,172 +65,6 @@ use super::read::{check_counts, check_limits};
 use super::*;
 use crate::error::{Error, Result};
 
-/// The longest line read (bytes): LAMMPS's own lines are short; a longer
-/// one is refused rather than buffered.
-const MAX_LINE: u64 = 1 << 16;
-
-/// The sections of a data file (LAMMPS `read_data`), and the header count
-/// each has as many lines as.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Count {
-    Atoms,
-    AtomTypes,
-    AtomTypePairs,
-    Bonds,
-    BondTypes,
-    Angles,
-    AngleTypes,
-    Dihedrals,
-    DihedralTypes,
-    Impropers,
-    ImproperTypes,
-    /// Bodies and the like: lines not counted by one header count.
-    Unknown,
-}
-
-const SECTIONS: &[(&str, Count)] = &[
-    ("Atoms", Count::Atoms),
-    ("Velocities", Count::Atoms),
-    ("Masses", Count::AtomTypes),
-    ("Bonds", Count::Bonds),
-    ("Angles", Count::Angles),
-    ("Dihedrals", Count::Dihedrals),
-    ("Impropers", Count::Impropers),
-    ("Pair Coeffs", Count::AtomTypes),
-    ("PairIJ Coeffs", Count::AtomTypePairs),
-    ("Bond Coeffs", Count::BondTypes),
-    ("Angle Coeffs", Count::AngleTypes),
-    ("Dihedral Coeffs", Count::DihedralTypes),
-    ("Improper Coeffs", Count::ImproperTypes),
-    ("BondBond Coeffs", Count::AngleTypes),
-    ("BondAngle Coeffs", Count::AngleTypes),
-    ("MiddleBondTorsion Coeffs", Count::DihedralTypes),
-    ("EndBondTorsion Coeffs", Count::DihedralTypes),
-    ("AngleTorsion Coeffs", Count::DihedralTypes),
-    ("AngleAngleTorsion Coeffs", Count::DihedralTypes),
-    ("BondBond13 Coeffs", Count::DihedralTypes),
-    ("AngleAngle Coeffs", Count::ImproperTypes),
-    ("Atom Type Labels", Count::AtomTypes),
-    ("Bond Type Labels", Count::BondTypes),
-    ("Angle Type Labels", Count::AngleTypes),
-    ("Dihedral Type Labels", Count::DihedralTypes),
-    ("Improper Type Labels", Count::ImproperTypes),
-    ("Ellipsoids", Count::Unknown),
-    ("Lines", Count::Unknown),
-    ("Triangles", Count::Unknown),
-    ("Bodies", Count::Unknown),
-];
-
-/// The header's counts and box.
-#[derive(Debug, Default)]
-struct Header {
-    atoms: Option<u64>,
-    bonds: u64,
-    angles: u64,
-    dihedrals: u64,
-    impropers: u64,
-    atom_types: u64,
-    bond_types: u64,
-    angle_types: u64,
-    dihedral_types: u64,
-    improper_types: u64,
-    lo: [f64; 3],
-    hi: [f64; 3],
-    /// xy, xz, yz.
-    tilt: [f64; 3],
-}
-
-impl Header {
-    fn count(&self, c: Count) -> Option<u64> {
-        Some(match c {
-            Count::Atoms => self.atoms.unwrap_or(0),
-            Count::AtomTypes => self.atom_types,
-            Count::AtomTypePairs => self.atom_types * (self.atom_types + 1) / 2,
-            Count::Bonds => self.bonds,
-            Count::BondTypes => self.bond_types,
-            Count::Angles => self.angles,
-            Count::AngleTypes => self.angle_types,
-            Count::Dihedrals => self.dihedrals,
-            Count::DihedralTypes => self.dihedral_types,
-            Count::Impropers => self.impropers,
-            Count::ImproperTypes => self.improper_types,
-            Count::Unknown => return None,
-        })
-    }
-}
-
-/// The lines of the file, numbered from 1, each at most [`MAX_LINE`] bytes.
-struct Lines<R> {
-    r: R,
-    number: u64,
-    buf: Vec<u8>,
-}
-
-impl<R: BufRead> Lines<R> {
-    /// The next line (its number, its text without its end), or `None` at
-    /// the end of the file.
-    fn next(&mut self, field: &str) -> Result<Option<(u64, &str)>> {
-        self.buf.clear();
-        let got = std::io::Read::take(self.r.by_ref(), MAX_LINE + 1)
-            .read_until(b'\n', &mut self.buf)
-            .map_err(|e| {
-                Error::invalid(
-                    field,
-                    format!(
-                        "cannot read the LAMMPS data file after line {}: {e}",
-                        self.number
-                    ),
-                )
-            })?;
-        if got == 0 {
-            return Ok(None);
-        }
-        self.number += 1;
-        if self.buf.len() as u64 > MAX_LINE {
-            return Err(Error::invalid(
-                field,
-                format!(
-                    "line {} of the LAMMPS data file is longer than {MAX_LINE} bytes",
-                    self.number
-                ),
-            ));
-        }
-        while matches!(self.buf.last(), Some(b'\n' | b'\r')) {
-            self.buf.pop();
-        }
-        let n = self.number;
-        std::str::from_utf8(&self.buf)
-            .map(|l| Some((n, l)))
-            .map_err(|_| {
-                Error::invalid(
-                    field,
-                    format!(
-                        "line {} of the LAMMPS data file is not text (UTF-8)",
-                        self.number
-                    ),
-                )
-            })
-    }
-}
-
-/// The line's content and its comment (after `#`), both trimmed.
-fn split_comment(line: &str) -> (&str, &str) {
-    match line.split_once('#') {
-        Some((a, b)) => (a.trim(), b.trim()),
-        None => (line.trim(), ""),
-    }
-}
-
-/// The section a line names, if it names one (words separated by any
-/// whitespace).
-fn section_of(content: &str) -> Option<(&'static str, Count)> {
-    let words: Vec<&str> = content.split_whitespace().collect();
-    SECTIONS
-        .iter()
-        .find(|(name, _)| name.split(' ').eq(words.iter().copied()))
-        .copied()
-}
-
 /// The atom styles read: the columns before x (after the id) and whether
 /// there is a molecule id and a charge.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -478,51 +312,6 @@ pub fn read_lammps(
         rd.close(name, start, want, lines_in)?;
     }
     rd.finish()
-}
-
-/// One header line into `h`; `None` when it is not one.
-fn header_line(h: &mut Header, content: &str) -> Option<()> {
-    let t: Vec<&str> = content.split_whitespace().collect();
-    let words = t[1..].join(" ");
-    let int = || t[0].parse::<u64>().ok();
-    match words.as_str() {
-        "atoms" => h.atoms = Some(int()?),
-        "bonds" => h.bonds = int()?,
-        "angles" => h.angles = int()?,
-        "dihedrals" => h.dihedrals = int()?,
-        "impropers" => h.impropers = int()?,
-        "atom types" => h.atom_types = int()?,
-        "bond types" => h.bond_types = int()?,
-        "angle types" => h.angle_types = int()?,
-        "dihedral types" => h.dihedral_types = int()?,
-        "improper types" => h.improper_types = int()?,
-        "ellipsoids"
-        | "lines"
-        | "triangles"
-        | "bodies"
-        | "extra bond per atom"
-        | "extra angle per atom"
-        | "extra dihedral per atom"
-        | "extra improper per atom"
-        | "extra special per atom" => {
-            int()?;
-        }
-        _ => {
-            let axes = [("xlo xhi", 0), ("ylo yhi", 1), ("zlo zhi", 2)];
-            if t.len() == 4 {
-                let (_, c) = axes.iter().find(|(w, _)| *w == t[2..].join(" "))?;
-                h.lo[*c] = number(t[0])?;
-                h.hi[*c] = number(t[1])?;
-            } else if t.len() == 6 && t[3..].join(" ") == "xy xz yz" {
-                for c in 0..3 {
-                    h.tilt[c] = number(t[c])?;
-                }
-            } else {
-                return None;
-            }
-        }
-    }
-    Some(())
 }
 
 impl Reader<'_> {
@@ -1094,6 +883,12 @@ fn order(ids: &[u64], what: &str, field: &str) -> Result<Option<Vec<usize>>> {
     }
     Ok(Some(o))
 }
+
+mod header;
+mod lines;
+
+use header::{header_line, section_of, split_comment, Count, Header};
+use lines::Lines;
 
 #[cfg(test)]
 mod tests;
