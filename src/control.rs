@@ -25,9 +25,32 @@ pub struct Progress<'a> {
     pub detail: &'a [(&'a str, f64)],
 }
 
+/// One frame of a time integration: the displacements of some of the
+/// network's nodes at a step, f32, for a live view. The library makes one
+/// every `frame_every` steps when someone takes them
+/// ([`Control::wants_frames`]); the taker drops what it cannot send.
+#[derive(Debug, Clone, Copy)]
+pub struct Frame<'a> {
+    /// The frame's number: step / frame_every.
+    pub index: usize,
+    pub step: usize,
+    pub time: f64,
+    pub dim: usize,
+    /// The network's node count.
+    pub nodes: usize,
+    /// The nodes shown, when a subset of them (else all, in order).
+    pub ids: Option<&'a [u32]>,
+    /// `dim` values per node shown.
+    pub displacement: &'a [f32],
+    /// What the subset is: `all`, or `subsample` (every `stride`-th node).
+    pub subset: &'static str,
+    pub stride: usize,
+}
+
 /// Progress callback and cancel flag of one job.
 pub struct Control<'a> {
     on_progress: &'a dyn Fn(&Progress),
+    on_frame: Option<&'a dyn Fn(&Frame)>,
     cancel: &'a AtomicBool,
     last: Cell<Option<Instant>>,
     interval: Duration,
@@ -39,6 +62,7 @@ impl<'a> Control<'a> {
     pub fn new(on_progress: &'a dyn Fn(&Progress), cancel: &'a AtomicBool) -> Self {
         Control {
             on_progress,
+            on_frame: None,
             cancel,
             last: Cell::new(None),
             interval: Duration::from_millis(250),
@@ -60,6 +84,25 @@ impl<'a> Control<'a> {
         if due || p.fraction >= 1.0 {
             self.last.set(Some(now));
             (self.on_progress)(&p);
+        }
+    }
+
+    /// The same control, also taking frames (a live view of a time
+    /// integration).
+    pub fn with_frames(mut self, on_frame: &'a dyn Fn(&Frame)) -> Self {
+        self.on_frame = Some(on_frame);
+        self
+    }
+
+    /// Does anyone take frames? (Else the library makes none.)
+    pub fn wants_frames(&self) -> bool {
+        self.on_frame.is_some()
+    }
+
+    /// Hand a frame to its taker, if any.
+    pub fn frame(&self, f: &Frame) {
+        if let Some(on_frame) = self.on_frame {
+            on_frame(f);
         }
     }
 

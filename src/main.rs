@@ -26,6 +26,8 @@ struct Cli {
     command: Command,
 }
 
+// parsed once per process: the serve flags' size is no reason for a box
+#[allow(clippy::large_enum_variant)]
 #[derive(Subcommand)]
 enum Command {
     /// Run a job in-process and print its result JSON.
@@ -122,6 +124,11 @@ struct ServeArgs {
     /// Largest request body, in KiB.
     #[arg(long, default_value_t = 256)]
     max_body_kib: usize,
+    /// Most `frame` events a second a running `dynamic` scene sends each
+    /// event stream (its `frame_every` frames past this are skipped, and
+    /// counted in the next one's `skipped`).
+    #[arg(long, default_value_t = 10.0, value_parser = frame_rate)]
+    max_frame_rate: f64,
     /// Largest input upload (`POST /inputs`), in MiB.
     #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u64).range(1..=1 << 20))]
     max_input_mib: u64,
@@ -207,6 +214,10 @@ struct LimitArgs {
     /// Most triangles of a mesh shape.
     #[arg(long, default_value_t = Limits::default().max_triangles)]
     max_triangles: u64,
+    /// Most bytes of `frame` events one event stream of a `dynamic` scene
+    /// may carry, in MiB: a job whose frames would take more is refused.
+    #[arg(long, default_value_t = (Limits::default().max_frame_bytes >> 20) as f64)]
+    max_frame_mib: f64,
 }
 
 impl LimitArgs {
@@ -225,7 +236,18 @@ impl LimitArgs {
             max_iterations: self.max_iterations,
             max_seeds: self.max_seeds,
             max_triangles: self.max_triangles,
+            max_frame_bytes: (self.max_frame_mib * (1u64 << 20) as f64) as u64,
         }
+    }
+}
+
+#[cfg(feature = "service")]
+fn frame_rate(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(r) if r > 0.0 && r <= 1000.0 => Ok(r),
+        _ => Err(format!(
+            "must be a rate in (0, 1000] frames a second, got {s:?}"
+        )),
     }
 }
 
@@ -424,6 +446,7 @@ fn serve(args: ServeArgs) -> ExitCode {
         keep_finished: args.keep_finished,
         keep_max: args.keep_max,
         lease,
+        max_frame_rate: args.max_frame_rate,
         ..Config::new(artifacts.clone(), workers, args.queue, args.limits.limits())
     };
     let runtime = tokio::runtime::Runtime::new().expect("tokio runtime");

@@ -31,6 +31,7 @@ fn limits() -> Limits {
         max_iterations: 10_000,
         max_seeds: 4,
         max_triangles: 2_000_000,
+        max_frame_bytes: 16 << 20,
     }
 }
 

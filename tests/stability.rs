@@ -759,3 +759,256 @@ fn the_condition_estimate_costs_a_small_fraction_of_the_solve() {
     );
     assert!(est_s < 0.05 * solve_s, "{est_s} s against {solve_s} s");
 }
+
+// ---------------------------------------------------------------- dynamics
+
+/// A dynamic scene on a small s18 bar, clamped at x-min, struck across its
+/// free end: an impulse that excites the highest modes too.
+fn struck_bar(extra: Value) -> Value {
+    let mut scene = json!({
+        "kind": "dynamic", "steps": 4000,
+        "velocity": [{"region": {"plane": {"axis": "x", "side": "max", "depth": 0.5}}, "velocity": [0.01, 0.02, 0.0]}],
+        "probes": [[4, 0.5, 0.5]]
+    });
+    for (k, v) in extra.as_object().unwrap() {
+        scene[k] = v.clone();
+    }
+    json!({
+        "network": {"kind": "cubic", "connectivity": "s18", "spacing": 0.5},
+        "shape": {"kind": "box", "size": [4, 1, 1]},
+        "material": {"youngs_modulus": 250, "density": 1},
+        "scenes": [scene],
+    })
+}
+
+#[test]
+fn verlet_near_its_limit_holds_and_past_it_is_refused() {
+    // 0.99 of the limit: the modified energy holds to round-off, T + V
+    // within its bound; the limit is an upper bound of omega_max, so 0.99
+    // of it is below the true limit
+    let r = ok(&struck_bar(json!({"dt_fraction": 0.99})));
+    let s = &r["scenes"][0];
+    let limit = num(s, "/limit/dt_limit");
+    assert!(num(s, "/limit/omega_max_bound") >= num(s, "/limit/omega_max"));
+    assert!(
+        num(s, "/energy/conserved_drift") < 1e-10,
+        "{}",
+        s["energy"]["conserved_drift"]
+    );
+    // near the limit the highest modes' T + V swings by up to
+    // 1 / (1 - (omega dt / 2)^2) of their share: bounded, not growing
+    let balance = num(s, "/energy/max_balance_error");
+    eprintln!("dt 0.99 of the limit: balance error {balance:.3e}");
+    assert!(balance < 50.0, "{balance}");
+    // 1.01 of it: refused, naming the limit
+    let (e, m) = match run(&struck_bar(json!({"dt": 1.01 * limit}))) {
+        Err(e) => (e.field().unwrap_or_default().to_string(), e.to_string()),
+        Ok(_) => panic!("ran above the limit"),
+    };
+    assert_eq!(e, "scenes[0].dt");
+    assert!(m.contains(&format!("{limit:.6e}")), "{m}");
+}
+
+/// The integrator itself past the true limit stops at the step its energy
+/// leaves its bound, with an error, and reports no NaN.
+#[test]
+fn a_blow_up_stops_with_an_error_at_its_step() {
+    use msm::solve::assemble::DofMap;
+    use msm::solve::dynamics::{self, limit, Integrator, Rayleigh, Schedule, Start, System};
+    use msm::solve::matrix_free::SpringOperator;
+    let job = struck_bar(json!({}));
+    let net = network(&job);
+    let mut bc = BoundaryConditions::new(&net);
+    let (lo, _) = extent(&net, 0);
+    for v in 0..net.nodes() {
+        if net.pos[v][0] <= lo + 1e-9 {
+            bc.fix(v as u32);
+        }
+    }
+    let dofs = DofMap::new(&bc);
+    let op = SpringOperator::new(&net, &dofs).unwrap();
+    let mass: Vec<f64> = dofs.dof.iter().map(|&x| net.mass[x as usize / 3]).collect();
+    let lim = limit::estimate(&op, &mass, Rayleigh::default(), &Control::silent()).unwrap();
+    let sys = System {
+        net: &net,
+        dofs: &dofs,
+        stiffness: &op,
+        matrix: None,
+        mass: mass.clone(),
+        damping: Rayleigh::default(),
+        nonlinear: false,
+        loads: Vec::new(),
+    };
+    let n = dofs.len();
+    let start = || Start {
+        displacement: vec![0.0; n],
+        velocity: (0..n)
+            .map(|i| 1e-3 * (((i * 7919) % 13) as f64 - 6.0))
+            .collect(),
+    };
+    let mut seen_nan = false;
+    let mut observe =
+        |s: &dynamics::Snapshot| seen_nan |= s.displacement.iter().any(|x| !x.is_finite());
+    let err = dynamics::integrate(
+        &sys,
+        Integrator::Verlet,
+        start(),
+        Schedule {
+            dt: 1.05 * 2.0 / lim.omega_max,
+            steps: 100_000,
+            every: 1,
+            frame_every: 0,
+        },
+        &options(Method::Auto, 1e-10),
+        &mut observe,
+        &Control::silent(),
+    )
+    .expect_err("past the limit it grows");
+    let m = err.to_string();
+    assert!(m.contains("blew up at step"), "{m}");
+    let step: usize = m
+        .split("step ")
+        .nth(1)
+        .unwrap()
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(step < 2000, "{step}");
+    assert!(!seen_nan);
+    // the same start at the limit's 0.9 runs its steps
+    let mut quiet = |_: &dynamics::Snapshot| {};
+    dynamics::integrate(
+        &sys,
+        Integrator::Verlet,
+        start(),
+        Schedule {
+            dt: 0.9 * lim.dt_limit,
+            steps: 5000,
+            every: 100,
+            frame_every: 0,
+        },
+        &options(Method::Auto, 1e-10),
+        &mut quiet,
+        &Control::silent(),
+    )
+    .unwrap();
+}
+
+/// Springs weakened to 1e-8 of k leave the limit (set by the stiff ones)
+/// and the energy's conservation as they are.
+#[test]
+fn springs_weakened_to_1e_8_keep_verlet_stable() {
+    use msm::solve::assemble::DofMap;
+    use msm::solve::dynamics::{self, limit, Integrator, Rayleigh, Schedule, Start, System};
+    use msm::solve::matrix_free::SpringOperator;
+    let mut net = network(&struck_bar(json!({})));
+    for s in (0..net.springs.len()).step_by(5) {
+        net.springs.k[s] *= 1e-8;
+    }
+    let mut bc = BoundaryConditions::new(&net);
+    let (lo, _) = extent(&net, 0);
+    for v in 0..net.nodes() {
+        if net.pos[v][0] <= lo + 1e-9 {
+            bc.fix(v as u32);
+        }
+    }
+    let dofs = DofMap::new(&bc);
+    let op = SpringOperator::new(&net, &dofs).unwrap();
+    let mass: Vec<f64> = dofs.dof.iter().map(|&x| net.mass[x as usize / 3]).collect();
+    let lim = limit::estimate(&op, &mass, Rayleigh::default(), &Control::silent()).unwrap();
+    let sys = System {
+        net: &net,
+        dofs: &dofs,
+        stiffness: &op,
+        matrix: None,
+        mass,
+        damping: Rayleigh::default(),
+        nonlinear: false,
+        loads: Vec::new(),
+    };
+    let n = dofs.len();
+    let (mut first, mut worst) = (None, 0.0f64);
+    let mut observe = |s: &dynamics::Snapshot| {
+        let c = s.energies.conserved;
+        let c0 = *first.get_or_insert(c);
+        worst = worst.max((c - c0).abs() / c0.abs());
+        assert!(s.energies.total().is_finite());
+    };
+    dynamics::integrate(
+        &sys,
+        Integrator::Verlet,
+        Start {
+            displacement: vec![0.0; n],
+            velocity: (0..n)
+                .map(|i| 1e-3 * (((i * 7919) % 13) as f64 - 6.0))
+                .collect(),
+        },
+        Schedule {
+            dt: 0.5 * lim.dt_limit,
+            steps: 20_000,
+            every: 100,
+            frame_every: 0,
+        },
+        &options(Method::Auto, 1e-10),
+        &mut observe,
+        &Control::silent(),
+    )
+    .unwrap();
+    eprintln!("weak springs: conserved energy within {worst:.2e}");
+    assert!(worst < 1e-10, "{worst}");
+}
+
+/// A free body spinning with exact springs keeps its angular momentum.
+#[test]
+fn a_freely_spinning_body_keeps_its_angular_momentum() {
+    let r = ok(&json!({
+        "network": {"kind": "cubic", "connectivity": "s18", "spacing": 0.5},
+        "shape": {"kind": "box", "size": [3, 2, 1]},
+        "material": {"youngs_modulus": 250, "density": 1},
+        "scenes": [{"kind": "dynamic", "steps": 3000, "supports": [], "nonlinear": true,
+                    "velocity": [{"region": {"box": {"min": [-1, -1, -1], "max": [4, 3, 2]}},
+                                  "velocity": [0.01, 0, 0], "angular_velocity": [0.05, 0.1, 0.2]}]}],
+    }));
+    let m = &r["scenes"][0]["momentum"];
+    let (dl, da) = (num(m, "/linear_change"), num(m, "/angular_change"));
+    eprintln!("spinning body: momentum change {dl:.2e}, angular {da:.2e}");
+    assert!(dl < 1e-12, "{m}");
+    assert!(da < 1e-10, "{m}");
+    assert!(num(m, "/angular_start/2").abs() > 0.0);
+}
+
+/// A near-floppy random network (few springs per node, its floppy nodes
+/// pruned) still integrates stably at half the limit; its softest modes are
+/// the first the scene reports.
+#[test]
+fn a_near_floppy_random_network_integrates_stably() {
+    let r = ok(&json!({
+        "network": {"kind": "random", "min_distance": 1.0, "max_distance": 1.35,
+                    "density": 0.6, "seed": 7, "prune_floppy": true},
+        "shape": {"kind": "box", "size": [12, 5, 5]},
+        "material": {"spring_constant": 1, "density": 1},
+        "scenes": [{"kind": "dynamic", "steps": 5000,
+                    "velocity": [{"region": {"plane": {"axis": "x", "side": "max", "depth": 1.5}}, "velocity": [0, 0.01, 0]}],
+                    "probes": [[11, 2.5, 2.5]]}],
+    }));
+    let s = &r["scenes"][0];
+    assert!(
+        num(s, "/energy/conserved_drift") < 1e-10,
+        "{}",
+        s["energy"]["conserved_drift"]
+    );
+    let modes = s["network_modes"].as_array().unwrap();
+    assert!(!modes.is_empty());
+    let cutoff = num(s, "/dispersion/cutoff_frequency");
+    let soft = modes
+        .iter()
+        .filter(|f| f.as_f64().unwrap() < 1e-6 * cutoff)
+        .count();
+    assert_eq!(s["soft_modes"].as_u64().unwrap() as usize, soft);
+    eprintln!(
+        "near-floppy random: softest mode f = {}, cutoff {}",
+        modes[0], s["dispersion"]["cutoff_frequency"]
+    );
+}

@@ -58,6 +58,7 @@ const ANY: Limits = Limits {
     max_iterations: u64::MAX,
     max_seeds: u64::MAX,
     max_triangles: u64::MAX,
+    max_frame_bytes: u64::MAX,
 };
 
 #[test]

@@ -20,17 +20,38 @@ use std::io::Write;
 use crate::network::Network;
 
 pub fn write(file: impl Write, net: &Network, gzip: bool) -> std::io::Result<()> {
+    write_state(file, net, None, gzip)
+}
+
+/// A state of the network to write instead of its rest: each node at X + u,
+/// with its velocity (a `Velocities` section), and per-node values in a
+/// custom section LAMMPS reads through `fix property/atom` (`read_data ...
+/// fix ID NULL Forces`): the `dynamic` scene's start (`lammps_deck.rs`).
+pub struct State<'a> {
+    pub displacement: &'a [f64],
+    pub velocity: &'a [f64],
+    /// Columns per node, each `dim` values per node (the loads' forces).
+    pub forces: &'a [Vec<f64>],
+}
+
+/// The data file of the network, at rest or in a [`State`].
+pub fn write_state(
+    file: impl Write,
+    net: &Network,
+    state: Option<&State>,
+    gzip: bool,
+) -> std::io::Result<()> {
     if gzip {
         let z = flate2::write::GzEncoder::new(file, flate2::Compression::fast());
         let mut w = std::io::BufWriter::with_capacity(1 << 16, z);
-        write_to(&mut w, net)?;
+        write_to(&mut w, net, state)?;
         w.into_inner()
             .map_err(|e| e.into_error())?
             .finish()?
             .flush()
     } else {
         let mut w = file;
-        write_to(&mut w, net)?;
+        write_to(&mut w, net, state)?;
         w.flush()
     }
 }
@@ -66,7 +87,17 @@ fn types(count: usize, value: impl Fn(usize) -> (f64, f64)) -> (Vec<u32>, Vec<us
     (type_of, first)
 }
 
-fn write_to(w: &mut dyn Write, net: &Network) -> std::io::Result<()> {
+fn write_to(w: &mut dyn Write, net: &Network, state: Option<&State>) -> std::io::Result<()> {
+    let d = net.dim;
+    let at = |v: usize| -> [f64; 3] {
+        let mut p = net.pos[v];
+        if let Some(s) = state {
+            for c in 0..d {
+                p[c] += s.displacement[d * v + c];
+            }
+        }
+        p
+    };
     let n = net.nodes();
     let m = net.springs.len();
     let sp = &net.springs;
@@ -78,7 +109,8 @@ fn write_to(w: &mut dyn Write, net: &Network) -> std::io::Result<()> {
     let (angle_type, angle_order) = types(na, |t| (an.beta[t], an.rest[t]));
     let style = if na > 0 { "angle" } else { "bond" };
     let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-    for p in &net.pos {
+    for v in 0..n {
+        let p = at(v);
         for c in 0..3 {
             lo[c] = lo[c].min(p[c]);
             hi[c] = hi[c].max(p[c]);
@@ -144,7 +176,7 @@ fn write_to(w: &mut dyn Write, net: &Network) -> std::io::Result<()> {
     }
     writeln!(w, "\nAtoms # {style}\n")?;
     for v in 0..n {
-        let p = net.pos[v];
+        let p = at(v);
         writeln!(
             w,
             "{} 1 {} {:e} {:e} {:e}",
@@ -154,6 +186,27 @@ fn write_to(w: &mut dyn Write, net: &Network) -> std::io::Result<()> {
             p[1],
             p[2]
         )?;
+    }
+    if let Some(s) = state {
+        writeln!(w, "\nVelocities\n")?;
+        for v in 0..n {
+            let mut u = [0.0; 3];
+            u[..d].copy_from_slice(&s.velocity[d * v..d * v + d]);
+            writeln!(w, "{} {:e} {:e} {:e}", v + 1, u[0], u[1], u[2])?;
+        }
+        if !s.forces.is_empty() {
+            writeln!(w, "\nForces\n")?;
+            for v in 0..n {
+                write!(w, "{}", v + 1)?;
+                for f in s.forces {
+                    for c in 0..3 {
+                        let x = if c < d { f[d * v + c] } else { 0.0 };
+                        write!(w, " {x:e}")?;
+                    }
+                }
+                writeln!(w)?;
+            }
+        }
     }
     writeln!(w, "\nBonds\n")?;
     for s in 0..m {

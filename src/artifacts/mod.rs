@@ -9,8 +9,10 @@
 
 pub mod cracks;
 pub mod format;
+pub mod frames;
 pub mod json;
 pub mod lammps;
+pub mod lammps_deck;
 pub mod npz;
 pub mod summary;
 pub mod vtk;
@@ -48,6 +50,12 @@ pub struct Fields {
     /// XML files named `mode_1`, `mode_2`, ... (the `modes` scene's mode
     /// shapes); empty for none.
     pub modes: Vec<Vec<f64>>,
+    /// A `dynamic` scene's stored frames (`store_frames`): with `vtu`, a
+    /// VTU each and a `.pvd`; with `npz`, one time series (`frames.rs`).
+    pub frames: Vec<frames::StoredFrame>,
+    /// A `dynamic` scene's run, for its LAMMPS deck (`lammps_deck.rs`),
+    /// written with the `lammps` formats.
+    pub lammps_run: Option<Box<lammps_deck::Run>>,
 }
 
 /// One file written for a scene, as the job's result lists it.
@@ -146,6 +154,12 @@ pub fn content_type(name: &str) -> &'static str {
     if name.ends_with(".svg") {
         return "image/svg+xml";
     }
+    if name.ends_with(".pvd") {
+        return "application/xml";
+    }
+    if name.ends_with(".in") {
+        return "text/plain; charset=utf-8";
+    }
     Format::ALL
         .into_iter()
         .filter(|f| *f != Format::Summary)
@@ -225,6 +239,50 @@ pub fn write_scene(
             Format::Json => put(name, format, &|p| json::write(file(p)?, net, f))?,
             Format::Lammps => put(name, format, &|p| lammps::write(file(p)?, net, false))?,
             Format::LammpsGz => put(name, format, &|p| lammps::write(file(p)?, net, true))?,
+        }
+        if let (Some(run), Format::Lammps | Format::LammpsGz) = (&f.lammps_run, format) {
+            let gzip = format == Format::LammpsGz;
+            let forces: Vec<Vec<f64>> = run.loads.iter().map(|l| l.0.clone()).collect();
+            let state = lammps::State {
+                displacement: &run.displacement,
+                velocity: &run.velocity,
+                forces: &forces,
+            };
+            put(lammps_deck::start_name(index, gzip), format, &|p| {
+                lammps::write_state(file(p)?, net, Some(&state), gzip)
+            })?;
+            put(lammps_deck::script_name(index), format, &|p| {
+                lammps_deck::write_script(file(p)?, index, net, run, gzip)
+            })?;
+        }
+        if f.frames.is_empty() {
+            continue;
+        }
+        match format {
+            Format::Vtu => {
+                for (k, fr) in f.frames.iter().enumerate() {
+                    let u: Vec<f64> = fr.displacement.iter().map(|&x| f64::from(x)).collect();
+                    put(frames::vtu_name(index, k), format, &|p| {
+                        vtk_xml::write(
+                            file(p)?,
+                            vtk_xml::Kind::UnstructuredGrid,
+                            net,
+                            &u,
+                            fixed,
+                            removed,
+                            &[],
+                            &[],
+                        )
+                    })?;
+                }
+                put(frames::pvd_name(index), format, &|p| {
+                    frames::write_pvd(file(p)?, index, &f.frames)
+                })?;
+            }
+            Format::Npz => put(frames::npz_name(index), format, &|p| {
+                frames::write_npz(file(p)?, net, &f.frames)
+            })?,
+            _ => {}
         }
     }
     Ok(written)

@@ -33,6 +33,50 @@ fn npy_header(descr: &str, shape: &[usize]) -> Vec<u8> {
     out
 }
 
+/// A `.npz` being written: each array streamed into its deflated entry.
+pub(crate) struct Npz<W: Write + Seek> {
+    zip: ZipWriter<W>,
+}
+
+impl<W: Write + Seek> Npz<W> {
+    pub(crate) fn new(w: W) -> Self {
+        Npz {
+            zip: ZipWriter::new(w),
+        }
+    }
+
+    /// One array: its dtype (`<f8`), shape, bytes, and a body writing its
+    /// values in C order.
+    pub(crate) fn entry(
+        &mut self,
+        name: &str,
+        descr: &str,
+        shape: &[usize],
+        bytes: usize,
+        body: &mut dyn FnMut(&mut dyn Write) -> std::io::Result<()>,
+    ) -> std::io::Result<()> {
+        let options = SimpleFileOptions::default()
+            .compression_method(CompressionMethod::Deflated)
+            .compression_level(Some(1))
+            // zip64 for an entry over 2 GiB: deflate's stored blocks can
+            // grow incompressible data a little
+            .large_file(bytes >= 1 << 31);
+        self.zip
+            .start_file(format!("{name}.npy"), options)
+            .map_err(std::io::Error::other)?;
+        self.zip.write_all(&npy_header(descr, shape))?;
+        // the zip entry's writer is not buffered: batch the small writes
+        let mut b = std::io::BufWriter::with_capacity(1 << 16, &mut self.zip);
+        body(&mut b)?;
+        b.flush()
+    }
+
+    pub(crate) fn finish(self) -> std::io::Result<()> {
+        let mut w = self.zip.finish().map_err(std::io::Error::other)?;
+        w.flush()
+    }
+}
+
 pub fn write(
     w: impl Write + Seek,
     net: &Network,
@@ -40,7 +84,7 @@ pub fn write(
     fixed: &[bool],
     removed: &[bool],
 ) -> std::io::Result<()> {
-    let mut zip = ZipWriter::new(w);
+    let mut npz = Npz::new(w);
     let (n, m, d) = (net.nodes(), net.springs.len(), net.dim);
     let sp = &net.springs;
     let mut entry = |name: &str,
@@ -48,21 +92,7 @@ pub fn write(
                      shape: &[usize],
                      bytes: usize,
                      body: &mut dyn FnMut(&mut dyn Write) -> std::io::Result<()>|
-     -> std::io::Result<()> {
-        let options = SimpleFileOptions::default()
-            .compression_method(CompressionMethod::Deflated)
-            .compression_level(Some(1))
-            // zip64 for an entry over 2 GiB: deflate's stored blocks can
-            // grow incompressible data a little
-            .large_file(bytes >= 1 << 31);
-        zip.start_file(format!("{name}.npy"), options)
-            .map_err(std::io::Error::other)?;
-        zip.write_all(&npy_header(descr, shape))?;
-        // the zip entry's writer is not buffered: batch the small writes
-        let mut b = std::io::BufWriter::with_capacity(1 << 16, &mut zip);
-        body(&mut b)?;
-        b.flush()
-    };
+     -> std::io::Result<()> { npz.entry(name, descr, shape, bytes, body) };
     entry("positions", "<f8", &[n, d], 8 * n * d, &mut |w| {
         for p in &net.pos {
             for x in &p[..d] {
@@ -116,12 +146,11 @@ pub fn write(
     // the node masses: a network read back (`network.kind: "given"`) is the
     // same to the bit
     entry("masses", "<f8", &[n], 8 * n, &mut floats(&net.mass))?;
-    let mut w = zip.finish().map_err(std::io::Error::other)?;
-    w.flush()
+    npz.finish()
 }
 
 /// The body of a float64 array entry, its values in order.
-fn floats(v: &[f64]) -> impl FnMut(&mut dyn Write) -> std::io::Result<()> + '_ {
+pub(crate) fn floats(v: &[f64]) -> impl FnMut(&mut dyn Write) -> std::io::Result<()> + '_ {
     move |w| {
         for x in v {
             w.write_all(&x.to_le_bytes())?;

@@ -266,8 +266,64 @@ pub async fn events(
     let keep_alive = KeepAlive::new()
         .interval(Duration::from_secs(10))
         .text("keep-alive");
+    let frames = frame_stream(&st, &id);
     let s = job_stream(st, id, last).map(to_event);
+    // the frames end with the job's run, before its terminal event
+    let s = stream::select(s, frames.map(Ok));
     Ok(Sse::new(s.boxed()).keep_alive(keep_alive))
+}
+
+/// A running job's frames for one stream (service/frames.rs): the newest
+/// one not yet sent, at most `max_frame_rate` a second and
+/// `max_frame_bytes` in all, as `frame` events (no id: a reconnection
+/// resumes the log, and frames go on from the newest). `skipped` counts the
+/// frames this stream did not send since the run's first. Empty for a job
+/// not running on this instance.
+fn frame_stream(st: &AppState, id: &str) -> BoxStream<'static, Event> {
+    let Some(rx) = st.scheduler.frames.subscribe(id) else {
+        return stream::empty().boxed();
+    };
+    struct S {
+        rx: tokio::sync::watch::Receiver<
+            Option<std::sync::Arc<crate::service::frames::FrameEvent>>,
+        >,
+        next: tokio::time::Instant,
+        sent: Option<u64>,
+        bytes: u64,
+        id: String,
+    }
+    let gap = Duration::from_secs_f64(1.0 / st.scheduler.config.max_frame_rate.max(1e-3));
+    let budget = st.scheduler.config.limits.max_frame_bytes;
+    let s = S {
+        rx,
+        next: tokio::time::Instant::now(),
+        sent: None,
+        bytes: 0,
+        id: id.to_string(),
+    };
+    stream::unfold(s, move |mut s| async move {
+        loop {
+            tokio::time::sleep_until(s.next).await;
+            s.rx.changed().await.ok()?;
+            let Some(f) = s.rx.borrow_and_update().clone() else {
+                continue;
+            };
+            if s.sent.is_some_and(|k| f.index <= k) {
+                continue;
+            }
+            let skipped = f.index - s.sent.map_or(0, |k| k + 1);
+            let data = format!("{{\"skipped\":{skipped},{}", &f.body[1..]);
+            s.bytes += data.len() as u64;
+            if s.bytes > budget {
+                tracing::warn!(job = %s.id, "a stream's frames reached --max-frame-mib: no more frames on it");
+                return None;
+            }
+            s.sent = Some(f.index);
+            s.next = tokio::time::Instant::now() + gap;
+            return Some((Event::default().event("frame").data(data), s));
+        }
+    })
+    .boxed()
 }
 
 /// A job's log after `last`, then its live events, to its terminal event:

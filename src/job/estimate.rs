@@ -394,6 +394,45 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
                 };
                 k + solver + dofs * pairs * 8.0
             }
+            // verlet on springs alone: the matrix-free operator; newmark or
+            // angular springs: the assembled stiffness, newmark's effective
+            // matrix and its solver; about 10 vectors of the dofs, Lanczos'
+            // 5, the records, and the network's own modes when small enough
+            // to be solved for the comparison
+            ScenePlan::Dynamic(dy) => {
+                let dofs = dim as f64 * n;
+                let k = match (dy.integrator, storage) {
+                    // solve/matrix_free.rs: neighbour and code per spring end,
+                    // the row maps, the table
+                    (
+                        crate::solve::dynamics::Integrator::Verlet,
+                        Storage::MatrixFree { per_spring },
+                    ) => m * 16.0 + n * 13.0 + dofs * 4.0 + if per_spring { m * 32.0 } else { 0.0 },
+                    (crate::solve::dynamics::Integrator::Verlet, Storage::Assembled) => {
+                        solve_bytes(dim, n, couplings, Method::Cg, Storage::Assembled)
+                    }
+                    (crate::solve::dynamics::Integrator::Newmark, _) => {
+                        solve_bytes(dim, n, couplings, Method::Cg, Storage::Assembled)
+                            + solve_bytes(dim, n, couplings, plan.solver.method, Storage::Assembled)
+                    }
+                };
+                let records = crate::scenes::dynamic::MAX_RECORDS as f64;
+                let history = records * (dy.probes.len() as f64 * 48.0 + 48.0);
+                let modes = if dofs <= crate::scenes::dynamic::MODES_LIMIT as f64 {
+                    let pairs = 14.0;
+                    solve_bytes(dim, n, couplings, Method::Cg, Storage::Assembled)
+                        + if dofs <= crate::solve::eigen::DENSE_LIMIT as f64 {
+                            2.0 * dofs * dofs * 8.0
+                        } else {
+                            solve_bytes(dim, n, couplings, Method::Multigrid, Storage::Assembled)
+                                + dofs * pairs * 16.0 * 8.0
+                        }
+                } else {
+                    0.0
+                };
+                // the modes' solve is over before the integration starts
+                k + modes.max(15.0 * dofs * 8.0) + history
+            }
             ScenePlan::Drying(d) => {
                 let breaks = (d.max_breaks as f64).min(m);
                 let steps = d.steps as f64;
@@ -514,12 +553,39 @@ pub fn artifact_bytes(plan: &Plan) -> (f64, String) {
             ScenePlan::Modes(md) => n * 24.0 * md.count as f64,
             _ => 0.0,
         };
+        // a dynamic scene's stored frames: a VTU each and the .pvd, or one
+        // npz of f32 (frames of a duration counted at the most kept)
+        let frames = match s {
+            ScenePlan::Dynamic(dy) if dy.store_frames => {
+                use crate::scenes::dynamic::{frames, Length};
+                let every = dy.frame_every.unwrap_or(1);
+                match dy.length {
+                    Length::Steps(steps) => frames::count(steps, every),
+                    Length::Duration(_) => frames::MAX_STORED_FRAMES,
+                }
+                .min(frames::MAX_STORED_FRAMES) as f64
+            }
+            _ => 0.0,
+        };
         let bytes: f64 = a
             .formats
             .iter()
             .map(|f| match f {
                 Format::Summary => summary,
-                Format::Vtu | Format::Vtp => f.max_bytes(n, m, d) + vtk_extra,
+                Format::Vtu => {
+                    f.max_bytes(n, m, d) + vtk_extra + frames * (f.max_bytes(n, m, d) + 200.0)
+                }
+                Format::Vtp => f.max_bytes(n, m, d) + vtk_extra,
+                Format::Npz => f.max_bytes(n, m, d) + frames * (n * d * 4.0 + 16.0) + 1024.0,
+                // a dynamic scene's deck: the start's data file (the network,
+                // velocities, the loads' forces) and the script (its groups)
+                Format::Lammps | Format::LammpsGz if matches!(s, ScenePlan::Dynamic(_)) => {
+                    let loads = match s {
+                        ScenePlan::Dynamic(dy) => dy.loads.len() as f64,
+                        _ => 0.0,
+                    };
+                    2.0 * f.max_bytes(n, m, d) + n * (80.0 + 75.0 * loads) + n * 12.0 + 4096.0
+                }
                 f => f.max_bytes(n, m, d),
             })
             .sum();

@@ -374,7 +374,7 @@ fn validate(job: &Job, data: &GivenData, shape: &Shape) -> Result<()> {
         };
         match scene {
             SceneSpec::Moduli(_) => {}
-            SceneSpec::Modes(_) => {
+            SceneSpec::Modes(_) | SceneSpec::Dynamic(_) => {
                 if job.shape.is_none() {
                     return Err(needs_shape());
                 }

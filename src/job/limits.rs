@@ -36,6 +36,14 @@ pub struct Limits {
     /// Most triangles of a mesh shape (`--max-triangles`).
     #[serde(default = "default_max_triangles")]
     pub max_triangles: u64,
+    /// Most bytes of `frame` events one event stream may carry (a `dynamic`
+    /// scene's `frame_every`, `--max-frame-mib`).
+    #[serde(default = "default_max_frame_bytes")]
+    pub max_frame_bytes: u64,
+}
+
+fn default_max_frame_bytes() -> u64 {
+    1 << 30
 }
 
 fn default_max_triangles() -> u64 {
@@ -50,13 +58,14 @@ impl Default for Limits {
             max_memory_bytes: 8 << 30,
             max_artifact_bytes: 16 << 30,
             max_scenes: 16,
-            max_steps: 10_000,
+            max_steps: 1_000_000,
             max_breaks: 1_000_000,
             max_samples: 10_000,
             max_cells: 60,
             max_iterations: 1_000_000,
             max_seeds: 32,
             max_triangles: default_max_triangles(),
+            max_frame_bytes: default_max_frame_bytes(),
         }
     }
 }
@@ -191,6 +200,12 @@ fn work(job: &Job) -> Vec<Count> {
             }
             SceneSpec::Load(l) => {
                 out.push(c(at("probes"), l.probes.len(), Work::Samples, "probes"));
+            }
+            SceneSpec::Dynamic(dy) => {
+                if let Some(n) = dy.steps {
+                    out.push(c(at("steps"), n, Work::Steps, "time steps"));
+                }
+                out.push(c(at("probes"), dy.probes.len(), Work::Samples, "probes"));
             }
             SceneSpec::Moduli(_) | SceneSpec::Uniaxial(_) | SceneSpec::Modes(_) => {}
         }

@@ -20,6 +20,7 @@ use crate::network::random::{Count, RandomParams};
 use crate::network::triangular::TriangularParams;
 use crate::scenes::cantilever::CantileverParams;
 use crate::scenes::drying::DryingParams;
+use crate::scenes::dynamic::DynamicParams;
 use crate::scenes::homogenize::Cell;
 use crate::scenes::load::LoadParams;
 use crate::scenes::modes::ModesParams;
@@ -113,6 +114,7 @@ pub enum ScenePlan {
     Homogenize(Cell),
     Load(LoadParams),
     Modes(ModesParams),
+    Dynamic(Box<DynamicParams>),
 }
 
 impl ScenePlan {
@@ -126,6 +128,7 @@ impl ScenePlan {
             ScenePlan::Homogenize(_) => "homogenize",
             ScenePlan::Load(_) => "load",
             ScenePlan::Modes(_) => "modes",
+            ScenePlan::Dynamic(_) => "dynamic",
         }
     }
 
@@ -231,7 +234,14 @@ fn admit_resolved(
 
 /// A resolved plan's estimate, checked against the limits.
 fn estimated(mut plan: Plan, job: &Job, limits: &Limits) -> Result<Plan> {
+    for s in &mut plan.scenes {
+        if let ScenePlan::Dynamic(d) = s {
+            d.max_steps = usize::try_from(limits.max_steps).unwrap_or(usize::MAX);
+            d.max_frame_bytes = limits.max_frame_bytes as f64;
+        }
+    }
     plan.estimate = estimate::estimate(&plan, limits.max_nodes)?;
+    check_frames(&plan, limits)?;
     if matches!(plan.shape, Shape::Mesh(_)) && plan.estimate.network.nodes < 1.0 {
         return Err(Error::invalid(
             "network",
@@ -245,6 +255,47 @@ fn estimated(mut plan: Plan, job: &Job, limits: &Limits) -> Result<Plan> {
     limits.check(&plan.estimate)?;
     plan.needs = Needs::of(job, &plan.estimate);
     Ok(plan)
+}
+
+/// A dynamic scene's frames: stored ones need a format that holds them, and
+/// live ones of a run of known steps fit the stream's byte budget (the run
+/// checks the rest, `scenes::dynamic::frames::check`).
+fn check_frames(plan: &Plan, limits: &Limits) -> Result<()> {
+    use crate::scenes::dynamic::frames::{count, live_bytes};
+    for (i, (s, a)) in plan.scenes.iter().zip(&plan.artifacts).enumerate() {
+        let ScenePlan::Dynamic(d) = s else { continue };
+        let Some(every) = d.frame_every else { continue };
+        if d.store_frames
+            && !a
+                .formats
+                .iter()
+                .any(|f| matches!(f, Format::Vtu | Format::Npz))
+        {
+            return Err(Error::invalid(
+                format!("scenes[{i}].store_frames"),
+                "stored frames are written as vtu (a VTU per frame and a .pvd) or npz (one time series): add one of them to the scene's artifacts",
+            ));
+        }
+        if let crate::scenes::dynamic::Length::Steps(steps) = d.length {
+            let nodes = plan.estimate.network.nodes.max(1.0) as usize;
+            let per = live_bytes(nodes, plan.shape.dim());
+            let bytes = count(steps, every) as f64 * per;
+            if bytes > limits.max_frame_bytes as f64 {
+                return Err(Error::TooBig {
+                    field: format!("scenes[{i}].frame_every"),
+                    message: format!(
+                        "the frames would take {bytes:.4e} bytes of an event stream ({} of about {per:.0}), over the limit of {} (--max-frame-mib): take frame_every at least {}",
+                        count(steps, every),
+                        limits.max_frame_bytes,
+                        (bytes / limits.max_frame_bytes as f64 * every as f64).ceil() as usize
+                    ),
+                    estimate: bytes,
+                    limit: limits.max_frame_bytes as f64,
+                });
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The JSON artifact is for networks up to [`JSON_MAX_NODES`] nodes: asked
@@ -286,6 +337,7 @@ fn scene_artifacts(job: &Job, over: Option<&Artifacts>) -> Vec<SceneArtifacts> {
                 SceneSpec::Drying(d) => &d.artifacts,
                 SceneSpec::Load(l) => &l.artifacts,
                 SceneSpec::Modes(m) => &m.artifacts,
+                SceneSpec::Dynamic(d) => &d.artifacts,
                 SceneSpec::Moduli(_) | SceneSpec::Homogenize(_) => {
                     return SceneArtifacts::default()
                 }
@@ -369,6 +421,7 @@ fn resolve(
                 SceneSpec::Drying(d) => ScenePlan::Drying(d.params()),
                 SceneSpec::Load(l) => ScenePlan::Load(l.params(&at)?),
                 SceneSpec::Modes(m) => ScenePlan::Modes(m.params(&at)?),
+                SceneSpec::Dynamic(d) => ScenePlan::Dynamic(Box::new(d.params(&at)?)),
                 SceneSpec::Homogenize(h) => ScenePlan::Homogenize(cell_of(&network, &shape, h, i)?),
             })
         })

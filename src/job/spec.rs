@@ -15,12 +15,16 @@ use utoipa::ToSchema;
 use crate::job::tagged::tagged_enum;
 
 mod artifacts;
+mod dynamic;
 mod given;
 mod load;
 mod modes;
 mod scenes;
 
 pub use artifacts::{AllFormats, Artifacts};
+pub use dynamic::{
+    check_on as check_dynamic_on, DampingSpec, DynamicSpec, TimedLoadSpec, VelocitySpec,
+};
 pub use given::{GivenSpec, SpringsSpec};
 pub use load::{
     check_on as check_load_on, AppliedLoadSpec, BoxRegionSpec, EstimateSpec, LoadSpec, PlaneSpec,
@@ -531,6 +535,9 @@ pub enum Calibration {
     VanGelder,
 }
 
+// a job holds a few scenes, parsed once: the dynamic spec's size costs nothing
+// worth a box (which the kind-tagged parser, tagged.rs, would have to unwrap)
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Serialize, PartialEq)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum SceneSpec {
@@ -550,6 +557,9 @@ pub enum SceneSpec {
     Load(LoadSpec),
     /// The lowest free vibrations against beam theory (physics.md 4.7).
     Modes(ModesSpec),
+    /// The network in time: vibrations and waves against theory
+    /// (physics.md 4.8).
+    Dynamic(DynamicSpec),
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default, ToSchema)]
@@ -634,6 +644,7 @@ tagged_enum!(SceneSpec {
     "drying" => Drying(DryingSpec),
     "load" => Load(LoadSpec),
     "modes" => Modes(ModesSpec),
+    "dynamic" => Dynamic(DynamicSpec),
 });
 
 impl SceneSpec {
@@ -647,6 +658,7 @@ impl SceneSpec {
             SceneSpec::Drying(_) => "drying",
             SceneSpec::Load(_) => "load",
             SceneSpec::Modes(_) => "modes",
+            SceneSpec::Dynamic(_) => "dynamic",
         }
     }
 

@@ -229,6 +229,9 @@ pub fn validate(job: &Job, shape: &crate::geometry::Shape) -> Result<()> {
             SceneSpec::Modes(m) => {
                 check_modes_on(&m.params(&at)?, &shape)?;
             }
+            SceneSpec::Dynamic(m) => {
+                crate::job::spec::check_dynamic_on(&m.params(&at)?, &shape)?;
+            }
             SceneSpec::Drying(d) => {
                 if net_dim != 3 {
                     return Err(Error::invalid(

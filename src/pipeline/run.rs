@@ -20,7 +20,8 @@ use crate::pipeline::calibrate::{self, CalibrationReport, CellCache};
 use crate::pipeline::finite;
 use crate::scenes::common::SystemCache;
 use crate::scenes::{
-    cantilever, drying, homogenize, load, modes, moduli, point_force, uniaxial, SceneResult,
+    cantilever, drying, dynamic, homogenize, load, modes, moduli, point_force, uniaxial,
+    SceneResult,
 };
 
 /// The whole result of a job.
@@ -320,6 +321,12 @@ pub fn run_one(
                     let (r, f) = load::run(&net, shape, l, solver, &mut cache, ctl, coarse)?;
                     fields = Some(f);
                     SceneResult::Load(Box::new(r))
+                }
+                ScenePlan::Dynamic(dy) => {
+                    let (r, f) =
+                        dynamic::run(&net, shape, dy, &material, plan.density, solver, ctl)?;
+                    fields = Some(f);
+                    SceneResult::Dynamic(Box::new(r))
                 }
                 ScenePlan::Modes(m) => {
                     let (r, f) = modes::run(&net, shape, m, &material, plan.density, solver, ctl)?;

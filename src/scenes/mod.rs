@@ -5,6 +5,7 @@
 pub mod cantilever;
 pub mod common;
 pub mod drying;
+pub mod dynamic;
 pub mod homogenize;
 pub mod load;
 pub mod modes;
@@ -27,4 +28,5 @@ pub enum SceneResult {
     Drying(Box<drying::DryingResult>),
     Load(Box<load::LoadResult>),
     Modes(Box<modes::ModesResult>),
+    Dynamic(Box<dynamic::DynamicResult>),
 }

@@ -141,25 +141,58 @@ pub struct ModesResult {
 }
 
 /// The bar the theory describes, when there is one.
-struct Beam {
-    bar: Bar,
-    ends: Ends,
+pub(crate) struct Beam {
+    pub(crate) bar: Bar,
+    pub(crate) ends: Ends,
     /// Second moments for bending along y and z.
-    inertia: [f64; 2],
+    pub(crate) inertia: [f64; 2],
     /// J and I_p (3D).
-    torsion: Option<(f64, f64)>,
-    sides: [f64; 2],
+    pub(crate) torsion: Option<(f64, f64)>,
+    pub(crate) sides: [f64; 2],
 }
 
-/// The supports' held dofs, held node count and whether they are the
-/// clamp of the x-min end.
-fn hold(
+/// The supports held, and what they leave: the held nodes, the rigid-body
+/// motions left free, the clamp's plane, and the ends the bar theories know
+/// (clamped-free for the x-min clamp that leaves no rigid motion,
+/// free-free for `supports: []`).
+pub(crate) struct Held {
+    pub(crate) bc: BoundaryConditions,
+    pub(crate) nodes: usize,
+    pub(crate) clamp_x: f64,
+    pub(crate) rigid_motions: Vec<&'static str>,
+    pub(crate) ends: Option<Ends>,
+}
+
+pub(crate) fn held(net: &Network, shape: &Shape, supports_of: Option<&[Support]>) -> Result<Held> {
+    let mut bc = BoundaryConditions::new(net);
+    let (nodes, clamp, clamp_x) = hold(net, shape, supports_of, &mut bc)?;
+    let rigid_motions = supports::free_modes(net, &bc);
+    let ends = if clamp && rigid_motions.is_empty() {
+        Some(Ends::ClampedFree)
+    } else if supports_of.is_some_and(<[Support]>::is_empty) {
+        Some(Ends::FreeFree)
+    } else {
+        None
+    };
+    Ok(Held {
+        bc,
+        nodes,
+        clamp_x,
+        rigid_motions,
+        ends,
+    })
+}
+
+/// Hold the supports (None: the default clamp of the x-min end) in `bc`:
+/// the held node count, whether they are the clamp of the x-min end, and
+/// the middle of the first support's x extent (the clamp's plane).
+pub(crate) fn hold(
     net: &Network,
     shape: &Shape,
-    spec: &ModesParams,
+    supports_of: Option<&[Support]>,
     bc: &mut BoundaryConditions,
 ) -> Result<(usize, bool, f64)> {
-    let Some(list) = &spec.supports else {
+    let Some(list) = supports_of else {
         // the cantilever's clamp: the first node layer (random: within 1.1
         // min_distance of the end)
         let depth = end_layer(net);
@@ -218,7 +251,7 @@ fn mid_x(net: &Network, ids: &[usize]) -> f64 {
 }
 
 /// The theory's bar: a box (3D) or rectangle (2D), clamped at x-min or free.
-fn beam(
+pub(crate) fn beam(
     shape: &Shape,
     dim: usize,
     ends: Option<Ends>,
@@ -436,7 +469,7 @@ fn split_degenerate(net: &Network, slices: &Slices, values: &[f64], vectors: &mu
 
 /// The theory's frequencies (theory, Euler-Bernoulli) of the `order`-th
 /// mode of `kind`.
-fn theory_of(b: &Beam, kind: &str, order: usize) -> Option<(f64, Option<f64>)> {
+pub(crate) fn theory_of(b: &Beam, kind: &str, order: usize) -> Option<(f64, Option<f64>)> {
     match kind {
         "bending_y" | "bending_z" => {
             let i = b.inertia[usize::from(kind == "bending_z")];
@@ -511,18 +544,14 @@ pub fn run(
     ctl: &Control,
 ) -> Result<(ModesResult, Fields)> {
     let d = net.dim;
-    let mut bc = BoundaryConditions::new(net);
-    let (held_nodes, clamp, clamp_x) = hold(net, shape, spec, &mut bc)?;
-    let rigid_motions = supports::free_modes(net, &bc);
+    let Held {
+        bc,
+        nodes: held_nodes,
+        clamp_x,
+        rigid_motions,
+        ends,
+    } = held(net, shape, spec.supports.as_deref())?;
     let rigid = rigid_motions.len();
-    let free_body = spec.supports.as_ref().is_some_and(Vec::is_empty);
-    let ends = if clamp && rigid == 0 {
-        Some(Ends::ClampedFree)
-    } else if free_body {
-        Some(Ends::FreeFree)
-    } else {
-        None
-    };
     let (dofs, stiffness) = crate::solve::assemble_linear(net, &bc).map_err(|_| {
         Error::invalid(
             format!("{}.supports", spec.at),

@@ -6,6 +6,7 @@
 
 pub mod disk;
 pub mod event;
+pub mod frames;
 pub mod health;
 pub mod hub;
 pub mod inputs;

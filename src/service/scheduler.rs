@@ -19,6 +19,7 @@ use tokio::sync::{mpsc, Semaphore};
 use crate::error::{Error, Result};
 use crate::job::{self, Limits, Plan};
 use crate::service::disk::{self, Disk};
+use crate::service::frames::Frames;
 use crate::service::hub::Hub;
 use crate::service::outage::Backoff;
 use crate::service::stop::{Reason, Stop};
@@ -53,6 +54,9 @@ pub struct Config {
     /// The disks written to and the reserve admission keeps free on the
     /// artifacts directory's (`disk.rs`, `--min-free-mib`).
     pub disk: Disk,
+    /// Most frames a second a job encodes and a stream sends
+    /// (`--max-frame-rate`, frames.rs).
+    pub max_frame_rate: f64,
 }
 
 impl Config {
@@ -74,6 +78,7 @@ impl Config {
             keep_max: None,
             prune_every: Duration::from_secs(60),
             lease: Duration::from_secs(30),
+            max_frame_rate: 10.0,
         }
     }
 }
@@ -115,6 +120,8 @@ pub struct Scheduler {
     /// How the store's jobs reach the workers (`queue.rs`).
     dispatch: Dispatch,
     pub hub: Arc<Hub>,
+    /// Running jobs' latest frames (frames.rs).
+    pub frames: Arc<Frames>,
     pub config: Config,
     runner: Arc<Runner>,
     tx: mpsc::UnboundedSender<Queued>,
@@ -164,6 +171,7 @@ impl Scheduler {
             store: watched.clone(),
             watched,
             hub: Arc::new(Hub::default()),
+            frames: Arc::new(Frames::default()),
             config,
             runner,
             tx,
@@ -229,6 +237,7 @@ impl Scheduler {
             match self.stored_plan(&id, &q.spec, q.plan.as_deref()) {
                 Ok(plan) => {
                     self.hub.open(&id);
+                    self.frames.open(&id);
                     self.queued.fetch_add(1, Ordering::SeqCst);
                     let _ = self.tx.send((id, Arc::new(plan)));
                 }
@@ -398,6 +407,7 @@ impl Scheduler {
         let status = self.store.get(id)?.map(|r| r.status);
         if status == Some(Status::Canceled) {
             self.hub.close(id);
+            self.frames.close(id);
         }
         // running on another instance: its heartbeat sees the request
         if status == Some(Status::Running) {
@@ -411,6 +421,7 @@ impl Scheduler {
         let d = self.store.delete(id)?;
         if d == Deleted::Gone {
             self.hub.close(id);
+            self.frames.close(id);
             self.remove_artifacts(id);
         }
         Ok(d)
@@ -455,6 +466,7 @@ impl Scheduler {
         let ids = self.store.prune(before, self.config.keep_max)?;
         for id in &ids {
             self.hub.close(id);
+            self.frames.close(id);
             self.remove_artifacts(id);
         }
         if !ids.is_empty() {
@@ -512,6 +524,8 @@ impl Scheduler {
         let j = worker::Job {
             store: self.store.as_ref(),
             hub: &self.hub,
+            frames: &self.frames,
+            max_frame_rate: self.config.max_frame_rate,
             runner: self.runner.as_ref(),
             id,
             plan,
@@ -549,6 +563,7 @@ impl Scheduler {
                 Some(Reason::LeaseLost) => {
                     tracing::warn!(job = %id, "lease lost while its end waited for the store");
                     self.hub.close(id);
+                    self.frames.close(id);
                     break Outcome::Requeued;
                 }
                 Some(Reason::ShuttingDown) => break worker::give_up(&j, end),
@@ -671,6 +686,7 @@ impl Scheduler {
         }
         // end the event streams of jobs that stay queued
         self.hub.close_all();
+        self.frames.close_all();
     }
 }
 

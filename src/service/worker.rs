@@ -11,12 +11,13 @@ use std::time::Instant;
 
 use serde_json::{json, Value};
 
-use crate::control::{Control, Progress};
+use crate::control::{Control, Frame, Progress};
 use crate::error::{Error, Result};
 use crate::job::Plan;
 use crate::pipeline::{self, JobResult};
 use crate::scenes::SceneResult;
 use crate::service::event::{EventKind, EventRecord};
+use crate::service::frames::{self, FrameEvent, Frames};
 use crate::service::hub::Hub;
 use crate::service::outage::Held;
 use crate::service::stop::{Reason, Stop};
@@ -166,6 +167,9 @@ pub fn eta_seconds(elapsed: f64, done: f64) -> Option<f64> {
 pub struct Job<'a> {
     pub store: &'a dyn JobStore,
     pub hub: &'a Hub,
+    /// The running jobs' latest frames, and how often a job encodes one.
+    pub frames: &'a Frames,
+    pub max_frame_rate: f64,
     pub runner: &'a Runner,
     pub id: &'a str,
     pub plan: &'a Plan,
@@ -223,7 +227,36 @@ pub fn run(j: &Job) -> Result<RunEnd> {
         let d = progress_data(p, fraction, eta);
         note(held.emit(&em, EventKind::Progress, d.to_string(), false));
     };
-    let ctl = Control::new(&on_progress, j.stop.flag());
+    // a frame is encoded only for a listener, and at most at the rate a
+    // stream sends them (frames.rs)
+    j.frames.open(j.id);
+    let gap = std::time::Duration::from_secs_f64(1.0 / j.max_frame_rate.max(1e-3));
+    let last_frame: Mutex<Option<Instant>> = Mutex::new(None);
+    let on_frame = |f: &Frame| {
+        if !j.frames.listening(j.id) {
+            return;
+        }
+        let now = Instant::now();
+        {
+            let mut last = last_frame.lock().unwrap_or_else(|e| e.into_inner());
+            if last.is_some_and(|t| now.duration_since(t) < gap) {
+                return;
+            }
+            *last = Some(now);
+        }
+        let scene = overall
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .scenes_done;
+        j.frames.publish(
+            j.id,
+            FrameEvent {
+                index: f.index as u64,
+                body: frames::encode(scene, f),
+            },
+        );
+    };
+    let ctl = Control::new(&on_progress, j.stop.flag()).with_frames(&on_frame);
     let dir = j.artifacts.join(j.id);
     let ran = catch_unwind(AssertUnwindSafe(|| {
         (j.runner)(
@@ -242,6 +275,7 @@ pub fn run(j: &Job) -> Result<RunEnd> {
             Some(&dir),
         )
     }));
+    j.frames.close(j.id);
     let ran = match ran {
         Ok(Ok(r)) => Ran::Ok(Box::new(r)),
         Ok(Err(e)) => Ran::Err(e),

@@ -19,6 +19,7 @@ pub mod cg;
 pub mod checks;
 pub mod csr;
 pub mod direct;
+pub mod dynamics;
 pub mod eigen;
 pub mod fracture;
 pub mod matrix_free;

@@ -11,3 +11,4 @@ pub mod closed_form;
 pub mod isotropic;
 pub mod target;
 pub mod van_gelder;
+pub mod waves;

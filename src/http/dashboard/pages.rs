@@ -60,6 +60,10 @@ pub const EXAMPLES: &[(&str, &str)] = &[
         include_str!("../../../api/examples/modes.json"),
     ),
     (
+        "dynamic.json",
+        include_str!("../../../api/examples/dynamic.json"),
+    ),
+    (
         "random-set-a.json",
         include_str!("../../../api/examples/random-set-a.json"),
     ),

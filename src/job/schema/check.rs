@@ -74,14 +74,23 @@ fn walk(defs: &Map<String, Value>, node: &Value, v: &Value, path: &str) -> Resul
         // own keywords apply as well
         let mut why = Vec::new();
         let mut passed = false;
+        let mut only = None;
         for b in branches.iter().filter(|b| admits(defs, b, v)) {
             match walk(defs, b, v, path) {
                 Ok(()) => {
                     passed = true;
                     break;
                 }
-                Err(e) => why.push(e.message()),
+                Err(e) => {
+                    why.push(e.message());
+                    only = Some(e);
+                }
             }
+        }
+        // one branch took the value (an optional object's): its own error,
+        // with the deeper field it names
+        if !passed && why.len() == 1 {
+            return Err(only.expect("one error"));
         }
         if !passed && !why.is_empty() {
             let field = if path.is_empty() { "job" } else { path };
@@ -224,7 +233,7 @@ mod tests {
         assert_eq!(doc["properties"]["scenes"]["maxItems"], 16);
         assert_eq!(
             doc["$defs"]["DryingSpec"]["properties"]["steps"]["maximum"],
-            10_000
+            1_000_000
         );
     }
 }

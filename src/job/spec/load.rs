@@ -240,7 +240,7 @@ pub struct LoadSpec {
 }
 
 impl RegionSpec {
-    fn params(&self, at: &str) -> Result<Region> {
+    pub(crate) fn params(&self, at: &str) -> Result<Region> {
         let given: Vec<&str> = [
             ("plane", self.plane.is_some()),
             ("box", self.r#box.is_some()),
@@ -333,81 +333,7 @@ impl LoadSpec {
                 "holds nothing: the object would move as a rigid body; give at least one support",
             ));
         }
-        let mut loads = Vec::with_capacity(self.loads.len());
-        for (k, l) in self.loads.iter().enumerate() {
-            let path = format!("{at}.loads[{k}]");
-            let finite = |v: &[f64; 3], field: &str| -> Result<()> {
-                match v.iter().position(|x| !x.is_finite()) {
-                    Some(c) => Err(Error::invalid(
-                        format!("{path}.{field}[{c}]"),
-                        "must be finite",
-                    )),
-                    None => Ok(()),
-                }
-            };
-            let load = match (l.force, l.pressure, l.gravity) {
-                (Some(force), None, None) => {
-                    finite(&force, "force")?;
-                    if l.group.is_some() {
-                        return Err(Error::invalid(
-                            format!("{path}.group"),
-                            "a force acts on a region: put the group in region ({\"group\": ..., \"depth\": ...})",
-                        ));
-                    }
-                    let region = l.region.as_ref().ok_or_else(|| {
-                        Error::invalid(
-                            format!("{path}.region"),
-                            "a force needs the region it acts on",
-                        )
-                    })?;
-                    Load::Force {
-                        at: path.clone(),
-                        region: region.params(&format!("{path}.region"))?,
-                        force,
-                    }
-                }
-                (None, Some(pressure), None) => {
-                    if l.region.is_some() {
-                        return Err(Error::invalid(
-                            format!("{path}.region"),
-                            "a pressure acts on a mesh's face group: give group, not region",
-                        ));
-                    }
-                    let group = l.group.clone().ok_or_else(|| {
-                        Error::invalid(
-                            format!("{path}.group"),
-                            "a pressure needs the face group it pushes on",
-                        )
-                    })?;
-                    if !pressure.is_finite() {
-                        return Err(Error::invalid(format!("{path}.pressure"), "must be finite"));
-                    }
-                    Load::Pressure {
-                        at: path.clone(),
-                        group,
-                        pressure,
-                    }
-                }
-                (None, None, Some(g)) => {
-                    finite(&g, "gravity")?;
-                    if l.region.is_some() || l.group.is_some() {
-                        return Err(Error::invalid(
-                            format!("{path}.region"),
-                            "gravity acts on every node: give no region or group",
-                        ));
-                    }
-                    Load::Gravity {
-                        at: path.clone(),
-                        acceleration: g,
-                    }
-                }
-                _ => return Err(Error::invalid(
-                    path,
-                    "give exactly one of force (with region), pressure (with group) and gravity",
-                )),
-            };
-            loads.push(load);
-        }
+        let loads = loads_params(&self.loads, &format!("{at}.loads"))?;
         for (k, p) in self.probes.iter().enumerate() {
             if p.iter().any(|x| !x.is_finite()) {
                 return Err(Error::invalid(
@@ -436,6 +362,92 @@ impl LoadSpec {
             estimate,
         })
     }
+}
+
+/// One load's typed parameters; `path` is its own (`scenes[0].loads[1]`).
+pub fn load_params(l: &AppliedLoadSpec, path: &str) -> Result<Load> {
+    let path = path.to_string();
+    let finite = |v: &[f64; 3], field: &str| -> Result<()> {
+        match v.iter().position(|x| !x.is_finite()) {
+            Some(c) => Err(Error::invalid(
+                format!("{path}.{field}[{c}]"),
+                "must be finite",
+            )),
+            None => Ok(()),
+        }
+    };
+    let load = match (l.force, l.pressure, l.gravity) {
+        (Some(force), None, None) => {
+            finite(&force, "force")?;
+            if l.group.is_some() {
+                return Err(Error::invalid(
+                    format!("{path}.group"),
+                    "a force acts on a region: put the group in region ({\"group\": ..., \"depth\": ...})",
+                ));
+            }
+            let region = l.region.as_ref().ok_or_else(|| {
+                Error::invalid(
+                    format!("{path}.region"),
+                    "a force needs the region it acts on",
+                )
+            })?;
+            Load::Force {
+                at: path.clone(),
+                region: region.params(&format!("{path}.region"))?,
+                force,
+            }
+        }
+        (None, Some(pressure), None) => {
+            if l.region.is_some() {
+                return Err(Error::invalid(
+                    format!("{path}.region"),
+                    "a pressure acts on a mesh's face group: give group, not region",
+                ));
+            }
+            let group = l.group.clone().ok_or_else(|| {
+                Error::invalid(
+                    format!("{path}.group"),
+                    "a pressure needs the face group it pushes on",
+                )
+            })?;
+            if !pressure.is_finite() {
+                return Err(Error::invalid(format!("{path}.pressure"), "must be finite"));
+            }
+            Load::Pressure {
+                at: path.clone(),
+                group,
+                pressure,
+            }
+        }
+        (None, None, Some(g)) => {
+            finite(&g, "gravity")?;
+            if l.region.is_some() || l.group.is_some() {
+                return Err(Error::invalid(
+                    format!("{path}.region"),
+                    "gravity acts on every node: give no region or group",
+                ));
+            }
+            Load::Gravity {
+                at: path.clone(),
+                acceleration: g,
+            }
+        }
+        _ => {
+            return Err(Error::invalid(
+                path,
+                "give exactly one of force (with region), pressure (with group) and gravity",
+            ))
+        }
+    };
+    Ok(load)
+}
+
+/// A list of loads, each at `{prefix}[k]`.
+pub fn loads_params(list: &[AppliedLoadSpec], prefix: &str) -> Result<Vec<Load>> {
+    list.iter()
+        .enumerate()
+        .map(|(k, l)| load_params(l, &format!("{prefix}[{k}]")))
+        .collect()
 }
 
 /// The supports' typed parameters (`at` the scene's path): shared by `load`

@@ -395,6 +395,7 @@ pub fn run(
         files,
         node_stress: Vec::new(),
         modes: Vec::new(),
+        ..Default::default()
     };
     let broken_springs = f.breaks.len();
     let seconds = t_scene.elapsed().as_secs_f64();

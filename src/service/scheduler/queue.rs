@@ -43,6 +43,7 @@ impl Room<'_> {
             Dispatch::Memory => {
                 for (id, plan, ev) in jobs {
                     self.s.hub.open(&id);
+                    self.s.frames.open(&id);
                     self.s.hub.publish(&id, ev);
                     let _ = self.s.tx.send((id, Arc::new(plan)));
                 }
