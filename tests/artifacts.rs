@@ -76,30 +76,43 @@ fn listed(result: &Value) -> Vec<(String, String)> {
 #[test]
 fn a_job_writes_what_it_asks_for_and_nothing_else() {
     let dir = scratch("asks");
-    // no `artifacts`: the summaries only; a uniaxial scene has none
+    // no `artifacts`: the summaries, and on a small network the 3D view; a
+    // uniaxial scene has no summary
     let (code, r) = msm_run(&example_json("uniaxial-s18.json"), &dir, &[]);
     assert_eq!(code, 0, "{r}");
-    assert!(files_in(&dir).is_empty(), "{:?}", files_in(&dir));
-    assert_eq!(r["artifacts"], json!([]));
+    assert_eq!(files_in(&dir), ["scene-0.view"]);
+    assert_eq!(listed(&r), [("scene-0.view".into(), "view".into())]);
     // the cantilever's profiles are summaries
     let (_, r) = msm_run(&example_json("cantilever.json"), &dir, &[]);
     assert_eq!(
         listed(&r),
         [
             ("scene-0-profile.csv".into(), "summary".into()),
-            ("scene-1-profile.csv".into(), "summary".into())
+            ("scene-0.view".into(), "view".into()),
+            ("scene-1-profile.csv".into(), "summary".into()),
+            ("scene-1.view".into(), "view".into())
         ]
     );
     assert_eq!(
         files_in(&dir),
-        ["scene-0-profile.csv", "scene-1-profile.csv"]
+        [
+            "scene-0-profile.csv",
+            "scene-0.view",
+            "scene-1-profile.csv",
+            "scene-1.view"
+        ]
     );
     for a in r["artifacts"].as_array().unwrap() {
         let on_disk = std::fs::metadata(dir.join(a["name"].as_str().unwrap()))
             .unwrap()
             .len();
         assert_eq!(a["bytes"], on_disk, "{a}");
-        assert_eq!(a["content_type"], "text/csv; charset=utf-8");
+        let ctype = if a["format"] == "view" {
+            "application/vnd.msm.view"
+        } else {
+            "text/csv; charset=utf-8"
+        };
+        assert_eq!(a["content_type"], ctype);
     }
     // the job's list, replaced by a scene's own
     let mut job = example_json("cantilever.json");

@@ -19,7 +19,10 @@ const RULES: &[(&str, &[&str])] = &[
         "solve",
         &["control", "error", "geometry", "network", "theory"],
     ),
-    ("artifacts", &["control", "error", "geometry", "network"]),
+    (
+        "artifacts",
+        &["control", "error", "geometry", "network", "plot"],
+    ),
     (
         "scenes",
         &[

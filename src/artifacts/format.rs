@@ -29,6 +29,8 @@ pub enum Format {
     Lammps,
     #[serde(rename = "lammps.gz")]
     LammpsGz,
+    #[serde(rename = "view")]
+    View,
 }
 
 /// The JSON artifact is for networks up to this many nodes; bigger ones ask
@@ -43,7 +45,7 @@ pub fn bound_springs(springs: f64, angles: f64) -> f64 {
 }
 
 impl Format {
-    pub const ALL: [Format; 8] = [
+    pub const ALL: [Format; 9] = [
         Format::Summary,
         Format::Vtu,
         Format::Vtp,
@@ -52,6 +54,7 @@ impl Format {
         Format::Json,
         Format::Lammps,
         Format::LammpsGz,
+        Format::View,
     ];
 
     /// What a job writes when it does not say.
@@ -67,6 +70,7 @@ impl Format {
             Format::Json => "json",
             Format::Lammps => "lammps",
             Format::LammpsGz => "lammps.gz",
+            Format::View => "view",
         }
     }
 
@@ -86,6 +90,7 @@ impl Format {
             Format::Npz => "application/zip",
             Format::Json => "application/json",
             Format::LammpsGz => "application/gzip",
+            Format::View => VIEW_CONTENT_TYPE,
         }
     }
 
@@ -118,6 +123,16 @@ impl Format {
                     + n * (d * (2.0 * NUM + 2.0 * ID) + NUM + 1.0)
                     + m * (3.0 * ID + 2.0 * NUM + 4.0)
             }
+            // the header; per node position, displacement (3 x f32),
+            // stress (f32) and, in a subset, its network id (u32); per spring its ends (2 x u32), strain, force and
+            // broken step (f32); at most the view's budget of springs, and
+            // of nodes their ends (the frames: `view_frames_bytes`)
+            Format::View => {
+                let most = crate::artifacts::view::MAX_SPRINGS as f64;
+                let n = if m <= most { n } else { n.min(2.0 * most) };
+                let m = m.min(most);
+                crate::artifacts::view::MAX_HEADER + n * 32.0 + m * 20.0
+            }
             // atoms; bonds; a bond type per spring at worst
             Format::Lammps | Format::LammpsGz => {
                 let raw = 1024.0 + n * (3.0 * ID + 3.0 * NUM) + m * (5.0 * ID + 2.0 * NUM);
@@ -129,6 +144,16 @@ impl Format {
             }
         }
     }
+}
+
+/// The view's media type: binary, not yet compressed, so that the router
+/// gzips it for a client that accepts it.
+pub const VIEW_CONTENT_TYPE: &str = "application/vnd.msm.view";
+
+/// The view's frames (a mode shape each, f32 x 3 per node) beyond
+/// [`Format::max_bytes`], for `frames` of them on `n` nodes.
+pub fn view_frames_bytes(n: f64, frames: f64) -> f64 {
+    n * 12.0 * frames
 }
 
 /// The format names, for messages.

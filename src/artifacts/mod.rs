@@ -4,7 +4,8 @@
 //! as NumPy `.npz` (`npz.rs`) or JSON (`json.rs`), the undeformed network as a
 //! LAMMPS data file (`lammps.rs`, plain or gzipped), and the scene's small
 //! summaries (`summary.rs`: profile CSV; drying: the top view of `cracks.rs`
-//! and the broken springs). Every writer streams through a buffered file and
+//! and the broken springs), and the dashboard's 3D view (`view.rs`: a compact
+//! binary of the network, its displacement and fields). Every writer streams through a buffered file and
 //! holds no second copy of the network. Formats: `api/artifacts.md`.
 
 pub mod cracks;
@@ -13,6 +14,7 @@ pub mod json;
 pub mod lammps;
 pub mod npz;
 pub mod summary;
+pub mod view;
 pub mod vtk;
 pub mod vtk_xml;
 
@@ -48,6 +50,9 @@ pub struct Fields {
     /// XML files named `mode_1`, `mode_2`, ... (the `modes` scene's mode
     /// shapes); empty for none.
     pub modes: Vec<Vec<f64>>,
+    /// Per spring the drying step (1-based) it broke in, 0 for none; empty
+    /// for a scene that breaks nothing. The view colours cracks by it.
+    pub broken_step: Vec<u32>,
 }
 
 /// One file written for a scene, as the job's result lists it.
@@ -223,6 +228,7 @@ pub fn write_scene(
                 npz::write(file(p)?, net, u, fixed, removed)
             })?,
             Format::Json => put(name, format, &|p| json::write(file(p)?, net, f))?,
+            Format::View => put(name, format, &|p| view::write(file(p)?, net, f))?,
             Format::Lammps => put(name, format, &|p| lammps::write(file(p)?, net, false))?,
             Format::LammpsGz => put(name, format, &|p| lammps::write(file(p)?, net, true))?,
         }

@@ -20,6 +20,7 @@ pub mod responses;
 pub mod server;
 pub mod sse;
 pub mod sweeps;
+pub mod view;
 
 use std::path::PathBuf;
 use std::sync::Arc;

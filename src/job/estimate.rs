@@ -520,6 +520,17 @@ pub fn artifact_bytes(plan: &Plan) -> (f64, String) {
             .map(|f| match f {
                 Format::Summary => summary,
                 Format::Vtu | Format::Vtp => f.max_bytes(n, m, d) + vtk_extra,
+                // a modes scene's view holds its shapes as frames
+                Format::View => {
+                    let frames = match s {
+                        ScenePlan::Modes(md) => md.count as f64,
+                        _ => 0.0,
+                    };
+                    let most = 2.0 * crate::artifacts::view::MAX_SPRINGS as f64;
+                    let nodes = if m <= most / 2.0 { n } else { n.min(most) };
+                    f.max_bytes(n, m, d)
+                        + crate::artifacts::format::view_frames_bytes(nodes, frames)
+                }
                 f => f.max_bytes(n, m, d),
             })
             .sum();

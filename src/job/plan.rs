@@ -239,6 +239,7 @@ fn estimated(mut plan: Plan, job: &Job, limits: &Limits) -> Result<Plan> {
         ));
     }
     settle_json(&mut plan)?;
+    keep_view(&mut plan);
     let (bytes, field) = estimate::artifact_bytes(&plan);
     plan.estimate.artifact_bytes = bytes;
     plan.estimate.artifact_field = field;
@@ -270,6 +271,21 @@ fn settle_json(plan: &mut Plan) -> Result<()> {
         a.formats.retain(|f| *f != Format::Json);
     }
     Ok(())
+}
+
+/// A scene that asked for no artifacts keeps its 3D view too (`"view"`, for
+/// the dashboard) when the network is within the view's budget of springs
+/// ([`crate::artifacts::view::MAX_SPRINGS`]): a small job shows itself
+/// without being asked. A bigger one keeps it when asked (its surface layer).
+fn keep_view(plan: &mut Plan) {
+    if plan.estimate.network.springs > crate::artifacts::view::MAX_SPRINGS as f64 {
+        return;
+    }
+    for a in &mut plan.artifacts {
+        if a.field.is_empty() && a.formats == Format::DEFAULT {
+            a.formats.push(Format::View);
+        }
+    }
 }
 
 /// Each scene's artifact formats: the override, else the scene's own, else the

@@ -41,6 +41,7 @@ FORMATS = {
     "json": (".json", "application/json"),
     "lammps": (".lammps", TEXT),
     "lammps.gz": (".lammps.gz", "application/gzip"),
+    "view": (".view", "application/vnd.msm.view"),
 }
 # summary files: suffix -> content types accepted
 SUMMARY = {
@@ -929,7 +930,48 @@ def expected_entry(e, scenes):
     return fmt, None
 
 
-ORDER = ["npz", "json", "vtu", "vtp", "vtk", "lammps", "lammps.gz", "summary"]
+ORDER = ["npz", "json", "vtu", "vtp", "vtk", "lammps", "lammps.gz", "view", "summary"]
+
+# f32 against the f64 reference
+F32_REL = 1e-6
+
+
+def read_view(path, ref, n, m, d):
+    """The dashboard's 3D view (api/artifacts.md, "view"): the magic, the
+    JSON header, the arrays at their offsets; checked against the reference
+    arrays in f32 precision."""
+    with open(path, "rb") as f:
+        data = f.read()
+    need(data[:8] == b"MSMVIEW1", "no MSMVIEW1 magic")
+    length = int(np.frombuffer(data[8:12], dtype="<u4")[0])
+    need((12 + length) % 4 == 0, "the arrays do not start at a multiple of 4")
+    header = json.loads(data[12 : 12 + length].decode("utf-8"))
+    body = data[12 + length :]
+    need(header["subset"] == "all", f"subset {header['subset']!r} of a small network")
+    need((header["nodes"], header["springs"]) == (n, m), f"{header['nodes']} nodes, {header['springs']} springs")
+    arrays = {}
+    for a in header["arrays"]:
+        dtype = "<f4" if a["type"] == "f32" else "<u4"
+        count = a["count"] * a["components"]
+        need(a["offset"] % 4 == 0 and a["offset"] + 4 * count <= len(body), f"array {a['name']} out of the file")
+        arr = np.frombuffer(body, dtype=dtype, count=count, offset=a["offset"])
+        arrays[a["name"]] = arr.reshape(a["count"], a["components"]) if a["components"] > 1 else arr
+    what = f"{n} nodes, {m} springs, fields {', '.join(f['name'] for f in header['fields'])}"
+    for f in header["fields"]:
+        need(f["lo"] <= f["min"] and f["hi"] >= f["max"], f"field {f['name']}: the bar does not cover it")
+        need(f["unit"], f"field {f['name']} has no unit")
+    if ref is None:
+        return what
+    close("positions vs the " + ref.source, arrays["positions"], pad3(ref.positions), F32_REL)
+    equal("springs vs the " + ref.source, arrays["springs"].astype(np.int64), ref.springs)
+    close("displacement vs the " + ref.source, arrays["displacement"], pad3(ref.displacements), F32_REL)
+    if "strain" in arrays:
+        idx = ref.kept()
+        close("strain vs the " + ref.source, arrays["strain"][idx], ref.strains(idx), F32_REL)
+        close("force vs the " + ref.source, arrays["force"][idx], ref.forces(idx), F32_REL)
+    if "broken_step" in arrays:
+        equal("broken or detached vs removed in the " + ref.source, arrays["broken_step"] != 0, ref.removed)
+    return what + f", equal to the {ref.source} in f32"
 
 
 def check_dir(root, say):
@@ -1019,6 +1061,8 @@ def check_dir(root, say):
                             close(
                                 f"{key} vs the scene's first mesh file", mesh.cell_data[key], mesh_view.cell_data[key]
                             )
+                elif fmt == "view":
+                    what = read_view(path, ref, n, m, d)
                 elif fmt in ("lammps", "lammps.gz"):
                     if fmt == "lammps.gz":
                         with open(path, "rb") as f:

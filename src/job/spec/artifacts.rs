@@ -9,7 +9,8 @@ use utoipa::openapi::RefOr;
 use crate::artifacts::format::{names, Format};
 
 /// What a job (or one scene) asks to be written: `"all"` or a list of
-/// formats. Absent: `["summary"]`.
+/// formats. Absent: `["summary"]`, and `"view"` too on a network within the
+/// view's budget (`job::plan`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum Artifacts {
@@ -97,11 +98,14 @@ pub fn schema() -> RefOr<Schema> {
                 .description(Some("these formats")),
         )
         .description(Some(
-            "Files to write for the scenes that solve: \"all\" or a list of formats; absent or null: [\"summary\"]. \
+            "Files to write for the scenes that solve: \"all\" or a list of formats; absent or null: [\"summary\"], \
+             and \"view\" too when the network has at most 200 000 springs. \
              summary: the scene's small files (profile CSV; drying: top view SVG and broken-spring CSV). \
              vtu / vtp: VTK XML UnstructuredGrid / PolyData, binary, zlib-compressed (ParaView, VTK, meshio). \
              vtk: legacy VTK, ASCII. npz: NumPy arrays (numpy.load). json: the same arrays as JSON (networks up to 50 000 nodes). \
              lammps / lammps.gz: LAMMPS data file (read_data), plain or gzip-compressed. \
+             view: the dashboard's 3D view (a compact binary: f32 positions, u32 spring pairs, the displacement \
+             and the scene's fields; served by GET /jobs/{id}/scenes/{n}/view; above 200 000 springs its surface layer). \
              A scene's own `artifacts` replaces the job's for that scene.",
         ))
         .build();

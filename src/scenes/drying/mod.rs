@@ -395,6 +395,13 @@ pub fn run(
         files,
         node_stress: Vec::new(),
         modes: Vec::new(),
+        broken_step: {
+            let mut step = vec![0u32; sp.len()];
+            for b in &f.breaks {
+                step[b.spring as usize] = b.step as u32;
+            }
+            step
+        },
     };
     let broken_springs = f.breaks.len();
     let seconds = t_scene.elapsed().as_secs_f64();
