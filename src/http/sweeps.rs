@@ -413,7 +413,8 @@ pub async fn plot(
             .cloned()
             .ok_or_else(|| ApiError::BadRequest("no child has succeeded yet: nothing to plot".into()))?,
     };
-    let mut lines: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
+    // per line its points, each with the child's page (a click opens it)
+    let mut lines: BTreeMap<String, Vec<(f64, f64, String)>> = BTreeMap::new();
     for c in &v.children {
         let Some(yv) = c.results.get(&y).and_then(Value::as_f64) else {
             continue;
@@ -442,7 +443,10 @@ pub async fn plot(
                 )
             })
             .collect();
-        lines.entry(others.join(", ")).or_default().push((xv, yv));
+        lines
+            .entry(others.join(", "))
+            .or_default()
+            .push((xv, yv, format!("/ui/jobs/{}", c.id)));
     }
     if lines.is_empty() {
         return Err(ApiError::BadRequest(format!(
@@ -451,8 +455,9 @@ pub async fn plot(
     }
     // every text in the SVG comes from the user (names, values, paths); the
     // plotter escapes it. Units are the job format's own for each field.
-    let integral =
-        |pick: fn(&(f64, f64)) -> f64| lines.values().flatten().all(|p| pick(p).fract() == 0.0);
+    let integral = |pick: fn(&(f64, f64, String)) -> f64| {
+        lines.values().flatten().all(|p| pick(p).fract() == 0.0)
+    };
     let axis = |name: &str, integer: bool| {
         let label = format!("{name} (job units)");
         if integer {
@@ -467,7 +472,10 @@ pub async fn plot(
         .into_iter()
         .map(|(label, mut points)| {
             points.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let links = points.iter().map(|p| p.2.clone()).collect();
+            let points = points.into_iter().map(|p| (p.0, p.1)).collect();
             crate::plot::Series::data(if label.is_empty() { y.clone() } else { label }, points)
+                .links(links)
         })
         .collect();
     let title = v.name.clone().unwrap_or_else(|| format!("sweep {}", v.id));

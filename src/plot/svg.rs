@@ -57,6 +57,9 @@ pub struct Series {
     /// +- std, say (the label says which). On a log axis a low edge below
     /// the axis (or <= 0) is drawn at the axis.
     pub band: Vec<(f64, f64, f64)>,
+    /// Per point a page its marker opens (a sweep's child), `""` for none;
+    /// empty for no links.
+    pub links: Vec<String>,
 }
 
 impl Series {
@@ -74,6 +77,11 @@ impl Series {
             dashed: true,
             ..Series::data(label, points)
         }
+    }
+    /// With a link per point (see [`Series::links`]).
+    pub fn links(mut self, links: Vec<String>) -> Series {
+        self.links = links;
+        self
     }
     /// With a band (x, low, high).
     pub fn band(mut self, band: Vec<(f64, f64, f64)>) -> Series {
@@ -98,22 +106,23 @@ const RIGHT: f64 = 24.0;
 /// Width of a character of 12 px sans-serif, generously.
 const CHAR: f64 = 7.0;
 
-/// One data marker of shape `m` at (x, y), with class `class`.
-fn mark(s: &mut String, m: usize, x: f64, y: f64, c: &str, class: &str) {
+/// One data marker of shape `m` at (x, y), with class `class` and the
+/// attributes `attrs` (escaped by the caller; empty or starting with a space).
+fn mark(s: &mut String, m: usize, x: f64, y: f64, c: &str, class: &str, attrs: &str) {
     let _ = match m {
         0 => write!(
             s,
-            r#"<circle class="{class}" cx="{x:.1}" cy="{y:.1}" r="3" fill="{c}"/>"#
+            r#"<circle class="{class}"{attrs} cx="{x:.1}" cy="{y:.1}" r="3" fill="{c}"/>"#
         ),
         1 => write!(
             s,
-            r#"<rect class="{class}" x="{:.1}" y="{:.1}" width="6" height="6" fill="{c}"/>"#,
+            r#"<rect class="{class}"{attrs} x="{:.1}" y="{:.1}" width="6" height="6" fill="{c}"/>"#,
             x - 3.0,
             y - 3.0
         ),
         2 => write!(
             s,
-            r#"<polygon class="{class}" points="{x:.1},{:.1} {:.1},{:.1} {:.1},{:.1}" fill="{c}"/>"#,
+            r#"<polygon class="{class}"{attrs} points="{x:.1},{:.1} {:.1},{:.1} {:.1},{:.1}" fill="{c}"/>"#,
             y - 4.0,
             x - 3.7,
             y + 3.0,
@@ -122,7 +131,7 @@ fn mark(s: &mut String, m: usize, x: f64, y: f64, c: &str, class: &str) {
         ),
         _ => write!(
             s,
-            r#"<polygon class="{class}" points="{x:.1},{:.1} {:.1},{y:.1} {x:.1},{:.1} {:.1},{y:.1}" fill="none" stroke="{c}" stroke-width="1.4"/>"#,
+            r#"<polygon class="{class}"{attrs} points="{x:.1},{:.1} {:.1},{y:.1} {x:.1},{:.1} {:.1},{y:.1}" fill="none" stroke="{c}" stroke-width="1.4"/>"#,
             y - 4.0,
             x + 4.0,
             y + 4.0,
@@ -370,15 +379,18 @@ pub fn plot(title: &str, x: &Axis, y: &Axis, series: &[Series]) -> String {
             escape(&se.label)
         );
         // a line through consecutive drawable points (log axes drop <= 0)
-        let mut runs: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
-        for (x, y) in &se.points {
+        let mut runs: Vec<Vec<(f64, f64, usize)>> = vec![Vec::new()];
+        for (i, (x, y)) in se.points.iter().enumerate() {
             match (sx(*x), sy(*y)) {
-                (Some(px), Some(py)) => runs.last_mut().unwrap().push((px, py)),
+                (Some(px), Some(py)) => runs.last_mut().unwrap().push((px, py, i)),
                 _ => runs.push(Vec::new()),
             }
         }
         for run in runs.iter().filter(|r| r.len() >= 2) {
-            let pts: Vec<String> = run.iter().map(|(x, y)| format!("{x:.1},{y:.1}")).collect();
+            let pts: Vec<String> = run
+                .iter()
+                .map(|(x, y, _)| format!("{x:.1},{y:.1}"))
+                .collect();
             let _ = write!(
                 s,
                 r#"<polyline points="{}" fill="none" stroke="{c}" stroke-width="1.6"{dash}/>"#,
@@ -386,8 +398,14 @@ pub fn plot(title: &str, x: &Axis, y: &Axis, series: &[Series]) -> String {
             );
         }
         if let Some(m) = marker {
-            for (x, y) in runs.iter().flatten() {
-                mark(&mut s, *m, *x, *y, c, "point");
+            // each marker's values (and link), for the dashboard's hover
+            for (x, y, i) in runs.iter().flatten() {
+                let (vx, vy) = se.points[*i];
+                let mut attrs = format!(r#" data-x="{vx}" data-y="{vy}""#);
+                if let Some(href) = se.links.get(*i).filter(|h| !h.is_empty()) {
+                    let _ = write!(attrs, r#" data-href="{}""#, escape(href));
+                }
+                mark(&mut s, *m, *x, *y, c, "point", &attrs);
             }
         }
         s.push_str("</g>");
@@ -410,7 +428,7 @@ pub fn plot(title: &str, x: &Axis, y: &Axis, series: &[Series]) -> String {
             x0 + 28.0
         );
         if let Some(m) = marker {
-            mark(&mut s, *m, x0 + 14.0, ly, c, "key");
+            mark(&mut s, *m, x0 + 14.0, ly, c, "key", "");
         }
         for (i, line) in lines.iter().enumerate() {
             let _ = write!(

@@ -1,6 +1,8 @@
 //! The dashboard in the browser, served by the binary (no front-end build, no
 //! CDN): `pages.rs` the HTML shells, the examples and the assets
-//! (`assets/app.js`, vanilla JS with EventSource; `assets/style.css`);
+//! (`assets/app.js`, vanilla JS with EventSource; `assets/style.css`;
+//! `assets/view.js`, the 3D view of a scene's `view` artifact, an ES module
+//! on three.js vendored in `assets/vendor/three/`);
 //! `results.rs` a job's results as an HTML fragment; `plots.rs` each scene's
 //! SVG plot. The shells hold no data and are open to anyone; what fills them
 //! comes from the API and the fragment, behind the token like every endpoint.

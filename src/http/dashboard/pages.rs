@@ -282,7 +282,9 @@ pub async fn job(Path(id): Path<String>) -> Response {
                 button #delete type="button" { "Delete job" }
             }
             p #message role="status" aria-live="polite" {}
+            section #view3d aria-label="3D view" hidden {}
             div #results {}
+            script type="module" src={ "/ui/assets/view.js?v=" (version(VIEW)) } {}
         },
     )
 }
@@ -349,6 +351,10 @@ pub async fn submit() -> Response {
 
 const SCRIPT: &str = include_str!("assets/app.js");
 const STYLE: &str = include_str!("assets/style.css");
+/// The 3D view (an ES module) and three.js, vendored (`assets/vendor/three/`,
+/// its README gives the version and how to update it).
+const VIEW: &str = include_str!("assets/view.js");
+const THREE: &[u8] = include_bytes!("assets/vendor/three/three.module.min.js");
 
 /// An asset's version for its URL (`?v=`): a digest of its text, so that a
 /// browser keeps it for an hour yet fetches a new build's at once.
@@ -360,11 +366,13 @@ fn version(asset: &str) -> String {
         .collect()
 }
 
-/// The dashboard's script and style.
+/// The dashboard's scripts (its own, the 3D view's, three.js) and style.
 pub async fn asset(Path(name): Path<String>) -> Response {
-    let (body, ctype) = match name.as_str() {
-        "app.js" => (SCRIPT, "text/javascript; charset=utf-8"),
-        "style.css" => (STYLE, "text/css; charset=utf-8"),
+    let (body, ctype): (&[u8], _) = match name.as_str() {
+        "app.js" => (SCRIPT.as_bytes(), "text/javascript; charset=utf-8"),
+        "style.css" => (STYLE.as_bytes(), "text/css; charset=utf-8"),
+        "view.js" => (VIEW.as_bytes(), "text/javascript; charset=utf-8"),
+        "three.module.min.js" => (THREE, "text/javascript; charset=utf-8"),
         _ => {
             return crate::http::error::ApiError::NotFound(format!("no asset {name}"))
                 .into_response()

@@ -43,6 +43,8 @@ async function api(path, opts = {}) {
   }
 }
 
+window.msmApi = api;
+
 async function apiJSON(path, opts) {
   const resp = await api(path, opts);
   const body = resp.status === 204 || resp.status === 304 ? null : await resp.json().catch(() => null);
@@ -193,6 +195,7 @@ function jobPage(id) {
   const eid = encodeURIComponent(id);
   const stages = new Map(); // stage -> {start, end, fraction}
   let job = null, stream = null, resultsShown = false, retry = 500;
+  window.msmJobId = id;
 
   function facts(j) {
     const dl = $("#facts");
@@ -253,6 +256,9 @@ function jobPage(id) {
     if (!resp.ok) return;
     $("#results").innerHTML = await resp.text();
     resultsShown = true;
+    // the 3D view (view.js, a module loaded beside this script)
+    window.msmJobShown = job;
+    if (window.msmViews) window.msmViews(job);
     // the result's own timings replace the ones this page measured
     for (const s of stages.values()) if (s.end === null) s.end = performance.now();
     drawStages();
@@ -261,6 +267,8 @@ function jobPage(id) {
   function follow() {
     stream = new EventSource(withToken(`/jobs/${eid}/events`));
     stream.addEventListener("progress", (e) => stage(JSON.parse(e.data)));
+    // a dynamic scene's frames, for the 3D view (view.js)
+    stream.addEventListener("frame", (e) => { if (window.msmFrame) window.msmFrame(JSON.parse(e.data)); });
     stream.addEventListener("scene", (e) => say("Scene " + (JSON.parse(e.data).index + 1) + " done."));
     stream.addEventListener("status", async (e) => {
       const d = JSON.parse(e.data);
@@ -554,6 +562,54 @@ function sweepPage(id) {
   load();
   timer = setInterval(load, 2000);
 }
+
+// ---- interactive plots ----------------------------------------------------
+// Over any plot (a job's, a sweep's): the values of the marker nearest the
+// pointer, within 24 px, in a tip beside it; a click on a marker with a link
+// (a sweep's child) opens that page. The markers carry their values
+// (data-x, data-y) and link (data-href) from the server's plotter.
+function nearestMarker(e) {
+  const svgEl = e.target.closest && e.target.closest("figure.plot svg");
+  if (!svgEl) return null;
+  let best = null, dist = 24;
+  for (const m of svgEl.querySelectorAll(".point[data-x]")) {
+    const r = m.getBoundingClientRect();
+    const d = Math.hypot(e.clientX - (r.left + r.width / 2), e.clientY - (r.top + r.height / 2));
+    if (d < dist) { dist = d; best = m; }
+  }
+  return best && { svg: svgEl, marker: best };
+}
+
+function plotTip() {
+  let tip = $("#plot-tip");
+  if (!tip) { tip = el("div", { id: "plot-tip", role: "status", hidden: true }); document.body.append(tip); }
+  return tip;
+}
+
+const short = (v) => { const x = Number(v); return Number.isInteger(x) ? String(x) : Number(x.toPrecision(5)).toString(); };
+
+document.addEventListener("mousemove", (e) => {
+  const hit = nearestMarker(e), tip = plotTip();
+  document.querySelectorAll("figure.plot .point.hovered").forEach((m) => m.classList.remove("hovered"));
+  if (!hit) { tip.hidden = true; return; }
+  const m = hit.marker, series = m.closest(".series");
+  const xl = hit.svg.querySelector(".label.x"), yl = hit.svg.querySelector(".label.y");
+  m.classList.add("hovered");
+  tip.replaceChildren(
+    el("strong", {}, series ? series.dataset.label : ""), el("br"),
+    `${xl ? xl.textContent : "x"} = ${short(m.dataset.x)}`, el("br"),
+    `${yl ? yl.textContent : "y"} = ${short(m.dataset.y)}`,
+    ...(m.dataset.href ? [el("br"), el("em", {}, "click to open this child")] : []));
+  tip.style.left = (e.clientX + 14) + "px";
+  tip.style.top = (e.clientY + 14) + "px";
+  tip.hidden = false;
+  hit.svg.style.cursor = m.dataset.href ? "pointer" : "";
+});
+
+document.addEventListener("click", (e) => {
+  const hit = nearestMarker(e);
+  if (hit && hit.marker.dataset.href) location.href = hit.marker.dataset.href;
+});
 
 document.addEventListener("DOMContentLoaded", () => {
   const { page, id } = document.body.dataset;
