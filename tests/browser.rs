@@ -17,6 +17,32 @@ use serde_json::{json, Value};
 const CHROMIUM: &str = "/usr/bin/chromium";
 const CHROMEDRIVER: &str = "/usr/bin/chromedriver";
 
+/// How a browser session draws WebGL.
+#[derive(Clone, Copy, PartialEq)]
+enum Gl {
+    /// `--disable-gpu`, as the tests of the 2D pages run.
+    None,
+    /// Software WebGL (SwiftShader through ANGLE): the 3D view's tests.
+    SwiftShader,
+    /// No WebGL at all: the page must say so and keep the rest.
+    Off,
+}
+
+impl Gl {
+    fn flags(self) -> &'static [&'static str] {
+        match self {
+            Gl::None => &["--disable-gpu"],
+            Gl::SwiftShader => &[
+                "--use-gl=angle",
+                "--use-angle=swiftshader",
+                "--enable-unsafe-swiftshader",
+                "--ignore-gpu-blocklist",
+            ],
+            Gl::Off => &["--disable-gpu", "--disable-webgl", "--disable-3d-apis"],
+        }
+    }
+}
+
 /// A chromedriver on a free port and one headless Chromium session.
 struct Browser {
     driver: Child,
@@ -27,6 +53,12 @@ struct Browser {
 
 impl Browser {
     async fn start(name: &str) -> Browser {
+        Browser::start_with(name, Gl::None).await
+    }
+
+    /// [`Browser::start`] with WebGL as `gl` says: none (the GPU off, as the
+    /// other tests run), software WebGL through SwiftShader, or WebGL off.
+    async fn start_with(name: &str, gl: Gl) -> Browser {
         for bin in [CHROMIUM, CHROMEDRIVER] {
             assert!(
                 std::path::Path::new(bin).exists(),
@@ -47,15 +79,28 @@ impl Browser {
         let profile =
             std::env::temp_dir().join(format!("msm-chromium-{name}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&profile);
+        // the flags that keep Chromium off a closed network, and WebGL's
+        let mut args: Vec<String> = [
+            "--headless=new",
+            "--no-sandbox",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--disable-dev-shm-usage",
+            "--window-size=1280,1400",
+        ]
+        .iter()
+        .chain(gl.flags())
+        .map(|a| a.to_string())
+        .collect();
+        args.push(format!("--user-data-dir={}", profile.display()));
         let caps = json!({
             "browserName": "chrome",
             "goog:chromeOptions": {
                 "binary": CHROMIUM,
-                // the flags that keep Chromium off a closed network
-                "args": ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic",
-                    "--no-first-run", "--disable-background-networking",
-                    "--disable-component-update", "--disable-sync", "--disable-dev-shm-usage",
-                    "--window-size=1280,1400", format!("--user-data-dir={}", profile.display())]
+                "args": args
             }
         });
         let caps: fantoccini::wd::Capabilities = caps.as_object().unwrap().clone();
@@ -655,6 +700,409 @@ async fn a_sweep_from_the_json_editor_and_its_plot() {
         .await
         .unwrap();
     assert_eq!(rows, json!(3));
-    b.shot("sweep").await;
+    // hovering a marker shows its values; a click opens its child
+    use fantoccini::actions::InputSource;
+    let second = b
+        .client
+        .find(Locator::Css("#sweep-plot .point:nth-of-type(2)"))
+        .await;
+    let marker = match second {
+        Ok(m) => m,
+        Err(_) => b
+            .client
+            .find(Locator::Css("#sweep-plot .point"))
+            .await
+            .unwrap(),
+    };
+    let (x, href) = (
+        marker.attr("data-x").await.unwrap().unwrap(),
+        marker.attr("data-href").await.unwrap().unwrap(),
+    );
+    let child = api["children"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["parameters"]["material.youngs_modulus"].as_f64() == x.parse().ok())
+        .unwrap_or_else(|| panic!("no child at {x}: {api}"));
+    assert_eq!(href, format!("/ui/jobs/{}", child["id"].as_str().unwrap()));
+    b.client
+        .perform_actions(fantoccini::actions::MouseActions::new("mouse".into()).then(
+            fantoccini::actions::PointerAction::MoveToElement {
+                element: marker.clone(),
+                duration: None,
+                x: 2.0,
+                y: 1.0,
+            },
+        ))
+        .await
+        .unwrap();
+    let tip = b
+        .until(
+            "the hover tip",
+            "const t = document.querySelector('#plot-tip'); return t && !t.hidden ? t.textContent : ''",
+            10,
+            |v| v.as_str().is_some_and(|t| !t.is_empty()),
+        )
+        .await;
+    let tip = tip.as_str().unwrap();
+    assert!(
+        tip.contains(&format!("material.youngs_modulus (job units) = {x}")),
+        "{tip}"
+    );
+    assert!(tip.contains("click to open"), "{tip}");
+    b.shot("sweep-hover").await;
+    b.client
+        .perform_actions(
+            fantoccini::actions::MouseActions::new("mouse".into())
+                .then(fantoccini::actions::PointerAction::Down {
+                    button: fantoccini::actions::MOUSE_BUTTON_LEFT,
+                })
+                .then(fantoccini::actions::PointerAction::Up {
+                    button: fantoccini::actions::MOUSE_BUTTON_LEFT,
+                }),
+        )
+        .await
+        .unwrap();
+    b.until("the child's page", "return location.pathname", 20, |v| {
+        v.as_str() == Some(href.as_str())
+    })
+    .await;
+    b.close().await;
+}
+
+/// Post `body` and wait for the job to succeed; its id.
+async fn finished_job(c: &reqwest::Client, s: &Server, body: &str) -> String {
+    let (code, accepted) = post(c, s, body).await;
+    assert_eq!(code, 202, "{accepted}");
+    let id = accepted["id"].as_str().unwrap().to_string();
+    wait_status(c, s, &id, "succeeded", 120).await;
+    id
+}
+
+impl Browser {
+    /// Open job `id`'s page and wait until its 3D views (`count`) have drawn
+    /// something.
+    async fn open_views(&self, s: &Server, id: &str, count: usize) {
+        self.goto(&s.url(&format!("/ui/jobs/{id}"))).await;
+        self.until(
+            "the 3D views",
+            "const v = window.msmView; return v && v.ready ? v.viewers.length : -1",
+            60,
+            |v| v.as_i64() == Some(count as i64),
+        )
+        .await;
+        self.until(
+            "a drawn canvas",
+            "return window.msmView.viewers[0].inked().inked",
+            30,
+            |v| v.as_u64().unwrap_or(0) > 2000,
+        )
+        .await;
+    }
+
+    /// The first view's pixels' digest once two frames apart agree.
+    async fn settled(&self) -> Value {
+        let read = "return window.msmView.viewers[0].inked().digest";
+        let mut last = self.eval(read).await;
+        for _ in 0..50 {
+            tokio::time::sleep(Duration::from_millis(100)).await;
+            let now = self.eval(read).await;
+            if now == last {
+                return now;
+            }
+            last = now;
+        }
+        panic!("the view never settled");
+    }
+
+    async fn eval(&self, script: &str) -> Value {
+        self.client.execute(script, vec![]).await.unwrap()
+    }
+
+    /// No script error on the page, nor in the views.
+    async fn no_errors(&self) {
+        let e = self
+            .eval("return (window.__errors || []).concat((window.msmView || {errors: []}).errors)")
+            .await;
+        assert_eq!(e, json!([]), "script errors");
+    }
+}
+
+#[tokio::test]
+async fn the_3d_view_draws_a_cantilever_a_drying_job_and_a_mode() {
+    let s = Server::start(&data_dir("browser-view"), &[]);
+    let c = reqwest::Client::new();
+    let cantilever = finished_job(&c, &s, &example("cantilever.json")).await;
+    let drying = finished_job(&c, &s, &example("drying-cubic.json")).await;
+    let modes = finished_job(&c, &s, &example("modes.json")).await;
+    let b = Browser::start_with("view", Gl::SwiftShader).await;
+
+    // the cantilever: both scenes drawn, bent, coloured, with a colour bar
+    b.open_views(&s, &cantilever, 2).await;
+    let bar = b.text("#view3d .colour-bar").await;
+    assert!(
+        bar.contains("displacement") && bar.contains("(a0)"),
+        "{bar}"
+    );
+    // changing the field changes the pixels
+    let before = b.settled().await;
+    let field = b.client.find(Locator::Css("#view0-field")).await.unwrap();
+    field.select_by_value("strain").await.unwrap();
+    b.until(
+        "other pixels for the strain",
+        "return window.msmView.viewers[0].inked().digest",
+        10,
+        |v| *v != before,
+    )
+    .await;
+    let bar = b.text("#view3d .colour-bar").await;
+    assert!(bar.contains("strain"), "{bar}");
+    // the deformation slider moves the tip: none at 0, down (-y) at the top
+    let set_scale = |x: &str| {
+        format!(
+            "const i = document.querySelector('#view0-scale'); i.value = {x}; \
+             i.dispatchEvent(new Event('input')); return window.msmView.viewers[0].tip()"
+        )
+    };
+    let rest = b.eval(&set_scale("0")).await;
+    let bent = b.eval(&set_scale("i.max")).await;
+    let y = |v: &Value| v["world"][1].as_f64().unwrap();
+    assert!(y(&bent) < y(&rest) - 0.05, "tip {rest} -> {bent}");
+    let moved = (bent["screen"][1].as_f64().unwrap() - rest["screen"][1].as_f64().unwrap()).abs()
+        + (bent["screen"][0].as_f64().unwrap() - rest["screen"][0].as_f64().unwrap()).abs();
+    assert!(moved > 5.0, "the tip moved {moved} px on the screen");
+    b.eval(&set_scale("i.max / 4")).await;
+    // orbit and reset by the keyboard: the pixels follow
+    let before = b.settled().await;
+    let canvas = b.client.find(Locator::Css("#view0-canvas")).await.unwrap();
+    canvas.send_keys("\u{E012}\u{E012}").await.unwrap(); // two left arrows
+    b.until(
+        "an orbit",
+        "return window.msmView.viewers[0].inked().digest",
+        10,
+        |v| *v != before,
+    )
+    .await;
+    canvas.send_keys("r").await.unwrap();
+    b.until(
+        "the reset",
+        "return window.msmView.viewers[0].inked().digest",
+        10,
+        |v| *v == before,
+    )
+    .await;
+    b.no_errors().await;
+
+    // a dynamic scene's live frames (SSE `frame` events, fed here as the
+    // page's stream hands them on): every node, then the tip alone by id
+    let frames = b
+        .eval(
+            "const v = window.msmView.viewers[0], n = v.h.nodes, P = v.a.positions; \
+             const b64 = (a) => btoa(String.fromCharCode(...new Uint8Array(a.buffer))); \
+             let tip = 0; for (let k = 0; k < n; k++) if (P[3 * k] > P[3 * tip]) tip = k; \
+             for (let i = 0; i < 3; i++) { const u = new Float32Array(3 * n); \
+               for (let k = 0; k < n; k++) u[3 * k + 2] = 0.5 * (i + 1) * P[3 * k] / P[3 * tip]; \
+               window.msmFrame({scene: 0, index: i, step: 10 * i, time: 0.1 * i, skipped: 0, dim: 3, \
+                 count: n, displacement: b64(u)}); } \
+             window.msmFrame({scene: 0, index: 3, step: 30, time: 0.3, skipped: 2, dim: 3, count: 1, \
+               ids: b64(new Uint32Array([tip])), displacement: b64(new Float32Array([0, 0, 4]))}); \
+             v.setScale(1); \
+             return [document.querySelector('#view0-frame').max, document.querySelector('#view0-live').textContent, \
+               v.tip().world[2] - P[3 * tip + 2], v.live[3].u[3 * (tip === 0 ? 1 : 0) + 2], \
+               v.live[2].u[3 * (tip === 0 ? 1 : 0) + 2]]",
+        )
+        .await;
+    assert_eq!(frames[0], "3", "{frames}");
+    let text = frames[1].as_str().unwrap();
+    assert!(
+        text.contains("4 of 4") && text.contains("step 30") && text.contains("2 not received"),
+        "{text}"
+    );
+    assert!(
+        (frames[2].as_f64().unwrap() - 4.0).abs() < 1e-4,
+        "the tip at frame 4: {frames}"
+    );
+    // the frame by id moved the tip alone: the other nodes keep frame 3's
+    assert_eq!(frames[3], frames[4], "{frames}");
+    let live = b.settled().await;
+    // scrubbed back to the first frame: the tip sinks back, the pixels change
+    let first = b
+        .eval(
+            "const i = document.querySelector('#view0-frame'); i.value = 0; i.dispatchEvent(new Event('input')); \
+             const v = window.msmView.viewers[0]; return [v.tip().world[2], v.liveAt]",
+        )
+        .await;
+    assert_eq!(first[1], 0, "{first}");
+    b.until(
+        "the first frame drawn",
+        "return window.msmView.viewers[0].inked().digest",
+        10,
+        |v| *v != live,
+    )
+    .await;
+    // replayed: it runs to the last frame again
+    b.click("#view0-replay").await;
+    b.until(
+        "the replay's end",
+        "return window.msmView.viewers[0].liveAt",
+        10,
+        |v| v == 3,
+    )
+    .await;
+    b.click("#view0-live-on").await;
+    // the colour map: cividis draws other pixels than viridis
+    let viridis = b.settled().await;
+    let map = b.client.find(Locator::Css("#view0-map")).await.unwrap();
+    map.select_by_value("cividis").await.unwrap();
+    b.until(
+        "cividis",
+        "return window.msmView.viewers[0].inked().digest",
+        10,
+        |v| *v != viridis,
+    )
+    .await;
+    let stops = b
+        .eval("return window.msmView.viewers[0].bar.querySelectorAll('stop').length")
+        .await;
+    assert_eq!(stops, 18);
+    map.select_by_value("viridis").await.unwrap();
+    b.no_errors().await;
+    b.eval("window.msmView.viewers[0].setField('displacement_magnitude'); document.querySelector('#view3d').scrollIntoView()").await;
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    b.shot("view-cantilever").await;
+    let png = b.client.screenshot().await.unwrap();
+    std::fs::write(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("docs/dashboard-3d.png"),
+        png,
+    )
+    .unwrap();
+
+    // drying: coloured by the step each spring broke in, stepped through
+    b.open_views(&s, &drying, 1).await;
+    assert_eq!(
+        b.eval("return window.msmView.viewers[0].field.name").await,
+        "broken_step"
+    );
+    let last = b.settled().await;
+    b.shot("view-drying").await;
+    b.eval("const i = document.querySelector('#view0-step'); i.value = 0; i.dispatchEvent(new Event('input'))")
+        .await;
+    b.until(
+        "no cracks at step 0",
+        "return window.msmView.viewers[0].inked().digest",
+        10,
+        |v| *v != last,
+    )
+    .await;
+    b.no_errors().await;
+    b.shot("view-drying-step-0").await;
+
+    // a mode rings: its pixels change by themselves
+    b.open_views(&s, &modes, 2).await;
+    let first = b
+        .eval("return window.msmView.viewers[0].inked().digest")
+        .await;
+    b.until(
+        "a ringing mode",
+        "return window.msmView.viewers[0].inked().digest",
+        10,
+        |v| *v != first,
+    )
+    .await;
+    b.no_errors().await;
+    b.shot("view-modes").await;
+    b.close().await;
+
+    // without WebGL the page says so and shows its plots
+    let b = Browser::start_with("view-off", Gl::Off).await;
+    b.goto(&s.url(&format!("/ui/jobs/{cantilever}"))).await;
+    b.until(
+        "the no-WebGL note",
+        "const v = document.querySelector('#view3d'); return v ? v.textContent : ''",
+        30,
+        |v| v.as_str().is_some_and(|t| t.contains("no WebGL")),
+    )
+    .await;
+    b.until(
+        "plots",
+        "return document.querySelectorAll('figure.plot svg').length",
+        30,
+        |v| v == 2,
+    )
+    .await;
+    b.no_errors().await;
+    b.close().await;
+}
+
+/// The 3D view's speed (docs/benchmarks.md, "The dashboard's 3D view"): the
+/// first render of a 10^5-node network's view after the page's navigation,
+/// and frames per second while orbiting a view of about 2 x 10^5 springs,
+/// in headless Chromium with software WebGL. Prints its figures; asserts
+/// nothing about time. `cargo test --test browser bench_the_3d_view -- --ignored --nocapture`
+#[tokio::test]
+#[ignore = "a benchmark: run by hand, figures in docs/benchmarks.md"]
+async fn bench_the_3d_view() {
+    let s = Server::start(&data_dir("browser-view-bench"), &[]);
+    let c = reqwest::Client::new();
+    let job = |size: [f64; 3], artifacts: Value| {
+        json!({"name": "view-bench", "network": {"kind": "cubic", "spacing": 1},
+            "shape": {"kind": "box", "size": size}, "material": {"youngs_modulus": 100},
+            "scenes": [{"kind": "cantilever", "force": 1.0}], "artifacts": artifacts})
+        .to_string()
+    };
+    let big = finished_job(&c, &s, &job([100.0, 32.0, 32.0], json!(["view"]))).await;
+    let lines = finished_job(&c, &s, &job([56.0, 19.0, 19.0], json!(["summary", "view"]))).await;
+    let b = Browser::start_with("view-bench", Gl::SwiftShader).await;
+    for (what, id) in [
+        ("10^5-node network", &big),
+        ("2 x 10^5-spring view", &lines),
+    ] {
+        let url = s.url(&format!("/jobs/{id}/scenes/0/view"));
+        let bytes = c
+            .get(&url)
+            .send()
+            .await
+            .unwrap()
+            .bytes()
+            .await
+            .unwrap()
+            .len();
+        // on the wire to a browser, which asks for gzip (reqwest here does
+        // not inflate: these are the compressed bytes)
+        let gz = c
+            .get(&url)
+            .header("accept-encoding", "gzip")
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(gz.headers()["content-encoding"], "gzip");
+        let gzipped = gz.bytes().await.unwrap().len();
+        b.open_views(&s, id, 1).await;
+        let counts = b
+            .eval("const h = window.msmView.viewers[0].h; return [h.network_nodes, h.network_springs, h.nodes, h.springs, h.subset]")
+            .await;
+        let first = b.eval("return window.msmView.firstRender").await;
+        b.eval(
+            "const v = window.msmView.viewers[0]; window.__fps = [v.frameCount, performance.now()]; \
+             window.__spin = true; (function spin() { if (!window.__spin) return; v.orbit(0.01, 0); \
+             requestAnimationFrame(spin); })();",
+        )
+        .await;
+        tokio::time::sleep(Duration::from_secs(4)).await;
+        let fps = b
+            .eval(
+                "window.__spin = false; const v = window.msmView.viewers[0]; \
+                 return (v.frameCount - window.__fps[0]) / ((performance.now() - window.__fps[1]) / 1000)",
+            )
+            .await;
+        let (n, m) = (counts[2].as_f64().unwrap(), counts[3].as_f64().unwrap());
+        println!(
+            "{what}: network/view nodes, springs, subset {counts}; view {bytes} bytes, \
+             {gzipped} gzipped: {:.2} of the budget 8 B/spring + 16 B/node ({:.0} bytes); \
+             first render {first} ms after navigation; orbiting {fps} frames/s",
+            gzipped as f64 / (8.0 * m + 16.0 * n),
+            8.0 * m + 16.0 * n
+        );
+    }
     b.close().await;
 }
