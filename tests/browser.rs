@@ -893,6 +893,16 @@ async fn the_3d_view_draws_a_cantilever_a_drying_job_and_a_mode() {
     .await;
     b.no_errors().await;
 
+    b.eval("window.msmView.viewers[0].setField('displacement_magnitude'); document.querySelector('#view3d').scrollIntoView()").await;
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    b.shot("view-cantilever").await;
+    let png = b.client.screenshot().await.unwrap();
+    std::fs::write(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("docs/dashboard-3d.png"),
+        png,
+    )
+    .unwrap();
+
     // a dynamic scene's live frames (SSE `frame` events, fed here as the
     // page's stream hands them on): every node, then the tip alone by id
     let frames = b
@@ -967,15 +977,6 @@ async fn the_3d_view_draws_a_cantilever_a_drying_job_and_a_mode() {
     assert_eq!(stops, 18);
     map.select_by_value("viridis").await.unwrap();
     b.no_errors().await;
-    b.eval("window.msmView.viewers[0].setField('displacement_magnitude'); document.querySelector('#view3d').scrollIntoView()").await;
-    tokio::time::sleep(Duration::from_millis(300)).await;
-    b.shot("view-cantilever").await;
-    let png = b.client.screenshot().await.unwrap();
-    std::fs::write(
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("docs/dashboard-3d.png"),
-        png,
-    )
-    .unwrap();
 
     // drying: coloured by the step each spring broke in, stepped through
     b.open_views(&s, &drying, 1).await;

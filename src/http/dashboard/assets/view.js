@@ -226,7 +226,10 @@ class Viewer {
 
   scenery() {
     const h = this.h, a = this.a;
-    this.renderer = new THREE.WebGLRenderer({ canvas: this.canvas, antialias: true, preserveDrawingBuffer: true });
+    // multisampling costs a software renderer (SwiftShader) most on a big
+    // view: on for small ones only
+    const smooth = h.springs <= 50000;
+    this.renderer = new THREE.WebGLRenderer({ canvas: this.canvas, antialias: smooth, preserveDrawingBuffer: true });
     this.renderer.outputColorSpace = THREE.LinearSRGBColorSpace;
     this.renderer.setPixelRatio(Math.min(2, window.devicePixelRatio || 1));
     this.renderer.setClearColor(BACKGROUND, 1);
