@@ -586,6 +586,17 @@ pub fn artifact_bytes(plan: &Plan) -> (f64, String) {
                     };
                     2.0 * f.max_bytes(n, m, d) + n * (80.0 + 75.0 * loads) + n * 12.0 + 4096.0
                 }
+                // a modes scene's view holds its shapes as frames
+                Format::View => {
+                    let frames = match s {
+                        ScenePlan::Modes(md) => md.count as f64,
+                        _ => 0.0,
+                    };
+                    let most = 2.0 * crate::artifacts::view::MAX_SPRINGS as f64;
+                    let nodes = if m <= most / 2.0 { n } else { n.min(most) };
+                    f.max_bytes(n, m, d)
+                        + crate::artifacts::format::view_frames_bytes(nodes, frames)
+                }
                 f => f.max_bytes(n, m, d),
             })
             .sum();

@@ -43,7 +43,7 @@ pub struct Limits {
 }
 
 fn default_max_frame_bytes() -> u64 {
-    1 << 30
+    crate::scenes::dynamic::frames::DEFAULT_MAX_FRAME_BYTES
 }
 
 fn default_max_triangles() -> u64 {
@@ -378,5 +378,17 @@ mod tests {
             ..limits
         };
         exact.fits(n).unwrap();
+    }
+}
+
+#[cfg(test)]
+mod dynamic_defaults {
+    #[test]
+    fn a_stored_dynamic_plan_defaults_to_the_default_limits() {
+        let l = super::Limits::default();
+        assert_eq!(
+            l.max_steps as usize,
+            crate::scenes::dynamic::DEFAULT_MAX_STEPS
+        );
     }
 }

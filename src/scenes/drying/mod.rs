@@ -395,6 +395,13 @@ pub fn run(
         files,
         node_stress: Vec::new(),
         modes: Vec::new(),
+        broken_step: {
+            let mut step = vec![0u32; sp.len()];
+            for b in &f.breaks {
+                step[b.spring as usize] = b.step as u32;
+            }
+            step
+        },
         ..Default::default()
     };
     let broken_springs = f.breaks.len();

@@ -19,6 +19,9 @@ use crate::solve::assemble::{DofMap, NONE};
 /// Nodes a live frame shows at most (12 bytes each before encoding).
 pub const MAX_FRAME_NODES: usize = 65_536;
 
+/// The default byte budget of one event stream's frames (`--max-frame-mib`).
+pub const DEFAULT_MAX_FRAME_BYTES: u64 = 1 << 30;
+
 /// Frames a scene may store at most (each a full VTU).
 pub const MAX_STORED_FRAMES: usize = 1000;
 

@@ -125,12 +125,16 @@ pub struct DynamicParams {
     pub max_frame_bytes: f64,
 }
 
+/// A stored plan from before these fields: the default limits' (a test in
+/// `job::limits` holds them equal).
+pub const DEFAULT_MAX_STEPS: usize = 1_000_000;
+
 fn default_max_steps() -> usize {
-    crate::job::limits::Limits::default().max_steps as usize
+    DEFAULT_MAX_STEPS
 }
 
 fn default_max_frame_bytes() -> f64 {
-    crate::job::limits::Limits::default().max_frame_bytes as f64
+    frames::DEFAULT_MAX_FRAME_BYTES as f64
 }
 
 /// The damping that ran.
