@@ -339,6 +339,39 @@ fn bad_modes_inputs_are_refused_naming_the_field() {
 }
 
 #[test]
+fn more_modes_than_the_nodes_have_dofs_are_refused_at_admission() {
+    // 4 x 2 x 2 nodes: 48 dofs before the supports hold theirs
+    let job = |count: usize| bar(0.5, 2.0, json!([{"kind": "modes", "count": count}]), None);
+    let limits = msm::job::Limits::default();
+    let e = msm::job::admit(&job(49).to_string(), &limits).unwrap_err();
+    assert_eq!(e.field(), Some("scenes[0].count"));
+    let m = e.message();
+    assert!(m.contains("16 nodes, 48 degrees of freedom"), "{m}");
+    assert!(m.contains("checked when the network is built"), "{m}");
+    // the same refusal from `msm run` (exit 2) names the field
+    let (f, m) = refused("admission", &job(49));
+    assert_eq!(f, "scenes[0].count");
+    assert!(m.contains("48 degrees of freedom"), "{m}");
+    // within the nodes' dofs but above the free ones: admitted, refused when
+    // the built network's supports are known
+    assert!(msm::job::admit(&job(40).to_string(), &limits).is_ok());
+    // a random network: its target count bounds its nodes
+    let random = json!({
+        "network": {"kind": "random", "min_distance": 0.25, "max_distance": 0.48, "nodes": 20, "seed": 1},
+        "shape": {"kind": "box", "size": [2, 1, 1]},
+        "material": {"youngs_modulus": 250, "density": 1},
+        "scenes": [{"kind": "modes", "count": 61}],
+    });
+    let e = msm::job::admit(&random.to_string(), &limits).unwrap_err();
+    assert_eq!(e.field(), Some("scenes[0].count"));
+    assert!(
+        e.message().contains("60 degrees of freedom"),
+        "{}",
+        e.message()
+    );
+}
+
+#[test]
 fn mode_shapes_are_vtu_point_fields() {
     let dir = temp_dir("vtu");
     let mut job = bar(

@@ -243,6 +243,11 @@ fn estimated(mut plan: Plan, job: &Job, limits: &Limits) -> Result<Plan> {
     plan.estimate.artifact_bytes = bytes;
     plan.estimate.artifact_field = field;
     limits.check(&plan.estimate)?;
+    for scene in &plan.scenes {
+        if let ScenePlan::Modes(m) = scene {
+            crate::job::spec::check_modes_count(m, plan.shape.dim(), &plan.estimate.network)?;
+        }
+    }
     plan.needs = Needs::of(job, &plan.estimate);
     Ok(plan)
 }

@@ -26,7 +26,7 @@ pub use load::{
     check_on as check_load_on, AppliedLoadSpec, BoxRegionSpec, EstimateSpec, LoadSpec, PlaneSpec,
     RegionSpec, SphereRegionSpec, SupportSpec,
 };
-pub use modes::{check_on as check_modes_on, ModesSpec};
+pub use modes::{check_count as check_modes_count, check_on as check_modes_on, ModesSpec};
 pub use scenes::{axis, CantileverSpec, DryingSpec, HomogenizeSpec, PointForceSpec, UniaxialSpec};
 
 /// One job: a network filling a shape, a material to match, scenes to run.

@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::geometry::Shape;
+use crate::network::Counts;
 use crate::scenes::load::SupportKind;
 use crate::scenes::modes::{ModesParams, MAX_COUNT};
 
@@ -77,6 +78,28 @@ impl ModesSpec {
 pub fn check_on(params: &ModesParams, shape: &Shape) -> Result<()> {
     for s in params.supports.iter().flatten() {
         s.region.check_on(shape, &format!("{}.region", s.at))?;
+    }
+    Ok(())
+}
+
+/// The refusal the network's counts decide before it is built: more modes
+/// than the degrees of freedom of all its nodes (`nodes` exact, or an upper
+/// bound: a random network's target count before its floppy nodes are
+/// pruned). The exact free dofs, less the supports' and the rigid-body
+/// modes, need the built network: the scene checks those when it runs.
+pub fn check_count(params: &ModesParams, dim: usize, nodes: &Counts) -> Result<()> {
+    let dofs = dim as f64 * nodes.nodes;
+    if params.count as f64 > dofs {
+        return Err(Error::invalid(
+            format!("{}.count", params.at),
+            format!(
+                "{} modes asked, but the network has {}{} nodes, {} degrees of freedom before the supports hold theirs: ask for fewer (the exact free degrees of freedom, less the supports' and the rigid-body modes, are checked when the network is built)",
+                params.count,
+                if nodes.exact { "" } else { "at most " },
+                nodes.nodes,
+                dofs
+            ),
+        ));
     }
     Ok(())
 }
