@@ -66,6 +66,13 @@ fn case(arg: &str) {
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
+    if args.iter().any(|a| a == "--trace") {
+        // the per-iteration trace of LOBPCG (time per step, residuals)
+        tracing_subscriber::fmt()
+            .with_env_filter(tracing_subscriber::EnvFilter::new("msm::eigen=debug"))
+            .with_writer(std::io::stderr)
+            .init();
+    }
     if let Some(i) = args.iter().position(|a| a == "--case") {
         case(&args[i + 1]);
         return;

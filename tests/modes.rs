@@ -172,7 +172,11 @@ fn lobpcg_with_multigrid_matches_the_dense_solver() {
                 "scene {s}: dense {a} vs lobpcg {b}"
             );
         }
-        assert!(l["max_residual"].as_f64().unwrap() <= 1e-9);
+        // the default solver tolerance 1e-10 is the eigenvalues': LOBPCG
+        // converges the residuals to its square root
+        assert!(l["max_residual"].as_f64().unwrap() <= 1e-5);
+        let tol = l["solver"]["tolerance"].as_f64().unwrap();
+        assert!((tol - 1e-5).abs() <= 1e-15, "{tol}");
         assert_eq!(
             d["rigid_modes"].as_array().unwrap().len(),
             l["rigid_modes"].as_array().unwrap().len()
@@ -247,7 +251,7 @@ fn a_node_centred_bar_rings_at_beam_theory_at_every_resolution() {
             vs_own.abs() <= 0.01,
             "{across} across: axial {axial}, E {e_uni}"
         );
-        assert!(s["max_residual"].as_f64().unwrap() <= 1e-8);
+        assert!(s["max_residual"].as_f64().unwrap() <= 1e-5);
         // Timoshenko applies (L/h = 9.9); Euler-Bernoulli, at L/h >= 10, not
         let v = s["validity"].as_array().unwrap();
         assert_eq!(v[0]["errors"][0], "modes[].error_vs_euler_bernoulli");

@@ -559,7 +559,10 @@ pub fn run(
         Method::Direct => EigenMethod::Dense,
         Method::Cg | Method::Multigrid => EigenMethod::Lobpcg,
     };
-    let pairs = eigen::lowest(&problem, method, opts.tolerance, opts.max_iterations, ctl)?;
+    // an eigenvalue's error goes as its residual squared: the solver's
+    // tolerance is the eigenvalues', their residuals' its square root
+    let tolerance = opts.tolerance.sqrt();
+    let pairs = eigen::lowest(&problem, method, tolerance, opts.max_iterations, ctl)?;
     let lambda_ref = pairs.values.get(rigid).copied().unwrap_or(1.0);
     let residuals: Vec<f64> = (0..pairs.values.len())
         .map(|j| {

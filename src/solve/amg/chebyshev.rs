@@ -5,7 +5,10 @@ use rayon::prelude::*;
 
 use crate::solve::operator::Operator;
 
-const CHEBYSHEV_DEGREE: usize = 3;
+pub(super) const CHEBYSHEV_DEGREE: usize = 3;
+
+/// The smoothed interval's lower end is lmax / LMIN_RATIO.
+pub(super) const LMIN_RATIO: f64 = 30.0;
 
 /// The Chebyshev smoother's upper bound over the Lanczos estimate of the
 /// largest eigenvalue of D^-1 A (a lower bound: within 1% on a path
@@ -24,7 +27,7 @@ pub fn chebyshev(
     zero: bool,
 ) {
     let n = b.len();
-    let lmin = lmax / 30.0;
+    let lmin = lmax / LMIN_RATIO;
     let theta = 0.5 * (lmax + lmin);
     let delta = 0.5 * (lmax - lmin);
     let sigma = theta / delta;

@@ -18,9 +18,11 @@
 //! hierarchy's storage (rows sharing one column list), `row_groups.rs` the
 //! finest matrix read a node's rows at a time, `chebyshev.rs` the smoother,
 //! `release_pages.rs` the freed memory handed back between the set-up's
-//! phases; here the hierarchy, its set-up and its V-cycle.
+//! phases, `block.rs` the V-cycle of a block of vectors at once (LOBPCG's);
+//! here the hierarchy, its set-up and its V-cycle.
 
 pub mod aggregation;
+pub mod block;
 pub mod chebyshev;
 pub mod galerkin;
 pub mod grouped;

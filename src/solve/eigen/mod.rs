@@ -2,11 +2,13 @@
 //! stiffness of the free dofs and M the diagonal lumped masses: `dense.rs`
 //! for small systems (M^-1/2 K M^-1/2 through faer's self-adjoint
 //! eigendecomposition), `lobpcg.rs` above (Knyazev 2001, preconditioned by
-//! the multigrid V-cycle of K). Every pair's residual ||K u - lambda M u|| is
+//! the multigrid V-cycle of K; `tall.rs` its products of tall blocks).
+//! Every pair's residual ||K u - lambda M u|| is
 //! recomputed from K and M, whichever method ran.
 
 pub mod dense;
 pub mod lobpcg;
+mod tall;
 
 use std::borrow::Cow;
 
@@ -22,12 +24,6 @@ use crate::solve::csr::{norm, Csr};
 /// 12 MB at this size, and the eigendecomposition about 9 n^3 operations:
 /// a second on 2 cores, where LOBPCG takes a fraction of it).
 pub const DENSE_LIMIT: usize = 1200;
-
-/// The eigen solver's residual tolerance is the solver options' but never
-/// tighter than this: LOBPCG's residuals stall near the round-off of K u
-/// (eps times the condition of K), and an eigenvalue's error goes as the
-/// square of its residual.
-pub const MIN_TOLERANCE: f64 = 1e-9;
 
 /// Which eigen solver to run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -64,7 +60,8 @@ pub struct EigenReport {
     pub iterations: usize,
     /// LOBPCG's block size: the pairs asked for plus guard vectors.
     pub block_size: Option<usize>,
-    /// The residual tolerance LOBPCG converged to.
+    /// The residual tolerance LOBPCG converged to (a pair whose round-off
+    /// floor is higher: to near that floor).
     pub tolerance: f64,
     /// The preconditioner of LOBPCG (`multigrid`).
     pub preconditioner: Option<Cow<'static, str>>,
@@ -79,7 +76,9 @@ pub struct Eigenpairs {
     pub report: EigenReport,
 }
 
-/// The lowest `problem.count` pairs.
+/// The lowest `problem.count` pairs; LOBPCG converges each pair's residual
+/// ||K u - lambda M u|| / ||K u|| to `tolerance`, or to near its round-off
+/// floor where that is higher (`lobpcg.rs`).
 pub fn lowest(
     problem: &Problem,
     method: EigenMethod,
@@ -114,11 +113,10 @@ pub fn lowest(
         // LOBPCG needs room for its three blocks
         EigenMethod::Auto => n <= DENSE_LIMIT || 3 * lobpcg::block_size(problem) >= n,
     };
-    let tol = tolerance.max(MIN_TOLERANCE);
     let mut out = if dense {
         dense::lowest(problem, ctl)?
     } else {
-        lobpcg::lowest(problem, tol, max_iterations, ctl)?
+        lobpcg::lowest(problem, tolerance, max_iterations, ctl)?
     };
     out.report.seconds = t.elapsed().as_secs_f64();
     Ok(out)
