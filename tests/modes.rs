@@ -172,7 +172,11 @@ fn lobpcg_with_multigrid_matches_the_dense_solver() {
                 "scene {s}: dense {a} vs lobpcg {b}"
             );
         }
-        assert!(l["max_residual"].as_f64().unwrap() <= 1e-9);
+        // the default solver tolerance 1e-10 is the eigenvalues': LOBPCG
+        // converges the residuals to its square root
+        assert!(l["max_residual"].as_f64().unwrap() <= 1e-5);
+        let tol = l["solver"]["tolerance"].as_f64().unwrap();
+        assert!((tol - 1e-5).abs() <= 1e-15, "{tol}");
         assert_eq!(
             d["rigid_modes"].as_array().unwrap().len(),
             l["rigid_modes"].as_array().unwrap().len()
@@ -247,7 +251,7 @@ fn a_node_centred_bar_rings_at_beam_theory_at_every_resolution() {
             vs_own.abs() <= 0.01,
             "{across} across: axial {axial}, E {e_uni}"
         );
-        assert!(s["max_residual"].as_f64().unwrap() <= 1e-8);
+        assert!(s["max_residual"].as_f64().unwrap() <= 1e-5);
         // Timoshenko applies (L/h = 9.9); Euler-Bernoulli, at L/h >= 10, not
         let v = s["validity"].as_array().unwrap();
         assert_eq!(v[0]["errors"][0], "modes[].error_vs_euler_bernoulli");
@@ -336,6 +340,39 @@ fn bad_modes_inputs_are_refused_naming_the_field() {
         {"region": {"plane": {"axis": "x", "side": "min", "depth": 0.3}}, "displacement": [0.1, 0, 0]}]});
     let (f, _) = refused("moving", &one(moving));
     assert_eq!(f, "scenes[0].supports[0].displacement");
+}
+
+#[test]
+fn more_modes_than_the_nodes_have_dofs_are_refused_at_admission() {
+    // 4 x 2 x 2 nodes: 48 dofs before the supports hold theirs
+    let job = |count: usize| bar(0.5, 2.0, json!([{"kind": "modes", "count": count}]), None);
+    let limits = msm::job::Limits::default();
+    let e = msm::job::admit(&job(49).to_string(), &limits).unwrap_err();
+    assert_eq!(e.field(), Some("scenes[0].count"));
+    let m = e.message();
+    assert!(m.contains("16 nodes, 48 degrees of freedom"), "{m}");
+    assert!(m.contains("checked when the network is built"), "{m}");
+    // the same refusal from `msm run` (exit 2) names the field
+    let (f, m) = refused("admission", &job(49));
+    assert_eq!(f, "scenes[0].count");
+    assert!(m.contains("48 degrees of freedom"), "{m}");
+    // within the nodes' dofs but above the free ones: admitted, refused when
+    // the built network's supports are known
+    assert!(msm::job::admit(&job(40).to_string(), &limits).is_ok());
+    // a random network: its target count bounds its nodes
+    let random = json!({
+        "network": {"kind": "random", "min_distance": 0.25, "max_distance": 0.48, "nodes": 20, "seed": 1},
+        "shape": {"kind": "box", "size": [2, 1, 1]},
+        "material": {"youngs_modulus": 250, "density": 1},
+        "scenes": [{"kind": "modes", "count": 61}],
+    });
+    let e = msm::job::admit(&random.to_string(), &limits).unwrap_err();
+    assert_eq!(e.field(), Some("scenes[0].count"));
+    assert!(
+        e.message().contains("60 degrees of freedom"),
+        "{}",
+        e.message()
+    );
 }
 
 #[test]
