@@ -30,14 +30,16 @@ use crate::http::AppState;
             content(
                 (String = "application/json"), (String = "text/csv"), (String = "image/svg+xml"),
                 (String = "text/plain"), (Binary = "application/zip"), (Binary = "application/gzip"),
-                (Binary = "application/octet-stream"))),
+                (Binary = "application/octet-stream"), (Binary = "application/xml"),
+                (Binary = "application/vnd.msm.view"))),
         (status = 206, description = "The range asked for, with the file's content type",
             headers(("Content-Range" = String, description = "`bytes START-END/SIZE`"),
                 ("Content-Length" = u64, description = "The range's size in bytes")),
             content(
                 (Binary = "application/json"), (Binary = "text/csv"), (Binary = "image/svg+xml"),
                 (Binary = "text/plain"), (Binary = "application/zip"), (Binary = "application/gzip"),
-                (Binary = "application/octet-stream"))),
+                (Binary = "application/octet-stream"), (Binary = "application/xml"),
+                (Binary = "application/vnd.msm.view"))),
         (status = 304, description = "Not modified since `If-Modified-Since`"),
         (status = 401, response = crate::http::openapi::Unauthorized),
         (status = 404, description = "No such job or artifact (`not_found`)", body = ErrorResponse),

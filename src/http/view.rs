@@ -46,9 +46,16 @@ const MAX_BYTES: u64 = 256 << 20;
     ))]
 pub async fn view(
     State(st): State<AppState>,
-    Path((id, n)): Path<(String, usize)>,
+    Path((id, n)): Path<(String, String)>,
     headers: HeaderMap,
 ) -> Result<Response, ApiError> {
+    // a segment that is not a scene index names no scene: 404, as an index
+    // past the job's scenes
+    let n: usize = n.parse().map_err(|_| {
+        ApiError::NotFound(format!(
+            "no scene {n:?}: a scene is named by its index in `scenes`"
+        ))
+    })?;
     let plain = !id.is_empty()
         && id
             .chars()

@@ -39,13 +39,16 @@ pub struct VelocitySpec {
     pub region: RegionSpec,
     /// [vx, vy, vz] (a0 / t0), default 0.
     #[serde(default)]
+    #[schema(schema_with = velocity_schema)]
     pub velocity: [f64; 3],
     /// [wx, wy, wz] (1 / t0): a rigid spin about `center`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(schema_with = angular_schema)]
     pub angular_velocity: Option<[f64; 3]>,
     /// With `angular_velocity`: the point it spins about (a0); default the
     /// region's centre of mass.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(schema_with = center_schema)]
     pub center: Option<[f64; 3]>,
 }
 
@@ -117,7 +120,7 @@ pub struct DynamicSpec {
     /// Points inside the object whose nearest node's displacement and
     /// velocity are recorded (a0).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    #[schema(max_items = 64)]
+    #[schema(schema_with = probes_schema)]
     pub probes: Vec<[f64; 3]>,
     /// Record the probes and energies every this many steps; default so
     /// that a run keeps about 4000 records.
@@ -147,6 +150,25 @@ pub struct DynamicSpec {
     #[serde(default)]
     #[schema(schema_with = super::artifacts::schema)]
     pub artifacts: Option<super::Artifacts>,
+}
+
+fn velocity_schema() -> utoipa::openapi::schema::Array {
+    super::load::vec3("[vx, vy, vz] (a0 / t0), default 0")
+}
+
+fn angular_schema() -> utoipa::openapi::schema::Array {
+    super::load::vec3("[wx, wy, wz] (1 / t0): a rigid spin about `center`")
+}
+
+fn center_schema() -> utoipa::openapi::schema::Array {
+    super::load::vec3("the point a spin is about (a0); default the region's centre of mass")
+}
+
+/// The `load` scene's probes, at most [`MAX_PROBES`].
+fn probes_schema() -> utoipa::openapi::schema::Array {
+    let mut a = super::load::probes();
+    a.max_items = Some(MAX_PROBES);
+    a
 }
 
 fn integrator_schema() -> utoipa::openapi::schema::Object {

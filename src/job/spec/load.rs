@@ -43,7 +43,7 @@ pub struct RegionSpec {
 }
 
 /// Three numbers, a point or a vector (the schema's `[f64; 3]`).
-fn vec3(description: &str) -> utoipa::openapi::schema::Array {
+pub(crate) fn vec3(description: &str) -> utoipa::openapi::schema::Array {
     use utoipa::openapi::schema::{ArrayBuilder, ObjectBuilder, Type};
     ArrayBuilder::new()
         .items(ObjectBuilder::new().schema_type(Type::Number))
@@ -73,7 +73,7 @@ fn gravity() -> utoipa::openapi::schema::Array {
     vec3("acceleration [gx, gy, gz] of a body force on every node's mass (material.density)")
 }
 
-fn probes() -> utoipa::openapi::schema::Array {
+pub(crate) fn probes() -> utoipa::openapi::schema::Array {
     use utoipa::openapi::schema::ArrayBuilder;
     ArrayBuilder::new()
         .items(utoipa::openapi::schema::ArrayItems::RefOrSchema(Box::new(
