@@ -58,6 +58,7 @@ pub struct VelocitySpec {
 pub struct DampingSpec {
     /// [alpha, beta] of C = alpha M + beta K.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(schema_with = rayleigh_schema)]
     pub rayleigh: Option<[f64; 2]>,
     /// The damping ratio zeta at `frequency`: alpha = zeta omega, beta =
     /// zeta / omega (the ratio is least there and zeta).
@@ -150,6 +151,22 @@ pub struct DynamicSpec {
     #[serde(default)]
     #[schema(schema_with = super::artifacts::schema)]
     pub artifacts: Option<super::Artifacts>,
+}
+
+fn rayleigh_schema() -> utoipa::openapi::schema::Array {
+    use utoipa::openapi::schema::{ArrayBuilder, ObjectBuilder, Type};
+    ArrayBuilder::new()
+        .items(
+            ObjectBuilder::new()
+                .schema_type(Type::Number)
+                .minimum(Some(0.0)),
+        )
+        .min_items(Some(2))
+        .max_items(Some(2))
+        .description(Some(
+            "[alpha, beta] of C = alpha M + beta K, each at least 0",
+        ))
+        .build()
 }
 
 fn velocity_schema() -> utoipa::openapi::schema::Array {
