@@ -296,7 +296,7 @@ fn bad_inputs_are_refused_naming_their_field() {
         (
             json!({"damping": {"rayleigh": [0, -1]}}),
             "scenes[0].damping.rayleigh[1]",
-            "negative",
+            "at least 0",
         ),
         (
             json!({"probes": [[20, 0.5, 0.5]]}),
