@@ -11,12 +11,10 @@ use crate::geometry::Shape;
 use crate::scenes::dynamic::{
     DampingParams, DynamicParams, Length, TimeStep, Velocity, MAX_PROBES, MAX_RECORDS,
 };
-use crate::scenes::load::{Load, LoadParams, SupportKind};
+use crate::scenes::load::{Load, LoadParams};
 use crate::solve::dynamics::{History, Integrator};
 
-use super::load::{
-    load_params, loads_params, supports_params, AppliedLoadSpec, RegionSpec, SupportSpec,
-};
+use super::load::{load_params, loads_params, AppliedLoadSpec, RegionSpec, SupportSpec};
 
 /// A load of the `dynamic` scene: the `load` scene's (`force` with
 /// `region`, `pressure` with `group`, or `gravity`) and its time course.
@@ -308,22 +306,11 @@ impl DynamicSpec {
                 "must be at least 1",
             ));
         }
-        let supports = match &self.supports {
-            None => None,
-            Some(list) => {
-                let s = supports_params(list, at)?;
-                if let Some(x) = s
-                    .iter()
-                    .find(|s| matches!(s.kind, SupportKind::Displacement(_)))
-                {
-                    return Err(Error::invalid(
-                        format!("{}.displacement", x.at),
-                        "a dynamic scene's support holds components at zero: give fix (start from an imposed displacement with release)",
-                    ));
-                }
-                Some(s)
-            }
-        };
+        let supports = super::modes::fixed_supports(
+            self.supports.as_deref(),
+            at,
+            "a dynamic scene's support holds components at zero: give fix (start from an imposed displacement with release)",
+        )?;
         let release = loads_params(&self.release, &format!("{at}.release"))?;
         let mut loads = Vec::with_capacity(self.loads.len());
         for (k, l) in self.loads.iter().enumerate() {

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::geometry::Shape;
 use crate::network::Counts;
-use crate::scenes::load::SupportKind;
+use crate::scenes::load::{Support, SupportKind};
 use crate::scenes::modes::{ModesParams, MAX_COUNT};
 
 use super::load::{supports_params, SupportSpec};
@@ -40,6 +40,25 @@ fn default_count() -> usize {
     10
 }
 
+/// The supports of a scene that holds components at zero only (`modes`,
+/// `dynamic`): None for the default clamp; a `displacement` is refused on its
+/// path with `why`.
+pub(crate) fn fixed_supports(
+    list: Option<&[SupportSpec]>,
+    at: &str,
+    why: &str,
+) -> Result<Option<Vec<Support>>> {
+    let Some(list) = list else { return Ok(None) };
+    let s = supports_params(list, at)?;
+    if let Some(x) = s
+        .iter()
+        .find(|s| matches!(s.kind, SupportKind::Displacement(_)))
+    {
+        return Err(Error::invalid(format!("{}.displacement", x.at), why));
+    }
+    Ok(Some(s))
+}
+
 impl ModesSpec {
     /// The scene's parameters; `at` is the scene's path (`scenes[2]`).
     pub fn params(&self, at: &str) -> Result<ModesParams> {
@@ -49,22 +68,11 @@ impl ModesSpec {
                 format!("must be 1 to {MAX_COUNT}, got {}", self.count),
             ));
         }
-        let supports = match &self.supports {
-            None => None,
-            Some(list) => {
-                let s = supports_params(list, at)?;
-                if let Some(x) = s
-                    .iter()
-                    .find(|s| matches!(s.kind, SupportKind::Displacement(_)))
-                {
-                    return Err(Error::invalid(
-                        format!("{}.displacement", x.at),
-                        "a modes support holds components at zero: give fix (a displacement has no meaning for a free vibration)",
-                    ));
-                }
-                Some(s)
-            }
-        };
+        let supports = fixed_supports(
+            self.supports.as_deref(),
+            at,
+            "a modes support holds components at zero: give fix (a displacement has no meaning for a free vibration)",
+        )?;
         Ok(ModesParams {
             at: at.to_string(),
             count: self.count,
