@@ -336,7 +336,7 @@ async fn submit_an_example_from_the_form_and_watch_it_finish() {
 #[tokio::test]
 async fn a_mesh_file_chosen_in_the_form_is_uploaded_and_its_job_runs() {
     let s = Server::start(&data_dir("browser-mesh"), &[]);
-    let b = Browser::start("mesh").await;
+    let b = Browser::start_with("mesh", Gl::SwiftShader).await;
     // the example names a local file, as msm run reads it
     b.choose_example(&s, "load-l-bracket.json").await;
     let field = |path: &str| {
@@ -422,6 +422,32 @@ async fn a_mesh_file_chosen_in_the_form_is_uploaded_and_its_job_runs() {
         "{overview}"
     );
     b.shot("job-mesh").await;
+    // the 3D view draws the mesh translucent around the network, and its
+    // box takes it away
+    b.until(
+        "the 3D view",
+        "const v = window.msmView; return v && v.ready ? v.viewers.length : -1",
+        60,
+        |v| v.as_i64().unwrap_or(-1) >= 1,
+    )
+    .await;
+    let surface = b
+        .eval("const v = window.msmView.viewers[0]; return [v.h.surface, !!v.surface]")
+        .await;
+    assert_eq!(surface[0]["triangles"], 20, "{surface}");
+    assert_eq!(surface[1], true, "{surface}");
+    let with = b.settled().await;
+    b.eval("document.querySelector('#view3d').scrollIntoView()").await;
+    b.shot("view-mesh").await;
+    b.click("#view0-surface").await;
+    b.until(
+        "the pixels without the surface",
+        "return window.msmView.viewers[0].inked().digest",
+        10,
+        |v| *v != with,
+    )
+    .await;
+    b.no_errors().await;
     b.close().await;
 }
 

@@ -172,8 +172,8 @@ pub fn content_type(name: &str) -> &'static str {
         .map_or(Format::Summary.content_type(), Format::content_type)
 }
 
-/// Write the artifacts of scene `index` in `formats` into `dir`; returns what
-/// was written. Each file is written under a hidden temporary name
+/// Write the artifacts of scene `index` in `formats` into `dir` (`mesh`: a
+/// mesh shape's, for the view); returns what was written. Each file is written under a hidden temporary name
 /// (`.<name>.partial`) and renamed when complete, so a reader never sees half
 /// a file; a failed or stopped write removes its temporary file.
 pub fn write_scene(
@@ -182,6 +182,7 @@ pub fn write_scene(
     net: &Network,
     f: &Fields,
     formats: &[Format],
+    mesh: Option<&crate::geometry::mesh::Mesh>,
     ctl: &Control,
 ) -> Result<Vec<Artifact>> {
     let mut written = Vec::new();
@@ -242,7 +243,7 @@ pub fn write_scene(
                 npz::write(file(p)?, net, u, fixed, removed)
             })?,
             Format::Json => put(name, format, &|p| json::write(file(p)?, net, f))?,
-            Format::View => put(name, format, &|p| view::write(file(p)?, net, f))?,
+            Format::View => put(name, format, &|p| view::write(file(p)?, net, f, mesh))?,
             Format::Lammps => put(name, format, &|p| lammps::write(file(p)?, net, false))?,
             Format::LammpsGz => put(name, format, &|p| lammps::write(file(p)?, net, true))?,
         }
@@ -382,8 +383,16 @@ pub(crate) mod tests {
                 removed: (0..m).map(|s| s % 7 == 0).collect(),
                 ..Fields::default()
             };
-            let written =
-                write_scene(&dir, 0, &net, &fields, &Format::ALL, &Control::silent()).unwrap();
+            let written = write_scene(
+                &dir,
+                0,
+                &net,
+                &fields,
+                &Format::ALL,
+                None,
+                &Control::silent(),
+            )
+            .unwrap();
             assert_eq!(written.len(), Format::ALL.len() - 1, "{written:?}");
             for a in written {
                 let bound = a.format.max_bytes(n as f64, bounded, d as f64);
@@ -410,7 +419,7 @@ pub(crate) mod tests {
         let ctl = Control::new(&|_| {}, &cancel);
         let dir = std::env::temp_dir().join(format!("msm-cancel-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let e = write_scene(&dir, 0, &net, &fields, &[Format::Vtk], &ctl).unwrap_err();
+        let e = write_scene(&dir, 0, &net, &fields, &[Format::Vtk], None, &ctl).unwrap_err();
         assert!(matches!(e, Error::Canceled), "{e}");
         assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0);
         // a write under way stops at its next check

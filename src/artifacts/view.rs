@@ -24,6 +24,11 @@
 //! when still too many: `subset` says which (`all`, `surface`,
 //! `surface_decimated`) with the network's own counts beside this file's.
 //!
+//! A mesh shape adds its surface, `surface_positions` (f32 x 3 per vertex)
+//! and `surface_triangles` (u32 x 3), which the page draws translucent around
+//! the network: at most [`MAX_SURFACE_TRIANGLES`], else the header's
+//! `surface.shown` is false.
+//!
 //! Each field carries its unit and its colour bar's nice ticks
 //! (`crate::plot::ticks`), so the page draws the bar without a tick chooser
 //! of its own.
@@ -34,6 +39,7 @@ use std::io::Write;
 use serde::Serialize;
 
 use crate::artifacts::{spring_length, Fields};
+use crate::geometry::mesh::Mesh;
 use crate::network::Network;
 use crate::plot::ticks;
 
@@ -46,6 +52,10 @@ pub const MAGIC: &[u8; 8] = b"MSMVIEW1";
 /// Springs above which the view keeps the surface layer (then a decimated
 /// set of it): about what a browser orbits at 30 frames per second.
 pub const MAX_SPRINGS: usize = 200_000;
+
+/// Triangles of a mesh shape's surface the view keeps at most (about 2.4
+/// MB): a larger mesh is left out of the view, and its header says so.
+pub const MAX_SURFACE_TRIANGLES: usize = 200_000;
 
 /// The header's length at most (fields, ticks, labels): for the byte bound.
 pub const MAX_HEADER: f64 = 64.0 * 1024.0;
@@ -125,6 +135,22 @@ pub struct Header {
     pub fields: Vec<FieldInfo>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub frames: Option<FramesInfo>,
+    /// A mesh shape's surface, drawn translucent around the network: the
+    /// arrays `surface_positions` (f32 x 3 per vertex, in the network's
+    /// frame) and `surface_triangles` (u32 x 3, vertex ids); absent for a
+    /// built-in shape.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub surface: Option<SurfaceInfo>,
+}
+
+/// The mesh shape's surface in the view.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct SurfaceInfo {
+    pub vertices: usize,
+    pub triangles: usize,
+    /// False when the mesh has more than [`MAX_SURFACE_TRIANGLES`] (its
+    /// arrays are then left out).
+    pub shown: bool,
 }
 
 /// What the view keeps of a network: its nodes (old ids, in order) and
@@ -315,7 +341,7 @@ fn vectors(d: usize, nodes: &[usize], u: &[f64]) -> Vec<f32> {
 }
 
 /// The header and arrays of the view of `net` in the state `f`.
-pub fn build(net: &Network, f: &Fields) -> (Header, Vec<u8>) {
+pub fn build(net: &Network, f: &Fields, mesh: Option<&Mesh>) -> (Header, Vec<u8>) {
     let d = net.dim;
     let sp = &net.springs;
     let keep = subset(net, &f.broken_step);
@@ -544,6 +570,24 @@ pub fn build(net: &Network, f: &Fields) -> (Header, Vec<u8>) {
             }
         ),
     };
+    let surface = mesh.map(|m| {
+        let shown = m.triangles().len() <= MAX_SURFACE_TRIANGLES;
+        if shown {
+            let xyz: Vec<f32> = m
+                .vertices()
+                .iter()
+                .flat_map(|v| v.map(|x| x as f32))
+                .collect();
+            arrays.f32s("surface_positions", 3, &xyz);
+            let tri: Vec<u32> = m.triangles().iter().flatten().copied().collect();
+            arrays.u32s("surface_triangles", 3, &tri);
+        }
+        SurfaceInfo {
+            vertices: m.vertices().len(),
+            triangles: m.triangles().len(),
+            shown,
+        }
+    });
     let header = Header {
         version: 1,
         dim: d,
@@ -559,13 +603,19 @@ pub fn build(net: &Network, f: &Fields) -> (Header, Vec<u8>) {
         arrays: arrays.info,
         fields,
         frames,
+        surface,
     };
     (header, arrays.bytes)
 }
 
-/// Write the view of `net` in the state `f`.
-pub fn write(mut w: impl Write, net: &Network, f: &Fields) -> std::io::Result<()> {
-    let (header, arrays) = build(net, f);
+/// Write the view of `net` in the state `f`, with the mesh shape's surface.
+pub fn write(
+    mut w: impl Write,
+    net: &Network,
+    f: &Fields,
+    mesh: Option<&Mesh>,
+) -> std::io::Result<()> {
+    let (header, arrays) = build(net, f, mesh);
     let mut json = serde_json::to_vec(&header).map_err(std::io::Error::other)?;
     while !(MAGIC.len() + 4 + json.len()).is_multiple_of(4) {
         json.push(b' ');
@@ -608,6 +658,67 @@ mod tests {
             .collect()
     }
 
+    /// A mesh shape's surface rides along: its vertices and triangles as
+    /// they are, and the header's counts.
+    #[test]
+    fn a_mesh_shapes_surface_is_in_the_view() {
+        use crate::geometry::mesh::{Format as MeshFormat, Mesh};
+        let net = cubic_box([2.0, 2.0, 2.0], 1.0);
+        let fields = Fields {
+            displacement: vec![0.0; 3 * net.nodes()],
+            removed: vec![false; net.springs.len()],
+            broken_step: vec![0; net.springs.len()],
+            ..Fields::default()
+        };
+        // a tetrahedron, outward
+        let v = vec![
+            [0.0, 0.0, 0.0],
+            [3.0, 0.0, 0.0],
+            [0.0, 3.0, 0.0],
+            [0.0, 0.0, 3.0],
+        ];
+        let t = vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]];
+        let mesh = Mesh::new(MeshFormat::Stl, v, t, vec![0; 4], vec!["all".into()], 100).unwrap();
+        let mut bytes = Vec::new();
+        write(&mut bytes, &net, &fields, Some(&mesh)).unwrap();
+        let (h, arrays) = read(&bytes).unwrap();
+        assert_eq!(h["surface"]["triangles"], 4);
+        assert_eq!(h["surface"]["vertices"], 4);
+        assert_eq!(h["surface"]["shown"], true);
+        let by = |name: &str| {
+            h["arrays"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|a| a["name"] == name)
+                .unwrap()
+                .clone()
+        };
+        let xyz = floats(arrays, &by("surface_positions"));
+        let mv: Vec<f32> = mesh
+            .vertices()
+            .iter()
+            .flat_map(|p| p.map(|x| x as f32))
+            .collect();
+        assert_eq!(xyz, mv);
+        let tri = &by("surface_triangles");
+        assert_eq!(
+            (tri["type"].as_str(), tri["count"].as_u64()),
+            (Some("u32"), Some(4))
+        );
+        let o = tri["offset"].as_u64().unwrap() as usize;
+        let ids: Vec<u32> = arrays[o..o + 48]
+            .chunks(4)
+            .map(|b| u32::from_le_bytes(b.try_into().unwrap()))
+            .collect();
+        let want: Vec<u32> = mesh.triangles().iter().flatten().copied().collect();
+        assert_eq!(ids, want);
+        // without a mesh, no surface
+        let mut plain = Vec::new();
+        write(&mut plain, &net, &fields, None).unwrap();
+        assert!(read(&plain).unwrap().0.get("surface").is_none());
+    }
+
     #[test]
     fn a_small_network_is_kept_whole_within_its_byte_budget() {
         let net = cubic_box([4.0, 2.0, 2.0], 1.0);
@@ -620,7 +731,7 @@ mod tests {
             ..Fields::default()
         };
         let mut bytes = Vec::new();
-        write(&mut bytes, &net, &fields).unwrap();
+        write(&mut bytes, &net, &fields, None).unwrap();
         let (h, arrays) = read(&bytes).unwrap();
         assert_eq!(h["subset"], "all");
         assert_eq!(h["nodes"], n);
@@ -666,7 +777,7 @@ mod tests {
             ..Fields::default()
         };
         let mut bytes = Vec::new();
-        write(&mut bytes, &net, &fields).unwrap();
+        write(&mut bytes, &net, &fields, None).unwrap();
         let (h, arrays) = read(&bytes).unwrap();
         assert_eq!(h["subset"], "surface");
         assert_eq!(h["network_springs"], m);

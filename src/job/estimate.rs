@@ -594,8 +594,20 @@ pub fn artifact_bytes(plan: &Plan) -> (f64, String) {
                     };
                     let most = 2.0 * crate::artifacts::view::MAX_SPRINGS as f64;
                     let nodes = if m <= most / 2.0 { n } else { n.min(most) };
+                    // a mesh shape's surface: 12 bytes a triangle, and
+                    // at most 3 vertices of 12 each
+                    let surface = match &plan.shape {
+                        crate::geometry::Shape::Mesh(ms)
+                            if ms.summary.triangles
+                                <= crate::artifacts::view::MAX_SURFACE_TRIANGLES =>
+                        {
+                            48.0 * ms.summary.triangles as f64
+                        }
+                        _ => 0.0,
+                    };
                     f.max_bytes(n, m, d)
                         + crate::artifacts::format::view_frames_bytes(nodes, frames)
+                        + surface
                 }
                 f => f.max_bytes(n, m, d),
             })

@@ -351,7 +351,13 @@ pub fn run_one(
             let t = Instant::now();
             let formats = &plan.artifacts[i].formats;
             written.extend(crate::artifacts::write_scene(
-                dir, i, &net, &f, formats, ctl,
+                dir,
+                i,
+                &net,
+                &f,
+                formats,
+                plan.shape.mesh(),
+                ctl,
             )?);
             *timings.artifacts.get_or_insert(0.0) += t.elapsed().as_secs_f64();
         }

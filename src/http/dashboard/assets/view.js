@@ -209,7 +209,13 @@ class Viewer {
     clip.addEventListener("change", () => { this.clipAxis = clip.value; this.clipping(); });
     clipAt.addEventListener("input", () => { this.clipAt = Number(clipAt.value); this.clipping(); });
     line2.push(...buttons.flatMap((b) => [b, " "]), el("label", { for: id("clip") }, "Clipping "), clip, " ", clipAt);
+    if (h.surface && h.surface.shown) {
+      const show = el("input", { id: id("surface"), type: "checkbox", checked: true });
+      show.addEventListener("change", () => { if (this.surface) { this.surface.visible = show.checked; this.dirty = true; } });
+      line2.push(" ", show, el("label", { for: id("surface") }, " mesh surface"));
+    }
     const notes = [];
+    if (h.surface && !h.surface.shown) notes.push(el("p", { class: "note" }, `The mesh's surface (${h.surface.triangles} triangles) is not drawn: the view draws at most 200 000.`));
     if (h.subset !== "all") notes.push(el("p", { class: "note" }, "Shown: " + h.note + "."));
     if (h.steps > 0) notes.push(el("p", { class: "note" }, "Springs broken by the chosen step are coloured by their step (the others grey) or, for other fields, left out; the displacement is the final state's."));
     this.section = el("section", { class: "view3d", "aria-label": `3D view of scene ${n + 1}` },
@@ -265,6 +271,17 @@ class Viewer {
     this.points = new THREE.Points(g2, this.m2);
     this.points.frustumCulled = false;
     this.world.add(this.points);
+    // a mesh shape's surface, translucent around the network (undeformed:
+    // it is the object the network fills)
+    if (a.surface_positions && a.surface_triangles) {
+      const g3 = new THREE.BufferGeometry();
+      g3.setAttribute("position", new THREE.BufferAttribute(a.surface_positions, 3));
+      g3.setIndex(new THREE.BufferAttribute(a.surface_triangles, 1));
+      this.m3 = new THREE.MeshBasicMaterial({ color: 0x4a7ab0, transparent: true, opacity: 0.16, depthWrite: false, side: THREE.DoubleSide });
+      this.surface = new THREE.Mesh(g3, this.m3);
+      this.surface.renderOrder = 2;
+      this.world.add(this.surface);
+    }
     this.resize();
     new ResizeObserver(() => this.resize()).observe(this.canvas.parentElement);
   }
@@ -478,7 +495,7 @@ class Viewer {
   }
 
   clipping() {
-    const mats = [this.m0, this.m1, this.m2];
+    const mats = [this.m0, this.m1, this.m2, this.m3].filter((m) => m);
     if (this.clipAxis === "off") {
       for (const m of mats) m.clippingPlanes = [];
     } else {
