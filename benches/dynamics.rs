@@ -14,6 +14,10 @@
 //!    10 x 1 x 1 bar (`modes`) and its bar wave speed (`dynamic`, a long
 //!    pulse), by network and resolution, against theory.
 //!
+//! 4. where a step's time goes: the linear operator's product, the exact
+//!    springs' force and one pass over the step's vectors (`--case
+//!    kernel=NODES`, not in the default run).
+//!
 //! `-- --quick`: the 10^4 and 10^5 speed rows and the accuracy table's
 //! lattices; `-- --no-lammps`: msm alone. One process per row.
 
@@ -241,6 +245,92 @@ fn accuracy(arg: &str) {
     );
 }
 
+/// Where an explicit step's time goes, on a cube of about `nodes` nodes
+/// clamped at x-min: the linear operator's product, the exact springs'
+/// force, and one fused pass over the step's vectors, each the median of 5
+/// timings of `reps` calls, in ns per spring end (per dof for the pass).
+fn kernel(arg: &str) {
+    use msm::solve::assemble::DofMap;
+    use msm::solve::bc::BoundaryConditions;
+    use msm::solve::matrix_free::exact::ExactSprings;
+    use msm::solve::matrix_free::SpringOperator;
+    use msm::solve::operator::Operator;
+    let nodes: usize = arg.parse().unwrap();
+    let side = (nodes as f64).cbrt().round() - 1.0;
+    let net = msm::network::cubic::build(
+        &msm::geometry::Shape::Box {
+            size: [side, side, side],
+        },
+        &msm::network::cubic::CubicParams {
+            spacing: 1.0,
+            s14: false,
+            corner: false,
+            density: 1.0,
+        },
+        &Control::silent(),
+    )
+    .unwrap();
+    let mut bc = BoundaryConditions::new(&net);
+    for v in 0..net.nodes() {
+        if net.pos[v][0] < 0.5 {
+            bc.fix(v as u32);
+        }
+    }
+    let dofs = DofMap::new(&bc);
+    let op = SpringOperator::new(&net, &dofs).unwrap();
+    let exact = ExactSprings::new(&net, &op);
+    let n = dofs.len();
+    let ends = 2 * net.springs.len();
+    let scale: f64 = std::env::var("KSCALE")
+        .map(|s| s.parse().unwrap())
+        .unwrap_or(1e-3);
+    let u: Vec<f64> = (0..n)
+        .map(|i| scale * ((i * 37 % 11) as f64 - 5.0))
+        .collect();
+    let mut out = vec![0.0; n];
+    let (mut v, mut a) = (vec![0.0; n], vec![1e-3; n]);
+    let reps = (2e8 / ends as f64).ceil() as usize;
+    let time = |f: &mut dyn FnMut()| -> f64 {
+        let mut t: Vec<f64> = (0..5)
+            .map(|_| {
+                let s = std::time::Instant::now();
+                for _ in 0..reps {
+                    f();
+                }
+                s.elapsed().as_secs_f64() / reps as f64
+            })
+            .collect();
+        t.sort_by(f64::total_cmp);
+        t[2]
+    };
+    let linear = time(&mut || op.apply(&u, &mut out));
+    let nonlinear = time(&mut || {
+        std::hint::black_box(exact.force(&op, &u, &mut out));
+    });
+    let pass = time(&mut || {
+        use rayon::prelude::*;
+        v.par_chunks_mut(1 << 14)
+            .zip(a.par_chunks_mut(1 << 14))
+            .zip(out.par_chunks(1 << 14))
+            .for_each(|((v, a), f)| {
+                for i in 0..v.len() {
+                    v[i] += 0.5 * a[i];
+                    a[i] = f[i] - 1e-3 * v[i];
+                }
+            })
+    });
+    println!(
+        "| {} | {ends} | {:.0} | {:.2} | {:.0} | {:.2} | {:.0} | {:.2} |",
+        net.nodes(),
+        linear * 1e6,
+        linear * 1e9 / ends as f64,
+        nonlinear * 1e6,
+        nonlinear * 1e9 / ends as f64,
+        pass * 1e6,
+        pass * 1e9 / n as f64,
+    );
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     if let Some(i) = args.iter().position(|a| a == "--case") {
@@ -249,6 +339,7 @@ fn main() {
             "speed" => speed(rest),
             "energy" => energy(),
             "accuracy" => accuracy(rest),
+            "kernel" => kernel(rest),
             _ => panic!("{what}"),
         }
         return;

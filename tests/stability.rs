@@ -837,6 +837,7 @@ fn a_blow_up_stops_with_an_error_at_its_step() {
         mass: mass.clone(),
         damping: Rayleigh::default(),
         nonlinear: false,
+        exact: None,
         loads: Vec::new(),
     };
     let n = dofs.len();
@@ -926,6 +927,7 @@ fn springs_weakened_to_1e_8_keep_verlet_stable() {
         mass,
         damping: Rayleigh::default(),
         nonlinear: false,
+        exact: None,
         loads: Vec::new(),
     };
     let n = dofs.len();

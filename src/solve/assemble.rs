@@ -372,22 +372,27 @@ fn spring_state(net: &Network, s: usize, u: Option<&[f64]>) -> ([f64; 3], f64, f
     let len = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
     let n = [r[0] / len, r[1] / len, r[2] / len];
     let rest = net.springs.rest[s];
-    let len0 = (r0[0] * r0[0] + r0[1] * r0[1] + r0[2] * r0[2]).sqrt();
-    // a rest length that is the node distance up to its round-off (a lattice's
-    // a * sqrt(2) against the computed |r0|) is the unstressed reference the
-    // linear model assumes, not a pre-stress of k * 1e-16 a: that would set an
-    // absolute floor under the residual of small loads
-    let pre = if (len0 - rest).abs() <= 8.0 * f64::EPSILON * rest {
-        0.0
-    } else {
-        (len0 - rest) * (len0 + rest)
-    };
-    let num = pre
+    let num = prestress(&r0, rest)
         + 2.0 * (r0[0] * du[0] + r0[1] * du[1] + r0[2] * du[2])
         + (du[0] * du[0] + du[1] * du[1] + du[2] * du[2]);
     let stretch = num / (len + rest);
     let tension = net.springs.k[s] * stretch;
     (n, len, tension)
+}
+
+/// |r0|^2 - rest^2 of a spring with rest vector r0: the numerator of its
+/// stretch at zero displacement. A rest length that is the node distance up
+/// to its round-off (a lattice's a * sqrt(2) against the computed |r0|) is
+/// the unstressed reference the linear model assumes, not a pre-stress of
+/// k * 1e-16 a: that would set an absolute floor under the residual of small
+/// loads.
+pub(crate) fn prestress(r0: &[f64; 3], rest: f64) -> f64 {
+    let len0 = (r0[0] * r0[0] + r0[1] * r0[1] + r0[2] * r0[2]).sqrt();
+    if (len0 - rest).abs() <= 8.0 * f64::EPSILON * rest {
+        0.0
+    } else {
+        (len0 - rest) * (len0 + rest)
+    }
 }
 
 fn spring_block(

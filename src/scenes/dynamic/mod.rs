@@ -37,6 +37,7 @@ use crate::solve::dynamics::{
     System,
 };
 use crate::solve::eigen::{self, EigenMethod, Problem};
+use crate::solve::matrix_free::exact::ExactSprings;
 use crate::solve::matrix_free::SpringOperator;
 use crate::solve::operator::Operator;
 use crate::solve::{LinearSystem, SolverOptions};
@@ -365,20 +366,21 @@ pub struct DynamicResult {
 /// The free-dof stiffness the integrator applies: matrix-free for springs
 /// alone, else (and for newmark, which factors it) assembled.
 enum Stiff {
-    Free(SpringOperator),
+    /// With the exact springs' kernel for `nonlinear`.
+    Free(SpringOperator, Option<ExactSprings>),
     Matrix(crate::solve::assemble::Stiffness),
 }
 
 impl Stiff {
     fn op(&self) -> &dyn Operator {
         match self {
-            Stiff::Free(o) => o,
+            Stiff::Free(o, _) => o,
             Stiff::Matrix(k) => &k.matrix,
         }
     }
     fn matrix(&self) -> Option<&crate::solve::csr::Csr> {
         match self {
-            Stiff::Free(_) => None,
+            Stiff::Free(..) => None,
             Stiff::Matrix(k) => Some(&k.matrix),
         }
     }
@@ -424,7 +426,10 @@ pub fn run(
         ));
     }
     let stiff = match (p.integrator, SpringOperator::new(net, &dofs)) {
-        (Integrator::Verlet, Some(op)) => Stiff::Free(op),
+        (Integrator::Verlet, Some(op)) => {
+            let exact = p.nonlinear.then(|| ExactSprings::new(net, &op));
+            Stiff::Free(op, exact)
+        }
         _ => Stiff::Matrix(crate::solve::assemble_linear(net, &bc)?.1),
     };
     ctl.check()?;
@@ -641,6 +646,10 @@ pub fn run(
         mass: mass.clone(),
         damping,
         nonlinear: p.nonlinear,
+        exact: match &stiff {
+            Stiff::Free(op, Some(exact)) => Some((op, exact)),
+            _ => None,
+        },
         loads: forces,
     };
     // the final state, for the files, and the momenta at both ends

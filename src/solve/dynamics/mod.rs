@@ -24,6 +24,8 @@ use crate::error::{Error, Result};
 use crate::network::Network;
 use crate::solve::assemble::{energy_and_gradient, DofMap};
 use crate::solve::csr::dot;
+use crate::solve::matrix_free::exact::ExactSprings;
+use crate::solve::matrix_free::SpringOperator;
 use crate::solve::operator::Operator;
 
 /// Which integrator runs.
@@ -113,8 +115,11 @@ pub struct System<'a> {
     /// Mass of each free dof.
     pub mass: Vec<f64>,
     pub damping: Rayleigh,
-    /// Geometrically exact springs (else linear).
+    /// Geometrically exact springs (else linear)...
     pub nonlinear: bool,
+    /// ... through the matrix-free kernel when the network has one (else
+    /// the static solver's serial `energy_and_gradient`).
+    pub exact: Option<(&'a SpringOperator, &'a ExactSprings)>,
     /// The loads: free-dof force vectors and their histories.
     pub loads: Vec<(Vec<f64>, History)>,
 }
@@ -134,7 +139,9 @@ impl System<'_> {
     /// The internal force f_int(u) on the free dofs and the elastic energy.
     /// Linear: K u and u.K u / 2; exact: the springs' gradient and energy.
     pub fn internal(&self, u: &[f64], out: &mut [f64], full: &mut Vec<f64>) -> f64 {
-        if self.nonlinear {
+        if let (true, Some((op, exact))) = (self.nonlinear, self.exact) {
+            exact.force(op, u, out)
+        } else if self.nonlinear {
             let zeros = vec![0.0; self.dofs.free.len()];
             *full = self.dofs.full(u, &zeros);
             let mut grad = vec![0.0; full.len()];

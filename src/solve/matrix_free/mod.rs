@@ -9,7 +9,10 @@
 //! computed independently, each in a fixed order, so a product has the same
 //! bits for any thread count. Springs only: a network with angular springs
 //! keeps its assembled matrix. Hand-written: the operator is the physics of
-//! this crate's networks, no sparse crate knows it.
+//! this crate's networks, no sparse crate knows it. `exact` walks the same
+//! lists for the geometrically exact springs' force.
+
+pub mod exact;
 
 use rayon::prelude::*;
 use rustc_hash::FxHashMap;
@@ -332,12 +335,9 @@ impl Operator for SpringOperator {
     }
 }
 
-/// Per spring its code into the table of distinct (k, n), found chunk by
-/// chunk in parallel and merged in chunk order (so the codes do not depend on
-/// the thread count); one entry per spring past `DISTINCT_CAP`.
+/// Per spring its code into the table of distinct (k, n): see [`distinct`].
 fn spring_table(net: &Network) -> (Vec<u32>, Vec<[f64; 4]>) {
-    let m = net.springs.len();
-    let entry = |s: usize| -> [f64; 4] {
+    distinct(net.springs.len(), |s| {
         let (i, j) = (net.springs.i[s] as usize, net.springs.j[s] as usize);
         let r = [
             net.pos[j][0] - net.pos[i][0],
@@ -347,17 +347,27 @@ fn spring_table(net: &Network) -> (Vec<u32>, Vec<[f64; 4]>) {
         // as `assemble::linear_tension` has it
         let len = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
         [net.springs.k[s], r[0] / len, r[1] / len, r[2] / len]
-    };
+    })
+}
+
+/// Per spring (of `m`) its code into a table of the distinct `entry(s)`,
+/// found chunk by chunk in parallel and merged in chunk order (so the codes do
+/// not depend on the thread count); one entry per spring past
+/// `DISTINCT_CAP`.
+fn distinct<const N: usize>(
+    m: usize,
+    entry: impl Fn(usize) -> [f64; N] + Sync,
+) -> (Vec<u32>, Vec<[f64; N]>) {
     // springs equal to about 2^-44 share the first one's entry: a lattice
     // whose spacing is no binary fraction has node positions rounded
     // differently from place to place, and its thousands of last-bit
     // variants of a few directions would otherwise each take an entry
-    let key = |e: &[f64; 4]| e.map(|v| (v.to_bits().wrapping_add(0x80)) & !0xff);
-    type Local = Option<(Vec<u32>, Vec<[f64; 4]>)>;
-    let locals: Vec<Local> = (0..m.div_ceil(CHUNK))
+    let key = |e: &[f64; N]| e.map(|v| (v.to_bits().wrapping_add(0x80)) & !0xff);
+    type Local<const N: usize> = Option<(Vec<u32>, Vec<[f64; N]>)>;
+    let locals: Vec<Local<N>> = (0..m.div_ceil(CHUNK))
         .into_par_iter()
         .map(|c| {
-            let mut seen: FxHashMap<[u64; 4], u32> = FxHashMap::default();
+            let mut seen: FxHashMap<[u64; N], u32> = FxHashMap::default();
             let mut codes = Vec::with_capacity(CHUNK);
             let mut distinct = Vec::new();
             for s in c * CHUNK..((c + 1) * CHUNK).min(m) {
@@ -374,15 +384,18 @@ fn spring_table(net: &Network) -> (Vec<u32>, Vec<[f64; 4]>) {
             Some((codes, distinct))
         })
         .collect();
-    let mut global: FxHashMap<[u64; 4], u32> = FxHashMap::default();
+    let each = || -> (Vec<u32>, Vec<[f64; N]>) {
+        (
+            (0..m as u32).collect(),
+            (0..m).into_par_iter().map(&entry).collect(),
+        )
+    };
+    let mut global: FxHashMap<[u64; N], u32> = FxHashMap::default();
     let mut table = Vec::new();
     let mut remaps = Vec::with_capacity(locals.len());
     for local in &locals {
         let Some((_, distinct)) = local else {
-            return (
-                (0..m as u32).collect(),
-                (0..m).into_par_iter().map(entry).collect(),
-            );
+            return each();
         };
         let remap: Vec<u32> = distinct
             .iter()
@@ -394,10 +407,7 @@ fn spring_table(net: &Network) -> (Vec<u32>, Vec<[f64; 4]>) {
             })
             .collect();
         if table.len() > DISTINCT_CAP {
-            return (
-                (0..m as u32).collect(),
-                (0..m).into_par_iter().map(entry).collect(),
-            );
+            return each();
         }
         remaps.push(remap);
     }

@@ -2,16 +2,10 @@
 
 use super::*;
 
-/// The matrix-free stiffness is the assembled one: the same products to
-/// round-off and, rounded to f32, the same rows; lattices share a few table
-/// entries, random networks have one per spring.
-#[test]
-fn the_matrix_free_stiffness_is_the_assembled_one() {
-    use super::matrix_free::SpringOperator;
-    use super::operator::Operator;
-    let lattice = bar(0.25);
-    // a spacing that is no binary fraction: positions rounded differently
-    let odd = cubic::build(
+/// A corner-placed lattice whose spacing is no binary fraction: its
+/// positions are rounded differently from place to place.
+fn odd_lattice() -> Network {
+    cubic::build(
         &Shape::Box {
             size: [3.0, 0.9, 0.9],
         },
@@ -23,7 +17,19 @@ fn the_matrix_free_stiffness_is_the_assembled_one() {
         },
         &Control::silent(),
     )
-    .unwrap();
+    .unwrap()
+}
+
+/// The matrix-free stiffness is the assembled one: the same products to
+/// round-off and, rounded to f32, the same rows; lattices share a few table
+/// entries, random networks have one per spring.
+#[test]
+fn the_matrix_free_stiffness_is_the_assembled_one() {
+    use super::matrix_free::SpringOperator;
+    use super::operator::Operator;
+    let lattice = bar(0.25);
+    // a spacing that is no binary fraction: positions rounded differently
+    let odd = odd_lattice();
     let random = random_block();
     let plane = sheet([12.0, 6.0], 0.0);
     // angular springs keep the assembled matrix
@@ -164,5 +170,64 @@ fn multigrid_bits_do_not_depend_on_the_thread_count() {
         assert!(r1.relative_residual <= 1e-10, "{r1:?}");
         assert_eq!(r1.iterations, r3.iterations);
         assert!(u1.iter().zip(&u3).all(|(a, b)| a.to_bits() == b.to_bits()));
+    }
+}
+
+/// The exact springs' matrix-free force and energy are the static solver's
+/// (`energy_and_gradient` on the full vector, held components zero) to
+/// round-off: on lattices (one with no binary-fraction spacing), a random
+/// network and a 2D sheet, under displacements large enough to rotate the
+/// springs, with pre-stressed springs among them (also between held nodes),
+/// and with the same bits on 1 and 3 threads.
+#[test]
+fn the_exact_springs_kernel_is_the_static_solvers_energy_and_gradient() {
+    use super::assemble::energy_and_gradient;
+    use super::matrix_free::SpringOperator;
+    use crate::solve::matrix_free::exact::ExactSprings;
+    let odd = odd_lattice();
+    let mut prestressed = bar(0.25);
+    for s in (0..prestressed.springs.len()).step_by(7) {
+        prestressed.springs.rest[s] *= 0.97;
+    }
+    for (net, depth) in [
+        (bar(0.25), 0.3),
+        (odd, 0.35),
+        (prestressed, 0.6),
+        (random_block(), 0.3),
+        (sheet([12.0, 6.0], 0.0), 1.1),
+    ] {
+        let bc = cantilever(&net, depth);
+        let dofs = super::assemble::DofMap::new(&bc);
+        let op = SpringOperator::new(&net, &dofs).unwrap();
+        let exact = ExactSprings::new(&net, &op);
+        // about a tenth of the spacing: the springs turn by several degrees
+        let u: Vec<f64> = (0..dofs.len())
+            .map(|i| 0.02 * (((i * 37) % 11) as f64 - 5.0))
+            .collect();
+        let full = dofs.full(&u, &vec![0.0; net.dim * net.nodes()]);
+        let mut grad = vec![0.0; full.len()];
+        let e0 = energy_and_gradient(&net, &full, &mut grad, None);
+        let want: Vec<f64> = dofs.dof.iter().map(|&d| grad[d as usize]).collect();
+        let at = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let mut f = vec![0.0; dofs.len()];
+                let e = exact.force(&op, &u, &mut f);
+                (f, e)
+            })
+        };
+        let (f, e1) = at(1);
+        let scale = want.iter().map(|v| v.abs()).fold(0.0, f64::max);
+        assert!(scale > 0.0);
+        for (i, (a, b)) in want.iter().zip(&f).enumerate() {
+            assert!((a - b).abs() <= 1e-12 * scale, "dof {i}: {a} vs {b}");
+        }
+        assert!((e0 - e1).abs() <= 1e-12 * e0, "energy {e0} vs {e1}");
+        let (f3, e3) = at(3);
+        assert_eq!(f3, f);
+        assert_eq!(e3.to_bits(), e1.to_bits());
     }
 }
