@@ -437,7 +437,8 @@ async fn a_mesh_file_chosen_in_the_form_is_uploaded_and_its_job_runs() {
     assert_eq!(surface[0]["triangles"], 20, "{surface}");
     assert_eq!(surface[1], true, "{surface}");
     let with = b.settled().await;
-    b.eval("document.querySelector('#view3d').scrollIntoView()").await;
+    b.eval("document.querySelector('#view3d').scrollIntoView()")
+        .await;
     b.shot("view-mesh").await;
     b.click("#view0-surface").await;
     b.until(
@@ -852,6 +853,44 @@ impl Browser {
             .await;
         assert_eq!(e, json!([]), "script errors");
     }
+}
+
+/// A job that kept no view offers to run again with one: the button
+/// submits the job as it was (`GET /jobs/{id}/spec`) with "view" among the
+/// scene's artifacts, and the new job's page draws it.
+#[tokio::test]
+async fn a_scene_without_a_view_is_rerun_with_its_view_kept() {
+    let s = Server::start(&data_dir("browser-rerun"), &[]);
+    let c = reqwest::Client::new();
+    let mut job: Value = serde_json::from_str(&example("cantilever.json")).unwrap();
+    job["artifacts"] = json!(["summary"]);
+    job["scenes"] = json!([job["scenes"][0].clone()]);
+    let id = finished_job(&c, &s, &job.to_string()).await;
+    // the spec is the job as it was submitted
+    let spec = get_json(&c, &s.url(&format!("/jobs/{id}/spec"))).await;
+    assert_eq!(spec, job);
+    let b = Browser::start_with("rerun", Gl::SwiftShader).await;
+    b.goto(&s.url(&format!("/ui/jobs/{id}"))).await;
+    b.until_present("the rerun button", "#view0-rerun", true, 60)
+        .await;
+    b.click("#view0-rerun").await;
+    let url = b
+        .until("the new job's page", "return location.pathname", 20, |v| {
+            v.as_str()
+                .is_some_and(|p| p.starts_with("/ui/jobs/") && !p.ends_with(&id))
+        })
+        .await;
+    let again = url
+        .as_str()
+        .unwrap()
+        .trim_start_matches("/ui/jobs/")
+        .to_string();
+    b.until_status("succeeded", 120).await;
+    let spec = get_json(&c, &s.url(&format!("/jobs/{again}/spec"))).await;
+    assert_eq!(spec["scenes"][0]["artifacts"], json!(["summary", "view"]));
+    b.open_views(&s, &again, 1).await;
+    b.no_errors().await;
+    b.close().await;
 }
 
 #[tokio::test]

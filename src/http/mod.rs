@@ -18,6 +18,7 @@ pub mod jobs;
 pub mod openapi;
 pub mod responses;
 pub mod server;
+pub mod spec;
 pub mod sse;
 pub mod sweeps;
 pub mod view;

@@ -267,6 +267,7 @@ pub fn routes() -> (OpenApiRouter<AppState>, OpenApiRouter<AppState>) {
         .routes(routes!(sweeps::plot))
         .routes(routes!(crate::http::artifacts::artifact))
         .routes(routes!(crate::http::view::view))
+        .routes(routes!(crate::http::spec::spec))
         .routes(routes!(inputs::get, inputs::head, inputs::delete))
         .routes(routes!(inputs::content))
         .routes(routes!(crate::http::health::health))

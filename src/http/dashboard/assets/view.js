@@ -705,6 +705,36 @@ function live(n) {
   viewer(id, n, null).catch((e) => state.errors.push(String(e)));
 }
 
+// a scene that kept no view: say so, and offer to run the job again with
+// "view" among that scene's artifacts (GET /jobs/{id}/spec, POST /jobs)
+function rerun(id, n) {
+  const button = el("button", { type: "button", id: `view${n}-rerun` }, "Rerun with the 3D view kept");
+  const status = el("span", { role: "status" });
+  button.addEventListener("click", async () => {
+    button.disabled = true;
+    status.textContent = " Submitting...";
+    try {
+      const got = await window.msmApi(`/jobs/${id}/spec`);
+      if (!got.ok) throw new Error("the job's spec: HTTP " + got.status);
+      const spec = await got.json();
+      const scene = (spec.scenes || [])[n];
+      if (!scene) throw new Error("the job has no scene " + (n + 1));
+      const had = scene.artifacts || spec.artifacts || ["summary"];
+      scene.artifacts = had.includes("view") ? had : had.concat(["view"]);
+      const posted = await window.msmApi("/jobs", { method: "POST",
+        headers: { "Content-Type": "application/json" }, body: JSON.stringify(spec) });
+      const body = await posted.json().catch(() => null);
+      if (posted.status !== 202) throw new Error(body && body.error ? body.error.message : "HTTP " + posted.status);
+      location.href = "/ui/jobs/" + body.id;
+    } catch (e) {
+      button.disabled = false;
+      status.textContent = " " + e.message;
+    }
+  });
+  return el("p", { class: "note" }, `Scene ${n + 1} kept no 3D view (kept by default on networks of at most 200 000 springs; ` +
+    'a job keeps one with "view" in its artifacts, e.g. "artifacts": ["summary", "view"]). ', button, status);
+}
+
 async function show(job) {
   const root = document.getElementById("view3d");
   if (!root || !job || !job.result) return;
@@ -722,8 +752,7 @@ async function show(job) {
   for (const n of [...solved].sort((a, b) => a - b)) {
     const scene = (result.scenes || [])[n];
     if (!kept.has(n)) {
-      root.append(el("p", { class: "note" }, `Scene ${n + 1} kept no 3D view: run the job again with "view" in its artifacts, ` +
-        'e.g. "artifacts": ["summary", "view"] (kept by default on networks of at most 200 000 springs).'));
+      root.append(rerun(job.id, n));
       continue;
     }
     if (state.viewers.some((x) => x.index === n)) continue; // live already
