@@ -402,12 +402,24 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
             ScenePlan::Dynamic(dy) => {
                 let dofs = dim as f64 * n;
                 let k = match (dy.integrator, storage) {
-                    // solve/matrix_free.rs: neighbour and code per spring end,
+                    // solve/matrix_free/: neighbour and code per spring end,
                     // the row maps, the table
                     (
                         crate::solve::dynamics::Integrator::Verlet,
                         Storage::MatrixFree { per_spring },
-                    ) => m * 16.0 + n * 13.0 + dofs * 4.0 + if per_spring { m * 32.0 } else { 0.0 },
+                    ) => {
+                        m * 16.0
+                            + n * 13.0
+                            + dofs * 4.0
+                            + if per_spring { m * 32.0 } else { 0.0 }
+                            // exact springs (solve/matrix_free/exact.rs): a
+                            // row and a code per spring end, their table
+                            + if dy.nonlinear {
+                                m * 16.0 + if per_spring { m * 48.0 } else { 0.0 }
+                            } else {
+                                0.0
+                            }
+                    }
                     (crate::solve::dynamics::Integrator::Verlet, Storage::Assembled) => {
                         solve_bytes(dim, n, couplings, Method::Cg, Storage::Assembled)
                     }
