@@ -33,9 +33,13 @@ pub fn run(
     } = start;
     let mut fint = vec![0.0; n];
     let mut full = Vec::new();
+    // which vectors the passes read: no loads, no force; no stiffness
+    // damping, no K v; constant loads, one force for both ends of a step
+    let loaded = !sys.loads.is_empty();
+    let stiff_damped = beta != 0.0;
     let mut force = vec![0.0; n];
-    let mut force_old = vec![0.0; n];
-    let mut kv = vec![0.0; n];
+    let mut force_old = if loaded { vec![0.0; n] } else { Vec::new() };
+    let mut kv = vec![0.0; if stiff_damped { n } else { 0 }];
     let mut a = vec![0.0; n];
     sys.force(0.0, &mut force);
     let mut elastic = sys.internal(&u, &mut fint, &mut full);
@@ -53,14 +57,20 @@ pub fn run(
         let parts: Vec<(f64, f64)> = a
             .par_chunks_mut(CHUNK)
             .zip(v.par_chunks_mut(CHUNK))
-            .zip(force.par_chunks(CHUNK))
-            .zip(fint.par_chunks(CHUNK).zip(kv.par_chunks(CHUNK)))
-            .zip(sys.mass.par_chunks(CHUNK))
-            .map(|((((a, v), f), (fi, kv)), m)| {
+            .enumerate()
+            .map(|(c, (a, v))| {
+                let r = c * CHUNK..c * CHUNK + a.len();
+                let (fi, m) = (&fint[r.clone()], &sys.mass[r.clone()]);
+                let f = if loaded { &force[r.clone()] } else { &[][..] };
+                let kv = if stiff_damped { &kv[r] } else { &[][..] };
                 let (mut ma2, mut t) = (0.0, 0.0);
                 for i in 0..a.len() {
-                    let damp = alpha * m[i] * v[i] + beta * kv[i];
-                    let acc = (f[i] - fi[i] - damp) / m[i];
+                    // the same sums as with zero vectors in place of the
+                    // ones left out: the same bits
+                    let load = if loaded { f[i] } else { 0.0 };
+                    let stiff = if stiff_damped { beta * kv[i] } else { 0.0 };
+                    let damp = alpha * m[i] * v[i] + stiff;
+                    let acc = (load - fi[i] - damp) / m[i];
                     a[i] = acc;
                     v[i] += kick * acc;
                     ma2 += m[i] * acc * acc;
@@ -98,27 +108,37 @@ pub fn run(
         .all(|(_, h)| matches!(h, super::History::Step));
     for step in 1..=schedule.steps {
         let time = step as f64 * dt;
-        std::mem::swap(&mut force, &mut force_old);
-        if constant {
-            force.copy_from_slice(&force_old);
-        } else {
+        if loaded && !constant {
+            std::mem::swap(&mut force, &mut force_old);
             sys.force(time, &mut force);
         }
         // kick and drift: v+ = v + h a, u += dt v+; the work of the mean
-        // force over the drift and the mass damping's dissipation
+        // force over the drift and the mass damping's dissipation (a
+        // constant force is its own mean)
+        let (f_now, f_old) = (&force, if constant { &force } else { &force_old });
         let parts: Vec<(f64, f64)> = v
             .par_chunks_mut(CHUNK)
             .zip(u.par_chunks_mut(CHUNK))
-            .zip(a.par_chunks(CHUNK))
-            .zip(force.par_chunks(CHUNK).zip(force_old.par_chunks(CHUNK)))
-            .zip(sys.mass.par_chunks(CHUNK))
-            .map(|((((v, u), a), (f, fo)), m)| {
+            .enumerate()
+            .map(|(c, (v, u))| {
+                let r = c * CHUNK..c * CHUNK + v.len();
+                let a = &a[r.clone()];
+                let (f, fo) = if loaded {
+                    (&f_now[r.clone()], &f_old[r.clone()])
+                } else {
+                    (&[][..], &[][..])
+                };
+                let m = if alpha != 0.0 { &sys.mass[r] } else { &[][..] };
                 let (mut w, mut d) = (0.0, 0.0);
                 for i in 0..v.len() {
                     v[i] += h * a[i];
                     u[i] += dt * v[i];
-                    w += 0.5 * (f[i] + fo[i]) * dt * v[i];
-                    d += m[i] * v[i] * v[i];
+                    if loaded {
+                        w += 0.5 * (f[i] + fo[i]) * dt * v[i];
+                    }
+                    if alpha != 0.0 {
+                        d += m[i] * v[i] * v[i];
+                    }
                 }
                 (w, d)
             })
