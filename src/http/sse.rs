@@ -266,9 +266,19 @@ pub async fn events(
     let keep_alive = KeepAlive::new()
         .interval(Duration::from_secs(10))
         .text("keep-alive");
-    let frames = frame_stream(&st, &id);
-    let s = job_stream(st, id, last).map(to_event);
-    // the frames end with the job's run, before its terminal event
+    // no frame after the terminal event: the log's stream marks it as it
+    // passes (both streams are polled by this one task, so the frames see
+    // the mark before they are polled again), and the frames end there; a
+    // frame already waiting out the rate limit when the run ended would
+    // otherwise follow it
+    let ended = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let frames = frame_stream(&st, &id, ended.clone());
+    let s = job_stream(st, id, last).map(move |e| {
+        if e.is_terminal() {
+            ended.store(true, std::sync::atomic::Ordering::SeqCst);
+        }
+        to_event(e)
+    });
     let s = stream::select(s, frames.map(Ok));
     Ok(Sse::new(s.boxed()).keep_alive(keep_alive))
 }
@@ -278,8 +288,13 @@ pub async fn events(
 /// `max_frame_bytes` in all, as `frame` events (no id: a reconnection
 /// resumes the log, and frames go on from the newest). `skipped` counts the
 /// frames this stream did not send since the run's first. Empty for a job
-/// not running on this instance.
-fn frame_stream(st: &AppState, id: &str) -> BoxStream<'static, Event> {
+/// not running on this instance; over once `ended` (the job's terminal
+/// event has been sent).
+fn frame_stream(
+    st: &AppState,
+    id: &str,
+    ended: std::sync::Arc<std::sync::atomic::AtomicBool>,
+) -> BoxStream<'static, Event> {
     let Some(rx) = st.scheduler.frames.subscribe(id) else {
         return stream::empty().boxed();
     };
@@ -291,6 +306,7 @@ fn frame_stream(st: &AppState, id: &str) -> BoxStream<'static, Event> {
         sent: Option<u64>,
         bytes: u64,
         id: String,
+        ended: std::sync::Arc<std::sync::atomic::AtomicBool>,
     }
     let gap = Duration::from_secs_f64(1.0 / st.scheduler.config.max_frame_rate.max(1e-3));
     let budget = st.scheduler.config.limits.max_frame_bytes;
@@ -300,11 +316,15 @@ fn frame_stream(st: &AppState, id: &str) -> BoxStream<'static, Event> {
         sent: None,
         bytes: 0,
         id: id.to_string(),
+        ended,
     };
     stream::unfold(s, move |mut s| async move {
         loop {
             tokio::time::sleep_until(s.next).await;
             s.rx.changed().await.ok()?;
+            if s.ended.load(std::sync::atomic::Ordering::SeqCst) {
+                return None;
+            }
             let Some(f) = s.rx.borrow_and_update().clone() else {
                 continue;
             };
