@@ -647,6 +647,17 @@ mod tests {
     use super::*;
     use crate::artifacts::tests::cubic_box;
 
+    /// The header's entry of array `name`.
+    fn array(h: &serde_json::Value, name: &str) -> serde_json::Value {
+        h["arrays"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|a| a["name"] == name)
+            .unwrap()
+            .clone()
+    }
+
     fn floats(arrays: &[u8], a: &serde_json::Value) -> Vec<f32> {
         let (off, n) = (
             a["offset"].as_u64().unwrap() as usize,
@@ -685,15 +696,7 @@ mod tests {
         assert_eq!(h["surface"]["triangles"], 4);
         assert_eq!(h["surface"]["vertices"], 4);
         assert_eq!(h["surface"]["shown"], true);
-        let by = |name: &str| {
-            h["arrays"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .find(|a| a["name"] == name)
-                .unwrap()
-                .clone()
-        };
+        let by = |name: &str| array(&h, name);
         let xyz = floats(arrays, &by("surface_positions"));
         let mv: Vec<f32> = mesh
             .vertices()
@@ -738,15 +741,7 @@ mod tests {
         assert_eq!(h["springs"], m);
         assert_eq!(h["steps"], 2);
         assert_eq!(h["frames"]["count"], 2);
-        let by = |name: &str| {
-            h["arrays"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .find(|a| a["name"] == name)
-                .unwrap()
-                .clone()
-        };
+        let by = |name: &str| array(&h, name);
         // geometry: 12 bytes a node, 8 a spring
         assert_eq!(by("springs")["offset"], 12 * n);
         assert_eq!(by("displacement")["offset"], 12 * n + 8 * m);

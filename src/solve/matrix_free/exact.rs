@@ -112,11 +112,6 @@ impl ExactSprings {
         }
     }
 
-    /// Bytes held.
-    pub fn memory_bytes(&self) -> usize {
-        (self.cols.len() + self.codes.len()) * 4 + self.table.len() * 48
-    }
-
     /// f_int(u) into `out` (both free-dof vectors) and the elastic energy.
     pub fn force(&self, op: &SpringOperator, u: &[f64], out: &mut [f64]) -> f64 {
         let n = op.mask.len();
