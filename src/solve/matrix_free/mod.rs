@@ -7,12 +7,18 @@
 //! 8 bytes per spring end where f64 CSR
 //! holds about 36, and a product streams a fifth of the bytes. Rows are
 //! computed independently, each in a fixed order, so a product has the same
-//! bits for any thread count. Springs only: a network with angular springs
+//! bits for any thread count. Nodes whose ends look alike (a lattice's) share
+//! one list of them, relative to the node (`patterns`): a node is then 4
+//! bytes. Springs only: a network with angular springs
 //! keeps its assembled matrix. Hand-written: the operator is the physics of
 //! this crate's networks, no sparse crate knows it. `exact` walks the same
 //! lists for the geometrically exact springs' force.
 
 pub mod exact;
+mod lanes;
+pub mod patterns;
+
+pub use lanes::available as lanes_available;
 
 use rayon::prelude::*;
 use rustc_hash::FxHashMap;
@@ -22,6 +28,8 @@ use crate::solve::amg::row_groups::{RowGroups, RowView};
 use crate::solve::assemble::{DofMap, NONE};
 use crate::solve::csr::{chunk_ranges, split_lengths};
 use crate::solve::operator::Operator;
+use lanes::LANES;
+use patterns::Patterns;
 
 /// The free-dof stiffness of a network without angular springs, matrix-free.
 pub struct SpringOperator {
@@ -34,15 +42,52 @@ pub struct SpringOperator {
     mask: Vec<u8>,
     /// The node of each row.
     row_node: Vec<u32>,
-    /// Node v's spring ends are `ptr[v]..ptr[v + 1]` of `nbr` and `code`,
-    /// by neighbour (empty for a node with nothing free).
-    ptr: Vec<usize>,
-    nbr: Vec<u32>,
-    code: Vec<u32>,
+    /// Each node's spring ends, by neighbour (none for a node with nothing
+    /// free).
+    ends: Ends,
     /// (k, n_x, n_y, n_z) of each distinct spring.
     table: Vec<[f64; 4]>,
     /// Entries the assembled matrix would hold.
     nnz: usize,
+}
+
+/// Where a node's spring ends are.
+enum Ends {
+    /// Node v's are `ptr[v]..ptr[v + 1]` of `nbr` and `code`.
+    Listed {
+        ptr: Vec<usize>,
+        nbr: Vec<u32>,
+        code: Vec<u32>,
+    },
+    /// Node v's are its pattern's, relative to v.
+    Patterned(Patterns<End>),
+}
+
+/// A spring end relative to its node v: the neighbour v + node, whose
+/// components are rows from base[v] + row on (those of `mask` set), and
+/// the spring's code.
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+struct End {
+    node: i32,
+    row: i32,
+    code: u32,
+    mask: u8,
+}
+
+/// Node v's (neighbour, code) per spring end, by neighbour.
+enum EndsOf<'a> {
+    Listed(std::iter::Zip<std::slice::Iter<'a, u32>, std::slice::Iter<'a, u32>>),
+    Patterned(i64, std::slice::Iter<'a, End>),
+}
+
+impl Iterator for EndsOf<'_> {
+    type Item = (u32, u32);
+    fn next(&mut self) -> Option<(u32, u32)> {
+        match self {
+            EndsOf::Listed(it) => it.next().map(|(&j, &c)| (j, c)),
+            EndsOf::Patterned(v, it) => it.next().map(|e| ((*v + e.node as i64) as u32, e.code)),
+        }
+    }
 }
 
 /// Most distinct springs the table dedups; a network with more (a random
@@ -57,6 +102,11 @@ impl SpringOperator {
     /// None when the network has angular springs (they need the assembled
     /// matrix).
     pub fn new(net: &Network, dofs: &DofMap) -> Option<Self> {
+        Self::build(net, dofs, true)
+    }
+
+    /// With `patterned`, nodes share their patterns when they have few.
+    fn build(net: &Network, dofs: &DofMap, patterned: bool) -> Option<Self> {
         if !net.angles.is_empty() {
             return None;
         }
@@ -113,18 +163,52 @@ impl SpringOperator {
             }
             ptr.push(nbr.len());
         }
+        let found = patterned
+            .then(|| {
+                Patterns::find(n, |v, list| {
+                    let (b, w) = (base[v] as i64, v as i64);
+                    list.extend((ptr[v]..ptr[v + 1]).map(|e| {
+                        let j = nbr[e] as usize;
+                        End {
+                            node: (j as i64 - w) as i32,
+                            row: (base[j] as i64 - b) as i32,
+                            code: code[e],
+                            mask: mask[j],
+                        }
+                    }))
+                })
+            })
+            .flatten();
+        let ends = match found {
+            Some(p) => Ends::Patterned(p),
+            None => Ends::Listed { ptr, nbr, code },
+        };
         Some(SpringOperator {
             nrows: count as usize,
             dim: d,
             base,
             mask,
             row_node,
-            ptr,
-            nbr,
-            code,
+            ends,
             table,
             nnz,
         })
+    }
+
+    /// Node v's (neighbour, code) per spring end, by neighbour.
+    fn ends_of(&self, v: usize) -> EndsOf<'_> {
+        match &self.ends {
+            Ends::Listed { ptr, nbr, code } => {
+                let r = ptr[v]..ptr[v + 1];
+                EndsOf::Listed(nbr[r.clone()].iter().zip(&code[r]))
+            }
+            Ends::Patterned(p) => EndsOf::Patterned(v as i64, p.of(v).iter()),
+        }
+    }
+
+    /// Whether nodes share their patterns of ends.
+    pub fn patterned(&self) -> bool {
+        matches!(self.ends, Ends::Patterned(_))
     }
 
     /// Entries the assembled matrix would hold.
@@ -134,31 +218,18 @@ impl SpringOperator {
 
     /// Bytes held.
     pub fn memory_bytes(&self) -> usize {
-        (self.base.len() + self.row_node.len()) * 4
-            + self.mask.len()
-            + self.ptr.len() * 8
-            + (self.nbr.len() + self.code.len()) * 4
-            + self.table.len() * 32
+        let ends = match &self.ends {
+            Ends::Listed { ptr, nbr, code } => ptr.len() * 8 + (nbr.len() + code.len()) * 4,
+            Ends::Patterned(p) => p.memory_bytes(),
+        };
+        (self.base.len() + self.row_node.len()) * 4 + self.mask.len() + ends + self.table.len() * 32
     }
 
     /// Node v's displacement from the free-dof vector x (prescribed
     /// components 0).
     #[inline(always)]
     fn load(&self, x: &[f64], v: usize) -> [f64; 3] {
-        let m = self.mask[v];
-        let b = self.base[v] as usize;
-        if m == 7 {
-            return [x[b], x[b + 1], x[b + 2]];
-        }
-        let mut out = [0.0; 3];
-        let mut k = b;
-        for (c, o) in out.iter_mut().enumerate() {
-            if m & (1 << c) != 0 {
-                *o = x[k];
-                k += 1;
-            }
-        }
-        out
+        load_at(x, self.base[v] as usize, self.mask[v])
     }
 
     /// Node v's force (K x)_v.
@@ -166,13 +237,20 @@ impl SpringOperator {
     fn node_force(&self, x: &[f64], v: usize) -> [f64; 3] {
         let xi = self.load(x, v);
         let mut f = [0.0; 3];
-        for e in self.ptr[v]..self.ptr[v + 1] {
-            let xj = self.load(x, self.nbr[e] as usize);
-            let [k, n0, n1, n2] = self.table[self.code[e] as usize];
-            let s = k * (n0 * (xi[0] - xj[0]) + n1 * (xi[1] - xj[1]) + n2 * (xi[2] - xj[2]));
-            f[0] += s * n0;
-            f[1] += s * n1;
-            f[2] += s * n2;
+        match &self.ends {
+            Ends::Listed { ptr, nbr, code } => {
+                for e in ptr[v]..ptr[v + 1] {
+                    let xj = self.load(x, nbr[e] as usize);
+                    spring_force(&mut f, &xi, &xj, &self.table[code[e] as usize]);
+                }
+            }
+            Ends::Patterned(p) => {
+                let b = self.base[v] as i64;
+                for e in p.of(v) {
+                    let xj = load_at(x, (b + e.row as i64) as usize, e.mask);
+                    spring_force(&mut f, &xi, &xj, &self.table[e.code as usize]);
+                }
+            }
         }
         f
     }
@@ -181,14 +259,15 @@ impl SpringOperator {
     /// components).
     fn node_len(&self, v: usize) -> usize {
         let free = |w: usize| self.mask[w].count_ones() as usize;
-        let ends = &self.nbr[self.ptr[v]..self.ptr[v + 1]];
-        free(v)
-            + ends
-                .iter()
-                .enumerate()
-                .filter(|&(t, &j)| j as usize != v && (t == 0 || ends[t - 1] != j))
-                .map(|(_, &j)| free(j as usize))
-                .sum::<usize>()
+        let mut last = None;
+        let mut len = free(v);
+        for (j, _) in self.ends_of(v) {
+            if j as usize != v && last != Some(j) {
+                len += free(j as usize);
+            }
+            last = Some(j);
+        }
+        len
     }
 
     /// Node v's rows of the assembled matrix in f32: its columns into `cols`
@@ -207,12 +286,11 @@ impl SpringOperator {
         // (neighbour, 3x3 block) of the node, merged by neighbour
         blocks.clear();
         let mut diag = [[0.0f64; 3]; 3];
-        for e in self.ptr[v]..self.ptr[v + 1] {
-            let j = self.nbr[e];
+        for (j, code) in self.ends_of(v) {
             if j as usize == v {
                 continue; // a spring from v to itself stretches by nothing
             }
-            let [k, n0, n1, n2] = self.table[self.code[e] as usize];
+            let [k, n0, n1, n2] = self.table[code as usize];
             let nv = [n0, n1, n2];
             let mut b = [[0.0; 3]; 3];
             for a in 0..3 {
@@ -307,7 +385,6 @@ impl Operator for SpringOperator {
     fn apply(&self, x: &[f64], y: &mut [f64]) {
         const NODES: usize = 4096;
         let n = self.mask.len();
-        let d = self.dim;
         // each chunk of nodes writes its own rows
         let chunks = chunk_ranges(n, NODES);
         let ys = split_lengths(
@@ -316,13 +393,33 @@ impl Operator for SpringOperator {
                 .iter()
                 .map(|v| (self.base[v.end] - self.base[v.start]) as usize),
         );
-        chunks.into_par_iter().zip(ys).for_each(|(nodes, ys)| {
-            let mut k = 0;
-            for v in nodes {
-                let m = self.mask[v];
-                if m == 0 {
-                    continue;
-                }
+        chunks
+            .into_par_iter()
+            .zip(ys)
+            .for_each(|(nodes, ys)| self.apply_nodes(x, nodes, ys));
+    }
+}
+
+impl SpringOperator {
+    /// The rows of `nodes` of K x into `ys`: four nodes at once where they
+    /// can be (`lanes`), else one by one.
+    fn apply_nodes(&self, x: &[f64], nodes: std::ops::Range<usize>, ys: &mut [f64]) {
+        let d = self.dim;
+        let wide = lanes::available();
+        let mut k = 0;
+        let mut v = nodes.start;
+        while v < nodes.end {
+            if let Some(p) = self.lanes_at(wide, v, nodes.end) {
+                // SAFETY: `available` said the CPU has the lanes' AVX2
+                unsafe {
+                    lanes::linear(p, &self.table, x, self.base[v] as usize, &mut ys[k..k + 12])
+                };
+                k += 3 * LANES;
+                v += LANES;
+                continue;
+            }
+            let m = self.mask[v];
+            if m != 0 {
                 let f = self.node_force(x, v);
                 for (c, &fc) in f.iter().enumerate().take(d) {
                     if m & (1 << c) != 0 {
@@ -331,8 +428,53 @@ impl Operator for SpringOperator {
                     }
                 }
             }
-        });
+            v += 1;
+        }
     }
+
+    /// The ends shared by nodes v..v + LANES (below `end`) when they can be
+    /// computed side by side: lanes on this CPU (`wide`), 3D, every
+    /// component free (their rows one after the other) and one pattern.
+    #[inline(always)]
+    fn lanes_at(&self, wide: bool, v: usize, end: usize) -> Option<&[End]> {
+        let Ends::Patterned(p) = &self.ends else {
+            return None;
+        };
+        (wide
+            && self.dim == 3
+            && v + LANES <= end
+            && self.mask[v..v + LANES].iter().all(|&m| m == 7)
+            && p.shared::<LANES>(v))
+        .then(|| p.ends(p.id(v)))
+    }
+}
+
+/// The displacement of the node whose components are rows from `b` on (those
+/// of mask `m` set; the others 0).
+#[inline(always)]
+fn load_at(x: &[f64], b: usize, m: u8) -> [f64; 3] {
+    if m == 7 {
+        return [x[b], x[b + 1], x[b + 2]];
+    }
+    let mut out = [0.0; 3];
+    let mut k = b;
+    for (c, o) in out.iter_mut().enumerate() {
+        if m & (1 << c) != 0 {
+            *o = x[k];
+            k += 1;
+        }
+    }
+    out
+}
+
+/// Adds a linear spring's force k n (n . (xi - xj)) on its node i.
+#[inline(always)]
+fn spring_force(f: &mut [f64; 3], xi: &[f64; 3], xj: &[f64; 3], entry: &[f64; 4]) {
+    let [k, n0, n1, n2] = *entry;
+    let s = k * (n0 * (xi[0] - xj[0]) + n1 * (xi[1] - xj[1]) + n2 * (xi[2] - xj[2]));
+    f[0] += s * n0;
+    f[1] += s * n1;
+    f[2] += s * n2;
 }
 
 /// Per spring its code into the table of distinct (k, n): see [`distinct`].
@@ -426,5 +568,25 @@ fn distinct<const N: usize>(
 impl SpringOperator {
     pub(crate) fn distinct_springs(&self) -> usize {
         self.table.len()
+    }
+
+    /// Nodes whose products are computed four at a time (`lanes`), as
+    /// `apply` groups them in one chunk.
+    pub(crate) fn nodes_in_lanes(&self) -> usize {
+        let (n, mut v, mut count) = (self.mask.len(), 0, 0);
+        while v < n {
+            if self.lanes_at(lanes::available(), v, n).is_some() {
+                count += LANES;
+                v += LANES;
+            } else {
+                v += 1;
+            }
+        }
+        count
+    }
+
+    /// The operator with every node's ends listed.
+    pub(crate) fn listed(net: &Network, dofs: &DofMap) -> Option<Self> {
+        Self::build(net, dofs, false)
     }
 }

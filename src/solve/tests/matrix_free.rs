@@ -36,12 +36,20 @@ fn the_matrix_free_stiffness_is_the_assembled_one() {
     let angled = sheet([12.0, 6.0], 0.3);
     let (adofs, _) = assemble_linear(&angled, &uniaxial(&angled, 0.01)).unwrap();
     assert!(SpringOperator::new(&angled, &adofs).is_none());
-    for (net, bc, few) in [
-        (&plane, uniaxial(&plane, 0.01), true),
-        (&lattice, cantilever(&lattice, 0.3), true),
-        (&lattice, uniaxial(&lattice, 0.01), true),
-        (&odd, uniaxial(&odd, 0.01), true),
-        (&random, uniaxial(&random, 0.01), false),
+    let wide = sheet([40.0, 20.0], 0.0);
+    let fine = bar(0.125);
+    // (network, supports, few distinct springs, nodes share patterns): the
+    // small networks' supports make patterns of a quarter of their nodes
+    // or more, which may then be listed
+    for (net, bc, few, shared) in [
+        (&plane, uniaxial(&plane, 0.01), true, None),
+        (&wide, uniaxial(&wide, 0.01), true, Some(true)),
+        (&lattice, cantilever(&lattice, 0.3), true, None),
+        (&lattice, uniaxial(&lattice, 0.01), true, None),
+        (&fine, uniaxial(&fine, 0.01), true, Some(true)),
+        (&fine, cantilever(&fine, 0.3), true, Some(true)),
+        (&odd, uniaxial(&odd, 0.01), true, None),
+        (&random, uniaxial(&random, 0.01), false, Some(false)),
     ] {
         let (dofs, k) = assemble_linear(net, &bc).unwrap();
         let op = SpringOperator::new(net, &dofs).unwrap();
@@ -59,6 +67,24 @@ fn the_matrix_free_stiffness_is_the_assembled_one() {
         let (mut y0, mut y1) = (vec![0.0; x.len()], vec![0.0; x.len()]);
         k.matrix.mul_vec(&x, &mut y0);
         op.apply(&x, &mut y1);
+        // shared or listed, the same bits
+        if let Some(shared) = shared {
+            assert_eq!(op.patterned(), shared, "{} nodes", net.nodes());
+        }
+        // the fine bar's interior (a third of its nodes) four at a time,
+        // where the CPU can
+        if net.dim == 3 && shared == Some(true) && crate::solve::matrix_free::lanes_available() {
+            assert!(
+                4 * op.nodes_in_lanes() > net.nodes(),
+                "{}",
+                op.nodes_in_lanes()
+            );
+        }
+        let listed = SpringOperator::listed(net, &dofs).unwrap();
+        assert!(!listed.patterned());
+        let mut y2 = vec![0.0; x.len()];
+        listed.apply(&x, &mut y2);
+        assert!(y1.iter().zip(&y2).all(|(a, b)| a.to_bits() == b.to_bits()));
         let scale = y0.iter().map(|v| v.abs()).fold(0.0, f64::max);
         for (a, b) in y0.iter().zip(&y1) {
             assert!((a - b).abs() <= 1e-12 * scale, "{a} vs {b}");
@@ -81,6 +107,10 @@ fn the_matrix_free_stiffness_is_the_assembled_one() {
                 let next = RowGroups::rows_at(&op, r + q, &mut other);
                 assert_eq!(view.vals(q), next.vals(0));
             }
+            let mut other = Default::default();
+            let same = RowGroups::rows_at(&listed, r, &mut other);
+            assert_eq!(same.cols, view.cols);
+            assert_eq!(same.vals(0), view.vals(0));
             let d = c0.binary_search(&(r as u32)).unwrap();
             diag.push(v0[d] as f32 as f64);
         }
@@ -189,17 +219,30 @@ fn the_exact_springs_kernel_is_the_static_solvers_energy_and_gradient() {
     for s in (0..prestressed.springs.len()).step_by(7) {
         prestressed.springs.rest[s] *= 0.97;
     }
-    for (net, depth) in [
-        (bar(0.25), 0.3),
-        (odd, 0.35),
-        (prestressed, 0.6),
-        (random_block(), 0.3),
-        (sheet([12.0, 6.0], 0.0), 1.1),
+    let mut prestressed_fine = bar(0.125);
+    for s in (0..prestressed_fine.springs.len()).step_by(7) {
+        prestressed_fine.springs.rest[s] *= 0.97;
+    }
+    // (network, clamp depth, more than a quarter of the nodes four at a
+    // time): the fine bar's interior nodes share their patterns; every
+    // seventh spring pre-stressed, few neighbours do
+    for (net, depth, four) in [
+        (bar(0.125), 0.3, true),
+        (prestressed_fine, 0.6, false),
+        (bar(0.25), 0.3, false),
+        (odd, 0.35, false),
+        (prestressed, 0.6, false),
+        (random_block(), 0.3, false),
+        (sheet([12.0, 6.0], 0.0), 1.1, false),
     ] {
         let bc = cantilever(&net, depth);
         let dofs = super::assemble::DofMap::new(&bc);
         let op = SpringOperator::new(&net, &dofs).unwrap();
         let exact = ExactSprings::new(&net, &op);
+        if four && crate::solve::matrix_free::lanes_available() {
+            let lanes = exact.nodes_in_lanes(&op);
+            assert!(4 * lanes > net.nodes(), "{lanes} of {}", net.nodes());
+        }
         // about a tenth of the spacing: the springs turn by several degrees
         let u: Vec<f64> = (0..dofs.len())
             .map(|i| 0.02 * (((i * 37) % 11) as f64 - 5.0))
@@ -229,5 +272,11 @@ fn the_exact_springs_kernel_is_the_static_solvers_energy_and_gradient() {
         let (f3, e3) = at(3);
         assert_eq!(f3, f);
         assert_eq!(e3.to_bits(), e1.to_bits());
+        // the lists of a listed operator: the same bits
+        let listed = SpringOperator::listed(&net, &dofs).unwrap();
+        let mut g = vec![0.0; dofs.len()];
+        let e2 = ExactSprings::new(&net, &listed).force(&listed, &u, &mut g);
+        assert!(g.iter().zip(&f).all(|(a, b)| a.to_bits() == b.to_bits()));
+        assert_eq!(e2.to_bits(), e1.to_bits());
     }
 }
