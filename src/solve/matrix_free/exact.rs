@@ -16,7 +16,9 @@
 //! the arithmetic saves, benches/dynamics.rs `--case kernel=`). An end holds
 //! its neighbour's first row, so a neighbour with every component free is
 //! one load, and its code into the table of the distinct (k, r0, rest,
-//! pre): a lattice has a few dozen.
+//! pre): a lattice has a few dozen. When the operator's nodes share
+//! patterns, so do these ends, and four interior nodes are computed at once
+//! (`lanes`).
 
 use rayon::prelude::*;
 

@@ -49,6 +49,18 @@ pub struct SpringOperator {
     table: Vec<[f64; 4]>,
     /// Entries the assembled matrix would hold.
     nnz: usize,
+    /// The f32 rows of the nodes of each (pattern, own mask), when
+    /// patterned: the multigrid set-up reads them instead of computing each
+    /// node's.
+    shared: FxHashMap<(u32, u8), SharedRows>,
+}
+
+/// Rows of the assembled matrix shared by the nodes of one pattern and
+/// mask: the columns relative to the node's first row, and the values as
+/// `fill_node` writes them.
+struct SharedRows {
+    cols: Vec<i32>,
+    vals: Vec<f32>,
 }
 
 /// Where a node's spring ends are.
@@ -183,7 +195,7 @@ impl SpringOperator {
             Some(p) => Ends::Patterned(p),
             None => Ends::Listed { ptr, nbr, code },
         };
-        Some(SpringOperator {
+        let mut op = SpringOperator {
             nrows: count as usize,
             dim: d,
             base,
@@ -192,7 +204,36 @@ impl SpringOperator {
             ends,
             table,
             nnz,
-        })
+            shared: FxHashMap::default(),
+        };
+        op.shared = op.shared_rows();
+        Some(op)
+    }
+
+    /// The rows of each (pattern, own mask) of a patterned operator, from
+    /// its first node.
+    fn shared_rows(&self) -> FxHashMap<(u32, u8), SharedRows> {
+        let mut shared = FxHashMap::default();
+        let Ends::Patterned(p) = &self.ends else {
+            return shared;
+        };
+        let mut blocks = Vec::new();
+        for (v, &m) in self.mask.iter().enumerate() {
+            if m == 0 {
+                continue;
+            }
+            shared.entry((p.id(v), m)).or_insert_with(|| {
+                let len = self.node_len(v);
+                let (mut cols, mut vals) = (vec![0; len], vec![0.0; len * m.count_ones() as usize]);
+                self.fill_node(v, &mut blocks, &mut cols, &mut vals);
+                let b = self.base[v] as i64;
+                SharedRows {
+                    cols: cols.iter().map(|&c| (c as i64 - b) as i32).collect(),
+                    vals,
+                }
+            });
+        }
+        shared
     }
 
     /// Node v's (neighbour, code) per spring end, by neighbour.
@@ -221,7 +262,11 @@ impl SpringOperator {
         let ends = match &self.ends {
             Ends::Listed { ptr, nbr, code } => ptr.len() * 8 + (nbr.len() + code.len()) * 4,
             Ends::Patterned(p) => p.memory_bytes(),
-        };
+        } + self
+            .shared
+            .values()
+            .map(|r| r.cols.len() * 4 + r.vals.len() * 4)
+            .sum::<usize>();
         (self.base.len() + self.row_node.len()) * 4 + self.mask.len() + ends + self.table.len() * 32
     }
 
@@ -359,6 +404,25 @@ impl RowGroups for SpringOperator {
     }
     fn rows_at<'a>(&'a self, i: usize, buf: &'a mut NodeRows) -> RowView<'a, f32> {
         let v = self.row_node[i] as usize;
+        let (b0, b1) = (self.base[v] as usize, self.base[v + 1] as usize);
+        let shared = match &self.ends {
+            Ends::Patterned(p) => self.shared.get(&(p.id(v), self.mask[v])),
+            Ends::Listed { .. } => None,
+        };
+        if let Some(rows) = shared {
+            if buf.node != Some(v) {
+                buf.cols.clear();
+                buf.cols
+                    .extend(rows.cols.iter().map(|&c| (b0 as i64 + c as i64) as u32));
+                buf.node = Some(v);
+            }
+            let len = buf.cols.len();
+            let mut view = RowView::new(i, &buf.cols);
+            for r in i..b1 {
+                view.push(&rows.vals[(r - b0) * len..(r - b0 + 1) * len]);
+            }
+            return view;
+        }
         if buf.node != Some(v) {
             let len = self.node_len(v);
             let k = self.mask[v].count_ones() as usize;
@@ -367,7 +431,6 @@ impl RowGroups for SpringOperator {
             self.fill_node(v, &mut buf.blocks, &mut buf.cols, &mut buf.vals);
             buf.node = Some(v);
         }
-        let (b0, b1) = (self.base[v] as usize, self.base[v + 1] as usize);
         let len = buf.cols.len();
         let mut view = RowView::new(i, &buf.cols);
         for r in i..b1 {
