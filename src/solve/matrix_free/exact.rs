@@ -22,7 +22,7 @@
 
 use rayon::prelude::*;
 
-use super::lanes::{self, LANES};
+use super::lanes::{self, Step, LANES};
 use super::patterns::Patterns;
 use super::{distinct, load_at, SpringOperator};
 use crate::network::Network;
@@ -170,32 +170,37 @@ impl ExactSprings {
             .map(|(nodes, out)| {
                 let mut k = 0;
                 let mut energy = 0.0;
-                let mut v = nodes.start;
-                while v < nodes.end {
-                    if let Some(p) = self.lanes_at(op, wide, v, nodes.end) {
-                        let b = op.base[v] as usize;
-                        // SAFETY: `available` said the CPU has the lanes' AVX2
-                        let e = unsafe { lanes::exact(p, &self.table, u, b, &mut out[k..k + 12]) };
-                        // node by node, as below
-                        e.iter().for_each(|e| energy += e);
-                        k += 3 * LANES;
-                        v += LANES;
-                        continue;
-                    }
-                    let m = op.mask[v];
-                    v += 1;
-                    if m == 0 {
-                        continue;
-                    }
-                    let (f, e) = self.node(op, u, v - 1);
-                    energy += e;
-                    for (c, &fc) in f.iter().enumerate().take(d) {
-                        if m & (1 << c) != 0 {
-                            out[k] = fc;
-                            k += 1;
+                let end = nodes.end;
+                lanes::walk(
+                    nodes,
+                    |v| self.lanes_at(op, wide, v, end),
+                    |step| match step {
+                        Step::Lanes { first, done, ends } => {
+                            let (at, b) = (k - 3 * done, op.base[first] as usize);
+                            // SAFETY: `available` said the CPU has the lanes' AVX2
+                            let e = unsafe {
+                                lanes::exact(ends, &self.table, u, b, &mut out[at..at + 12])
+                            };
+                            // node by node, as below, each node once
+                            e[done..].iter().for_each(|e| energy += e);
+                            k = at + 3 * LANES;
                         }
-                    }
-                }
+                        Step::One(v) => {
+                            let m = op.mask[v];
+                            if m == 0 {
+                                return;
+                            }
+                            let (f, e) = self.node(op, u, v);
+                            energy += e;
+                            for (c, &fc) in f.iter().enumerate().take(d) {
+                                if m & (1 << c) != 0 {
+                                    out[k] = fc;
+                                    k += 1;
+                                }
+                            }
+                        }
+                    },
+                );
                 energy
             })
             .collect();
@@ -299,15 +304,17 @@ impl ExactSprings {
     /// Nodes whose forces are computed four at a time, as
     /// `SpringOperator::nodes_in_lanes` counts them.
     pub(crate) fn nodes_in_lanes(&self, op: &SpringOperator) -> usize {
-        let (n, mut v, mut count) = (op.mask.len(), 0, 0);
-        while v < n {
-            if self.lanes_at(op, lanes::available(), v, n).is_some() {
-                count += LANES;
-                v += LANES;
-            } else {
-                v += 1;
-            }
-        }
+        let n = op.mask.len();
+        let mut count = 0;
+        lanes::walk(
+            0..n,
+            |v| self.lanes_at(op, lanes::available(), v, n),
+            |step| {
+                if let Step::Lanes { done, .. } = step {
+                    count += LANES - done;
+                }
+            },
+        );
         count
     }
 }

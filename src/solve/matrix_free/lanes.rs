@@ -30,6 +30,49 @@ pub fn available() -> bool {
     }
 }
 
+/// How a chunk's nodes are computed, in order.
+pub enum Step<T> {
+    /// Nodes first..first + LANES side by side, with the group's ends; its
+    /// first `done` nodes were computed by earlier steps (a run's last group
+    /// overlaps the one before it, with the same values).
+    Lanes { first: usize, done: usize, ends: T },
+    /// One node alone.
+    One(usize),
+}
+
+/// Walks `nodes` in order, in groups of LANES where `group(v)` gives the
+/// ends shared by v..v + LANES: a run of one pattern whose length is no
+/// multiple of LANES ends with a group that steps back over nodes already
+/// computed, so only the nodes of short runs (a row's first and last) go
+/// alone.
+#[inline(always)]
+pub fn walk<T>(
+    nodes: std::ops::Range<usize>,
+    group: impl Fn(usize) -> Option<T>,
+    mut step: impl FnMut(Step<T>),
+) {
+    let mut v = nodes.start;
+    while v < nodes.end {
+        let back = (0..LANES)
+            .take_while(|&s| v >= nodes.start + s)
+            .find_map(|s| group(v - s).map(|ends| (s, ends)));
+        match back {
+            Some((done, ends)) => {
+                step(Step::Lanes {
+                    first: v - done,
+                    done,
+                    ends,
+                });
+                v += LANES - done;
+            }
+            None => {
+                step(Step::One(v));
+                v += 1;
+            }
+        }
+    }
+}
+
 /// x, y and z of four nodes whose 12 components are `p[0..12]`.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]

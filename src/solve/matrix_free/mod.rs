@@ -28,7 +28,7 @@ use crate::solve::amg::row_groups::{RowGroups, RowView};
 use crate::solve::assemble::{DofMap, NONE};
 use crate::solve::csr::{chunk_ranges, split_lengths};
 use crate::solve::operator::Operator;
-use lanes::LANES;
+use lanes::{Step, LANES};
 use patterns::Patterns;
 
 /// The free-dof stiffness of a network without angular springs, matrix-free.
@@ -469,30 +469,36 @@ impl SpringOperator {
     fn apply_nodes(&self, x: &[f64], nodes: std::ops::Range<usize>, ys: &mut [f64]) {
         let d = self.dim;
         let wide = lanes::available();
+        let end = nodes.end;
         let mut k = 0;
-        let mut v = nodes.start;
-        while v < nodes.end {
-            if let Some(p) = self.lanes_at(wide, v, nodes.end) {
-                // SAFETY: `available` said the CPU has the lanes' AVX2
-                unsafe {
-                    lanes::linear(p, &self.table, x, self.base[v] as usize, &mut ys[k..k + 12])
-                };
-                k += 3 * LANES;
-                v += LANES;
-                continue;
-            }
-            let m = self.mask[v];
-            if m != 0 {
-                let f = self.node_force(x, v);
-                for (c, &fc) in f.iter().enumerate().take(d) {
-                    if m & (1 << c) != 0 {
-                        ys[k] = fc;
-                        k += 1;
+        lanes::walk(
+            nodes,
+            |v| self.lanes_at(wide, v, end),
+            |step| match step {
+                Step::Lanes { first, done, ends } => {
+                    // the nodes done have every component free: 3 rows each
+                    let at = k - 3 * done;
+                    // SAFETY: `available` said the CPU has the lanes' AVX2
+                    unsafe {
+                        let b = self.base[first] as usize;
+                        lanes::linear(ends, &self.table, x, b, &mut ys[at..at + 12])
+                    };
+                    k = at + 3 * LANES;
+                }
+                Step::One(v) => {
+                    let m = self.mask[v];
+                    if m != 0 {
+                        let f = self.node_force(x, v);
+                        for (c, &fc) in f.iter().enumerate().take(d) {
+                            if m & (1 << c) != 0 {
+                                ys[k] = fc;
+                                k += 1;
+                            }
+                        }
                     }
                 }
-            }
-            v += 1;
-        }
+            },
+        );
     }
 
     /// The ends shared by nodes v..v + LANES (below `end`) when they can be
@@ -636,15 +642,17 @@ impl SpringOperator {
     /// Nodes whose products are computed four at a time (`lanes`), as
     /// `apply` groups them in one chunk.
     pub(crate) fn nodes_in_lanes(&self) -> usize {
-        let (n, mut v, mut count) = (self.mask.len(), 0, 0);
-        while v < n {
-            if self.lanes_at(lanes::available(), v, n).is_some() {
-                count += LANES;
-                v += LANES;
-            } else {
-                v += 1;
-            }
-        }
+        let n = self.mask.len();
+        let mut count = 0;
+        lanes::walk(
+            0..n,
+            |v| self.lanes_at(lanes::available(), v, n),
+            |step| {
+                if let Step::Lanes { done, .. } = step {
+                    count += LANES - done;
+                }
+            },
+        );
         count
     }
 
