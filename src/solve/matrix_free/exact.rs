@@ -208,18 +208,13 @@ impl ExactSprings {
     }
 
     /// The ends shared by nodes v..v + LANES (below `end`) when they can be
-    /// computed side by side: as `SpringOperator::lanes_at`.
+    /// computed side by side (`SpringOperator::group`).
     #[inline(always)]
     fn lanes_at(&self, op: &SpringOperator, wide: bool, v: usize, end: usize) -> Option<&[End]> {
-        let Ends::Patterned(p) = &self.ends else {
-            return None;
-        };
-        (wide
-            && op.dim == 3
-            && v + LANES <= end
-            && op.mask[v..v + LANES].iter().all(|&m| m == 7)
-            && p.shared::<LANES>(v))
-        .then(|| p.ends(p.id(v)))
+        match &self.ends {
+            Ends::Patterned(p) => op.group(p, wide, v, end),
+            Ends::Listed { .. } => None,
+        }
     }
 
     /// Node v's internal force and its share of the springs' energy: half
@@ -305,16 +300,6 @@ impl ExactSprings {
     /// `SpringOperator::nodes_in_lanes` counts them.
     pub(crate) fn nodes_in_lanes(&self, op: &SpringOperator) -> usize {
         let n = op.mask.len();
-        let mut count = 0;
-        lanes::walk(
-            0..n,
-            |v| self.lanes_at(op, lanes::available(), v, n),
-            |step| {
-                if let Step::Lanes { done, .. } = step {
-                    count += LANES - done;
-                }
-            },
-        );
-        count
+        lanes::count(n, |v| self.lanes_at(op, lanes::available(), v, n))
     }
 }

@@ -73,6 +73,18 @@ pub fn walk<T>(
     }
 }
 
+/// Nodes of 0..n that `walk` computes side by side.
+#[cfg(test)]
+pub fn count<T>(n: usize, group: impl Fn(usize) -> Option<T>) -> usize {
+    let mut count = 0;
+    walk(0..n, group, |step| {
+        if let Step::Lanes { done, .. } = step {
+            count += LANES - done;
+        }
+    });
+    count
+}
+
 /// x, y and z of four nodes whose 12 components are `p[0..12]`.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]

@@ -22,6 +22,7 @@ pub use lanes::available as lanes_available;
 
 use rayon::prelude::*;
 use rustc_hash::FxHashMap;
+use std::sync::OnceLock;
 
 use crate::network::Network;
 use crate::solve::amg::row_groups::{RowGroups, RowView};
@@ -51,8 +52,8 @@ pub struct SpringOperator {
     nnz: usize,
     /// The f32 rows of the nodes of each (pattern, own mask), when
     /// patterned: the multigrid set-up reads them instead of computing each
-    /// node's.
-    shared: FxHashMap<(u32, u8), SharedRows>,
+    /// node's. Found on its first read (the explicit integrator reads none).
+    shared: OnceLock<FxHashMap<(u32, u8), SharedRows>>,
 }
 
 /// Rows of the assembled matrix shared by the nodes of one pattern and
@@ -195,7 +196,7 @@ impl SpringOperator {
             Some(p) => Ends::Patterned(p),
             None => Ends::Listed { ptr, nbr, code },
         };
-        let mut op = SpringOperator {
+        let op = SpringOperator {
             nrows: count as usize,
             dim: d,
             base,
@@ -204,9 +205,8 @@ impl SpringOperator {
             ends,
             table,
             nnz,
-            shared: FxHashMap::default(),
+            shared: OnceLock::new(),
         };
-        op.shared = op.shared_rows();
         Some(op)
     }
 
@@ -262,11 +262,12 @@ impl SpringOperator {
         let ends = match &self.ends {
             Ends::Listed { ptr, nbr, code } => ptr.len() * 8 + (nbr.len() + code.len()) * 4,
             Ends::Patterned(p) => p.memory_bytes(),
-        } + self
-            .shared
-            .values()
-            .map(|r| r.cols.len() * 4 + r.vals.len() * 4)
-            .sum::<usize>();
+        } + self.shared.get().map_or(0, |shared| {
+            shared
+                .values()
+                .map(|r| r.cols.len() * 4 + r.vals.len() * 4)
+                .sum::<usize>()
+        });
         (self.base.len() + self.row_node.len()) * 4 + self.mask.len() + ends + self.table.len() * 32
     }
 
@@ -406,7 +407,10 @@ impl RowGroups for SpringOperator {
         let v = self.row_node[i] as usize;
         let (b0, b1) = (self.base[v] as usize, self.base[v + 1] as usize);
         let shared = match &self.ends {
-            Ends::Patterned(p) => self.shared.get(&(p.id(v), self.mask[v])),
+            Ends::Patterned(p) => self
+                .shared
+                .get_or_init(|| self.shared_rows())
+                .get(&(p.id(v), self.mask[v])),
             Ends::Listed { .. } => None,
         };
         if let Some(rows) = shared {
@@ -502,13 +506,27 @@ impl SpringOperator {
     }
 
     /// The ends shared by nodes v..v + LANES (below `end`) when they can be
-    /// computed side by side: lanes on this CPU (`wide`), 3D, every
-    /// component free (their rows one after the other) and one pattern.
+    /// computed side by side.
     #[inline(always)]
     fn lanes_at(&self, wide: bool, v: usize, end: usize) -> Option<&[End]> {
-        let Ends::Patterned(p) = &self.ends else {
-            return None;
-        };
+        match &self.ends {
+            Ends::Patterned(p) => self.group(p, wide, v, end),
+            Ends::Listed { .. } => None,
+        }
+    }
+
+    /// Pattern `p`'s ends at nodes v..v + LANES (below `end`) when they can
+    /// be computed side by side: lanes on this CPU (`wide`), 3D, every
+    /// component free (their rows one after the other) and one pattern. The
+    /// exact springs' patterns are grouped by the same rule.
+    #[inline(always)]
+    fn group<'a, E: Copy + Eq + std::hash::Hash + Send + Sync>(
+        &self,
+        p: &'a Patterns<E>,
+        wide: bool,
+        v: usize,
+        end: usize,
+    ) -> Option<&'a [E]> {
         (wide
             && self.dim == 3
             && v + LANES <= end
@@ -643,17 +661,7 @@ impl SpringOperator {
     /// `apply` groups them in one chunk.
     pub(crate) fn nodes_in_lanes(&self) -> usize {
         let n = self.mask.len();
-        let mut count = 0;
-        lanes::walk(
-            0..n,
-            |v| self.lanes_at(lanes::available(), v, n),
-            |step| {
-                if let Step::Lanes { done, .. } = step {
-                    count += LANES - done;
-                }
-            },
-        );
-        count
+        lanes::count(n, |v| self.lanes_at(lanes::available(), v, n))
     }
 
     /// The operator with every node's ends listed.
