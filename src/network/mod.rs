@@ -2,8 +2,9 @@
 //! struct-of-arrays with `u32` ids so a million nodes and ten million springs fit
 //! in a few hundred MB (24 bytes per spring, 33 bytes per node).
 //!
-//! Generators live in one file each (`cubic.rs`, `random.rs` with its RSA in
-//! `random_space.rs` and `random_plane.rs`, `triangular.rs`);
+//! Generators live in one file each (`cubic/`, with `count.rs` for admission;
+//! `random.rs` with its RSA in `random_space.rs` and `random_plane.rs`;
+//! `triangular.rs`);
 //! `cells.rs` is the cell list they share; `stats.rs` computes the statistics of
 //! physics.md 3.4 and the floppy-node count.
 
