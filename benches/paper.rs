@@ -43,8 +43,13 @@ struct Measured {
     result: Value,
 }
 
-fn run(job: &Value) -> Result<Measured, String> {
-    let dir = std::env::temp_dir().join("msm-bench-paper");
+/// The directory the jobs are written to (a given network's file beside them).
+fn dir() -> std::path::PathBuf {
+    std::env::temp_dir().join("msm-bench-paper")
+}
+
+fn run(job: &Value, extra: &[&str]) -> Result<Measured, String> {
+    let dir = dir();
     std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
     let path = dir.join("job.json");
     std::fs::write(&path, job.to_string()).map_err(|e| e.to_string())?;
@@ -58,6 +63,7 @@ fn run(job: &Value) -> Result<Measured, String> {
             "--max-springs",
             "200000000",
         ])
+        .args(extra)
         .arg(&path)
         .output()
         .map_err(|e| format!("cannot start /usr/bin/time: {e}"))?;
@@ -98,32 +104,55 @@ fn estimate_mib(job: &Value) -> Result<(f64, bool), String> {
     limits.max_memory_bytes = u64::MAX;
     limits.max_nodes = 20_000_000;
     limits.max_springs = 200_000_000;
-    let plan = msm::job::admit(&job.to_string(), &limits).map_err(|e| e.to_string())?;
+    let dir = dir();
+    let sources = msm::job::sources::Sources::local(&dir);
+    let plan =
+        msm::job::admit_in(&job.to_string(), &limits, None, &sources).map_err(|e| e.to_string())?;
     let bytes = plan.estimate.memory_bytes;
     Ok((bytes / (1u64 << 20) as f64, bytes <= default_memory as f64))
 }
 
 fn row(label: &str, job: &Value) {
     let est = estimate_mib(job);
-    match run(job) {
+    match run(job, &[]) {
         Ok(m) => {
             let s = &m.result["scenes"][0];
             let solver = &s["solver"];
+            // a dynamic scene names its integrator
+            let method = solver["method"]
+                .as_str()
+                .or(s["integrator"].as_str())
+                .unwrap_or("-");
             let (est_mib, admitted) = est.unwrap_or((f64::NAN, false));
-            let stage = |k: &str| solver[k].as_f64().unwrap_or(f64::NAN);
+            // a scene without a linear solve (dynamic, modes) has "-" there
+            let stage = |k: &str, digits: usize| match solver[k].as_f64() {
+                Some(x) if digits == 0 => format!("{x:.1e}"),
+                Some(x) => format!("{x:.digits$}"),
+                None => "-".into(),
+            };
+            let count = |v: &Value| {
+                if v.is_null() {
+                    "-".into()
+                } else {
+                    v.to_string()
+                }
+            };
+            let nodes = m.result["network"]["nodes"].as_f64().unwrap_or(f64::NAN);
+            let per_node = |mib: f64| mib * 1048576.0 / nodes;
             println!(
-                "| {label} | {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {} | {:.1e} | {:.0} | {:.0} | {:+.0}% | {} |",
-                m.result["network"]["nodes"],
-                solver["unknowns"],
-                solver["method"].as_str().unwrap_or("-"),
+                "| {label} | {nodes} | {} | {} | {:.1} | {} | {} | {} | {} | {} | {:.0} | {:.0} | {:.0} | {:.0} | {:+.0}% | {} |",
+                count(&solver["unknowns"]),
+                method,
                 m.wall,
-                stage("assemble_seconds"),
-                stage("setup_seconds"),
-                stage("solve_seconds"),
-                solver["iterations"],
-                stage("relative_residual"),
+                stage("assemble_seconds", 1),
+                stage("setup_seconds", 1),
+                stage("solve_seconds", 1),
+                count(&solver["iterations"]),
+                stage("relative_residual", 0),
                 m.peak_mib,
                 est_mib,
+                per_node(m.peak_mib),
+                per_node(est_mib),
                 100.0 * (est_mib / m.peak_mib - 1.0),
                 if admitted { "yes" } else { "no" },
             );
@@ -132,13 +161,48 @@ fn row(label: &str, job: &Value) {
     }
 }
 
+/// A given network: the random job's network written as msm's npz into the
+/// jobs' directory (`net/`), and the same uniaxial job on it.
+fn given_job(nodes: usize) -> Result<Value, String> {
+    // the uniaxial scene's npz holds its network
+    let source = random_job("given source", nodes, "multigrid");
+    let out = dir().join("net");
+    let _ = std::fs::remove_dir_all(&out);
+    run(
+        &source,
+        &["--out", out.to_str().unwrap_or("net"), "--artifacts", "npz"],
+    )?;
+    let file = std::fs::read_dir(&out)
+        .map_err(|e| e.to_string())?
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .find(|name| name.ends_with(".npz"))
+        .ok_or("the source job wrote no npz")?;
+    let mut job = random_job("given multigrid", nodes, "multigrid");
+    job["network"] = json!({"kind": "given", "file": format!("net/{file}")});
+    job["material"] = json!({"youngs_modulus": 250, "calibration": "eq20"});
+    Ok(job)
+}
+
+/// A lattice bar's scene beside its solve: the dynamic scene's velocity
+/// Verlet, or the modes.
+fn bar_job(name: &str, spacing: f64, scene: Value) -> Value {
+    json!({
+        "name": name,
+        "network": {"kind": "cubic", "connectivity": "s18", "spacing": spacing},
+        "shape": {"kind": "box", "size": [10.0, 1.0, 1.0]},
+        "material": {"youngs_modulus": 250, "density": 1},
+        "scenes": [scene]
+    })
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let only_memory = args.iter().any(|a| a == "--memory");
     let only_block = args.iter().any(|a| a == "--block");
     let finest = args.iter().any(|a| a == "--finest");
-    println!("| case | nodes | unknowns | method | wall s | assemble s | setup s | solve s | iterations | rel. residual | peak RSS MiB | estimate MiB | estimate vs peak | admitted by default |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| case | nodes | unknowns | method | wall s | assemble s | setup s | solve s | iterations | rel. residual | peak RSS MiB | estimate MiB | peak B/node | estimate B/node | estimate vs peak | admitted by default |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let block = [70.0, 15.0, 15.0];
     if finest {
         row(
@@ -200,4 +264,18 @@ fn main() {
         "scenes": [{"kind": "uniaxial", "axis": "x", "strain": -0.001, "ends": "free"}]
     });
     row("triangular multigrid 400 x 200", &sheet);
+    match given_job(100_000) {
+        Ok(job) => row("given (npz) multigrid", &job),
+        Err(e) => println!("| given (npz) multigrid | failed: {e} |"),
+    }
+    let release = json!([{"region": {"plane": {"axis": "x", "side": "max", "depth": 0.25}}, "force": [0, -0.5, 0]}]);
+    for (label, spacing) in [
+        ("dynamic verlet bar a = 0.05", 0.05),
+        ("dynamic verlet bar a = 0.025", 0.025),
+    ] {
+        let scene = json!({"kind": "dynamic", "steps": 200, "release": release, "probes": [[10, 0.5, 0.5]]});
+        row(label, &bar_job(label, spacing, scene));
+    }
+    let modes = json!({"kind": "modes", "count": 10});
+    row("modes bar a = 0.05", &bar_job("modes", 0.05, modes));
 }

@@ -64,18 +64,17 @@ pub enum Storage {
 ///   - cg: the 3x3 block-Jacobi inverse;
 ///   - multigrid: the f32 hierarchy with shared row patterns, the set-up's
 ///     transients and the cycle's vectors, 14.8 bytes per fine entry;
-/// - matrix-free multigrid: 8 bytes per spring end, 13 per node and 4 per
-///   row, the
-///   table of springs, and the f32 hierarchy with the set-up's transients
+/// - matrix-free multigrid: the operator (`operator_bytes`), and the f32
+///   hierarchy with the set-up's transients
 ///   (the fine rows are computed as read, never stored): 4.6 bytes per
-///   fine entry for cubic lattices (3 x 3 x 3 block aggregates), 6.6 for
+///   fine entry for cubic lattices (3 x 3 x 3 block aggregates), 7.5 for
 ///   3D random networks (greedy aggregates, denser levels), 10 in 2D, plus `MATRIX_FREE_BASE`
 ///   (fitted: the measured peaks are 10-17% below the estimate, from 10^5
 ///   to 8 x 10^6 nodes).
 pub fn solve_bytes(dim: usize, nodes: f64, springs: f64, method: Method, storage: Storage) -> f64 {
     let d = dim as f64;
     let rows = d * nodes;
-    let nnz = d * d * (nodes + 2.0 * springs);
+    let nnz = fine_entries(dim, nodes, springs);
     let matrix = nnz * 12.0 + rows * 8.0 + springs * 8.0 + nodes * 12.0;
     let vectors = 10.0 * rows * 8.0;
     let direct = if dim == 3 {
@@ -84,17 +83,14 @@ pub fn solve_bytes(dim: usize, nodes: f64, springs: f64, method: Method, storage
         96.0 * rows * rows.max(2.0).log2()
     };
     let multigrid = match storage {
-        Storage::Assembled => matrix + nnz * 14.8,
+        Storage::Assembled => matrix + nnz * ASSEMBLED_HIERARCHY,
         Storage::MatrixFree { per_spring } => {
             MATRIX_FREE_BASE
-                + springs * 16.0
-                + nodes * 13.0
-                + rows * 4.0
-                + if per_spring { springs * 32.0 } else { 0.0 }
+                + operator_bytes(nodes, rows, springs, per_spring)
                 + nnz
                     * match (dim, per_spring) {
                         (3, false) => 4.6,
-                        (3, true) => 6.6,
+                        (3, true) => 7.5,
                         // 2D: greedy aggregates of 3 modes, fewer entries
                         // per row for the same vectors and pieces
                         _ => 10.0,
@@ -114,10 +110,52 @@ pub fn solve_bytes(dim: usize, nodes: f64, springs: f64, method: Method, storage
     vectors + own
 }
 
-/// What a matrix-free multigrid solve holds whatever its size: the threads'
-/// set-up scratch, the dense coarsest factor (up to 800 unknowns), the
-/// allocator's arenas.
-const MATRIX_FREE_BASE: f64 = 24.0 * 1048576.0;
+/// Entries of the free-dof stiffness of `nodes` nodes and `springs`
+/// couplings: a d x d block per node and two per coupling.
+fn fine_entries(dim: usize, nodes: f64, springs: f64) -> f64 {
+    (dim * dim) as f64 * (nodes + 2.0 * springs)
+}
+
+/// Bytes per fine entry of the multigrid of an assembled stiffness: its f32
+/// hierarchy with shared row patterns, the set-up's transients and the
+/// cycle's vectors (`solve_bytes`).
+const ASSEMBLED_HIERARCHY: f64 = 14.8;
+
+/// Bytes of the matrix-free operator (`solve/matrix_free/`): the row maps,
+/// 13 bytes a node and 4 a row, and the spring ends. A lattice's nodes share
+/// a few patterns of ends, 4 bytes a node (`patterns`); a random or given
+/// network's (`per_spring`) keep a neighbour and a code per spring end, 16
+/// bytes a spring, and a (k, n) table entry per spring, 32.
+pub fn operator_bytes(nodes: f64, rows: f64, springs: f64, per_spring: bool) -> f64 {
+    nodes * 13.0
+        + rows * 4.0
+        + if per_spring {
+            springs * (16.0 + 32.0)
+        } else {
+            nodes * 4.0
+        }
+}
+
+/// Bytes of the geometrically exact springs' ends beside the operator
+/// (`solve/matrix_free/exact.rs`): a lattice's patterns, 4 bytes a node; else
+/// a row and a code per spring end, 16 bytes a spring, and a (k, r0, rest,
+/// pre) entry per spring, 48.
+pub fn exact_bytes(nodes: f64, springs: f64, per_spring: bool) -> f64 {
+    if per_spring {
+        springs * (16.0 + 48.0)
+    } else {
+        nodes * 4.0
+    }
+}
+
+/// What a matrix-free multigrid solve holds whatever its size, beyond
+/// `PROCESS_BYTES`: the threads' set-up scratch, the dense coarsest factor
+/// (up to 800 unknowns), the allocator's arenas.
+const MATRIX_FREE_BASE: f64 = 12.0 * 1048576.0;
+
+/// What every job's process holds: the binary's resident pages, the
+/// runtime and the thread pool (`msm run` of the 256-node bar of the examples peaks at 12 MiB).
+const PROCESS_BYTES: f64 = 12.0 * 1048576.0;
 
 /// `auto` below `AUTO_BAND` times the solver's direct limit in d N may run
 /// direct: the solver counts the free dofs, fewer by the fixed and pruned
@@ -273,10 +311,16 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
     };
     // a 3D random network's RSA grid lives only while the nodes are placed
     // (before the springs and any solve): it is charged as its own phase
+    // the same for a given network's data as read: it lives while the
+    // network is built from it
     let (network_bytes, generation_bytes) = match &plan.network {
         NetworkPlan::Random { .. } if plan.shape.dim() == 3 => {
             (n * NODE_BYTES + m_mem * SPRING_BYTES, grid_bytes)
         }
+        NetworkPlan::Given(_) => (
+            n * NODE_BYTES + m_mem * SPRING_BYTES,
+            n * NODE_BYTES + m_mem * SPRING_BYTES + grid_bytes,
+        ),
         _ => (n * NODE_BYTES + m_mem * SPRING_BYTES + grid_bytes, 0.0),
     };
     // a random network's RSA grid grows as (extent / minL)^3: when it is the
@@ -378,19 +422,22 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
             }
             ScenePlan::PointForce(p) => p.samples as f64 * SAMPLE_BYTES + n * 8.0,
             // its own assembled stiffness; dense: the matrix and its
-            // eigenvectors; LOBPCG: the multigrid of K and about 16 blocks
+            // eigenvectors; LOBPCG: the multigrid of K and about 15 blocks
             // of the block size (X, K X, R, W, P and the basis [X W P] with
-            // K applied to it), and the modes' full vectors
+            // K applied to it), and the modes' full vectors (fitted: peaks
+            // of 800 to 933 MiB over 8 runs of the same 80 000-node bar:
+            // the peak varies from run to run)
             ScenePlan::Modes(md) => {
                 let dofs = dim as f64 * n;
                 let pairs = (md.count + 6) as f64;
                 let block = pairs + (pairs / 4.0).max(4.0);
                 let k = solve_bytes(dim, n, couplings, Method::Cg, Storage::Assembled);
+                // the multigrid is of that K: its hierarchy alone
                 let solver = if dofs <= crate::solve::eigen::DENSE_LIMIT as f64 {
                     2.0 * dofs * dofs * 8.0
                 } else {
-                    solve_bytes(dim, n, couplings, Method::Multigrid, Storage::Assembled)
-                        + dofs * block * 16.0 * 8.0
+                    fine_entries(dim, n, couplings) * ASSEMBLED_HIERARCHY
+                        + dofs * block * 15.0 * 8.0
                 };
                 k + solver + dofs * pairs * 8.0
             }
@@ -402,20 +449,14 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
             ScenePlan::Dynamic(dy) => {
                 let dofs = dim as f64 * n;
                 let k = match (dy.integrator, storage) {
-                    // solve/matrix_free/: neighbour and code per spring end,
-                    // the row maps, the table
+                    // the matrix-free operator, and the exact springs'
                     (
                         crate::solve::dynamics::Integrator::Verlet,
                         Storage::MatrixFree { per_spring },
                     ) => {
-                        m * 16.0
-                            + n * 13.0
-                            + dofs * 4.0
-                            + if per_spring { m * 32.0 } else { 0.0 }
-                            // exact springs (solve/matrix_free/exact.rs): a
-                            // row and a code per spring end, their table
+                        operator_bytes(n, dofs, m, per_spring)
                             + if dy.nonlinear {
-                                m * 16.0 + if per_spring { m * 48.0 } else { 0.0 }
+                                exact_bytes(n, m, per_spring)
                             } else {
                                 0.0
                             }
@@ -436,14 +477,28 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
                         + if dofs <= crate::solve::eigen::DENSE_LIMIT as f64 {
                             2.0 * dofs * dofs * 8.0
                         } else {
-                            solve_bytes(dim, n, couplings, Method::Multigrid, Storage::Assembled)
+                            fine_entries(dim, n, couplings) * ASSEMBLED_HIERARCHY
                                 + dofs * pairs * 16.0 * 8.0
                         }
                 } else {
                     0.0
                 };
-                // the modes' solve is over before the integration starts
-                k + modes.max(15.0 * dofs * 8.0) + history
+                // a release's static solve (the nonlinear one on its
+                // assembled tangent, with a few more vectors), beside the
+                // scene's dof map, masses and start and the solve's full
+                // solution: 6 vectors of the dofs
+                let release = if dy.release.is_empty() {
+                    0.0
+                } else if dy.nonlinear {
+                    solve_bytes(dim, n, couplings, plan.solver.method, Storage::Assembled)
+                        + n * 3.0 * 8.0 * 8.0
+                        + 6.0 * dofs * 8.0
+                } else {
+                    solve_bytes(dim, n, couplings, plan.solver.method, storage) + 6.0 * dofs * 8.0
+                };
+                // beside the operator, one after the other: the modes'
+                // solve, the release's and the integration
+                k + modes.max(release).max(15.0 * dofs * 8.0) + history
             }
             ScenePlan::Drying(d) => {
                 let breaks = (d.max_breaks as f64).min(m);
@@ -478,13 +533,17 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
     let rest = network_bytes + shared + peak_scene;
     // `!(a <= b)` on purpose: a NaN figure counts as the larger
     let generation_peaks = !rest.is_nan() && !(generation_bytes <= rest);
-    e.memory_bytes = if generation_peaks {
-        generation_bytes
-    } else {
-        rest
-    };
+    e.memory_bytes = PROCESS_BYTES
+        + if generation_peaks {
+            generation_bytes
+        } else {
+            rest
+        };
     e.memory_field = if generation_peaks {
-        "network.min_distance".into()
+        match &plan.network {
+            NetworkPlan::Given(_) => "network".into(),
+            _ => "network.min_distance".into(),
+        }
     } else if peak_scene > network_bytes + shared {
         peak_field
     } else if cached && direct_dominates {
