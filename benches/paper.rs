@@ -5,7 +5,7 @@
 //! `cargo bench --bench paper` runs both tables; `-- --memory` only the
 //! estimate table, `-- --block` only the paper's block at a = 0.25,
 //! `-- --finest` only the block at the paper's finest spacing, a = 0.125
-//! (8.2 x 10^6 nodes: about 3.5 minutes and 11.4 GiB).
+//! (8.2 x 10^6 nodes: about 3 minutes and 10.2 GiB).
 
 use serde_json::{json, Value};
 
