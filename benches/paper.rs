@@ -3,7 +3,7 @@
 //! and peak RSS of the process) and admits the same job in-process for the
 //! estimate the limits check (`msm::job::admit`).
 //! `cargo bench --bench paper` runs both tables; `-- --memory` only the
-//! estimate table, `-- --block` only the paper's block at a = 0.25,
+//! estimate table (`-- --only TEXT` the rows whose label contains TEXT), `-- --block` only the paper's block at a = 0.25,
 //! `-- --finest` only the block at the paper's finest spacing, a = 0.125
 //! (8.2 x 10^6 nodes: about 3 minutes and 10.2 GiB).
 
@@ -112,7 +112,22 @@ fn estimate_mib(job: &Value) -> Result<(f64, bool), String> {
     Ok((bytes / (1u64 << 20) as f64, bytes <= default_memory as f64))
 }
 
+/// Whether `label`'s row runs: all of them, or those containing the text
+/// after `--only`.
+fn wanted(label: &str) -> bool {
+    let args: Vec<String> = std::env::args().collect();
+    match args.iter().position(|a| a == "--only") {
+        Some(i) => args
+            .get(i + 1)
+            .is_some_and(|only| label.contains(only.as_str())),
+        None => true,
+    }
+}
+
 fn row(label: &str, job: &Value) {
+    if !wanted(label) {
+        return;
+    }
     let est = estimate_mib(job);
     match run(job, &[]) {
         Ok(m) => {
@@ -163,7 +178,7 @@ fn row(label: &str, job: &Value) {
 
 /// A given network: the random job's network written as msm's npz into the
 /// jobs' directory (`net/`), and the same uniaxial job on it.
-fn given_job(nodes: usize) -> Result<Value, String> {
+fn given_job(nodes: usize, method: &str) -> Result<Value, String> {
     // the uniaxial scene's npz holds its network
     let source = random_job("given source", nodes, "multigrid");
     let out = dir().join("net");
@@ -178,7 +193,7 @@ fn given_job(nodes: usize) -> Result<Value, String> {
         .map(|e| e.file_name().to_string_lossy().into_owned())
         .find(|name| name.ends_with(".npz"))
         .ok_or("the source job wrote no npz")?;
-    let mut job = random_job("given multigrid", nodes, "multigrid");
+    let mut job = random_job("given", nodes, method);
     job["network"] = json!({"kind": "given", "file": format!("net/{file}")});
     job["material"] = json!({"youngs_modulus": 250, "calibration": "eq20"});
     Ok(job)
@@ -255,18 +270,34 @@ fn main() {
         row(label, &random_job(label, nodes, method));
     }
     // a 2D sheet of springs alone runs matrix-free with greedy aggregates
-    let sheet = json!({
-        "name": "sheet",
-        "network": {"kind": "triangular", "spacing": 0.5, "angular": 0.0},
-        "shape": {"kind": "rectangle", "size": [400, 200]},
-        "material": {"spring_constant": 1.0},
-        "solver": {"method": "multigrid", "tolerance": 1e-8},
-        "scenes": [{"kind": "uniaxial", "axis": "x", "strain": -0.001, "ends": "free"}]
-    });
-    row("triangular multigrid 400 x 200", &sheet);
-    match given_job(100_000) {
-        Ok(job) => row("given (npz) multigrid", &job),
-        Err(e) => println!("| given (npz) multigrid | failed: {e} |"),
+    for (label, size, method) in [
+        ("triangular direct 100 x 50", [100, 50], "direct"),
+        ("triangular direct 200 x 100", [200, 100], "direct"),
+        ("triangular cg 200 x 100", [200, 100], "cg"),
+        ("triangular multigrid 400 x 200", [400, 200], "multigrid"),
+    ] {
+        let sheet = json!({
+            "name": "sheet",
+            "network": {"kind": "triangular", "spacing": 0.5, "angular": 0.0},
+            "shape": {"kind": "rectangle", "size": size},
+            "material": {"spring_constant": 1.0},
+            "solver": {"method": method, "tolerance": 1e-8},
+            "scenes": [{"kind": "uniaxial", "axis": "x", "strain": -0.001, "ends": "free"}]
+        });
+        row(label, &sheet);
+    }
+    for (label, nodes, method) in [
+        ("given (npz) direct", 20_000, "direct"),
+        ("given (npz) cg", 100_000, "cg"),
+        ("given (npz) multigrid", 100_000, "multigrid"),
+    ] {
+        if !wanted(label) {
+            continue;
+        }
+        match given_job(nodes, method) {
+            Ok(job) => row(label, &job),
+            Err(e) => println!("| {label} | failed: {e} |"),
+        }
     }
     let release = json!([{"region": {"plane": {"axis": "x", "side": "max", "depth": 0.25}}, "force": [0, -0.5, 0]}]);
     for (label, spacing) in [

@@ -60,7 +60,8 @@ pub enum Storage {
 ///   the spring offsets), and
 ///   - direct: the Cholesky factor, whose fill with the nested-dissection
 ///     ordering grew as n^(4/3) in 3D (267 n^(4/3) bytes fits 2.7e3 to 9e4
-///     unknowns) and as n log2 n in 2D;
+///     unknowns) and as n log2 n in 2D (6.3 n log2 n entries from 4.6e4
+///     to 1.8e5 unknowns of a triangular sheet; 72 n log2 n bytes charged);
 ///   - cg: the 3x3 block-Jacobi inverse;
 ///   - multigrid: the f32 hierarchy with shared row patterns, the set-up's
 ///     transients and the cycle's vectors, 14.8 bytes per fine entry;
@@ -68,9 +69,10 @@ pub enum Storage {
 ///   hierarchy with the set-up's transients
 ///   (the fine rows are computed as read, never stored): 4.6 bytes per
 ///   fine entry for cubic lattices (3 x 3 x 3 block aggregates), 7.5 for
-///   3D random networks (greedy aggregates, denser levels), 10 in 2D, plus `MATRIX_FREE_BASE`
-///   (fitted: the measured peaks are 10-17% below the estimate, from 10^5
-///   to 8 x 10^6 nodes).
+///   3D random and given networks (greedy aggregates, denser levels), 10 in
+///   2D, plus `MATRIX_FREE_BASE` (fitted: with the rest of the job, 5-20%
+///   above the peaks measured from 10^5 to 8 x 10^6 nodes,
+///   docs/benchmarks.md).
 pub fn solve_bytes(dim: usize, nodes: f64, springs: f64, method: Method, storage: Storage) -> f64 {
     let d = dim as f64;
     let rows = d * nodes;
@@ -80,7 +82,7 @@ pub fn solve_bytes(dim: usize, nodes: f64, springs: f64, method: Method, storage
     let direct = if dim == 3 {
         267.0 * rows.powf(4.0 / 3.0)
     } else {
-        96.0 * rows * rows.max(2.0).log2()
+        72.0 * rows * rows.max(2.0).log2()
     };
     let multigrid = match storage {
         Storage::Assembled => matrix + nnz * ASSEMBLED_HIERARCHY,
@@ -126,7 +128,7 @@ const ASSEMBLED_HIERARCHY: f64 = 14.8;
 /// a few patterns of ends, 4 bytes a node (`patterns`); a random or given
 /// network's (`per_spring`) keep a neighbour and a code per spring end, 16
 /// bytes a spring, and a (k, n) table entry per spring, 32.
-pub fn operator_bytes(nodes: f64, rows: f64, springs: f64, per_spring: bool) -> f64 {
+fn operator_bytes(nodes: f64, rows: f64, springs: f64, per_spring: bool) -> f64 {
     nodes * 13.0
         + rows * 4.0
         + if per_spring {
@@ -140,7 +142,7 @@ pub fn operator_bytes(nodes: f64, rows: f64, springs: f64, per_spring: bool) -> 
 /// (`solve/matrix_free/exact.rs`): a lattice's patterns, 4 bytes a node; else
 /// a row and a code per spring end, 16 bytes a spring, and a (k, r0, rest,
 /// pre) entry per spring, 48.
-pub fn exact_bytes(nodes: f64, springs: f64, per_spring: bool) -> f64 {
+fn exact_bytes(nodes: f64, springs: f64, per_spring: bool) -> f64 {
     if per_spring {
         springs * (16.0 + 48.0)
     } else {
@@ -154,7 +156,8 @@ pub fn exact_bytes(nodes: f64, springs: f64, per_spring: bool) -> f64 {
 const MATRIX_FREE_BASE: f64 = 12.0 * 1048576.0;
 
 /// What every job's process holds: the binary's resident pages, the
-/// runtime and the thread pool (`msm run` of the 256-node bar of the examples peaks at 12 MiB).
+/// runtime and the thread pool (`msm run` of the 256-node bar of the
+/// examples peaks at 12 MiB).
 const PROCESS_BYTES: f64 = 12.0 * 1048576.0;
 
 /// `auto` below `AUTO_BAND` times the solver's direct limit in d N may run
