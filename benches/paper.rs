@@ -307,6 +307,12 @@ fn main() {
         let scene = json!({"kind": "dynamic", "steps": 200, "release": release, "probes": [[10, 0.5, 0.5]]});
         row(label, &bar_job(label, spacing, scene));
     }
+    // no static solve: an impulse on the free end
+    let impulse = json!([{"region": {"plane": {"axis": "x", "side": "max", "depth": 0.25}}, "velocity": [0, -0.01, 0]}]);
+    let scene =
+        json!({"kind": "dynamic", "steps": 200, "velocity": impulse, "probes": [[10, 0.5, 0.5]]});
+    let label = "dynamic verlet impulse bar a = 0.025";
+    row(label, &bar_job(label, 0.025, scene));
     let modes = json!({"kind": "modes", "count": 10});
     row("modes bar a = 0.05", &bar_job("modes", 0.05, modes));
 }

@@ -446,9 +446,11 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
             }
             // verlet on springs alone: the matrix-free operator; newmark or
             // angular springs: the assembled stiffness, newmark's effective
-            // matrix and its solver; about 10 vectors of the dofs, Lanczos'
-            // 5, the records, and the network's own modes when small enough
-            // to be solved for the comparison
+            // matrix and its solver; 10 vectors of the dofs (the state,
+            // the forces, accelerations and masses, the dof map; the
+            // limit's Lanczos before them: an impulse on a 6.4 x 10^5-node
+            // bar peaks 11% below this), the records, and the network's
+            // own modes when small enough to be solved for the comparison
             ScenePlan::Dynamic(dy) => {
                 let dofs = dim as f64 * n;
                 let k = match (dy.integrator, storage) {
@@ -501,7 +503,7 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
                 };
                 // beside the operator, one after the other: the modes'
                 // solve, the release's and the integration
-                k + modes.max(release).max(15.0 * dofs * 8.0) + history
+                k + modes.max(release).max(10.0 * dofs * 8.0) + history
             }
             ScenePlan::Drying(d) => {
                 let breaks = (d.max_breaks as f64).min(m);
