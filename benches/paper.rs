@@ -140,11 +140,10 @@ fn row(label: &str, job: &Value) {
                 .unwrap_or("-");
             let (est_mib, admitted) = est.unwrap_or((f64::NAN, false));
             // a scene without a linear solve (dynamic, modes) has "-" there
-            let stage = |k: &str, digits: usize| match solver[k].as_f64() {
-                Some(x) if digits == 0 => format!("{x:.1e}"),
-                Some(x) => format!("{x:.digits$}"),
-                None => "-".into(),
-            };
+            let stage = |k: &str| solver[k].as_f64().map_or("-".into(), |x| format!("{x:.1}"));
+            let residual = solver["relative_residual"]
+                .as_f64()
+                .map_or("-".into(), |x| format!("{x:.1e}"));
             let count = |v: &Value| {
                 if v.is_null() {
                     "-".into()
@@ -159,11 +158,11 @@ fn row(label: &str, job: &Value) {
                 count(&solver["unknowns"]),
                 method,
                 m.wall,
-                stage("assemble_seconds", 1),
-                stage("setup_seconds", 1),
-                stage("solve_seconds", 1),
+                stage("assemble_seconds"),
+                stage("setup_seconds"),
+                stage("solve_seconds"),
                 count(&solver["iterations"]),
-                stage("relative_residual", 0),
+                residual,
                 m.peak_mib,
                 est_mib,
                 per_node(m.peak_mib),

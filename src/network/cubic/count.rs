@@ -104,17 +104,19 @@ pub fn count(shape: &Shape, p: &CubicParams, cap: f64) -> Result<Counts> {
         }
     };
     let len = |lo: i64, hi: i64| (hi - lo + 1).max(0) as f64;
+    // past `cap` counting stops: the counts so far, not exact
+    let partial = |nodes, springs| Counts {
+        nodes,
+        springs,
+        grid,
+        exact: false,
+    };
     let mut nodes = 0.0;
     let mut springs = 0.0;
     if !p.corner {
         for k in 0..nz as i64 {
             if nodes > cap {
-                return Ok(Counts {
-                    nodes,
-                    springs,
-                    grid,
-                    exact: false,
-                });
+                return Ok(partial(nodes, springs));
             }
             for j in 0..ny as i64 {
                 let Some((a, b)) = row(j, k) else { continue };
@@ -143,12 +145,7 @@ pub fn count(shape: &Shape, p: &CubicParams, cap: f64) -> Result<Counts> {
         };
         for k in 0..=nz as i64 {
             if nodes > cap {
-                return Ok(Counts {
-                    nodes,
-                    springs,
-                    grid,
-                    exact: false,
-                });
+                return Ok(partial(nodes, springs));
             }
             for j in 0..=ny as i64 {
                 let Some((a, b)) = union(&[j - 1, j], &[k - 1, k], 1) else {

@@ -214,6 +214,17 @@ pub fn build(shape: &Shape, p: &CubicParams, ctl: &Control) -> Result<Network> {
     }
 }
 
+/// The node id at grid point (i, j, k) of a grid of `n` points a side, x
+/// fastest; `u32::MAX` outside the grid or where there is no node.
+fn id_at(id: &[u32], n: [usize; 3], i: i64, j: i64, k: i64) -> u32 {
+    let inside = |c: i64, len: usize| c >= 0 && c < len as i64;
+    if inside(i, n[0]) && inside(j, n[1]) && inside(k, n[2]) {
+        id[((k as usize * n[1]) + j as usize) * n[0] + i as usize]
+    } else {
+        u32::MAX
+    }
+}
+
 fn build_centred(shape: &Shape, p: &CubicParams, sites: &Sites, ctl: &Control) -> Result<Network> {
     let a = p.spacing;
     let [nx, ny, nz] = sites.n;
@@ -232,13 +243,7 @@ fn build_centred(shape: &Shape, p: &CubicParams, sites: &Sites, ctl: &Control) -
             }
         }
     }
-    let lookup = |i: i64, j: i64, k: i64| -> u32 {
-        if i < 0 || j < 0 || k < 0 || i >= nx as i64 || j >= ny as i64 || k >= nz as i64 {
-            u32::MAX
-        } else {
-            id[((k as usize * ny) + j as usize) * nx + i as usize]
-        }
-    };
+    let lookup = |i: i64, j: i64, k: i64| id_at(&id, [nx, ny, nz], i, j, k);
     let offs = offsets(p.s14);
     let mut springs = Springs::default();
     let mut surface = vec![false; pos.len()];
@@ -327,13 +332,7 @@ fn build_corner(shape: &Shape, p: &CubicParams, sites: &Sites, ctl: &Control) ->
             }
         }
     }
-    let corner = |i: i64, j: i64, k: i64| -> u32 {
-        if i < 0 || j < 0 || k < 0 || i >= cx as i64 || j >= cy as i64 || k >= cz as i64 {
-            u32::MAX
-        } else {
-            id[((k as usize * cy) + j as usize) * cx + i as usize]
-        }
-    };
+    let corner = |i: i64, j: i64, k: i64| id_at(&id, [cx, cy, cz], i, j, k);
     let offs = offsets(p.s14);
     let mut springs = Springs::default();
     for k in 0..cz as i64 {
