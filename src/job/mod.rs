@@ -2,7 +2,7 @@
 //! parts in `spec/`, `tagged.rs`) and the JSON Schema derived from it
 //! (`schema/`), reading it (`parse.rs`), validation before any work
 //! (`validate.rs`), admission into a resolved plan (`plan.rs`) and its stored
-//! form (`stored.rs`), size estimates (`estimate.rs`) checked against the
+//! form (`stored.rs`), size estimates (`estimate/`) checked against the
 //! configured limits (`limits.rs`), and accuracy targets (`accuracy/`: the choice, and `model.rs` its data).
 //! The plan is run by `crate::pipeline`. Knows nothing of HTTP.
 

@@ -3,8 +3,9 @@
 //! the springs for random networks), the site or RSA grid the generator
 //! indexes, the shared solve, each scene's own arrays (the drying fracture
 //! solver and its per-spring arrays, homogenize's periodic cell and its
-//! stiffness, sample points) and the artifact files. Every figure is an f64; a
-//! figure that overflows comes out infinite or NaN and the limits refuse it.
+//! stiffness, sample points) and the artifact files; what a linear solve
+//! allocates is `solve.rs`'s model. Every figure is an f64; a figure that
+//! overflows comes out infinite or NaN and the limits refuse it.
 
 use crate::artifacts::Format;
 use crate::error::{Error, Result};
@@ -12,7 +13,11 @@ use crate::job::plan::{NetworkPlan, Plan, ScenePlan};
 use crate::network::random::{springs_bound, springs_expected};
 use crate::network::{cubic, triangular, Counts};
 use crate::scenes::homogenize::Cell;
-use crate::solve::{Method, DIRECT_LIMIT};
+use crate::solve::Method;
+
+mod solve;
+use solve::{effective_method, exact_bytes, fine_entries, operator_bytes, ASSEMBLED_HIERARCHY};
+pub use solve::{solve_bytes, Storage};
 
 /// Estimated size of a job, each figure with the field it is charged to.
 #[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
@@ -40,141 +45,10 @@ pub struct Estimate {
 const NODE_BYTES: f64 = 33.0 + 64.0;
 const SPRING_BYTES: f64 = 24.0 + 24.0;
 
-/// How a linear solve holds its free-dof stiffness.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Storage {
-    /// Assembled CSR (the direct and CG solvers, angular springs, the
-    /// drying solver, a nonlinear solve's tangent).
-    Assembled,
-    /// Matrix-free under multigrid (`solve/matrix_free.rs`); `per_spring`:
-    /// one (k, n) table entry per spring (random networks; a lattice shares
-    /// a few).
-    MatrixFree { per_spring: bool },
-}
-
-/// Peak bytes of a linear solve of a network with `nodes` nodes and `springs`
-/// couplings in `dim` dimensions, per method (`auto` as the solver chooses it),
-/// calibrated on the peaks measured by `cargo bench --bench paper -- --memory`
-/// (docs/benchmarks.md): ten vectors, and
-/// - assembled: the free-dof stiffness (d^2 (N + 2M) entries of 12 bytes,
-///   the spring offsets), and
-///   - direct: the Cholesky factor, whose fill with the nested-dissection
-///     ordering grew as n^(4/3) in 3D (267 n^(4/3) bytes fits 2.7e3 to 9e4
-///     unknowns) and as n log2 n in 2D (6.3 n log2 n entries from 4.6e4
-///     to 1.8e5 unknowns of a triangular sheet; 72 n log2 n bytes charged);
-///   - cg: the 3x3 block-Jacobi inverse;
-///   - multigrid: the f32 hierarchy with shared row patterns, the set-up's
-///     transients and the cycle's vectors, 14.8 bytes per fine entry;
-/// - matrix-free multigrid: the operator (`operator_bytes`), and the f32
-///   hierarchy with the set-up's transients
-///   (the fine rows are computed as read, never stored): 4.6 bytes per
-///   fine entry for cubic lattices (3 x 3 x 3 block aggregates), 7.5 for
-///   3D random and given networks (greedy aggregates, denser levels), 10 in
-///   2D, plus `MATRIX_FREE_BASE` (fitted: with the rest of the job, 5-20%
-///   above the peaks measured from 10^5 to 8 x 10^6 nodes,
-///   docs/benchmarks.md).
-pub fn solve_bytes(dim: usize, nodes: f64, springs: f64, method: Method, storage: Storage) -> f64 {
-    let d = dim as f64;
-    let rows = d * nodes;
-    let nnz = fine_entries(dim, nodes, springs);
-    let matrix = nnz * 12.0 + rows * 8.0 + springs * 8.0 + nodes * 12.0;
-    let vectors = 10.0 * rows * 8.0;
-    let direct = if dim == 3 {
-        267.0 * rows.powf(4.0 / 3.0)
-    } else {
-        72.0 * rows * rows.max(2.0).log2()
-    };
-    let multigrid = match storage {
-        Storage::Assembled => matrix + nnz * ASSEMBLED_HIERARCHY,
-        Storage::MatrixFree { per_spring } => {
-            MATRIX_FREE_BASE
-                + operator_bytes(nodes, rows, springs, per_spring)
-                + nnz
-                    * match (dim, per_spring) {
-                        (3, false) => 4.6,
-                        (3, true) => 7.5,
-                        // 2D: greedy aggregates of 3 modes, fewer entries
-                        // per row for the same vectors and pieces
-                        _ => 10.0,
-                    }
-        }
-    };
-    let own = match method {
-        Method::Direct => matrix + direct,
-        Method::Cg => matrix + nodes * d * d * 8.0,
-        Method::Multigrid => multigrid,
-        Method::Auto if rows <= DIRECT_LIMIT as f64 => matrix + direct,
-        // the solver decides on the free dofs, fewer than d N by the fixed
-        // and pruned ones: near its limit either method may run
-        Method::Auto if rows <= AUTO_BAND * DIRECT_LIMIT as f64 => (matrix + direct).max(multigrid),
-        Method::Auto => multigrid,
-    };
-    vectors + own
-}
-
-/// Entries of the free-dof stiffness of `nodes` nodes and `springs`
-/// couplings: a d x d block per node and two per coupling.
-fn fine_entries(dim: usize, nodes: f64, springs: f64) -> f64 {
-    (dim * dim) as f64 * (nodes + 2.0 * springs)
-}
-
-/// Bytes per fine entry of the multigrid of an assembled stiffness: its f32
-/// hierarchy with shared row patterns, the set-up's transients and the
-/// cycle's vectors (`solve_bytes`).
-const ASSEMBLED_HIERARCHY: f64 = 14.8;
-
-/// Bytes of the matrix-free operator (`solve/matrix_free/`): the row maps,
-/// 13 bytes a node and 4 a row, and the spring ends. A lattice's nodes share
-/// a few patterns of ends, 4 bytes a node (`patterns`); a random or given
-/// network's (`per_spring`) keep a neighbour and a code per spring end, 16
-/// bytes a spring, and a (k, n) table entry per spring, 32.
-fn operator_bytes(nodes: f64, rows: f64, springs: f64, per_spring: bool) -> f64 {
-    nodes * 13.0
-        + rows * 4.0
-        + if per_spring {
-            springs * (16.0 + 32.0)
-        } else {
-            nodes * 4.0
-        }
-}
-
-/// Bytes of the geometrically exact springs' ends beside the operator
-/// (`solve/matrix_free/exact.rs`): a lattice's patterns, 4 bytes a node; else
-/// a row and a code per spring end, 16 bytes a spring, and a (k, r0, rest,
-/// pre) entry per spring, 48.
-fn exact_bytes(nodes: f64, springs: f64, per_spring: bool) -> f64 {
-    if per_spring {
-        springs * (16.0 + 48.0)
-    } else {
-        nodes * 4.0
-    }
-}
-
-/// What a matrix-free multigrid solve holds whatever its size, beyond
-/// `PROCESS_BYTES`: the threads' set-up scratch, the dense coarsest factor
-/// (up to 800 unknowns), the allocator's arenas.
-const MATRIX_FREE_BASE: f64 = 12.0 * 1048576.0;
-
 /// What every job's process holds: the binary's resident pages, the
 /// runtime and the thread pool (`msm run` of the 256-node bar of the
 /// examples peaks at 12 MiB).
 const PROCESS_BYTES: f64 = 12.0 * 1048576.0;
-
-/// `auto` below `AUTO_BAND` times the solver's direct limit in d N may run
-/// direct: the solver counts the free dofs, fewer by the fixed and pruned
-/// ones (a clamped face or gripped ends: a few percent).
-const AUTO_BAND: f64 = 1.1;
-
-/// The method whose memory a linear solve of `nodes` nodes is charged:
-/// `auto` as the solver may choose it (direct up to `DIRECT_LIMIT` free
-/// unknowns).
-fn effective_method(dim: usize, nodes: f64, method: Method) -> Method {
-    match method {
-        Method::Auto if dim as f64 * nodes <= AUTO_BAND * DIRECT_LIMIT as f64 => Method::Direct,
-        Method::Auto => Method::Multigrid,
-        m => m,
-    }
-}
 
 /// The fracture solver's per-spring state (eigenstrain loads, thresholds,
 /// strains, flags, the low-rank correction's columns of the removed springs)
@@ -312,27 +186,20 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
         ),
         _ => m,
     };
+    let net_bytes = n * NODE_BYTES + m_mem * SPRING_BYTES;
     // a 3D random network's RSA grid lives only while the nodes are placed
-    // (before the springs and any solve): it is charged as its own phase
-    // the same for a given network's data as read: it lives while the
-    // network is built from it
+    // (before the springs and any solve): it is charged as its own phase;
+    // so is a given network's data as read, while the network is built
+    // from it
     let (network_bytes, generation_bytes) = match &plan.network {
-        NetworkPlan::Random { .. } if plan.shape.dim() == 3 => {
-            (n * NODE_BYTES + m_mem * SPRING_BYTES, grid_bytes)
-        }
-        NetworkPlan::Given(_) => (
-            n * NODE_BYTES + m_mem * SPRING_BYTES,
-            n * NODE_BYTES + m_mem * SPRING_BYTES + grid_bytes,
-        ),
-        _ => (n * NODE_BYTES + m_mem * SPRING_BYTES + grid_bytes, 0.0),
+        NetworkPlan::Random { .. } if plan.shape.dim() == 3 => (net_bytes, grid_bytes),
+        NetworkPlan::Given(_) => (net_bytes, net_bytes + grid_bytes),
+        _ => (net_bytes + grid_bytes, 0.0),
     };
     // a random network's RSA grid grows as (extent / minL)^3: when it is the
     // bigger part (or not finite), the field to change is min_distance
     let network_field = match &plan.network {
-        NetworkPlan::Random { .. }
-            if generation_bytes == 0.0
-                && !(grid_bytes <= n * NODE_BYTES + m_mem * SPRING_BYTES) =>
-        {
+        NetworkPlan::Random { .. } if generation_bytes == 0.0 && !(grid_bytes <= net_bytes) => {
             "network.min_distance"
         }
         _ => "network",
@@ -382,6 +249,8 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
     let direct_dominates = matches!(effective_method(dim, n, plan.solver.method), Method::Direct)
         && solve_bytes(dim, n, couplings, plan.solver.method, storage)
             > 2.0 * solve_bytes(dim, n, couplings, Method::Multigrid, storage);
+    // a nonlinear solve keeps a few more vectors than the linear one
+    let newton = n * 3.0 * 8.0 * 8.0;
     let mut peak_scene = 0.0f64;
     let mut peak_field = String::from("network");
     for (i, s) in plan.scenes.iter().enumerate() {
@@ -393,15 +262,11 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
             // estimate's coarser networks hold an eighth of the nodes and
             // springs (and their own solve) or less
             ScenePlan::Load(l) => {
-                let nonlinear = if l.nonlinear {
-                    n * 3.0 * 8.0 * 8.0
-                } else {
-                    0.0
-                };
+                let nonlinear = if l.nonlinear { newton } else { 0.0 };
                 let coarse = match l.estimate {
                     crate::scenes::load::Estimate::Off => 0.0,
                     _ => {
-                        (n * NODE_BYTES + m_mem * SPRING_BYTES) / 8.0
+                        net_bytes / 8.0
                             + solve_bytes(
                                 dim,
                                 n / 8.0,
@@ -415,12 +280,7 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
             }
             ScenePlan::Cantilever(cs) => {
                 let samples = cs.samples.unwrap_or(16).max(1) as f64;
-                // the nonlinear solve keeps a few more vectors
-                let nonlinear = if cs.nonlinear {
-                    n * 3.0 * 8.0 * 8.0
-                } else {
-                    0.0
-                };
+                let nonlinear = if cs.nonlinear { newton } else { 0.0 };
                 samples * PROFILE_BYTES + nonlinear
             }
             ScenePlan::PointForce(p) => p.samples as f64 * SAMPLE_BYTES + n * 8.0,
@@ -496,7 +356,7 @@ pub fn estimate(plan: &Plan, max_nodes: u64) -> Result<Estimate> {
                     0.0
                 } else if dy.nonlinear {
                     solve_bytes(dim, n, couplings, plan.solver.method, Storage::Assembled)
-                        + n * 3.0 * 8.0 * 8.0
+                        + newton
                         + 6.0 * dofs * 8.0
                 } else {
                     solve_bytes(dim, n, couplings, plan.solver.method, storage) + 6.0 * dofs * 8.0
